@@ -1,0 +1,139 @@
+//! Atomic output files: write to a temporary file beside the target, then rename.
+//!
+//! A reader never sees a partly written file, and a failed write leaves no file behind
+//! (the temporary file is removed when it is dropped).
+
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+
+/// Write `path` atomically: `fill` writes the whole content into a buffered writer;
+/// only if it succeeds is the temporary file renamed over `path`.
+///
+/// Refuses to write over any of `inputs` (the files the command read).
+pub fn write_atomic<F>(path: &Path, inputs: &[&Path], fill: F) -> Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> Result<()>,
+{
+    for input in inputs {
+        if same_file(path, input) {
+            bail!(
+                "output file {} is also an input of this command: refusing to overwrite it",
+                path.display()
+            );
+        }
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "cannot write {}: directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    let tmp = tempfile::Builder::new()
+        .prefix(".piezoctl-")
+        .suffix(".tmp")
+        .tempfile_in(dir)
+        .with_context(|| {
+            format!(
+                "cannot write {}: directory {} is not writable",
+                path.display(),
+                dir.display()
+            )
+        })?;
+    {
+        let mut w = BufWriter::new(tmp.as_file());
+        fill(&mut w).with_context(|| format!("while writing {}", path.display()))?;
+        w.flush()
+            .with_context(|| format!("while writing {}", path.display()))?;
+    }
+    tmp.persist(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Write `path` atomically from a closure that renders into a temporary *path*
+/// (for libraries such as plotters that want a file name, not a writer).
+/// The temporary path keeps the extension of `path` so that format detection works.
+pub fn write_atomic_via_path<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&Path) -> Result<()>,
+{
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "cannot write {}: directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = tempfile::Builder::new()
+        .prefix(".piezoctl-")
+        .suffix(&ext)
+        .tempfile_in(dir)
+        .with_context(|| {
+            format!(
+                "cannot write {}: directory {} is not writable",
+                path.display(),
+                dir.display()
+            )
+        })?;
+    let tmp_path = tmp.path().to_path_buf();
+    fill(&tmp_path).with_context(|| format!("while writing {}", path.display()))?;
+    tmp.persist(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_fill_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.csv");
+        let r = write_atomic(&target, &[], |w| {
+            w.write_all(b"partial")?;
+            bail!("boom")
+        });
+        assert!(r.is_err());
+        assert!(!target.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn refuses_to_overwrite_an_input() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.csv");
+        std::fs::write(&input, "x").unwrap();
+        let err = write_atomic(&input, &[&input], |_| Ok(())).unwrap_err();
+        assert!(err.to_string().contains("also an input"));
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "x");
+    }
+
+    #[test]
+    fn missing_directory_is_named() {
+        let err = write_atomic(Path::new("/nonexistent-dir/x.csv"), &[], |_| Ok(())).unwrap_err();
+        assert!(err.to_string().contains("/nonexistent-dir"));
+    }
+}

@@ -1,0 +1,3 @@
+//! File input and output: atomic writes, MCAP, CSV and TOML.
+
+pub mod atomic;

@@ -1,0 +1,54 @@
+//! `piezoctl`: from raw piezo actuator recordings to a validated model and a tuned,
+//! verified feedback controller.
+//!
+//! The binary is thin: `main` parses the command line and hands over to `run`, which
+//! dispatches to one module per subcommand under `cmd/`. Every error that reaches `main`
+//! is the user's input being unusable (a file, a flag, a value); it is printed with its
+//! chain of causes and the process exits with code 2. Nothing is ever half-written:
+//! outputs go through [`io::atomic`].
+
+mod cmd;
+mod io;
+mod plot;
+mod units;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// piezoctl: model, identify, tune and simulate piezoelectric actuators.
+#[derive(Debug, Parser)]
+#[command(name = "piezoctl", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate the sampled-data closed loop (or the open loop) of a plant and controller.
+    Simulate(cmd::simulate::SimulateArgs),
+    /// HYBAS hybrid actuator materials trade study (thesis Appendix A).
+    Hybas(cmd::hybas::HybasArgs),
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(args) => cmd::simulate::run(&args),
+        Command::Hybas(args) => cmd::hybas::run(&args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(2)
+        }
+    }
+}

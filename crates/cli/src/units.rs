@@ -1,0 +1,172 @@
+//! Quantities with units on the command line: `1um`, `0.25 um`, `20us`, `50kHz`, `500V`.
+//!
+//! A bare number is rejected wherever a unit is needed (`--step 1`: one what?). Each
+//! quantity kind converts to the unit the libraries use internally: micrometres for
+//! position, seconds for time, hertz for frequency, volts for voltage.
+
+use std::fmt;
+
+/// What a quantity measures; decides which units are accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Displacement; canonical unit micrometre.
+    Length,
+    /// Duration; canonical unit second.
+    Time,
+    /// Frequency; canonical unit hertz.
+    Frequency,
+    /// Voltage; canonical unit volt.
+    Voltage,
+}
+
+impl Kind {
+    fn units(self) -> &'static [(&'static str, f64)] {
+        match self {
+            Kind::Length => &[
+                ("nm", 1e-3),
+                ("um", 1.0),
+                ("µm", 1.0),
+                ("μm", 1.0),
+                ("mm", 1e3),
+                ("m", 1e6),
+            ],
+            Kind::Time => &[
+                ("ns", 1e-9),
+                ("us", 1e-6),
+                ("µs", 1e-6),
+                ("μs", 1e-6),
+                ("ms", 1e-3),
+                ("s", 1.0),
+                ("min", 60.0),
+            ],
+            Kind::Frequency => &[("Hz", 1.0), ("kHz", 1e3), ("MHz", 1e6)],
+            Kind::Voltage => &[("mV", 1e-3), ("V", 1.0), ("kV", 1e3)],
+        }
+    }
+
+    fn canonical(self) -> &'static str {
+        match self {
+            Kind::Length => "um",
+            Kind::Time => "s",
+            Kind::Frequency => "Hz",
+            Kind::Voltage => "V",
+        }
+    }
+}
+
+impl fmt::Display for Kind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let names: Vec<&str> = self.units().iter().map(|(u, _)| *u).collect();
+        write!(f, "{}", names.join(", "))
+    }
+}
+
+/// Parse `text` as a quantity of `kind`, returned in the canonical unit of the kind.
+pub fn parse(text: &str, kind: Kind) -> Result<f64, String> {
+    let t = text.trim();
+    let split = t
+        .char_indices()
+        .find(|&(i, c)| {
+            !(c.is_ascii_digit()
+                || c == '.'
+                || c == '+'
+                || c == '-'
+                || ((c == 'e' || c == 'E')
+                    && t[i + c.len_utf8()..]
+                        .chars()
+                        .next()
+                        .is_some_and(|n| n.is_ascii_digit() || n == '-' || n == '+')))
+        })
+        .map(|(i, _)| i)
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let unit = unit.trim();
+    let value: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{text}' is not a number followed by a unit ({kind})"))?;
+    if !value.is_finite() {
+        return Err(format!("'{text}' is not finite"));
+    }
+    if unit.is_empty() {
+        return Err(format!(
+            "'{text}' has no unit: write it with one of {kind} (e.g. {value}{})",
+            kind.canonical()
+        ));
+    }
+    kind.units()
+        .iter()
+        .find(|(u, _)| *u == unit)
+        .map(|(_, scale)| value * scale)
+        .ok_or_else(|| format!("unknown unit '{unit}' in '{text}': expected one of {kind}"))
+}
+
+/// clap value parser for a length in micrometres.
+pub fn length_um(s: &str) -> Result<f64, String> {
+    parse(s, Kind::Length)
+}
+
+/// clap value parser for a duration in seconds.
+pub fn time_s(s: &str) -> Result<f64, String> {
+    parse(s, Kind::Time)
+}
+
+/// clap value parser for a strictly positive duration in seconds.
+pub fn positive_time_s(s: &str) -> Result<f64, String> {
+    let v = parse(s, Kind::Time)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' must be a positive duration"))
+    }
+}
+
+/// clap value parser for a frequency in hertz.
+pub fn frequency_hz(s: &str) -> Result<f64, String> {
+    parse(s, Kind::Frequency)
+}
+
+/// clap value parser for a strictly positive frequency in hertz.
+pub fn positive_frequency_hz(s: &str) -> Result<f64, String> {
+    let v = parse(s, Kind::Frequency)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' must be a positive frequency"))
+    }
+}
+
+/// clap value parser for a voltage in volts.
+pub fn voltage_v(s: &str) -> Result<f64, String> {
+    parse(s, Kind::Voltage)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_values_with_units() {
+        assert_eq!(parse("1um", Kind::Length).unwrap(), 1.0);
+        assert_eq!(parse("0.25 um", Kind::Length).unwrap(), 0.25);
+        assert!((parse("250nm", Kind::Length).unwrap() - 0.25).abs() < 1e-15);
+        assert!((parse("20us", Kind::Time).unwrap() - 20e-6).abs() < 1e-18);
+        assert_eq!(parse("50kHz", Kind::Frequency).unwrap(), 50e3);
+        assert_eq!(parse("-50V", Kind::Voltage).unwrap(), -50.0);
+        assert!((parse("1e-6m", Kind::Length).unwrap() - 1.0).abs() < 1e-12);
+        assert!((parse("2.5e-1um", Kind::Length).unwrap() - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rejects_bare_numbers_and_unknown_units() {
+        let e = parse("1", Kind::Length).unwrap_err();
+        assert!(e.contains("no unit"), "{e}");
+        let e = parse("1furlong", Kind::Length).unwrap_err();
+        assert!(e.contains("unknown unit 'furlong'"), "{e}");
+        let e = parse("1kHz", Kind::Length).unwrap_err();
+        assert!(e.contains("unknown unit"), "{e}");
+        assert!(parse("abc", Kind::Time).is_err());
+        assert!(positive_time_s("0s").is_err());
+        assert!(positive_frequency_hz("-5Hz").is_err());
+    }
+}
