@@ -20,8 +20,13 @@
 
 pub mod error;
 pub mod pid;
+pub mod reference;
+pub mod rng;
+pub mod sampled;
 pub mod stepinfo;
 
 pub use error::{ControlError, Result};
 pub use pid::{AntiWindup, DerivativeOn, Pid, StandardForm};
+pub use reference::Reference;
+pub use sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace};
 pub use stepinfo::{StepInfo, StepInfoOptions};

@@ -1,0 +1,532 @@
+//! The sampled-data loop as the thesis ran it on dSPACE (thesis Fig 2.13, 5.1, 5.3).
+//!
+//! ```text
+//!  r --(+)-- e --> C (discrete PID, Ts) --> sat [lo, hi] --> DAC --ZOH--> P(s) --+--> y
+//!       | -                                                                    |
+//!       +-- ADC <-- decoder <-- (+ noise) <-- H (sensor, -1) <-- (+ disturbance)-+
+//! ```
+//!
+//! The continuous plant `P` (amplifier and actuator, volts in, micrometres out) is
+//! discretised exactly (ZOH) at the controller period, or at a fraction of it when a
+//! finer output trace is asked for; the input is held over the whole controller period.
+//! Positions are reported in the sensor's frame (`H y`), the frame of the reference and
+//! of the thesis's plots. The measurement taken at sample `k` sees the state before the
+//! controller's new output is applied.
+
+use plant::discretize::{self, Method};
+use plant::{Ss, Timebase};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ControlError, Result};
+use crate::pid::{AntiWindup, DerivativeOn, Pid};
+use crate::reference::Reference;
+use crate::rng::Rng;
+use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
+
+/// Uniform quantiser with clipping: `clamp(round(x / lsb) lsb, min, max)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Quantizer {
+    /// Step between levels (in the unit of the signal it acts on).
+    pub lsb: f64,
+    /// Lowest representable value.
+    pub min: f64,
+    /// Highest representable value.
+    pub max: f64,
+}
+
+impl Quantizer {
+    /// An `bits`-bit converter spanning `[min, max]` of the signal it acts on.
+    pub fn bits(bits: u32, min: f64, max: f64) -> Result<Quantizer> {
+        if !(1..=32).contains(&bits) || !(max > min) || !min.is_finite() || !max.is_finite() {
+            return Err(ControlError::InvalidParameter {
+                name: "quantizer",
+                reason: format!("{bits} bits over [{min}, {max}]"),
+            });
+        }
+        Ok(Quantizer {
+            lsb: (max - min) / f64::powi(2.0, bits as i32),
+            min,
+            max,
+        })
+    }
+
+    /// Quantise one value.
+    #[inline]
+    pub fn apply(&self, x: f64) -> f64 {
+        ((x / self.lsb).round() * self.lsb).clamp(self.min, self.max)
+    }
+}
+
+/// The low-frequency disturbance of thesis 2.7: a sinusoid added to the displacement,
+/// its frequency uniform in a band and its peak amplitude normal (truncated at zero),
+/// drawn once per run from the seed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Disturbance {
+    /// Frequency band (Hz), thesis: 0.1 .. 0.5.
+    pub freq_hz: (f64, f64),
+    /// Mean peak amplitude (um), thesis: 0.0348.
+    pub amplitude_mean_um: f64,
+    /// Standard deviation of the peak amplitude (um), thesis: 0.0185.
+    pub amplitude_sd_um: f64,
+}
+
+/// Sensor noise: white Gaussian noise of standard deviation `sd_um`, filtered by
+/// `c(q^-1) / d(q^-1)` at the controller rate (the Box-Jenkins noise model C/D).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorNoise {
+    /// Standard deviation of the white innovation (um).
+    pub sd_um: f64,
+    /// Numerator in q^-1, starting with 1.
+    pub c: Vec<f64>,
+    /// Denominator in q^-1, starting with 1.
+    pub d: Vec<f64>,
+}
+
+/// What drives the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "mode", rename_all = "snake_case")]
+pub enum Drive {
+    /// Closed loop with a PID-family controller.
+    Closed(Pid),
+    /// Open loop: `u = r / K_dc`, the reference scaled by the inverse DC gain of `H P`.
+    OpenFeedforward,
+    /// Open loop with a recorded voltage, one sample per controller period.
+    OpenVoltage(Vec<f64>),
+}
+
+/// Everything the loop needs besides the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoopConfig {
+    /// Continuous plant, volts in, micrometres out (actuator frame).
+    pub plant: Ss,
+    /// Sensor gain `H` (thesis: -1, coordinate reversal).
+    pub sensor_gain: f64,
+    /// Controller period (s), thesis: 20 us.
+    pub ts_s: f64,
+    /// Output trace samples per controller period (1: the controller rate).
+    pub oversample: usize,
+    /// Saturation of the controller output (V), thesis: -50 .. 500.
+    pub u_limits_v: Option<(f64, f64)>,
+    /// DAC quantisation of the voltage (expressed at the amplifier output, V).
+    pub dac: Option<Quantizer>,
+    /// Displacement decoder resolution (um) (OVD-20: 8 nm steps at 2 um/V).
+    pub decoder: Option<Quantizer>,
+    /// ADC quantisation of the measurement (expressed in um).
+    pub adc: Option<Quantizer>,
+    /// Low-frequency disturbance on the displacement.
+    pub disturbance: Option<Disturbance>,
+    /// Sensor noise.
+    pub noise: Option<SensorNoise>,
+    /// Seed of the disturbance and noise.
+    pub seed: u64,
+}
+
+/// Time series of one run; all on the output grid (`ts_s / oversample`). Signals
+/// computed at the controller rate (measurement, voltage, error, reference) are held
+/// between controller samples.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    /// Time (s).
+    pub t_s: Vec<f64>,
+    /// Reference (um).
+    pub reference_um: Vec<f64>,
+    /// True position in the sensor frame, disturbance included, no noise (um).
+    pub position_um: Vec<f64>,
+    /// Measured position after noise, decoder and ADC (um).
+    pub measured_um: Vec<f64>,
+    /// Voltage applied to the actuator after saturation and DAC (V).
+    pub voltage_v: Vec<f64>,
+    /// Controller output before saturation (V).
+    pub command_v: Vec<f64>,
+    /// Tracking error `reference - position` (um).
+    pub error_um: Vec<f64>,
+}
+
+/// Summary figures of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunMetrics {
+    /// Step metrics on the true position (step references only).
+    pub step: Option<StepInfo>,
+    /// Steady-state error: reference minus the mean position over the last 5 % (um).
+    pub steady_state_error_um: f64,
+    /// Largest applied voltage (V).
+    pub u_max_v: f64,
+    /// Smallest applied voltage (V).
+    pub u_min_v: f64,
+    /// Fraction of controller samples with the output saturated.
+    pub saturation_fraction: f64,
+    /// Integral of |error| (um s).
+    pub iae_um_s: f64,
+    /// Integral of error^2 (um^2 s).
+    pub ise_um2_s: f64,
+    /// Largest |error| after the first 10 % of the run (um).
+    pub max_abs_error_um: f64,
+}
+
+/// The plant discretised for the inner loop: dense, row-major, no allocation per step.
+struct FastPlant {
+    n: usize,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: f64,
+}
+
+impl FastPlant {
+    fn new(ss: &Ss) -> FastPlant {
+        let n = ss.order();
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                a[i * n + j] = ss.a[(i, j)];
+            }
+        }
+        FastPlant {
+            n,
+            a,
+            b: ss.b.iter().copied().collect(),
+            c: ss.c.iter().copied().collect(),
+            d: ss.d,
+        }
+    }
+
+    #[inline]
+    fn output(&self, x: &[f64], u: f64) -> f64 {
+        let mut y = self.d * u;
+        for i in 0..self.n {
+            y += self.c[i] * x[i];
+        }
+        y
+    }
+
+    #[inline]
+    fn advance(&self, x: &mut [f64], tmp: &mut [f64], u: f64) {
+        let n = self.n;
+        for i in 0..n {
+            let row = &self.a[i * n..(i + 1) * n];
+            let mut s = self.b[i] * u;
+            for j in 0..n {
+                s += row[j] * x[j];
+            }
+            tmp[i] = s;
+        }
+        x.copy_from_slice(&tmp[..n]);
+    }
+}
+
+impl LoopConfig {
+    /// Check the configuration.
+    pub fn validate(&self) -> Result<()> {
+        self.plant.timebase.require_continuous_plant()?;
+        if !(self.ts_s > 0.0 && self.ts_s.is_finite()) {
+            return Err(ControlError::InvalidParameter {
+                name: "ts_s",
+                reason: format!("controller period {} s must be positive", self.ts_s),
+            });
+        }
+        if self.oversample == 0 || self.oversample > 1000 {
+            return Err(ControlError::InvalidParameter {
+                name: "oversample",
+                reason: format!("{} must be in 1..=1000", self.oversample),
+            });
+        }
+        if let Some((lo, hi)) = self.u_limits_v {
+            if !(lo < hi) || !lo.is_finite() || !hi.is_finite() {
+                return Err(ControlError::InvalidParameter {
+                    name: "u_limits_v",
+                    reason: format!("limits [{lo}, {hi}] V must be finite with lower < upper"),
+                });
+            }
+        }
+        if !self.sensor_gain.is_finite() || self.sensor_gain == 0.0 {
+            return Err(ControlError::InvalidParameter {
+                name: "sensor_gain",
+                reason: format!("{} must be finite and nonzero", self.sensor_gain),
+            });
+        }
+        if let Some(n) = &self.noise {
+            if !(n.sd_um >= 0.0) || n.c.first() != Some(&1.0) || n.d.first() != Some(&1.0) {
+                return Err(ControlError::InvalidParameter {
+                    name: "noise",
+                    reason: "sd must be >= 0 and C, D must start with 1".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+trait RequireContinuous {
+    fn require_continuous_plant(&self) -> Result<()>;
+}
+
+impl RequireContinuous for Timebase {
+    fn require_continuous_plant(&self) -> Result<()> {
+        if self.is_continuous() {
+            Ok(())
+        } else {
+            Err(ControlError::BadModel(format!(
+                "the loop needs a continuous plant, got a {self} one"
+            )))
+        }
+    }
+}
+
+struct PidState {
+    xi: f64,
+    d: f64,
+    sig_prev: f64,
+    a: f64,
+    b: f64,
+}
+
+/// Run the loop for `duration_s` seconds with reference `reference`, driven by `drive`.
+pub fn simulate(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+) -> Result<(Trace, RunMetrics)> {
+    cfg.validate()?;
+    reference.validate()?;
+    if !(duration_s > 0.0 && duration_s.is_finite()) {
+        return Err(ControlError::InvalidParameter {
+            name: "duration_s",
+            reason: format!("{duration_s} s must be positive"),
+        });
+    }
+    let n_ctrl = (duration_s / cfg.ts_s).round() as usize;
+    if n_ctrl < 2 {
+        return Err(ControlError::InvalidParameter {
+            name: "duration_s",
+            reason: format!("{duration_s} s is less than two controller periods"),
+        });
+    }
+    if n_ctrl.saturating_mul(cfg.oversample) > 100_000_000 {
+        return Err(ControlError::InvalidParameter {
+            name: "duration_s",
+            reason: "more than 1e8 output samples: shorten the run or lower the oversampling"
+                .into(),
+        });
+    }
+    let m = cfg.oversample;
+    let h = cfg.ts_s / m as f64;
+    let disc = discretize::c2d(&cfg.plant, h, Method::Zoh)?;
+    let fast = FastPlant::new(&disc);
+    let hgain = cfg.sensor_gain;
+
+    let mut pid = match drive {
+        Drive::Closed(c) => {
+            c.validate()?;
+            let denom = c.tf_s + cfg.ts_s;
+            Some((
+                c,
+                PidState {
+                    xi: 0.0,
+                    d: 0.0,
+                    sig_prev: 0.0,
+                    a: c.tf_s / denom,
+                    b: c.kd / denom,
+                },
+            ))
+        }
+        _ => None,
+    };
+    let ff_gain = match drive {
+        Drive::OpenFeedforward => {
+            let k = cfg
+                .plant
+                .dcgain()
+                .map(|g| g * hgain)
+                .filter(|g| *g != 0.0 && g.is_finite())
+                .ok_or_else(|| {
+                    ControlError::BadModel(
+                        "open-loop feedforward needs a plant with a finite, nonzero DC gain".into(),
+                    )
+                })?;
+            1.0 / k
+        }
+        _ => 0.0,
+    };
+    if let Drive::OpenVoltage(v) = drive {
+        if v.is_empty() {
+            return Err(ControlError::BadSignal(
+                "the recorded voltage has no samples".into(),
+            ));
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(ControlError::BadSignal(format!(
+                "voltage sample {i} is {}",
+                v[i]
+            )));
+        }
+    }
+
+    let mut rng = Rng::new(cfg.seed);
+    let dist = cfg.disturbance.map(|d| {
+        let f = d.freq_hz.0 + (d.freq_hz.1 - d.freq_hz.0) * rng.uniform();
+        let amp = (d.amplitude_mean_um + d.amplitude_sd_um * rng.normal()).max(0.0);
+        let phase = 2.0 * std::f64::consts::PI * rng.uniform();
+        (2.0 * std::f64::consts::PI * f, amp, phase)
+    });
+    // Noise filter state (direct form II transposed).
+    let noise = cfg.noise.clone();
+    let mut nz = vec![0.0; noise.as_ref().map_or(0, |n| n.c.len().max(n.d.len()))];
+
+    let total = n_ctrl * m;
+    let mut tr = Trace {
+        t_s: Vec::with_capacity(total),
+        reference_um: Vec::with_capacity(total),
+        position_um: Vec::with_capacity(total),
+        measured_um: Vec::with_capacity(total),
+        voltage_v: Vec::with_capacity(total),
+        command_v: Vec::with_capacity(total),
+        error_um: Vec::with_capacity(total),
+    };
+    let mut x = vec![0.0; fast.n];
+    let mut tmp = vec![0.0; fast.n];
+    let mut u_prev = 0.0;
+    let mut saturated = 0usize;
+    let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    for k in 0..n_ctrl {
+        let t = k as f64 * cfg.ts_s;
+        let r = reference.at(t, k);
+        let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
+        let pos = hgain * (fast.output(&x, u_prev) + d_um);
+        let mut meas = pos;
+        if let Some(nm) = &noise {
+            let e = nm.sd_um * rng.normal();
+            meas += filter_step(&nm.c, &nm.d, &mut nz, e);
+        }
+        if let Some(q) = &cfg.decoder {
+            meas = q.apply(meas);
+        }
+        if let Some(q) = &cfg.adc {
+            meas = q.apply(meas);
+        }
+        let err_meas = r - meas;
+        let command = match drive {
+            Drive::Closed(_) => {
+                let (c, st) = pid
+                    .as_mut()
+                    .map(|(c, s)| (*c, s))
+                    .ok_or_else(|| ControlError::BadModel("no controller".into()))?;
+                let sig = match c.derivative_on {
+                    DerivativeOn::Error => err_meas,
+                    DerivativeOn::Measurement => -meas,
+                };
+                if k == 0 && c.derivative_on == DerivativeOn::Measurement {
+                    st.sig_prev = sig;
+                }
+                st.d = st.a * st.d + st.b * (sig - st.sig_prev);
+                st.sig_prev = sig;
+                let u = c.kp * err_meas + st.xi + st.d;
+                let usat = u.clamp(lo, hi);
+                match c.anti_windup {
+                    AntiWindup::None => st.xi += c.ki * cfg.ts_s * err_meas,
+                    AntiWindup::Clamping => {
+                        let push = c.ki * err_meas;
+                        if !((u > hi && push > 0.0) || (u < lo && push < 0.0)) {
+                            st.xi += c.ki * cfg.ts_s * err_meas;
+                        }
+                    }
+                    AntiWindup::BackCalculation { tt_s } => {
+                        st.xi += cfg.ts_s * (c.ki * err_meas + (usat - u) / tt_s);
+                    }
+                }
+                u
+            }
+            Drive::OpenFeedforward => r * ff_gain,
+            Drive::OpenVoltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
+        };
+        let mut u = command.clamp(lo, hi);
+        if u != command {
+            saturated += 1;
+        }
+        if let Some(q) = &cfg.dac {
+            u = q.apply(u);
+        }
+        for j in 0..m {
+            let tj = t + j as f64 * h;
+            let pj = if j == 0 {
+                pos
+            } else {
+                let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
+                hgain * (fast.output(&x, u) + dj)
+            };
+            tr.t_s.push(tj);
+            tr.reference_um.push(r);
+            tr.position_um.push(pj);
+            tr.measured_um.push(meas);
+            tr.voltage_v.push(u);
+            tr.command_v.push(command);
+            tr.error_um.push(r - pj);
+            fast.advance(&mut x, &mut tmp, u);
+        }
+        u_prev = u;
+    }
+    if tr.position_um.iter().any(|v| !v.is_finite()) {
+        return Err(ControlError::BadModel(
+            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
+                .into(),
+        ));
+    }
+    let metrics = metrics(&tr, reference, saturated, n_ctrl, h)?;
+    Ok((tr, metrics))
+}
+
+fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {
+    // y = (c/d) e, direct form II transposed; c[0] = d[0] = 1.
+    let n = z.len();
+    let cc = |i: usize| c.get(i).copied().unwrap_or(0.0);
+    let dd = |i: usize| d.get(i).copied().unwrap_or(0.0);
+    let y = cc(0) * e + z.first().copied().unwrap_or(0.0);
+    for i in 0..n {
+        let next = if i + 1 < n { z[i + 1] } else { 0.0 };
+        z[i] = next + cc(i + 1) * e - dd(i + 1) * y;
+    }
+    y
+}
+
+fn metrics(
+    tr: &Trace,
+    reference: &Reference,
+    saturated: usize,
+    n_ctrl: usize,
+    h: f64,
+) -> Result<RunMetrics> {
+    let n = tr.t_s.len();
+    let tail = (n / 20).max(1);
+    let mean_tail = tr.position_um[n - tail..].iter().sum::<f64>() / tail as f64;
+    let r_end = tr.reference_um[n - 1];
+    let iae = tr.error_um.iter().map(|e| e.abs()).sum::<f64>() * h;
+    let ise = tr.error_um.iter().map(|e| e * e).sum::<f64>() * h;
+    let skip = n / 10;
+    let max_abs_error_um = tr.error_um[skip..]
+        .iter()
+        .fold(0.0f64, |m, e| m.max(e.abs()));
+    let step = match reference {
+        Reference::Step { amplitude_um, t0_s } if *amplitude_um != 0.0 => {
+            let opts = StepInfoOptions {
+                final_value: Some(*amplitude_um),
+                ..Default::default()
+            };
+            step_info(&tr.t_s, &tr.position_um, *t0_s, 0.0, &opts).ok()
+        }
+        _ => None,
+    };
+    Ok(RunMetrics {
+        step,
+        steady_state_error_um: r_end - mean_tail,
+        u_max_v: tr
+            .voltage_v
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+        u_min_v: tr.voltage_v.iter().copied().fold(f64::INFINITY, f64::min),
+        saturation_fraction: saturated as f64 / n_ctrl as f64,
+        iae_um_s: iae,
+        ise_um2_s: ise,
+        max_abs_error_um,
+    })
+}

@@ -1,0 +1,240 @@
+//! The thesis's sampled-data loop against an independent implementation
+//! (tests/crosscheck/sampled_loop.py: python-control c2d + a numpy loop) and SPEC.md.
+
+use control::reference::Reference;
+use control::sampled::{Drive, LoopConfig, Quantizer, simulate};
+use control::{AntiWindup, DerivativeOn, Pid};
+use plant::{Ss, Tf, Timebase};
+
+fn thesis_plant() -> Ss {
+    // A(s) (Eq 5.2) times G(s) (Eq 3.15); H = -1 is the sensor gain.
+    let a = Tf::new(
+        vec![1.374e9],
+        vec![1.0, 51900.0, 1.374e9],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    let g = Tf::new(
+        vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
+        vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    a.to_zpk()
+        .unwrap()
+        .series(&g.to_zpk().unwrap())
+        .unwrap()
+        .to_ss()
+        .unwrap()
+}
+
+fn ideal(plant: Ss) -> LoopConfig {
+    LoopConfig {
+        plant,
+        sensor_gain: -1.0,
+        ts_s: 20e-6,
+        oversample: 1,
+        u_limits_v: None,
+        dac: None,
+        decoder: None,
+        adc: None,
+        disturbance: None,
+        noise: None,
+        seed: 1,
+    }
+}
+
+#[test]
+fn zn_pi_loop_matches_the_independent_loop() {
+    let cfg = ideal(thesis_plant());
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let (tr, m) = simulate(&cfg, &Drive::Closed(Pid::pi(0.864, 2894.0)), &step, 0.1).unwrap();
+    // tests/crosscheck/sampled_loop.py: y at k = 10, 100, 1000, 4999.
+    let want = [
+        (10, 0.0834231349303),
+        (100, 0.259315499838),
+        (1000, 0.929814569134),
+        (4999, 1.00003614873),
+    ];
+    for (k, v) in want {
+        // python-control realises the plant from the expanded polynomials (coefficients
+        // up to 1e25), which costs it digits: agreement to 1e-6 relative.
+        assert!(
+            (tr.position_um[k] - v).abs() < 1e-6 * v,
+            "k = {k}: {} vs {v}",
+            tr.position_um[k]
+        );
+    }
+    let s = m.step.unwrap();
+    // SPEC.md (continuous analysis of Eq 5.8): settling 29.33 ms, rise 15.89 ms (10-90 %),
+    // overshoot 0.002 %. The 50 kHz loop: within 2 % on settling.
+    let ts = s.settling_time_s.unwrap();
+    assert!((ts - 29.33e-3).abs() < 0.02 * 29.33e-3, "settling {ts}");
+    let tr90 = s.rise_time_s.unwrap();
+    assert!((tr90 - 15.89e-3).abs() < 0.025 * 15.89e-3, "rise {tr90}");
+    assert!(s.overshoot_pct < 0.05, "overshoot {}", s.overshoot_pct);
+    assert!(m.steady_state_error_um.abs() < 1e-4);
+    assert!((m.u_max_v - 20.5153).abs() < 1e-3);
+}
+
+#[test]
+fn ise_pi_on_the_complete_plant_oscillates_in_saturation() {
+    // Thesis 5.1: on hardware the ISE-PI (Eq 4.6) loop oscillates with the voltage
+    // pinned at the limits, not the 10 % overshoot of the continuous 4th-order analysis.
+    let mut cfg = ideal(thesis_plant());
+    cfg.u_limits_v = Some((-50.0, 500.0));
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let pi = Pid {
+        anti_windup: AntiWindup::Clamping,
+        ..Pid::pi(3030.85, 0.10)
+    };
+    let (tr, m) = simulate(&cfg, &Drive::Closed(pi), &step, 0.05).unwrap();
+    // tests/crosscheck/sampled_loop.py (same clamping rule): y at k = 10, 100, 1000, 2499.
+    let want = [
+        (10, 17.3839),
+        (100, -42.1836),
+        (1000, -62.3211),
+        (2499, -50.3704),
+    ];
+    for (k, v) in want {
+        assert!(
+            (tr.position_um[k] - v).abs() < 1e-3 * v.abs(),
+            "k = {k}: {} vs {v}",
+            tr.position_um[k]
+        );
+    }
+    assert!(m.saturation_fraction > 0.99, "{}", m.saturation_fraction);
+    assert_eq!((m.u_min_v, m.u_max_v), (-50.0, 500.0));
+}
+
+#[test]
+fn pi_d_with_measurement_derivative_has_no_set_point_kick() {
+    let cfg = ideal(thesis_plant());
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 1e-3,
+    };
+    let on_meas = Pid {
+        kp: 0.5,
+        ki: 2000.0,
+        kd: 1e-5,
+        tf_s: 1e-4,
+        derivative_on: DerivativeOn::Measurement,
+        anti_windup: AntiWindup::None,
+    };
+    let on_err = Pid {
+        derivative_on: DerivativeOn::Error,
+        ..on_meas
+    };
+    let (a, _) = simulate(&cfg, &Drive::Closed(on_meas), &step, 4e-3).unwrap();
+    let (b, _) = simulate(&cfg, &Drive::Closed(on_err), &step, 4e-3).unwrap();
+    let k = 50; // the step sample
+    // Derivative on the error kicks by Kd / (Tf + Ts) at the step; on the measurement it does not.
+    let kick = 1e-5 / (1e-4 + 20e-6);
+    assert!(
+        (b.command_v[k] - a.command_v[k] - kick).abs() < 1e-9,
+        "{} {}",
+        b.command_v[k],
+        a.command_v[k]
+    );
+}
+
+#[test]
+fn quantisers_and_oversampling() {
+    let mut cfg = ideal(thesis_plant());
+    cfg.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
+    cfg.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
+    cfg.oversample = 4;
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let (tr, m) = simulate(&cfg, &Drive::Closed(Pid::pi(0.864, 2894.0)), &step, 0.06).unwrap();
+    assert_eq!(tr.t_s.len(), 4 * 3000);
+    let lsb_v = 20_000.0 / 65536.0;
+    assert!(
+        tr.voltage_v
+            .iter()
+            .all(|v| ((v / lsb_v) - (v / lsb_v).round()).abs() < 1e-9)
+    );
+    let lsb_um = 40.0 / 65536.0;
+    assert!(
+        tr.measured_um
+            .iter()
+            .all(|v| ((v / lsb_um) - (v / lsb_um).round()).abs() < 1e-9)
+    );
+    // One DAC step moves the actuator by 0.305 V x 0.0487 um/V = 14.9 nm: the integrator
+    // hunts between two DAC levels, so the error is bounded by that, not by the ADC.
+    assert!(
+        m.steady_state_error_um.abs() < 0.0149,
+        "{}",
+        m.steady_state_error_um
+    );
+    // Oversampling is exact: the controller-rate samples of a fine trace are the plain run.
+    let mut fine = ideal(thesis_plant());
+    fine.oversample = 5;
+    let (f, _) = simulate(&fine, &Drive::Closed(Pid::pi(0.864, 2894.0)), &step, 0.06).unwrap();
+    let (plain, _) = simulate(
+        &ideal(thesis_plant()),
+        &Drive::Closed(Pid::pi(0.864, 2894.0)),
+        &step,
+        0.06,
+    )
+    .unwrap();
+    for k in [1, 10, 100, 1000, 2999] {
+        assert!(
+            (f.position_um[5 * k] - plain.position_um[k]).abs() < 1e-9,
+            "k = {k}"
+        );
+    }
+}
+
+#[test]
+fn open_loop_feedforward_reaches_the_reference_at_dc() {
+    let cfg = ideal(thesis_plant());
+    let step = Reference::Step {
+        amplitude_um: 0.5,
+        t0_s: 0.0,
+    };
+    let (tr, m) = simulate(&cfg, &Drive::OpenFeedforward, &step, 0.2).unwrap();
+    assert!(
+        m.steady_state_error_um.abs() < 5e-3,
+        "{}",
+        m.steady_state_error_um
+    );
+    // The lightly damped modes ring: large overshoot, as thesis Fig 5.14's open loop.
+    assert!(m.step.unwrap().overshoot_pct > 20.0);
+    assert!(
+        tr.voltage_v[10] > 0.0,
+        "positive volts for a positive measured step"
+    );
+}
+
+#[test]
+fn bad_configurations_are_refused() {
+    let mut cfg = ideal(thesis_plant());
+    cfg.u_limits_v = Some((500.0, -50.0));
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let d = Drive::Closed(Pid::pi(0.864, 2894.0));
+    assert!(
+        simulate(&cfg, &d, &step, 0.01)
+            .unwrap_err()
+            .to_string()
+            .contains("lower < upper")
+    );
+    let cfg = ideal(thesis_plant());
+    assert!(simulate(&cfg, &d, &step, 0.0).is_err());
+    assert!(simulate(&cfg, &d, &step, f64::NAN).is_err());
+    let mut cfg = ideal(thesis_plant());
+    cfg.ts_s = -1.0;
+    assert!(simulate(&cfg, &d, &step, 0.01).is_err());
+}
