@@ -1,0 +1,764 @@
+//! Plant and controller files (TOML, format version 1; documented in
+//! `data/plant/thesis.toml` and `data/controllers/zn_pi.toml`) and the embedded defaults.
+//!
+//! Every error names the file, the line and the key, says what was expected and what
+//! was found.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use control::Pid;
+use control::sampled::{Disturbance, Quantizer, SensorNoise};
+use num_complex::Complex64;
+use plant::discretize::{self, Method};
+use plant::{Ss, Tf, Timebase, Zpk};
+use serde::Deserialize;
+
+/// The embedded default plant: the thesis's complete loop (Eq 5.3).
+pub const DEFAULT_PLANT: (&str, &str) = (
+    "<embedded data/plant/thesis.toml>",
+    include_str!("../../../../data/plant/thesis.toml"),
+);
+/// The thesis actuator straight from the Box-Jenkins model (Eq 3.12).
+pub const BJ_PLANT: (&str, &str) = (
+    "<embedded data/plant/thesis_bj.toml>",
+    include_str!("../../../../data/plant/thesis_bj.toml"),
+);
+/// The embedded controllers: ZN-PI (Eq 5.6), ISE-PI (Eq 4.6), PI-D (Eqs 4.9, 4.10).
+pub const CONTROLLERS: [(&str, &str, &str); 3] = [
+    (
+        "zn-pi",
+        "<embedded data/controllers/zn_pi.toml>",
+        include_str!("../../../../data/controllers/zn_pi.toml"),
+    ),
+    (
+        "ise-pi",
+        "<embedded data/controllers/ise_pi.toml>",
+        include_str!("../../../../data/controllers/ise_pi.toml"),
+    ),
+    (
+        "pi-d",
+        "<embedded data/controllers/pi_d.toml>",
+        include_str!("../../../../data/controllers/pi_d.toml"),
+    ),
+];
+
+/// 1-based line of a byte offset.
+fn line_of_offset(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// Line where `key` is set inside `[table]` (or at the top level for an empty table).
+pub fn line_of_key(text: &str, table: &str, key: &str) -> Option<usize> {
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.starts_with('[') {
+            current = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            continue;
+        }
+        if current == table {
+            if let Some((k, _)) = l.split_once('=') {
+                if k.trim() == key {
+                    return Some(i + 1);
+                }
+            }
+        }
+    }
+    None
+}
+
+fn parse_toml<T: serde::de::DeserializeOwned>(name: &str, text: &str) -> Result<T> {
+    toml::from_str::<T>(text).map_err(|e| {
+        let line = e.span().map(|s| line_of_offset(text, s.start));
+        let msg = e.message().trim().to_string();
+        match line {
+            Some(l) => anyhow!("{name}, line {l}: {msg}"),
+            None => anyhow!("{name}: {msg}"),
+        }
+    })
+}
+
+/// Where a file was read from, for messages.
+#[derive(Debug, Clone)]
+pub struct Source {
+    /// Display name (path or embedded name).
+    pub name: String,
+    /// The text.
+    pub text: String,
+    /// The path, when read from disk.
+    pub path: Option<PathBuf>,
+}
+
+impl Source {
+    /// Read a file from disk.
+    pub fn read(path: &Path) -> Result<Source> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        Ok(Source {
+            name: path.display().to_string(),
+            text,
+            path: Some(path.to_path_buf()),
+        })
+    }
+
+    /// An embedded default.
+    pub fn embedded(name: &str, text: &str) -> Source {
+        Source {
+            name: name.to_string(),
+            text: text.to_string(),
+            path: None,
+        }
+    }
+
+    fn err_at(&self, table: &str, key: &str, msg: impl std::fmt::Display) -> anyhow::Error {
+        match line_of_key(&self.text, table, key) {
+            Some(l) => anyhow!("{}, line {l}, key {table}.{key}: {msg}", self.name),
+            None => anyhow!("{}, key {table}.{key}: {msg}", self.name),
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct PlantToml {
+    version: u32,
+    name: String,
+    actuator: ActuatorToml,
+    amplifier: Option<AmplifierToml>,
+    sensor: SensorToml,
+    dac: Option<DacToml>,
+    adc: Option<AdcToml>,
+    limits: LimitsToml,
+    disturbance: Option<DisturbanceToml>,
+    noise: Option<NoiseToml>,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct ActuatorToml {
+    #[serde(default)]
+    source: String,
+    form: String,
+    ts_s: Option<f64>,
+    num: Option<Vec<f64>>,
+    den: Option<Vec<f64>>,
+    zeros_re: Option<Vec<f64>>,
+    zeros_im: Option<Vec<f64>>,
+    poles_re: Option<Vec<f64>>,
+    poles_im: Option<Vec<f64>>,
+    gain: Option<f64>,
+    b: Option<Vec<f64>>,
+    f: Option<Vec<f64>>,
+    c: Option<Vec<f64>>,
+    d: Option<Vec<f64>>,
+    noise_sd_um: Option<f64>,
+    continuous: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct AmplifierToml {
+    #[serde(default)]
+    source: String,
+    num: Vec<f64>,
+    den: Vec<f64>,
+    gain_v_per_v: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct SensorToml {
+    #[serde(default)]
+    source: String,
+    gain: f64,
+    scale_um_per_v: Option<f64>,
+    resolution_um: Option<f64>,
+    range_um: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct DacToml {
+    #[serde(default)]
+    source: String,
+    bits: u32,
+    range_v: [f64; 2],
+    amplifier_gain_v_per_v: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct AdcToml {
+    #[serde(default)]
+    source: String,
+    bits: u32,
+    range_v: [f64; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct LimitsToml {
+    #[serde(default)]
+    source: String,
+    operating_v: [f64; 2],
+    absolute_v: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct DisturbanceToml {
+    #[serde(default)]
+    source: String,
+    freq_hz: [f64; 2],
+    amplitude_mean_um: f64,
+    amplitude_sd_um: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct NoiseToml {
+    #[serde(default)]
+    source: String,
+    sd_um: f64,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+/// A plant file, checked and assembled.
+#[derive(Debug, Clone)]
+pub struct PlantSpec {
+    /// Where it came from.
+    pub source_name: String,
+    /// Its `name`.
+    pub name: String,
+    /// Continuous actuator model (V -> um, actuator frame).
+    pub actuator: Zpk,
+    /// The discrete model it came from, if the file gave one.
+    pub actuator_discrete: Option<Tf>,
+    /// Amplifier dynamics (unity DC gain), if any.
+    pub amplifier: Option<Zpk>,
+    /// amplifier x actuator, the plant of the loop (V -> um).
+    pub loop_plant: Zpk,
+    /// Its state-space form.
+    pub loop_ss: Ss,
+    /// Sensor gain H.
+    pub sensor_gain: f64,
+    /// DAC as a quantiser of the actuator voltage.
+    pub dac: Option<Quantizer>,
+    /// Decoder resolution as a quantiser in um.
+    pub decoder: Option<Quantizer>,
+    /// ADC as a quantiser in um.
+    pub adc: Option<Quantizer>,
+    /// Operating voltage range (V).
+    pub operating_v: (f64, f64),
+    /// Absolute voltage range (V).
+    pub absolute_v: Option<(f64, f64)>,
+    /// Low-frequency disturbance.
+    pub disturbance: Option<Disturbance>,
+    /// Sensor noise.
+    pub noise: Option<SensorNoise>,
+}
+
+fn need<T: Clone>(src: &Source, table: &str, key: &str, v: &Option<T>, form: &str) -> Result<T> {
+    v.clone().ok_or_else(|| {
+        src.err_at(
+            table,
+            key,
+            format!("missing: form = \"{form}\" needs `{key}`"),
+        )
+    })
+}
+
+fn finite_vec(src: &Source, table: &str, key: &str, v: &[f64]) -> Result<()> {
+    if v.is_empty() {
+        return Err(src.err_at(
+            table,
+            key,
+            "expected at least one coefficient, found an empty list",
+        ));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(src.err_at(
+            table,
+            key,
+            format!("entry {i} is {}, expected a finite number", v[i]),
+        ));
+    }
+    Ok(())
+}
+
+fn range(src: &Source, table: &str, key: &str, r: [f64; 2]) -> Result<(f64, f64)> {
+    if !(r[0].is_finite() && r[1].is_finite()) || !(r[0] < r[1]) {
+        return Err(src.err_at(
+            table,
+            key,
+            format!(
+                "expected [min, max] with min < max, found [{}, {}]",
+                r[0], r[1]
+            ),
+        ));
+    }
+    Ok((r[0], r[1]))
+}
+
+fn continuous_method(src: &Source, m: Option<&str>) -> Result<Option<Method>> {
+    match m.unwrap_or("matched") {
+        "matched" => Ok(None),
+        "zoh" => Ok(Some(Method::Zoh)),
+        "tustin" => Ok(Some(Method::Tustin { prewarp_hz: None })),
+        other => Err(src.err_at(
+            "actuator",
+            "continuous",
+            format!("expected \"matched\", \"zoh\" or \"tustin\", found \"{other}\""),
+        )),
+    }
+}
+
+fn to_continuous(src: &Source, d: &Tf, method: Option<Method>) -> Result<Zpk> {
+    let z = d.to_zpk().map_err(|e| src.err_at("actuator", "form", e))?;
+    let c = match method {
+        None => discretize::d2c_matched(&z),
+        Some(m) => Ss::from_zpk(&z)
+            .and_then(|s| discretize::d2c(&s, m))
+            .and_then(|s| s.to_zpk()),
+    };
+    c.map_err(|e| src.err_at("actuator", "continuous", e))
+}
+
+fn roots(src: &Source, re_key: &str, re: &[f64], im: &Option<Vec<f64>>) -> Result<Vec<Complex64>> {
+    let im = im.clone().unwrap_or_else(|| vec![0.0; re.len()]);
+    if im.len() != re.len() {
+        return Err(src.err_at(
+            "actuator",
+            re_key,
+            format!("{} real parts but {} imaginary parts", re.len(), im.len()),
+        ));
+    }
+    Ok(re
+        .iter()
+        .zip(&im)
+        .map(|(a, b)| Complex64::new(*a, *b))
+        .collect())
+}
+
+/// Parse and assemble a plant file.
+pub fn load_plant(src: &Source) -> Result<PlantSpec> {
+    let p: PlantToml = parse_toml(&src.name, &src.text)?;
+    if p.version != 1 {
+        return Err(src.err_at(
+            "",
+            "version",
+            format!("expected version 1, found {}", p.version),
+        ));
+    }
+    let a = &p.actuator;
+    let tb = match a.ts_s {
+        None => Timebase::Continuous,
+        Some(ts) => Timebase::discrete(ts).map_err(|e| src.err_at("actuator", "ts_s", e))?,
+    };
+    let method = continuous_method(src, a.continuous.as_deref())?;
+    let (actuator, actuator_discrete) = match a.form.as_str() {
+        "tf" => {
+            let num = need(src, "actuator", "num", &a.num, "tf")?;
+            let den = need(src, "actuator", "den", &a.den, "tf")?;
+            finite_vec(src, "actuator", "num", &num)?;
+            finite_vec(src, "actuator", "den", &den)?;
+            let tf = Tf::new(num, den, tb).map_err(|e| src.err_at("actuator", "den", e))?;
+            if !tf.is_proper() {
+                let (m, n) = tf.degrees();
+                return Err(src.err_at("actuator", "num", format!("improper model: numerator degree {m} exceeds denominator degree {n}; a proper model is needed")));
+            }
+            if tb.is_continuous() {
+                (
+                    tf.to_zpk().map_err(|e| src.err_at("actuator", "den", e))?,
+                    None,
+                )
+            } else {
+                (to_continuous(src, &tf, method)?, Some(tf))
+            }
+        }
+        "zpk" => {
+            let zr = a.zeros_re.clone().unwrap_or_default();
+            let pr = need(src, "actuator", "poles_re", &a.poles_re, "zpk")?;
+            let k = need(src, "actuator", "gain", &a.gain, "zpk")?;
+            let z = Zpk::new(
+                roots(src, "zeros_re", &zr, &a.zeros_im)?,
+                roots(src, "poles_re", &pr, &a.poles_im)?,
+                k,
+                tb,
+            )
+            .map_err(|e| src.err_at("actuator", "poles_re", e))?;
+            if !z.is_proper() {
+                return Err(src.err_at(
+                    "actuator",
+                    "zeros_re",
+                    format!(
+                        "improper model: {} zeros, {} poles",
+                        z.zeros.len(),
+                        z.poles.len()
+                    ),
+                ));
+            }
+            if tb.is_continuous() {
+                (z, None)
+            } else {
+                let tf = z.to_tf();
+                (to_continuous(src, &tf, method)?, Some(tf))
+            }
+        }
+        "bj" => {
+            let ts = a.ts_s.ok_or_else(|| {
+                src.err_at("actuator", "form", "missing: form = \"bj\" needs `ts_s`")
+            })?;
+            let b = need(src, "actuator", "b", &a.b, "bj")?;
+            let f = need(src, "actuator", "f", &a.f, "bj")?;
+            finite_vec(src, "actuator", "b", &b)?;
+            finite_vec(src, "actuator", "f", &f)?;
+            if f[0] != 1.0 {
+                return Err(src.err_at(
+                    "actuator",
+                    "f",
+                    format!("F(q) must be monic (start with 1), found {}", f[0]),
+                ));
+            }
+            let tf = Tf::from_q_inverse(&b, &f, ts).map_err(|e| src.err_at("actuator", "f", e))?;
+            (to_continuous(src, &tf, method)?, Some(tf))
+        }
+        other => {
+            return Err(src.err_at(
+                "actuator",
+                "form",
+                format!("expected \"tf\", \"zpk\" or \"bj\", found \"{other}\""),
+            ));
+        }
+    };
+    let amplifier = match &p.amplifier {
+        None => None,
+        Some(am) => {
+            finite_vec(src, "amplifier", "num", &am.num)?;
+            finite_vec(src, "amplifier", "den", &am.den)?;
+            let tf = Tf::new(am.num.clone(), am.den.clone(), Timebase::Continuous)
+                .map_err(|e| src.err_at("amplifier", "den", e))?;
+            if !tf.is_proper() {
+                return Err(src.err_at(
+                    "amplifier",
+                    "num",
+                    "improper amplifier model: a proper one is needed",
+                ));
+            }
+            let z = tf.to_zpk().map_err(|e| src.err_at("amplifier", "den", e))?;
+            if !z.is_stable() {
+                return Err(src.err_at("amplifier", "den", "the amplifier model is unstable"));
+            }
+            let _ = am.gain_v_per_v;
+            Some(z)
+        }
+    };
+    let loop_plant = match &amplifier {
+        Some(am) => am
+            .series(&actuator)
+            .map_err(|e| anyhow!("{}: {e}", src.name))?,
+        None => actuator.clone(),
+    };
+    let loop_ss = loop_plant
+        .to_ss()
+        .map_err(|e| src.err_at("actuator", "form", e))?;
+    let s = &p.sensor;
+    if !s.gain.is_finite() || s.gain == 0.0 {
+        return Err(src.err_at(
+            "sensor",
+            "gain",
+            format!("expected a finite nonzero gain, found {}", s.gain),
+        ));
+    }
+    let scale = s.scale_um_per_v.unwrap_or(1.0);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(src.err_at(
+            "sensor",
+            "scale_um_per_v",
+            format!("expected a positive scale, found {scale}"),
+        ));
+    }
+    let decoder = match (s.resolution_um, s.range_um) {
+        (Some(res), rng) => {
+            if !(res > 0.0 && res.is_finite()) {
+                return Err(src.err_at(
+                    "sensor",
+                    "resolution_um",
+                    format!("expected a positive resolution, found {res}"),
+                ));
+            }
+            let (lo, hi) = match rng {
+                Some(r) => range(src, "sensor", "range_um", r)?,
+                None => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            Some(Quantizer {
+                lsb: res,
+                min: lo,
+                max: hi,
+            })
+        }
+        (None, _) => None,
+    };
+    let dac = match &p.dac {
+        None => None,
+        Some(d) => {
+            let (lo, hi) = range(src, "dac", "range_v", d.range_v)?;
+            if !(d.amplifier_gain_v_per_v > 0.0 && d.amplifier_gain_v_per_v.is_finite()) {
+                return Err(src.err_at(
+                    "dac",
+                    "amplifier_gain_v_per_v",
+                    "expected a positive gain",
+                ));
+            }
+            let g = d.amplifier_gain_v_per_v;
+            Some(
+                Quantizer::bits(d.bits, lo * g, hi * g)
+                    .map_err(|e| src.err_at("dac", "bits", e))?,
+            )
+        }
+    };
+    let adc = match &p.adc {
+        None => None,
+        Some(d) => {
+            let (lo, hi) = range(src, "adc", "range_v", d.range_v)?;
+            Some(
+                Quantizer::bits(d.bits, lo * scale, hi * scale)
+                    .map_err(|e| src.err_at("adc", "bits", e))?,
+            )
+        }
+    };
+    let operating_v = range(src, "limits", "operating_v", p.limits.operating_v)?;
+    let absolute_v = match p.limits.absolute_v {
+        Some(r) => {
+            let r = range(src, "limits", "absolute_v", r)?;
+            if operating_v.0 < r.0 || operating_v.1 > r.1 {
+                return Err(src.err_at(
+                    "limits",
+                    "operating_v",
+                    format!(
+                        "operating range [{}, {}] V exceeds the absolute range [{}, {}] V",
+                        operating_v.0, operating_v.1, r.0, r.1
+                    ),
+                ));
+            }
+            Some(r)
+        }
+        None => None,
+    };
+    let disturbance = match &p.disturbance {
+        None => None,
+        Some(d) => {
+            let f = range(src, "disturbance", "freq_hz", d.freq_hz)?;
+            if f.0 < 0.0 {
+                return Err(src.err_at(
+                    "disturbance",
+                    "freq_hz",
+                    "frequencies must be non-negative",
+                ));
+            }
+            if !(d.amplitude_mean_um >= 0.0 && d.amplitude_sd_um >= 0.0) {
+                return Err(src.err_at(
+                    "disturbance",
+                    "amplitude_mean_um",
+                    "amplitudes must be non-negative",
+                ));
+            }
+            Some(Disturbance {
+                freq_hz: f,
+                amplitude_mean_um: d.amplitude_mean_um,
+                amplitude_sd_um: d.amplitude_sd_um,
+            })
+        }
+    };
+    let noise = match &p.noise {
+        None => None,
+        Some(n) => {
+            if !(n.sd_um >= 0.0 && n.sd_um.is_finite()) {
+                return Err(src.err_at(
+                    "noise",
+                    "sd_um",
+                    format!("expected a non-negative sd, found {}", n.sd_um),
+                ));
+            }
+            finite_vec(src, "noise", "c", &n.c)?;
+            finite_vec(src, "noise", "d", &n.d)?;
+            if n.c[0] != 1.0 || n.d[0] != 1.0 {
+                return Err(src.err_at("noise", "c", "C(q) and D(q) must be monic (start with 1)"));
+            }
+            let dz = Tf::from_q_inverse(&n.c, &n.d, 1.0)
+                .and_then(|t| t.to_zpk())
+                .map_err(|e| src.err_at("noise", "d", e))?;
+            if !dz.is_stable() {
+                return Err(src.err_at("noise", "d", "the noise filter 1/D is unstable"));
+            }
+            Some(SensorNoise {
+                sd_um: n.sd_um,
+                c: n.c.clone(),
+                d: n.d.clone(),
+            })
+        }
+    };
+    let _ = (&a.source, &a.noise_sd_um, &s.source, &p.limits.source);
+    Ok(PlantSpec {
+        source_name: src.name.clone(),
+        name: p.name,
+        actuator,
+        actuator_discrete,
+        amplifier,
+        loop_plant,
+        loop_ss,
+        sensor_gain: s.gain,
+        dac,
+        decoder,
+        adc,
+        operating_v,
+        absolute_v,
+        disturbance,
+        noise,
+    })
+}
+
+#[derive(Debug, Deserialize)]
+#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+#[serde(deny_unknown_fields)]
+struct ControllerToml {
+    version: u32,
+    name: String,
+    #[serde(default)]
+    source: String,
+    pid: Pid,
+    #[serde(default)]
+    discrete: Option<toml::Value>,
+}
+
+/// A controller file, checked.
+#[derive(Debug, Clone)]
+pub struct ControllerSpec {
+    /// Where it came from.
+    pub source_name: String,
+    /// Its `name`.
+    pub name: String,
+    /// The controller.
+    pub pid: Pid,
+}
+
+/// Parse a controller file.
+pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
+    let c: ControllerToml = parse_toml(&src.name, &src.text)?;
+    if c.version != 1 {
+        return Err(src.err_at(
+            "",
+            "version",
+            format!("expected version 1, found {}", c.version),
+        ));
+    }
+    c.pid.validate().map_err(|e| src.err_at("pid", "kp", e))?;
+    let _ = (&c.source, &c.discrete);
+    Ok(ControllerSpec {
+        source_name: src.name.clone(),
+        name: c.name,
+        pid: c.pid,
+    })
+}
+
+/// Resolve a controller argument: an embedded name (zn-pi, ise-pi, pi-d) or a file.
+pub fn controller_source(arg: &str) -> Result<Source> {
+    if let Some((_, name, text)) = CONTROLLERS.iter().find(|(k, _, _)| *k == arg) {
+        return Ok(Source::embedded(name, text));
+    }
+    let p = Path::new(arg);
+    if !p.exists() {
+        let names: Vec<&str> = CONTROLLERS.iter().map(|c| c.0).collect();
+        bail!(
+            "controller '{arg}' is neither a file nor one of the embedded controllers ({})",
+            names.join(", ")
+        );
+    }
+    Source::read(p)
+}
+
+/// Resolve a plant argument: `thesis` / `thesis-bj` (embedded) or a file; `None` is the default.
+pub fn plant_source(arg: Option<&Path>) -> Result<Source> {
+    match arg {
+        None => Ok(Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)),
+        Some(p) if p == Path::new("thesis") => {
+            Ok(Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1))
+        }
+        Some(p) if p == Path::new("thesis-bj") => Ok(Source::embedded(BJ_PLANT.0, BJ_PLANT.1)),
+        Some(p) => Source::read(p),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_files_load() {
+        let p = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+        assert_eq!(p.loop_plant.poles.len(), 6);
+        assert_eq!(p.operating_v, (-50.0, 500.0));
+        assert!((p.dac.unwrap().lsb - 20_000.0 / 65536.0).abs() < 1e-12);
+        assert!((p.adc.unwrap().lsb - 40.0 / 65536.0).abs() < 1e-12);
+        let bj = load_plant(&Source::embedded(BJ_PLANT.0, BJ_PLANT.1)).unwrap();
+        assert!(bj.actuator_discrete.is_some());
+        // DC gain of the matched d2c of Eq 3.12: -26.28 dB (SPEC.md).
+        let g = bj.actuator.dcgain().unwrap();
+        assert!((20.0 * g.abs().log10() + 26.28).abs() < 0.01);
+        for (_, name, text) in CONTROLLERS {
+            load_controller(&Source::embedded(name, text)).unwrap();
+        }
+    }
+
+    fn err(text: &str) -> String {
+        load_plant(&Source::embedded("p.toml", text))
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn errors_name_file_line_and_key() {
+        let base = DEFAULT_PLANT.1;
+        let e = err(&base.replace(
+            "operating_v = [-50.0, 500.0]",
+            "operating_v = [500.0, -50.0]",
+        ));
+        assert!(
+            e.contains("p.toml, line")
+                && e.contains("limits.operating_v")
+                && e.contains("min < max"),
+            "{e}"
+        );
+        let e = err(&base.replace("gain = -1.0", "gian = -1.0"));
+        assert!(e.contains("p.toml, line") && e.contains("gian"), "{e}");
+        let e = err(&base.replace(
+            "num = [-307.4, -5.294e7, -1.867e11, -3.105e16]",
+            "num = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]",
+        ));
+        assert!(e.contains("improper"), "{e}");
+        let e = err(&base.replace("form = \"tf\"", "form = \"ss\""));
+        assert!(e.contains("actuator.form") && e.contains("\"ss\""), "{e}");
+        let e = err(&base.replace("version = 1", "version = 7"));
+        assert!(e.contains("version 1"), "{e}");
+        let e = err(&base.replace("den = [1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]\n", ""));
+        assert!(e.contains("actuator.den") && e.contains("missing"), "{e}");
+        let e = err(&base.replace(
+            "bits = 16\nrange_v = [-10.0, 10.0]\namplifier",
+            "bits = \"sixteen\"\nrange_v = [-10.0, 10.0]\namplifier",
+        ));
+        assert!(e.contains("p.toml, line"), "{e}");
+        let e = err("version = 1\nname = [");
+        assert!(e.contains("p.toml, line"), "{e}");
+    }
+}
