@@ -46,6 +46,16 @@ pub enum Scale {
     Log,
 }
 
+/// Where a panel's legend goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Legend {
+    /// Top right corner (the default).
+    #[default]
+    UpperRight,
+    /// Top left corner (for curves that rise to the right).
+    UpperLeft,
+}
+
 /// One chart in a stack of charts sharing the figure width.
 #[derive(Debug, Clone)]
 pub struct Panel<'a> {
@@ -61,6 +71,8 @@ pub struct Panel<'a> {
     pub x_scale: Scale,
     /// Horizontal lines (value, label) such as limits.
     pub hlines: Vec<(f64, String)>,
+    /// Legend position.
+    pub legend: Legend,
 }
 
 impl<'a> Panel<'a> {
@@ -77,7 +89,14 @@ impl<'a> Panel<'a> {
             series: Vec::new(),
             x_scale: Scale::Linear,
             hlines: Vec::new(),
+            legend: Legend::UpperRight,
         }
+    }
+
+    /// Put the legend at `pos`.
+    pub fn legend_at(mut self, pos: Legend) -> Self {
+        self.legend = pos;
+        self
     }
 
     /// Add a solid line.
@@ -256,7 +275,10 @@ where
                     .background_style(WHITE.mix(0.85))
                     .border_style(BLACK)
                     .label_font(("sans-serif", 14))
-                    .position(SeriesLabelPosition::UpperRight)
+                    .position(match panel.legend {
+                        Legend::UpperRight => SeriesLabelPosition::UpperRight,
+                        Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
+                    })
                     .draw()
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
             }};

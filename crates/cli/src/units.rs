@@ -141,6 +141,24 @@ pub fn voltage_v(s: &str) -> Result<f64, String> {
     parse(s, Kind::Voltage)
 }
 
+/// clap value parser for a drive amplitude in volts RMS (>= 0): `650V`, `650Vrms`,
+/// `650 V_RMS`, `0.65kV`. A bare number is rejected.
+pub fn voltage_rms_v(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let lower = t.to_ascii_lowercase();
+    let core = if lower.ends_with("rms") {
+        t[..t.len() - 3].trim_end_matches(['_', ' '])
+    } else {
+        t
+    };
+    let v = parse(core, Kind::Voltage)
+        .map_err(|e| e.replace(&format!("'{core}'"), &format!("'{s}'")))?;
+    if v < 0.0 {
+        return Err(format!("'{s}' must be zero or positive (an RMS amplitude)"));
+    }
+    Ok(v)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,5 +186,20 @@ mod tests {
         assert!(parse("abc", Kind::Time).is_err());
         assert!(positive_time_s("0s").is_err());
         assert!(positive_frequency_hz("-5Hz").is_err());
+    }
+
+    #[test]
+    fn parses_rms_voltages() {
+        assert_eq!(voltage_rms_v("650V").unwrap(), 650.0);
+        assert_eq!(voltage_rms_v("650Vrms").unwrap(), 650.0);
+        assert_eq!(voltage_rms_v("650 V_RMS").unwrap(), 650.0);
+        assert!((voltage_rms_v("0.65kV").unwrap() - 650.0).abs() < 1e-9);
+        assert!(voltage_rms_v("650").unwrap_err().contains("no unit"));
+        assert!(
+            voltage_rms_v("-5V")
+                .unwrap_err()
+                .contains("zero or positive")
+        );
+        assert!(voltage_rms_v("5Vpk").unwrap_err().contains("unknown unit"));
     }
 }

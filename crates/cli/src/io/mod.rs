@@ -2,3 +2,6 @@
 
 pub mod atomic;
 pub mod model_file;
+pub mod csv_in;
+pub mod csv_out;
+pub mod mcap_out;
