@@ -21,7 +21,9 @@ use crate::error::{ControlError, Result};
 use crate::pid::{AntiWindup, DerivativeOn, Pid};
 use crate::reference::Reference;
 use crate::rng::Rng;
-use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
+#[cfg(test)]
+use crate::stepinfo::step_info;
+use crate::stepinfo::{StepInfo, StepInfoOptions};
 
 /// Uniform quantiser with clipping: `clamp(round(x / lsb) lsb, min, max)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -163,17 +165,21 @@ pub struct RunMetrics {
     pub max_abs_error_um: f64,
 }
 
-/// The plant discretised for the inner loop: dense, row-major, no allocation per step.
+/// The plant discretised for the inner loop: block-diagonal (parallel form, 2x2 and 1x1
+/// blocks) when the poles are distinct, else dense; no allocation per step.
 struct FastPlant {
     n: usize,
-    a: Vec<f64>,
-    b: Vec<f64>,
-    c: Vec<f64>,
+    /// 2x2 blocks: state offset, A row-major, B, C.
+    two: Vec<(usize, [f64; 4], [f64; 2], [f64; 2])>,
+    /// 1x1 blocks: state offset, a, b, c.
+    one: Vec<(usize, f64, f64, f64)>,
+    /// Dense fallback: A row-major, B, C.
+    dense: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     d: f64,
 }
 
 impl FastPlant {
-    fn new(ss: &Ss) -> FastPlant {
+    fn dense(ss: &Ss) -> FastPlant {
         let n = ss.order();
         let mut a = vec![0.0; n * n];
         for i in 0..n {
@@ -183,34 +189,100 @@ impl FastPlant {
         }
         FastPlant {
             n,
-            a,
-            b: ss.b.iter().copied().collect(),
-            c: ss.c.iter().copied().collect(),
+            two: Vec::new(),
+            one: Vec::new(),
+            dense: Some((
+                a,
+                ss.b.iter().copied().collect(),
+                ss.c.iter().copied().collect(),
+            )),
             d: ss.d,
         }
     }
 
+    /// Discretise `plant` with ZOH at `h`, in parallel form when possible.
+    fn new(plant: &Ss, h: f64) -> Result<FastPlant> {
+        let dense = discretize::c2d(plant, h, Method::Zoh)?;
+        let fallback = || FastPlant::dense(&dense);
+        let Ok(par) = plant.to_zpk().and_then(|z| Ss::parallel_form(&z)) else {
+            return Ok(fallback());
+        };
+        let Ok(pd) = discretize::c2d(&par, h, Method::Zoh) else {
+            return Ok(fallback());
+        };
+        // The two realisations must agree before the fast one is trusted.
+        let nyq = std::f64::consts::PI / h;
+        for w in [0.0, 1e-3 * nyq, 0.01 * nyq, 0.1 * nyq, 0.3 * nyq, 0.7 * nyq] {
+            let z = plant::zpk::point(pd.timebase, w);
+            let (x, y) = (pd.eval(z), dense.eval(z));
+            if !((x - y).norm() <= 1e-8 * y.norm().max(1e-300)) {
+                return Ok(fallback());
+            }
+        }
+        let n = par.order();
+        let mut fp = FastPlant {
+            n,
+            two: Vec::new(),
+            one: Vec::new(),
+            dense: None,
+            d: pd.d,
+        };
+        let mut k = 0;
+        while k < n {
+            if k + 1 < n && par.a[(k, k + 1)] != 0.0 {
+                fp.two.push((
+                    k,
+                    [
+                        pd.a[(k, k)],
+                        pd.a[(k, k + 1)],
+                        pd.a[(k + 1, k)],
+                        pd.a[(k + 1, k + 1)],
+                    ],
+                    [pd.b[k], pd.b[k + 1]],
+                    [pd.c[k], pd.c[k + 1]],
+                ));
+                k += 2;
+            } else {
+                fp.one.push((k, pd.a[(k, k)], pd.b[k], pd.c[k]));
+                k += 1;
+            }
+        }
+        Ok(fp)
+    }
+
     #[inline]
     fn output(&self, x: &[f64], u: f64) -> f64 {
+        if let Some((_, _, c)) = &self.dense {
+            return self.d * u + c.iter().zip(x).map(|(c, x)| c * x).sum::<f64>();
+        }
         let mut y = self.d * u;
-        for i in 0..self.n {
-            y += self.c[i] * x[i];
+        for (k, _, _, c) in &self.two {
+            y += c[0] * x[*k] + c[1] * x[k + 1];
+        }
+        for (k, _, _, c) in &self.one {
+            y += c * x[*k];
         }
         y
     }
 
     #[inline]
     fn advance(&self, x: &mut [f64], tmp: &mut [f64], u: f64) {
-        let n = self.n;
-        for i in 0..n {
-            let row = &self.a[i * n..(i + 1) * n];
-            let mut s = self.b[i] * u;
-            for j in 0..n {
-                s += row[j] * x[j];
+        if let Some((a, b, _)) = &self.dense {
+            let n = self.n;
+            for ((t, row), b) in tmp.iter_mut().zip(a.chunks_exact(n)).zip(b) {
+                *t = b * u + row.iter().zip(x.iter()).map(|(a, x)| a * x).sum::<f64>();
             }
-            tmp[i] = s;
+            x.copy_from_slice(&tmp[..n]);
+            return;
         }
-        x.copy_from_slice(&tmp[..n]);
+        for (k, a, b, _) in &self.two {
+            let (x0, x1) = (x[*k], x[k + 1]);
+            x[*k] = a[0] * x0 + a[1] * x1 + b[0] * u;
+            x[k + 1] = a[2] * x0 + a[3] * x1 + b[1] * u;
+        }
+        for (k, a, b, _) in &self.one {
+            x[*k] = a * x[*k] + b * u;
+        }
     }
 }
 
@@ -280,13 +352,58 @@ struct PidState {
     b: f64,
 }
 
-/// Run the loop for `duration_s` seconds with reference `reference`, driven by `drive`.
+/// Run the loop for `duration_s` seconds with reference `reference`, driven by `drive`,
+/// and keep the whole trace. Step metrics use the default options (2 % band).
 pub fn simulate(
     cfg: &LoopConfig,
     drive: &Drive,
     reference: &Reference,
     duration_s: f64,
 ) -> Result<(Trace, RunMetrics)> {
+    let (trace, m) = run(
+        cfg,
+        drive,
+        reference,
+        duration_s,
+        &StepInfoOptions::default(),
+        true,
+    )?;
+    Ok((trace.unwrap_or_default(), m))
+}
+
+/// As [`simulate`], with step-metric options.
+pub fn simulate_with(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+) -> Result<(Trace, RunMetrics)> {
+    let (trace, m) = run(cfg, drive, reference, duration_s, opts, true)?;
+    Ok((trace.unwrap_or_default(), m))
+}
+
+/// Run the loop and compute the metrics on the fly, without storing a trace: constant
+/// memory, whatever the length of the run.
+pub fn simulate_metrics(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+) -> Result<RunMetrics> {
+    Ok(run(cfg, drive, reference, duration_s, opts, false)?.1)
+}
+
+fn run(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+    keep: bool,
+) -> Result<(Option<Trace>, RunMetrics)> {
+    opts.validate()?;
     cfg.validate()?;
     reference.validate()?;
     if !(duration_s > 0.0 && duration_s.is_finite()) {
@@ -311,8 +428,7 @@ pub fn simulate(
     }
     let m = cfg.oversample;
     let h = cfg.ts_s / m as f64;
-    let disc = discretize::c2d(&cfg.plant, h, Method::Zoh)?;
-    let fast = FastPlant::new(&disc);
+    let fast = FastPlant::new(&cfg.plant, h)?;
     let hgain = cfg.sensor_gain;
 
     let mut pid = match drive {
@@ -374,15 +490,17 @@ pub fn simulate(
     let mut nz = vec![0.0; noise.as_ref().map_or(0, |n| n.c.len().max(n.d.len()))];
 
     let total = n_ctrl * m;
+    let cap = if keep { total } else { 0 };
     let mut tr = Trace {
-        t_s: Vec::with_capacity(total),
-        reference_um: Vec::with_capacity(total),
-        position_um: Vec::with_capacity(total),
-        measured_um: Vec::with_capacity(total),
-        voltage_v: Vec::with_capacity(total),
-        command_v: Vec::with_capacity(total),
-        error_um: Vec::with_capacity(total),
+        t_s: Vec::with_capacity(cap),
+        reference_um: Vec::with_capacity(cap),
+        position_um: Vec::with_capacity(cap),
+        measured_um: Vec::with_capacity(cap),
+        voltage_v: Vec::with_capacity(cap),
+        command_v: Vec::with_capacity(cap),
+        error_um: Vec::with_capacity(cap),
     };
+    let mut acc = Acc::new(reference, opts, total, h);
     let mut x = vec![0.0; fast.n];
     let mut tmp = vec![0.0; fast.n];
     let mut u_prev = 0.0;
@@ -454,25 +572,28 @@ pub fn simulate(
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
                 hgain * (fast.output(&x, u) + dj)
             };
-            tr.t_s.push(tj);
-            tr.reference_um.push(r);
-            tr.position_um.push(pj);
-            tr.measured_um.push(meas);
-            tr.voltage_v.push(u);
-            tr.command_v.push(command);
-            tr.error_um.push(r - pj);
+            acc.push(tj, r, pj, u);
+            if keep {
+                tr.t_s.push(tj);
+                tr.reference_um.push(r);
+                tr.position_um.push(pj);
+                tr.measured_um.push(meas);
+                tr.voltage_v.push(u);
+                tr.command_v.push(command);
+                tr.error_um.push(r - pj);
+            }
             fast.advance(&mut x, &mut tmp, u);
         }
         u_prev = u;
     }
-    if tr.position_um.iter().any(|v| !v.is_finite()) {
+    if acc.diverged {
         return Err(ControlError::BadModel(
             "the simulation diverged (non-finite position): the loop is unstable and unbounded"
                 .into(),
         ));
     }
-    let metrics = metrics(&tr, reference, saturated, n_ctrl, h)?;
-    Ok((tr, metrics))
+    let metrics = acc.finish(saturated, n_ctrl);
+    Ok((keep.then_some(tr), metrics))
 }
 
 fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {
@@ -488,45 +609,257 @@ fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {
     y
 }
 
-fn metrics(
-    tr: &Trace,
-    reference: &Reference,
-    saturated: usize,
-    n_ctrl: usize,
-    h: f64,
-) -> Result<RunMetrics> {
-    let n = tr.t_s.len();
-    let tail = (n / 20).max(1);
-    let mean_tail = tr.position_um[n - tail..].iter().sum::<f64>() / tail as f64;
-    let r_end = tr.reference_um[n - 1];
-    let iae = tr.error_um.iter().map(|e| e.abs()).sum::<f64>() * h;
-    let ise = tr.error_um.iter().map(|e| e * e).sum::<f64>() * h;
-    let skip = n / 10;
-    let max_abs_error_um = tr.error_um[skip..]
-        .iter()
-        .fold(0.0f64, |m, e| m.max(e.abs()));
-    let step = match reference {
-        Reference::Step { amplitude_um, t0_s } if *amplitude_um != 0.0 => {
-            let opts = StepInfoOptions {
-                final_value: Some(*amplitude_um),
-                ..Default::default()
-            };
-            step_info(&tr.t_s, &tr.position_um, *t0_s, 0.0, &opts).ok()
+/// Step metrics computed on the fly, with exactly the definitions of
+/// [`crate::stepinfo::step_info`] (checked by a test).
+struct StepAcc {
+    t_step: f64,
+    y0: f64,
+    yf: f64,
+    change: f64,
+    sign: f64,
+    lo_level: f64,
+    hi_level: f64,
+    band: f64,
+    settling_pct: f64,
+    prev: Option<(f64, f64)>,
+    first_t: Option<f64>,
+    t_lo: Option<f64>,
+    t_hi: Option<f64>,
+    last_out: Option<(f64, f64)>,
+    after_out: Option<(f64, f64)>,
+    last_was_out: bool,
+    peak: f64,
+    peak_t: f64,
+    max_along: f64,
+    min_along: f64,
+}
+
+impl StepAcc {
+    fn new(t_step: f64, y0: f64, yf: f64, opts: &StepInfoOptions) -> StepAcc {
+        let change = yf - y0;
+        let (lo, hi) = opts.rise_limits_pct;
+        StepAcc {
+            t_step,
+            y0,
+            yf,
+            change,
+            sign: change.signum(),
+            lo_level: y0 + change * lo / 100.0,
+            hi_level: y0 + change * hi / 100.0,
+            band: opts.settling_pct / 100.0 * change.abs(),
+            settling_pct: opts.settling_pct,
+            prev: None,
+            first_t: None,
+            t_lo: None,
+            t_hi: None,
+            last_out: None,
+            after_out: None,
+            last_was_out: false,
+            peak: 0.0,
+            peak_t: 0.0,
+            max_along: f64::NEG_INFINITY,
+            min_along: f64::INFINITY,
         }
-        _ => None,
-    };
-    Ok(RunMetrics {
-        step,
-        steady_state_error_um: r_end - mean_tail,
-        u_max_v: tr
-            .voltage_v
+    }
+
+    fn cross(prev: Option<(f64, f64)>, t: f64, y: f64, level: f64) -> f64 {
+        match prev {
+            None => t,
+            Some((t0, y0)) => {
+                let frac = if y != y0 {
+                    (level - y0) / (y - y0)
+                } else {
+                    1.0
+                };
+                t0 + frac.clamp(0.0, 1.0) * (t - t0)
+            }
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, t: f64, y: f64) {
+        if t < self.t_step {
+            return;
+        }
+        if self.first_t.is_none() {
+            self.first_t = Some(t);
+        }
+        if self.t_lo.is_none() && self.sign * (y - self.lo_level) >= 0.0 {
+            self.t_lo = Some(Self::cross(self.prev, t, y, self.lo_level));
+        }
+        if self.t_hi.is_none() && self.sign * (y - self.hi_level) >= 0.0 {
+            self.t_hi = Some(Self::cross(self.prev, t, y, self.hi_level));
+        }
+        let e = (y - self.yf).abs();
+        if self.last_was_out {
+            self.after_out = Some((t, e));
+        }
+        if e > self.band {
+            self.last_out = Some((t, e));
+            self.after_out = None;
+            self.last_was_out = true;
+        } else {
+            self.last_was_out = false;
+        }
+        let dev = (y - self.y0).abs();
+        if dev > self.peak {
+            self.peak = dev;
+            self.peak_t = t;
+        }
+        let along = self.sign * (y - self.y0);
+        self.max_along = self.max_along.max(along);
+        self.min_along = self.min_along.min(along);
+        self.prev = Some((t, y));
+    }
+
+    fn finish(&self) -> Option<StepInfo> {
+        let first_t = self.first_t?;
+        if self.prev.map(|p| p.0) == Some(first_t) {
+            return None; // a single sample after the step
+        }
+        let settling_time_s = match (self.last_out, self.after_out) {
+            (None, _) => Some(first_t - self.t_step),
+            (Some(_), None) => None,
+            (Some((t0, e0)), Some((t1, e1))) => {
+                let frac = if e0 != e1 {
+                    ((e0 - self.band) / (e0 - e1)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                Some(t0 + frac * (t1 - t0) - self.t_step)
+            }
+        };
+        let c = self.change.abs();
+        Some(StepInfo {
+            rise_time_s: match (self.t_lo, self.t_hi) {
+                (Some(a), Some(b)) => Some(b - a),
+                _ => None,
+            },
+            rise_time_0_s: self.t_hi.map(|b| b - self.t_step),
+            settling_time_s,
+            settling_pct: self.settling_pct,
+            overshoot_pct: ((self.max_along - c) / c * 100.0).max(0.0),
+            undershoot_pct: (-self.min_along / c * 100.0).max(0.0),
+            peak: self.peak,
+            peak_time_s: self.peak_t - self.t_step,
+            final_value: self.yf,
+        })
+    }
+}
+
+/// Run metrics accumulated sample by sample.
+struct Acc {
+    h: f64,
+    total: usize,
+    k: usize,
+    tail_start: usize,
+    skip: usize,
+    iae: f64,
+    ise: f64,
+    tail_sum: f64,
+    last_r: f64,
+    max_err: f64,
+    u_max: f64,
+    u_min: f64,
+    step: Option<StepAcc>,
+    diverged: bool,
+}
+
+impl Acc {
+    fn new(reference: &Reference, opts: &StepInfoOptions, total: usize, h: f64) -> Acc {
+        let step =
+            match reference {
+                Reference::Step { amplitude_um, t0_s } if *amplitude_um != 0.0 => Some(
+                    StepAcc::new(*t0_s, 0.0, opts.final_value.unwrap_or(*amplitude_um), opts),
+                ),
+                _ => None,
+            };
+        let tail = (total / 20).max(1);
+        Acc {
+            h,
+            total,
+            k: 0,
+            tail_start: total - tail,
+            skip: total / 10,
+            iae: 0.0,
+            ise: 0.0,
+            tail_sum: 0.0,
+            last_r: 0.0,
+            max_err: 0.0,
+            u_max: f64::NEG_INFINITY,
+            u_min: f64::INFINITY,
+            step,
+            diverged: false,
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, t: f64, r: f64, y: f64, u: f64) {
+        if !y.is_finite() {
+            self.diverged = true;
+        }
+        let e = r - y;
+        self.iae += e.abs();
+        self.ise += e * e;
+        if self.k >= self.tail_start {
+            self.tail_sum += y;
+        }
+        if self.k >= self.skip {
+            self.max_err = self.max_err.max(e.abs());
+        }
+        self.u_max = self.u_max.max(u);
+        self.u_min = self.u_min.min(u);
+        self.last_r = r;
+        if let Some(s) = self.step.as_mut() {
+            s.push(t, y);
+        }
+        self.k += 1;
+    }
+
+    fn finish(&self, saturated: usize, n_ctrl: usize) -> RunMetrics {
+        let tail = (self.total - self.tail_start) as f64;
+        RunMetrics {
+            step: self.step.as_ref().and_then(|s| s.finish()),
+            steady_state_error_um: self.last_r - self.tail_sum / tail,
+            u_max_v: self.u_max,
+            u_min_v: self.u_min,
+            saturation_fraction: saturated as f64 / n_ctrl as f64,
+            iae_um_s: self.iae * self.h,
+            ise_um2_s: self.ise * self.h,
+            max_abs_error_um: self.max_err,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn online_step_metrics_equal_step_info() {
+        // A lightly damped second-order response with overshoot and ringing.
+        let h = 1e-3;
+        let t: Vec<f64> = (0..20_000).map(|k| k as f64 * h).collect();
+        let y: Vec<f64> = t
             .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max),
-        u_min_v: tr.voltage_v.iter().copied().fold(f64::INFINITY, f64::min),
-        saturation_fraction: saturated as f64 / n_ctrl as f64,
-        iae_um_s: iae,
-        ise_um2_s: ise,
-        max_abs_error_um,
-    })
+            .map(|&t| {
+                if t < 0.5 {
+                    0.0
+                } else {
+                    1.0 - (-(t - 0.5) * 0.8).exp() * (6.0 * (t - 0.5)).cos()
+                }
+            })
+            .collect();
+        let opts = StepInfoOptions {
+            final_value: Some(1.0),
+            settling_pct: 5.0,
+            ..Default::default()
+        };
+        let want = step_info(&t, &y, 0.5, 0.0, &opts).unwrap();
+        let mut acc = StepAcc::new(0.5, 0.0, 1.0, &opts);
+        for (a, b) in t.iter().zip(&y) {
+            acc.push(*a, *b);
+        }
+        assert_eq!(acc.finish().unwrap(), want);
+    }
 }

@@ -149,9 +149,9 @@ pub struct SimulateArgs {
 }
 
 fn parse_limits(text: &str) -> Result<(f64, f64)> {
-    let (a, b) = text
-        .split_once(',')
-        .with_context(|| format!("--limits '{text}': expected LOW,HIGH with units, e.g. -50V,500V"))?;
+    let (a, b) = text.split_once(',').with_context(|| {
+        format!("--limits '{text}': expected LOW,HIGH with units, e.g. -50V,500V")
+    })?;
     let lo = units::voltage_v(a).map_err(|e| anyhow::anyhow!("--limits: {e}"))?;
     let hi = units::voltage_v(b).map_err(|e| anyhow::anyhow!("--limits: {e}"))?;
     if !(lo < hi) {
@@ -177,34 +177,76 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
     let (reference, label) = if let Some(a) = args.staircase {
         (
-            Reference::Staircase { step_um: a, steps: args.steps, dwell_s: args.dwell, back: !args.no_return },
+            Reference::Staircase {
+                step_um: a,
+                steps: args.steps,
+                dwell_s: args.dwell,
+                back: !args.no_return,
+            },
             format!("staircase of {} x {} um", args.steps, a),
         )
     } else if let Some(a) = args.triangle {
-        (Reference::Triangle { amplitude_um: a, period_s: args.period }, format!("triangle scan 0..{a} um, period {} ms", args.period * 1e3))
+        (
+            Reference::Triangle {
+                amplitude_um: a,
+                period_s: args.period,
+            },
+            format!("triangle scan 0..{a} um, period {} ms", args.period * 1e3),
+        )
     } else if let Some(a) = args.sine {
         (
-            Reference::Sine { amplitude_um: a, freq_hz: args.freq, offset_um: args.offset },
+            Reference::Sine {
+                amplitude_um: a,
+                freq_hz: args.freq,
+                offset_um: args.offset,
+            },
             format!("sine {a} um at {} Hz", args.freq),
         )
     } else if let Some(a) = args.doublet {
-        (Reference::Doublet { amplitude_um: a, t0_s: 0.0, width_s: args.width }, format!("doublet {a} um, {} ms each", args.width * 1e3))
+        (
+            Reference::Doublet {
+                amplitude_um: a,
+                t0_s: 0.0,
+                width_s: args.width,
+            },
+            format!("doublet {a} um, {} ms each", args.width * 1e3),
+        )
     } else if let Some(path) = &args.reference_file {
         inputs.push(path.clone());
         let col = csv_in::read_column(path, &["reference_um"])?;
         let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
         let n = (span / ts_s).floor() as usize + 1;
-        (Reference::Samples { values_um: csv_in::hold_resample(&col, ts_s, n) }, format!("reference from {}", path.display()))
+        (
+            Reference::Samples {
+                values_um: csv_in::hold_resample(&col, ts_s, n),
+            },
+            format!("reference from {}", path.display()),
+        )
     } else if args.input.is_some() {
-        (Reference::Step { amplitude_um: 0.0, t0_s: 0.0 }, "recorded input voltage".to_string())
+        (
+            Reference::Step {
+                amplitude_um: 0.0,
+                t0_s: 0.0,
+            },
+            "recorded input voltage".to_string(),
+        )
     } else {
         let a = args.step.unwrap_or(1.0);
         if a == 0.0 {
             bail!("--step 0um: a step needs a nonzero amplitude");
         }
-        (Reference::Step { amplitude_um: a, t0_s: 0.0 }, format!("{a} um step"))
+        (
+            Reference::Step {
+                amplitude_um: a,
+                t0_s: 0.0,
+            },
+            format!("{a} um step"),
+        )
     };
-    let mut duration_s = args.duration.or(reference.natural_duration_s(ts_s)).unwrap_or(0.1);
+    let mut duration_s = args
+        .duration
+        .or(reference.natural_duration_s(ts_s))
+        .unwrap_or(0.1);
     let (drive, controller) = if let Some(path) = &args.input {
         inputs.push(path.clone());
         let col = csv_in::read_column(path, &["voltage_v"])?;
@@ -213,10 +255,16 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             duration_s = span + ts_s;
         }
         let n = (duration_s / ts_s).round() as usize;
-        (Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)), None)
+        (
+            Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)),
+            None,
+        )
     } else if args.open_loop {
         if !plant.loop_plant.is_stable() {
-            bail!("{}: the plant is unstable: open-loop simulation needs a stable plant", plant.source_name);
+            bail!(
+                "{}: the plant is unstable: open-loop simulation needs a stable plant",
+                plant.source_name
+            );
         }
         (Drive::OpenFeedforward, None)
     } else {
@@ -253,16 +301,32 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         decoder: if q { plant.decoder } else { None },
         adc: if q { plant.adc } else { None },
         disturbance: if args.noise { plant.disturbance } else { None },
-        noise: if args.noise { plant.noise.clone() } else { None },
+        noise: if args.noise {
+            plant.noise.clone()
+        } else {
+            None
+        },
         seed: args.seed,
     };
-    Ok(Setup { plant, controller, reference, reference_label: label, drive, duration_s, cfg, inputs })
+    Ok(Setup {
+        plant,
+        controller,
+        reference,
+        reference_label: label,
+        drive,
+        duration_s,
+        cfg,
+        inputs,
+    })
 }
 
 /// Run `piezoctl simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     if !(args.settling_pct > 0.0 && args.settling_pct < 100.0) {
-        bail!("--settling-pct {}: expected a percentage in (0, 100)", args.settling_pct);
+        bail!(
+            "--settling-pct {}: expected a percentage in (0, 100)",
+            args.settling_pct
+        );
     }
     // Check output extensions before the work.
     if let Some(o) = &args.output {
@@ -272,24 +336,38 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         ext_of(p, &["svg", "png"], "--plot")?;
     }
     let s = setup(args)?;
-    let (trace, mut metrics) = sampled::simulate(&s.cfg, &s.drive, &s.reference, s.duration_s)?;
-    if let (Some(info), Reference::Step { amplitude_um, t0_s }) = (metrics.step.as_mut(), &s.reference) {
-        let opts = control::StepInfoOptions {
-            settling_pct: args.settling_pct,
-            final_value: Some(*amplitude_um),
-            ..Default::default()
-        };
-        *info = control::stepinfo::step_info(&trace.t_s, &trace.position_um, *t0_s, 0.0, &opts)?;
-    }
+    let opts = control::StepInfoOptions {
+        settling_pct: args.settling_pct,
+        ..Default::default()
+    };
+    let keep = args.output.is_some() || args.plot.is_some();
+    let (trace, metrics) = if keep {
+        let (t, m) = sampled::simulate_with(&s.cfg, &s.drive, &s.reference, s.duration_s, &opts)?;
+        (Some(t), m)
+    } else {
+        (
+            None,
+            sampled::simulate_metrics(&s.cfg, &s.drive, &s.reference, s.duration_s, &opts)?,
+        )
+    };
     let inputs: Vec<&Path> = s.inputs.iter().map(|p| p.as_path()).collect();
-    if let Some(o) = &args.output {
-        write_trace(o, &inputs, &trace, args.rate * args.oversample as f64, args.mcap_per_sample)?;
+    if let (Some(o), Some(trace)) = (&args.output, &trace) {
+        write_trace(
+            o,
+            &inputs,
+            trace,
+            args.rate * args.oversample as f64,
+            args.mcap_per_sample,
+        )?;
     }
-    if let Some(p) = &args.plot {
-        draw(p, &trace, &s)?;
+    if let (Some(p), Some(trace)) = (&args.plot, &trace) {
+        draw(p, trace, &s)?;
     }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json_report(&s, &metrics, args))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json_report(&s, &metrics, args))?
+        );
     } else {
         print_report(&s, &metrics, args);
     }
@@ -297,14 +375,27 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
 }
 
 fn ext_of(p: &Path, allowed: &[&str], flag: &str) -> Result<String> {
-    let e = p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
+    let e = p
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
     if !allowed.contains(&e.as_str()) {
-        bail!("{flag} {}: unknown extension '{e}', expected one of .{}", p.display(), allowed.join(", ."));
+        bail!(
+            "{flag} {}: unknown extension '{e}', expected one of .{}",
+            p.display(),
+            allowed.join(", .")
+        );
     }
     Ok(e)
 }
 
-fn write_trace(path: &Path, inputs: &[&Path], tr: &Trace, rate_hz: f64, per_sample: bool) -> Result<()> {
+fn write_trace(
+    path: &Path,
+    inputs: &[&Path],
+    tr: &Trace,
+    rate_hz: f64,
+    per_sample: bool,
+) -> Result<()> {
     let ext = ext_of(path, &["csv", "mcap"], "-o")?;
     atomic::write_atomic(path, inputs, |w| {
         if ext == "csv" {
@@ -322,14 +413,48 @@ fn write_trace(path: &Path, inputs: &[&Path], tr: &Trace, rate_hz: f64, per_samp
             )
         } else {
             let signals = [
-                mcap_out::Signal { topic: "/reference", unit: "um", quantity: "reference position (sensor frame)", values: &tr.reference_um },
-                mcap_out::Signal { topic: "/position", unit: "um", quantity: "true position (sensor frame)", values: &tr.position_um },
-                mcap_out::Signal { topic: "/measured", unit: "um", quantity: "measured position after noise, decoder and ADC", values: &tr.measured_um },
-                mcap_out::Signal { topic: "/voltage", unit: "V", quantity: "actuator voltage after saturation and DAC", values: &tr.voltage_v },
-                mcap_out::Signal { topic: "/command", unit: "V", quantity: "controller output before saturation", values: &tr.command_v },
-                mcap_out::Signal { topic: "/error", unit: "um", quantity: "reference minus true position", values: &tr.error_um },
+                mcap_out::Signal {
+                    topic: "/reference",
+                    unit: "um",
+                    quantity: "reference position (sensor frame)",
+                    values: &tr.reference_um,
+                },
+                mcap_out::Signal {
+                    topic: "/position",
+                    unit: "um",
+                    quantity: "true position (sensor frame)",
+                    values: &tr.position_um,
+                },
+                mcap_out::Signal {
+                    topic: "/measured",
+                    unit: "um",
+                    quantity: "measured position after noise, decoder and ADC",
+                    values: &tr.measured_um,
+                },
+                mcap_out::Signal {
+                    topic: "/voltage",
+                    unit: "V",
+                    quantity: "actuator voltage after saturation and DAC",
+                    values: &tr.voltage_v,
+                },
+                mcap_out::Signal {
+                    topic: "/command",
+                    unit: "V",
+                    quantity: "controller output before saturation",
+                    values: &tr.command_v,
+                },
+                mcap_out::Signal {
+                    topic: "/error",
+                    unit: "um",
+                    quantity: "reference minus true position",
+                    values: &tr.error_um,
+                },
             ];
-            let layout = if per_sample { mcap_out::Layout::PerSample } else { mcap_out::Layout::Block(1000) };
+            let layout = if per_sample {
+                mcap_out::Layout::PerSample
+            } else {
+                mcap_out::Layout::Block(1000)
+            };
             mcap_out::write(w, &signals, rate_hz, layout)
         }
     })
@@ -378,18 +503,35 @@ fn decimate(t: &[f64], ys: &[&[f64]], max_points: usize) -> (Vec<f64>, Vec<Vec<f
 
 fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
     let t_ms: Vec<f64> = tr.t_s.iter().map(|t| t * 1e3).collect();
-    let (t, cols) = decimate(&t_ms, &[&tr.reference_um, &tr.position_um, &tr.measured_um, &tr.voltage_v], 6000);
-    let ctrl = s.controller.as_ref().map_or("open loop".to_string(), |c| c.name.clone());
-    let mut volts = Panel::new("Actuator voltage", "time (ms)", "voltage (V)").line("voltage", &t, &cols[3], 3);
+    let (t, cols) = decimate(
+        &t_ms,
+        &[
+            &tr.reference_um,
+            &tr.position_um,
+            &tr.measured_um,
+            &tr.voltage_v,
+        ],
+        6000,
+    );
+    let ctrl = s
+        .controller
+        .as_ref()
+        .map_or("open loop".to_string(), |c| c.name.clone());
+    let mut volts =
+        Panel::new("Actuator voltage", "time (ms)", "voltage (V)").line("voltage", &t, &cols[3], 3);
     if let Some((lo, hi)) = s.cfg.u_limits_v {
         volts.hlines.push((lo, format!("limit {lo} V")));
         volts.hlines.push((hi, format!("limit {hi} V")));
     }
     let panels = [
-        Panel::new(format!("{}: {}", s.reference_label, ctrl), "time (ms)", "position (um)")
-            .dashed("reference", &t, &cols[0], 5)
-            .line("measured", &t, &cols[2], 2)
-            .line("true position", &t, &cols[1], 0),
+        Panel::new(
+            format!("{}: {}", s.reference_label, ctrl),
+            "time (ms)",
+            "position (um)",
+        )
+        .dashed("reference", &t, &cols[0], 5)
+        .line("measured", &t, &cols[2], 2)
+        .line("true position", &t, &cols[1], 0),
         volts,
     ];
     plot::draw(path, &panels)
@@ -417,13 +559,23 @@ fn describe_loop(s: &Setup, args: &SimulateArgs) -> String {
     if !args.quantization {
         parts.push("ideal converters".into());
     }
-    parts.push(if args.noise { format!("noise on (seed {})", args.seed) } else { "noise off".into() });
+    parts.push(if args.noise {
+        format!("noise on (seed {})", args.seed)
+    } else {
+        "noise off".into()
+    });
     parts.join(", ")
 }
 
 fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
-    let ctrl = s.controller.as_ref().map_or("open loop".to_string(), |c| format!("{} ({})", c.name, c.source_name));
-    println!("piezoctl simulate: {} for {:.1} ms", s.reference_label, s.duration_s * 1e3);
+    let ctrl = s.controller.as_ref().map_or("open loop".to_string(), |c| {
+        format!("{} ({})", c.name, c.source_name)
+    });
+    println!(
+        "piezoctl simulate: {} for {:.1} ms",
+        s.reference_label,
+        s.duration_s * 1e3
+    );
     println!("  plant:      {} ({})", s.plant.name, s.plant.source_name);
     println!("  controller: {ctrl}");
     println!("  loop:       {}", describe_loop(s, args));
@@ -432,17 +584,35 @@ fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
     if let Some(i) = &m.step {
         row("rise time (10-90 %)", ms(i.rise_time_s));
         row("rise time (0-90 %)", ms(i.rise_time_0_s));
-        row(&format!("settling time ({} %)", i.settling_pct), ms(i.settling_time_s));
+        row(
+            &format!("settling time ({} %)", i.settling_pct),
+            ms(i.settling_time_s),
+        );
         row("overshoot", format!("{:.3} %", i.overshoot_pct));
         row("undershoot", format!("{:.3} %", i.undershoot_pct));
-        row("peak", format!("{:.4} um at {:.3} ms", i.peak, i.peak_time_s * 1e3));
+        row(
+            "peak",
+            format!("{:.4} um at {:.3} ms", i.peak, i.peak_time_s * 1e3),
+        );
     }
-    row("steady-state error", format!("{:.4} um", m.steady_state_error_um));
-    row("voltage range", format!("{:.2} .. {:.2} V", m.u_min_v, m.u_max_v));
-    row("time in saturation", format!("{:.2} %", 100.0 * m.saturation_fraction));
+    row(
+        "steady-state error",
+        format!("{:.4} um", m.steady_state_error_um),
+    );
+    row(
+        "voltage range",
+        format!("{:.2} .. {:.2} V", m.u_min_v, m.u_max_v),
+    );
+    row(
+        "time in saturation",
+        format!("{:.2} %", 100.0 * m.saturation_fraction),
+    );
     row("IAE", format!("{:.4e} um s", m.iae_um_s));
     row("ISE", format!("{:.4e} um^2 s", m.ise_um2_s));
-    row("max |error| (after 10 %)", format!("{:.4} um", m.max_abs_error_um));
+    row(
+        "max |error| (after 10 %)",
+        format!("{:.4} um", m.max_abs_error_um),
+    );
 }
 
 fn json_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) -> serde_json::Value {
