@@ -90,7 +90,7 @@ impl Reference {
                 amplitude_um,
                 period_s,
             } => {
-                if !finite(*amplitude_um) || !(*period_s > 0.0 && period_s.is_finite()) {
+                if !(finite(*amplitude_um) && *period_s > 0.0 && period_s.is_finite()) {
                     return bad(
                         "triangle",
                         format!("amplitude {amplitude_um} um, period {period_s} s"),
@@ -102,9 +102,10 @@ impl Reference {
                 freq_hz,
                 offset_um,
             } => {
-                if !finite(*amplitude_um)
-                    || !finite(*offset_um)
-                    || !(*freq_hz > 0.0 && freq_hz.is_finite())
+                if !(finite(*amplitude_um)
+                    && finite(*offset_um)
+                    && *freq_hz > 0.0
+                    && freq_hz.is_finite())
                 {
                     return bad(
                         "sine",
@@ -117,9 +118,7 @@ impl Reference {
                 t0_s,
                 width_s,
             } => {
-                if !finite(*amplitude_um)
-                    || !(*t0_s >= 0.0)
-                    || !(*width_s > 0.0 && width_s.is_finite())
+                if !(finite(*amplitude_um) && *t0_s >= 0.0 && *width_s > 0.0 && width_s.is_finite())
                 {
                     return bad(
                         "doublet",

@@ -42,7 +42,11 @@ const BLOCK_SCHEMA: &str = r#"{"type":"object","title":"piezoctl.Block","propert
 const SAMPLE_SCHEMA: &str = r#"{"type":"object","title":"piezoctl.Sample","properties":{"value":{"type":"number"}},"required":["value"]}"#;
 
 fn num(x: f64) -> String {
-    if x.is_finite() { format!("{x}") } else { "null".into() }
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "null".into()
+    }
 }
 
 /// Encode `signals` (all of the same length and rate) as an MCAP file in memory.
@@ -89,7 +93,12 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str(&num(*v));
                     }
                     buf.push_str("]}");
-                    let header = mcap::records::MessageHeader { channel_id: ids[i], sequence: seq[i], log_time: t0, publish_time: t0 };
+                    let header = mcap::records::MessageHeader {
+                        channel_id: ids[i],
+                        sequence: seq[i],
+                        log_time: t0,
+                        publish_time: t0,
+                    };
                     seq[i] += 1;
                     w.write_to_known_channel(&header, buf.as_bytes())?;
                 }
@@ -105,7 +114,12 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str("{\"value\":");
                         buf.push_str(&num(*v));
                         buf.push('}');
-                        let header = mcap::records::MessageHeader { channel_id: ids[i], sequence: seq[i], log_time: t, publish_time: t };
+                        let header = mcap::records::MessageHeader {
+                            channel_id: ids[i],
+                            sequence: seq[i],
+                            log_time: t,
+                            publish_time: t,
+                        };
                         seq[i] += 1;
                         w.write_to_known_channel(&header, buf.as_bytes())?;
                     }
@@ -118,7 +132,12 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
 }
 
 /// Write `signals` as MCAP into `out`.
-pub fn write(out: &mut dyn Write, signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<()> {
+pub fn write(
+    out: &mut dyn Write,
+    signals: &[Signal<'_>],
+    sample_rate_hz: f64,
+    layout: Layout,
+) -> Result<()> {
     let bytes = encode(signals, sample_rate_hz, layout)?;
     out.write_all(&bytes)?;
     Ok(())
@@ -133,8 +152,18 @@ mod tests {
         let a: Vec<f64> = (0..2500).map(|k| k as f64 * 0.5).collect();
         let b: Vec<f64> = (0..2500).map(|k| -(k as f64)).collect();
         let sig = [
-            Signal { topic: "/a", unit: "um", quantity: "a", values: &a },
-            Signal { topic: "/b", unit: "V", quantity: "b", values: &b },
+            Signal {
+                topic: "/a",
+                unit: "um",
+                quantity: "a",
+                values: &a,
+            },
+            Signal {
+                topic: "/b",
+                unit: "V",
+                quantity: "b",
+                values: &b,
+            },
         ];
         let bytes = encode(&sig, 50_000.0, Layout::Block(1000)).unwrap();
         let mut got_a = Vec::new();
@@ -147,12 +176,21 @@ mod tests {
             if m.channel.topic == "/a" {
                 let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
                 assert_eq!(v["unit"], "um");
-                got_a.extend(v["values"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()));
+                got_a.extend(
+                    v["values"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|x| x.as_f64().unwrap()),
+                );
             }
         }
         assert_eq!(got_a, a);
         let per = encode(&sig[..1], 50_000.0, Layout::PerSample).unwrap();
-        let msgs: Vec<_> = mcap::MessageStream::new(&per).unwrap().map(|m| m.unwrap()).collect();
+        let msgs: Vec<_> = mcap::MessageStream::new(&per)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
         assert_eq!(msgs.len(), 2500);
         assert_eq!(msgs[3].log_time, 60_000);
     }
