@@ -4,8 +4,9 @@
 //! coordinates (a complex pole pair `sigma +- j omega` becomes the block
 //! `[[sigma, omega], [-omega, sigma]]`), then balances the state: no polynomial with
 //! huge coefficients is ever formed. [`Ss::to_zpk`] takes the poles from the eigenvalues
-//! of `A` and the zeros from the eigenvalues of the zero dynamics restricted to the
-//! kernel of the first `r` Markov rows (`r` the relative degree).
+//! of `A`, the relative degree from the first Markov parameter above its rounding
+//! error, and the zeros by orthogonal deflation (the SISO staircase of Emami-Naeini and
+//! Van Dooren) followed by Newton steps on `G(s) = 0`.
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -281,49 +282,52 @@ impl Ss {
         if n == 0 {
             return Ok(Zpk::gain(self.d, self.timebase));
         }
-        // Work in scaled time: A_s = A / w.
-        let w = self
-            .a
+        // Work in scaled time A_s = A / w, w the geometric mean of the pole magnitudes.
+        let nz: Vec<f64> = poles
             .iter()
-            .fold(0.0f64, |m, x| m.max(x.abs()))
-            .max(f64::MIN_POSITIVE);
-        let a_s = &self.a / w;
-        if self.d != 0.0 {
-            let m = &a_s - (&self.b * self.c.transpose()) / (self.d * w);
-            let zeros: Vec<Complex64> = linalg::eigenvalues(&m)?
-                .into_iter()
-                .map(|z| z * w)
-                .collect();
-            return Ok(Zpk {
-                zeros: poly::conjugate_clean(zeros),
-                poles,
-                gain: self.d,
-                timebase: self.timebase,
-            });
-        }
-        // Relative degree: first nonzero Markov parameter C A_s^k B.
-        let scale = self.c.norm() * self.b.norm();
-        let mut v = self.b.clone(); // A_s^k B
-        let mut r = None;
-        for k in 0..n {
-            let m = self.c.dot(&v);
-            if m.abs() > 1e-11 * scale * (1.0 + a_s.norm()).powi(k as i32) {
-                r = Some(k + 1);
-                break;
-            }
-            v = &a_s * v;
-        }
-        let Some(r) = r else {
-            return Ok(Zpk {
-                zeros: vec![],
-                poles,
-                gain: 0.0,
-                timebase: self.timebase,
-            });
+            .map(|p| p.norm())
+            .filter(|m| *m > 0.0)
+            .collect();
+        let w = if nz.is_empty() {
+            1.0
+        } else {
+            (nz.iter().map(|m| m.ln()).sum::<f64>() / nz.len() as f64).exp()
         };
-        let markov = self.c.dot(&v); // C A_s^{r-1} B
-        let gain = markov * w.powi(r as i32 - 1);
-        if r == n {
+        let a_s = &self.a / w;
+        // Number of finite zeros: n minus the relative degree, the first Markov parameter
+        // C A_s^k B that stands above its own rounding error (bounded by propagating
+        // |A_s| |v| componentwise alongside v).
+        let (m_zeros, gain) = if self.d != 0.0 {
+            (n, self.d)
+        } else {
+            let abs_a = a_s.abs();
+            let abs_c = self.c.abs();
+            let mut v = self.b.clone();
+            let mut bound = self.b.abs();
+            let mut found = None;
+            for k in 0..n {
+                let mk = self.c.dot(&v);
+                let noise = 16.0 * (n as f64 + k as f64 + 1.0) * f64::EPSILON * abs_c.dot(&bound);
+                if mk != 0.0 && mk.abs() > 100.0 * noise {
+                    found = Some((k + 1, mk * w.powi(k as i32)));
+                    break;
+                }
+                v = &a_s * v;
+                bound = &abs_a * bound;
+            }
+            match found {
+                None => {
+                    return Ok(Zpk {
+                        zeros: vec![],
+                        poles,
+                        gain: 0.0,
+                        timebase: self.timebase,
+                    });
+                }
+                Some((r, g)) => (n - r, g),
+            }
+        };
+        if m_zeros == 0 {
             return Ok(Zpk {
                 zeros: vec![],
                 poles,
@@ -331,45 +335,67 @@ impl Ss {
                 timebase: self.timebase,
             });
         }
-        // Observability rows O = [C; C A_s; ...; C A_s^{r-1}], and C A_s^r.
-        let mut rows = DMatrix::<f64>::zeros(r, n);
-        let mut crow = self.c.transpose();
-        for k in 0..r {
-            rows.set_row(k, &crow);
-            crow = &crow * &a_s;
-        }
-        let m = &a_s - (&self.b * &crow) / markov;
-        // Kernel of O: eigenvectors of O^T O (rows normalised) for the n - r smallest
-        // eigenvalues.
-        for k in 0..r {
-            let nr = rows.row(k).norm();
-            if nr > 0.0 {
-                let scaled = rows.row(k) / nr;
-                rows.set_row(k, &scaled);
-            }
-        }
-        let eig = nalgebra::SymmetricEigen::new(rows.transpose() * &rows);
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&i, &j| {
-            eig.eigenvalues[i]
-                .partial_cmp(&eig.eigenvalues[j])
-                .unwrap_or(std::cmp::Ordering::Equal)
-        });
-        let mut basis = DMatrix::<f64>::zeros(n, n - r);
-        for (col, &i) in order.iter().take(n - r).enumerate() {
-            basis.set_column(col, &eig.eigenvectors.column(i));
-        }
-        let restricted = basis.transpose() * m * &basis;
-        let zeros: Vec<Complex64> = linalg::eigenvalues(&restricted)?
-            .into_iter()
-            .map(|z| z * w)
-            .collect();
+        let r = n - m_zeros;
+        let zeros: Vec<Complex64> = if self.d != 0.0 {
+            let m = &a_s - (&self.b * self.c.transpose()) / (self.d * w);
+            linalg::eigenvalues(&m)?
+        } else {
+            staircase_zeros(a_s.clone(), self.b.clone(), self.c.clone(), r)?
+        };
+        let zeros = zeros.into_iter().map(|z| self.polish_zero(z * w)).collect();
         Ok(Zpk {
             zeros: poly::conjugate_clean(zeros),
             poles,
             gain,
             timebase: self.timebase,
         })
+    }
+
+    /// Newton steps on `G(s) = 0`, `G'(s) = -C (sI - A)^-2 B`, kept while |G| decreases:
+    /// the deflated eigenvalues lose digits when the poles span many decades.
+    fn polish_zero(&self, z0: Complex64) -> Complex64 {
+        let n = self.order();
+        let solve = |s: Complex64, rhs: &DVector<Complex64>| -> Option<DVector<Complex64>> {
+            let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+                let diag = if i == j { s } else { Complex64::new(0.0, 0.0) };
+                diag - Complex64::new(self.a[(i, j)], 0.0)
+            });
+            m.lu().solve(rhs)
+        };
+        let b = DVector::<Complex64>::from_fn(n, |i, _| Complex64::new(self.b[i], 0.0));
+        let cdot = |x: &DVector<Complex64>| {
+            x.iter()
+                .zip(self.c.iter())
+                .map(|(a, c)| a * c)
+                .sum::<Complex64>()
+        };
+        let eval = |s: Complex64| -> Option<(Complex64, Complex64)> {
+            let x = solve(s, &b)?;
+            let x2 = solve(s, &x)?;
+            Some((cdot(&x) + self.d, -cdot(&x2)))
+        };
+        let mut z = z0;
+        let Some((mut g, mut dg)) = eval(z) else {
+            return z0;
+        };
+        for _ in 0..8 {
+            if dg.norm() == 0.0 || !g.norm().is_finite() {
+                break;
+            }
+            let mut cand = z - g / dg;
+            if z.im == 0.0 {
+                cand.im = 0.0;
+            }
+            match eval(cand) {
+                Some((g1, dg1)) if g1.norm() < g.norm() => {
+                    z = cand;
+                    g = g1;
+                    dg = dg1;
+                }
+                _ => break,
+            }
+        }
+        z
     }
 
     /// Frequency response `C (xI - A)^-1 B + D` on a grid (rad/s), by complex LU.
@@ -598,4 +624,53 @@ mod parallel_tests {
         .unwrap();
         assert!(Ss::parallel_form(&rep).is_err());
     }
+}
+
+/// Invariant zeros of a strictly proper SISO system of relative degree `r` by orthogonal
+/// deflation (the SISO case of Emami-Naeini and Van Dooren's staircase): a Householder
+/// reflection puts `c` on the last state; while the input does not reach that state
+/// directly (relative degree above one), the zeros are those of the subsystem
+/// `(A11, b1, a21)`; at relative degree one they are `eig(A11 - b1 a21 / b2)`.
+/// Only orthogonal transformations: no powers of `A`, no squared conditioning.
+fn staircase_zeros(
+    mut a: DMatrix<f64>,
+    mut b: DVector<f64>,
+    mut c: DVector<f64>,
+    r: usize,
+) -> Result<Vec<Complex64>> {
+    for step in 0..r {
+        let n = a.nrows();
+        if n <= 1 {
+            return Ok(Vec::new());
+        }
+        // Householder H with H c = gamma e_n.
+        let cn = c[n - 1];
+        let gamma = -cn.signum() * c.norm();
+        let mut v = c.clone();
+        v[n - 1] -= gamma;
+        let vv = v.dot(&v);
+        if vv > 0.0 {
+            let h = DMatrix::<f64>::identity(n, n) - (&v * v.transpose()) * (2.0 / vv);
+            a = &h * a * &h;
+            b = &h * b;
+        }
+        let m = n - 1;
+        let a11 = a.view((0, 0), (m, m)).into_owned();
+        let a21 = DVector::from_iterator(m, a.view((m, 0), (1, m)).iter().copied());
+        let b1 = DVector::from_iterator(m, b.iter().take(m).copied());
+        let b2 = b[m];
+        if step + 1 == r {
+            if b2 == 0.0 {
+                return Err(PlantError::Numerical(
+                    "zero computation: relative degree mismatch".into(),
+                ));
+            }
+            let zd = a11 - (&b1 * a21.transpose()) / b2;
+            return linalg::eigenvalues(&zd);
+        }
+        a = a11;
+        b = b1;
+        c = a21;
+    }
+    Ok(Vec::new())
 }
