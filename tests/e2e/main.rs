@@ -1,2 +1,3 @@
 // end-to-end tests
 mod hybas;
+mod simulate;

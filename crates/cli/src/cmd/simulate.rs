@@ -517,11 +517,21 @@ fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
         .controller
         .as_ref()
         .map_or("open loop".to_string(), |c| c.name.clone());
-    let mut volts =
-        Panel::new("Actuator voltage", "time (ms)", "voltage (V)").line("voltage", &t, &cols[3], 3);
+    let title = match s.cfg.u_limits_v {
+        Some((lo, hi)) => format!("Actuator voltage (limits {lo} .. {hi} V)"),
+        None => "Actuator voltage (no limits)".to_string(),
+    };
+    let mut volts = Panel::new(title, "time (ms)", "voltage (V)").line("voltage", &t, &cols[3], 3);
     if let Some((lo, hi)) = s.cfg.u_limits_v {
-        volts.hlines.push((lo, format!("limit {lo} V")));
-        volts.hlines.push((hi, format!("limit {hi} V")));
+        // Draw a limit only when the voltage comes near it, so small voltages stay legible.
+        let vmin = cols[3].iter().copied().fold(f64::INFINITY, f64::min);
+        let vmax = cols[3].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let pad = 0.25 * (vmax - vmin).max(1.0);
+        for l in [lo, hi] {
+            if l >= vmin - pad && l <= vmax + pad {
+                volts.hlines.push((l, format!("limit {l} V")));
+            }
+        }
     }
     let panels = [
         Panel::new(
