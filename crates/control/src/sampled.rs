@@ -165,17 +165,27 @@ pub struct RunMetrics {
     pub max_abs_error_um: f64,
 }
 
-/// The plant discretised for the inner loop: block-diagonal (parallel form, 2x2 and 1x1
-/// blocks) when the poles are distinct, else dense; no allocation per step.
+/// Up to this many 2x2 blocks go to the unrolled inner loop (plants of order <= 8).
+const MAX_BLOCKS: usize = 4;
+
+/// The plant discretised for the inner loop, without allocation per step: block-diagonal
+/// (parallel form) with at most [`MAX_BLOCKS`] 2x2 blocks in fixed arrays (padded with
+/// zero blocks, so the loops unroll), or dense when the poles are repeated or the plant
+/// is larger. Real poles are paired into diagonal 2x2 blocks.
 struct FastPlant {
     n: usize,
-    /// 2x2 blocks: state offset, A row-major, B, C.
-    two: Vec<(usize, [f64; 4], [f64; 2], [f64; 2])>,
-    /// 1x1 blocks: state offset, a, b, c.
-    one: Vec<(usize, f64, f64, f64)>,
+    /// Block coefficients: A row-major (4), B (2), C (2) per block.
+    a: [[f64; 4]; MAX_BLOCKS],
+    b: [[f64; 2]; MAX_BLOCKS],
+    c: [[f64; 2]; MAX_BLOCKS],
     /// Dense fallback: A row-major, B, C.
     dense: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     d: f64,
+    /// Block state.
+    xb: [f64; 2 * MAX_BLOCKS],
+    /// Dense state and scratch.
+    xd: Vec<f64>,
+    tmp: Vec<f64>,
 }
 
 impl FastPlant {
@@ -189,14 +199,18 @@ impl FastPlant {
         }
         FastPlant {
             n,
-            two: Vec::new(),
-            one: Vec::new(),
+            a: [[0.0; 4]; MAX_BLOCKS],
+            b: [[0.0; 2]; MAX_BLOCKS],
+            c: [[0.0; 2]; MAX_BLOCKS],
             dense: Some((
                 a,
                 ss.b.iter().copied().collect(),
                 ss.c.iter().copied().collect(),
             )),
             d: ss.d,
+            xb: [0.0; 2 * MAX_BLOCKS],
+            xd: vec![0.0; n],
+            tmp: vec![0.0; n],
         }
     }
 
@@ -220,18 +234,12 @@ impl FastPlant {
             }
         }
         let n = par.order();
-        let mut fp = FastPlant {
-            n,
-            two: Vec::new(),
-            one: Vec::new(),
-            dense: None,
-            d: pd.d,
-        };
+        let mut blocks: Vec<([f64; 4], [f64; 2], [f64; 2])> = Vec::new();
+        let mut reals: Vec<(f64, f64, f64)> = Vec::new();
         let mut k = 0;
         while k < n {
             if k + 1 < n && par.a[(k, k + 1)] != 0.0 {
-                fp.two.push((
-                    k,
+                blocks.push((
                     [
                         pd.a[(k, k)],
                         pd.a[(k, k + 1)],
@@ -243,45 +251,71 @@ impl FastPlant {
                 ));
                 k += 2;
             } else {
-                fp.one.push((k, pd.a[(k, k)], pd.b[k], pd.c[k]));
+                reals.push((pd.a[(k, k)], pd.b[k], pd.c[k]));
                 k += 1;
             }
+        }
+        for pair in reals.chunks(2) {
+            let (a0, b0, c0) = pair[0];
+            let (a1, b1, c1) = pair.get(1).copied().unwrap_or((0.0, 0.0, 0.0));
+            blocks.push(([a0, 0.0, 0.0, a1], [b0, b1], [c0, c1]));
+        }
+        if blocks.len() > MAX_BLOCKS {
+            return Ok(fallback());
+        }
+        let mut fp = FastPlant {
+            n: 2 * MAX_BLOCKS,
+            a: [[0.0; 4]; MAX_BLOCKS],
+            b: [[0.0; 2]; MAX_BLOCKS],
+            c: [[0.0; 2]; MAX_BLOCKS],
+            dense: None,
+            d: pd.d,
+            xb: [0.0; 2 * MAX_BLOCKS],
+            xd: Vec::new(),
+            tmp: Vec::new(),
+        };
+        for (i, (a, b, c)) in blocks.into_iter().enumerate() {
+            fp.a[i] = a;
+            fp.b[i] = b;
+            fp.c[i] = c;
         }
         Ok(fp)
     }
 
-    #[inline]
-    fn output(&self, x: &[f64], u: f64) -> f64 {
+    #[inline(always)]
+    fn output(&self, u: f64) -> f64 {
         if let Some((_, _, c)) = &self.dense {
-            return self.d * u + c.iter().zip(x).map(|(c, x)| c * x).sum::<f64>();
+            return self.d * u + c.iter().zip(&self.xd).map(|(c, x)| c * x).sum::<f64>();
         }
+        let x = &self.xb;
         let mut y = self.d * u;
-        for (k, _, _, c) in &self.two {
-            y += c[0] * x[*k] + c[1] * x[k + 1];
-        }
-        for (k, _, _, c) in &self.one {
-            y += c * x[*k];
+        for i in 0..MAX_BLOCKS {
+            y += self.c[i][0] * x[2 * i] + self.c[i][1] * x[2 * i + 1];
         }
         y
     }
 
-    #[inline]
-    fn advance(&self, x: &mut [f64], tmp: &mut [f64], u: f64) {
+    #[inline(always)]
+    fn advance(&mut self, u: f64) {
         if let Some((a, b, _)) = &self.dense {
             let n = self.n;
-            for ((t, row), b) in tmp.iter_mut().zip(a.chunks_exact(n)).zip(b) {
-                *t = b * u + row.iter().zip(x.iter()).map(|(a, x)| a * x).sum::<f64>();
+            for ((t, row), b) in self.tmp.iter_mut().zip(a.chunks_exact(n)).zip(b) {
+                *t = b * u
+                    + row
+                        .iter()
+                        .zip(self.xd.iter())
+                        .map(|(a, x)| a * x)
+                        .sum::<f64>();
             }
-            x.copy_from_slice(&tmp[..n]);
+            self.xd.copy_from_slice(&self.tmp[..n]);
             return;
         }
-        for (k, a, b, _) in &self.two {
-            let (x0, x1) = (x[*k], x[k + 1]);
-            x[*k] = a[0] * x0 + a[1] * x1 + b[0] * u;
-            x[k + 1] = a[2] * x0 + a[3] * x1 + b[1] * u;
-        }
-        for (k, a, b, _) in &self.one {
-            x[*k] = a * x[*k] + b * u;
+        let x = &mut self.xb;
+        for i in 0..MAX_BLOCKS {
+            let (x0, x1) = (x[2 * i], x[2 * i + 1]);
+            let a = &self.a[i];
+            x[2 * i] = a[0] * x0 + a[1] * x1 + self.b[i][0] * u;
+            x[2 * i + 1] = a[2] * x0 + a[3] * x1 + self.b[i][1] * u;
         }
     }
 }
@@ -428,7 +462,7 @@ fn run(
     }
     let m = cfg.oversample;
     let h = cfg.ts_s / m as f64;
-    let fast = FastPlant::new(&cfg.plant, h)?;
+    let mut fast = FastPlant::new(&cfg.plant, h)?;
     let hgain = cfg.sensor_gain;
 
     let mut pid = match drive {
@@ -501,8 +535,6 @@ fn run(
         error_um: Vec::with_capacity(cap),
     };
     let mut acc = Acc::new(reference, opts, total, h);
-    let mut x = vec![0.0; fast.n];
-    let mut tmp = vec![0.0; fast.n];
     let mut u_prev = 0.0;
     let mut saturated = 0usize;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -510,7 +542,7 @@ fn run(
         let t = k as f64 * cfg.ts_s;
         let r = reference.at(t, k);
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
-        let pos = hgain * (fast.output(&x, u_prev) + d_um);
+        let pos = hgain * (fast.output(u_prev) + d_um);
         let mut meas = pos;
         if let Some(nm) = &noise {
             let e = nm.sd_um * rng.normal();
@@ -536,10 +568,12 @@ fn run(
                 if k == 0 && c.derivative_on == DerivativeOn::Measurement {
                     st.sig_prev = sig;
                 }
-                st.d = st.a * st.d + st.b * (sig - st.sig_prev);
-                st.sig_prev = sig;
+                if c.kd != 0.0 {
+                    st.d = st.a * st.d + st.b * (sig - st.sig_prev);
+                    st.sig_prev = sig;
+                }
                 let u = c.kp * err_meas + st.xi + st.d;
-                let usat = u.clamp(lo, hi);
+                let usat = clamp(u, lo, hi);
                 match c.anti_windup {
                     AntiWindup::None => st.xi += c.ki * cfg.ts_s * err_meas,
                     AntiWindup::Clamping => {
@@ -557,7 +591,7 @@ fn run(
             Drive::OpenFeedforward => r * ff_gain,
             Drive::OpenVoltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
         };
-        let mut u = command.clamp(lo, hi);
+        let mut u = clamp(command, lo, hi);
         if u != command {
             saturated += 1;
         }
@@ -570,7 +604,7 @@ fn run(
                 pos
             } else {
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
-                hgain * (fast.output(&x, u) + dj)
+                hgain * (fast.output(u) + dj)
             };
             acc.push(tj, r, pj, u);
             if keep {
@@ -582,7 +616,7 @@ fn run(
                 tr.command_v.push(command);
                 tr.error_um.push(r - pj);
             }
-            fast.advance(&mut x, &mut tmp, u);
+            fast.advance(u);
         }
         u_prev = u;
     }
@@ -594,6 +628,18 @@ fn run(
     }
     let metrics = acc.finish(saturated, n_ctrl);
     Ok((keep.then_some(tr), metrics))
+}
+
+/// `x` limited to `[lo, hi]` (lo <= hi checked once, outside the loop).
+#[inline(always)]
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    if x > hi {
+        hi
+    } else if x < lo {
+        lo
+    } else {
+        x
+    }
 }
 
 fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {

@@ -1,0 +1,62 @@
+//! One run of the thesis loop (2^19 steps by default), metrics only: for profiling and
+//! instruction counts (`valgrind --tool=callgrind`).
+use control::reference::Reference;
+use control::sampled::{Drive, LoopConfig, simulate_metrics};
+use control::{Pid, StepInfoOptions};
+use plant::{Tf, Timebase};
+
+fn main() {
+    let a = Tf::new(
+        vec![1.374e9],
+        vec![1.0, 51900.0, 1.374e9],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    let g = Tf::new(
+        vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
+        vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    let p = a
+        .to_zpk()
+        .unwrap()
+        .series(&g.to_zpk().unwrap())
+        .unwrap()
+        .to_ss()
+        .unwrap();
+    let cfg = LoopConfig {
+        plant: p,
+        sensor_gain: -1.0,
+        ts_s: 20e-6,
+        oversample: 1,
+        u_limits_v: Some((-50.0, 500.0)),
+        dac: None,
+        decoder: None,
+        adc: None,
+        disturbance: None,
+        noise: None,
+        seed: 1,
+    };
+    let n: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1 << 19);
+    let t = std::time::Instant::now();
+    let m = simulate_metrics(
+        &cfg,
+        &Drive::Closed(Pid::pi(0.864, 2894.0)),
+        &Reference::Step {
+            amplitude_um: 1.0,
+            t0_s: 0.0,
+        },
+        n as f64 * 20e-6,
+        &StepInfoOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "{n} steps in {:?}; settling {:?}",
+        t.elapsed(),
+        m.step.map(|s| s.settling_time_s)
+    );
+}
