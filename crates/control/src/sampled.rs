@@ -656,7 +656,8 @@ fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {
 }
 
 /// Step metrics computed on the fly, with exactly the definitions of
-/// [`crate::stepinfo::step_info`] (checked by a test).
+/// [`crate::stepinfo::step_info`] (checked by a test). Internal "not yet" markers are
+/// NaN; the public result uses `Option`.
 struct StepAcc {
     t_step: f64,
     y0: f64,
@@ -667,12 +668,16 @@ struct StepAcc {
     hi_level: f64,
     band: f64,
     settling_pct: f64,
-    prev: Option<(f64, f64)>,
-    first_t: Option<f64>,
-    t_lo: Option<f64>,
-    t_hi: Option<f64>,
-    last_out: Option<(f64, f64)>,
-    after_out: Option<(f64, f64)>,
+    started: bool,
+    first_t: f64,
+    prev_t: f64,
+    prev_y: f64,
+    n_after: usize,
+    t_lo: f64,
+    t_hi: f64,
+    last_out: (f64, f64),
+    after_out: (f64, f64),
+    any_out: bool,
     last_was_out: bool,
     peak: f64,
     peak_t: f64,
@@ -694,12 +699,16 @@ impl StepAcc {
             hi_level: y0 + change * hi / 100.0,
             band: opts.settling_pct / 100.0 * change.abs(),
             settling_pct: opts.settling_pct,
-            prev: None,
-            first_t: None,
-            t_lo: None,
-            t_hi: None,
-            last_out: None,
-            after_out: None,
+            started: false,
+            first_t: f64::NAN,
+            prev_t: f64::NAN,
+            prev_y: f64::NAN,
+            n_after: 0,
+            t_lo: f64::NAN,
+            t_hi: f64::NAN,
+            last_out: (f64::NAN, f64::NAN),
+            after_out: (f64::NAN, f64::NAN),
+            any_out: false,
             last_was_out: false,
             peak: 0.0,
             peak_t: 0.0,
@@ -708,80 +717,80 @@ impl StepAcc {
         }
     }
 
-    fn cross(prev: Option<(f64, f64)>, t: f64, y: f64, level: f64) -> f64 {
-        match prev {
-            None => t,
-            Some((t0, y0)) => {
-                let frac = if y != y0 {
-                    (level - y0) / (y - y0)
-                } else {
-                    1.0
-                };
-                t0 + frac.clamp(0.0, 1.0) * (t - t0)
-            }
+    #[inline(always)]
+    fn cross(&self, t: f64, y: f64, level: f64) -> f64 {
+        if self.n_after == 0 {
+            return t;
         }
+        let (t0, y0) = (self.prev_t, self.prev_y);
+        let frac = if y != y0 { (level - y0) / (y - y0) } else { 1.0 };
+        t0 + frac.clamp(0.0, 1.0) * (t - t0)
     }
 
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, t: f64, y: f64) {
-        if t < self.t_step {
-            return;
+        if !self.started {
+            if t < self.t_step {
+                return;
+            }
+            self.started = true;
+            self.first_t = t;
         }
-        if self.first_t.is_none() {
-            self.first_t = Some(t);
-        }
-        if self.t_lo.is_none() && self.sign * (y - self.lo_level) >= 0.0 {
-            self.t_lo = Some(Self::cross(self.prev, t, y, self.lo_level));
-        }
-        if self.t_hi.is_none() && self.sign * (y - self.hi_level) >= 0.0 {
-            self.t_hi = Some(Self::cross(self.prev, t, y, self.hi_level));
+        if self.t_hi.is_nan() {
+            if self.t_lo.is_nan() && self.sign * (y - self.lo_level) >= 0.0 {
+                self.t_lo = self.cross(t, y, self.lo_level);
+            }
+            if self.sign * (y - self.hi_level) >= 0.0 {
+                self.t_hi = self.cross(t, y, self.hi_level);
+            }
         }
         let e = (y - self.yf).abs();
         if self.last_was_out {
-            self.after_out = Some((t, e));
+            self.after_out = (t, e);
         }
-        if e > self.band {
-            self.last_out = Some((t, e));
-            self.after_out = None;
-            self.last_was_out = true;
-        } else {
-            self.last_was_out = false;
+        self.last_was_out = e > self.band;
+        if self.last_was_out {
+            self.last_out = (t, e);
+            self.any_out = true;
         }
-        let dev = (y - self.y0).abs();
+        let along = self.sign * (y - self.y0);
+        let dev = along.abs();
         if dev > self.peak {
             self.peak = dev;
             self.peak_t = t;
         }
-        let along = self.sign * (y - self.y0);
-        self.max_along = self.max_along.max(along);
-        self.min_along = self.min_along.min(along);
-        self.prev = Some((t, y));
+        if along > self.max_along {
+            self.max_along = along;
+        }
+        if along < self.min_along {
+            self.min_along = along;
+        }
+        self.prev_t = t;
+        self.prev_y = y;
+        self.n_after += 1;
     }
 
     fn finish(&self) -> Option<StepInfo> {
-        let first_t = self.first_t?;
-        if self.prev.map(|p| p.0) == Some(first_t) {
-            return None; // a single sample after the step
+        if self.n_after < 2 {
+            return None;
         }
-        let settling_time_s = match (self.last_out, self.after_out) {
-            (None, _) => Some(first_t - self.t_step),
-            (Some(_), None) => None,
-            (Some((t0, e0)), Some((t1, e1))) => {
-                let frac = if e0 != e1 {
-                    ((e0 - self.band) / (e0 - e1)).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                Some(t0 + frac * (t1 - t0) - self.t_step)
-            }
+        let opt = |v: f64| if v.is_nan() { None } else { Some(v) };
+        let settling_time_s = if !self.any_out {
+            Some(self.first_t - self.t_step)
+        } else if self.last_was_out {
+            None
+        } else {
+            let ((t0, e0), (t1, e1)) = (self.last_out, self.after_out);
+            let frac = if e0 != e1 { ((e0 - self.band) / (e0 - e1)).clamp(0.0, 1.0) } else { 1.0 };
+            Some(t0 + frac * (t1 - t0) - self.t_step)
         };
         let c = self.change.abs();
         Some(StepInfo {
-            rise_time_s: match (self.t_lo, self.t_hi) {
+            rise_time_s: match (opt(self.t_lo), opt(self.t_hi)) {
                 (Some(a), Some(b)) => Some(b - a),
                 _ => None,
             },
-            rise_time_0_s: self.t_hi.map(|b| b - self.t_step),
+            rise_time_0_s: opt(self.t_hi).map(|b| b - self.t_step),
             settling_time_s,
             settling_pct: self.settling_pct,
             overshoot_pct: ((self.max_along - c) / c * 100.0).max(0.0),
@@ -839,7 +848,7 @@ impl Acc {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, t: f64, r: f64, y: f64, u: f64) {
         if !y.is_finite() {
             self.diverged = true;
@@ -853,8 +862,12 @@ impl Acc {
         if self.k >= self.skip {
             self.max_err = self.max_err.max(e.abs());
         }
-        self.u_max = self.u_max.max(u);
-        self.u_min = self.u_min.min(u);
+        if u > self.u_max {
+            self.u_max = u;
+        }
+        if u < self.u_min {
+            self.u_min = u;
+        }
         self.last_r = r;
         if let Some(s) = self.step.as_mut() {
             s.push(t, y);
