@@ -181,6 +181,8 @@ struct FastPlant {
     /// Dense fallback: A row-major, B, C.
     dense: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     d: f64,
+    /// Number of blocks in use (the rest are zero padding).
+    blocks: usize,
     /// Block state.
     xb: [f64; 2 * MAX_BLOCKS],
     /// Dense state and scratch.
@@ -208,6 +210,7 @@ impl FastPlant {
                 ss.c.iter().copied().collect(),
             )),
             d: ss.d,
+            blocks: 0,
             xb: [0.0; 2 * MAX_BLOCKS],
             xd: vec![0.0; n],
             tmp: vec![0.0; n],
@@ -270,6 +273,7 @@ impl FastPlant {
             c: [[0.0; 2]; MAX_BLOCKS],
             dense: None,
             d: pd.d,
+            blocks: blocks.len(),
             xb: [0.0; 2 * MAX_BLOCKS],
             xd: Vec::new(),
             tmp: Vec::new(),
@@ -401,6 +405,7 @@ pub fn simulate(
         duration_s,
         &StepInfoOptions::default(),
         true,
+        true,
     )?;
     Ok((trace.unwrap_or_default(), m))
 }
@@ -413,7 +418,7 @@ pub fn simulate_with(
     duration_s: f64,
     opts: &StepInfoOptions,
 ) -> Result<(Trace, RunMetrics)> {
-    let (trace, m) = run(cfg, drive, reference, duration_s, opts, true)?;
+    let (trace, m) = run(cfg, drive, reference, duration_s, opts, true, true)?;
     Ok((trace.unwrap_or_default(), m))
 }
 
@@ -426,7 +431,19 @@ pub fn simulate_metrics(
     duration_s: f64,
     opts: &StepInfoOptions,
 ) -> Result<RunMetrics> {
-    Ok(run(cfg, drive, reference, duration_s, opts, false)?.1)
+    Ok(run(cfg, drive, reference, duration_s, opts, false, true)?.1)
+}
+
+/// [`simulate_metrics`] through the general loop only (to check the fast path against).
+#[doc(hidden)]
+pub fn simulate_metrics_general(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+) -> Result<RunMetrics> {
+    Ok(run(cfg, drive, reference, duration_s, opts, false, false)?.1)
 }
 
 fn run(
@@ -436,6 +453,7 @@ fn run(
     duration_s: f64,
     opts: &StepInfoOptions,
     keep: bool,
+    allow_fast: bool,
 ) -> Result<(Option<Trace>, RunMetrics)> {
     opts.validate()?;
     cfg.validate()?;
@@ -523,6 +541,27 @@ fn run(
     let noise = cfg.noise.clone();
     let mut nz = vec![0.0; noise.as_ref().map_or(0, |n| n.c.len().max(n.d.len()))];
 
+    // The common case (closed loop, ideal converters, no noise, controller-rate trace,
+    // metrics only) goes through a tight loop with the same arithmetic; a test checks
+    // that both paths give identical metrics.
+    if let (Drive::Closed(c), false, 1, None, None, None, None, None, None) = (
+        drive,
+        keep,
+        m,
+        &cfg.dac,
+        &cfg.decoder,
+        &cfg.adc,
+        &cfg.disturbance,
+        &cfg.noise,
+        &fast.dense,
+    ) {
+        if allow_fast {
+            return Ok((
+                None,
+                fast_closed_loop(&fast, c, cfg, reference, opts, n_ctrl)?,
+            ));
+        }
+    }
     let total = n_ctrl * m;
     let cap = if keep { total } else { 0 };
     let mut tr = Trace {
@@ -630,6 +669,142 @@ fn run(
     Ok((keep.then_some(tr), metrics))
 }
 
+/// The closed loop with ideal converters and no noise, metrics only: the same arithmetic
+/// as the general loop in [`run`], with everything in locals.
+fn fast_closed_loop(
+    plant: &FastPlant,
+    c: &Pid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+) -> Result<RunMetrics> {
+    // Dispatch on the number of blocks in use, so that the block loops unroll exactly.
+    match plant.blocks {
+        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n),
+        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n),
+        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n),
+        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n),
+    }
+}
+
+fn fast_closed_loop_n<const NB: usize>(
+    plant: &FastPlant,
+    c: &Pid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+) -> Result<RunMetrics> {
+    c.validate()?;
+    let ts = cfg.ts_s;
+    let hgain = cfg.sensor_gain;
+    let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    let denom = c.tf_s + ts;
+    let (da, db) = (c.tf_s / denom, c.kd / denom);
+    let (kp, ki_ts) = (c.kp, c.ki * ts);
+    let on_meas = c.derivative_on == DerivativeOn::Measurement;
+    let (a, b, cc, dd) = (plant.a, plant.b, plant.c, plant.d);
+    let mut x = [0.0f64; 2 * MAX_BLOCKS];
+    let (mut xi, mut dstate, mut sig_prev) = (0.0f64, 0.0f64, 0.0f64);
+    let mut u_prev = 0.0f64;
+    let mut acc = Acc::new(reference, opts, n, ts);
+    let mut step_acc = acc.step.take();
+    let (tail_start, skip) = (acc.tail_start, acc.skip);
+    let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut finite = true;
+    let mut last_r = 0.0;
+    let mut saturated = 0usize;
+    let step = match reference {
+        Reference::Step { amplitude_um, t0_s } => Some((*amplitude_um, *t0_s)),
+        _ => None,
+    };
+    for k in 0..n {
+        let t = k as f64 * ts;
+        let r = match step {
+            Some((amp, t0)) => {
+                if t >= t0 {
+                    amp
+                } else {
+                    0.0
+                }
+            }
+            None => reference.at(t, k),
+        };
+        let mut y = dd * u_prev;
+        for i in 0..NB {
+            y += cc[i][0] * x[2 * i] + cc[i][1] * x[2 * i + 1];
+        }
+        let pos = hgain * y;
+        let e = r - pos;
+        if c.kd != 0.0 {
+            let sig = if on_meas { -pos } else { e };
+            if k == 0 && on_meas {
+                sig_prev = sig;
+            }
+            dstate = da * dstate + db * (sig - sig_prev);
+            sig_prev = sig;
+        }
+        let command = kp * e + xi + dstate;
+        let usat = clamp(command, lo, hi);
+        match c.anti_windup {
+            AntiWindup::None => xi += ki_ts * e,
+            AntiWindup::Clamping => {
+                let push = c.ki * e;
+                if !((command > hi && push > 0.0) || (command < lo && push < 0.0)) {
+                    xi += ki_ts * e;
+                }
+            }
+            AntiWindup::BackCalculation { tt_s } => xi += ts * (c.ki * e + (usat - command) / tt_s),
+        }
+        if usat != command {
+            saturated += 1;
+        }
+        finite &= pos.is_finite();
+        iae += e.abs();
+        ise += e * e;
+        if k >= tail_start {
+            tail_sum += pos;
+        }
+        if k >= skip && e.abs() > max_err {
+            max_err = e.abs();
+        }
+        if usat > u_max {
+            u_max = usat;
+        }
+        if usat < u_min {
+            u_min = usat;
+        }
+        last_r = r;
+        if let Some(s) = step_acc.as_mut() {
+            s.push(t, pos);
+        }
+        for i in 0..NB {
+            let (x0, x1) = (x[2 * i], x[2 * i + 1]);
+            x[2 * i] = a[i][0] * x0 + a[i][1] * x1 + b[i][0] * usat;
+            x[2 * i + 1] = a[i][2] * x0 + a[i][3] * x1 + b[i][1] * usat;
+        }
+        u_prev = usat;
+    }
+    if !finite {
+        return Err(ControlError::BadModel(
+            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
+                .into(),
+        ));
+    }
+    acc.k = n;
+    acc.iae = iae;
+    acc.ise = ise;
+    acc.tail_sum = tail_sum;
+    acc.max_err = max_err;
+    acc.u_max = u_max;
+    acc.u_min = u_min;
+    acc.last_r = last_r;
+    acc.step = step_acc;
+    Ok(acc.finish(saturated, n))
+}
+
 /// `x` limited to `[lo, hi]` (lo <= hi checked once, outside the loop).
 #[inline(always)]
 fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
@@ -723,7 +898,11 @@ impl StepAcc {
             return t;
         }
         let (t0, y0) = (self.prev_t, self.prev_y);
-        let frac = if y != y0 { (level - y0) / (y - y0) } else { 1.0 };
+        let frac = if y != y0 {
+            (level - y0) / (y - y0)
+        } else {
+            1.0
+        };
         t0 + frac.clamp(0.0, 1.0) * (t - t0)
     }
 
@@ -781,7 +960,11 @@ impl StepAcc {
             None
         } else {
             let ((t0, e0), (t1, e1)) = (self.last_out, self.after_out);
-            let frac = if e0 != e1 { ((e0 - self.band) / (e0 - e1)).clamp(0.0, 1.0) } else { 1.0 };
+            let frac = if e0 != e1 {
+                ((e0 - self.band) / (e0 - e1)).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
             Some(t0 + frac * (t1 - t0) - self.t_step)
         };
         let c = self.change.abs();

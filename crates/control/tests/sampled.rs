@@ -238,3 +238,56 @@ fn bad_configurations_are_refused() {
     cfg.ts_s = -1.0;
     assert!(simulate(&cfg, &d, &step, 0.01).is_err());
 }
+
+#[test]
+fn fast_path_equals_the_general_loop() {
+    use control::StepInfoOptions;
+    use control::sampled::{simulate_metrics, simulate_metrics_general};
+    let mut cfg = ideal(thesis_plant());
+    cfg.u_limits_v = Some((-50.0, 500.0));
+    let opts = StepInfoOptions::default();
+    let refs = [
+        Reference::Step {
+            amplitude_um: 1.0,
+            t0_s: 1e-3,
+        },
+        Reference::Staircase {
+            step_um: 0.25,
+            steps: 4,
+            dwell_s: 0.02,
+            back: true,
+        },
+    ];
+    let ctrls = [
+        Pid::pi(0.864, 2894.0),
+        Pid::pi(3030.85, 0.10),
+        Pid {
+            kp: 0.5,
+            ki: 2000.0,
+            kd: 1e-5,
+            tf_s: 1e-4,
+            derivative_on: DerivativeOn::Measurement,
+            anti_windup: AntiWindup::BackCalculation { tt_s: 1e-3 },
+        },
+        Pid {
+            kp: 0.5,
+            ki: 2000.0,
+            kd: 1e-5,
+            tf_s: 0.0,
+            derivative_on: DerivativeOn::Error,
+            anti_windup: AntiWindup::None,
+        },
+    ];
+    for r in &refs {
+        for c in &ctrls {
+            let d = Drive::Closed(*c);
+            let fast = simulate_metrics(&cfg, &d, r, 0.1, &opts);
+            let general = simulate_metrics_general(&cfg, &d, r, 0.1, &opts);
+            match (fast, general) {
+                (Ok(a), Ok(b)) => assert_eq!(a, b, "{c:?} {r:?}"),
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                (a, b) => panic!("paths disagree: {a:?} vs {b:?}"),
+            }
+        }
+    }
+}
