@@ -3,28 +3,9 @@
 use control::reference::Reference;
 use control::sampled::{Drive, LoopConfig, simulate_metrics};
 use control::{Pid, StepInfoOptions};
-use plant::{Tf, Timebase};
 
 fn main() {
-    let a = Tf::new(
-        vec![1.374e9],
-        vec![1.0, 51900.0, 1.374e9],
-        Timebase::Continuous,
-    )
-    .unwrap();
-    let g = Tf::new(
-        vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
-        vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
-        Timebase::Continuous,
-    )
-    .unwrap();
-    let p = a
-        .to_zpk()
-        .unwrap()
-        .series(&g.to_zpk().unwrap())
-        .unwrap()
-        .to_ss()
-        .unwrap();
+    let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
     let cfg = LoopConfig {
         plant: p,
         sensor_gain: -1.0,

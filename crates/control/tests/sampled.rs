@@ -4,28 +4,11 @@
 use control::reference::Reference;
 use control::sampled::{Drive, LoopConfig, Quantizer, simulate};
 use control::{AntiWindup, DerivativeOn, Pid};
-use plant::{Ss, Tf, Timebase};
+use plant::Ss;
 
 fn thesis_plant() -> Ss {
     // A(s) (Eq 5.2) times G(s) (Eq 3.15); H = -1 is the sensor gain.
-    let a = Tf::new(
-        vec![1.374e9],
-        vec![1.0, 51900.0, 1.374e9],
-        Timebase::Continuous,
-    )
-    .unwrap();
-    let g = Tf::new(
-        vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
-        vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
-        Timebase::Continuous,
-    )
-    .unwrap();
-    a.to_zpk()
-        .unwrap()
-        .series(&g.to_zpk().unwrap())
-        .unwrap()
-        .to_ss()
-        .unwrap()
+    plant::thesis::plant_eq_5_3().to_ss().unwrap()
 }
 
 fn ideal(plant: Ss) -> LoopConfig {

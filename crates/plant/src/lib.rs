@@ -31,6 +31,7 @@ pub mod linalg;
 pub mod poly;
 pub mod ss;
 pub mod tf;
+pub mod thesis;
 pub mod timebase;
 pub mod zpk;
 

@@ -721,6 +721,20 @@ mod tests {
         }
     }
 
+    #[test]
+    fn embedded_default_is_the_printed_thesis_plant() {
+        let p = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+        let want = plant::thesis::plant_eq_5_3();
+        let w: Vec<f64> = plant::freq::logspace(1.0, 1e5, 50)
+            .iter()
+            .map(|f| 2.0 * std::f64::consts::PI * f)
+            .collect();
+        for (a, b) in p.loop_plant.freqresp(&w).iter().zip(want.freqresp(&w)) {
+            assert!((a - b).norm() <= 1e-12 * b.norm());
+        }
+        assert_eq!(p.sensor_gain, plant::thesis::SENSOR_GAIN);
+    }
+
     fn err(text: &str) -> String {
         load_plant(&Source::embedded("p.toml", text))
             .unwrap_err()
