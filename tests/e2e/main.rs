@@ -1,3 +1,4 @@
 // end-to-end tests
 mod hybas;
 mod simulate;
+mod tune;

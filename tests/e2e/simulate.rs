@@ -16,20 +16,30 @@ fn json(args: &[&str]) -> serde_json::Value {
     let mut a = args.to_vec();
     a.push("--json");
     let out = run(&a);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("JSON on stdout")
 }
 
 fn fails(args: &[&str]) -> String {
     let out = run(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?} should exit 2, stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?} should exit 2, stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(!err.contains("panicked"), "{err}");
     err
 }
 
 fn num(v: &serde_json::Value, k: &str) -> f64 {
-    v[k].as_f64().unwrap_or_else(|| panic!("{k} missing in {v}"))
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("{k} missing in {v}"))
 }
 
 #[test]
@@ -58,7 +68,14 @@ fn human_table_has_units() {
     let out = run(&["--step", "1um"]);
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    for want in ["settling time (2 %)", " ms", "overshoot", "voltage range", " V", "steady-state error"] {
+    for want in [
+        "settling time (2 %)",
+        " ms",
+        "overshoot",
+        "voltage range",
+        " V",
+        "steady-state error",
+    ] {
         assert!(s.contains(want), "missing {want:?} in\n{s}");
     }
 }
@@ -66,7 +83,14 @@ fn human_table_has_units() {
 #[test]
 fn ise_pi_oscillates_in_saturation_as_on_hardware() {
     // Thesis 5.1: the ISE-PI (Eq 4.6) oscillates on the real loop, voltage at the limits.
-    let v = json(&["--step", "1um", "--controller", "ise-pi", "--duration", "50ms"]);
+    let v = json(&[
+        "--step",
+        "1um",
+        "--controller",
+        "ise-pi",
+        "--duration",
+        "50ms",
+    ]);
     assert!(num(&v, "saturation_fraction") > 0.95);
     assert!(v["settling_time_s"].is_null(), "never settles: {v}");
     assert!((num(&v, "u_min_v") + 50.0).abs() < 1e-9 && (num(&v, "u_max_v") - 500.0).abs() < 1e-9);
@@ -80,12 +104,28 @@ fn staircase_of_fig_5_14_runs_and_writes_files() {
     let csv = dir.path().join("stair.csv");
     let mcap = dir.path().join("stair.mcap");
     let svg = dir.path().join("stair.svg");
-    let out = run(&["--staircase", "0.25um", "-o", csv.to_str().unwrap(), "--plot", svg.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = run(&[
+        "--staircase",
+        "0.25um",
+        "-o",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
-    assert_eq!(lines.next().unwrap(), "time_s,reference_um,position_um,measured_um,voltage_v,command_v,error_um");
-    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    assert_eq!(
+        lines.next().unwrap(),
+        "time_s,reference_um,position_um,measured_um,voltage_v,command_v,error_um"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
     assert_eq!(rows.len(), 45_000, "0.9 s at 50 kHz");
     // Each level is reached: 1 um at the top (t = 0.4..0.5 s), back to 0 at the end.
     let at = |t: f64| rows.iter().find(|r| r[0] >= t).unwrap()[2];
@@ -105,17 +145,55 @@ fn staircase_of_fig_5_14_runs_and_writes_files() {
 fn other_references_run() {
     for args in [
         vec!["--triangle", "1um", "--period", "50ms"],
-        vec!["--sine", "0.5um", "--freq", "20Hz", "--offset", "1um", "--duration", "100ms"],
+        vec![
+            "--sine",
+            "0.5um",
+            "--freq",
+            "20Hz",
+            "--offset",
+            "1um",
+            "--duration",
+            "100ms",
+        ],
         vec!["--doublet", "1um", "--width", "40ms"],
         vec!["--step", "250nm", "--open-loop", "--duration", "50ms"],
-        vec!["--step", "1um", "--controller", "pi-d", "--duration", "20ms"],
-        vec!["--step", "1um", "--quantization", "--noise", "--seed", "3", "--duration", "60ms"],
-        vec!["--step", "1um", "--rate", "100kHz", "--oversample", "4", "--duration", "40ms"],
+        vec![
+            "--step",
+            "1um",
+            "--controller",
+            "pi-d",
+            "--duration",
+            "20ms",
+        ],
+        vec![
+            "--step",
+            "1um",
+            "--quantization",
+            "--noise",
+            "--seed",
+            "3",
+            "--duration",
+            "60ms",
+        ],
+        vec![
+            "--step",
+            "1um",
+            "--rate",
+            "100kHz",
+            "--oversample",
+            "4",
+            "--duration",
+            "40ms",
+        ],
         vec!["--step", "1um", "--no-limits", "--duration", "40ms"],
         vec!["--step", "1um", "--limits=-50V,300V", "--duration", "40ms"],
     ] {
         let out = run(&args);
-        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }
 
@@ -125,7 +203,11 @@ fn reference_and_input_files() {
     let r = dir.path().join("r.csv");
     let mut text = String::from("time_s,reference_um\n");
     for k in 0..2000 {
-        text.push_str(&format!("{},{}\n", k as f64 * 2e-5, if k < 500 { 0.0 } else { 0.5 }));
+        text.push_str(&format!(
+            "{},{}\n",
+            k as f64 * 2e-5,
+            if k < 500 { 0.0 } else { 0.5 }
+        ));
     }
     std::fs::write(&r, &text).unwrap();
     let v = json(&["--reference", r.to_str().unwrap()]);
@@ -137,7 +219,10 @@ fn reference_and_input_files() {
     // Refuses to overwrite its input.
     let err = fails(&["--input", u.to_str().unwrap(), "-o", u.to_str().unwrap()]);
     assert!(err.contains("also an input"), "{err}");
-    assert_eq!(std::fs::read_to_string(&u).unwrap(), "time_s,voltage_v\n0,0\n0.001,5\n0.01,5\n");
+    assert_eq!(
+        std::fs::read_to_string(&u).unwrap(),
+        "time_s,voltage_v\n0,0\n0.001,5\n0.01,5\n"
+    );
     std::fs::write(&u, "time_s,voltage_v\n0,0\n0.001,nan\n").unwrap();
     let err = fails(&["--input", u.to_str().unwrap()]);
     assert!(err.contains("line 3") && err.contains("voltage_v"), "{err}");
@@ -173,20 +258,50 @@ fn bad_input_is_named_and_exits_2() {
 #[test]
 fn bad_plant_files_name_file_line_and_key() {
     let dir = tempfile::tempdir().unwrap();
-    let base = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/plant/thesis.toml")).unwrap();
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/plant/thesis.toml"),
+    )
+    .unwrap();
     let cases = [
-        (base.replace("operating_v = [-50.0, 500.0]", "operating_v = [500.0, -50.0]"), "limits.operating_v"),
-        (base.replace("[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]", "[1.0, -1552.0, 2.953e9, 1.487e12, 6.37e17]"), "unstable"),
-        (base.replace("num = [-307.4, -5.294e7, -1.867e11, -3.105e16]", "num = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]"), "improper"),
+        (
+            base.replace(
+                "operating_v = [-50.0, 500.0]",
+                "operating_v = [500.0, -50.0]",
+            ),
+            "limits.operating_v",
+        ),
+        (
+            base.replace(
+                "[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]",
+                "[1.0, -1552.0, 2.953e9, 1.487e12, 6.37e17]",
+            ),
+            "unstable",
+        ),
+        (
+            base.replace(
+                "num = [-307.4, -5.294e7, -1.867e11, -3.105e16]",
+                "num = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]",
+            ),
+            "improper",
+        ),
         (base.replace("gain = -1.0", ""), "gain"),
         (base[..base.len() / 2].to_string(), "line"),
     ];
     for (i, (text, want)) in cases.iter().enumerate() {
         let p = dir.path().join(format!("p{i}.toml"));
         std::fs::write(&p, text).unwrap();
-        let args = ["--step", "1um", "--plant", p.to_str().unwrap(), "--open-loop"];
+        let args = [
+            "--step",
+            "1um",
+            "--plant",
+            p.to_str().unwrap(),
+            "--open-loop",
+        ];
         let e = fails(&args);
-        assert!(e.contains(p.to_str().unwrap()) && e.contains(want), "case {i}: {e}");
+        assert!(
+            e.contains(p.to_str().unwrap()) && e.contains(want),
+            "case {i}: {e}"
+        );
     }
 }
 
@@ -194,7 +309,14 @@ fn bad_plant_files_name_file_line_and_key() {
 fn failed_runs_leave_no_output_file() {
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().join("out.csv");
-    let _ = fails(&["--step", "1um", "--controller", "nope", "-o", o.to_str().unwrap()]);
+    let _ = fails(&[
+        "--step",
+        "1um",
+        "--controller",
+        "nope",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
     assert!(!o.exists());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }

@@ -30,12 +30,30 @@ enum Command {
     Simulate(cmd::simulate::SimulateArgs),
     /// HYBAS hybrid actuator materials trade study (thesis Appendix A).
     Hybas(cmd::hybas::HybasArgs),
+    /// Margins, root-locus crossings, closed loop and step of a plant and controller.
+    Analyze(cmd::analyze::AnalyzeArgs),
+    /// Tune a PID-family controller: Ziegler-Nichols, ISE-optimal, Ms/Mt-robust or manual.
+    Tune(cmd::tune::TuneArgs),
+    /// Identify a model from a recorded experiment: FRF, ARX procedure, ARMAX/OE/BJ, tf fit.
+    Identify(cmd::identify::IdentifyArgs),
+    /// Write an excitation signal (chirp, PRBS, multisine, sine, step, doublet) to CSV or MCAP.
+    Excite(cmd::excite::ExciteArgs),
+    /// Compare an identified model with a record: fit %, k-step prediction, residual tests.
+    Compare(cmd::compare::CompareArgs),
+    /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
+    Noise(cmd::noise::NoiseArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(args) => cmd::simulate::run(&args),
         Command::Hybas(args) => cmd::hybas::run(&args),
+        Command::Analyze(args) => cmd::analyze::run(&args),
+        Command::Tune(args) => cmd::tune::run(&args),
+        Command::Identify(args) => cmd::identify::run(&args),
+        Command::Excite(args) => cmd::excite::run(&args),
+        Command::Compare(args) => cmd::compare::run(&args),
+        Command::Noise(args) => cmd::noise::run(&args),
     }
 }
 

@@ -242,11 +242,15 @@ where
                     .map_err(|e| anyhow::anyhow!("{e}"))?;
                 for (v, label) in &panel.hlines {
                     let style = ShapeStyle::from(&color(5)).stroke_width(1);
-                    $chart
+                    let anno = $chart
                         .draw_series(DashedLineSeries::new(vec![(x0, *v), (x1, *v)], 6, 4, style))
-                        .map_err(|e| anyhow::anyhow!("{e}"))?
-                        .label(label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+                        .map_err(|e| anyhow::anyhow!("{e}"))?;
+                    // An empty label draws the line without a legend entry.
+                    if !label.is_empty() {
+                        anno.label(label.as_str()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 16, y)], style)
+                        });
+                    }
                 }
                 for s in &panel.series {
                     let c = color(s.color);
@@ -267,8 +271,11 @@ where
                             .draw_series(LineSeries::new(pts, style))
                             .map_err(|e| anyhow::anyhow!("{e}"))?
                     };
-                    anno.label(s.label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], style));
+                    if !s.label.is_empty() {
+                        anno.label(s.label.as_str()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 16, y)], style)
+                        });
+                    }
                 }
                 $chart
                     .configure_series_labels()

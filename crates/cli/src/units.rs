@@ -121,11 +121,6 @@ pub fn positive_time_s(s: &str) -> Result<f64, String> {
     }
 }
 
-/// clap value parser for a frequency in hertz.
-pub fn frequency_hz(s: &str) -> Result<f64, String> {
-    parse(s, Kind::Frequency)
-}
-
 /// clap value parser for a strictly positive frequency in hertz.
 pub fn positive_frequency_hz(s: &str) -> Result<f64, String> {
     let v = parse(s, Kind::Frequency)?;

@@ -32,8 +32,12 @@ pub fn actuator_eq_3_15() -> Tf {
 
 /// Eq 5.2, the amplifier loaded by the actuator (unity DC gain).
 pub fn amplifier_eq_5_2() -> Tf {
-    Tf::new(vec![1.374e9], vec![1.0, 51900.0, 1.374e9], Timebase::Continuous)
-        .expect("the printed coefficients are valid")
+    Tf::new(
+        vec![1.374e9],
+        vec![1.0, 51900.0, 1.374e9],
+        Timebase::Continuous,
+    )
+    .expect("the printed coefficients are valid")
 }
 
 /// A(s) G(s) of Eq 5.3 without the sensor gain: volts in, actuator-frame micrometres out.

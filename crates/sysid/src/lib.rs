@@ -1,1 +1,65 @@
-//! sysid
+//! System identification for piezoctl: from an input/output record to a validated
+//! model (thesis chapter 3; section 2.7 for noise).
+//!
+//! Principal types and functions, one module per stage:
+//! - [`signals`]: excitation (linear/log [`signals::chirp`], [`signals::prbs`],
+//!   Schroeder [`signals::multisine`], sine, step, doublet) and seeded noise.
+//! - [`spectra`]: Welch cross-spectra ([`spectra::Welch`], [`spectra::WelchOptions`])
+//!   giving H1 as a [`plant::Frf`] with coherence, plus H2, low-coherence bins and the
+//!   resonances / anti-resonances in Hz ([`spectra::Spectra`]).
+//! - [`model`]: [`PolyModel`], the family `A y = B/F u + C/D e` with its
+//!   [`Structure`] (ARX, ARMAX, OE, BJ), simulation, residuals and conversion to
+//!   [`plant::Tf`] / [`plant::Zpk`] (discrete, and continuous by matched d2c).
+//! - [`lsq`]: least squares by Householder QR accumulated over row blocks.
+//! - [`arx`]: ARX by least squares and the thesis's order procedure 3.2.2
+//!   ([`arx::arx_procedure`]: delay scan, order scan by AIC/FPE/BIC, pole-zero
+//!   cancellations).
+//! - [`iv`]: instrumental variables (consistent starts under coloured noise).
+//! - [`pem`]: prediction-error minimisation for ARMAX, OE and BJ by
+//!   Levenberg-Marquardt with analytic gradients; a [`pem::FitReport`] carries the
+//!   [`pem::FitStatus`], iteration history and parameter standard deviations.
+//! - [`tffit`]: continuous-time transfer function fitted to a frequency response
+//!   (Sanathanan-Koerner, then Levenberg-Marquardt), with modes in Hz and damping.
+//! - [`validate`]: fit % (thesis Eq 3.13) with zero or estimated initial state,
+//!   k-step prediction, residual tests.
+//! - [`noise`]: amplitude spectra of sine-driven records, SNAR (thesis 2.7).
+//!
+//! Errors ([`SysidError`]) are for unusable input; a fit that runs but does not
+//! converge returns its best iterate with a status.
+//!
+//! ```
+//! use sysid::{PolyModel, Structure};
+//! use sysid::pem::{oe, PemOptions};
+//! use sysid::signals::white_noise;
+//! use sysid::validate::{compare, InitialState};
+//!
+//! // A lightly damped second-order plant, y = B/F u + e.
+//! let truth = PolyModel::new(Structure::Oe, &[], &[0.1, 0.05], &[], &[], &[-1.6, 0.9], 1, 1e-3);
+//! let u = white_noise(4000, 1.0, 1);
+//! let y: Vec<f64> = truth.simulate(&u).iter().zip(white_noise(4000, 0.05, 2))
+//!     .map(|(a, e)| a + e).collect();
+//! let fit = oe(&u, &y, 1e-3, 2, 2, 1, &PemOptions::default()).unwrap();
+//! assert!(fit.status.converged());
+//! assert!((fit.model.f[1] - (-1.6)).abs() < 0.01);
+//! let c = compare(&fit.model, &u, &y, InitialState::Zero).unwrap();
+//! assert!(c.fit_percent > 80.0);
+//! ```
+
+// Index loops mirror the formulas (R[i][j], lags t - k) more plainly than iterators.
+#![allow(clippy::needless_range_loop)]
+
+pub mod arx;
+pub mod error;
+pub mod filt;
+pub mod iv;
+pub mod lsq;
+pub mod model;
+pub mod noise;
+pub mod pem;
+pub mod signals;
+pub mod spectra;
+pub mod tffit;
+pub mod validate;
+
+pub use error::{Result, SysidError};
+pub use model::{Orders, PolyModel, Structure};

@@ -1,4 +1,10 @@
 //! One module per subcommand.
 
+pub mod analyze;
+pub mod compare;
+pub mod excite;
 pub mod hybas;
+pub mod identify;
+pub mod noise;
 pub mod simulate;
+pub mod tune;

@@ -10,8 +10,6 @@ pub struct Column {
     pub t_s: Vec<f64>,
     /// Values.
     pub values: Vec<f64>,
-    /// The header name of the value column.
-    pub name: String,
 }
 
 /// Read `time_s` and the column named `want` (or, when `want` is empty, the only other
@@ -99,11 +97,7 @@ pub fn read_column(path: &Path, wanted: &[&str]) -> Result<Column> {
             t_s.len()
         );
     }
-    Ok(Column {
-        t_s,
-        values,
-        name: names[v_col].clone(),
-    })
+    Ok(Column { t_s, values })
 }
 
 /// Resample a column at `n` instants `k * ts_s` by holding the last sample (ZOH), after

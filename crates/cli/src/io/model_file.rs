@@ -244,6 +244,7 @@ pub struct PlantSpec {
     /// Continuous actuator model (V -> um, actuator frame).
     pub actuator: Zpk,
     /// The discrete model it came from, if the file gave one.
+    #[allow(dead_code)] // kept for reports and identification against the source model
     pub actuator_discrete: Option<Tf>,
     /// Amplifier dynamics (unity DC gain), if any.
     pub amplifier: Option<Zpk>,
@@ -298,7 +299,7 @@ fn finite_vec(src: &Source, table: &str, key: &str, v: &[f64]) -> Result<()> {
 }
 
 fn range(src: &Source, table: &str, key: &str, r: [f64; 2]) -> Result<(f64, f64)> {
-    if !(r[0].is_finite() && r[1].is_finite()) || !(r[0] < r[1]) {
+    if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
         return Err(src.err_at(
             table,
             key,

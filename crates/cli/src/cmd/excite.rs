@@ -1,0 +1,142 @@
+//! `piezoctl excite`: excitation signals for identification experiments (thesis 3.1),
+//! written to CSV (`time_s,voltage_v`, the input of `simulate --input`) or MCAP
+//! (piezoctl's block layout).
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
+
+use sysid::signals::{self, Sweep};
+
+use crate::io::atomic::write_atomic;
+use crate::io::{csv_out, mcap_out};
+use crate::units;
+
+/// Signal shapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Shape {
+    /// Linear chirp from --f0 to --f1 (the thesis's).
+    Chirp,
+    /// Logarithmic chirp from --f0 to --f1.
+    LogChirp,
+    /// Maximum-length PRBS of --bits register bits, each value held --hold samples.
+    Prbs,
+    /// Multisine of --tones tones between --f0 and --f1, Schroeder phases.
+    Multisine,
+    /// Sine at --freq (thesis 2.7: 210 Hz).
+    Sine,
+    /// Step at --t-step.
+    Step,
+    /// Doublet: +amplitude for --width from --t-step, then -amplitude for --width.
+    Doublet,
+}
+
+/// Arguments of `piezoctl excite`.
+#[derive(Debug, Args)]
+pub struct ExciteArgs {
+    /// Signal shape.
+    #[arg(long, value_enum, default_value = "chirp")]
+    pub signal: Shape,
+    /// Output file, .csv or .mcap.
+    #[arg(short = 'o', long)]
+    pub output: PathBuf,
+    /// Number of samples (default 2^19 = 524288, the thesis's record).
+    #[arg(long, default_value_t = 1 << 19)]
+    pub samples: usize,
+    /// Sample rate with unit (default 50kHz, the thesis's).
+    #[arg(long, default_value = "50kHz", value_parser = units::positive_frequency_hz)]
+    pub sample_rate: f64,
+    /// Peak amplitude with unit (default 6V).
+    #[arg(long, default_value = "6V", value_parser = units::voltage_v)]
+    pub amplitude: f64,
+    /// Start frequency of chirps and multisines (default 100Hz).
+    #[arg(long, default_value = "100Hz", value_parser = units::positive_frequency_hz)]
+    pub f0: f64,
+    /// End frequency of chirps and multisines (default 10kHz).
+    #[arg(long, default_value = "10kHz", value_parser = units::positive_frequency_hz)]
+    pub f1: f64,
+    /// Sine frequency (default 210Hz).
+    #[arg(long, default_value = "210Hz", value_parser = units::positive_frequency_hz)]
+    pub freq: f64,
+    /// Step or doublet start time with unit (default 0.1s).
+    #[arg(long, default_value = "0.1s", value_parser = units::time_s)]
+    pub t_step: f64,
+    /// Doublet half-width with unit (default 0.1s).
+    #[arg(long, default_value = "0.1s", value_parser = units::positive_time_s)]
+    pub width: f64,
+    /// PRBS register length in bits, 2..=31 (default 15).
+    #[arg(long, default_value_t = 15)]
+    pub bits: u32,
+    /// PRBS samples per value (default 1).
+    #[arg(long, default_value_t = 1)]
+    pub hold: usize,
+    /// PRBS seed (nonzero register start, default 1).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u32,
+    /// Multisine tone count (default 100).
+    #[arg(long, default_value_t = 100)]
+    pub tones: usize,
+    /// MCAP topic (CSV files always name the column `voltage_v`, as `simulate --input` reads).
+    #[arg(long, default_value = "/u")]
+    pub topic: String,
+}
+
+/// Run `piezoctl excite`.
+pub fn run(a: &ExciteArgs) -> Result<()> {
+    let ts = 1.0 / a.sample_rate;
+    let n = a.samples;
+    if n == 0 {
+        bail!("--samples must be at least 1");
+    }
+    let x = match a.signal {
+        Shape::Chirp => signals::chirp(n, ts, a.f0, a.f1, a.amplitude, Sweep::Linear),
+        Shape::LogChirp => signals::chirp(n, ts, a.f0, a.f1, a.amplitude, Sweep::Logarithmic),
+        Shape::Prbs => signals::prbs(n, a.bits, a.hold, a.amplitude, a.seed),
+        Shape::Multisine => signals::multisine(n, ts, a.f0, a.f1, a.tones, a.amplitude),
+        Shape::Sine => signals::sine(n, ts, a.freq, a.amplitude),
+        Shape::Step => signals::step(n, ts, a.t_step, a.amplitude),
+        Shape::Doublet => signals::doublet(n, ts, a.t_step, a.width, a.amplitude),
+    }
+    .map_err(|e| anyhow::anyhow!("--signal {:?}: {e}", a.signal))?;
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "csv" => {
+            let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+            // `voltage_v`: the column `piezoctl simulate --input` reads.
+            write_atomic(&a.output, &[], |w| {
+                csv_out::write(w, &[("time_s", &t), ("voltage_v", &x)])
+            })?;
+        }
+        "mcap" => {
+            let sig = [mcap_out::Signal {
+                topic: &a.topic,
+                unit: "V",
+                quantity: "excitation voltage",
+                values: &x,
+            }];
+            write_atomic(&a.output, &[], |w| {
+                mcap_out::write(w, &sig, a.sample_rate, mcap_out::Layout::Block(1000))
+            })?;
+        }
+        _ => bail!(
+            "-o {}: unknown format `.{ext}`: expected .csv or .mcap",
+            a.output.display()
+        ),
+    }
+    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let rms = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    println!(
+        "{}: {:?}, {n} samples at {} Hz ({:.4} s), peak {peak:.4} V, rms {rms:.4} V",
+        a.output.display(),
+        a.signal,
+        a.sample_rate,
+        n as f64 * ts
+    );
+    Ok(())
+}

@@ -1,0 +1,606 @@
+//! `piezoctl identify`: from a recorded experiment to a validated model (thesis ch. 3).
+//!
+//! With no options: Welch H1 and coherence (resonances and anti-resonances in Hz), the
+//! thesis's ARX procedure (3.2.2: delay scan at order 4, order scan by AIC, pole-zero
+//! cancellations), then the candidates ARX [4 4 nk], OE [4 4 nk] and BJ [4 1 1 4 nk]
+//! compared by fit % (Eq 3.13) on the validation record (`--validate`, else the
+//! estimation record, which the report says), and the best one reported with its
+//! poles and zeros (Hz, damping), DC gain and matched-d2c continuous form.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+
+use sysid::model::PolyModel;
+use sysid::pem::{FitStatus, PemOptions};
+use sysid::spectra::{WelchOptions, welch};
+use sysid::validate::{InitialState, compare};
+
+use crate::io::atomic::write_atomic;
+use crate::io::record::{IoPair, Record};
+use crate::plot::{self, Panel, Scale};
+use crate::units;
+
+/// Model structures `identify` can fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum StructureArg {
+    /// Run the thesis procedure and compare ARX, OE and BJ (default).
+    Auto,
+    /// ARX by least squares.
+    Arx,
+    /// ARMAX by prediction-error minimisation.
+    Armax,
+    /// Output error.
+    Oe,
+    /// Box-Jenkins.
+    Bj,
+    /// Continuous-time transfer function fitted to the FRF.
+    Tf,
+}
+
+/// Arguments of `piezoctl identify`.
+#[derive(Debug, Args)]
+pub struct IdentifyArgs {
+    /// Recording (.mcap or .csv) with the input voltage and the measured output.
+    pub file: PathBuf,
+    /// Input channel (topic or CSV column); with two channels the first is taken.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Output channel (topic or CSV column).
+    #[arg(long)]
+    pub output: Option<String>,
+    /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
+    #[arg(long)]
+    pub field: Option<String>,
+    /// Sample rate with unit (e.g. `50kHz`) for CSV files without a `time_s` column.
+    #[arg(long, value_parser = units::positive_frequency_hz)]
+    pub sample_rate: Option<f64>,
+    /// Independent validation record (same channels); fit % is computed on it.
+    #[arg(long)]
+    pub validate: Option<PathBuf>,
+    /// Model structure.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub structure: StructureArg,
+    /// Order of A (ARX, ARMAX).
+    #[arg(long, default_value_t = 4)]
+    pub na: usize,
+    /// Number of B coefficients.
+    #[arg(long, default_value_t = 4)]
+    pub nb: usize,
+    /// Order of C (ARMAX, BJ).
+    #[arg(long, default_value_t = 1)]
+    pub nc: usize,
+    /// Order of D (BJ).
+    #[arg(long, default_value_t = 1)]
+    pub nd: usize,
+    /// Order of F (OE, BJ); for `tf` the number of poles.
+    #[arg(long, default_value_t = 4)]
+    pub nf: usize,
+    /// Input delay in samples; default: the ARX delay scan's choice.
+    #[arg(long)]
+    pub nk: Option<usize>,
+    /// Welch segment length in samples (default 8192).
+    #[arg(long, default_value_t = 8192)]
+    pub nperseg: usize,
+    /// Initial state of the validation simulation: `estimate` (MATLAB compare's
+    /// default) or `zero`.
+    #[arg(long, default_value = "estimate", value_parser = ["estimate", "zero"])]
+    pub initial_state: String,
+    /// Write the chosen model (discrete and continuous forms, data, fit) as TOML.
+    #[arg(short = 'o', long)]
+    pub output_model: Option<PathBuf>,
+    /// Write a Bode plot (magnitude, phase) of estimate and model with the coherence
+    /// beneath (.svg or .png).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print the report as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Candidate {
+    name: String,
+    fit_percent: f64,
+    status: Option<FitStatus>,
+    iterations: Option<usize>,
+}
+
+#[derive(Debug, Serialize)]
+struct RootOut {
+    re: f64,
+    im: f64,
+    f_hz: f64,
+    damping: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    file: String,
+    input: String,
+    output: String,
+    samples: usize,
+    sample_rate_hz: f64,
+    notes: Vec<String>,
+    validation: String,
+    initial_state: String,
+    resonances_hz: Vec<f64>,
+    antiresonances_hz: Vec<f64>,
+    low_coherence_bins: usize,
+    arx_delay: Option<usize>,
+    arx_order_chosen: Option<(usize, usize)>,
+    arx_cancellations: Option<usize>,
+    candidates: Vec<Candidate>,
+    chosen: String,
+    model: Option<PolyModel>,
+    params_sd: Option<Vec<f64>>,
+    poles: Vec<RootOut>,
+    zeros: Vec<RootOut>,
+    dc_gain_db: Option<f64>,
+    continuous_zeros: Vec<RootOut>,
+    continuous_poles: Vec<RootOut>,
+    continuous_gain: Option<f64>,
+}
+
+fn roots_out(z: &plant::Zpk, zeros: bool) -> Vec<RootOut> {
+    let modes = if zeros {
+        z.zero_modes()
+    } else {
+        z.pole_modes()
+    };
+    let roots = if zeros { &z.zeros } else { &z.poles };
+    roots
+        .iter()
+        .zip(modes)
+        .map(|(r, m)| RootOut {
+            re: r.re,
+            im: r.im,
+            f_hz: m.f_hz,
+            damping: m.damping,
+        })
+        .collect()
+}
+
+fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
+    let rec = Record::read(path, a.field.as_deref(), a.sample_rate)?;
+    let p = rec.select(a.input.as_deref(), a.output.as_deref())?;
+    let mean = p.u.iter().sum::<f64>() / p.u.len().max(1) as f64;
+    if p.u
+        .iter()
+        .all(|v| (v - mean).abs() < 1e-12 * mean.abs().max(1e-300))
+    {
+        bail!(
+            "{}: input channel {} is constant: it is not persistently exciting, nothing can be identified",
+            path.display(),
+            p.input.0
+        );
+    }
+    Ok(p)
+}
+
+/// Run `piezoctl identify`.
+pub fn run(a: &IdentifyArgs) -> Result<()> {
+    let est = read_pair(&a.file, a)?;
+    let val = match &a.validate {
+        Some(p) => {
+            let v = read_pair(p, a)?;
+            if (v.ts_s - est.ts_s).abs() > 1e-9 * est.ts_s {
+                bail!(
+                    "{}: sample rate {} Hz differs from the estimation record's {} Hz",
+                    p.display(),
+                    1.0 / v.ts_s,
+                    1.0 / est.ts_s
+                );
+            }
+            Some(v)
+        }
+        None => None,
+    };
+    let (vu, vy) = match &val {
+        Some(v) => (&v.u, &v.y),
+        None => (&est.u, &est.y),
+    };
+    let init = if a.initial_state == "zero" {
+        InitialState::Zero
+    } else {
+        InitialState::Estimate
+    };
+    let fs = crate::io::record::round_rate(1.0 / est.ts_s);
+    let ts = est.ts_s;
+    let wopts = WelchOptions {
+        nperseg: a.nperseg,
+        ..Default::default()
+    };
+    let spectra = welch(&est.u, &est.y, fs, &wopts).with_context(|| {
+        format!(
+            "{}: frequency response (--nperseg {})",
+            a.file.display(),
+            a.nperseg
+        )
+    })?;
+    let ctx = |what: &str| format!("{}: {what}", a.file.display());
+    let opts = PemOptions::default();
+    let mut candidates = Vec::new();
+    let mut best: Option<(f64, String, PolyModel, Option<Vec<f64>>)> = None;
+    let mut consider = |name: String,
+                        m: PolyModel,
+                        sd: Option<Vec<f64>>,
+                        status: Option<FitStatus>,
+                        it: Option<usize>,
+                        cands: &mut Vec<Candidate>|
+     -> Result<()> {
+        let fit = compare(&m, vu, vy, init)
+            .with_context(|| ctx("validation"))?
+            .fit_percent;
+        cands.push(Candidate {
+            name: name.clone(),
+            fit_percent: fit,
+            status,
+            iterations: it,
+        });
+        if best.as_ref().is_none_or(|b| fit > b.0) {
+            best = Some((fit, name, m, sd));
+        }
+        Ok(())
+    };
+    let (mut arx_delay, mut arx_order, mut arx_cancel) = (None, None, None);
+    let nk = match a.nk {
+        Some(k) => k,
+        None if matches!(a.structure, StructureArg::Tf) => 1,
+        None => {
+            let rep = sysid::arx::arx_procedure(
+                &est.u,
+                &est.y,
+                ts,
+                &sysid::arx::ArxProcedure {
+                    max_order: 6,
+                    ..Default::default()
+                },
+            )
+            .with_context(|| ctx("ARX order procedure"))?;
+            arx_delay = Some(rep.nk);
+            let o = rep.chosen.model.orders();
+            arx_order = Some((o.na, o.nb));
+            arx_cancel = Some(rep.cancellations.len());
+            rep.nk
+        }
+    };
+    let mut tf_fit = None;
+    match a.structure {
+        StructureArg::Auto => {
+            let m = sysid::arx::arx(&est.u, &est.y, ts, 4, 4, nk).with_context(|| ctx("ARX"))?;
+            consider(
+                format!("ARX [4 4 {nk}]"),
+                m.model,
+                Some(m.sd),
+                None,
+                None,
+                &mut candidates,
+            )?;
+            let o =
+                sysid::pem::oe(&est.u, &est.y, ts, 4, 4, nk, &opts).with_context(|| ctx("OE"))?;
+            consider(
+                format!("OE [4 4 {nk}]"),
+                o.model,
+                o.sd,
+                Some(o.status),
+                Some(o.iterations),
+                &mut candidates,
+            )?;
+            let b = sysid::pem::bj(&est.u, &est.y, ts, 4, 1, 1, 4, nk, &opts)
+                .with_context(|| ctx("BJ"))?;
+            consider(
+                format!("BJ [4 1 1 4 {nk}]"),
+                b.model,
+                b.sd,
+                Some(b.status),
+                Some(b.iterations),
+                &mut candidates,
+            )?;
+        }
+        StructureArg::Arx => {
+            let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk)
+                .with_context(|| ctx("ARX (--na, --nb)"))?;
+            consider(
+                format!("ARX [{} {} {nk}]", a.na, a.nb),
+                m.model,
+                Some(m.sd),
+                None,
+                None,
+                &mut candidates,
+            )?;
+        }
+        StructureArg::Armax => {
+            let r = sysid::pem::armax(&est.u, &est.y, ts, a.na, a.nb, a.nc, nk, &opts)
+                .with_context(|| ctx("ARMAX (--na, --nb, --nc)"))?;
+            consider(
+                format!("ARMAX [{} {} {} {nk}]", a.na, a.nb, a.nc),
+                r.model,
+                r.sd,
+                Some(r.status),
+                Some(r.iterations),
+                &mut candidates,
+            )?;
+        }
+        StructureArg::Oe => {
+            let r = sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts)
+                .with_context(|| ctx("OE (--nb, --nf)"))?;
+            consider(
+                format!("OE [{} {} {nk}]", a.nb, a.nf),
+                r.model,
+                r.sd,
+                Some(r.status),
+                Some(r.iterations),
+                &mut candidates,
+            )?;
+        }
+        StructureArg::Bj => {
+            let r = sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
+                .with_context(|| ctx("BJ (--nb, --nc, --nd, --nf)"))?;
+            consider(
+                format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf),
+                r.model,
+                r.sd,
+                Some(r.status),
+                Some(r.iterations),
+                &mut candidates,
+            )?;
+        }
+        StructureArg::Tf => {
+            let t = sysid::tffit::tffit(
+                &spectra.frf,
+                &sysid::tffit::TfFitOptions {
+                    n_poles: a.nf,
+                    n_zeros: a.nf.saturating_sub(1),
+                    ..Default::default()
+                },
+            )
+            .with_context(|| ctx("transfer function fit (--nf poles)"))?;
+            tf_fit = Some(t);
+        }
+    }
+    let (chosen, model, sd) = match best {
+        Some((_, name, m, sd)) => (name, Some(m), sd),
+        None => ("continuous tf".to_string(), None, None),
+    };
+    let (poles, zeros, dc, cz, cp, cg) = match (&model, &tf_fit) {
+        (Some(m), _) => {
+            let z = m.g_zpk()?;
+            let dc = z.dcgain().map(|g| 20.0 * g.abs().log10());
+            let c = m.g_continuous().ok();
+            (
+                roots_out(&z, false),
+                roots_out(&z, true),
+                dc,
+                c.as_ref().map(|c| roots_out(c, true)).unwrap_or_default(),
+                c.as_ref().map(|c| roots_out(c, false)).unwrap_or_default(),
+                c.map(|c| c.gain),
+            )
+        }
+        (None, Some(t)) => (
+            roots_out(&t.zpk, false),
+            roots_out(&t.zpk, true),
+            t.zpk.dcgain().map(|g| 20.0 * g.abs().log10()),
+            roots_out(&t.zpk, true),
+            roots_out(&t.zpk, false),
+            Some(t.zpk.gain),
+        ),
+        _ => unreachable!("a model or a tf fit"),
+    };
+    let report = Report {
+        file: a.file.display().to_string(),
+        input: format!(
+            "{}{}",
+            est.input.0,
+            est.input
+                .1
+                .as_deref()
+                .map(|u| format!(" [{u}]"))
+                .unwrap_or_default()
+        ),
+        output: format!(
+            "{}{}",
+            est.output.0,
+            est.output
+                .1
+                .as_deref()
+                .map(|u| format!(" [{u}]"))
+                .unwrap_or_default()
+        ),
+        samples: est.u.len(),
+        sample_rate_hz: fs,
+        notes: est.notes.clone(),
+        validation: match &a.validate {
+            Some(p) => p.display().to_string(),
+            None => "estimation record (no --validate given)".into(),
+        },
+        initial_state: format!("{init:?}").to_lowercase(),
+        resonances_hz: spectra.resonances.iter().map(|p| p.f_hz).collect(),
+        antiresonances_hz: spectra.antiresonances.iter().map(|p| p.f_hz).collect(),
+        low_coherence_bins: spectra.low_coherence.iter().filter(|&&b| b).count(),
+        arx_delay,
+        arx_order_chosen: arx_order,
+        arx_cancellations: arx_cancel,
+        candidates,
+        chosen,
+        params_sd: sd,
+        model: model.clone(),
+        poles,
+        zeros,
+        dc_gain_db: dc,
+        continuous_zeros: cz,
+        continuous_poles: cp,
+        continuous_gain: cg,
+    };
+    if let Some(p) = &a.output_model {
+        let mut inputs = vec![a.file.as_path()];
+        if let Some(v) = &a.validate {
+            inputs.push(v.as_path());
+        }
+        let text = model_toml(&report)?;
+        write_atomic(p, &inputs, |w| {
+            w.write_all(text.as_bytes())?;
+            Ok(())
+        })?;
+    }
+    if let Some(p) = &a.plot {
+        let f: Vec<f64> = spectra.frf.f_hz[1..].to_vec();
+        let mag = spectra.frf.mag_db()[1..].to_vec();
+        let ph = spectra.frf.phase_deg()[1..].to_vec();
+        let coh = spectra.frf.coherence.clone().unwrap_or_default()[1..].to_vec();
+        let model_h: Vec<num_complex::Complex64> = match (&model, &tf_fit) {
+            (Some(m), _) => m.g_zpk()?.freqresp(
+                &f.iter()
+                    .map(|x| 2.0 * std::f64::consts::PI * x)
+                    .collect::<Vec<_>>(),
+            ),
+            (None, Some(t)) => t.zpk.freqresp(
+                &f.iter()
+                    .map(|x| 2.0 * std::f64::consts::PI * x)
+                    .collect::<Vec<_>>(),
+            ),
+            _ => Vec::new(),
+        };
+        let mm: Vec<f64> = model_h.iter().map(|z| 20.0 * z.norm().log10()).collect();
+        let mp = plant::freq::unwrap_deg(
+            &model_h
+                .iter()
+                .map(|z| z.arg().to_degrees())
+                .collect::<Vec<_>>(),
+        );
+        let mut p1 = Panel::new("Frequency response", "frequency (Hz)", "magnitude (dB)")
+            .line("H1 estimate", &f, &mag, 0)
+            .dashed("model", &f, &mm, 1);
+        p1.x_scale = Scale::Log;
+        let mut p2 = Panel::new("", "frequency (Hz)", "phase (deg)")
+            .line("H1 estimate", &f, &ph, 0)
+            .dashed("model", &f, &mp, 1);
+        p2.x_scale = Scale::Log;
+        let mut p3 = Panel::new("", "frequency (Hz)", "coherence").line("coherence", &f, &coh, 2);
+        p3.x_scale = Scale::Log;
+        p3.hlines.push((0.6, "0.6".into()));
+        plot::draw(p, &[p1, p2, p3])?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_report(&report);
+    }
+    Ok(())
+}
+
+fn print_report(r: &Report) {
+    println!(
+        "{}: {} samples at {} Hz; input {}, output {}",
+        r.file, r.samples, r.sample_rate_hz, r.input, r.output
+    );
+    for n in &r.notes {
+        println!("  note: {n}");
+    }
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|f| format!("{f:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    println!(
+        "FRF: resonances {} Hz; anti-resonances {} Hz; {} bins below coherence 0.6",
+        list(&r.resonances_hz),
+        list(&r.antiresonances_hz),
+        r.low_coherence_bins
+    );
+    if let (Some(nk), Some((na, nb))) = (r.arx_delay, r.arx_order_chosen) {
+        println!(
+            "ARX procedure: delay {nk} samples; AIC order [{na} {nb}]; {} pole-zero cancellations",
+            r.arx_cancellations.unwrap_or(0)
+        );
+    }
+    println!(
+        "fit % (Eq 3.13) on {} (initial state {}):",
+        r.validation, r.initial_state
+    );
+    for c in &r.candidates {
+        let st = c
+            .status
+            .map(|s| format!("  ({s:?}, {} iterations)", c.iterations.unwrap_or(0)))
+            .unwrap_or_default();
+        println!("  {:<20} {:>7.2} %{st}", c.name, c.fit_percent);
+    }
+    println!("chosen: {}", r.chosen);
+    for (what, v) in [("poles", &r.poles), ("zeros", &r.zeros)] {
+        for p in v.iter().filter(|p| p.im >= 0.0) {
+            println!(
+                "  {what:<5} {:>12.6} {:+.6}i   {:>9.1} Hz  damping {:.4}",
+                p.re, p.im, p.f_hz, p.damping
+            );
+        }
+    }
+    if let Some(dc) = r.dc_gain_db {
+        println!("DC gain {dc:.2} dB");
+    }
+    if !r.continuous_poles.is_empty() {
+        println!(
+            "continuous (matched d2c, thesis Eq 3.14): gain {:.4e}",
+            r.continuous_gain.unwrap_or(f64::NAN)
+        );
+        for p in r.continuous_poles.iter().filter(|p| p.im >= 0.0) {
+            println!(
+                "  pole {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
+                p.re, p.im, p.f_hz, p.damping
+            );
+        }
+        for z in r.continuous_zeros.iter().filter(|p| p.im >= 0.0) {
+            println!(
+                "  zero {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
+                z.re, z.im, z.f_hz, z.damping
+            );
+        }
+    }
+}
+
+fn model_toml(r: &Report) -> Result<String> {
+    #[derive(Serialize)]
+    struct Out<'a> {
+        version: u32,
+        kind: &'static str,
+        data: &'a str,
+        input: &'a str,
+        output: &'a str,
+        validation: &'a str,
+        initial_state: &'a str,
+        chosen: &'a str,
+        fits: Vec<(&'a str, f64)>,
+        discrete: Option<&'a PolyModel>,
+        params_sd: Option<&'a Vec<f64>>,
+        continuous_zeros_re: Vec<f64>,
+        continuous_zeros_im: Vec<f64>,
+        continuous_poles_re: Vec<f64>,
+        continuous_poles_im: Vec<f64>,
+        continuous_gain: Option<f64>,
+    }
+    let o = Out {
+        version: 1,
+        kind: "identified model (piezoctl identify)",
+        data: &r.file,
+        input: &r.input,
+        output: &r.output,
+        validation: &r.validation,
+        initial_state: &r.initial_state,
+        chosen: &r.chosen,
+        fits: r
+            .candidates
+            .iter()
+            .map(|c| (c.name.as_str(), c.fit_percent))
+            .collect(),
+        discrete: r.model.as_ref(),
+        params_sd: r.params_sd.as_ref(),
+        continuous_zeros_re: r.continuous_zeros.iter().map(|z| z.re).collect(),
+        continuous_zeros_im: r.continuous_zeros.iter().map(|z| z.im).collect(),
+        continuous_poles_re: r.continuous_poles.iter().map(|z| z.re).collect(),
+        continuous_poles_im: r.continuous_poles.iter().map(|z| z.im).collect(),
+        continuous_gain: r.continuous_gain,
+    };
+    Ok(toml::to_string(&o)?)
+}

@@ -1,0 +1,101 @@
+//! `piezoctl noise FILE..`: thesis 2.7 on sine-driven records: amplitude spectrum,
+//! reference peak, largest noise component and its frequency, SNAR mean and worst case
+//! (noise mean + 2 sd over all records), and the smallest displacement with SNAR >= 10.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use sysid::noise::{Snar, Stats, analyze_sine_record};
+use sysid::spectra::Window;
+
+use crate::io::record::Record;
+use crate::units;
+
+/// Arguments of `piezoctl noise`.
+#[derive(Debug, Args)]
+pub struct NoiseArgs {
+    /// Sine-driven records (.mcap or .csv).
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Output (displacement) channel; needed when a file has more than one channel.
+    #[arg(long)]
+    pub output: Option<String>,
+    /// Reference frequency with unit (default 210Hz, the thesis's).
+    #[arg(long, default_value = "210Hz", value_parser = units::positive_frequency_hz)]
+    pub freq: f64,
+    /// Half-width of the band around the reference that is not noise (default 2Hz).
+    #[arg(long, default_value = "2Hz", value_parser = units::positive_frequency_hz)]
+    pub band: f64,
+    /// Sample rate with unit for CSV files without `time_s`.
+    #[arg(long, value_parser = units::positive_frequency_hz)]
+    pub sample_rate: Option<f64>,
+    /// Target SNAR for the smallest displacement (default 10).
+    #[arg(long, default_value_t = 10.0)]
+    pub target: f64,
+}
+
+/// Run `piezoctl noise`.
+pub fn run(a: &NoiseArgs) -> Result<()> {
+    let mut refs = Vec::new();
+    let mut noises = Vec::new();
+    let mut unit = String::new();
+    for f in &a.files {
+        let rec = Record::read(f, None, a.sample_rate)?;
+        let ch = match &a.output {
+            Some(name) => rec.channels.iter().find(|c| {
+                c.name == *name || c.name.trim_start_matches('/') == name.trim_start_matches('/')
+            }),
+            None if rec.channels.len() == 1 => rec.channels.first(),
+            None => rec
+                .channels
+                .iter()
+                .find(|c| c.name.contains('y') || c.name.contains("pos")),
+        };
+        let Some(ch) = ch else {
+            let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
+            bail!(
+                "{}: name the displacement channel with --output; the file has {}",
+                f.display(),
+                names.join(", ")
+            );
+        };
+        let r = analyze_sine_record(&ch.values, ch.sample_rate_hz, a.freq, a.band, Window::Hann)
+            .map_err(|e| anyhow::anyhow!("{}: channel {}: {e}", f.display(), ch.name))?;
+        unit = ch.unit.clone().unwrap_or_default();
+        println!(
+            "{}: reference {:.4} {unit} at {:.3} Hz; largest noise {:.4} {unit} at {:.3} Hz (resolution {:.3} Hz)",
+            f.display(),
+            r.reference.amplitude,
+            r.reference.f_hz,
+            r.noise.amplitude,
+            r.noise.f_hz,
+            r.df_hz
+        );
+        refs.push(r.reference.amplitude);
+        noises.push(r.noise.amplitude);
+    }
+    let snar = Snar::new(Stats::of(&noises));
+    println!(
+        "noise over {} records: mean {:.4} {unit}, sd {:.4} {unit}; worst case (mean + 2 sd) {:.4} {unit}",
+        noises.len(),
+        snar.noise.mean,
+        snar.noise.sd,
+        snar.worst_noise
+    );
+    for (f, r) in a.files.iter().zip(&refs) {
+        println!(
+            "  {}: SNAR mean case {:.2}, worst case {:.2}",
+            f.display(),
+            snar.mean_case(*r),
+            snar.worst_case(*r)
+        );
+    }
+    println!(
+        "smallest displacement with worst-case SNAR >= {}: {:.4} {unit}",
+        a.target,
+        snar.min_displacement(a.target)
+    );
+    Ok(())
+}

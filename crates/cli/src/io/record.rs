@@ -1,0 +1,380 @@
+//! Recorded experiments: named, uniformly sampled channels read from MCAP or CSV, and
+//! the choice of the input and output channels for identification.
+//!
+//! Checks made here, each failing with a message that names the file and channel:
+//! finite samples, one sample rate for both channels, aligned starts (an offset of a
+//! whole number of samples is trimmed and reported), equal lengths (the common span is
+//! kept and reported).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+/// One uniformly sampled channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Channel {
+    /// Topic (MCAP) or column header (CSV).
+    pub name: String,
+    /// Unit from metadata or the header, when known.
+    pub unit: Option<String>,
+    /// Sample rate in Hz.
+    pub sample_rate_hz: f64,
+    /// Time of the first sample in seconds.
+    pub t0_s: f64,
+    /// Samples.
+    pub values: Vec<f64>,
+}
+
+/// A file's channels.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// Its numeric channels.
+    pub channels: Vec<Channel>,
+}
+
+/// The input/output pair chosen from a record.
+#[derive(Debug, Clone)]
+pub struct IoPair {
+    /// Input samples.
+    pub u: Vec<f64>,
+    /// Output samples.
+    pub y: Vec<f64>,
+    /// Sample period in seconds.
+    pub ts_s: f64,
+    /// Input channel name and unit.
+    pub input: (String, Option<String>),
+    /// Output channel name and unit.
+    pub output: (String, Option<String>),
+    /// What was done to pair them (channel choice, alignment), for the report.
+    pub notes: Vec<String>,
+}
+
+impl Record {
+    /// Read a record, by extension: `.mcap`, or `.csv` (`sample_rate_hz` is needed for
+    /// CSV files without a time column).
+    pub fn read(path: &Path, field: Option<&str>, sample_rate_hz: Option<f64>) -> Result<Record> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        let channels = match ext.as_str() {
+            "mcap" => super::mcap_in::read(path, field)?,
+            "csv" => read_csv(path, sample_rate_hz)?,
+            _ => bail!(
+                "{}: unknown record format `.{ext}`: expected a .mcap or .csv file",
+                path.display()
+            ),
+        };
+        if channels.is_empty() {
+            bail!("{}: no numeric channels found", path.display());
+        }
+        for c in &channels {
+            if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
+                bail!(
+                    "{}: channel {} has a non-finite sample ({}) at index {i} (t = {:.6} s)",
+                    path.display(),
+                    c.name,
+                    c.values[i],
+                    c.t0_s + i as f64 / c.sample_rate_hz
+                );
+            }
+        }
+        Ok(Record {
+            path: path.to_path_buf(),
+            channels,
+        })
+    }
+
+    fn list(&self) -> String {
+        self.channels
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} ({} samples at {} Hz{})",
+                    c.name,
+                    c.values.len(),
+                    c.sample_rate_hz,
+                    c.unit
+                        .as_deref()
+                        .map(|u| format!(", {u}"))
+                        .unwrap_or_default()
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+
+    fn find(&self, name: &str, flag: &str) -> Result<&Channel> {
+        let hits: Vec<&Channel> = self
+            .channels
+            .iter()
+            .filter(|c| {
+                c.name == name || c.name.trim_start_matches('/') == name.trim_start_matches('/')
+            })
+            .collect();
+        match hits.len() {
+            1 => Ok(hits[0]),
+            0 => bail!(
+                "{}: no channel `{name}` (from {flag}); the file has: {}",
+                self.path.display(),
+                self.list()
+            ),
+            _ => bail!(
+                "{}: channel `{name}` (from {flag}) is ambiguous; the file has: {}",
+                self.path.display(),
+                self.list()
+            ),
+        }
+    }
+
+    /// Choose input and output. With neither named and exactly two channels, the first
+    /// is the input (the report says so).
+    pub fn select(&self, input: Option<&str>, output: Option<&str>) -> Result<IoPair> {
+        let mut notes = Vec::new();
+        let (u, y) = match (input, output) {
+            (Some(i), Some(o)) => (self.find(i, "--input")?, self.find(o, "--output")?),
+            (Some(i), None) | (None, Some(i)) => {
+                let named = self.find(
+                    i,
+                    if input.is_some() {
+                        "--input"
+                    } else {
+                        "--output"
+                    },
+                )?;
+                let others: Vec<&Channel> = self
+                    .channels
+                    .iter()
+                    .filter(|c| c.name != named.name)
+                    .collect();
+                if others.len() != 1 {
+                    bail!(
+                        "{}: name both --input and --output; the file has {} channels: {}",
+                        self.path.display(),
+                        self.channels.len(),
+                        self.list()
+                    );
+                }
+                notes.push(format!("took {} as the other channel", others[0].name));
+                if input.is_some() {
+                    (named, others[0])
+                } else {
+                    (others[0], named)
+                }
+            }
+            (None, None) => {
+                if self.channels.len() != 2 {
+                    bail!(
+                        "{}: {} channels, so name them with --input and --output: {}",
+                        self.path.display(),
+                        self.channels.len(),
+                        self.list()
+                    );
+                }
+                notes.push(format!(
+                    "two channels: took {} as the input and {} as the output (override with --input/--output)",
+                    self.channels[0].name, self.channels[1].name
+                ));
+                (&self.channels[0], &self.channels[1])
+            }
+        };
+        if u.name == y.name {
+            bail!(
+                "{}: --input and --output name the same channel {}",
+                self.path.display(),
+                u.name
+            );
+        }
+        let rel = (u.sample_rate_hz - y.sample_rate_hz).abs() / u.sample_rate_hz;
+        if rel > 1e-6 {
+            bail!(
+                "{}: channels {} and {} have different sample rates ({} Hz and {} Hz): resample one first",
+                self.path.display(),
+                u.name,
+                y.name,
+                u.sample_rate_hz,
+                y.sample_rate_hz
+            );
+        }
+        let ts = 1.0 / u.sample_rate_hz;
+        let offset = (y.t0_s - u.t0_s) / ts;
+        let shift = offset.round();
+        if (offset - shift).abs() > 0.01 {
+            bail!(
+                "{}: channels {} and {} start {:.3} samples apart, not a whole number: their clocks are not aligned",
+                self.path.display(),
+                u.name,
+                y.name,
+                offset
+            );
+        }
+        let (mut us, mut ys) = (&u.values[..], &y.values[..]);
+        let shift = shift as i64;
+        if shift > 0 {
+            us = &us[(shift as usize).min(us.len())..];
+            notes.push(format!(
+                "{} starts {shift} samples after {}: dropped the first {shift} input samples",
+                y.name, u.name
+            ));
+        } else if shift < 0 {
+            ys = &ys[((-shift) as usize).min(ys.len())..];
+            notes.push(format!(
+                "{} starts {} samples after {}: dropped the first output samples",
+                u.name, -shift, y.name
+            ));
+        }
+        let n = us.len().min(ys.len());
+        if us.len() != ys.len() {
+            notes.push(format!(
+                "lengths differ ({} input, {} output samples after alignment): kept the common {n}",
+                us.len(),
+                ys.len()
+            ));
+        }
+        Ok(IoPair {
+            u: us[..n].to_vec(),
+            y: ys[..n].to_vec(),
+            ts_s: ts,
+            input: (u.name.clone(), u.unit.clone()),
+            output: (y.name.clone(), y.unit.clone()),
+            notes,
+        })
+    }
+}
+
+/// A rate within 1e-9 of a whole number of hertz is that number: time stamps printed
+/// in decimal, or a rate written as `1 / ts`, miss it by an ulp.
+pub fn round_rate(fs: f64) -> f64 {
+    if (fs - fs.round()).abs() < 1e-9 * fs {
+        fs.round()
+    } else {
+        fs
+    }
+}
+
+/// Split a header like `position_um`, `position [um]` or `position (um)` into name and
+/// unit; a bare name has no unit.
+fn name_unit(h: &str) -> (String, Option<String>) {
+    let h = h.trim();
+    for (open, close) in [('[', ']'), ('(', ')')] {
+        if let (Some(a), true) = (h.find(open), h.ends_with(close)) {
+            return (
+                h[..a].trim().to_string(),
+                Some(h[a + 1..h.len() - 1].trim().to_string()),
+            );
+        }
+    }
+    if let Some((n, u)) = h.rsplit_once('_') {
+        if ["s", "um", "nm", "mm", "m", "v", "mv", "kv", "hz", "a", "ma"]
+            .contains(&u.to_ascii_lowercase().as_str())
+        {
+            return (h.to_string(), Some(u.to_string()));
+        }
+        let _ = n;
+    }
+    (h.to_string(), None)
+}
+
+/// Read every numeric column of a CSV file with a header. A column `time_s` (or
+/// `time`, `t`) gives the sample rate and must be uniform; otherwise `sample_rate_hz`
+/// must be given.
+pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let headers: Vec<String> = rdr
+        .headers()
+        .with_context(|| format!("{}: cannot read the header line", path.display()))?
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let t_col = headers.iter().position(|h| {
+        let n = name_unit(h).0.to_ascii_lowercase();
+        n == "time_s" || n == "time" || n == "t"
+    });
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); headers.len()];
+    for (i, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: malformed line {}", path.display(), i + 2))?;
+        if rec.len() != headers.len() {
+            bail!(
+                "{}, line {}: {} fields, the header has {}",
+                path.display(),
+                i + 2,
+                rec.len(),
+                headers.len()
+            );
+        }
+        for (j, cell) in rec.iter().enumerate() {
+            let v: f64 = cell.parse().with_context(|| {
+                format!(
+                    "{}, line {}: `{cell}` in column {} is not a number",
+                    path.display(),
+                    i + 2,
+                    headers[j]
+                )
+            })?;
+            cols[j].push(v);
+        }
+    }
+    let n = cols.first().map_or(0, |c| c.len());
+    if n < 2 {
+        bail!("{}: needs at least two samples, found {n}", path.display());
+    }
+    let (fs, t0) = match (t_col, sample_rate_hz) {
+        (Some(tc), _) => {
+            let t = &cols[tc];
+            let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
+            if !(dt > 0.0) {
+                bail!(
+                    "{}: column {} does not increase",
+                    path.display(),
+                    headers[tc]
+                );
+            }
+            if let Some(k) = (1..n).find(|&k| ((t[k] - t[k - 1]) - dt).abs() > 0.01 * dt) {
+                bail!(
+                    "{}: non-uniform time stamps in column {}: step {} s at line {}, the mean step is {dt} s",
+                    path.display(),
+                    headers[tc],
+                    t[k] - t[k - 1],
+                    k + 2
+                );
+            }
+            // Time columns printed in decimal make 1/dt miss a round rate by an ulp.
+            let fs = 1.0 / dt;
+            let fs = if (fs - fs.round()).abs() < 1e-9 * fs {
+                fs.round()
+            } else {
+                fs
+            };
+            (fs, t[0])
+        }
+        (None, Some(fs)) => (fs, 0.0),
+        (None, None) => bail!(
+            "{}: no time column (time_s) in the header ({}): give the rate with --sample-rate",
+            path.display(),
+            headers.join(", ")
+        ),
+    };
+    Ok(headers
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| Some(*j) != t_col)
+        .map(|(j, h)| {
+            let (name, unit) = name_unit(h);
+            Channel {
+                name,
+                unit,
+                sample_rate_hz: fs,
+                t0_s: t0,
+                values: std::mem::take(&mut cols[j]),
+            }
+        })
+        .collect())
+}

@@ -1,0 +1,69 @@
+//! All margins and the step metrics of the thesis's ZN-PI loop (SPEC.md section 4:
+//! python-control takes 0.106 s for margins + step_info of this loop).
+
+use control::Pid;
+use control::loops::{Cut, open_loop};
+use control::margins::margins;
+use control::reference::Reference;
+use control::rootlocus::axis_crossings;
+use control::sampled::{Drive, LoopConfig, simulate};
+use criterion::{Criterion, criterion_group, criterion_main};
+use plant::{Tf, Timebase, Zpk};
+
+fn tf(num: &[f64], den: &[f64]) -> Zpk {
+    Tf::new(num.to_vec(), den.to_vec(), Timebase::Continuous)
+        .unwrap()
+        .to_zpk()
+        .unwrap()
+}
+
+fn complete() -> Zpk {
+    tf(&[1.374e9], &[1.0, 51900.0, 1.374e9])
+        .series(&tf(
+            &[-307.4, -5.294e7, -1.867e11, -3.105e16],
+            &[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        ))
+        .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let p = complete();
+    let pid = Pid::pi(0.864, 2894.0);
+    let cfg = LoopConfig {
+        plant: p.to_ss().unwrap(),
+        sensor_gain: -1.0,
+        ts_s: 20e-6,
+        oversample: 1,
+        u_limits_v: Some((-50.0, 500.0)),
+        dac: None,
+        decoder: None,
+        adc: None,
+        disturbance: None,
+        noise: None,
+        seed: 1,
+    };
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    c.bench_function("margins_zn_loop", |b| {
+        b.iter(|| {
+            let l = open_loop(&p, -1.0, &pid, Cut::Error).unwrap();
+            margins(&l.l).unwrap()
+        })
+    });
+    c.bench_function("margins_and_step_zn_loop", |b| {
+        b.iter(|| {
+            let l = open_loop(&p, -1.0, &pid, Cut::Error).unwrap();
+            let m = margins(&l.l).unwrap();
+            let (_, r) = simulate(&cfg, &Drive::Closed(pid), &step, 0.06).unwrap();
+            (m, r.step)
+        })
+    });
+    c.bench_function("root_locus_crossings", |b| {
+        b.iter(|| axis_crossings(&p.scaled(-1.0)).unwrap())
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,75 @@
+//! The thesis closed loop for 2^19 controller periods (10.49 s at 50 kHz) with
+//! saturation at -50..500 V: the target is under 10 ms (scipy's dlsim needs 2 s
+//! for the linear part alone, SPEC.md section 4).
+
+use control::Pid;
+use control::StepInfoOptions;
+use control::reference::Reference;
+use control::sampled::{Drive, LoopConfig, Quantizer, simulate, simulate_metrics};
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+fn plant() -> plant::Ss {
+    plant::thesis::plant_eq_5_3().to_ss().unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let n = 1usize << 19;
+    let duration = n as f64 * 20e-6;
+    let base = LoopConfig {
+        plant: plant(),
+        sensor_gain: -1.0,
+        ts_s: 20e-6,
+        oversample: 1,
+        u_limits_v: Some((-50.0, 500.0)),
+        dac: None,
+        decoder: None,
+        adc: None,
+        disturbance: None,
+        noise: None,
+        seed: 1,
+    };
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let zn = Drive::Closed(Pid::pi(0.864, 2894.0));
+    let mut g = c.benchmark_group("sampled_loop_2^19");
+    g.sample_size(20);
+    g.bench_function("zn_pi_saturation", |b| {
+        b.iter(|| simulate(black_box(&base), &zn, &step, duration).unwrap())
+    });
+    let opts = StepInfoOptions::default();
+    g.bench_function("zn_pi_saturation_metrics_only", |b| {
+        b.iter(|| simulate_metrics(black_box(&base), &zn, &step, duration, &opts).unwrap())
+    });
+    let ise = Drive::Closed(Pid::pi(3030.85, 0.10));
+    g.bench_function("ise_pi_saturated_oscillation", |b| {
+        b.iter(|| simulate(black_box(&base), &ise, &step, duration).unwrap())
+    });
+    let mut hw = base.clone();
+    hw.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
+    hw.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
+    hw.decoder = Some(Quantizer {
+        lsb: 0.008,
+        min: -16.0,
+        max: 16.0,
+    });
+    hw.disturbance = Some(control::sampled::Disturbance {
+        freq_hz: (0.1, 0.5),
+        amplitude_mean_um: 0.0348,
+        amplitude_sd_um: 0.0185,
+    });
+    hw.noise = Some(control::sampled::SensorNoise {
+        sd_um: 0.002,
+        c: vec![1.0, 0.5793],
+        d: vec![1.0, -0.4078],
+    });
+    g.bench_function("zn_pi_quantised_noisy", |b| {
+        b.iter(|| simulate(black_box(&hw), &zn, &step, duration).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,85 @@
+//! Each tuning method on the thesis's 6th-order loop (Eq 5.3).
+
+use control::Pid;
+use control::sampled::LoopConfig;
+use control::tuning::{ise, ms, zn};
+use criterion::{Criterion, criterion_group, criterion_main};
+use plant::{Tf, Timebase, Zpk};
+
+fn tf(num: &[f64], den: &[f64]) -> Zpk {
+    Tf::new(num.to_vec(), den.to_vec(), Timebase::Continuous)
+        .unwrap()
+        .to_zpk()
+        .unwrap()
+}
+
+fn complete() -> Zpk {
+    tf(&[1.374e9], &[1.0, 51900.0, 1.374e9])
+        .series(&tf(
+            &[-307.4, -5.294e7, -1.867e11, -3.105e16],
+            &[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        ))
+        .unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let p = complete();
+    let hp = p.scaled(-1.0);
+    let pss = p.to_ss().unwrap();
+    let start = Some(Pid::pi(0.864, 2894.0));
+    let cfg = LoopConfig {
+        plant: pss.clone(),
+        sensor_gain: -1.0,
+        ts_s: 20e-6,
+        oversample: 1,
+        u_limits_v: Some((-50.0, 500.0)),
+        dac: None,
+        decoder: None,
+        adc: None,
+        disturbance: None,
+        noise: None,
+        seed: 1,
+    };
+    let mut g = c.benchmark_group("tuning");
+    g.sample_size(10);
+    g.bench_function("zn", |b| b.iter(|| zn::zn(&hp, 0.0).unwrap()));
+    g.bench_function("ise_pi_unconstrained", |b| {
+        b.iter(|| {
+            ise::ise(
+                &pss,
+                -1.0,
+                &ise::IseOptions {
+                    start,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("ise_pi_constrained", |b| {
+        b.iter(|| {
+            ise::ise(
+                &pss,
+                -1.0,
+                &ise::IseOptions {
+                    start,
+                    sign_constraint: true,
+                    voltage: Some(ise::VoltageCheck {
+                        cfg: cfg.clone(),
+                        step_um: 1.0,
+                        duration_s: 0.05,
+                    }),
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+        })
+    });
+    g.bench_function("ms_pi", |b| {
+        b.iter(|| ms::ms_design(&hp, &ms::MsOptions::default()).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,62 @@
+//! Benchmarks on 2^19 samples, the thesis's record length (SPEC.md section 4 lists the
+//! peers: scipy Welch 0.105 s, numpy ARX 0.089 s, scipy least_squares BJ 3.3 s).
+//! `cargo bench -p sysid`
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+
+use sysid::model::{PolyModel, Structure};
+use sysid::pem::{PemOptions, bj, oe};
+use sysid::signals::{Sweep, chirp, white_noise};
+use sysid::spectra::{Welch, WelchOptions};
+use sysid::tffit::{TfFitOptions, tffit};
+
+fn record() -> (Vec<f64>, Vec<f64>) {
+    let truth = PolyModel::new(
+        Structure::Bj,
+        &[],
+        &[-0.0199, 0.03581, -0.02098, 0.0006357],
+        &[0.5793],
+        &[-0.4078],
+        &[-2.895, 3.862, -2.845, 0.9694],
+        1,
+        20e-6,
+    );
+    let n = 1 << 19;
+    let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
+    let y = truth.simulate_with_noise(&u, &white_noise(n, 0.098, 11));
+    (u, y)
+}
+
+fn benches(c: &mut Criterion) {
+    let (u, y) = record();
+    let mut g = c.benchmark_group("2^19 samples");
+    g.sample_size(10);
+    let mut welch = Welch::new(WelchOptions::default());
+    g.bench_function("welch H1+H2+coherence, nperseg 8192, Hann, 50 %", |b| {
+        b.iter(|| welch.estimate(black_box(&u), black_box(&y), 50e3).unwrap())
+    });
+    g.bench_function("ARX [4 4 1] (block QR)", |b| {
+        b.iter(|| sysid::arx::arx(black_box(&u), black_box(&y), 20e-6, 4, 4, 1).unwrap())
+    });
+    let opts = PemOptions::default();
+    g.bench_function("BJ nb4 nc1 nd1 nf4 nk1 (IV start + LM)", |b| {
+        b.iter(|| bj(black_box(&u), black_box(&y), 20e-6, 4, 1, 1, 4, 1, &opts).unwrap())
+    });
+    g.bench_function("OE nb4 nf4 nk1 (IV start + LM)", |b| {
+        b.iter(|| oe(black_box(&u), black_box(&y), 20e-6, 4, 4, 1, &opts).unwrap())
+    });
+    let frf = welch.estimate(&u, &y, 50e3).unwrap().frf;
+    let topts = TfFitOptions {
+        f_min_hz: 100.0,
+        f_max_hz: Some(10e3),
+        ..Default::default()
+    };
+    g.bench_function("tf fit 4 poles 3 zeros (SK + LM, on the Welch FRF)", |b| {
+        b.iter(|| tffit(black_box(&frf), &topts).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(sysid_benches, benches);
+criterion_main!(sysid_benches);

@@ -1,0 +1,64 @@
+//! Thesis round trip at full length: chirp -> BJ plant with noise -> BJ fit.
+//! `cargo run --release -p sysid --example roundtrip`
+use std::time::Instant;
+use sysid::model::{PolyModel, Structure};
+use sysid::pem::{PemOptions, bj, oe};
+use sysid::signals::{Sweep, chirp, white_noise};
+
+fn fit(y: &[f64], yhat: &[f64]) -> f64 {
+    let m = y.iter().sum::<f64>() / y.len() as f64;
+    let num: f64 = y
+        .iter()
+        .zip(yhat)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let den: f64 = y.iter().map(|a| (a - m).powi(2)).sum::<f64>().sqrt();
+    100.0 * (1.0 - num / den)
+}
+
+fn main() {
+    let truth = PolyModel::new(
+        Structure::Bj,
+        &[],
+        &[-0.0199, 0.03581, -0.02098, 0.0006357],
+        &[0.5793],
+        &[-0.4078],
+        &[-2.895, 3.862, -2.845, 0.9694],
+        1,
+        20e-6,
+    );
+    let n = 1 << 19;
+    let sd: f64 = std::env::args()
+        .nth(1)
+        .map(|s| s.parse().unwrap())
+        .unwrap_or(0.02);
+    let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
+    let y = truth.simulate_with_noise(&u, &white_noise(n, sd, 11));
+    let yv = truth.simulate_with_noise(&u, &white_noise(n, sd, 12));
+    println!(
+        "true fit est {:.3} val {:.3}",
+        fit(&y, &truth.simulate(&u)),
+        fit(&yv, &truth.simulate(&u))
+    );
+    let t = Instant::now();
+    let r = bj(&u, &y, 20e-6, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    println!(
+        "BJ {:?} in {:?}: status {:?} iters {} costs {:?}",
+        r.params,
+        t.elapsed(),
+        r.status,
+        r.iterations,
+        r.cost_history
+    );
+    println!("BJ val fit {:.3}", fit(&yv, &r.model.simulate(&u)));
+    let t = Instant::now();
+    let r = oe(&u, &y, 20e-6, 4, 4, 1, &PemOptions::default()).unwrap();
+    println!(
+        "OE in {:?}: status {:?} iters {} val fit {:.3}",
+        t.elapsed(),
+        r.status,
+        r.iterations,
+        fit(&yv, &r.model.simulate(&u))
+    );
+}

@@ -1,0 +1,247 @@
+//! Filtering by rational functions of the delay operator `q^-1`.
+//!
+//! A polynomial `P(q) = p0 + p1 q^-1 + ... + pn q^-n` is the slice `[p0, p1, .., pn]`.
+//! [`filter`] computes `y = (B / A) x` with zero initial conditions (direct form II
+//! transposed), like `scipy.signal.lfilter(b, a, x)`.
+
+/// `y = (b / a) x` with zero initial conditions; `a[0]` must be nonzero.
+pub fn filter(b: &[f64], a: &[f64], x: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; x.len()];
+    filter_into(b, a, x, &mut y);
+    y
+}
+
+/// [`filter`] writing into `y` (same length as `x`).
+pub fn filter_into(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
+    assert_eq!(x.len(), y.len(), "filter_into: output length");
+    let a0 = a[0];
+    let n = b.len().max(a.len());
+    let mut bn = vec![0.0; n];
+    let mut an = vec![0.0; n];
+    for (i, &v) in b.iter().enumerate() {
+        bn[i] = v / a0;
+    }
+    for (i, &v) in a.iter().enumerate() {
+        an[i] = v / a0;
+    }
+    // Small fixed orders dominate (1..=8): a state array on the stack when it fits.
+    match n {
+        1 => {
+            for (yo, &xi) in y.iter_mut().zip(x) {
+                *yo = bn[0] * xi;
+            }
+        }
+        2 => run::<1>(&bn, &an, x, y),
+        3 => run::<2>(&bn, &an, x, y),
+        4 => run::<3>(&bn, &an, x, y),
+        5 => run::<4>(&bn, &an, x, y),
+        6 => run::<5>(&bn, &an, x, y),
+        7 => run::<6>(&bn, &an, x, y),
+        8 => run::<7>(&bn, &an, x, y),
+        9 => run::<8>(&bn, &an, x, y),
+        _ => run_dyn(&bn, &an, x, y),
+    }
+}
+
+fn run<const M: usize>(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
+    let mut z = [0.0f64; M];
+    let mut bb = [0.0f64; M];
+    let mut aa = [0.0f64; M];
+    bb.copy_from_slice(&b[1..=M]);
+    aa.copy_from_slice(&a[1..=M]);
+    let b0 = b[0];
+    for (yo, &xi) in y.iter_mut().zip(x) {
+        let yi = b0 * xi + z[0];
+        for k in 0..M - 1 {
+            z[k] = bb[k] * xi - aa[k] * yi + z[k + 1];
+        }
+        z[M - 1] = bb[M - 1] * xi - aa[M - 1] * yi;
+        *yo = yi;
+    }
+}
+
+/// The same filter `b / a` applied to two signals at once (two independent recursions
+/// interleaved, so the loop is not bound by the latency of one).
+pub fn filter2(b: &[f64], a: &[f64], x1: &[f64], x2: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    assert_eq!(x1.len(), x2.len(), "filter2: lengths");
+    let a0 = a[0];
+    let n = b.len().max(a.len());
+    let mut bn = vec![0.0; n];
+    let mut an = vec![0.0; n];
+    for (i, &v) in b.iter().enumerate() {
+        bn[i] = v / a0;
+    }
+    for (i, &v) in a.iter().enumerate() {
+        an[i] = v / a0;
+    }
+    let mut y1 = vec![0.0; x1.len()];
+    let mut y2 = vec![0.0; x2.len()];
+    match n {
+        1 => {
+            for i in 0..x1.len() {
+                y1[i] = bn[0] * x1[i];
+                y2[i] = bn[0] * x2[i];
+            }
+        }
+        2 => run2::<1>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        3 => run2::<2>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        4 => run2::<3>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        5 => run2::<4>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        6 => run2::<5>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        7 => run2::<6>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        8 => run2::<7>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        9 => run2::<8>(&bn, &an, x1, x2, &mut y1, &mut y2),
+        _ => {
+            run_dyn(&bn, &an, x1, &mut y1);
+            run_dyn(&bn, &an, x2, &mut y2);
+        }
+    }
+    (y1, y2)
+}
+
+fn run2<const M: usize>(
+    b: &[f64],
+    a: &[f64],
+    x1: &[f64],
+    x2: &[f64],
+    y1: &mut [f64],
+    y2: &mut [f64],
+) {
+    let mut z1 = [0.0f64; M];
+    let mut z2 = [0.0f64; M];
+    let mut bb = [0.0f64; M];
+    let mut aa = [0.0f64; M];
+    bb.copy_from_slice(&b[1..=M]);
+    aa.copy_from_slice(&a[1..=M]);
+    let b0 = b[0];
+    for (((o1, o2), &u1), &u2) in y1.iter_mut().zip(y2.iter_mut()).zip(x1).zip(x2) {
+        let v1 = b0 * u1 + z1[0];
+        let v2 = b0 * u2 + z2[0];
+        for k in 0..M - 1 {
+            z1[k] = bb[k] * u1 - aa[k] * v1 + z1[k + 1];
+            z2[k] = bb[k] * u2 - aa[k] * v2 + z2[k + 1];
+        }
+        z1[M - 1] = bb[M - 1] * u1 - aa[M - 1] * v1;
+        z2[M - 1] = bb[M - 1] * u2 - aa[M - 1] * v2;
+        *o1 = v1;
+        *o2 = v2;
+    }
+}
+
+fn run_dyn(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
+    let m = b.len() - 1;
+    let mut z = vec![0.0; m];
+    for (yo, &xi) in y.iter_mut().zip(x) {
+        let yi = b[0] * xi + z[0];
+        for k in 0..m - 1 {
+            z[k] = b[k + 1] * xi - a[k + 1] * yi + z[k + 1];
+        }
+        z[m - 1] = b[m] * xi - a[m] * yi;
+        *yo = yi;
+    }
+}
+
+/// Product of two polynomials in `q^-1`.
+pub fn conv(a: &[f64], b: &[f64]) -> Vec<f64> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, &x) in a.iter().enumerate() {
+        for (j, &y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// Roots (in z) of a polynomial in `q^-1` whose first coefficient is nonzero: the
+/// coefficient slice read in descending powers of `z`.
+pub fn roots_q(p: &[f64]) -> plant::Result<Vec<num_complex::Complex64>> {
+    plant::poly::roots(p)
+}
+
+/// Largest root magnitude of a monic polynomial in `q^-1` (0 for a constant).
+pub fn spectral_radius(p: &[f64]) -> f64 {
+    if p.len() <= 1 {
+        return 0.0;
+    }
+    match roots_q(p) {
+        Ok(r) => r.iter().map(|z| z.norm()).fold(0.0, f64::max),
+        Err(_) => f64::INFINITY,
+    }
+}
+
+/// Reflect the roots of a monic polynomial in `q^-1` that lie outside the unit circle
+/// (`z -> 1 / conj(z)`), keeping it monic. Used for noise-model numerators, whose
+/// spectrum this leaves unchanged up to a constant.
+pub fn reflect_unstable(p: &[f64]) -> Vec<f64> {
+    if p.len() <= 1 {
+        return p.to_vec();
+    }
+    let Ok(r) = roots_q(p) else {
+        return p.to_vec();
+    };
+    if r.iter().all(|z| z.norm() < 1.0) {
+        return p.to_vec();
+    }
+    let moved: Vec<_> = r
+        .iter()
+        .map(|&z| {
+            if z.norm() >= 1.0 {
+                // Just inside the unit circle when the root is on it.
+                let m = z.norm();
+                let target = if m > 1.0 { 1.0 / m } else { 0.999 };
+                z / m * target
+            } else {
+                z
+            }
+        })
+        .collect();
+    plant::poly::from_roots(&moved)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn filter_matches_recursion() {
+        // y(t) = 0.5 x(t) + 0.2 x(t-1) + 0.9 y(t-1) - 0.3 y(t-2)
+        let x: Vec<f64> = (0..50).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let y = filter(&[0.5, 0.2], &[1.0, -0.9, 0.3], &x);
+        let mut r = vec![0.0; x.len()];
+        for t in 0..x.len() {
+            let mut v = 0.5 * x[t];
+            if t >= 1 {
+                v += 0.2 * x[t - 1] + 0.9 * r[t - 1];
+            }
+            if t >= 2 {
+                v -= 0.3 * r[t - 2];
+            }
+            r[t] = v;
+        }
+        for (a, b) in y.iter().zip(&r) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        // Long (dynamic) path agrees with the fixed-size path.
+        let b: Vec<f64> = (0..12).map(|k| 0.1 / (k + 1) as f64).collect();
+        let mut a = vec![0.0; 12];
+        a[0] = 1.0;
+        a[1] = -0.5;
+        let y1 = filter(&b, &a, &x);
+        let y2 = filter(&b, &a[..2], &x);
+        for (p, q) in y1.iter().zip(&y2) {
+            assert!((p - q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn reflection_keeps_stable_and_monic() {
+        let p = [1.0, -2.5, 1.0]; // roots 2 and 0.5
+        let q = reflect_unstable(&p);
+        assert!((q[0] - 1.0).abs() < 1e-12);
+        assert!(spectral_radius(&q) < 1.0);
+        assert!((q[1] + 1.0).abs() < 1e-9 && (q[2] - 0.25).abs() < 1e-9);
+    }
+}

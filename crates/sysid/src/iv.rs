@@ -1,0 +1,85 @@
+//! Instrumental variables for the input-output part (a start for OE and BJ).
+//!
+//! ARX is biased when the noise is coloured (SPEC.md: the ARX [4 4 1] fit is 18 %).
+//! The IV estimate replaces the regressors `-y(t-i)` in the normal equations' left
+//! factor by `-x(t-i)`, with `x = B0/A0 u` the noise-free output of a previous model:
+//! `sum zeta(t) phi(t)^T theta = sum zeta(t) y(t)`. The instruments are uncorrelated
+//! with the noise, so the estimate is consistent; two passes (ARX, then IV, then IV
+//! again with its own instruments) follow the spirit of Ljung's IV4.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::arx::arx;
+use crate::error::{Result, SysidError, check_io};
+use crate::filt::{filter, reflect_unstable};
+use crate::model::{PolyModel, Structure};
+
+/// `y = B/F u + v` estimated by instrumental variables (`nf`, `nb`, `nk`); returned in
+/// OE form.
+pub fn iv(u: &[f64], y: &[f64], ts_s: f64, nf: usize, nb: usize, nk: usize) -> Result<PolyModel> {
+    let start = arx(u, y, ts_s, nf, nb, nk)?.model;
+    let mut a = reflect_unstable(&start.a);
+    let mut b = start.b.clone();
+    for _ in 0..2 {
+        let m = PolyModel::new(Structure::Oe, &[], &b, &[], &[], &a[1..], nk, ts_s);
+        let x = filter(&m.b_q(), &m.f, u);
+        let (na2, b2) = iv_step(u, y, &x, nf, nb, nk)?;
+        a = reflect_unstable(&na2);
+        b = b2;
+    }
+    Ok(PolyModel::new(
+        Structure::Oe,
+        &[],
+        &b,
+        &[],
+        &[],
+        &a[1..],
+        nk,
+        ts_s,
+    ))
+}
+
+fn iv_step(
+    u: &[f64],
+    y: &[f64],
+    x: &[f64],
+    na: usize,
+    nb: usize,
+    nk: usize,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let p = na + nb;
+    let t0 = na.max(nk + nb.max(1) - 1);
+    check_io(u, y, t0 + p + 1, "instrumental variables")?;
+    let n = y.len();
+    // Columns of Phi and of the instrument matrix Z as shifted slices; Z^T Phi and
+    // Z^T y are p^2 + p dot products of length N - t0 (vectorised).
+    let phi: Vec<(&[f64], f64)> = (1..=na)
+        .map(|i| (&y[t0 - i..n - i], -1.0))
+        .chain((0..nb).map(|j| (&u[t0 - nk - j..n - nk - j], 1.0)))
+        .collect();
+    let zeta: Vec<(&[f64], f64)> = (1..=na)
+        .map(|i| (&x[t0 - i..n - i], -1.0))
+        .chain((0..nb).map(|j| (&u[t0 - nk - j..n - nk - j], 1.0)))
+        .collect();
+    let yt = &y[t0..n];
+    let mut m = vec![0.0; p * p];
+    let mut r = vec![0.0; p];
+    for (i, (zi, si)) in zeta.iter().enumerate() {
+        r[i] = si * crate::lsq::dot_fast(zi, yt);
+        for (j, (pj, sj)) in phi.iter().enumerate() {
+            m[i * p + j] = si * sj * crate::lsq::dot_fast(zi, pj);
+        }
+    }
+    let mm = DMatrix::from_row_slice(p, p, &m);
+    let theta = mm
+        .lu()
+        .solve(&DVector::from_vec(r))
+        .filter(|t| t.iter().all(|v| v.is_finite()))
+        .ok_or_else(|| SysidError::NotExciting {
+            what: format!("instrumental variables [{na} {nb} {nk}]"),
+            column: "the instrument correlation matrix is singular".into(),
+        })?;
+    let mut a = vec![1.0];
+    a.extend(theta.iter().take(na));
+    Ok((a, theta.iter().skip(na).copied().collect()))
+}

@@ -1,0 +1,565 @@
+//! Prediction-error minimisation for ARMAX, OE and BJ (thesis 3.2.1, Eqs 3.8-3.10).
+//!
+//! The predictor of `A y = B/F u + C/D e` has the error `e = D/C (A y - B/F u)`; the
+//! criterion is `V(theta) = (1/N) sum e(t)^2` from zero initial conditions. Its
+//! Jacobian is analytic, a set of filtered regressors (Ljung 1999, 10.3):
+//!
+//! ```text
+//! de/da_k =  D/C      y(t-k)         de/dc_k = -1/C e(t-k)
+//! de/db_k = -D/(C F)  u(t-nk-k+1)    de/dd_k =  1/C v(t-k),  v = A y - B/F u
+//! de/df_k =  D/(C F)  w(t-k),        w = B/F u
+//! ```
+//!
+//! Each iteration computes the triangular factor of `[J e]` by the block QR of
+//! [`crate::lsq`] (one pass, no `J^T J`), then Levenberg-Marquardt steps
+//! `min |e + J d|^2 + lambda |S d|^2`, `S` the column norms of `J`, are small dense
+//! problems: only the cost is re-evaluated per trial damping. Steps that make `F` or
+//! `D` unstable are rejected (the damping grows); unstable roots of `C` are reflected
+//! into the unit circle. A run that stops at the iteration limit returns its best
+//! iterate with [`FitStatus::MaxIterations`].
+//!
+//! Starts: ARMAX from Hannan-Rissanen (long ARX for the innovations, then least
+//! squares with lagged innovations); OE from instrumental variables
+//! ([`crate::iv`]); BJ from instrumental variables for `B, F` and Hannan-Rissanen for
+//! the ARMA noise model `C/D` of the IV residual.
+
+use serde::{Deserialize, Serialize};
+
+use crate::arx::arx;
+use crate::error::{Result, SysidError, check_io};
+use crate::filt::{conv, filter, filter_into, filter2, reflect_unstable, spectral_radius};
+use crate::iv::iv;
+use crate::lsq::{QrAccumulator, lagged_regression, solve_dense};
+use crate::model::{Orders, PolyModel, Structure};
+
+/// Options of the minimisation (plain data; see [`PemOptions::validate`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PemOptions {
+    /// Largest number of Jacobian evaluations (iterations).
+    pub max_iter: usize,
+    /// Converged when an accepted step lowers the cost by less than this fraction.
+    pub tol_cost: f64,
+    /// Converged when `|step| <= tol_step (|theta| + tol_step)`.
+    pub tol_step: f64,
+    /// Initial Levenberg-Marquardt damping (relative to the scaled Gauss-Newton
+    /// matrix); 0 starts with pure Gauss-Newton steps.
+    pub lambda0: f64,
+    /// Order of the long ARX model used for innovation estimates in the starts.
+    pub long_order: usize,
+}
+
+impl Default for PemOptions {
+    fn default() -> Self {
+        PemOptions {
+            max_iter: 50,
+            tol_cost: 1e-9,
+            tol_step: 1e-9,
+            lambda0: 1e-4,
+            long_order: 10,
+        }
+    }
+}
+
+impl PemOptions {
+    /// Check the options.
+    pub fn validate(&self) -> Result<()> {
+        let ok = self.tol_cost >= 0.0
+            && self.tol_step >= 0.0
+            && self.lambda0 >= 0.0
+            && self.long_order >= 1;
+        if !ok {
+            return Err(SysidError::BadOption {
+                name: "pem options",
+                reason: format!(
+                    "tolerances and damping must be >= 0, long_order >= 1; got {self:?}"
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Why the minimisation stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitStatus {
+    /// The relative cost decrease fell below `tol_cost`.
+    ConvergedCost,
+    /// The step fell below `tol_step`.
+    ConvergedStep,
+    /// No damped step lowered the cost (at a minimum to working precision, or stuck).
+    NoProgress,
+    /// Stopped at `max_iter`; the best iterate is returned.
+    MaxIterations,
+}
+
+impl FitStatus {
+    /// True for the two converged statuses.
+    pub fn converged(&self) -> bool {
+        matches!(self, FitStatus::ConvergedCost | FitStatus::ConvergedStep)
+    }
+}
+
+/// One accepted iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Iteration {
+    /// Cost `V` after the step.
+    pub cost: f64,
+    /// Damping used.
+    pub lambda: f64,
+    /// Relative step `|d| / |theta|`.
+    pub step_rel: f64,
+    /// Trial steps rejected before this one (higher cost or unstable F/D).
+    pub rejected: usize,
+}
+
+/// The outcome of a prediction-error fit, converged or not.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// The model at the best iterate.
+    pub model: PolyModel,
+    /// Its free parameters (`[a, b, c, d, f]`, see [`PolyModel::param_names`]).
+    pub params: Vec<f64>,
+    /// Parameter standard deviations, `sqrt(diag(sigma^2 (J^T J)^-1))`; `None` when
+    /// the Jacobian is rank deficient.
+    pub sd: Option<Vec<f64>>,
+    /// Why it stopped.
+    pub status: FitStatus,
+    /// Accepted iterations.
+    pub iterations: usize,
+    /// Cost `V` of the start and after each accepted iteration.
+    pub cost_history: Vec<f64>,
+    /// Per-iteration details.
+    pub history: Vec<Iteration>,
+    /// Final loss `V = (1/N) sum e^2`.
+    pub loss: f64,
+    /// Samples used.
+    pub n_samples: usize,
+    /// Akaike's final prediction error `V (1 + d/N) / (1 - d/N)`.
+    pub fpe: f64,
+    /// Akaike's information criterion `N ln V + 2 d`.
+    pub aic: f64,
+}
+
+/// Buffers reused across cost evaluations (fresh 4 MB vectors cost page faults).
+struct Work {
+    w: Vec<f64>,
+    e: Vec<f64>,
+}
+
+fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
+    let n = y.len();
+    ws.w.resize(n, 0.0);
+    ws.e.resize(n, 0.0);
+    filter_into(&m.b_q(), &m.f, u, &mut ws.w);
+    if m.a.len() > 1 {
+        let ay = filter(&m.a, &[1.0], y);
+        for (wi, ai) in ws.w.iter_mut().zip(&ay) {
+            *wi = ai - *wi;
+        }
+    } else {
+        for (wi, yi) in ws.w.iter_mut().zip(y) {
+            *wi = yi - *wi;
+        }
+    }
+    filter_into(&m.d, &m.c, &ws.w, &mut ws.e);
+    ws.e.iter().map(|v| v * v).sum::<f64>() / n as f64
+}
+
+fn admissible(m: &PolyModel) -> bool {
+    spectral_radius(&m.f) < 1.0 && spectral_radius(&m.d) < 1.0 && spectral_radius(&m.c) < 1.0
+}
+
+/// Triangular factor of `[J e]` at `m`, with the residuals' sum of squares.
+fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> crate::lsq::Triangular {
+    let n = y.len();
+    let o = m.orders();
+    let p = o.n_params();
+    let maxlag = [o.na, o.nc, o.nd, o.nf, o.nk + o.nb]
+        .into_iter()
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    // Each filtered signal is stored after `maxlag` zeros, so that a regressor
+    // column with lag k is the slice starting at maxlag - k.
+    let padded = |x: &[f64], neg: bool| {
+        let mut v = Vec::with_capacity(maxlag + n);
+        v.resize(maxlag, 0.0);
+        if neg {
+            v.extend(x.iter().map(|s| -s));
+        } else {
+            v.extend_from_slice(x);
+        }
+        v
+    };
+    let w = filter(&m.b_q(), &m.f, u);
+    let v: Vec<f64> = if o.na > 0 {
+        let ay = filter(&m.a, &[1.0], y);
+        ay.iter().zip(&w).map(|(a, b)| a - b).collect()
+    } else {
+        y.iter().zip(&w).map(|(a, b)| a - b).collect()
+    };
+    let e = filter(&m.d, &m.c, &v);
+    let cf = conv(&m.c, &m.f);
+    let empty = Vec::new;
+    // sb and sf share the filter D/(C F): one interleaved pass.
+    let (sb, sf) = match (o.nb > 0, o.nf > 0) {
+        (true, true) => {
+            let (b1, f1) = filter2(&m.d, &cf, u, &w);
+            (padded(&b1, true), padded(&f1, false))
+        }
+        (true, false) => (padded(&filter(&m.d, &cf, u), true), empty()),
+        (false, true) => (empty(), padded(&filter(&m.d, &cf, &w), false)),
+        (false, false) => (empty(), empty()),
+    };
+    let sa = if o.na > 0 {
+        padded(&filter(&m.d, &m.c, y), false)
+    } else {
+        empty()
+    };
+    let (sc, sd) = match (o.nc > 0, o.nd > 0) {
+        (true, true) => {
+            let (c1, d1) = filter2(&[1.0], &m.c, &e, &v);
+            (padded(&c1, true), padded(&d1, false))
+        }
+        (true, false) => (padded(&filter(&[1.0], &m.c, &e), true), empty()),
+        (false, true) => (empty(), padded(&filter(&[1.0], &m.c, &v), false)),
+        (false, false) => (empty(), empty()),
+    };
+    let col = |lag: usize| maxlag - lag..maxlag - lag + n;
+    let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
+    for k in 1..=o.na {
+        cols.push(&sa[col(k)]);
+    }
+    for j in 0..o.nb {
+        cols.push(&sb[col(o.nk + j)]);
+    }
+    for k in 1..=o.nc {
+        cols.push(&sc[col(k)]);
+    }
+    for k in 1..=o.nd {
+        cols.push(&sd[col(k)]);
+    }
+    for k in 1..=o.nf {
+        cols.push(&sf[col(k)]);
+    }
+    cols.push(&e);
+    let mut acc = QrAccumulator::new(p + 1);
+    acc.push_columns(&cols);
+    acc.finish()
+}
+
+/// Minimise the prediction error from the start `init` (its structure and orders fix
+/// which parameters are free).
+pub fn pem(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Result<FitReport> {
+    opts.validate()?;
+    let o = init.orders();
+    let p = o.n_params();
+    check_io(u, y, 2 * p + 2, "prediction-error fit")?;
+    let n = y.len();
+    let mut m = init.clone();
+    m.c = reflect_unstable(&m.c);
+    if !admissible(&m) {
+        m.f = reflect_unstable(&m.f);
+        m.d = reflect_unstable(&m.d);
+    }
+    let mut ws = Work {
+        w: Vec::new(),
+        e: Vec::new(),
+    };
+    let mut cost = cost_of(&m, u, y, &mut ws);
+    if !cost.is_finite() {
+        return Err(SysidError::BadOption {
+            name: "initial model",
+            reason: "its prediction errors are not finite".into(),
+        });
+    }
+    let mut cost_history = vec![cost];
+    let mut history = Vec::new();
+    let mut lambda = opts.lambda0;
+    let mut status = FitStatus::MaxIterations;
+    let mut iterations = 0;
+    let mut last_tri = None;
+    let energy = y.iter().map(|v| v * v).sum::<f64>() / n as f64;
+    while iterations < opts.max_iter {
+        if cost <= 1e-28 * energy {
+            // An exact fit: nothing left to minimise.
+            status = FitStatus::ConvergedCost;
+            break;
+        }
+        let tri = linearise(&m, u, y);
+        let theta = m.params();
+        let tri = last_tri.insert(tri);
+        // Scaling: column norms of J (from R, whose columns have the same norms).
+        let scale: Vec<f64> = (0..p)
+            .map(|j| {
+                let s: f64 = (0..=j).map(|i| tri.at(i, j).powi(2)).sum::<f64>().sqrt();
+                if s > 0.0 { s } else { 1.0 }
+            })
+            .collect();
+        let mut rejected = 0;
+        let mut accepted = None;
+        while rejected < 30 {
+            let mut a = vec![0.0; 2 * p * p];
+            let mut b = vec![0.0; 2 * p];
+            for i in 0..p {
+                for j in i..p {
+                    a[i * p + j] = tri.at(i, j);
+                }
+                b[i] = -tri.at(i, p);
+                a[(p + i) * p + i] = lambda.sqrt() * scale[i];
+            }
+            let Some(step) = solve_dense(&a, &b, 2 * p, p) else {
+                lambda = (lambda * 10.0).max(1e-8);
+                rejected += 1;
+                continue;
+            };
+            let cand: Vec<f64> = theta.iter().zip(&step).map(|(t, d)| t + d).collect();
+            let mut mc = m.with_params(&cand);
+            mc.c = reflect_unstable(&mc.c);
+            let c_new = if spectral_radius(&mc.f) < 1.0 && spectral_radius(&mc.d) < 1.0 {
+                cost_of(&mc, u, y, &mut ws)
+            } else {
+                f64::INFINITY
+            };
+            if c_new.is_finite() && c_new <= cost {
+                let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                accepted = Some((
+                    mc,
+                    c_new,
+                    norm(&step) / norm(&theta).max(f64::MIN_POSITIVE),
+                    norm(&step),
+                    norm(&theta),
+                ));
+                break;
+            }
+            lambda = (lambda * 10.0).max(1e-8);
+            rejected += 1;
+        }
+        let Some((mc, c_new, step_rel, step_abs, theta_abs)) = accepted else {
+            status = FitStatus::NoProgress;
+            break;
+        };
+        iterations += 1;
+        let decrease = (cost - c_new) / cost.max(f64::MIN_POSITIVE);
+        m = mc;
+        cost = c_new;
+        cost_history.push(cost);
+        history.push(Iteration {
+            cost,
+            lambda,
+            step_rel,
+            rejected,
+        });
+        lambda = if rejected == 0 { lambda / 10.0 } else { lambda };
+        if lambda < 1e-12 {
+            lambda = 0.0;
+        }
+        if step_abs <= opts.tol_step * (theta_abs + opts.tol_step) {
+            status = FitStatus::ConvergedStep;
+            break;
+        }
+        if decrease < opts.tol_cost {
+            status = FitStatus::ConvergedCost;
+            break;
+        }
+    }
+    // Covariance from the last Jacobian when the run ended at (or a negligible step
+    // from) its point; otherwise one more linearisation at the final iterate.
+    let tri = match (status, last_tri) {
+        (FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress, Some(t)) => t,
+        _ => linearise(&m, u, y),
+    };
+    let sigma2 = cost * n as f64 / (n - p).max(1) as f64;
+    let sd = {
+        let ok = (0..p).all(|i| tri.at(i, i).abs() > 0.0 && tri.at(i, i).is_finite());
+        ok.then(|| {
+            let inv = tri.inverse_upper(p);
+            (0..p)
+                .map(|i| ((i..p).map(|j| inv[i * p + j].powi(2)).sum::<f64>() * sigma2).sqrt())
+                .collect()
+        })
+    };
+    let (nf, df) = (n as f64, p as f64);
+    Ok(FitReport {
+        params: m.params(),
+        model: m,
+        sd,
+        status,
+        iterations,
+        cost_history,
+        history,
+        loss: cost,
+        n_samples: n,
+        fpe: cost * (1.0 + df / nf) / (1.0 - df / nf),
+        aic: nf * cost.max(f64::MIN_POSITIVE).ln() + 2.0 * df,
+    })
+}
+
+fn not_exciting(what: &str, orders: &Orders) -> impl Fn(usize) -> SysidError {
+    let s = format!("{what} {orders:?}");
+    move |col| SysidError::NotExciting {
+        what: s.clone(),
+        column: format!("regressor #{}", col + 1),
+    }
+}
+
+/// Innovations estimated by a long ARX model (or a long AR model when `u` is `None`).
+/// On data that a lower order explains exactly (noise-free records) the long model is
+/// rank deficient; the order is then halved until the regression is well posed.
+fn innovations(
+    u: Option<&[f64]>,
+    y: &[f64],
+    ts_s: f64,
+    order: usize,
+    nk: usize,
+) -> Result<Vec<f64>> {
+    let n = y.len();
+    let mut long = order.min(n / 10).max(1);
+    let zeros;
+    let uu = match u {
+        Some(u) => u,
+        None => {
+            zeros = vec![0.0; n];
+            &zeros
+        }
+    };
+    loop {
+        let nb = if u.is_some() { long } else { 0 };
+        match arx(uu, y, ts_s, long, nb, nk) {
+            Ok(f) => return Ok(f.model.residuals(uu, y)),
+            Err(SysidError::NotExciting { .. }) if long > 1 => long /= 2,
+            Err(SysidError::NotExciting { .. }) => return Ok(vec![0.0; n]),
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// ARMA(`nd`, `nc`) model `v = C/D e` by Hannan-Rissanen; both polynomials stable.
+pub fn arma_start(
+    v: &[f64],
+    ts_s: f64,
+    nd: usize,
+    nc: usize,
+    long_order: usize,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    if nd == 0 && nc == 0 {
+        return Ok((vec![1.0], vec![1.0]));
+    }
+    let ehat = innovations(None, v, ts_s, long_order, 1)?;
+    let neg: Vec<f64> = v.iter().map(|x| -x).collect();
+    let orders = Orders {
+        nc,
+        nd,
+        ..Orders::default()
+    };
+    let sol = match lagged_regression(v, &[(&neg, 1, nd), (&ehat, 1, nc)]) {
+        Ok(s) => s,
+        // White or vanishing residuals: start from C = D = 1.
+        Err(_) if v.iter().all(|x| x.abs() < 1e-300) || ehat.iter().all(|x| x.abs() < 1e-300) => {
+            return Ok((
+                vec![1.0; 1].into_iter().chain(vec![0.0; nc]).collect(),
+                vec![1.0].into_iter().chain(vec![0.0; nd]).collect(),
+            ));
+        }
+        Err(col) => return Err(not_exciting("ARMA start", &orders)(col)),
+    };
+    let mut d = vec![1.0];
+    d.extend_from_slice(&sol.theta[..nd]);
+    let mut c = vec![1.0];
+    c.extend_from_slice(&sol.theta[nd..]);
+    Ok((reflect_unstable(&c), reflect_unstable(&d)))
+}
+
+/// ARMAX `A y = B u + C e` (MATLAB `armax(data, [na nb nc nk])`).
+#[allow(clippy::too_many_arguments)]
+pub fn armax(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    na: usize,
+    nb: usize,
+    nc: usize,
+    nk: usize,
+    opts: &PemOptions,
+) -> Result<FitReport> {
+    opts.validate()?;
+    check_io(u, y, 4 * (na + nb + nc + nk) + 10, "ARMAX")?;
+    let ehat = innovations(Some(u), y, ts_s, opts.long_order.max(na + nb), nk)?;
+    let neg: Vec<f64> = y.iter().map(|x| -x).collect();
+    let orders = Orders {
+        na,
+        nb,
+        nc,
+        nk,
+        ..Orders::default()
+    };
+    // Innovations that vanish (noise-free data) leave C unidentifiable: start at C = 1.
+    let quiet =
+        ehat.iter().map(|x| x * x).sum::<f64>() <= 1e-24 * y.iter().map(|x| x * x).sum::<f64>();
+    let nc_start = if quiet { 0 } else { nc };
+    let sol = lagged_regression(y, &[(&neg, 1, na), (u, nk, nb), (&ehat, 1, nc_start)])
+        .map_err(not_exciting("ARMAX start", &orders))?;
+    let mut t = sol.theta.clone();
+    t.resize(na + nb + nc, 0.0);
+    let init = PolyModel::new(
+        Structure::Armax,
+        &t[..na],
+        &t[na..na + nb],
+        &t[na + nb..],
+        &[],
+        &[],
+        nk,
+        ts_s,
+    );
+    pem(u, y, &init, opts)
+}
+
+/// Output error `y = B/F u + e` (MATLAB `oe(data, [nb nf nk])`).
+pub fn oe(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    nb: usize,
+    nf: usize,
+    nk: usize,
+    opts: &PemOptions,
+) -> Result<FitReport> {
+    opts.validate()?;
+    let init = iv(u, y, ts_s, nf, nb, nk)?;
+    pem(u, y, &init, opts)
+}
+
+/// Box-Jenkins `y = B/F u + C/D e` (MATLAB `bj(data, [nb nc nd nf nk])`).
+#[allow(clippy::too_many_arguments)]
+pub fn bj(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    nb: usize,
+    nc: usize,
+    nd: usize,
+    nf: usize,
+    nk: usize,
+    opts: &PemOptions,
+) -> Result<FitReport> {
+    opts.validate()?;
+    let io = iv(u, y, ts_s, nf, nb, nk)?;
+    let yw = io.simulate(u);
+    let v: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
+    // The noise is stationary: a prefix of the residual is enough for the start.
+    let head = &v[..v.len().min(1 << 16)];
+    let (c, d) = arma_start(head, ts_s, nd, nc, opts.long_order)?;
+    let init = PolyModel::new(
+        Structure::Bj,
+        &[],
+        &io.b,
+        &c[1..],
+        &d[1..],
+        &io.f[1..],
+        nk,
+        ts_s,
+    );
+    pem(u, y, &init, opts)
+}

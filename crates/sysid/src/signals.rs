@@ -1,0 +1,302 @@
+//! Excitation signals (thesis 3.1: a linear chirp 100 Hz - 10 kHz, 6 V peak, 2^19
+//! samples at 50 kHz) and seeded noise.
+//!
+//! All signals are sampled at `t_k = k ts_s`, `k = 0 .. n-1`.
+
+use std::f64::consts::PI;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SysidError};
+
+/// How a chirp's instantaneous frequency moves from `f0` to `f1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sweep {
+    /// `f(t) = f0 + (f1 - f0) t / T`.
+    Linear,
+    /// `f(t) = f0 (f1 / f0)^(t / T)`.
+    Logarithmic,
+}
+
+fn check(n: usize, ts_s: f64) -> Result<()> {
+    if n == 0 {
+        return Err(SysidError::BadOption {
+            name: "samples",
+            reason: "need at least one sample".into(),
+        });
+    }
+    if !(ts_s.is_finite() && ts_s > 0.0) {
+        return Err(SysidError::BadOption {
+            name: "sample period",
+            reason: format!("must be positive and finite, got {ts_s} s"),
+        });
+    }
+    Ok(())
+}
+
+/// A chirp `amplitude sin(2 pi int f)` from `f0_hz` to `f1_hz` over the record, as
+/// `scipy.signal.chirp(t, f0, T, f1, method, phi=-90)` (it starts at zero).
+pub fn chirp(
+    n: usize,
+    ts_s: f64,
+    f0_hz: f64,
+    f1_hz: f64,
+    amplitude: f64,
+    sweep: Sweep,
+) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    let nyq = 0.5 / ts_s;
+    if !(f0_hz > 0.0 && f1_hz > 0.0 && f0_hz <= nyq && f1_hz <= nyq) {
+        return Err(SysidError::BadOption {
+            name: "chirp frequencies",
+            reason: format!("need 0 < f0, f1 <= Nyquist ({nyq} Hz), got {f0_hz} and {f1_hz} Hz"),
+        });
+    }
+    let t_end = (n - 1).max(1) as f64 * ts_s;
+    Ok((0..n)
+        .map(|k| {
+            let t = k as f64 * ts_s;
+            let phase = match sweep {
+                Sweep::Linear => 2.0 * PI * (f0_hz * t + 0.5 * (f1_hz - f0_hz) / t_end * t * t),
+                Sweep::Logarithmic if (f1_hz - f0_hz).abs() < 1e-12 => 2.0 * PI * f0_hz * t,
+                Sweep::Logarithmic => {
+                    let beta = t_end / (f1_hz / f0_hz).ln();
+                    2.0 * PI * beta * f0_hz * ((f1_hz / f0_hz).powf(t / t_end) - 1.0)
+                }
+            };
+            amplitude * phase.sin()
+        })
+        .collect())
+}
+
+/// A maximum-length pseudo-random binary sequence of `+-amplitude` from an LFSR of
+/// `register_bits` (2..=31) bits, each value held for `hold` samples. Period
+/// `(2^bits - 1) hold` samples; seeded by the initial register (nonzero).
+pub fn prbs(
+    n: usize,
+    register_bits: u32,
+    hold: usize,
+    amplitude: f64,
+    seed: u32,
+) -> Result<Vec<f64>> {
+    // Galois LFSR feedback masks of maximal-length polynomials (bit k-1 for x^k; the
+    // table of Wikipedia's "Linear-feedback shift register", after Xilinx XAPP052).
+    const MASKS: [u32; 30] = [
+        0x3, 0x6, 0xC, 0x14, 0x30, 0x60, 0xB8, 0x110, 0x240, 0x500, 0xE08, 0x1C80, 0x3802, 0x6000,
+        0xB400, 0x12000, 0x20400, 0x72000, 0x90000, 0x140000, 0x300000, 0x420000, 0xE10000,
+        0x1200000, 0x2000023, 0x4000013, 0x9000000, 0x14000000, 0x20000029, 0x48000000,
+    ];
+    if !(2..=31).contains(&register_bits) || hold == 0 || n == 0 {
+        return Err(SysidError::BadOption {
+            name: "prbs",
+            reason: format!(
+                "need 2 <= register bits <= 31, hold >= 1 and n >= 1; got bits {register_bits}, hold {hold}, n {n}"
+            ),
+        });
+    }
+    let mask = MASKS[(register_bits - 2) as usize];
+    let full = (1u32 << register_bits) - 1;
+    let mut reg = (seed & full).max(1);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let lsb = reg & 1;
+        let v = if lsb == 1 { amplitude } else { -amplitude };
+        for _ in 0..hold.min(n - out.len()) {
+            out.push(v);
+        }
+        reg >>= 1;
+        if lsb == 1 {
+            reg ^= mask;
+        }
+    }
+    Ok(out)
+}
+
+/// A multisine of `n_tones` equal-amplitude tones on the DFT grid of the record between
+/// `f0_hz` and `f1_hz`, with Schroeder phases `phi_k = -pi k (k - 1) / K` (low crest
+/// factor), scaled so that the peak is `amplitude`.
+pub fn multisine(
+    n: usize,
+    ts_s: f64,
+    f0_hz: f64,
+    f1_hz: f64,
+    n_tones: usize,
+    amplitude: f64,
+) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    let df = 1.0 / (n as f64 * ts_s);
+    let k0 = (f0_hz / df).ceil().max(1.0) as usize;
+    let k1 = ((f1_hz / df).floor() as usize).min((n - 1) / 2);
+    if n_tones == 0 || k1 < k0 {
+        return Err(SysidError::BadOption {
+            name: "multisine",
+            reason: format!(
+                "no DFT line of a {n}-sample record lies in {f0_hz}..{f1_hz} Hz (resolution {df} Hz), or no tones asked"
+            ),
+        });
+    }
+    let span = k1 - k0;
+    // Equally spaced lines (Schroeder's phases assume a harmonic grid).
+    let count = n_tones.min(span + 1);
+    let stride = if count > 1 { span / (count - 1) } else { 1 };
+    let lines: Vec<usize> = (0..count).map(|i| k0 + i * stride).collect();
+    let kk = count as f64;
+    let mut x = vec![0.0; n];
+    for (i, &k) in lines.iter().enumerate() {
+        let phi = -PI * (i as f64) * (i as f64 + 1.0) / kk;
+        let w = 2.0 * PI * k as f64 / n as f64;
+        for (t, xt) in x.iter_mut().enumerate() {
+            *xt += (w * t as f64 + phi).cos();
+        }
+    }
+    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if peak > 0.0 {
+        for v in x.iter_mut() {
+            *v *= amplitude / peak;
+        }
+    }
+    Ok(x)
+}
+
+/// `amplitude sin(2 pi f t)` (the thesis's 210 Hz noise test).
+pub fn sine(n: usize, ts_s: f64, f_hz: f64, amplitude: f64) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    Ok((0..n)
+        .map(|k| amplitude * (2.0 * PI * f_hz * k as f64 * ts_s).sin())
+        .collect())
+}
+
+/// A step of `amplitude` at `t_step_s` (zero before).
+pub fn step(n: usize, ts_s: f64, t_step_s: f64, amplitude: f64) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    Ok((0..n)
+        .map(|k| {
+            if k as f64 * ts_s >= t_step_s - 1e-12 * ts_s {
+                amplitude
+            } else {
+                0.0
+            }
+        })
+        .collect())
+}
+
+/// A doublet: `+amplitude` from `t_start_s` for `width_s`, then `-amplitude` for
+/// `width_s`, then zero (thesis 3.3: two consecutive steps of opposite direction).
+pub fn doublet(
+    n: usize,
+    ts_s: f64,
+    t_start_s: f64,
+    width_s: f64,
+    amplitude: f64,
+) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    Ok((0..n)
+        .map(|k| {
+            let t = k as f64 * ts_s - t_start_s + 1e-12 * ts_s;
+            if t < 0.0 {
+                0.0
+            } else if t < width_s {
+                amplitude
+            } else if t < 2.0 * width_s {
+                -amplitude
+            } else {
+                0.0
+            }
+        })
+        .collect())
+}
+
+/// A small, fast, seeded generator (SplitMix64) for reproducible noise.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A standard normal pair by Box-Muller.
+    pub fn normal_pair(&mut self) -> (f64, f64) {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        let r = (-2.0 * u1.ln()).sqrt();
+        (r * (2.0 * PI * u2).cos(), r * (2.0 * PI * u2).sin())
+    }
+}
+
+/// `n` samples of Gaussian white noise with standard deviation `sd`, seeded.
+pub fn white_noise(n: usize, sd: f64, seed: u64) -> Vec<f64> {
+    let mut rng = Rng::new(seed);
+    let mut out = Vec::with_capacity(n + 1);
+    while out.len() < n {
+        let (a, b) = rng.normal_pair();
+        out.push(a * sd);
+        out.push(b * sd);
+    }
+    out.truncate(n);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thesis_chirp_is_bounded_and_starts_at_zero() {
+        let x = chirp(1 << 19, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
+        assert_eq!(x.len(), 524_288);
+        assert_eq!(x[0], 0.0);
+        assert!(x.iter().all(|v| v.abs() <= 6.0));
+        assert!(x.iter().any(|v| v.abs() > 5.99));
+    }
+
+    #[test]
+    fn prbs_is_maximal_length() {
+        for bits in [5u32, 7, 8, 10, 12] {
+            let period = (1usize << bits) - 1;
+            let x = prbs(2 * period, bits, 1, 1.0, 1).unwrap();
+            assert_eq!(&x[..period], &x[period..], "bits {bits}: period");
+            let ones = x[..period].iter().filter(|&&v| v > 0.0).count();
+            assert_eq!(ones, period.div_ceil(2), "bits {bits}: balance");
+            for p in 1..period {
+                if period % p == 0 {
+                    assert_ne!(
+                        &x[..period - p],
+                        &x[p..period],
+                        "bits {bits}: shorter period {p}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn schroeder_multisine_has_low_crest_factor() {
+        let x = multisine(4096, 1e-3, 10.0, 200.0, 50, 1.0).unwrap();
+        let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+        assert!(1.0 / rms < 2.0, "crest factor {}", 1.0 / rms);
+    }
+
+    #[test]
+    fn doublet_and_step() {
+        let d = doublet(10, 1.0, 2.0, 3.0, 5.0).unwrap();
+        assert_eq!(d, vec![0.0, 0.0, 5.0, 5.0, 5.0, -5.0, -5.0, -5.0, 0.0, 0.0]);
+        assert_eq!(step(4, 0.5, 1.0, 2.0).unwrap(), vec![0.0, 0.0, 2.0, 2.0]);
+    }
+}

@@ -1,0 +1,248 @@
+//! Validation on a separate record (thesis 3.3): fit %, k-step prediction, residual
+//! tests.
+//!
+//! - Fit % (thesis Eq 3.13): `100 (1 - |y - yhat| / |y - mean(y)|)`.
+//! - Simulation starts either from rest ([`InitialState::Zero`]) or from an initial
+//!   state estimated by least squares on the record ([`InitialState::Estimate`], as
+//!   MATLAB's `compare` does by default). The free response of `B/(A F)` of order `n`
+//!   is spanned by the `n` sequences `q^-i / (A F) delta`, `i < n`; their weights are
+//!   fitted to `y - G u`. Lightly damped plants can make the two fits differ by tens
+//!   of points, so every result says which was used.
+//! - k-step prediction: `yhat(t | t-k) = y(t) - Hbar_k(q) e(t)`, with `e` the one-step
+//!   prediction errors and `Hbar_k` the first `k` impulse-response terms of
+//!   `H = C/(A D)` (Ljung 1999, 3.2); `k = 1` is the one-step predictor.
+//! - Residual tests: the normalised autocorrelation of `e` at lags `1..=M` and its
+//!   cross-correlation with `u` at lags `-M..=M`, against the 99 % bound
+//!   `2.58 / sqrt(N)` for white, input-independent residuals.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SysidError, check_io};
+use crate::filt::{conv, filter};
+use crate::lsq::QrAccumulator;
+use crate::model::PolyModel;
+
+/// How the simulation is started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialState {
+    /// From rest.
+    Zero,
+    /// Least-squares estimate from the record (MATLAB `compare`'s default).
+    #[default]
+    Estimate,
+}
+
+/// Fit % of thesis Eq 3.13. `None` when `y` is constant or the lengths differ.
+pub fn fit_percent(y: &[f64], yhat: &[f64]) -> Option<f64> {
+    if y.len() != yhat.len() || y.is_empty() {
+        return None;
+    }
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let num: f64 = y
+        .iter()
+        .zip(yhat)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let den: f64 = y.iter().map(|a| (a - mean).powi(2)).sum::<f64>().sqrt();
+    (den > 0.0).then(|| 100.0 * (1.0 - num / den))
+}
+
+/// A simulation compared with a record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Fit % (thesis Eq 3.13).
+    pub fit_percent: f64,
+    /// How the simulation was started.
+    pub initial_state: InitialState,
+    /// Simulated output.
+    pub yhat: Vec<f64>,
+}
+
+fn check_y(y: &[f64]) -> Result<()> {
+    let mean = y.iter().sum::<f64>() / y.len().max(1) as f64;
+    if y.iter().all(|v| (v - mean).abs() == 0.0) {
+        return Err(SysidError::BadOption {
+            name: "output record",
+            reason: "is constant: fit % is undefined".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Simulate `m` on `u` and compare with `y` (MATLAB `compare(data, m)` with `Inf`
+/// horizon).
+pub fn compare(m: &PolyModel, u: &[f64], y: &[f64], init: InitialState) -> Result<Comparison> {
+    check_io(u, y, 2, "a comparison")?;
+    check_y(y)?;
+    let mut yhat = m.simulate(u);
+    if init == InitialState::Estimate {
+        let af = m.af();
+        let n = (af.len() - 1).max(m.b_q().len().saturating_sub(1));
+        if n > 0 && y.len() > 2 * n {
+            let resid: Vec<f64> = y.iter().zip(&yhat).map(|(a, b)| a - b).collect();
+            let mut basis = Vec::with_capacity(n);
+            let mut delta = vec![0.0; y.len()];
+            for i in 0..n {
+                delta[i] = 1.0;
+                basis.push(filter(&[1.0], &af, &delta));
+                delta[i] = 0.0;
+            }
+            let mut cols: Vec<&[f64]> = basis.iter().map(|b| b.as_slice()).collect();
+            cols.push(&resid);
+            let mut acc = QrAccumulator::new(n + 1);
+            acc.push_columns(&cols);
+            if let Ok(sol) = acc.finish().solve_last() {
+                for (b, w) in basis.iter().zip(&sol.theta) {
+                    for (yh, bv) in yhat.iter_mut().zip(b) {
+                        *yh += w * bv;
+                    }
+                }
+            }
+        }
+    }
+    let fit = fit_percent(y, &yhat).expect("checked non-constant");
+    Ok(Comparison {
+        fit_percent: fit,
+        initial_state: init,
+        yhat,
+    })
+}
+
+/// k-step-ahead predictions of `y` (`k >= 1`) from zero initial conditions.
+pub fn predict(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<Vec<f64>> {
+    check_io(u, y, 1, "a prediction")?;
+    if k == 0 {
+        return Err(SysidError::BadOption {
+            name: "prediction horizon",
+            reason: "k must be at least 1 sample".into(),
+        });
+    }
+    let e = m.residuals(u, y);
+    let mut imp = vec![0.0; k];
+    imp[0] = 1.0;
+    let hk = filter(&m.c, &conv(&m.a, &m.d), &imp);
+    let he = filter(&hk, &[1.0], &e);
+    Ok(y.iter().zip(&he).map(|(a, b)| a - b).collect())
+}
+
+/// Fit % of the k-step predictor.
+pub fn prediction_fit(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<f64> {
+    check_y(y)?;
+    let p = predict(m, u, y, k)?;
+    Ok(fit_percent(y, &p).expect("checked non-constant"))
+}
+
+/// Residual whiteness and independence from the input.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResidualTests {
+    /// Autocorrelation of `e` at lags `1..=max_lag`, normalised by `r_ee(0)`.
+    pub autocorrelation: Vec<f64>,
+    /// Cross-correlation of `e` and `u` at lags `-max_lag..=max_lag` (index `max_lag`
+    /// is lag 0), normalised by `sqrt(r_ee(0) r_uu(0))`; positive lag: `e(t)` against
+    /// `u(t - lag)`.
+    pub cross_correlation: Vec<f64>,
+    /// 99 % confidence bound `2.58 / sqrt(N)`.
+    pub bound_99: f64,
+    /// Lags outside the bound in the autocorrelation.
+    pub auto_outside: usize,
+    /// Lags outside the bound in the cross-correlation.
+    pub cross_outside: usize,
+}
+
+/// Residual tests with lags up to `max_lag` (MATLAB `resid`, default 25).
+pub fn residual_tests(
+    m: &PolyModel,
+    u: &[f64],
+    y: &[f64],
+    max_lag: usize,
+) -> Result<ResidualTests> {
+    check_io(u, y, 2 * max_lag + 2, "residual tests")?;
+    let e = m.residuals(u, y);
+    let n = e.len();
+    let corr = |a: &[f64], b: &[f64], lag: isize| -> f64 {
+        // sum a(t) b(t - lag) / N
+        let mut s = 0.0;
+        if lag >= 0 {
+            let l = lag as usize;
+            for t in l..n {
+                s += a[t] * b[t - l];
+            }
+        } else {
+            let l = (-lag) as usize;
+            for t in 0..n - l {
+                s += a[t] * b[t + l];
+            }
+        }
+        s / n as f64
+    };
+    let ree0 = corr(&e, &e, 0);
+    let ruu0 = corr(u, u, 0);
+    let auto: Vec<f64> = (1..=max_lag as isize)
+        .map(|l| corr(&e, &e, l) / ree0.max(f64::MIN_POSITIVE))
+        .collect();
+    let norm = (ree0 * ruu0).sqrt().max(f64::MIN_POSITIVE);
+    let cross: Vec<f64> = (-(max_lag as isize)..=max_lag as isize)
+        .map(|l| corr(&e, u, l) / norm)
+        .collect();
+    let bound = 2.58 / (n as f64).sqrt();
+    Ok(ResidualTests {
+        auto_outside: auto.iter().filter(|v| v.abs() > bound).count(),
+        cross_outside: cross.iter().filter(|v| v.abs() > bound).count(),
+        autocorrelation: auto,
+        cross_correlation: cross,
+        bound_99: bound,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Structure;
+    use crate::signals::white_noise;
+
+    #[test]
+    fn fit_of_perfect_and_mean_predictions() {
+        let y = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(fit_percent(&y, &y), Some(100.0));
+        assert_eq!(fit_percent(&y, &[2.5; 4]), Some(0.0));
+        assert_eq!(fit_percent(&[1.0; 3], &[1.0; 3]), None);
+    }
+
+    #[test]
+    fn estimated_initial_state_removes_a_free_response() {
+        let m = PolyModel::new(Structure::Oe, &[], &[1.0], &[], &[], &[-1.9, 0.95], 1, 1.0);
+        let u = white_noise(3000, 1.0, 9);
+        let mut y = m.simulate(&u);
+        // Add the free response of an initial condition.
+        let mut d = vec![0.0; u.len()];
+        d[0] = 30.0;
+        let free = filter(&[1.0], &m.f, &d);
+        for (a, b) in y.iter_mut().zip(&free) {
+            *a += b;
+        }
+        let z = compare(&m, &u, &y, InitialState::Zero).unwrap();
+        let e = compare(&m, &u, &y, InitialState::Estimate).unwrap();
+        assert!(z.fit_percent < 95.0, "{}", z.fit_percent);
+        assert!(e.fit_percent > 99.999, "{}", e.fit_percent);
+    }
+
+    #[test]
+    fn one_step_prediction_of_true_model_leaves_the_noise() {
+        let m = PolyModel::new(Structure::Bj, &[], &[0.5], &[0.5], &[-0.8], &[-0.6], 1, 1.0);
+        let u = white_noise(4000, 1.0, 1);
+        let e = white_noise(4000, 0.1, 2);
+        let y = m.simulate_with_noise(&u, &e);
+        let p1 = predict(&m, &u, &y, 1).unwrap();
+        for t in 0..y.len() {
+            assert!((y[t] - p1[t] - e[t]).abs() < 1e-10);
+        }
+        let r = residual_tests(&m, &u, &y, 25).unwrap();
+        assert!(r.auto_outside <= 2 && r.cross_outside <= 2, "{r:?}");
+        // Longer horizons predict worse.
+        let f1 = prediction_fit(&m, &u, &y, 1).unwrap();
+        let f5 = prediction_fit(&m, &u, &y, 5).unwrap();
+        assert!(f1 > f5);
+    }
+}

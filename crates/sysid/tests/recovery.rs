@@ -1,0 +1,86 @@
+//! Noise-free data from known models is recovered to 1e-6 relative (issue 3 acceptance).
+
+use sysid::model::{PolyModel, Structure};
+use sysid::pem::{PemOptions, armax, bj, oe};
+use sysid::signals::white_noise;
+
+fn rel_err(a: &[f64], b: &[f64]) -> f64 {
+    let d: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    d / b.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Thesis Eq 3.12 (SPEC.md section 2).
+fn thesis_bj() -> PolyModel {
+    PolyModel::new(
+        Structure::Bj,
+        &[],
+        &[-0.0199, 0.03581, -0.02098, 0.0006357],
+        &[0.5793],
+        &[-0.4078],
+        &[-2.895, 3.862, -2.845, 0.9694],
+        1,
+        20e-6,
+    )
+}
+
+#[test]
+fn noise_free_oe_is_recovered() {
+    let truth = thesis_bj();
+    let u = white_noise(20_000, 1.0, 1);
+    let y = truth.simulate(&u);
+    let r = oe(&u, &y, 20e-6, 4, 4, 1, &PemOptions::default()).unwrap();
+    let want = [&truth.b[..], &truth.f[1..]].concat();
+    let e = rel_err(&r.params, &want);
+    println!(
+        "OE noise-free: rel err {e:.3e}, status {:?}, iterations {}",
+        r.status, r.iterations
+    );
+    assert!(e < 1e-6, "OE relative error {e}");
+}
+
+#[test]
+fn noise_free_bj_is_recovered() {
+    // Without noise only B and F are identifiable (any C, D give zero cost): they must
+    // be recovered to 1e-6 with the full thesis structure nb4 nc1 nd1 nf4 nk1.
+    let truth = thesis_bj();
+    let u = white_noise(20_000, 1.0, 2);
+    let y = truth.simulate(&u);
+    let r = bj(&u, &y, 20e-6, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    let got = [&r.model.b[..], &r.model.f[1..]].concat();
+    let want = [&truth.b[..], &truth.f[1..]].concat();
+    let err = rel_err(&got, &want);
+    println!(
+        "BJ noise-free: B,F rel err {err:.3e}, status {:?}, iterations {}",
+        r.status, r.iterations
+    );
+    assert!(err < 1e-6, "BJ relative error {err}");
+}
+
+#[test]
+fn noise_free_armax_is_recovered() {
+    let truth = PolyModel::new(
+        Structure::Armax,
+        &[-1.5, 0.7],
+        &[1.0, 0.5],
+        &[],
+        &[],
+        &[],
+        1,
+        1.0,
+    );
+    let u = white_noise(5000, 1.0, 4);
+    let y = truth.simulate(&u);
+    let r = armax(&u, &y, 1.0, 2, 2, 1, 1, &PemOptions::default()).unwrap();
+    let got = [&r.model.a[1..], &r.model.b[..]].concat();
+    let err = rel_err(&got, &truth.params());
+    println!(
+        "ARMAX noise-free: A,B rel err {err:.3e}, status {:?}",
+        r.status
+    );
+    assert!(err < 1e-6, "ARMAX relative error {err}");
+}
