@@ -580,52 +580,6 @@ impl Ss {
     }
 }
 
-#[cfg(test)]
-mod parallel_tests {
-    use super::*;
-
-    #[test]
-    fn parallel_form_of_the_thesis_loop_matches() {
-        let amp = crate::Tf::new(
-            vec![1.374e9],
-            vec![1.0, 51900.0, 1.374e9],
-            Timebase::Continuous,
-        )
-        .unwrap();
-        let g = crate::Tf::new(
-            vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
-            vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
-            Timebase::Continuous,
-        )
-        .unwrap();
-        let l = amp.to_zpk().unwrap().series(&g.to_zpk().unwrap()).unwrap();
-        let p = Ss::parallel_form(&l).unwrap();
-        for w in [1.0, 1e3, 1.53e4, 2.42e4, 5.2e4, 3e5] {
-            let s = Complex64::new(0.0, w);
-            let (x, y) = (p.eval(s), l.eval(s));
-            assert!((x - y).norm() < 1e-10 * y.norm(), "{w}: {x} vs {y}");
-        }
-        let bi = Zpk::new(
-            vec![Complex64::new(-3.0, 0.0)],
-            vec![Complex64::new(-1.0, 0.0)],
-            2.0,
-            Timebase::Continuous,
-        )
-        .unwrap();
-        let pb = Ss::parallel_form(&bi).unwrap();
-        let s = Complex64::new(0.0, 0.7);
-        assert!((pb.eval(s) - bi.eval(s)).norm() < 1e-14);
-        let rep = Zpk::new(
-            vec![],
-            vec![Complex64::new(-1.0, 0.0); 2],
-            1.0,
-            Timebase::Continuous,
-        )
-        .unwrap();
-        assert!(Ss::parallel_form(&rep).is_err());
-    }
-}
-
 /// Invariant zeros of a strictly proper SISO system of relative degree `r` by orthogonal
 /// deflation (the SISO case of Emami-Naeini and Van Dooren's staircase): a Householder
 /// reflection puts `c` on the last state; while the input does not reach that state
@@ -673,4 +627,50 @@ fn staircase_zeros(
         c = a21;
     }
     Ok(Vec::new())
+}
+
+#[cfg(test)]
+mod parallel_tests {
+    use super::*;
+
+    #[test]
+    fn parallel_form_of_the_thesis_loop_matches() {
+        let amp = crate::Tf::new(
+            vec![1.374e9],
+            vec![1.0, 51900.0, 1.374e9],
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let g = crate::Tf::new(
+            vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
+            vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let l = amp.to_zpk().unwrap().series(&g.to_zpk().unwrap()).unwrap();
+        let p = Ss::parallel_form(&l).unwrap();
+        for w in [1.0, 1e3, 1.53e4, 2.42e4, 5.2e4, 3e5] {
+            let s = Complex64::new(0.0, w);
+            let (x, y) = (p.eval(s), l.eval(s));
+            assert!((x - y).norm() < 1e-10 * y.norm(), "{w}: {x} vs {y}");
+        }
+        let bi = Zpk::new(
+            vec![Complex64::new(-3.0, 0.0)],
+            vec![Complex64::new(-1.0, 0.0)],
+            2.0,
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let pb = Ss::parallel_form(&bi).unwrap();
+        let s = Complex64::new(0.0, 0.7);
+        assert!((pb.eval(s) - bi.eval(s)).norm() < 1e-14);
+        let rep = Zpk::new(
+            vec![],
+            vec![Complex64::new(-1.0, 0.0); 2],
+            1.0,
+            Timebase::Continuous,
+        )
+        .unwrap();
+        assert!(Ss::parallel_form(&rep).is_err());
+    }
 }
