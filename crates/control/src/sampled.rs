@@ -713,8 +713,6 @@ fn fast_closed_loop_n<const NB: usize>(
     let (tail_start, skip) = (acc.tail_start, acc.skip);
     let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
-    let mut finite = true;
-    let mut last_r = 0.0;
     let mut saturated = 0usize;
     let step = match reference {
         Reference::Step { amplitude_um, t0_s } => Some((*amplitude_um, *t0_s)),
@@ -761,7 +759,6 @@ fn fast_closed_loop_n<const NB: usize>(
         if usat != command {
             saturated += 1;
         }
-        finite &= pos.is_finite();
         iae += e.abs();
         ise += e * e;
         if k >= tail_start {
@@ -776,7 +773,6 @@ fn fast_closed_loop_n<const NB: usize>(
         if usat < u_min {
             u_min = usat;
         }
-        last_r = r;
         if let Some(s) = step_acc.as_mut() {
             s.push(t, pos);
         }
@@ -787,7 +783,8 @@ fn fast_closed_loop_n<const NB: usize>(
         }
         u_prev = usat;
     }
-    if !finite {
+    // A non-finite position makes the sums non-finite: one check at the end suffices.
+    if !(iae.is_finite() && ise.is_finite() && tail_sum.is_finite()) {
         return Err(ControlError::BadModel(
             "the simulation diverged (non-finite position): the loop is unstable and unbounded"
                 .into(),
@@ -800,7 +797,7 @@ fn fast_closed_loop_n<const NB: usize>(
     acc.max_err = max_err;
     acc.u_max = u_max;
     acc.u_min = u_min;
-    acc.last_r = last_r;
+    acc.last_r = reference.at((n - 1) as f64 * ts, n - 1);
     acc.step = step_acc;
     Ok(acc.finish(saturated, n))
 }
