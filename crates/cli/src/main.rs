@@ -57,7 +57,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Die quietly on a closed pipe (`piezoctl ... | head`), as command-line tools do,
+/// instead of panicking in `println!`.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE at start-up, before any
+    // other thread exists, has no other effect on the program.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
