@@ -52,9 +52,25 @@ where
         w.flush()
             .with_context(|| format!("while writing {}", path.display()))?;
     }
+    set_mode(tmp.path(), path);
     tmp.persist(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// Temporary files are created private (0600); give the output the mode of the file it
+/// replaces, or the usual 0644 for a new file.
+fn set_mode(tmp: &Path, target: &Path) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(target)
+            .map(|m| m.permissions().mode() & 0o7777)
+            .unwrap_or(0o644);
+        let _ = std::fs::set_permissions(tmp, std::fs::Permissions::from_mode(mode));
+    }
+    #[cfg(not(unix))]
+    let _ = (tmp, target);
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -99,6 +115,7 @@ where
         })?;
     let tmp_path = tmp.path().to_path_buf();
     fill(&tmp_path).with_context(|| format!("while writing {}", path.display()))?;
+    set_mode(&tmp_path, path);
     tmp.persist(path)
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
@@ -129,6 +146,17 @@ mod tests {
         let err = write_atomic(&input, &[&input], |_| Ok(())).unwrap_err();
         assert!(err.to_string().contains("also an input"));
         assert_eq!(std::fs::read_to_string(&input).unwrap(), "x");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn new_outputs_are_readable_by_others() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.csv");
+        write_atomic(&target, &[], |w| Ok(w.write_all(b"x")?)).unwrap();
+        let mode = std::fs::metadata(&target).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o644);
     }
 
     #[test]
