@@ -1,4 +1,6 @@
 // end-to-end tests
 mod hybas;
+mod identify;
+mod reproduce;
 mod simulate;
 mod tune;

@@ -42,6 +42,9 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
+    /// The whole thesis workflow on the embedded defaults, every SPEC.md section 3 figure
+    /// beside piezoctl's own: chirp experiment, identification, ZN tuning, step test.
+    Reproduce(cmd::reproduce::ReproduceArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -54,6 +57,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Excite(args) => cmd::excite::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Noise(args) => cmd::noise::run(&args),
+        Command::Reproduce(args) => cmd::reproduce::run(&args),
     }
 }
 

@@ -18,6 +18,8 @@ use sysid::pem::{FitStatus, PemOptions};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
 
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
 use crate::io::atomic::write_atomic;
 use crate::io::record::{IoPair, Record};
 use crate::plot::{self, Panel, Scale};
@@ -95,9 +97,79 @@ pub struct IdentifyArgs {
     /// beneath (.svg or .png).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Write the estimated frequency response (Welch H1) as CSV with columns
+    /// `f_hz,re,im,coherence` (volts to recorded output), the format
+    /// `piezoctl tune --method ms --frf FILE` reads. The DC bin and the bins with
+    /// coherence under --frf-min-coherence are left out.
+    #[arg(long, value_name = "FILE.csv")]
+    pub frf_out: Option<PathBuf>,
+    /// Smallest coherence of a bin written by --frf-out (default 0.6, the threshold
+    /// below which bins are marked unreliable; 0 writes every bin).
+    #[arg(long, default_value_t = 0.6, requires = "frf_out")]
+    pub frf_min_coherence: f64,
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Records at least this long get a progress bar (on a terminal).
+const PROGRESS_MIN_SAMPLES: usize = 1 << 16;
+
+/// A bar over the stages of the fit, on stderr; hidden when stderr is not a terminal
+/// or the record is short.
+fn progress(stages: u64, samples: usize) -> ProgressBar {
+    use std::io::IsTerminal;
+    if samples < PROGRESS_MIN_SAMPLES || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(stages), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} identify [{bar:24}] {pos}/{len} {msg} ({elapsed})")
+    {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb.enable_steady_tick(std::time::Duration::from_millis(100));
+    pb
+}
+
+/// Write `frf` as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
+/// coherence under `min_coherence`.
+fn write_frf_csv(
+    path: &Path,
+    inputs: &[&Path],
+    frf: &plant::Frf,
+    min_coherence: f64,
+) -> Result<()> {
+    let coh = frf.coherence.as_deref();
+    let kept = frf
+        .f_hz
+        .iter()
+        .enumerate()
+        .filter(|&(i, f)| *f > 0.0 && coh.is_none_or(|c| c[i] >= min_coherence))
+        .count();
+    if kept < 3 {
+        bail!(
+            "--frf-out {}: only {kept} bins have coherence >= {min_coherence}: lower --frf-min-coherence or excite the plant better",
+            path.display()
+        );
+    }
+    write_atomic(path, inputs, |w| {
+        writeln!(
+            w,
+            "f_hz,re,im{}",
+            if coh.is_some() { ",coherence" } else { "" }
+        )?;
+        for (i, (f, h)) in frf.f_hz.iter().zip(&frf.h).enumerate() {
+            if *f <= 0.0 || coh.is_some_and(|c| c[i] < min_coherence) {
+                continue;
+            }
+            match coh {
+                Some(c) => writeln!(w, "{f},{},{},{}", h.re, h.im, c[i])?,
+                None => writeln!(w, "{f},{},{}", h.re, h.im)?,
+            }
+        }
+        Ok(())
+    })
 }
 
 #[derive(Debug, Serialize)]
@@ -182,10 +254,40 @@ fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
 
 /// Run `piezoctl identify`.
 pub fn run(a: &IdentifyArgs) -> Result<()> {
+    if !(0.0..=1.0).contains(&a.frf_min_coherence) {
+        bail!(
+            "--frf-min-coherence {}: expected a coherence in [0, 1]",
+            a.frf_min_coherence
+        );
+    }
+    if let Some(p) = &a.frf_out {
+        let ext = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        if ext != "csv" {
+            bail!(
+                "--frf-out {}: unknown extension '{ext}', expected .csv",
+                p.display()
+            );
+        }
+    }
     let est = read_pair(&a.file, a)?;
+    let fits: u64 = match a.structure {
+        StructureArg::Auto => 3,
+        _ => 1,
+    };
+    let scan = u64::from(a.nk.is_none() && !matches!(a.structure, StructureArg::Tf));
+    let pb = progress(
+        u64::from(a.validate.is_some()) + 1 + scan + fits,
+        est.u.len(),
+    );
     let val = match &a.validate {
         Some(p) => {
+            pb.set_message("reading the validation record");
             let v = read_pair(p, a)?;
+            pb.inc(1);
             if (v.ts_s - est.ts_s).abs() > 1e-9 * est.ts_s {
                 bail!(
                     "{}: sample rate {} Hz differs from the estimation record's {} Hz",
@@ -213,6 +315,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         nperseg: a.nperseg,
         ..Default::default()
     };
+    pb.set_message("frequency response");
     let spectra = welch(&est.u, &est.y, fs, &wopts).with_context(|| {
         format!(
             "{}: frequency response (--nperseg {})",
@@ -220,6 +323,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             a.nperseg
         )
     })?;
+    pb.inc(1);
     let ctx = |what: &str| format!("{}: {what}", a.file.display());
     let opts = PemOptions::default();
     let mut candidates = Vec::new();
@@ -231,6 +335,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                         it: Option<usize>,
                         cands: &mut Vec<Candidate>|
      -> Result<()> {
+        pb.inc(1);
         let fit = compare(&m, vu, vy, init)
             .with_context(|| ctx("validation"))?
             .fit_percent;
@@ -250,6 +355,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         Some(k) => k,
         None if matches!(a.structure, StructureArg::Tf) => 1,
         None => {
+            pb.set_message("ARX delay and order scan");
             let rep = sysid::arx::arx_procedure(
                 &est.u,
                 &est.y,
@@ -264,12 +370,14 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let o = rep.chosen.model.orders();
             arx_order = Some((o.na, o.nb));
             arx_cancel = Some(rep.cancellations.len());
+            pb.inc(1);
             rep.nk
         }
     };
     let mut tf_fit = None;
     match a.structure {
         StructureArg::Auto => {
+            pb.set_message("ARX");
             let m = sysid::arx::arx(&est.u, &est.y, ts, 4, 4, nk).with_context(|| ctx("ARX"))?;
             consider(
                 format!("ARX [4 4 {nk}]"),
@@ -279,6 +387,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 None,
                 &mut candidates,
             )?;
+            pb.set_message("OE");
             let o =
                 sysid::pem::oe(&est.u, &est.y, ts, 4, 4, nk, &opts).with_context(|| ctx("OE"))?;
             consider(
@@ -289,6 +398,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 Some(o.iterations),
                 &mut candidates,
             )?;
+            pb.set_message("BJ");
             let b = sysid::pem::bj(&est.u, &est.y, ts, 4, 1, 1, 4, nk, &opts)
                 .with_context(|| ctx("BJ"))?;
             consider(
@@ -301,6 +411,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )?;
         }
         StructureArg::Arx => {
+            pb.set_message("ARX");
             let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk)
                 .with_context(|| ctx("ARX (--na, --nb)"))?;
             consider(
@@ -313,6 +424,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )?;
         }
         StructureArg::Armax => {
+            pb.set_message("ARMAX");
             let r = sysid::pem::armax(&est.u, &est.y, ts, a.na, a.nb, a.nc, nk, &opts)
                 .with_context(|| ctx("ARMAX (--na, --nb, --nc)"))?;
             consider(
@@ -325,6 +437,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )?;
         }
         StructureArg::Oe => {
+            pb.set_message("OE");
             let r = sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts)
                 .with_context(|| ctx("OE (--nb, --nf)"))?;
             consider(
@@ -337,6 +450,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )?;
         }
         StructureArg::Bj => {
+            pb.set_message("BJ");
             let r = sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
                 .with_context(|| ctx("BJ (--nb, --nc, --nd, --nf)"))?;
             consider(
@@ -349,6 +463,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )?;
         }
         StructureArg::Tf => {
+            pb.set_message("transfer function fit");
             let t = sysid::tffit::tffit(
                 &spectra.frf,
                 &sysid::tffit::TfFitOptions {
@@ -359,8 +474,10 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             )
             .with_context(|| ctx("transfer function fit (--nf poles)"))?;
             tf_fit = Some(t);
+            pb.inc(1);
         }
     }
+    pb.finish_and_clear();
     let (chosen, model, sd) = match best {
         Some((_, name, m, sd)) => (name, Some(m), sd),
         None => ("continuous tf".to_string(), None, None),
@@ -434,6 +551,13 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         continuous_poles: cp,
         continuous_gain: cg,
     };
+    let mut inputs = vec![a.file.as_path()];
+    if let Some(v) = &a.validate {
+        inputs.push(v.as_path());
+    }
+    if let Some(p) = &a.frf_out {
+        write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence)?;
+    }
     if let Some(p) = &a.output_model {
         let mut inputs = vec![a.file.as_path()];
         if let Some(v) = &a.validate {
@@ -474,6 +598,16 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             .line("H1 estimate", &f, &mag, 0)
             .dashed("model", &f, &mm, 1);
         p1.x_scale = Scale::Log;
+        // Unwrapping a noisy estimate drifts by turns where it is not excited; draw each
+        // estimated phase in the turn nearest the model's, so that the two overlay.
+        let ph: Vec<f64> = if mp.len() == ph.len() {
+            ph.iter()
+                .zip(&mp)
+                .map(|(e, m)| e - 360.0 * ((e - m) / 360.0).round())
+                .collect()
+        } else {
+            ph
+        };
         let mut p2 = Panel::new("", "frequency (Hz)", "phase (deg)")
             .line("H1 estimate", &f, &ph, 0)
             .dashed("model", &f, &mp, 1);

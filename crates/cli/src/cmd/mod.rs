@@ -6,5 +6,6 @@ pub mod excite;
 pub mod hybas;
 pub mod identify;
 pub mod noise;
+pub mod reproduce;
 pub mod simulate;
 pub mod tune;

@@ -268,6 +268,25 @@ pub struct PlantSpec {
     pub disturbance: Option<Disturbance>,
     /// Sensor noise.
     pub noise: Option<SensorNoise>,
+    /// The Box-Jenkins model itself, when the actuator was given in form "bj".
+    pub actuator_bj: Option<BjActuator>,
+}
+
+/// A Box-Jenkins actuator `y = B/F u + C/D e` in `q^-1` (form = "bj"), as given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BjActuator {
+    /// `[b0, b1, ..]`, b0 usually 0 (one sample of delay).
+    pub b: Vec<f64>,
+    /// Monic `[1, f1, ..]`.
+    pub f: Vec<f64>,
+    /// Monic `[1, c1, ..]` (default `[1]`).
+    pub c: Vec<f64>,
+    /// Monic `[1, d1, ..]` (default `[1]`).
+    pub d: Vec<f64>,
+    /// Sampling period (s).
+    pub ts_s: f64,
+    /// Innovation standard deviation `noise_sd_um` (um), if given.
+    pub noise_sd_um: Option<f64>,
 }
 
 fn need<T: Clone>(src: &Source, table: &str, key: &str, v: &Option<T>, form: &str) -> Result<T> {
@@ -368,6 +387,7 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         Some(ts) => Timebase::discrete(ts).map_err(|e| src.err_at("actuator", "ts_s", e))?,
     };
     let method = continuous_method(src, a.continuous.as_deref())?;
+    let mut bj = None;
     let (actuator, actuator_discrete) = match a.form.as_str() {
         "tf" => {
             let num = need(src, "actuator", "num", &a.num, "tf")?;
@@ -433,6 +453,42 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
                 ));
             }
             let tf = Tf::from_q_inverse(&b, &f, ts).map_err(|e| src.err_at("actuator", "f", e))?;
+            let mut cd = Vec::new();
+            for (key, v) in [("c", &a.c), ("d", &a.d)] {
+                let v = v.clone().unwrap_or_else(|| vec![1.0]);
+                finite_vec(src, "actuator", key, &v)?;
+                if v[0] != 1.0 {
+                    return Err(src.err_at(
+                        "actuator",
+                        key,
+                        format!("{key} must be monic (start with 1), found {}", v[0]),
+                    ));
+                }
+                cd.push(v);
+            }
+            let dz = Tf::from_q_inverse(&cd[0], &cd[1], ts)
+                .and_then(|t| t.to_zpk())
+                .map_err(|e| src.err_at("actuator", "d", e))?;
+            if !dz.is_stable() {
+                return Err(src.err_at("actuator", "d", "the noise filter C/D is unstable"));
+            }
+            if let Some(sd) = a.noise_sd_um {
+                if !(sd >= 0.0 && sd.is_finite()) {
+                    return Err(src.err_at(
+                        "actuator",
+                        "noise_sd_um",
+                        format!("expected a non-negative sd, found {sd}"),
+                    ));
+                }
+            }
+            bj = Some(BjActuator {
+                b,
+                f,
+                d: cd.pop().unwrap_or_default(),
+                c: cd.pop().unwrap_or_default(),
+                ts_s: ts,
+                noise_sd_um: a.noise_sd_um,
+            });
             (to_continuous(src, &tf, method)?, Some(tf))
         }
         other => {
@@ -610,7 +666,7 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
             })
         }
     };
-    let _ = (&a.source, &a.noise_sd_um, &s.source, &p.limits.source);
+    let _ = (&a.source, &s.source, &p.limits.source);
     Ok(PlantSpec {
         source_name: src.name.clone(),
         name: p.name,
@@ -627,6 +683,7 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         absolute_v,
         disturbance,
         noise,
+        actuator_bj: bj,
     })
 }
 
@@ -720,6 +777,42 @@ mod tests {
         for (_, name, text) in CONTROLLERS {
             load_controller(&Source::embedded(name, text)).unwrap();
         }
+    }
+
+    #[test]
+    fn bj_actuator_keeps_the_box_jenkins_model() {
+        let text = include_str!("../../../../data/plant/actuator_bj.toml");
+        let p = load_plant(&Source::embedded("actuator_bj.toml", text)).unwrap();
+        let bj = p.actuator_bj.expect("form bj");
+        assert_eq!(bj.b, [0.0, -0.0199, 0.03581, -0.02098, 0.0006357]);
+        assert_eq!(bj.c, [1.0, 0.5793]);
+        assert_eq!(bj.d, [1.0, -0.4078]);
+        assert_eq!(bj.ts_s, 20e-6);
+        assert_eq!(bj.noise_sd_um, Some(0.097));
+        assert!(p.amplifier.is_none());
+        // Without c and d the noise model is white; a non-monic c and a negative sd are
+        // refused, naming the key.
+        let white = text
+            .replace("c = [1.0, 0.5793]\n", "")
+            .replace("d = [1.0, -0.4078]\n", "");
+        let bj = load_plant(&Source::embedded("w", &white))
+            .unwrap()
+            .actuator_bj
+            .unwrap();
+        assert_eq!((bj.c, bj.d), (vec![1.0], vec![1.0]));
+        let bad = text.replace("c = [1.0, 0.5793]", "c = [2.0, 0.5793]");
+        let e = load_plant(&Source::embedded("bad", &bad))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("monic"), "{e}");
+        let bad = text.replace("noise_sd_um = 0.097", "noise_sd_um = -1.0");
+        let e = load_plant(&Source::embedded("bad", &bad))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("noise_sd_um"), "{e}");
+        // The plant files with an amplifier have no direct BJ path but keep the model.
+        let t = load_plant(&Source::embedded(BJ_PLANT.0, BJ_PLANT.1)).unwrap();
+        assert!(t.actuator_bj.is_some() && t.amplifier.is_some());
     }
 
     #[test]

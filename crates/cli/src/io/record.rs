@@ -107,7 +107,9 @@ impl Record {
             .join("; ")
     }
 
-    fn find(&self, name: &str, flag: &str) -> Result<&Channel> {
+    /// The channel called `name` (a leading `/` is optional); `flag` names the option
+    /// it came from in the messages, which list the file's channels.
+    pub fn find(&self, name: &str, flag: &str) -> Result<&Channel> {
         let hits: Vec<&Channel> = self
             .channels
             .iter()

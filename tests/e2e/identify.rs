@@ -1,0 +1,331 @@
+//! End-to-end tests of `piezoctl identify` on the shipped records (data/records): the
+//! acceptance of issue 3 against the true model, thesis Eq 3.12, that generated them,
+//! and `--frf-out` feeding `piezoctl tune --method ms --frf`.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use num_complex::Complex64;
+use sysid::model::{PolyModel, Structure};
+use sysid::validate::{InitialState, compare};
+
+const TS_S: f64 = 20e-6;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn piezoctl(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run piezoctl");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let mut a = args.to_vec();
+    a.push("--json");
+    serde_json::from_slice(&piezoctl(&a).stdout).expect("JSON on stdout")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 temporary path")
+}
+
+/// Eq 3.12 as a polynomial model `y = B/F u + C/D e`, from `plant::thesis::bj_eq_3_12()`
+/// (G in z: B(q^-1) = num z^-(deg den - deg num)) and the printed C, D.
+fn true_model() -> PolyModel {
+    let g = plant::thesis::bj_eq_3_12();
+    let (num, den) = (&g.num, &g.den);
+    let nk = den.len() - num.len();
+    let b: Vec<f64> = num.iter().map(|x| x / den[0]).collect();
+    let f: Vec<f64> = den[1..].iter().map(|x| x / den[0]).collect();
+    PolyModel::new(Structure::Bj, &[], &b, &[0.5793], &[-0.4078], &f, nk, TS_S)
+}
+
+/// Read the `voltage_v` and `output_um` columns of `simulate -o x.csv`.
+fn read_io_csv(path: &Path) -> (Vec<f64>, Vec<f64>) {
+    let mut rdr = csv::Reader::from_path(path).expect("open the CSV");
+    let h = rdr.headers().expect("header").clone();
+    let col = |n: &str| h.iter().position(|x| x == n).expect("column");
+    let (cu, cy) = (col("voltage_v"), col("output_um"));
+    let (mut u, mut y) = (Vec::new(), Vec::new());
+    for r in rdr.records() {
+        let r = r.expect("row");
+        u.push(r[cu].parse::<f64>().expect("number"));
+        y.push(r[cy].parse::<f64>().expect("number"));
+    }
+    (u, y)
+}
+
+/// Frequencies of the local maxima of |G(e^{j w Ts})| of the true model between
+/// 100 Hz and 10 kHz (the chirp's band), on a 0.05 Hz grid.
+fn true_resonances_hz() -> Vec<f64> {
+    let g = plant::thesis::bj_eq_3_12().to_zpk().expect("zpk");
+    let f: Vec<f64> = (0..=198_000).map(|k| 100.0 + 0.05 * k as f64).collect();
+    let w: Vec<f64> = f.iter().map(|x| 2.0 * PI * x).collect();
+    let mag: Vec<f64> = g.freqresp(&w).iter().map(|h| h.norm()).collect();
+    (1..f.len() - 1)
+        .filter(|&i| mag[i] > mag[i - 1] && mag[i] >= mag[i + 1])
+        .map(|i| f[i])
+        .collect()
+}
+
+#[test]
+fn shipped_records_meet_the_acceptance() {
+    // The validation record is reproducible from data/records/README.md's commands.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let chirp = dir.path().join("chirp_down.mcap");
+    let valid_mcap = dir.path().join("valid.mcap");
+    let valid_csv = dir.path().join("valid.csv");
+    piezoctl(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--f0",
+        "10kHz",
+        "--f1",
+        "100Hz",
+        "--amplitude",
+        "6V",
+        "--samples",
+        "524288",
+        "-o",
+        s(&chirp),
+    ]);
+    for out in [&valid_mcap, &valid_csv] {
+        piezoctl(&[
+            "simulate",
+            "--input",
+            s(&chirp),
+            "--plant",
+            "data/plant/actuator_bj.toml",
+            "--noise",
+            "--seed",
+            "2",
+            "-o",
+            s(out),
+        ]);
+    }
+    let shipped = std::fs::read(root().join("data/records/valid.mcap")).expect("shipped record");
+    assert!(
+        std::fs::read(&valid_mcap).expect("regenerated record") == shipped,
+        "data/records/valid.mcap differs from what its documented command makes"
+    );
+
+    // The true model's fit on the validation record, from Eq 3.12 (estimated initial
+    // state, as identify's default).
+    let (u, y) = read_io_csv(&valid_csv);
+    assert_eq!(u.len(), 1 << 19);
+    let truth = true_model();
+    let true_fit = compare(&truth, &u, &y, InitialState::Estimate)
+        .expect("true model's fit")
+        .fit_percent;
+    assert!(
+        (true_fit - 82.2).abs() < 0.3,
+        "true model's fit {true_fit:.3} %"
+    );
+
+    let r = json(&[
+        "identify",
+        "data/records/ident.mcap",
+        "--validate",
+        "data/records/valid.mcap",
+        "--structure",
+        "bj",
+    ]);
+    assert_eq!(r["chosen"], "BJ [4 1 1 4 1]", "{}", r["chosen"]);
+    let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
+    eprintln!("validation fit: identified {fit:.4} %, true model {true_fit:.4} %");
+    assert!(
+        (fit - true_fit).abs() <= 0.1,
+        "fit {fit} vs true {true_fit}"
+    );
+
+    // Poles within 0.5 % of the true ones, in the z-plane and as s = ln(z) / Ts.
+    let true_poles = plant::thesis::bj_eq_3_12().to_zpk().expect("zpk").poles;
+    let est: Vec<Complex64> = r["poles"]
+        .as_array()
+        .expect("poles")
+        .iter()
+        .map(|p| Complex64::new(p["re"].as_f64().unwrap(), p["im"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(est.len(), true_poles.len());
+    for p in &true_poles {
+        let q = est
+            .iter()
+            .min_by(|a, b| (*a - p).norm().total_cmp(&(*b - p).norm()))
+            .expect("a pole");
+        let ez = (q - p).norm() / p.norm();
+        let (sp, sq) = (p.ln() / TS_S, q.ln() / TS_S);
+        let es = (sq - sp).norm() / sp.norm();
+        eprintln!(
+            "pole {p:.6}: estimate {q:.6}, error {:.4} % (z), {:.4} % (s), f {:.2} vs {:.2} Hz",
+            100.0 * ez,
+            100.0 * es,
+            sq.norm() / (2.0 * PI),
+            sp.norm() / (2.0 * PI)
+        );
+        assert!(ez < 0.005 && es < 0.005, "pole {p} estimated as {q}");
+    }
+
+    // FRF peaks within one bin of the true resonances: the estimate's bin index
+    // (fs / nperseg apart) against the bin nearest the true peak.
+    let bin_hz = 50_000.0 / 8192.0;
+    let truth_hz = true_resonances_hz();
+    let peaks: Vec<f64> = r["resonances_hz"]
+        .as_array()
+        .expect("resonances")
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(peaks.len(), truth_hz.len(), "{peaks:?} vs {truth_hz:?}");
+    for (p, t) in peaks.iter().zip(&truth_hz) {
+        let (bp, bt) = ((p / bin_hz).round(), (t / bin_hz).round());
+        eprintln!("FRF peak {p:.2} Hz (bin {bp}), true resonance {t:.2} Hz (bin {bt})");
+        assert!((bp - bt).abs() <= 1.0, "peak {p} Hz vs true {t} Hz");
+    }
+}
+
+#[test]
+fn frf_out_feeds_the_ms_design() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let chirp = dir.path().join("chirp.mcap");
+    let rec = dir.path().join("rec.mcap");
+    let frf = dir.path().join("frf.csv");
+    piezoctl(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--samples",
+        "65536",
+        "-o",
+        s(&chirp),
+    ]);
+    piezoctl(&[
+        "simulate",
+        "--input",
+        s(&chirp),
+        "--plant",
+        "data/plant/actuator_bj.toml",
+        "--noise",
+        "--seed",
+        "5",
+        "-o",
+        s(&rec),
+    ]);
+    piezoctl(&[
+        "identify",
+        s(&rec),
+        "--structure",
+        "arx",
+        "--nk",
+        "1",
+        "--frf-out",
+        s(&frf),
+    ]);
+    let text = std::fs::read_to_string(&frf).expect("FRF file");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("f_hz,re,im,coherence"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().expect("number")).collect())
+        .collect();
+    assert!(rows.len() > 100, "{} rows", rows.len());
+    // Only well-excited bins (default --frf-min-coherence 0.6), inside the chirp's band.
+    for r in &rows {
+        assert!(r[3] >= 0.6 && r[0] > 50.0 && r[0] < 12_000.0, "{r:?}");
+    }
+    // The measured response is Eq 3.12's: median relative error under 10 % (65536 samples).
+    let g = plant::thesis::bj_eq_3_12().to_zpk().expect("zpk");
+    let w: Vec<f64> = rows.iter().map(|r| 2.0 * PI * r[0]).collect();
+    let mut err: Vec<f64> = g
+        .freqresp(&w)
+        .iter()
+        .zip(&rows)
+        .map(|(gt, r)| (Complex64::new(r[1], r[2]) - gt).norm() / gt.norm())
+        .collect();
+    err.sort_by(f64::total_cmp);
+    let median = err[err.len() / 2];
+    assert!(median < 0.1, "median relative error {median}");
+
+    let t = json(&[
+        "tune",
+        "--method",
+        "ms",
+        "--frf",
+        s(&frf),
+        "--plant",
+        "data/plant/actuator_bj.toml",
+    ]);
+    let rep = &t["report"];
+    assert_eq!(rep["margins"]["closed_loop"]["stable"], true, "{rep}");
+    let ki = t["controller"]["ki"].as_f64().expect("ki");
+    assert!(ki < 0.0, "ki {ki}: the plant's gain is negative");
+    let settle = rep["step"]["metrics"]["step"]["settling_time_s"]
+        .as_f64()
+        .expect("the step settles");
+    assert!(settle < 0.1, "settling {settle} s");
+}
+
+#[test]
+fn simulate_drives_the_discrete_bj_model_from_mcap() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let chirp = dir.path().join("chirp.mcap");
+    piezoctl(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--samples",
+        "8192",
+        "-o",
+        s(&chirp),
+    ]);
+    // Without noise the output is B/F u exactly: the true model's fit is 100 %.
+    let v = json(&[
+        "simulate",
+        "--input",
+        s(&chirp),
+        "--plant",
+        "data/plant/actuator_bj.toml",
+    ]);
+    assert_eq!(v["mode"], "discrete box-jenkins");
+    assert_eq!(v["samples"], 8192);
+    let fit = v["true_fit_zero_pct"].as_f64().expect("fit");
+    assert!((fit - 100.0).abs() < 1e-9, "{fit}");
+    // --noise needs the innovation sd in the plant file.
+    let plant = dir.path().join("no_sd.toml");
+    let text = std::fs::read_to_string(root().join("data/plant/actuator_bj.toml"))
+        .expect("plant file")
+        .replace("noise_sd_um = 0.097\n", "");
+    std::fs::write(&plant, text).expect("write plant");
+    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .args([
+            "simulate",
+            "--input",
+            s(&chirp),
+            "--plant",
+            s(&plant),
+            "--noise",
+        ])
+        .output()
+        .expect("run piezoctl");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("noise_sd_um"), "{err}");
+    // A missing MCAP channel lists what the file has.
+    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .args(["simulate", "--input", s(&chirp), "--input-channel", "/v"])
+        .output()
+        .expect("run piezoctl");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/u"), "{err}");
+}
