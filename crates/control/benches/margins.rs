@@ -29,19 +29,7 @@ fn complete() -> Zpk {
 fn bench(c: &mut Criterion) {
     let p = complete();
     let pid = Pid::pi(0.864, 2894.0);
-    let cfg = LoopConfig {
-        plant: p.to_ss().unwrap(),
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: Some((-50.0, 500.0)),
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    };
+    let cfg = LoopConfig::ideal(p.to_ss().unwrap(), -1.0, 20e-6, Some((-50.0, 500.0)));
     let step = Reference::Step {
         amplitude_um: 1.0,
         t0_s: 0.0,

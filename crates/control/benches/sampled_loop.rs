@@ -16,19 +16,7 @@ fn plant() -> plant::Ss {
 fn bench(c: &mut Criterion) {
     let n = 1usize << 19;
     let duration = n as f64 * 20e-6;
-    let base = LoopConfig {
-        plant: plant(),
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: Some((-50.0, 500.0)),
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    };
+    let base = LoopConfig::ideal(plant(), -1.0, 20e-6, Some((-50.0, 500.0)));
     let step = Reference::Step {
         amplitude_um: 1.0,
         t0_s: 0.0,

@@ -27,19 +27,7 @@ fn bench(c: &mut Criterion) {
     let hp = p.scaled(-1.0);
     let pss = p.to_ss().unwrap();
     let start = Some(Pid::pi(0.864, 2894.0));
-    let cfg = LoopConfig {
-        plant: pss.clone(),
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: Some((-50.0, 500.0)),
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    };
+    let cfg = LoopConfig::ideal(pss.clone(), -1.0, 20e-6, Some((-50.0, 500.0)));
     let mut g = c.benchmark_group("tuning");
     g.sample_size(10);
     g.bench_function("zn", |b| b.iter(|| zn::zn(&hp, 0.0).unwrap()));

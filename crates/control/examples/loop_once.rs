@@ -6,19 +6,7 @@ use control::{Pid, StepInfoOptions};
 
 fn main() {
     let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
-    let cfg = LoopConfig {
-        plant: p,
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: Some((-50.0, 500.0)),
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    };
+    let cfg = LoopConfig::ideal(p, -1.0, 20e-6, Some((-50.0, 500.0)));
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|s| s.parse().ok())

@@ -325,6 +325,29 @@ impl FastPlant {
 }
 
 impl LoopConfig {
+    /// The loop with ideal converters, no disturbance or noise, the controller-rate trace
+    /// and voltage limits `u_limits_v`: the setting of the thesis's model simulations.
+    pub fn ideal(
+        plant: Ss,
+        sensor_gain: f64,
+        ts_s: f64,
+        u_limits_v: Option<(f64, f64)>,
+    ) -> LoopConfig {
+        LoopConfig {
+            plant,
+            sensor_gain,
+            ts_s,
+            oversample: 1,
+            u_limits_v,
+            dac: None,
+            decoder: None,
+            adc: None,
+            disturbance: None,
+            noise: None,
+            seed: 1,
+        }
+    }
+
     /// Check the configuration.
     pub fn validate(&self) -> Result<()> {
         self.plant.timebase.require_continuous_plant()?;

@@ -12,19 +12,7 @@ fn thesis_plant() -> Ss {
 }
 
 fn ideal(plant: Ss) -> LoopConfig {
-    LoopConfig {
-        plant,
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: None,
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    }
+    LoopConfig::ideal(plant, -1.0, 20e-6, None)
 }
 
 #[test]

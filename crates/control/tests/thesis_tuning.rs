@@ -217,19 +217,7 @@ fn ms_design_respects_the_bounds() {
 fn ise_constrained_optimum_is_right_signed_and_within_the_limits() {
     use control::sampled::LoopConfig;
     let p = complete().to_ss().unwrap();
-    let cfg = LoopConfig {
-        plant: p.clone(),
-        sensor_gain: -1.0,
-        ts_s: 20e-6,
-        oversample: 1,
-        u_limits_v: Some((-50.0, 500.0)),
-        dac: None,
-        decoder: None,
-        adc: None,
-        disturbance: None,
-        noise: None,
-        seed: 1,
-    };
+    let cfg = LoopConfig::ideal(p.clone(), -1.0, 20e-6, Some((-50.0, 500.0)));
     let r = ise::ise(
         &p,
         -1.0,
