@@ -1,30 +1,20 @@
 //! End-to-end tests of `piezoctl hybas` (thesis Appendix A).
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+use crate::common;
 
 fn piezoctl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .arg("hybas")
-        .args(args)
-        .output()
-        .expect("run piezoctl")
+    common::run(&common::with("hybas", args))
 }
 
 fn ok_json(args: &[&str]) -> serde_json::Value {
-    let out = piezoctl(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+    common::ok_json(&common::with("hybas", args))
 }
 
 fn fails(args: &[&str]) -> String {
-    let out = piezoctl(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?} should exit 2");
-    String::from_utf8_lossy(&out.stderr).into_owned()
+    common::fails(&common::with("hybas", args))
 }
 
 fn data(name: &str) -> String {

@@ -3,19 +3,18 @@
 //! and `--frf-out` feeding `piezoctl tune --method ms --frf`.
 
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use num_complex::Complex64;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, compare};
 
+use crate::common::root;
+
 const TS_S: f64 = 20e-6;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
+/// `piezoctl ARGS...` from the repository root, asserting success.
 fn piezoctl(args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
         .current_dir(root())

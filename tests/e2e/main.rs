@@ -1,4 +1,5 @@
 // end-to-end tests
+mod common;
 mod hybas;
 mod identify;
 mod reproduce;

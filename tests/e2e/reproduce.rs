@@ -3,6 +3,8 @@
 
 use std::process::Command;
 
+use crate::common::rel;
+
 fn reproduce(args: &[&str]) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
         .arg("reproduce")
@@ -36,10 +38,6 @@ fn values(j: &serde_json::Value, key: &str, column: &str) -> Vec<f64> {
         .iter()
         .map(|v| v.as_f64().unwrap_or(f64::NAN))
         .collect()
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
 }
 
 #[test]

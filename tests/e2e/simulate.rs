@@ -4,42 +4,18 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use crate::common::{self, num};
+
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .arg("simulate")
-        .args(args)
-        .output()
-        .expect("run piezoctl")
+    common::run(&common::with("simulate", args))
 }
 
 fn json(args: &[&str]) -> serde_json::Value {
-    let mut a = args.to_vec();
-    a.push("--json");
-    let out = run(&a);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+    common::ok_json(&common::with("simulate", &[args, &["--json"]].concat()))
 }
 
 fn fails(args: &[&str]) -> String {
-    let out = run(args);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?} should exit 2, stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
-
-fn num(v: &serde_json::Value, k: &str) -> f64 {
-    v[k].as_f64()
-        .unwrap_or_else(|| panic!("{k} missing in {v}"))
+    common::fails(&common::with("simulate", args))
 }
 
 #[test]

@@ -3,55 +3,14 @@
 //! python-control 0.10.2) and python-control's margin tests.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use num_complex::Complex64;
 use plant::{Tf, Timebase};
 
-fn piezoctl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .args(args)
-        .output()
-        .expect("run piezoctl")
-}
-
-fn ok_json(args: &[&str]) -> serde_json::Value {
-    let out = piezoctl(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
-
-fn ok_text(args: &[&str]) -> String {
-    let out = piezoctl(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = piezoctl(args);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{args:?} should exit 2: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use crate::common::{fails, ok_json, ok_text, rel};
 
 fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
 }
 
 /// A plant file with the actuator `num/den`, no amplifier and sensor gain `h`.

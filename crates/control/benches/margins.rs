@@ -8,26 +8,9 @@ use control::reference::Reference;
 use control::rootlocus::axis_crossings;
 use control::sampled::{Drive, LoopConfig, simulate};
 use criterion::{Criterion, criterion_group, criterion_main};
-use plant::{Tf, Timebase, Zpk};
-
-fn tf(num: &[f64], den: &[f64]) -> Zpk {
-    Tf::new(num.to_vec(), den.to_vec(), Timebase::Continuous)
-        .unwrap()
-        .to_zpk()
-        .unwrap()
-}
-
-fn complete() -> Zpk {
-    tf(&[1.374e9], &[1.0, 51900.0, 1.374e9])
-        .series(&tf(
-            &[-307.4, -5.294e7, -1.867e11, -3.105e16],
-            &[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
-        ))
-        .unwrap()
-}
 
 fn bench(c: &mut Criterion) {
-    let p = complete();
+    let p = plant::thesis::plant_eq_5_3();
     let pid = Pid::pi(0.864, 2894.0);
     let cfg = LoopConfig::ideal(p.to_ss().unwrap(), -1.0, 20e-6, Some((-50.0, 500.0)));
     let step = Reference::Step {

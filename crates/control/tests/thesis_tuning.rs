@@ -8,28 +8,16 @@ use control::margins::{margins, margins_with};
 use control::rootlocus::{axis_crossings, critical_gain};
 use control::tuning::{ise, ms, zn};
 use control::{DerivativeOn, Pid};
-use plant::{Tf, Timebase, Zpk};
-
-fn tf(num: &[f64], den: &[f64]) -> Zpk {
-    Tf::new(num.to_vec(), den.to_vec(), Timebase::Continuous)
-        .unwrap()
-        .to_zpk()
-        .unwrap()
-}
+use plant::Zpk;
 
 /// Thesis Eq 3.15, the actuator G (V -> um).
 fn actuator() -> Zpk {
-    tf(
-        &[-307.4, -5.294e7, -1.867e11, -3.105e16],
-        &[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
-    )
+    plant::thesis::actuator_eq_3_15().to_zpk().unwrap()
 }
 
 /// Thesis Eq 5.3 without H: A(s) G(s).
 fn complete() -> Zpk {
-    tf(&[1.374e9], &[1.0, 51900.0, 1.374e9])
-        .series(&actuator())
-        .unwrap()
+    plant::thesis::plant_eq_5_3()
 }
 
 fn rel(a: f64, b: f64) -> f64 {

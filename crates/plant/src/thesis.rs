@@ -13,10 +13,19 @@ pub const TS_S: f64 = 20e-6;
 /// Sensor coordinate reversal H (thesis 2.6.1, 4.3.2).
 pub const SENSOR_GAIN: f64 = -1.0;
 
+/// Eq 3.12, `B(q) = b1 q^-1 + ... + b4 q^-4` (one sample of delay): b1..b4.
+pub const BJ_B: [f64; 4] = [-0.0199, 0.03581, -0.02098, 0.0006357];
+/// Eq 3.12, `F(q) = 1 + f1 q^-1 + ... + f4 q^-4`: f1..f4.
+pub const BJ_F: [f64; 4] = [-2.895, 3.862, -2.845, 0.9694];
+/// Eq 3.12, `C(q) = 1 + c1 q^-1`: c1.
+pub const BJ_C: [f64; 1] = [0.5793];
+/// Eq 3.12, `D(q) = 1 + d1 q^-1`: d1.
+pub const BJ_D: [f64; 1] = [-0.4078];
+
 /// Eq 3.12, B(q)/F(q) of the Box-Jenkins model, in q^-1 with one sample of delay.
 pub fn bj_eq_3_12() -> Tf {
-    let b = [0.0, -0.0199, 0.03581, -0.02098, 0.0006357];
-    let f = [1.0, -2.895, 3.862, -2.845, 0.9694];
+    let b = [&[0.0][..], &BJ_B[..]].concat();
+    let f = [&[1.0][..], &BJ_F[..]].concat();
     Tf::from_q_inverse(&b, &f, TS_S).expect("the printed coefficients are valid")
 }
 

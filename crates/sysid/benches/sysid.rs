@@ -5,23 +5,14 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-use sysid::model::{PolyModel, Structure};
+use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{Welch, WelchOptions};
 use sysid::tffit::{TfFitOptions, tffit};
 
 fn record() -> (Vec<f64>, Vec<f64>) {
-    let truth = PolyModel::new(
-        Structure::Bj,
-        &[],
-        &[-0.0199, 0.03581, -0.02098, 0.0006357],
-        &[0.5793],
-        &[-0.4078],
-        &[-2.895, 3.862, -2.845, 0.9694],
-        1,
-        20e-6,
-    );
+    let truth = PolyModel::thesis_eq_3_12();
     let n = 1 << 19;
     let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
     let y = truth.simulate_with_noise(&u, &white_noise(n, 0.098, 11));

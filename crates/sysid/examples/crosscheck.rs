@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use sysid::model::{PolyModel, Structure};
+use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
@@ -19,16 +19,7 @@ fn dump(path: &std::path::Path, x: &[f64]) {
 fn main() {
     let dir = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or("/tmp/sysid_xc".into()));
     std::fs::create_dir_all(&dir).unwrap();
-    let truth = PolyModel::new(
-        Structure::Bj,
-        &[],
-        &[-0.0199, 0.03581, -0.02098, 0.0006357],
-        &[0.5793],
-        &[-0.4078],
-        &[-2.895, 3.862, -2.845, 0.9694],
-        1,
-        20e-6,
-    );
+    let truth = PolyModel::thesis_eq_3_12();
     let n = 1 << 19;
     let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
     let e = white_noise(n, 0.098, 11);

@@ -1,7 +1,7 @@
 //! Thesis round trip at full length: chirp -> BJ plant with noise -> BJ fit.
 //! `cargo run --release -p sysid --example roundtrip`
 use std::time::Instant;
-use sysid::model::{PolyModel, Structure};
+use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 
@@ -18,16 +18,7 @@ fn fit(y: &[f64], yhat: &[f64]) -> f64 {
 }
 
 fn main() {
-    let truth = PolyModel::new(
-        Structure::Bj,
-        &[],
-        &[-0.0199, 0.03581, -0.02098, 0.0006357],
-        &[0.5793],
-        &[-0.4078],
-        &[-2.895, 3.862, -2.845, 0.9694],
-        1,
-        20e-6,
-    );
+    let truth = PolyModel::thesis_eq_3_12();
     let n = 1 << 19;
     let sd: f64 = std::env::args()
         .nth(1)

@@ -88,6 +88,13 @@ fn monic(p: &[f64]) -> Vec<f64> {
 }
 
 impl PolyModel {
+    /// The thesis's Box-Jenkins model, Eq 3.12 at Ts = 20 us (`plant::thesis`), with its
+    /// noise model C/D.
+    pub fn thesis_eq_3_12() -> PolyModel {
+        use plant::thesis::{BJ_B, BJ_C, BJ_D, BJ_F, TS_S};
+        PolyModel::new(Structure::Bj, &[], &BJ_B, &BJ_C, &BJ_D, &BJ_F, 1, TS_S)
+    }
+
     /// Build from the free coefficients (without the leading ones of A, C, D, F).
     #[allow(clippy::too_many_arguments)]
     pub fn new(

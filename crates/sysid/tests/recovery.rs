@@ -16,16 +16,7 @@ fn rel_err(a: &[f64], b: &[f64]) -> f64 {
 
 /// Thesis Eq 3.12 (SPEC.md section 2).
 fn thesis_bj() -> PolyModel {
-    PolyModel::new(
-        Structure::Bj,
-        &[],
-        &[-0.0199, 0.03581, -0.02098, 0.0006357],
-        &[0.5793],
-        &[-0.4078],
-        &[-2.895, 3.862, -2.845, 0.9694],
-        1,
-        20e-6,
-    )
+    PolyModel::thesis_eq_3_12()
 }
 
 #[test]

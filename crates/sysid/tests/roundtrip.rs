@@ -5,23 +5,14 @@
 //! 2^17 samples (a quarter of the thesis's record) keeps the test quick in debug builds;
 //! `examples/roundtrip.rs` runs the full 2^19.
 
-use sysid::model::{PolyModel, Structure};
+use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
 
 fn thesis_bj() -> PolyModel {
-    PolyModel::new(
-        Structure::Bj,
-        &[],
-        &[-0.0199, 0.03581, -0.02098, 0.0006357],
-        &[0.5793],
-        &[-0.4078],
-        &[-2.895, 3.862, -2.845, 0.9694],
-        1,
-        20e-6,
-    )
+    PolyModel::thesis_eq_3_12()
 }
 
 #[test]

@@ -23,12 +23,12 @@ use control::tuning::{ise, zn};
 use control::{Drive, LoopConfig, Pid, RunMetrics};
 use plant::{Mode, Ss, Timebase, Zpk};
 use serde::Serialize;
+use sysid::PolyModel;
 use sysid::arx::{ArxProcedure, arx_procedure};
 use sysid::pem::{PemOptions, bj};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
-use sysid::{PolyModel, Structure};
 
 use crate::cmd::analyze::{self, CutArg, LoopArgs, LoopPlant, emit, load_loop_plant};
 use crate::io::model_file;
@@ -162,18 +162,7 @@ struct Output {
 
 /// Thesis Eq 3.12 with its noise model (SPEC.md section 2).
 fn thesis_bj() -> PolyModel {
-    let b = [-0.0199, 0.03581, -0.02098, 0.0006357];
-    let f = [-2.895, 3.862, -2.845, 0.9694];
-    PolyModel::new(
-        Structure::Bj,
-        &[],
-        &b,
-        &[0.5793],
-        &[-0.4078],
-        &f,
-        1,
-        plant::thesis::TS_S,
-    )
+    PolyModel::thesis_eq_3_12()
 }
 
 /// Five significant digits, exponent form for very large or small values.

@@ -1,0 +1,71 @@
+//! Helpers shared by the end-to-end tests: run the `piezoctl` binary, check its exit code
+//! and decode what it printed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root (data files are found from here).
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// `piezoctl ARGS...`, run from the current directory.
+pub fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .args(args)
+        .output()
+        .expect("run piezoctl")
+}
+
+/// `piezoctl ARGS...`, asserting success; stdout.
+pub fn ok(args: &[&str]) -> Output {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// `piezoctl ARGS...`, asserting success, stdout decoded as one JSON value.
+pub fn ok_json(args: &[&str]) -> serde_json::Value {
+    serde_json::from_slice(&ok(args).stdout).expect("JSON on stdout")
+}
+
+/// `piezoctl ARGS...`, asserting success, stdout as text.
+pub fn ok_text(args: &[&str]) -> String {
+    String::from_utf8_lossy(&ok(args).stdout).into_owned()
+}
+
+/// `piezoctl ARGS...`, asserting exit code 2 without a panic; stderr.
+pub fn fails(args: &[&str]) -> String {
+    let out = run(args);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{args:?} should exit 2; stdout: {}; stderr: {err}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+/// The subcommand `cmd` followed by `args`.
+pub fn with<'a>(cmd: &'a str, args: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![cmd];
+    v.extend_from_slice(args);
+    v
+}
+
+/// A JSON number, or a panic naming what is missing.
+pub fn num(v: &serde_json::Value, k: &str) -> f64 {
+    v[k].as_f64()
+        .unwrap_or_else(|| panic!("{k} missing in {v}"))
+}
+
+/// Relative difference |a - b| / |b|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
