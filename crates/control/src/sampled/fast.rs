@@ -1,0 +1,143 @@
+//! The tight loop for the common case: closed loop, ideal converters, no noise, metrics
+//! only. A test checks it gives the same metrics as the general loop in `run`.
+
+use super::discrete_plant::{FastPlant, MAX_BLOCKS};
+use super::metrics::Acc;
+use super::{LoopConfig, RunMetrics, clamp};
+use crate::error::{ControlError, Result};
+use crate::pid::{AntiWindup, DerivativeOn, Pid};
+use crate::reference::Reference;
+use crate::stepinfo::StepInfoOptions;
+
+/// The closed loop with ideal converters and no noise, metrics only: the same arithmetic
+/// as the general loop in [`run`], with everything in locals.
+pub(super) fn fast_closed_loop(
+    plant: &FastPlant,
+    c: &Pid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+) -> Result<RunMetrics> {
+    // Dispatch on the number of blocks in use, so that the block loops unroll exactly.
+    match plant.blocks {
+        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n),
+        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n),
+        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n),
+        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n),
+    }
+}
+
+pub(super) fn fast_closed_loop_n<const NB: usize>(
+    plant: &FastPlant,
+    c: &Pid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+) -> Result<RunMetrics> {
+    c.validate()?;
+    let ts = cfg.ts_s;
+    let hgain = cfg.sensor_gain;
+    let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    let denom = c.tf_s + ts;
+    let (da, db) = (c.tf_s / denom, c.kd / denom);
+    let (kp, ki_ts) = (c.kp, c.ki * ts);
+    let on_meas = c.derivative_on == DerivativeOn::Measurement;
+    let (a, b, cc, dd) = (plant.a, plant.b, plant.c, plant.d);
+    let mut x = [0.0f64; 2 * MAX_BLOCKS];
+    let (mut xi, mut dstate, mut sig_prev) = (0.0f64, 0.0f64, 0.0f64);
+    let mut u_prev = 0.0f64;
+    let mut acc = Acc::new(reference, opts, n, ts);
+    let mut step_acc = acc.step.take();
+    let (tail_start, skip) = (acc.tail_start, acc.skip);
+    let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
+    let mut saturated = 0usize;
+    let step = match reference {
+        Reference::Step { amplitude_um, t0_s } => Some((*amplitude_um, *t0_s)),
+        _ => None,
+    };
+    for k in 0..n {
+        let t = k as f64 * ts;
+        let r = match step {
+            Some((amp, t0)) => {
+                if t >= t0 {
+                    amp
+                } else {
+                    0.0
+                }
+            }
+            None => reference.at(t, k),
+        };
+        let mut y = dd * u_prev;
+        for i in 0..NB {
+            y += cc[i][0] * x[2 * i] + cc[i][1] * x[2 * i + 1];
+        }
+        let pos = hgain * y;
+        let e = r - pos;
+        if c.kd != 0.0 {
+            let sig = if on_meas { -pos } else { e };
+            if k == 0 && on_meas {
+                sig_prev = sig;
+            }
+            dstate = da * dstate + db * (sig - sig_prev);
+            sig_prev = sig;
+        }
+        let command = kp * e + xi + dstate;
+        let usat = clamp(command, lo, hi);
+        match c.anti_windup {
+            AntiWindup::None => xi += ki_ts * e,
+            AntiWindup::Clamping => {
+                let push = c.ki * e;
+                if !((command > hi && push > 0.0) || (command < lo && push < 0.0)) {
+                    xi += ki_ts * e;
+                }
+            }
+            AntiWindup::BackCalculation { tt_s } => xi += ts * (c.ki * e + (usat - command) / tt_s),
+        }
+        if usat != command {
+            saturated += 1;
+        }
+        iae += e.abs();
+        ise += e * e;
+        if k >= tail_start {
+            tail_sum += pos;
+        }
+        if k >= skip && e.abs() > max_err {
+            max_err = e.abs();
+        }
+        if usat > u_max {
+            u_max = usat;
+        }
+        if usat < u_min {
+            u_min = usat;
+        }
+        if let Some(s) = step_acc.as_mut() {
+            s.push(t, pos);
+        }
+        for i in 0..NB {
+            let (x0, x1) = (x[2 * i], x[2 * i + 1]);
+            x[2 * i] = a[i][0] * x0 + a[i][1] * x1 + b[i][0] * usat;
+            x[2 * i + 1] = a[i][2] * x0 + a[i][3] * x1 + b[i][1] * usat;
+        }
+        u_prev = usat;
+    }
+    // A non-finite position makes the sums non-finite: one check at the end suffices.
+    if !(iae.is_finite() && ise.is_finite() && tail_sum.is_finite()) {
+        return Err(ControlError::BadModel(
+            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
+                .into(),
+        ));
+    }
+    acc.k = n;
+    acc.iae = iae;
+    acc.ise = ise;
+    acc.tail_sum = tail_sum;
+    acc.max_err = max_err;
+    acc.u_max = u_max;
+    acc.u_min = u_min;
+    acc.last_r = reference.at((n - 1) as f64 * ts, n - 1);
+    acc.step = step_acc;
+    Ok(acc.finish(saturated, n))
+}
