@@ -262,3 +262,38 @@ fn fast_path_equals_the_general_loop() {
         }
     }
 }
+
+#[test]
+fn ise_pi_needs_a_far_faster_loop_than_50_khz() {
+    // SPEC.md: the continuous ISE-PI loop on the 4th-order actuator (Eq 3.15 alone)
+    // overshoots 10.25 %. Sampled at 10 MHz it approaches that; at 50 kHz (the thesis's
+    // rate) Kp = 3030 puts the crossover (~148 kHz) far above Nyquist and it diverges.
+    let g = plant::thesis::actuator_eq_3_15().to_ss().unwrap();
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let pi = Drive::Closed(Pid {
+        anti_windup: AntiWindup::None,
+        ..Pid::pi(3030.85, 0.10)
+    });
+    let fast = LoopConfig::ideal(g.clone(), -1.0, 1e-7, None);
+    let (_, m) = simulate(&fast, &pi, &step, 1e-3).unwrap();
+    let os = m.step.unwrap().overshoot_pct;
+    assert!((os - 10.25).abs() < 0.5, "overshoot {os} %");
+    let slow = LoopConfig::ideal(g, -1.0, 20e-6, None);
+    let e = simulate(&slow, &pi, &step, 0.05).unwrap_err().to_string();
+    assert!(e.contains("diverged"), "{e}");
+}
+
+#[test]
+fn a_kept_trace_is_bounded_in_memory() {
+    let cfg = ideal(thesis_plant());
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let d = Drive::Closed(Pid::pi(0.864, 2894.0));
+    let e = simulate(&cfg, &d, &step, 1000.0).unwrap_err().to_string();
+    assert!(e.contains("kept trace"), "{e}");
+}

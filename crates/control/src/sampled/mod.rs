@@ -340,11 +340,21 @@ fn run(
             reason: format!("{duration_s} s is less than two controller periods"),
         });
     }
-    if n_ctrl.saturating_mul(cfg.oversample) > 100_000_000 {
+    // A kept trace costs 7 columns of 8 bytes per output sample: cap it at 2e7 samples
+    // (1.1 GB); metrics alone need no memory per sample and are capped only at 1e9.
+    let samples = n_ctrl.saturating_mul(cfg.oversample);
+    let cap = if keep { 20_000_000 } else { 1_000_000_000 };
+    if samples > cap {
         return Err(ControlError::InvalidParameter {
             name: "duration_s",
-            reason: "more than 1e8 output samples: shorten the run or lower the oversampling"
-                .into(),
+            reason: format!(
+                "{samples} output samples exceed the limit of {cap}{}: shorten the run or lower the oversampling",
+                if keep {
+                    " for a kept trace (output file or plot)"
+                } else {
+                    ""
+                }
+            ),
         });
     }
     let m = cfg.oversample;
