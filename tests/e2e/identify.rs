@@ -328,3 +328,92 @@ fn simulate_drives_the_discrete_bj_model_from_mcap() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/u"), "{err}");
 }
+
+#[test]
+fn identified_model_file_is_a_plant_file_for_the_other_commands() {
+    // A short noisy record of the thesis's BJ actuator (2^16 samples, seed 5).
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let chirp = dir.path().join("chirp.mcap");
+    let rec = dir.path().join("rec.mcap");
+    piezoctl(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--amplitude",
+        "6V",
+        "--samples",
+        "65536",
+        "-o",
+        s(&chirp),
+    ]);
+    piezoctl(&[
+        "simulate",
+        "--input",
+        s(&chirp),
+        "--plant",
+        "data/plant/actuator_bj.toml",
+        "--noise",
+        "--seed",
+        "5",
+        "-o",
+        s(&rec),
+    ]);
+    for structure in ["arx", "armax", "oe", "bj"] {
+        let model = dir.path().join(format!("{structure}.toml"));
+        let r = json(&[
+            "identify",
+            s(&rec),
+            "--structure",
+            structure,
+            "--nk",
+            "1",
+            "-o",
+            s(&model),
+        ]);
+        let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
+        // compare reads the file back through the plant loader (ARX/ARMAX rewritten
+        // in Box-Jenkins form): the same fit on the same record, to print precision
+        // of the model coefficients (17 digits).
+        let c = json(&["compare", s(&model), s(&rec)]);
+        let back = c["fit_estimated_initial_state_pct"].as_f64().expect("fit");
+        eprintln!("{structure}: identify {fit:.6} %, compare {back:.6} %");
+        assert!((fit - back).abs() < 1e-6, "{structure}: {fit} vs {back}");
+        let text = std::fs::read_to_string(&model).expect("model file");
+        assert!(text.contains("form = \"bj\""), "{text}");
+        assert!(text.contains("[identification]"), "{text}");
+        // Negative DC gain (as Eq 3.12): the sensor sign makes the feedback negative.
+        assert!(text.contains("gain = -1.0"), "{text}");
+    }
+    // The BJ model drives the closed-loop step of simulate (ZN-PI, 50 kHz): it must
+    // settle like the true actuator without amplifier (Eq 3.12 with the sensor
+    // reversal, within 5 % of its time).
+    let bj = dir.path().join("bj.toml");
+    let v = json(&["simulate", "--step", "1um", "--plant", s(&bj)]);
+    let settle = v["settling_time_s"].as_f64().expect("settling time");
+    let truth = dir.path().join("truth.toml");
+    let text = std::fs::read_to_string(root().join("data/plant/actuator_bj.toml"))
+        .expect("plant file")
+        .replace("gain = 1.0", "gain = -1.0");
+    std::fs::write(&truth, text).expect("write plant");
+    let t = json(&["simulate", "--step", "1um", "--plant", s(&truth)]);
+    let settle_true = t["settling_time_s"].as_f64().expect("settling time");
+    eprintln!("settling: identified {settle:.6} s, true {settle_true:.6} s");
+    assert!((settle - settle_true).abs() < 0.05 * settle_true);
+    // A continuous tf fit is written as form = "zpk": simulate loads it, compare
+    // needs a discrete model and says so.
+    let tf = dir.path().join("tf.toml");
+    piezoctl(&["identify", s(&rec), "--structure", "tf", "-o", s(&tf)]);
+    assert!(
+        std::fs::read_to_string(&tf)
+            .expect("tf file")
+            .contains("form = \"zpk\"")
+    );
+    piezoctl(&["simulate", "--step", "1um", "--plant", s(&tf)]);
+    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .args(["compare", s(&tf), s(&rec)])
+        .output()
+        .expect("run piezoctl");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("continuous"), "{err}");
+}

@@ -29,7 +29,7 @@ pub struct Series<'a> {
     pub label: String,
     /// Abscissa values.
     pub x: &'a [f64],
-    /// Ordinate values (same length as `x`).
+    /// Ordinate values (same length as `x`); a non-finite value breaks the line.
     pub y: &'a [f64],
     /// Colour index into the house palette.
     pub color: usize,
@@ -255,26 +255,31 @@ where
                 for s in &panel.series {
                     let c = color(s.color);
                     let style = ShapeStyle::from(&c).stroke_width(2);
-                    let pts: Vec<(f64, f64)> = s
-                        .x
-                        .iter()
-                        .zip(s.y)
-                        .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_x || **x > 0.0))
-                        .map(|(x, y)| (*x, *y))
-                        .collect();
-                    let anno = if s.dashed {
-                        $chart
-                            .draw_series(DashedLineSeries::new(pts, 8, 5, style))
-                            .map_err(|e| anyhow::anyhow!("{e}"))?
-                    } else {
-                        $chart
-                            .draw_series(LineSeries::new(pts, style))
-                            .map_err(|e| anyhow::anyhow!("{e}"))?
-                    };
-                    if !s.label.is_empty() {
-                        anno.label(s.label.as_str()).legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 16, y)], style)
-                        });
+                    // A non-finite sample breaks the line: each finite run is drawn
+                    // on its own (masked bins stay blank instead of being bridged).
+                    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+                    for (x, y) in s.x.iter().zip(s.y) {
+                        if x.is_finite() && y.is_finite() && (!log_x || *x > 0.0) {
+                            runs.last_mut().expect("one run").push((*x, *y));
+                        } else if !runs.last().expect("one run").is_empty() {
+                            runs.push(Vec::new());
+                        }
+                    }
+                    for (i, pts) in runs.into_iter().filter(|r| !r.is_empty()).enumerate() {
+                        let anno = if s.dashed {
+                            $chart
+                                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                                .map_err(|e| anyhow::anyhow!("{e}"))?
+                        } else {
+                            $chart
+                                .draw_series(LineSeries::new(pts, style))
+                                .map_err(|e| anyhow::anyhow!("{e}"))?
+                        };
+                        if i == 0 && !s.label.is_empty() {
+                            anno.label(s.label.as_str()).legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 16, y)], style)
+                            });
+                        }
                     }
                 }
                 $chart

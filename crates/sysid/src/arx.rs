@@ -10,7 +10,7 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SysidError, check_io};
-use crate::lsq::QrAccumulator;
+use crate::lsq::qr_columns;
 use crate::model::{PolyModel, Structure};
 
 /// An ARX estimate with its loss and information criteria.
@@ -44,7 +44,6 @@ pub fn arx(u: &[f64], y: &[f64], ts_s: f64, na: usize, nb: usize, nk: usize) -> 
     let t0 = na.max(if nb > 0 { nk + nb - 1 } else { 0 });
     check_io(u, y, t0 + p + 1, "ARX")?;
     let n = y.len();
-    let mut acc = QrAccumulator::new(p + 1);
     let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
     for i in 1..=na {
         cols.push(&y[t0 - i..n - i]);
@@ -54,9 +53,8 @@ pub fn arx(u: &[f64], y: &[f64], ts_s: f64, na: usize, nb: usize, nk: usize) -> 
         cols.push(&u[t0 - lag..n - lag]);
     }
     cols.push(&y[t0..n]);
-    acc.push_columns(&cols);
     let rows = n - t0;
-    let tri = acc.finish();
+    let tri = qr_columns(&cols);
     let sol = tri.solve_last().map_err(|col| SysidError::NotExciting {
         what: format!("ARX [{na} {nb} {nk}]"),
         column: if col < na {
@@ -226,6 +224,11 @@ pub struct ArxProcedureReport {
 }
 
 /// Run the thesis's procedure 3.2.2 (steps 1-3).
+///
+/// All scan entries come from one QR of the widest regressor and share its rows
+/// (`t >= max(order, max_order, nk_max + max(order, max_order) - 1)`), so their losses
+/// and criteria compare like with like; [`ArxProcedureReport::chosen`] is re-estimated
+/// on its own rows and equals [`arx`] with the chosen orders.
 pub fn arx_procedure(
     u: &[f64],
     y: &[f64],
@@ -233,33 +236,82 @@ pub fn arx_procedure(
     opts: &ArxProcedure,
 ) -> Result<ArxProcedureReport> {
     opts.validate()?;
+    // One QR of the widest regressor [y(t-1) .. y(t-la), u(t-lmin) .. u(t-lmax), y(t)]
+    // serves every model of both scans (Triangular::select_columns), all on the
+    // common rows t >= max(la, lmax); the chosen model is then re-estimated by `arx`
+    // on its own rows, so it is exactly what `arx` with its orders returns.
+    let la = opts.order.max(opts.max_order);
+    let (lmin, lmax) = (opts.nk_min, opts.nk_max + la - 1);
+    let t0 = la.max(lmax);
+    let nu = lmax - lmin + 1;
+    let p = la + nu;
+    check_io(u, y, t0 + p + 1, "the ARX order procedure")?;
+    let n = y.len();
+    let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
+    for i in 1..=la {
+        cols.push(&y[t0 - i..n - i]);
+    }
+    for lag in lmin..=lmax {
+        cols.push(&u[t0 - lag..n - lag]);
+    }
+    cols.push(&y[t0..n]);
+    let wide = qr_columns(&cols);
+    let rows = n - t0;
+    let entry = |na: usize, nb: usize, nk: usize| -> Result<ScanEntry> {
+        let mut sel: Vec<usize> = (0..na).collect();
+        sel.extend((0..nb).map(|j| la + nk + j - lmin));
+        sel.push(p);
+        let sol =
+            wide.select_columns(&sel)
+                .solve_last()
+                .map_err(|col| SysidError::NotExciting {
+                    what: format!("ARX [{na} {nb} {nk}]"),
+                    column: if col < na {
+                        format!("y(t-{})", col + 1)
+                    } else {
+                        format!("u(t-{})", nk + col - na)
+                    },
+                })?;
+        let loss = sol.rss / rows as f64;
+        let (aic, fpe, bic) = criteria(loss, rows, na + nb);
+        Ok(ScanEntry {
+            na,
+            nb,
+            nk,
+            loss,
+            aic,
+            fpe,
+            bic,
+        })
+    };
     let mut delay_scan = Vec::new();
     let mut best: Option<(f64, usize)> = None;
     for nk in opts.nk_min..=opts.nk_max {
-        let f = arx(u, y, ts_s, opts.order, opts.order, nk)?;
-        if best.is_none_or(|(l, _)| f.loss < l) {
-            best = Some((f.loss, nk));
+        let e = entry(opts.order, opts.order, nk)?;
+        if best.is_none_or(|(l, _)| e.loss < l) {
+            best = Some((e.loss, nk));
         }
-        delay_scan.push(ScanEntry::from(&f));
+        delay_scan.push(e);
     }
     let nk = best.map(|b| b.1).unwrap_or(opts.nk_min).max(opts.nk_min);
-    let mut order_scan = Vec::new();
-    let mut chosen: Option<ArxFit> = None;
-    let score = |f: &ArxFit| match opts.criterion {
-        Criterion::Aic => f.aic,
-        Criterion::Fpe => f.fpe,
-        Criterion::Bic => f.bic,
+    let score = |e: &ScanEntry| match opts.criterion {
+        Criterion::Aic => e.aic,
+        Criterion::Fpe => e.fpe,
+        Criterion::Bic => e.bic,
     };
+    let mut order_scan: Vec<ScanEntry> = Vec::new();
+    let mut pick: Option<(f64, usize, usize)> = None;
     for na in 1..=opts.max_order {
         for nb in 1..=opts.max_order {
-            let f = arx(u, y, ts_s, na, nb, nk)?;
-            order_scan.push(ScanEntry::from(&f));
-            if chosen.as_ref().is_none_or(|c| score(&f) < score(c)) {
-                chosen = Some(f);
+            let e = entry(na, nb, nk)?;
+            if pick.is_none_or(|(s, _, _)| score(&e) < s) {
+                pick = Some((score(&e), na, nb));
             }
+            order_scan.push(e);
         }
     }
-    let chosen = chosen.expect("order scan is not empty");
+    let (_, na, nb) = pick.expect("order scan is not empty");
+    let chosen = arx(u, y, ts_s, na, nb, nk)?;
     let cancellations = cancellations(&chosen.model, opts.cancel_tol_z)?;
     let suggested_order = chosen.model.orders().na - cancellations.len();
     Ok(ArxProcedureReport {
@@ -330,6 +382,53 @@ mod tests {
         for (a, b) in fit.model.params().iter().zip(truth.params()) {
             assert!((a - b).abs() <= 1e-9 * b.abs(), "{a} vs {b}");
         }
+    }
+
+    #[test]
+    fn scan_entries_from_one_qr_equal_direct_fits_on_the_common_rows() {
+        // A 3rd-order system with delay 2 and noise, so losses differ across orders.
+        let truth = PolyModel::new(
+            Structure::Arx,
+            &[-1.2, 0.5, -0.1],
+            &[0.8, -0.3],
+            &[],
+            &[],
+            &[],
+            2,
+            1.0,
+        );
+        let n = 5000;
+        let u = white_noise(n, 1.0, 21);
+        let y = truth.simulate_with_noise(&u, &white_noise(n, 0.2, 22));
+        let opts = ArxProcedure {
+            order: 2,
+            max_order: 4,
+            nk_max: 3,
+            ..Default::default()
+        };
+        let rep = arx_procedure(&u, &y, 1.0, &opts).unwrap();
+        assert_eq!(rep.nk, 2);
+        // Common first row: max(la, lmax), la = max(order, max_order) = 4,
+        // lmax = nk_max + la - 1 = 6.
+        let t0 = 6;
+        for e in rep.delay_scan.iter().chain(&rep.order_scan) {
+            let own = (e.na).max(e.nk + e.nb - 1);
+            let s = t0 - own;
+            let direct = arx(&u[s..], &y[s..], 1.0, e.na, e.nb, e.nk).unwrap();
+            assert!(
+                (e.loss - direct.loss).abs() <= 1e-10 * direct.loss,
+                "[{} {} {}]: {} vs {}",
+                e.na,
+                e.nb,
+                e.nk,
+                e.loss,
+                direct.loss
+            );
+            assert!((e.aic - direct.aic).abs() <= 1e-8 * direct.aic.abs());
+        }
+        let o = rep.chosen.model.orders();
+        let direct = arx(&u, &y, 1.0, o.na, o.nb, o.nk).unwrap();
+        assert_eq!(rep.chosen, direct);
     }
 
     #[test]

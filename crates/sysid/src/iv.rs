@@ -64,11 +64,21 @@ fn iv_step(
     let yt = &y[t0..n];
     let mut m = vec![0.0; p * p];
     let mut r = vec![0.0; p];
-    for (i, (zi, si)) in zeta.iter().enumerate() {
-        r[i] = si * crate::lsq::dot_fast(zi, yt);
-        for (j, (pj, sj)) in phi.iter().enumerate() {
-            m[i * p + j] = si * sj * crate::lsq::dot_fast(zi, pj);
+    // Row blocks of CHUNK: the ~2p + 1 shifted slices of one block stay in L1, so the
+    // p^2 + p products read each signal from memory once instead of 2 p times.
+    const CHUNK: usize = 2048;
+    let len = n - t0;
+    let mut s = 0;
+    while s < len {
+        let e = (s + CHUNK).min(len);
+        for (i, (zi, si)) in zeta.iter().enumerate() {
+            let zb = &zi[s..e];
+            r[i] += si * crate::lsq::dot_fast(zb, &yt[s..e]);
+            for (j, (pj, sj)) in phi.iter().enumerate() {
+                m[i * p + j] += si * sj * crate::lsq::dot_fast(zb, &pj[s..e]);
+            }
         }
+        s = e;
     }
     let mm = DMatrix::from_row_slice(p, p, &m);
     let theta = mm

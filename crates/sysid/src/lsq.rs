@@ -15,6 +15,145 @@
 /// Rows per block: small enough that a block of ~10 columns stays in L1/L2 cache.
 pub const BLOCK_ROWS: usize = 256;
 
+/// Trailing columns per fused pass of the AVX2 block update.
+#[cfg(target_arch = "x86_64")]
+const G: usize = 4;
+
+/// AVX2 + FMA kernels of the block update, over one column `b_j` and `N` trailing
+/// columns of `m` rows. Callers guarantee the CPU features and that every pointer is
+/// valid for `m` reads (and writes, for `update` and `scale`).
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use std::arch::x86_64::*;
+
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn hsum(v: __m256d) -> f64 {
+        let lo = _mm256_castpd256_pd128(v);
+        let hi = _mm256_extractf128_pd(v, 1);
+        let s = _mm_add_pd(lo, hi);
+        let h = _mm_unpackhi_pd(s, s);
+        _mm_cvtsd_f64(_mm_add_sd(s, h))
+    }
+
+    /// `|b_j|^2`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn sigma(bj: *const f64, m: usize) -> f64 {
+        let m8 = m / 8 * 8;
+        let (mut s0, mut s1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let mut i = 0;
+        while i < m8 {
+            // SAFETY: i + 8 <= m.
+            unsafe {
+                let x0 = _mm256_loadu_pd(bj.add(i));
+                let x1 = _mm256_loadu_pd(bj.add(i + 4));
+                s0 = _mm256_fmadd_pd(x0, x0, s0);
+                s1 = _mm256_fmadd_pd(x1, x1, s1);
+            }
+            i += 8;
+        }
+        let mut s = unsafe { hsum(_mm256_add_pd(s0, s1)) };
+        for i in m8..m {
+            // SAFETY: i < m.
+            let x = unsafe { *bj.add(i) };
+            s += x * x;
+        }
+        s
+    }
+
+    /// `out[q] = b_j . cols[q]` for `q < N`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn dots<const N: usize>(
+        bj: *const f64,
+        cols: &[*mut f64; super::G],
+        m: usize,
+        out: &mut [f64; super::G],
+    ) {
+        let m8 = m / 8 * 8;
+        let mut a0 = [_mm256_setzero_pd(); N];
+        let mut a1 = [_mm256_setzero_pd(); N];
+        let mut i = 0;
+        while i < m8 {
+            // SAFETY: i + 8 <= m.
+            unsafe {
+                let x0 = _mm256_loadu_pd(bj.add(i));
+                let x1 = _mm256_loadu_pd(bj.add(i + 4));
+                for q in 0..N {
+                    a0[q] = _mm256_fmadd_pd(x0, _mm256_loadu_pd(cols[q].add(i)), a0[q]);
+                    a1[q] = _mm256_fmadd_pd(x1, _mm256_loadu_pd(cols[q].add(i + 4)), a1[q]);
+                }
+            }
+            i += 8;
+        }
+        for q in 0..N {
+            let mut t = unsafe { hsum(_mm256_add_pd(a0[q], a1[q])) };
+            for i in m8..m {
+                // SAFETY: i < m.
+                t += unsafe { *bj.add(i) * *cols[q].add(i) };
+            }
+            out[q] = t;
+        }
+    }
+
+    /// `b_j *= s`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn scale(bj: *mut f64, m: usize, s: f64) {
+        let m4 = m / 4 * 4;
+        let v = _mm256_set1_pd(s);
+        let mut i = 0;
+        while i < m4 {
+            // SAFETY: i + 4 <= m.
+            unsafe { _mm256_storeu_pd(bj.add(i), _mm256_mul_pd(_mm256_loadu_pd(bj.add(i)), v)) };
+            i += 4;
+        }
+        for i in m4..m {
+            // SAFETY: i < m.
+            unsafe { *bj.add(i) *= s };
+        }
+    }
+
+    /// `cols[q] += coef[q] b_j` for `q < N`.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn update<const N: usize>(
+        bj: *const f64,
+        cols: &[*mut f64; super::G],
+        m: usize,
+        coef: &[f64; super::G],
+    ) {
+        let m8 = m / 8 * 8;
+        let mut c = [_mm256_setzero_pd(); N];
+        for q in 0..N {
+            c[q] = _mm256_set1_pd(coef[q]);
+        }
+        let mut i = 0;
+        while i < m8 {
+            // SAFETY: i + 8 <= m.
+            unsafe {
+                let x0 = _mm256_loadu_pd(bj.add(i));
+                let x1 = _mm256_loadu_pd(bj.add(i + 4));
+                for q in 0..N {
+                    let p = cols[q];
+                    _mm256_storeu_pd(
+                        p.add(i),
+                        _mm256_fmadd_pd(c[q], x0, _mm256_loadu_pd(p.add(i))),
+                    );
+                    _mm256_storeu_pd(
+                        p.add(i + 4),
+                        _mm256_fmadd_pd(c[q], x1, _mm256_loadu_pd(p.add(i + 4))),
+                    );
+                }
+            }
+            i += 8;
+        }
+        for i in m8..m {
+            // SAFETY: i < m.
+            let x = unsafe { *bj.add(i) };
+            for q in 0..N {
+                unsafe { *cols[q].add(i) += coef[q] * x };
+            }
+        }
+    }
+}
+
 /// Accumulates the triangular factor of a tall matrix pushed in row blocks.
 #[derive(Debug, Clone)]
 pub struct QrAccumulator {
@@ -96,10 +235,86 @@ impl QrAccumulator {
         self.flush_generic();
     }
 
+    /// The block update with AVX2 + FMA intrinsics. Per column `j`, two passes over the
+    /// block instead of `2 (p - j)`: one fused pass computes `|b_j|^2` and the dots
+    /// `b_j . b_k` of up to four trailing columns at once, one fused pass scales `b_j`
+    /// and applies the reflector to them. Same algebra as [`Self::flush_generic`]; only
+    /// the summation order of the dots differs.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn flush_avx2(&mut self) {
-        self.flush_generic();
+        let m = self.fill;
+        if m == 0 {
+            return;
+        }
+        let p = self.ncols;
+        let base = self.block.as_mut_ptr();
+        let mut d = [0.0f64; G];
+        let mut dots = vec![0.0f64; p];
+        for j in 0..p {
+            let ntrail = p - j - 1;
+            // SAFETY (here and in the kernels): column c occupies
+            // block[c * BLOCK_ROWS .. c * BLOCK_ROWS + m], m <= BLOCK_ROWS, c < p, inside
+            // `block` (length p * BLOCK_ROWS); the kernels read and write rows < m.
+            let bj = unsafe { base.add(j * BLOCK_ROWS) };
+            let col = |k: usize| unsafe { base.add(k * BLOCK_ROWS) };
+            let sigma = unsafe { avx::sigma(bj, m) };
+            let mut g0 = 0;
+            while g0 < ntrail {
+                let g = (ntrail - g0).min(G);
+                let mut cols = [bj; G];
+                for (q, c) in cols.iter_mut().enumerate().take(g) {
+                    *c = col(j + 1 + g0 + q);
+                }
+                unsafe {
+                    match g {
+                        4 => avx::dots::<4>(bj, &cols, m, &mut d),
+                        3 => avx::dots::<3>(bj, &cols, m, &mut d),
+                        2 => avx::dots::<2>(bj, &cols, m, &mut d),
+                        _ => avx::dots::<1>(bj, &cols, m, &mut d),
+                    }
+                }
+                dots[g0..g0 + g].copy_from_slice(&d[..g]);
+                g0 += g;
+            }
+            if sigma == 0.0 {
+                continue;
+            }
+            let alpha = self.r[j * p + j];
+            let norm = (alpha * alpha + sigma).sqrt();
+            let beta = if alpha >= 0.0 { -norm } else { norm };
+            let inv = 1.0 / (alpha - beta);
+            let tau = (beta - alpha) / beta;
+            self.r[j * p + j] = beta;
+            // With v = b_j / (alpha - beta): s_k = r_kj + v . b_k, and the update is
+            // r_kj -= tau s_k, b_k -= tau s_k v. v overwrites b_j in the first pass.
+            unsafe { avx::scale(bj, m, inv) };
+            let mut g0 = 0;
+            while g0 < ntrail {
+                let g = (ntrail - g0).min(G);
+                let mut cols = [bj; G];
+                let mut coef = [0.0f64; G];
+                for q in 0..g {
+                    let k = j + 1 + g0 + q;
+                    cols[q] = col(k);
+                    let s = self.r[k * p + j] + inv * dots[g0 + q];
+                    let ts = tau * s;
+                    self.r[k * p + j] -= ts;
+                    coef[q] = -ts;
+                }
+                unsafe {
+                    match g {
+                        4 => avx::update::<4>(bj, &cols, m, &coef),
+                        3 => avx::update::<3>(bj, &cols, m, &coef),
+                        2 => avx::update::<2>(bj, &cols, m, &coef),
+                        _ => avx::update::<1>(bj, &cols, m, &coef),
+                    }
+                }
+                g0 += g;
+            }
+        }
+        self.rows += m;
+        self.fill = 0;
     }
 
     #[inline(always)]
@@ -155,6 +370,71 @@ impl QrAccumulator {
             rows: self.rows,
         }
     }
+}
+
+/// Rows per piece of [`qr_columns`]. Fixed, so that the result depends on the row
+/// count only, never on how many threads the machine has.
+pub const PIECE_ROWS: usize = 1 << 16;
+
+/// Triangular factor of the matrix whose columns are `cols` (all the same length).
+///
+/// Tall-skinny QR: the rows are cut into pieces of [`PIECE_ROWS`], each piece is
+/// factored by a [`QrAccumulator`] (in parallel, on up to as many threads as the
+/// machine offers), and the stacked factors `[R_1; R_2; ..]` are factored again in
+/// piece order. `Q` stays orthogonal throughout, so this is a QR of the whole matrix
+/// (Demmel et al. 2012, TSQR), bit-identical on any number of threads.
+pub fn qr_columns(cols: &[&[f64]]) -> Triangular {
+    let p = cols.len();
+    let m = cols.first().map_or(0, |c| c.len());
+    debug_assert!(cols.iter().all(|c| c.len() == m));
+    let pieces = m.div_ceil(PIECE_ROWS).max(1);
+    let factor = |k: usize| {
+        let (a, b) = (k * PIECE_ROWS, ((k + 1) * PIECE_ROWS).min(m));
+        let sub: Vec<&[f64]> = cols.iter().map(|c| &c[a..b]).collect();
+        let mut acc = QrAccumulator::new(p);
+        acc.push_columns(&sub);
+        acc.finish()
+    };
+    if pieces == 1 {
+        return factor(0);
+    }
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(pieces);
+    let mut parts: Vec<Option<Triangular>> = vec![None; pieces];
+    if threads <= 1 {
+        for (k, slot) in parts.iter_mut().enumerate() {
+            *slot = Some(factor(k));
+        }
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    let factor = &factor;
+                    scope.spawn(move || {
+                        (t..pieces)
+                            .step_by(threads)
+                            .map(|k| (k, factor(k)))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            for h in handles {
+                for (k, r) in h.join().expect("a QR piece panicked") {
+                    parts[k] = Some(r);
+                }
+            }
+        });
+    }
+    let mut acc = QrAccumulator::new(p);
+    for r in parts.into_iter().flatten() {
+        for i in 0..p {
+            acc.push_row(&r.r[i * p..(i + 1) * p]);
+        }
+    }
+    let mut t = acc.finish();
+    t.rows = m;
+    t
 }
 
 /// Dot product with sixteen independent accumulators: four vector registers' worth,
@@ -265,6 +545,26 @@ impl Triangular {
         })
     }
 
+    /// The triangular factor of the columns `cols` (in that order) of the factored
+    /// matrix `M`: since `M = Q R`, `M[:, cols] = Q R[:, cols]`, whose QR is that of
+    /// the small `n x len(cols)` matrix `R[:, cols]`. One QR of a wide regressor thus
+    /// gives every sub-regression on the same rows at `O(n^3)` each instead of
+    /// `O(N n^2)`, with the accuracy of a QR of the sub-matrix itself.
+    pub fn select_columns(&self, cols: &[usize]) -> Triangular {
+        let mut acc = QrAccumulator::new(cols.len());
+        let mut row = vec![0.0; cols.len()];
+        let last = cols.iter().copied().max().unwrap_or(0);
+        for i in 0..=last.min(self.n.saturating_sub(1)) {
+            for (v, &c) in row.iter_mut().zip(cols) {
+                *v = self.at(i, c);
+            }
+            acc.push_row(&row);
+        }
+        let mut t = acc.finish();
+        t.rows = self.rows;
+        t
+    }
+
     /// Solve `R[..p, ..p] x = rhs`.
     pub fn back_substitute(&self, p: usize, rhs: &[f64]) -> Vec<f64> {
         let mut x = rhs.to_vec();
@@ -333,9 +633,7 @@ pub fn lagged_regression(
         }
     }
     cols.push(&target[t0..n]);
-    let mut acc = QrAccumulator::new(p + 1);
-    acc.push_columns(&cols);
-    acc.finish().solve_last()
+    qr_columns(&cols).solve_last()
 }
 
 #[cfg(test)]
@@ -395,6 +693,98 @@ mod tests {
                 let g: f64 = (0..m).map(|k| a[k * n + i] * a[k * n + j]).sum();
                 let rr: f64 = (0..n).map(|k| t.at(k, i) * t.at(k, j)).sum();
                 assert!((g - rr).abs() < 1e-9 * g.abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx2_block_update_matches_the_generic_one() {
+        if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
+            eprintln!("no AVX2/FMA on this CPU: only the generic path exists");
+            return;
+        }
+        let mut seed = 5;
+        // Column counts around the group size (4) and rows with and without a tail.
+        for &(p, rows) in &[(1usize, 9usize), (5, 203), (9, 250), (13, 131), (19, 256)] {
+            let mut a = QrAccumulator::new(p);
+            let mut b = QrAccumulator::new(p);
+            for _round in 0..3 {
+                for _ in 0..rows.min(BLOCK_ROWS - 1) {
+                    let row: Vec<f64> = (0..p).map(|_| lcg(&mut seed) * 1e3).collect();
+                    a.push_row(&row);
+                    b.push_row(&row);
+                }
+                a.flush_generic();
+                // SAFETY: the CPU has AVX2 and FMA (checked above).
+                unsafe { b.flush_avx2() };
+            }
+            let scale = a.r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (x, y) in a.r.iter().zip(&b.r) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * scale,
+                    "p {p}, rows {rows}: {x} vs {y}"
+                );
+            }
+            assert_eq!(a.rows, b.rows);
+        }
+    }
+
+    #[test]
+    fn selected_columns_factor_like_the_sub_matrix() {
+        let mut seed = 13;
+        let (m, n) = (900, 7);
+        let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut seed)).collect();
+        let mut full = QrAccumulator::new(n);
+        for i in 0..m {
+            full.push_row(&a[i * n..(i + 1) * n]);
+        }
+        let full = full.finish();
+        let cols = [4usize, 1, 6];
+        let mut sub = QrAccumulator::new(cols.len());
+        for i in 0..m {
+            let row: Vec<f64> = cols.iter().map(|&c| a[i * n + c]).collect();
+            sub.push_row(&row);
+        }
+        let sub = sub.finish();
+        let sel = full.select_columns(&cols);
+        assert_eq!(sel.rows, m);
+        // R is unique up to the signs of its rows.
+        for i in 0..cols.len() {
+            let sign = (sel.at(i, i) * sub.at(i, i)).signum();
+            for j in i..cols.len() {
+                let (x, y) = (sel.at(i, j), sign * sub.at(i, j));
+                assert!(
+                    (x - y).abs() < 1e-11 * y.abs().max(1.0),
+                    "({i},{j}): {x} vs {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn piecewise_qr_equals_one_accumulator() {
+        // Three pieces and a partial one: the TSQR factor must match the sequential
+        // one up to row signs, and the row count must be the whole matrix's.
+        let mut seed = 17;
+        let (m, n) = (3 * PIECE_ROWS + 1234, 6);
+        let data: Vec<Vec<f64>> = (0..n)
+            .map(|_| (0..m).map(|_| lcg(&mut seed)).collect())
+            .collect();
+        let cols: Vec<&[f64]> = data.iter().map(|c| c.as_slice()).collect();
+        let tsqr = qr_columns(&cols);
+        let mut acc = QrAccumulator::new(n);
+        acc.push_columns(&cols);
+        let seq = acc.finish();
+        assert_eq!(tsqr.rows, m);
+        for i in 0..n {
+            let sign = (tsqr.at(i, i) * seq.at(i, i)).signum();
+            for j in i..n {
+                let (x, y) = (tsqr.at(i, j), sign * seq.at(i, j));
+                assert!(
+                    (x - y).abs() < 1e-9 * seq.at(0, 0).abs(),
+                    "({i},{j}): {x} vs {y}"
+                );
             }
         }
     }

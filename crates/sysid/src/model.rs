@@ -187,6 +187,22 @@ impl PolyModel {
         v
     }
 
+    /// The same model in Box-Jenkins form `y = B/F' u + C/D' e` with `F' = A F` and
+    /// `D' = A D`: identical `G`, `H`, simulations and predictors (an ARX model
+    /// `A y = B u + e` becomes `F' = D' = A`, `C = 1`).
+    pub fn as_bj(&self) -> PolyModel {
+        PolyModel {
+            structure: Structure::Bj,
+            a: vec![1.0],
+            b: self.b.clone(),
+            c: self.c.clone(),
+            d: conv(&self.a, &self.d),
+            f: conv(&self.a, &self.f),
+            nk: self.nk,
+            ts_s: self.ts_s,
+        }
+    }
+
     /// Denominator of the input-output part, `A F`.
     pub fn af(&self) -> Vec<f64> {
         conv(&self.a, &self.f)
@@ -268,5 +284,32 @@ mod tests {
             assert!((a - b).abs() < 1e-10);
         }
         assert_eq!(m.with_params(&m.params()), m);
+    }
+
+    #[test]
+    fn box_jenkins_form_of_an_armax_model_predicts_the_same() {
+        let m = PolyModel::new(
+            Structure::Armax,
+            &[-1.1, 0.3],
+            &[0.5, 0.2],
+            &[0.4],
+            &[],
+            &[],
+            2,
+            1.0,
+        );
+        let bj = m.as_bj();
+        assert_eq!(bj.structure, Structure::Bj);
+        let u: Vec<f64> = (0..300).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let e: Vec<f64> = (0..300)
+            .map(|i| ((i * 53) % 7) as f64 * 0.1 - 0.3)
+            .collect();
+        let y = m.simulate_with_noise(&u, &e);
+        for (a, b) in bj.simulate_with_noise(&u, &e).iter().zip(&y) {
+            assert!((a - b).abs() < 1e-10, "{a} vs {b}");
+        }
+        for (a, b) in bj.residuals(&u, &y).iter().zip(&e) {
+            assert!((a - b).abs() < 1e-10, "{a} vs {b}");
+        }
     }
 }

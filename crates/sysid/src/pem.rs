@@ -29,7 +29,7 @@ use crate::arx::arx;
 use crate::error::{Result, SysidError, check_io};
 use crate::filt::{conv, filter, filter_into, filter2, reflect_unstable, spectral_radius};
 use crate::iv::iv;
-use crate::lsq::{QrAccumulator, lagged_regression, solve_dense};
+use crate::lsq::{lagged_regression, qr_columns, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
 /// Options of the minimisation (plain data; see [`PemOptions::validate`]).
@@ -245,9 +245,7 @@ fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> crate::lsq::Triangular {
         cols.push(&sf[col(k)]);
     }
     cols.push(&e);
-    let mut acc = QrAccumulator::new(p + 1);
-    acc.push_columns(&cols);
-    acc.finish()
+    qr_columns(&cols)
 }
 
 /// Minimise the prediction error from the start `init` (its structure and orders fix

@@ -233,54 +233,59 @@ impl Welch {
         let step = n - o.noverlap();
         let segments = (u.len() - n) / step + 1;
         let nf = n / 2 + 1;
+        // Segments in fixed groups, each summed on its own (on up to as many threads
+        // as the machine offers), then the group sums added in group order: the
+        // result depends on the record only, not on the thread count.
+        let groups = segments.div_ceil(SEGMENTS_PER_GROUP);
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |t| t.get())
+            .min(groups);
+        let mut parts: Vec<Option<Partial>> = vec![None; groups];
+        let seg = Segmenter {
+            fft: &*self.fft,
+            window: &self.window,
+            detrend: o.detrend,
+            n,
+            step,
+            segments,
+            u,
+            y,
+        };
+        if threads <= 1 {
+            for (g, slot) in parts.iter_mut().enumerate() {
+                *slot = Some(seg.group(g, &mut self.buf, &mut self.scratch));
+            }
+        } else {
+            let scratch_len = self.scratch.len();
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = (0..threads)
+                    .map(|t| {
+                        let seg = &seg;
+                        scope.spawn(move || {
+                            let mut buf = vec![Complex64::new(0.0, 0.0); n];
+                            let mut scratch = vec![Complex64::new(0.0, 0.0); scratch_len];
+                            (t..groups)
+                                .step_by(threads)
+                                .map(|g| (g, seg.group(g, &mut buf, &mut scratch)))
+                                .collect::<Vec<_>>()
+                        })
+                    })
+                    .collect();
+                for h in handles {
+                    for (g, part) in h.join().expect("a Welch segment group panicked") {
+                        parts[g] = Some(part);
+                    }
+                }
+            });
+        }
         let mut puu = vec![0.0; nf];
         let mut pyy = vec![0.0; nf];
         let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
-        for s in 0..segments {
-            let us = &u[s * step..s * step + n];
-            let ys = &y[s * step..s * step + n];
-            let (mu, su) = trend(us, o.detrend);
-            let (my, sy) = trend(ys, o.detrend);
-            if su == 0.0 && sy == 0.0 {
-                for (((b, &uk), &yk), &w) in self.buf.iter_mut().zip(us).zip(ys).zip(&self.window) {
-                    *b = Complex64::new((uk - mu) * w, (yk - my) * w);
-                }
-            } else {
-                let c = (n as f64 - 1.0) / 2.0;
-                for (k, (((b, &uk), &yk), &w)) in self
-                    .buf
-                    .iter_mut()
-                    .zip(us)
-                    .zip(ys)
-                    .zip(&self.window)
-                    .enumerate()
-                {
-                    let t = k as f64 - c;
-                    *b = Complex64::new((uk - mu - su * t) * w, (yk - my - sy * t) * w);
-                }
-            }
-            self.fft
-                .process_with_scratch(&mut self.buf, &mut self.scratch);
-            // Bin 0, then bins k = 1..nf paired with n - k (walked backwards).
-            let z0 = self.buf[0];
-            puu[0] += z0.re * z0.re;
-            pyy[0] += z0.im * z0.im;
-            pyu[0] += Complex64::new(z0.re * z0.im, 0.0);
-            let (lo, hi) = (&self.buf[1..nf], &self.buf[n - (nf - 1)..n]);
-            for ((((z, zr), pu), py), pc) in lo
-                .iter()
-                .zip(hi.iter().rev())
-                .zip(&mut puu[1..])
-                .zip(&mut pyy[1..])
-                .zip(&mut pyu[1..])
-            {
-                let zc = zr.conj();
-                let uk = (z + zc) * 0.5;
-                let d = (z - zc) * 0.5;
-                let yk = Complex64::new(d.im, -d.re); // (z - zc) / 2i
-                *pu += uk.norm_sqr();
-                *py += yk.norm_sqr();
-                *pc += uk.conj() * yk;
+        for part in parts.into_iter().flatten() {
+            for k in 0..nf {
+                puu[k] += part.puu[k];
+                pyy[k] += part.pyy[k];
+                pyu[k] += part.pyu[k];
             }
         }
         let s2: f64 = self.window.iter().map(|w| w * w).sum();
@@ -338,6 +343,108 @@ impl Welch {
             segments,
             df_hz: df,
         })
+    }
+}
+
+/// Segments summed together before the groups' sums are added.
+const SEGMENTS_PER_GROUP: usize = 8;
+
+/// Unscaled sums over a group of segments.
+#[derive(Clone)]
+struct Partial {
+    puu: Vec<f64>,
+    pyy: Vec<f64>,
+    pyu: Vec<Complex64>,
+}
+
+/// What every segment group needs (shared read-only across threads).
+struct Segmenter<'a> {
+    fft: &'a dyn rustfft::Fft<f64>,
+    window: &'a [f64],
+    detrend: Detrend,
+    n: usize,
+    step: usize,
+    segments: usize,
+    u: &'a [f64],
+    y: &'a [f64],
+}
+
+impl Segmenter<'_> {
+    /// Sums of `|U_k|^2`, `|Y_k|^2` and `conj(U_k) Y_k` over the segments of group `g`
+    /// (the windowing and pairing loops compiled for AVX2 + FMA when the CPU has them;
+    /// rustfft picks its own kernels at run time).
+    fn group(&self, g: usize, buf: &mut [Complex64], scratch: &mut [Complex64]) -> Partial {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn group_avx2(
+                seg: &Segmenter<'_>,
+                g: usize,
+                buf: &mut [Complex64],
+                scratch: &mut [Complex64],
+            ) -> Partial {
+                seg.group_generic(g, buf, scratch)
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features enabled on `group_avx2`.
+                return unsafe { group_avx2(self, g, buf, scratch) };
+            }
+        }
+        self.group_generic(g, buf, scratch)
+    }
+
+    #[inline(always)]
+    fn group_generic(&self, g: usize, buf: &mut [Complex64], scratch: &mut [Complex64]) -> Partial {
+        let n = self.n;
+        let nf = n / 2 + 1;
+        let mut puu = vec![0.0; nf];
+        let mut pyy = vec![0.0; nf];
+        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        let first = g * SEGMENTS_PER_GROUP;
+        let last = (first + SEGMENTS_PER_GROUP).min(self.segments);
+        for s in first..last {
+            let us = &self.u[s * self.step..s * self.step + n];
+            let ys = &self.y[s * self.step..s * self.step + n];
+            let (mu, su) = trend(us, self.detrend);
+            let (my, sy) = trend(ys, self.detrend);
+            if su == 0.0 && sy == 0.0 {
+                for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
+                    *b = Complex64::new((uk - mu) * w, (yk - my) * w);
+                }
+            } else {
+                let c = (n as f64 - 1.0) / 2.0;
+                for (k, (((b, &uk), &yk), &w)) in
+                    buf.iter_mut().zip(us).zip(ys).zip(self.window).enumerate()
+                {
+                    let t = k as f64 - c;
+                    *b = Complex64::new((uk - mu - su * t) * w, (yk - my - sy * t) * w);
+                }
+            }
+            self.fft.process_with_scratch(buf, scratch);
+            // Bin 0, then bins k = 1..nf paired with n - k (walked backwards).
+            let z0 = buf[0];
+            puu[0] += z0.re * z0.re;
+            pyy[0] += z0.im * z0.im;
+            pyu[0] += Complex64::new(z0.re * z0.im, 0.0);
+            // With z = Z_k, r = Z_{n-k}: 2 U_k = (z.re + r.re) + i (z.im - r.im) and
+            // 2 Y_k = (z.im + r.im) + i (r.re - z.re); the factor 1/4 of the products
+            // is applied once at the end.
+            for k in 1..nf {
+                let z = buf[k];
+                let r = buf[n - k];
+                let (ur, ui) = (z.re + r.re, z.im - r.im);
+                let (yr, yi) = (z.im + r.im, r.re - z.re);
+                puu[k] += ur * ur + ui * ui;
+                pyy[k] += yr * yr + yi * yi;
+                pyu[k] += Complex64::new(ur * yr + ui * yi, ur * yi - ui * yr);
+            }
+        }
+        for k in 1..nf {
+            puu[k] *= 0.25;
+            pyy[k] *= 0.25;
+            pyu[k] *= 0.25;
+        }
+        Partial { puu, pyy, pyu }
     }
 }
 

@@ -81,21 +81,29 @@ pub fn compare(m: &PolyModel, u: &[f64], y: &[f64], init: InitialState) -> Resul
         let af = m.af();
         let n = (af.len() - 1).max(m.b_q().len().saturating_sub(1));
         if n > 0 && y.len() > 2 * n {
-            let resid: Vec<f64> = y.iter().zip(&yhat).map(|(a, b)| a - b).collect();
-            let mut basis = Vec::with_capacity(n);
-            let mut delta = vec![0.0; y.len()];
-            for i in 0..n {
-                delta[i] = 1.0;
-                basis.push(filter(&[1.0], &af, &delta));
-                delta[i] = 0.0;
-            }
-            let mut cols: Vec<&[f64]> = basis.iter().map(|b| b.as_slice()).collect();
+            // The basis sequences are one impulse response h of 1/(A F), delayed by
+            // 0..n samples. Where h has decayed below 1e-20 of its peak the basis is
+            // zero to working precision and those rows cannot move the weights, so
+            // the least squares runs over the rows before that (for the thesis's
+            // modes ~10^4 of 2^19), and h is never carried into subnormal numbers,
+            // whose arithmetic is a hundred times slower.
+            let h = decaying_impulse_response(&af, y.len() - n);
+            let rows = h.len() + n;
+            let mut padded = vec![0.0; n + rows];
+            padded[n..n + h.len()].copy_from_slice(&h);
+            let resid: Vec<f64> = y[..rows]
+                .iter()
+                .zip(&yhat[..rows])
+                .map(|(a, b)| a - b)
+                .collect();
+            // Column i is h delayed by i: padded[n - i .. n - i + rows].
+            let mut cols: Vec<&[f64]> = (0..n).map(|i| &padded[n - i..n - i + rows]).collect();
             cols.push(&resid);
             let mut acc = QrAccumulator::new(n + 1);
             acc.push_columns(&cols);
             if let Ok(sol) = acc.finish().solve_last() {
-                for (b, w) in basis.iter().zip(&sol.theta) {
-                    for (yh, bv) in yhat.iter_mut().zip(b) {
+                for (i, w) in sol.theta.iter().enumerate() {
+                    for (yh, bv) in yhat[..rows].iter_mut().zip(&padded[n - i..n - i + rows]) {
                         *yh += w * bv;
                     }
                 }
@@ -108,6 +116,38 @@ pub fn compare(m: &PolyModel, u: &[f64], y: &[f64], init: InitialState) -> Resul
         initial_state: init,
         yhat,
     })
+}
+
+/// Impulse response of `1 / den` (`den[0] != 0`), at most `max_len` samples, stopped
+/// once the last `len(den) - 1` values (the recursion's whole state) are all below
+/// 1e-20 of the peak: from there on it stays negligible for a stable `den`. An unstable
+/// or undecayed one runs to `max_len`.
+fn decaying_impulse_response(den: &[f64], max_len: usize) -> Vec<f64> {
+    let a0 = den[0];
+    let a: Vec<f64> = den[1..].iter().map(|v| v / a0).collect();
+    let n = a.len();
+    let mut h: Vec<f64> = Vec::with_capacity(max_len.min(1 << 16));
+    let mut peak = 0.0f64;
+    let mut quiet = 0usize;
+    for t in 0..max_len {
+        let mut v = if t == 0 { 1.0 / a0 } else { 0.0 };
+        for (k, ak) in a.iter().enumerate() {
+            if t > k {
+                v -= ak * h[t - 1 - k];
+            }
+        }
+        peak = peak.max(v.abs());
+        h.push(v);
+        if v.abs() < 1e-20 * peak {
+            quiet += 1;
+            if quiet >= n.max(1) {
+                break;
+            }
+        } else {
+            quiet = 0;
+        }
+    }
+    h
 }
 
 /// k-step-ahead predictions of `y` (`k >= 1`) from zero initial conditions.
@@ -226,6 +266,56 @@ mod tests {
         let e = compare(&m, &u, &y, InitialState::Estimate).unwrap();
         assert!(z.fit_percent < 95.0, "{}", z.fit_percent);
         assert!(e.fit_percent > 99.999, "{}", e.fit_percent);
+    }
+
+    #[test]
+    fn truncated_initial_state_estimate_equals_the_full_least_squares() {
+        // Lightly damped (|p| = 0.995, ~200 samples per e-fold) so the truncation
+        // matters: the brute-force fit with full-length basis sequences must agree.
+        let f = [-2.0 * 0.995 * 0.3f64.cos(), 0.995 * 0.995];
+        let m = PolyModel::new(Structure::Oe, &[], &[0.5, 0.2], &[], &[], &f, 1, 1.0);
+        let n = 20000;
+        let u = white_noise(n, 1.0, 4);
+        let mut y = m.simulate(&u);
+        let noise = white_noise(n, 0.05, 5);
+        let mut d = vec![0.0; n];
+        d[0] = 7.0;
+        d[1] = -3.0;
+        let free = filter(&[1.0], &m.af(), &d);
+        for ((a, b), e) in y.iter_mut().zip(&free).zip(&noise) {
+            *a += b + e;
+        }
+        let fast = compare(&m, &u, &y, InitialState::Estimate).unwrap();
+        // Brute force: every basis sequence over the whole record.
+        let yhat0 = m.simulate(&u);
+        let order = 2;
+        let resid: Vec<f64> = y.iter().zip(&yhat0).map(|(a, b)| a - b).collect();
+        let mut basis = Vec::new();
+        for i in 0..order {
+            let mut delta = vec![0.0; n];
+            delta[i] = 1.0;
+            basis.push(filter(&[1.0], &m.af(), &delta));
+        }
+        let mut cols: Vec<&[f64]> = basis.iter().map(|b| b.as_slice()).collect();
+        cols.push(&resid);
+        let mut acc = QrAccumulator::new(order + 1);
+        acc.push_columns(&cols);
+        let sol = acc.finish().solve_last().unwrap();
+        let mut yhat = yhat0.clone();
+        for (b, w) in basis.iter().zip(&sol.theta) {
+            for (yh, bv) in yhat.iter_mut().zip(b) {
+                *yh += w * bv;
+            }
+        }
+        let slow = fit_percent(&y, &yhat).unwrap();
+        assert!(
+            (fast.fit_percent - slow).abs() < 1e-9,
+            "{} vs {slow}",
+            fast.fit_percent
+        );
+        for (a, b) in fast.yhat.iter().zip(&yhat) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
     }
 
     #[test]

@@ -133,6 +133,9 @@ struct PlantToml {
     limits: LimitsToml,
     disturbance: Option<DisturbanceToml>,
     noise: Option<NoiseToml>,
+    /// Where an identified model came from (`piezoctl identify -o`): kept in the file
+    /// for the reader, not used by the loader.
+    identification: Option<toml::Table>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use serde::Serialize;
 
 use sysid::model::PolyModel;
 use sysid::pem::{FitStatus, PemOptions};
@@ -22,8 +21,12 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::io::atomic::write_atomic;
 use crate::io::record::{IoPair, Record};
-use crate::plot::{self, Panel, Scale};
 use crate::units;
+
+mod output;
+mod report;
+
+use report::{Candidate, Report, roots_out};
 
 /// Model structures `identify` can fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -130,109 +133,6 @@ fn progress(stages: u64, samples: usize) -> ProgressBar {
     }
     pb.enable_steady_tick(std::time::Duration::from_millis(100));
     pb
-}
-
-/// Write `frf` as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
-/// coherence under `min_coherence`.
-fn write_frf_csv(
-    path: &Path,
-    inputs: &[&Path],
-    frf: &plant::Frf,
-    min_coherence: f64,
-) -> Result<()> {
-    let coh = frf.coherence.as_deref();
-    let kept = frf
-        .f_hz
-        .iter()
-        .enumerate()
-        .filter(|&(i, f)| *f > 0.0 && coh.is_none_or(|c| c[i] >= min_coherence))
-        .count();
-    if kept < 3 {
-        bail!(
-            "--frf-out {}: only {kept} bins have coherence >= {min_coherence}: lower --frf-min-coherence or excite the plant better",
-            path.display()
-        );
-    }
-    write_atomic(path, inputs, |w| {
-        writeln!(
-            w,
-            "f_hz,re,im{}",
-            if coh.is_some() { ",coherence" } else { "" }
-        )?;
-        for (i, (f, h)) in frf.f_hz.iter().zip(&frf.h).enumerate() {
-            if *f <= 0.0 || coh.is_some_and(|c| c[i] < min_coherence) {
-                continue;
-            }
-            match coh {
-                Some(c) => writeln!(w, "{f},{},{},{}", h.re, h.im, c[i])?,
-                None => writeln!(w, "{f},{},{}", h.re, h.im)?,
-            }
-        }
-        Ok(())
-    })
-}
-
-#[derive(Debug, Serialize)]
-struct Candidate {
-    name: String,
-    fit_percent: f64,
-    status: Option<FitStatus>,
-    iterations: Option<usize>,
-}
-
-#[derive(Debug, Serialize)]
-struct RootOut {
-    re: f64,
-    im: f64,
-    f_hz: f64,
-    damping: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
-    file: String,
-    input: String,
-    output: String,
-    samples: usize,
-    sample_rate_hz: f64,
-    notes: Vec<String>,
-    validation: String,
-    initial_state: String,
-    resonances_hz: Vec<f64>,
-    antiresonances_hz: Vec<f64>,
-    low_coherence_bins: usize,
-    arx_delay: Option<usize>,
-    arx_order_chosen: Option<(usize, usize)>,
-    arx_cancellations: Option<usize>,
-    candidates: Vec<Candidate>,
-    chosen: String,
-    model: Option<PolyModel>,
-    params_sd: Option<Vec<f64>>,
-    poles: Vec<RootOut>,
-    zeros: Vec<RootOut>,
-    dc_gain_db: Option<f64>,
-    continuous_zeros: Vec<RootOut>,
-    continuous_poles: Vec<RootOut>,
-    continuous_gain: Option<f64>,
-}
-
-fn roots_out(z: &plant::Zpk, zeros: bool) -> Vec<RootOut> {
-    let modes = if zeros {
-        z.zero_modes()
-    } else {
-        z.pole_modes()
-    };
-    let roots = if zeros { &z.zeros } else { &z.poles };
-    roots
-        .iter()
-        .zip(modes)
-        .map(|(r, m)| RootOut {
-            re: r.re,
-            im: r.im,
-            f_hz: m.f_hz,
-            damping: m.damping,
-        })
-        .collect()
 }
 
 fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
@@ -485,7 +385,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     let (poles, zeros, dc, cz, cp, cg) = match (&model, &tf_fit) {
         (Some(m), _) => {
             let z = m.g_zpk()?;
-            let dc = z.dcgain().map(|g| 20.0 * g.abs().log10());
+            let dc = z.dcgain();
             let c = m.g_continuous().ok();
             (
                 roots_out(&z, false),
@@ -499,7 +399,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         (None, Some(t)) => (
             roots_out(&t.zpk, false),
             roots_out(&t.zpk, true),
-            t.zpk.dcgain().map(|g| 20.0 * g.abs().log10()),
+            t.zpk.dcgain(),
             roots_out(&t.zpk, true),
             roots_out(&t.zpk, false),
             Some(t.zpk.gain),
@@ -526,6 +426,8 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 .map(|u| format!(" [{u}]"))
                 .unwrap_or_default()
         ),
+        input_unit: est.input.1.clone(),
+        output_unit: est.output.1.clone(),
         samples: est.u.len(),
         sample_rate_hz: fs,
         notes: est.notes.clone(),
@@ -543,10 +445,15 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         candidates,
         chosen,
         params_sd: sd,
+        innovation_sd: model.as_ref().map(|m| {
+            let e = m.residuals(&est.u, &est.y);
+            (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt()
+        }),
         model: model.clone(),
         poles,
         zeros,
-        dc_gain_db: dc,
+        dc_gain_db: dc.map(|g| 20.0 * g.abs().log10()),
+        dc_gain: dc,
         continuous_zeros: cz,
         continuous_poles: cp,
         continuous_gain: cg,
@@ -556,185 +463,30 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         inputs.push(v.as_path());
     }
     if let Some(p) = &a.frf_out {
-        write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence)?;
+        output::write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence)?;
     }
+    let tf_zpk = tf_fit.as_ref().map(|t| &t.zpk);
     if let Some(p) = &a.output_model {
-        let mut inputs = vec![a.file.as_path()];
-        if let Some(v) = &a.validate {
-            inputs.push(v.as_path());
-        }
-        let text = model_toml(&report)?;
+        let text = output::plant_file(&report, tf_zpk)?;
         write_atomic(p, &inputs, |w| {
             w.write_all(text.as_bytes())?;
             Ok(())
         })?;
     }
     if let Some(p) = &a.plot {
-        let f: Vec<f64> = spectra.frf.f_hz[1..].to_vec();
-        let mag = spectra.frf.mag_db()[1..].to_vec();
-        let ph = spectra.frf.phase_deg()[1..].to_vec();
-        let coh = spectra.frf.coherence.clone().unwrap_or_default()[1..].to_vec();
-        let model_h: Vec<num_complex::Complex64> = match (&model, &tf_fit) {
-            (Some(m), _) => m.g_zpk()?.freqresp(
-                &f.iter()
-                    .map(|x| 2.0 * std::f64::consts::PI * x)
-                    .collect::<Vec<_>>(),
-            ),
-            (None, Some(t)) => t.zpk.freqresp(
-                &f.iter()
-                    .map(|x| 2.0 * std::f64::consts::PI * x)
-                    .collect::<Vec<_>>(),
-            ),
-            _ => Vec::new(),
+        let model_h = |w: &[f64]| -> Result<Vec<num_complex::Complex64>> {
+            Ok(match (&model, tf_zpk) {
+                (Some(m), _) => m.g_zpk()?.freqresp(w),
+                (None, Some(z)) => z.freqresp(w),
+                _ => Vec::new(),
+            })
         };
-        let mm: Vec<f64> = model_h.iter().map(|z| 20.0 * z.norm().log10()).collect();
-        let mp = plant::freq::unwrap_deg(
-            &model_h
-                .iter()
-                .map(|z| z.arg().to_degrees())
-                .collect::<Vec<_>>(),
-        );
-        let mut p1 = Panel::new("Frequency response", "frequency (Hz)", "magnitude (dB)")
-            .line("H1 estimate", &f, &mag, 0)
-            .dashed("model", &f, &mm, 1);
-        p1.x_scale = Scale::Log;
-        // Unwrapping a noisy estimate drifts by turns where it is not excited; draw each
-        // estimated phase in the turn nearest the model's, so that the two overlay.
-        let ph: Vec<f64> = if mp.len() == ph.len() {
-            ph.iter()
-                .zip(&mp)
-                .map(|(e, m)| e - 360.0 * ((e - m) / 360.0).round())
-                .collect()
-        } else {
-            ph
-        };
-        let mut p2 = Panel::new("", "frequency (Hz)", "phase (deg)")
-            .line("H1 estimate", &f, &ph, 0)
-            .dashed("model", &f, &mp, 1);
-        p2.x_scale = Scale::Log;
-        let mut p3 = Panel::new("", "frequency (Hz)", "coherence").line("coherence", &f, &coh, 2);
-        p3.x_scale = Scale::Log;
-        p3.hlines.push((0.6, "0.6".into()));
-        plot::draw(p, &[p1, p2, p3])?;
+        output::bode_plot(p, &spectra, &model_h)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        print_report(&report);
+        report::print_report(&report);
     }
     Ok(())
-}
-
-fn print_report(r: &Report) {
-    println!(
-        "{}: {} samples at {} Hz; input {}, output {}",
-        r.file, r.samples, r.sample_rate_hz, r.input, r.output
-    );
-    for n in &r.notes {
-        println!("  note: {n}");
-    }
-    let list = |v: &[f64]| {
-        v.iter()
-            .map(|f| format!("{f:.1}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    println!(
-        "FRF: resonances {} Hz; anti-resonances {} Hz; {} bins below coherence 0.6",
-        list(&r.resonances_hz),
-        list(&r.antiresonances_hz),
-        r.low_coherence_bins
-    );
-    if let (Some(nk), Some((na, nb))) = (r.arx_delay, r.arx_order_chosen) {
-        println!(
-            "ARX procedure: delay {nk} samples; AIC order [{na} {nb}]; {} pole-zero cancellations",
-            r.arx_cancellations.unwrap_or(0)
-        );
-    }
-    println!(
-        "fit % (Eq 3.13) on {} (initial state {}):",
-        r.validation, r.initial_state
-    );
-    for c in &r.candidates {
-        let st = c
-            .status
-            .map(|s| format!("  ({s:?}, {} iterations)", c.iterations.unwrap_or(0)))
-            .unwrap_or_default();
-        println!("  {:<20} {:>7.2} %{st}", c.name, c.fit_percent);
-    }
-    println!("chosen: {}", r.chosen);
-    for (what, v) in [("poles", &r.poles), ("zeros", &r.zeros)] {
-        for p in v.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  {what:<5} {:>12.6} {:+.6}i   {:>9.1} Hz  damping {:.4}",
-                p.re, p.im, p.f_hz, p.damping
-            );
-        }
-    }
-    if let Some(dc) = r.dc_gain_db {
-        println!("DC gain {dc:.2} dB");
-    }
-    if !r.continuous_poles.is_empty() {
-        println!(
-            "continuous (matched d2c, thesis Eq 3.14): gain {:.4e}",
-            r.continuous_gain.unwrap_or(f64::NAN)
-        );
-        for p in r.continuous_poles.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  pole {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
-                p.re, p.im, p.f_hz, p.damping
-            );
-        }
-        for z in r.continuous_zeros.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  zero {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
-                z.re, z.im, z.f_hz, z.damping
-            );
-        }
-    }
-}
-
-fn model_toml(r: &Report) -> Result<String> {
-    #[derive(Serialize)]
-    struct Out<'a> {
-        version: u32,
-        kind: &'static str,
-        data: &'a str,
-        input: &'a str,
-        output: &'a str,
-        validation: &'a str,
-        initial_state: &'a str,
-        chosen: &'a str,
-        fits: Vec<(&'a str, f64)>,
-        discrete: Option<&'a PolyModel>,
-        params_sd: Option<&'a Vec<f64>>,
-        continuous_zeros_re: Vec<f64>,
-        continuous_zeros_im: Vec<f64>,
-        continuous_poles_re: Vec<f64>,
-        continuous_poles_im: Vec<f64>,
-        continuous_gain: Option<f64>,
-    }
-    let o = Out {
-        version: 1,
-        kind: "identified model (piezoctl identify)",
-        data: &r.file,
-        input: &r.input,
-        output: &r.output,
-        validation: &r.validation,
-        initial_state: &r.initial_state,
-        chosen: &r.chosen,
-        fits: r
-            .candidates
-            .iter()
-            .map(|c| (c.name.as_str(), c.fit_percent))
-            .collect(),
-        discrete: r.model.as_ref(),
-        params_sd: r.params_sd.as_ref(),
-        continuous_zeros_re: r.continuous_zeros.iter().map(|z| z.re).collect(),
-        continuous_zeros_im: r.continuous_zeros.iter().map(|z| z.im).collect(),
-        continuous_poles_re: r.continuous_poles.iter().map(|z| z.re).collect(),
-        continuous_poles_im: r.continuous_poles.iter().map(|z| z.im).collect(),
-        continuous_gain: r.continuous_gain,
-    };
-    Ok(toml::to_string(&o)?)
 }
