@@ -10,7 +10,7 @@ use num_complex::Complex64;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, compare};
 
-use crate::common::root;
+use crate::common::{ok_json, root};
 
 const TS_S: f64 = 20e-6;
 
@@ -416,4 +416,129 @@ fn identified_model_file_is_a_plant_file_for_the_other_commands() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("continuous"), "{err}");
+}
+
+/// Write a CSV record `time_s,u_V,y_um` with `n` samples at 50 kHz.
+fn write_csv(path: &Path, u: &[f64], y: &[f64]) {
+    let mut text = String::from("time_s,u_V,y_um\n");
+    for (i, (a, b)) in u.iter().zip(y).enumerate() {
+        text.push_str(&format!("{},{a},{b}\n", i as f64 * TS_S));
+    }
+    std::fs::write(path, text).expect("write CSV");
+}
+
+/// `piezoctl identify ARGS...` must exit 2 with a message containing every one of
+/// `needles`, and leave no `-o` model file behind.
+fn identify_refuses(args: &[&str], needles: &[&str]) {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let model = dir.path().join("model.toml");
+    let mut all = vec!["identify"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["-o", s(&model)]);
+    let err = crate::common::fails(&all);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: expected '{n}' in: {err}");
+    }
+    assert!(!model.exists(), "{args:?} left {}", model.display());
+}
+
+#[test]
+fn identify_bad_input_gets_a_message_and_exit_code_2() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let truth = true_model();
+    let n = 20_000;
+    let u = sysid::signals::white_noise(n, 1.0, 41);
+    let y = truth.simulate(&u);
+
+    // A constant input is not persistently exciting.
+    let constant = dir.path().join("constant.csv");
+    write_csv(&constant, &vec![2.0; n], &y);
+    identify_refuses(&[s(&constant)], &["constant", "persistently exciting"]);
+
+    // A record shorter than one Welch segment.
+    let short = dir.path().join("short.csv");
+    write_csv(&short, &u[..4000], &y[..4000]);
+    identify_refuses(&[s(&short)], &["8192"]);
+    // ... and one too short for the model orders asked for.
+    identify_refuses(
+        &[
+            s(&short),
+            "--nperseg",
+            "1024",
+            "--structure",
+            "arx",
+            "--na",
+            "1500",
+            "--nb",
+            "1500",
+            "--nk",
+            "1",
+        ],
+        &["ARX"],
+    );
+
+    // NaN and Inf samples are named with their position.
+    for bad in ["NaN", "inf"] {
+        let p = dir.path().join(format!("{bad}.csv"));
+        let mut yb = y.clone();
+        yb[123] = if bad == "NaN" {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        };
+        write_csv(&p, &u, &yb);
+        identify_refuses(&[s(&p)], &["y_um"]);
+    }
+
+    // Channels that do not exist: the message lists the ones the file has.
+    let good = dir.path().join("good.csv");
+    write_csv(&good, &u, &y);
+    identify_refuses(&[s(&good), "--input", "/volts"], &["/volts", "u_V", "y_um"]);
+
+    // A missing file and an unknown extension.
+    identify_refuses(&["/nonexistent/rec.mcap"], &["/nonexistent/rec.mcap"]);
+    let txt = dir.path().join("rec.txt");
+    std::fs::write(&txt, "1,2\n").expect("write");
+    identify_refuses(&[s(&txt)], &["rec.txt"]);
+
+    // An MCAP file cut short.
+    let cut = dir.path().join("cut.mcap");
+    let bytes = std::fs::read(root().join("data/records/step5v.mcap")).expect("record");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
+    identify_refuses(&[s(&cut)], &["cut.mcap"]);
+
+    // The good record identifies (the checks above are not refusing everything).
+    ok_json(&[
+        "identify",
+        s(&good),
+        "--nperseg",
+        "2048",
+        "--structure",
+        "arx",
+        "--nk",
+        "1",
+        "--json",
+    ]);
+    // A fit stopped by --max-iter keeps its best iterate and says so: OE on the 5 V
+    // step record needs ~20 iterations from its IV start.
+    let text = String::from_utf8_lossy(
+        &piezoctl(&[
+            "identify",
+            "data/records/step5v.mcap",
+            "--nperseg",
+            "2048",
+            "--structure",
+            "oe",
+            "--nk",
+            "1",
+            "--max-iter",
+            "1",
+        ])
+        .stdout,
+    )
+    .into_owned();
+    assert!(
+        text.contains("MaxIterations") && text.contains("the best iterate is reported"),
+        "{text}"
+    );
 }

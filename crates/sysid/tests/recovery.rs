@@ -1,7 +1,7 @@
 //! Noise-free data from known models is recovered to 1e-6 relative (issue 3 acceptance).
 
 use sysid::model::{PolyModel, Structure};
-use sysid::pem::{PemOptions, armax, bj, oe};
+use sysid::pem::{FitStatus, PemOptions, armax, bj, oe};
 use sysid::signals::white_noise;
 
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
@@ -74,4 +74,45 @@ fn noise_free_armax_is_recovered() {
         r.status
     );
     assert!(err < 1e-6, "ARMAX relative error {err}");
+}
+
+#[test]
+fn a_fit_stopped_at_max_iter_keeps_its_best_iterate_and_says_so() {
+    // From a deliberately poor start (the true B, F with F's modes moved 5 % in
+    // frequency), one iteration cannot reach the minimum: the status says so, the
+    // model is the best iterate seen, and its loss is the smallest in the history.
+    let truth = thesis_bj();
+    let n = 1 << 14;
+    let u = sysid::signals::white_noise(n, 1.0, 31);
+    let y = truth.simulate_with_noise(&u, &sysid::signals::white_noise(n, 0.05, 32));
+    let poles = plant::poly::roots(&truth.f).unwrap();
+    let moved: Vec<num_complex::Complex64> = poles
+        .iter()
+        .map(|p| num_complex::Complex64::from_polar(p.norm(), p.arg() * 1.05))
+        .collect();
+    let f = plant::poly::from_roots(&moved);
+    let start = PolyModel::new(
+        sysid::model::Structure::Oe,
+        &[],
+        &truth.b,
+        &[],
+        &[],
+        &f[1..],
+        truth.nk,
+        truth.ts_s,
+    );
+    let opts = PemOptions {
+        max_iter: 1,
+        ..Default::default()
+    };
+    let r = sysid::pem::pem(&u, &y, &start, &opts).unwrap();
+    assert_eq!(r.status, FitStatus::MaxIterations, "{:?}", r.cost_history);
+    assert!(r.iterations <= 1);
+    let best = r.cost_history.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(r.loss, best, "{:?}", r.cost_history);
+    assert!(r.loss < r.cost_history[0]);
+    // The same start with the default budget converges to a lower cost.
+    let full = sysid::pem::pem(&u, &y, &start, &PemOptions::default()).unwrap();
+    assert!(full.status.converged(), "{:?}", full.status);
+    assert!(full.loss < r.loss);
 }

@@ -86,6 +86,10 @@ pub struct IdentifyArgs {
     /// Input delay in samples; default: the ARX delay scan's choice.
     #[arg(long)]
     pub nk: Option<usize>,
+    /// Largest number of Levenberg-Marquardt iterations of the ARMAX/OE/BJ fits; a fit
+    /// stopped there keeps its best iterate and the report says so.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_iter: u64,
     /// Welch segment length in samples (default 8192).
     #[arg(long, default_value_t = 8192)]
     pub nperseg: usize,
@@ -225,7 +229,10 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     })?;
     pb.inc(1);
     let ctx = |what: &str| format!("{}: {what}", a.file.display());
-    let opts = PemOptions::default();
+    let opts = PemOptions {
+        max_iter: a.max_iter as usize,
+        ..Default::default()
+    };
     let mut candidates = Vec::new();
     let mut best: Option<(f64, String, PolyModel, Option<Vec<f64>>)> = None;
     let mut consider = |name: String,
@@ -277,8 +284,22 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     let mut tf_fit = None;
     match a.structure {
         StructureArg::Auto => {
-            pb.set_message("ARX");
-            let m = sysid::arx::arx(&est.u, &est.y, ts, 4, 4, nk).with_context(|| ctx("ARX"))?;
+            // The three candidates are independent: OE and BJ (the long ones) run on
+            // threads of their own while ARX runs here; they are reported in order.
+            pb.set_message("ARX, OE and BJ");
+            let (m, o, b) = std::thread::scope(|scope| {
+                let oe = scope.spawn(|| sysid::pem::oe(&est.u, &est.y, ts, 4, 4, nk, &opts));
+                let bj = scope.spawn(|| sysid::pem::bj(&est.u, &est.y, ts, 4, 1, 1, 4, nk, &opts));
+                let m = sysid::arx::arx(&est.u, &est.y, ts, 4, 4, nk);
+                let join = |h: std::thread::ScopedJoinHandle<'_, _>, what: &str| {
+                    h.join()
+                        .map_err(|_| anyhow::anyhow!("internal error: the {what} fit panicked"))
+                };
+                (m, join(oe, "OE"), join(bj, "BJ"))
+            });
+            let m = m.with_context(|| ctx("ARX"))?;
+            let o = o?.with_context(|| ctx("OE"))?;
+            let b = b?.with_context(|| ctx("BJ"))?;
             consider(
                 format!("ARX [4 4 {nk}]"),
                 m.model,
@@ -287,9 +308,6 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 None,
                 &mut candidates,
             )?;
-            pb.set_message("OE");
-            let o =
-                sysid::pem::oe(&est.u, &est.y, ts, 4, 4, nk, &opts).with_context(|| ctx("OE"))?;
             consider(
                 format!("OE [4 4 {nk}]"),
                 o.model,
@@ -298,9 +316,6 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 Some(o.iterations),
                 &mut candidates,
             )?;
-            pb.set_message("BJ");
-            let b = sysid::pem::bj(&est.u, &est.y, ts, 4, 1, 1, 4, nk, &opts)
-                .with_context(|| ctx("BJ"))?;
             consider(
                 format!("BJ [4 1 1 4 {nk}]"),
                 b.model,

@@ -90,13 +90,18 @@ pub(super) fn print_report(r: &Report) {
         println!("  note: {n}");
     }
     let list = |v: &[f64]| {
-        v.iter()
+        if v.is_empty() {
+            return "none".to_string();
+        }
+        let s = v
+            .iter()
             .map(|f| format!("{f:.1}"))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", ");
+        format!("{s} Hz")
     };
     println!(
-        "FRF: resonances {} Hz; anti-resonances {} Hz; {} bins below coherence 0.6",
+        "FRF: resonances {}; anti-resonances {}; {} bins below coherence 0.6",
         list(&r.resonances_hz),
         list(&r.antiresonances_hz),
         r.low_coherence_bins
@@ -117,6 +122,13 @@ pub(super) fn print_report(r: &Report) {
             .map(|s| format!("  ({s:?}, {} iterations)", c.iterations.unwrap_or(0)))
             .unwrap_or_default();
         println!("  {:<20} {:>7.2} %{st}", c.name, c.fit_percent);
+        if c.status.is_some_and(|s| !s.converged()) {
+            println!(
+                "  {:<20} note: did not converge ({:?}): the best iterate is reported",
+                "",
+                c.status.expect("checked")
+            );
+        }
     }
     println!("chosen: {}", r.chosen);
     for (what, v) in [("poles", &r.poles), ("zeros", &r.zeros)] {
