@@ -194,18 +194,18 @@ fn shipped_records_meet_the_acceptance() {
     }
 }
 
-#[test]
-fn frf_out_feeds_the_ms_design() {
-    let dir = tempfile::tempdir().expect("temporary directory");
-    let chirp = dir.path().join("chirp.mcap");
-    let rec = dir.path().join("rec.mcap");
-    let frf = dir.path().join("frf.csv");
+/// `dir/rec.mcap`: the default chirp (100 Hz - 10 kHz, 6 V) of `samples` samples
+/// through the thesis's BJ actuator with its noise model, seeded.
+fn chirp_record(dir: &Path, samples: usize, seed: u64) -> std::path::PathBuf {
+    let chirp = dir.join("chirp.mcap");
+    let rec = dir.join("rec.mcap");
+    let (n, seed) = (samples.to_string(), seed.to_string());
     piezoctl(&[
         "excite",
         "--signal",
         "chirp",
         "--samples",
-        "65536",
+        &n,
         "-o",
         s(&chirp),
     ]);
@@ -217,10 +217,18 @@ fn frf_out_feeds_the_ms_design() {
         "data/plant/actuator_bj.toml",
         "--noise",
         "--seed",
-        "5",
+        &seed,
         "-o",
         s(&rec),
     ]);
+    rec
+}
+
+#[test]
+fn frf_out_feeds_the_ms_design() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let rec = chirp_record(dir.path(), 65536, 5);
+    let frf = dir.path().join("frf.csv");
     piezoctl(&[
         "identify",
         s(&rec),
@@ -333,31 +341,7 @@ fn simulate_drives_the_discrete_bj_model_from_mcap() {
 fn identified_model_file_is_a_plant_file_for_the_other_commands() {
     // A short noisy record of the thesis's BJ actuator (2^16 samples, seed 5).
     let dir = tempfile::tempdir().expect("temporary directory");
-    let chirp = dir.path().join("chirp.mcap");
-    let rec = dir.path().join("rec.mcap");
-    piezoctl(&[
-        "excite",
-        "--signal",
-        "chirp",
-        "--amplitude",
-        "6V",
-        "--samples",
-        "65536",
-        "-o",
-        s(&chirp),
-    ]);
-    piezoctl(&[
-        "simulate",
-        "--input",
-        s(&chirp),
-        "--plant",
-        "data/plant/actuator_bj.toml",
-        "--noise",
-        "--seed",
-        "5",
-        "-o",
-        s(&rec),
-    ]);
+    let rec = chirp_record(dir.path(), 65536, 5);
     for structure in ["arx", "armax", "oe", "bj"] {
         let model = dir.path().join(format!("{structure}.toml"));
         let r = json(&[

@@ -55,14 +55,9 @@ pub fn arx(u: &[f64], y: &[f64], ts_s: f64, na: usize, nb: usize, nk: usize) -> 
     cols.push(&y[t0..n]);
     let rows = n - t0;
     let tri = qr_columns(&cols);
-    let sol = tri.solve_last().map_err(|col| SysidError::NotExciting {
-        what: format!("ARX [{na} {nb} {nk}]"),
-        column: if col < na {
-            format!("y(t-{})", col + 1)
-        } else {
-            format!("u(t-{})", nk + col - na)
-        },
-    })?;
+    let sol = tri
+        .solve_last()
+        .map_err(|col| not_exciting(na, nb, nk, col))?;
     let mut theta = sol.theta.clone();
     for v in theta[..na].iter_mut() {
         *v = -*v; // regressors were +y(t-i)
@@ -92,6 +87,18 @@ pub fn arx(u: &[f64], y: &[f64], ts_s: f64, na: usize, nb: usize, nk: usize) -> 
         fpe: criteria(loss, rows, p).1,
         bic: criteria(loss, rows, p).2,
     })
+}
+
+/// The error for a regressor column `col` of ARX [na nb nk] that depends on the others.
+fn not_exciting(na: usize, nb: usize, nk: usize, col: usize) -> SysidError {
+    SysidError::NotExciting {
+        what: format!("ARX [{na} {nb} {nk}]"),
+        column: if col < na {
+            format!("y(t-{})", col + 1)
+        } else {
+            format!("u(t-{})", nk + col - na)
+        },
+    }
 }
 
 fn criteria(loss: f64, n: usize, d: usize) -> (f64, f64, f64) {
@@ -261,17 +268,10 @@ pub fn arx_procedure(
         let mut sel: Vec<usize> = (0..na).collect();
         sel.extend((0..nb).map(|j| la + nk + j - lmin));
         sel.push(p);
-        let sol =
-            wide.select_columns(&sel)
-                .solve_last()
-                .map_err(|col| SysidError::NotExciting {
-                    what: format!("ARX [{na} {nb} {nk}]"),
-                    column: if col < na {
-                        format!("y(t-{})", col + 1)
-                    } else {
-                        format!("u(t-{})", nk + col - na)
-                    },
-                })?;
+        let sol = wide
+            .select_columns(&sel)
+            .solve_last()
+            .map_err(|col| not_exciting(na, nb, nk, col))?;
         let loss = sol.rss / rows as f64;
         let (aic, fpe, bic) = criteria(loss, rows, na + nb);
         Ok(ScanEntry {

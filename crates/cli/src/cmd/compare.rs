@@ -12,9 +12,8 @@ use serde::Serialize;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, compare, prediction_fit, residual_tests};
 
+use crate::cmd::channels::ChannelArgs;
 use crate::io::model_file::{PlantSpec, Source, load_plant};
-use crate::io::record::Record;
-use crate::units;
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]
@@ -23,18 +22,8 @@ pub struct CompareArgs {
     pub model: PathBuf,
     /// Record (.mcap or .csv) with input and output.
     pub data: PathBuf,
-    /// Input channel.
-    #[arg(long)]
-    pub input: Option<String>,
-    /// Output channel.
-    #[arg(long)]
-    pub output: Option<String>,
-    /// JSON field path of per-sample MCAP messages (default `value`).
-    #[arg(long)]
-    pub field: Option<String>,
-    /// Sample rate with unit for CSV files without `time_s`.
-    #[arg(long, value_parser = units::positive_frequency_hz)]
-    pub sample_rate: Option<f64>,
+    #[command(flatten)]
+    pub channels: ChannelArgs,
     /// Prediction horizons in samples for k-step fits (default 1, 5, 20).
     #[arg(long, value_delimiter = ',', default_value = "1,5,20")]
     pub horizons: Vec<usize>,
@@ -116,8 +105,7 @@ struct CompareOut {
 pub fn run(a: &CompareArgs) -> Result<()> {
     let spec = load_plant(&Source::read(&a.model)?)?;
     let m = discrete_model(&spec, &a.model)?;
-    let rec = Record::read(&a.data, a.field.as_deref(), a.sample_rate)?;
-    let p = rec.select(a.input.as_deref(), a.output.as_deref())?;
+    let p = a.channels.read_pair(&a.data)?;
     if (p.ts_s - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(
             "{}: sample rate {} Hz differs from the model's {} Hz ({})",

@@ -19,9 +19,9 @@ use sysid::validate::{InitialState, compare};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use crate::cmd::channels::ChannelArgs;
 use crate::io::atomic::write_atomic;
-use crate::io::record::{IoPair, Record};
-use crate::units;
+use crate::io::record::IoPair;
 
 mod output;
 mod report;
@@ -50,18 +50,8 @@ pub enum StructureArg {
 pub struct IdentifyArgs {
     /// Recording (.mcap or .csv) with the input voltage and the measured output.
     pub file: PathBuf,
-    /// Input channel (topic or CSV column); with two channels the first is taken.
-    #[arg(long)]
-    pub input: Option<String>,
-    /// Output channel (topic or CSV column).
-    #[arg(long)]
-    pub output: Option<String>,
-    /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
-    #[arg(long)]
-    pub field: Option<String>,
-    /// Sample rate with unit (e.g. `50kHz`) for CSV files without a `time_s` column.
-    #[arg(long, value_parser = units::positive_frequency_hz)]
-    pub sample_rate: Option<f64>,
+    #[command(flatten)]
+    pub channels: ChannelArgs,
     /// Independent validation record (same channels); fit % is computed on it.
     #[arg(long)]
     pub validate: Option<PathBuf>,
@@ -119,6 +109,37 @@ pub struct IdentifyArgs {
     pub json: bool,
 }
 
+/// A fitted candidate before its validation.
+struct Fitted {
+    name: String,
+    model: PolyModel,
+    sd: Option<Vec<f64>>,
+    status: Option<FitStatus>,
+    iterations: Option<usize>,
+}
+
+impl Fitted {
+    fn arx(name: String, f: sysid::arx::ArxFit) -> Fitted {
+        Fitted {
+            name,
+            model: f.model,
+            sd: Some(f.sd),
+            status: None,
+            iterations: None,
+        }
+    }
+
+    fn pem(name: String, r: sysid::pem::FitReport) -> Fitted {
+        Fitted {
+            name,
+            model: r.model,
+            sd: r.sd,
+            status: Some(r.status),
+            iterations: Some(r.iterations),
+        }
+    }
+}
+
 /// Records at least this long get a progress bar (on a terminal).
 const PROGRESS_MIN_SAMPLES: usize = 1 << 16;
 
@@ -140,8 +161,7 @@ fn progress(stages: u64, samples: usize) -> ProgressBar {
 }
 
 fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
-    let rec = Record::read(path, a.field.as_deref(), a.sample_rate)?;
-    let p = rec.select(a.input.as_deref(), a.output.as_deref())?;
+    let p = a.channels.read_pair(path)?;
     let mean = p.u.iter().sum::<f64>() / p.u.len().max(1) as f64;
     if p.u
         .iter()
@@ -235,25 +255,19 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     };
     let mut candidates = Vec::new();
     let mut best: Option<(f64, String, PolyModel, Option<Vec<f64>>)> = None;
-    let mut consider = |name: String,
-                        m: PolyModel,
-                        sd: Option<Vec<f64>>,
-                        status: Option<FitStatus>,
-                        it: Option<usize>,
-                        cands: &mut Vec<Candidate>|
-     -> Result<()> {
+    let mut consider = |f: Fitted, cands: &mut Vec<Candidate>| -> Result<()> {
         pb.inc(1);
-        let fit = compare(&m, vu, vy, init)
+        let fit = compare(&f.model, vu, vy, init)
             .with_context(|| ctx("validation"))?
             .fit_percent;
         cands.push(Candidate {
-            name: name.clone(),
+            name: f.name.clone(),
             fit_percent: fit,
-            status,
-            iterations: it,
+            status: f.status,
+            iterations: f.iterations,
         });
         if best.as_ref().is_none_or(|b| fit > b.0) {
-            best = Some((fit, name, m, sd));
+            best = Some((fit, f.name, f.model, f.sd));
         }
         Ok(())
     };
@@ -300,28 +314,10 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let m = m.with_context(|| ctx("ARX"))?;
             let o = o?.with_context(|| ctx("OE"))?;
             let b = b?.with_context(|| ctx("BJ"))?;
+            consider(Fitted::arx(format!("ARX [4 4 {nk}]"), m), &mut candidates)?;
+            consider(Fitted::pem(format!("OE [4 4 {nk}]"), o), &mut candidates)?;
             consider(
-                format!("ARX [4 4 {nk}]"),
-                m.model,
-                Some(m.sd),
-                None,
-                None,
-                &mut candidates,
-            )?;
-            consider(
-                format!("OE [4 4 {nk}]"),
-                o.model,
-                o.sd,
-                Some(o.status),
-                Some(o.iterations),
-                &mut candidates,
-            )?;
-            consider(
-                format!("BJ [4 1 1 4 {nk}]"),
-                b.model,
-                b.sd,
-                Some(b.status),
-                Some(b.iterations),
+                Fitted::pem(format!("BJ [4 1 1 4 {nk}]"), b),
                 &mut candidates,
             )?;
         }
@@ -330,11 +326,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk)
                 .with_context(|| ctx("ARX (--na, --nb)"))?;
             consider(
-                format!("ARX [{} {} {nk}]", a.na, a.nb),
-                m.model,
-                Some(m.sd),
-                None,
-                None,
+                Fitted::arx(format!("ARX [{} {} {nk}]", a.na, a.nb), m),
                 &mut candidates,
             )?;
         }
@@ -343,11 +335,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let r = sysid::pem::armax(&est.u, &est.y, ts, a.na, a.nb, a.nc, nk, &opts)
                 .with_context(|| ctx("ARMAX (--na, --nb, --nc)"))?;
             consider(
-                format!("ARMAX [{} {} {} {nk}]", a.na, a.nb, a.nc),
-                r.model,
-                r.sd,
-                Some(r.status),
-                Some(r.iterations),
+                Fitted::pem(format!("ARMAX [{} {} {} {nk}]", a.na, a.nb, a.nc), r),
                 &mut candidates,
             )?;
         }
@@ -356,11 +344,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let r = sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts)
                 .with_context(|| ctx("OE (--nb, --nf)"))?;
             consider(
-                format!("OE [{} {} {nk}]", a.nb, a.nf),
-                r.model,
-                r.sd,
-                Some(r.status),
-                Some(r.iterations),
+                Fitted::pem(format!("OE [{} {} {nk}]", a.nb, a.nf), r),
                 &mut candidates,
             )?;
         }
@@ -369,11 +353,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let r = sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
                 .with_context(|| ctx("BJ (--nb, --nc, --nd, --nf)"))?;
             consider(
-                format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf),
-                r.model,
-                r.sd,
-                Some(r.status),
-                Some(r.iterations),
+                Fitted::pem(format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf), r),
                 &mut candidates,
             )?;
         }

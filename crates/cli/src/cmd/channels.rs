@@ -1,0 +1,37 @@
+//! The channel options shared by the commands that read a recorded experiment
+//! (`identify`, `compare`): which channels are the input and the output, and how to
+//! read their samples.
+
+use std::path::Path;
+
+use anyhow::Result;
+use clap::Args;
+
+use crate::io::record::{IoPair, Record};
+use crate::units;
+
+/// Where the input and output samples are in a recording.
+#[derive(Debug, Clone, Args)]
+pub struct ChannelArgs {
+    /// Input channel (topic or CSV column); with two channels the first is taken.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Output channel (topic or CSV column).
+    #[arg(long)]
+    pub output: Option<String>,
+    /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
+    #[arg(long)]
+    pub field: Option<String>,
+    /// Sample rate with unit (e.g. `50kHz`) for CSV files without a `time_s` column.
+    #[arg(long, value_parser = units::positive_frequency_hz)]
+    pub sample_rate: Option<f64>,
+}
+
+impl ChannelArgs {
+    /// Read `path` and pick the input/output pair (checked: one rate, aligned, equal
+    /// lengths, finite; what was done to pair them is in the notes).
+    pub fn read_pair(&self, path: &Path) -> Result<IoPair> {
+        let rec = Record::read(path, self.field.as_deref(), self.sample_rate)?;
+        rec.select(self.input.as_deref(), self.output.as_deref())
+    }
+}
