@@ -397,9 +397,11 @@ impl Segmenter<'_> {
     fn group_generic(&self, g: usize, buf: &mut [Complex64], scratch: &mut [Complex64]) -> Partial {
         let n = self.n;
         let nf = n / 2 + 1;
-        let mut puu = vec![0.0; nf];
-        let mut pyy = vec![0.0; nf];
-        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        // Bins 1..nf accumulate 4 |U_k|^2 and 4 |Y_k|^2 interleaved (`pp`), and
+        // 4 conj(U_k) Y_k (`pc`); bin 0 separately.
+        let mut pp = vec![0.0; 2 * nf];
+        let mut pc = vec![Complex64::new(0.0, 0.0); nf];
+        let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
         let first = g * SEGMENTS_PER_GROUP;
         let last = (first + SEGMENTS_PER_GROUP).min(self.segments);
         for s in first..last {
@@ -421,31 +423,94 @@ impl Segmenter<'_> {
                 }
             }
             self.fft.process_with_scratch(buf, scratch);
-            // Bin 0, then bins k = 1..nf paired with n - k (walked backwards).
             let z0 = buf[0];
-            puu[0] += z0.re * z0.re;
-            pyy[0] += z0.im * z0.im;
-            pyu[0] += Complex64::new(z0.re * z0.im, 0.0);
-            // With z = Z_k, r = Z_{n-k}: 2 U_k = (z.re + r.re) + i (z.im - r.im) and
-            // 2 Y_k = (z.im + r.im) + i (r.re - z.re); the factor 1/4 of the products
-            // is applied once at the end.
-            for k in 1..nf {
-                let z = buf[k];
-                let r = buf[n - k];
-                let (ur, ui) = (z.re + r.re, z.im - r.im);
-                let (yr, yi) = (z.im + r.im, r.re - z.re);
-                puu[k] += ur * ur + ui * ui;
-                pyy[k] += yr * yr + yi * yi;
-                pyu[k] += Complex64::new(ur * yr + ui * yi, ur * yi - ui * yr);
-            }
+            p0u += z0.re * z0.re;
+            p0y += z0.im * z0.im;
+            p0c += z0.re * z0.im;
+            pair_bins(buf, &mut pp, &mut pc);
         }
+        let mut puu = vec![0.0; nf];
+        let mut pyy = vec![0.0; nf];
+        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        (puu[0], pyy[0], pyu[0]) = (p0u, p0y, Complex64::new(p0c, 0.0));
         for k in 1..nf {
-            puu[k] *= 0.25;
-            pyy[k] *= 0.25;
-            pyu[k] *= 0.25;
+            puu[k] = 0.25 * pp[2 * k];
+            pyy[k] = 0.25 * pp[2 * k + 1];
+            pyu[k] = 0.25 * pc[k];
         }
         Partial { puu, pyy, pyu }
     }
+}
+
+/// Add, for the bins `k = 1 ..= n/2` of one transformed segment `buf` (`z = Z_k`,
+/// `r = Z_{n-k}`), `4 |U_k|^2 = |z + conj r|^2` and `4 |Y_k|^2 = |z - conj r|^2` to
+/// `pp[2k]`, `pp[2k+1]` and `4 conj(U_k) Y_k` to `pc[k]`. With `S = z + r = (ur, yr)`
+/// and `D = z - r = (-yi, ui)` (2 U = ur + i ui, 2 Y = yr + i yi):
+/// `4|U|^2 = S0^2 + D1^2`, `4|Y|^2 = S1^2 + D0^2`, `4 conj(U) Y = (S0 S1 - D0 D1) -
+/// i (S0 D0 + S1 D1)`. Two bins at a time with AVX2 (the `n - k` side loaded as a pair
+/// and its halves swapped), else one at a time.
+fn pair_bins(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) {
+    let n = buf.len();
+    let nf = n / 2 + 1;
+    assert!(pp.len() >= 2 * nf && pc.len() >= nf);
+    let mut k = 1;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA; the lengths were checked above.
+            k = unsafe { pair_bins_avx2(buf, pp, pc) };
+        }
+    }
+    for k in k..nf {
+        let (z, r) = (buf[k], buf[n - k]);
+        let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
+        pp[2 * k] += s0 * s0 + d1 * d1;
+        pp[2 * k + 1] += s1 * s1 + d0 * d0;
+        pc[k] += Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+    }
+}
+
+/// [`pair_bins`] two bins at a time; returns the first bin it did not do.
+///
+/// # Safety
+/// AVX2 and FMA must be available; `pp.len() >= 2 nf`, `pc.len() >= nf` with
+/// `nf = buf.len() / 2 + 1`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pair_bins_avx2(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) -> usize {
+    use std::arch::x86_64::*;
+    let n = buf.len();
+    let nf = n / 2 + 1;
+    let b = buf.as_ptr() as *const f64;
+    let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
+    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
+    let mut k = 1;
+    while k + 1 < nf {
+        // SAFETY: bins k, k+1 < nf <= n and n-k-1 >= n/2 - 1 >= 0 index `buf`; the
+        // accumulators hold 2 nf and nf entries.
+        unsafe {
+            let z = _mm256_loadu_pd(b.add(2 * k));
+            let rr = _mm256_loadu_pd(b.add(2 * (n - k - 1)));
+            let r = _mm256_permute2f128_pd(rr, rr, 0x01);
+            let s = _mm256_add_pd(z, r);
+            let d = _mm256_sub_pd(z, r);
+            let ssw = _mm256_permute_pd(s, 0b0101);
+            let dsw = _mm256_permute_pd(d, 0b0101);
+            // [S0^2 + D1^2, S1^2 + D0^2] per bin.
+            let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
+            let acc = ppp.add(2 * k);
+            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
+            // [S0 S1 - D0 D1, S0 D0 + S1 D1] per bin, the second negated.
+            let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
+            let sd = _mm256_mul_pd(s, d);
+            let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
+            let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
+            let acc = pcp.add(2 * k);
+            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
+        }
+        k += 2;
+    }
+    k
 }
 
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).
@@ -602,6 +667,66 @@ mod tests {
             assert!((s.frf.coherence.as_ref().unwrap()[k] - 1.0).abs() < 1e-12);
         }
         assert_eq!(s.segments, (16384 - 512) / 256 + 1);
+    }
+
+    #[test]
+    fn spectra_equal_a_direct_dft_of_each_segment() {
+        // Brute force: each Hann-windowed, mean-removed segment transformed by the DFT
+        // sum of its own, U and Y separately; the packed-FFT sums must agree for every
+        // bin (both parities of the paired bins, Nyquist included).
+        let (n, nseg) = (64usize, 9usize);
+        let len = n / 2 * (nseg + 1);
+        let u = white_noise(len, 1.0, 7);
+        let e = white_noise(len, 0.3, 8);
+        let y: Vec<f64> = (0..len)
+            .map(|t| 0.5 * u[t] + if t > 0 { 0.3 * u[t - 1] } else { 0.0 } + e[t] + 2.0)
+            .collect();
+        let fs = 1000.0;
+        let s = welch(
+            &u,
+            &y,
+            fs,
+            &WelchOptions {
+                nperseg: n,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(s.segments, nseg);
+        let w = Window::Hann.coefficients(n);
+        let nf = n / 2 + 1;
+        let (mut puu, mut pyy) = (vec![0.0; nf], vec![0.0; nf]);
+        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        for g in 0..nseg {
+            let seg = |x: &[f64]| {
+                let x = &x[g * n / 2..g * n / 2 + n];
+                let m = x.iter().sum::<f64>() / n as f64;
+                (0..nf)
+                    .map(|k| {
+                        (0..n)
+                            .map(|t| {
+                                let ph = -2.0 * PI * (k * t) as f64 / n as f64;
+                                Complex64::from_polar((x[t] - m) * w[t], ph)
+                            })
+                            .sum::<Complex64>()
+                    })
+                    .collect::<Vec<_>>()
+            };
+            let (uk, yk) = (seg(&u), seg(&y));
+            for k in 0..nf {
+                puu[k] += uk[k].norm_sqr();
+                pyy[k] += yk[k].norm_sqr();
+                pyu[k] += uk[k].conj() * yk[k];
+            }
+        }
+        let s2: f64 = w.iter().map(|v| v * v).sum();
+        for k in 0..nf {
+            let c = if k == 0 || k == n / 2 { 1.0 } else { 2.0 } / (fs * s2 * nseg as f64);
+            let tol = 1e-12 * puu[k].max(pyy[k]).max(1.0) * c;
+            assert!((s.puu[k] - c * puu[k]).abs() < tol, "Puu bin {k}");
+            assert!((s.pyy[k] - c * pyy[k]).abs() < tol, "Pyy bin {k}");
+            assert!((s.pyu[k] - c * pyu[k]).norm() < tol, "Pyu bin {k}");
+        }
     }
 
     #[test]
