@@ -1,375 +1,490 @@
 //! MCAP recordings: piezoctl's block layout, one JSON message per sample, and ROS 2
-//! `std_msgs/msg/Float64`, `Float32` and `Float64MultiArray` in CDR.
+//! `std_msgs/msg/Float64`, `Float32` and `Float64MultiArray` in CDR (`decode` and `cdr`
+//! say how each is decoded and timed).
 //!
-//! - Block layout (`io::mcap_out`): `{"t0_ns", "sample_rate_hz", "unit", "values"}`;
-//!   consecutive blocks must continue each other without gaps.
-//! - JSON per sample: `{"value": x}`, or the field path given by `--field a.b`; the
-//!   sample rate is the channel's `sample_rate_hz` metadata or comes from the log
-//!   times, which must then be uniform (every step within 10 % of the median).
-//! - CDR: a 4-byte encapsulation header (little or big endian), then the message;
-//!   every length is checked against the bytes that remain.
+//! # Reading without loading the file
 //!
-//! Corrupt files: before any message is decoded, every chunk's declared uncompressed
-//! size is checked (at most 64 times the file size and 4 GiB), so a damaged header
-//! cannot make the reader allocate without bound; any record error names the file.
+//! The file is read with ordinary seeks and reads, never loaded whole nor memory-mapped
+//! (so a file truncated while it is being read is an I/O error, not a crash):
+//!
+//! 1. The footer, then the summary section it points to: channels, schemas, statistics
+//!    and the chunk indexes.
+//! 2. With chunk indexes, one chunk at a time: its compressed bytes are read and
+//!    decompressed, and only the messages of the channels being decoded are looked at
+//!    (chunks without such messages, by their message indexes, are not read at all).
+//! 3. Without a summary or chunk indexes (files written without them, or truncated
+//!    ones), or when the statistics count messages that the chunks do not hold, a
+//!    linear scan from the start, streaming one record at a time.
+//!
+//! Memory is the decoded samples of the selected channels plus one chunk (compressed
+//! and decompressed). Message counts from the statistics are only compared with what
+//! was read, never used to size a buffer.
+//!
+//! # Corrupt files
+//!
+//! A damaged header field cannot make the reader allocate without bound: every chunk
+//! index is checked before any chunk is read (its bytes must lie inside the file, and
+//! its declared uncompressed size must be at most 64 times the file size and 4 GiB),
+//! and the same bound limits every record length in the linear scan. Any record error
+//! reads "corrupt or truncated MCAP file" and names the file.
+
+mod cdr;
+mod decode;
 
 use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
+use mcap::sans_io::indexed_reader::{
+    IndexedReadEvent, IndexedReader, IndexedReaderOptions, ReadOrder,
+};
+use mcap::sans_io::linear_reader::LinearReaderOptions;
+use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::record::Channel;
+use super::record::{Channel, Skipped, name_matches};
+use decode::Acc;
 
-struct Acc {
-    unit: Option<String>,
-    meta_rate: Option<f64>,
-    block_rate: Option<f64>,
-    t0_ns: Option<u64>,
-    times: Vec<u64>,
-    values: Vec<f64>,
-    blocks: bool,
+/// What to decode: `field` is the JSON field path of per-sample messages; with `only`,
+/// just the channels it names (by topic, a leading `/` optional).
+struct Selection<'a> {
+    field: &'a str,
+    only: Option<&'a [&'a str]>,
 }
 
-/// Read the numeric channels of an MCAP file.
-pub fn read(path: &Path, field: Option<&str>) -> Result<Vec<Channel>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let limit = (bytes.len() as u64).saturating_mul(64).min(4 << 30);
-    for rec in mcap::read::LinearReader::new(&bytes)
-        .with_context(|| format!("{}: not an MCAP file", path.display()))?
-    {
-        let rec =
-            rec.with_context(|| format!("{}: corrupt or truncated MCAP file", path.display()))?;
-        if let mcap::records::Record::Chunk { header, .. } = rec {
-            if header.uncompressed_size > limit {
-                bail!(
-                    "{}: a chunk claims {} uncompressed bytes, more than 64 times the file size: the file is corrupt",
-                    path.display(),
-                    header.uncompressed_size
-                );
-            }
+enum Entry {
+    Read(Box<Acc>),
+    Skip(String),
+}
+
+/// The channels met so far, by channel id.
+struct Channels<'a> {
+    sel: &'a Selection<'a>,
+    path: &'a Path,
+    by_id: BTreeMap<u16, Entry>,
+}
+
+impl<'a> Channels<'a> {
+    fn new(sel: &'a Selection<'a>, path: &'a Path) -> Self {
+        Channels {
+            sel,
+            path,
+            by_id: BTreeMap::new(),
         }
     }
-    let mut accs: BTreeMap<String, Acc> = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes)
-        .with_context(|| format!("{}: not an MCAP file", path.display()))?;
-    for msg in stream {
-        let msg =
-            msg.with_context(|| format!("{}: corrupt or truncated MCAP file", path.display()))?;
-        let ch = &msg.channel;
-        let topic = ch.topic.clone();
-        let schema = ch
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        let acc = accs.entry(topic.clone()).or_insert_with(|| Acc {
-            unit: ch.metadata.get("unit").cloned(),
-            meta_rate: ch
-                .metadata
-                .get("sample_rate_hz")
-                .and_then(|s| s.parse().ok()),
-            block_rate: None,
-            t0_ns: None,
-            times: Vec::new(),
-            values: Vec::new(),
-            blocks: false,
+
+    fn add(&mut self, ch: &mcap::Channel<'_>) {
+        let sel = self.sel;
+        self.by_id.entry(ch.id).or_insert_with(|| {
+            let named = sel
+                .only
+                .is_none_or(|names| names.iter().any(|n| name_matches(&ch.topic, n)));
+            if !named {
+                return Entry::Skip("not read: not named by --input/--output".into());
+            }
+            match Acc::new(ch, sel.field) {
+                Ok(acc) => Entry::Read(Box::new(acc)),
+                Err(why) => Entry::Skip(format!("not numeric: {why}")),
+            }
         });
-        match ch.message_encoding.as_str() {
-            "json" => {
-                let v: serde_json::Value =
-                    serde_json::from_slice(&msg.data).with_context(|| {
-                        format!(
-                            "{}: channel {topic}: message {} is not valid JSON",
-                            path.display(),
-                            msg.sequence
-                        )
-                    })?;
-                if let (Some(vals), Some(rate)) = (
-                    v.get("values").and_then(|x| x.as_array()),
-                    v.get("sample_rate_hz").and_then(|x| x.as_f64()),
-                ) {
-                    let t0 = v
-                        .get("t0_ns")
-                        .and_then(|x| x.as_u64())
-                        .unwrap_or(msg.log_time);
-                    acc.blocks = true;
-                    if acc.t0_ns.is_none() {
-                        acc.t0_ns = Some(t0);
-                        acc.block_rate = Some(rate);
+    }
+
+    /// Ids of the channels being decoded, with their topics.
+    fn reading(&self) -> Vec<(u16, String)> {
+        self.by_id
+            .iter()
+            .filter_map(|(id, e)| match e {
+                Entry::Read(a) => Some((*id, a.topic().to_string())),
+                Entry::Skip(_) => None,
+            })
+            .collect()
+    }
+
+    fn message(&mut self, id: u16, log_time: u64, data: &[u8]) -> Result<()> {
+        if let Some(Entry::Read(acc)) = self.by_id.get_mut(&id) {
+            let path = self.path;
+            acc.push(log_time, data)
+                .with_context(|| format!("{}: channel {}", path.display(), acc.topic()))?;
+        }
+        Ok(())
+    }
+
+    fn messages(&self, id: u16) -> u64 {
+        match self.by_id.get(&id) {
+            Some(Entry::Read(acc)) => acc.messages(),
+            _ => 0,
+        }
+    }
+
+    fn finish(self, topics: impl Fn(u16) -> String) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+        let mut channels = Vec::new();
+        let mut skipped = Vec::new();
+        for (id, e) in self.by_id {
+            match e {
+                Entry::Skip(why) => skipped.push(Skipped {
+                    name: topics(id),
+                    why,
+                }),
+                Entry::Read(acc) => {
+                    if let Some(why) = acc.not_numeric() {
+                        skipped.push(Skipped {
+                            name: acc.topic().to_string(),
+                            why: format!("not numeric: {why}"),
+                        });
+                    } else if acc.messages() == 0 {
+                        skipped.push(Skipped {
+                            name: acc.topic().to_string(),
+                            why: "empty: no messages".into(),
+                        });
                     } else {
-                        let expect =
-                            acc.t0_ns.unwrap_or(0) as f64 + acc.values.len() as f64 * 1e9 / rate;
-                        if (t0 as f64 - expect).abs() > 0.5e9 / rate {
-                            bail!(
-                                "{}: channel {topic}: block at t0 = {t0} ns does not continue the previous one (expected {expect:.0} ns): samples are missing",
-                                path.display()
-                            );
-                        }
+                        let topic = acc.topic().to_string();
+                        channels.push(acc.finish().with_context(|| {
+                            format!("{}: channel {topic}", self.path.display())
+                        })?);
                     }
-                    if let Some(u) = v.get("unit").and_then(|x| x.as_str()) {
-                        acc.unit.get_or_insert_with(|| u.to_string());
-                    }
-                    for x in vals {
-                        acc.values.push(x.as_f64().unwrap_or(f64::NAN));
-                    }
-                } else {
-                    let mut cur = &v;
-                    let path_s = field.unwrap_or("value");
-                    for part in path_s.split('.') {
-                        cur = cur.get(part).with_context(|| {
-                            format!(
-                                "{}: channel {topic}: message has no field `{path_s}` (give the field path with --field); found: {}",
-                                path.display(),
-                                truncate(&v.to_string())
-                            )
-                        })?;
-                    }
-                    let x = cur.as_f64().with_context(|| {
-                        format!(
-                            "{}: channel {topic}: field `{path_s}` is not a number: {}",
-                            path.display(),
-                            truncate(&cur.to_string())
-                        )
-                    })?;
-                    acc.times.push(msg.log_time);
-                    acc.values.push(x);
                 }
             }
-            "cdr" => {
-                let vals = decode_cdr(&schema, &msg.data).with_context(|| {
-                    format!(
-                        "{}: channel {topic} ({schema}): message {}",
-                        path.display(),
-                        msg.sequence
-                    )
-                })?;
-                if vals.len() == 1 {
-                    acc.times.push(msg.log_time);
-                } else {
-                    acc.blocks = true;
-                    acc.t0_ns.get_or_insert(msg.log_time);
-                    acc.block_rate = acc.meta_rate;
+        }
+        channels.sort_by(|a, b| a.name.cmp(&b.name));
+        skipped.sort_by(|a, b| a.name.cmp(&b.name));
+        Ok((channels, skipped))
+    }
+}
+
+fn corrupt(path: &Path) -> impl Fn(mcap::McapError) -> anyhow::Error + '_ {
+    move |e| {
+        anyhow!(e).context(format!(
+            "{}: corrupt or truncated MCAP file",
+            path.display()
+        ))
+    }
+}
+
+/// Read the numeric channels of an MCAP file (all of them, or those `only` names), and
+/// the channels left out with the reason.
+pub fn read(
+    path: &Path,
+    field: Option<&str>,
+    only: Option<&[&str]>,
+) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+    read_how(path, field, only).map(|(ch, sk, _)| (ch, sk))
+}
+
+/// How a file was read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum How {
+    /// Through the summary's chunk indexes.
+    Indexed,
+    /// From the start, record by record.
+    Linear,
+}
+
+fn read_how(
+    path: &Path,
+    field: Option<&str>,
+    only: Option<&[&str]>,
+) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
+    let mut file = File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let size = file
+        .metadata()
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .len();
+    check_magic(&mut file, size, path)?;
+    let limit = usize::try_from(size.saturating_mul(64).min(4 << 30)).unwrap_or(usize::MAX);
+    let sel = Selection {
+        field: field.unwrap_or("value"),
+        only,
+    };
+    if let Ok(Some(summary)) = read_summary(&mut file, size, limit) {
+        if !summary.chunk_indexes.is_empty() {
+            if let Some((ch, sk)) = read_indexed(&mut file, size, limit, &summary, &sel, path)? {
+                return Ok((ch, sk, How::Indexed));
+            }
+        }
+    }
+    let (ch, sk) = read_linear(file, limit, &sel, path)?;
+    Ok((ch, sk, How::Linear))
+}
+
+fn check_magic(file: &mut File, size: u64, path: &Path) -> Result<()> {
+    let mut head = [0u8; 8];
+    let n = (size.min(8)) as usize;
+    file.read_exact(&mut head[..n])
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    if head[..n] != mcap::MAGIC[..n] {
+        bail!(
+            "{}: not an MCAP file (it does not start with the MCAP magic)",
+            path.display()
+        );
+    }
+    if n < 8 {
+        bail!(
+            "{}: corrupt or truncated MCAP file: {size} bytes, not even the MCAP magic",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The summary section, if the file has a footer pointing to one.
+fn read_summary(file: &mut File, size: u64, limit: usize) -> Result<Option<mcap::Summary>> {
+    let mut reader = SummaryReader::new_with_options(
+        SummaryReaderOptions::default()
+            .with_file_size(size)
+            .with_record_length_limit(limit),
+    );
+    while let Some(event) = reader.next_event() {
+        match event? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let got = file.read(reader.insert(n))?;
+                reader.notify_read(got);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = file.seek(to)?;
+                reader.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(reader.finish())
+}
+
+/// Read through the chunk indexes, one chunk at a time; `None` when the statistics
+/// count messages of a selected channel that the chunks do not hold.
+fn read_indexed(
+    file: &mut File,
+    size: u64,
+    limit: usize,
+    summary: &mcap::Summary,
+    sel: &Selection<'_>,
+    path: &Path,
+) -> Result<Option<(Vec<Channel>, Vec<Skipped>)>> {
+    for ci in &summary.chunk_indexes {
+        let end = ci
+            .compressed_data_offset()
+            .ok()
+            .and_then(|o| o.checked_add(ci.compressed_size));
+        let record_end = ci.chunk_start_offset.checked_add(ci.chunk_length);
+        if end.is_none_or(|e| e > size) || record_end.is_none_or(|e| e > size) {
+            bail!(
+                "{}: corrupt or truncated MCAP file: the chunk at byte {} ({} bytes) extends past the end of the file ({size} bytes)",
+                path.display(),
+                ci.chunk_start_offset,
+                ci.chunk_length
+            );
+        }
+        if ci.uncompressed_size > limit as u64 {
+            bail!(
+                "{}: a chunk claims {} uncompressed bytes, more than 64 times the file size: the file is corrupt",
+                path.display(),
+                ci.uncompressed_size
+            );
+        }
+    }
+    let mut chans = Channels::new(sel, path);
+    for ch in summary.channels.values() {
+        chans.add(ch);
+    }
+    let reading = chans.reading();
+    let topic_of = |id: u16| {
+        summary
+            .channels
+            .get(&id)
+            .map_or_else(|| format!("channel {id}"), |c| c.topic.clone())
+    };
+    if reading.is_empty() {
+        return chans.finish(topic_of).map(Some);
+    }
+    let opts = IndexedReaderOptions::new()
+        .with_order(ReadOrder::File)
+        .include_topics(reading.iter().map(|(_, t)| t.clone()))
+        .with_record_length_limit(limit);
+    let mut reader = IndexedReader::new_with_options(summary, opts).map_err(corrupt(path))?;
+    let mut buf = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event.map_err(corrupt(path))? {
+            IndexedReadEvent::ReadChunkRequest { offset, length } => {
+                // `length` is a checked compressed size: inside the file.
+                buf.resize(length, 0);
+                file.seek(SeekFrom::Start(offset))
+                    .and_then(|_| file.read_exact(&mut buf))
+                    .map_err(|e| corrupt(path)(e.into()))?;
+                reader
+                    .insert_chunk_record_data(offset, &buf)
+                    .map_err(corrupt(path))?;
+            }
+            IndexedReadEvent::Message { header, data } => {
+                chans.message(header.channel_id, header.log_time, data)?;
+            }
+        }
+    }
+    if let Some(stats) = &summary.stats {
+        for (id, _) in &reading {
+            if let Some(&n) = stats.channel_message_counts.get(id) {
+                if n != chans.messages(*id) {
+                    return Ok(None);
                 }
-                acc.values.extend(vals);
             }
-            other => bail!(
-                "{}: channel {topic}: message encoding `{other}` is not supported (expected json or cdr)",
-                path.display()
-            ),
         }
     }
-    let mut out = Vec::new();
-    for (name, acc) in accs {
-        let (rate, t0_ns) = if acc.blocks {
-            let rate = acc.block_rate.or(acc.meta_rate).with_context(|| {
-                format!("{}: channel {name}: array messages without a sample_rate_hz in the channel metadata", path.display())
-            })?;
-            (rate, acc.t0_ns.unwrap_or(0))
-        } else {
-            let t = &acc.times;
-            let rate = match acc.meta_rate {
-                Some(r) => r,
-                None => rate_from_times(t)
-                    .map_err(|e| anyhow::anyhow!("{}: channel {name}: {e}", path.display()))?,
-            };
-            (rate, t.first().copied().unwrap_or(0))
-        };
-        if !(rate.is_finite() && rate > 0.0) {
-            bail!(
-                "{}: channel {name}: sample rate {rate} Hz is not positive",
-                path.display()
-            );
-        }
-        out.push(Channel {
-            name,
-            unit: acc.unit,
-            sample_rate_hz: super::record::round_rate(rate),
-            t0_s: t0_ns as f64 * 1e-9,
-            values: acc.values,
-        });
-    }
-    Ok(out)
+    chans.finish(topic_of).map(Some)
 }
 
-fn truncate(s: &str) -> String {
-    if s.len() > 120 {
-        format!(
-            "{}...",
-            &s[..s.char_indices().nth(117).map_or(s.len(), |c| c.0)]
-        )
-    } else {
-        s.to_string()
-    }
-}
-
-/// Sample rate from per-message log times, which must be uniform to 10 %.
-fn rate_from_times(t: &[u64]) -> Result<f64, String> {
-    if t.len() < 2 {
-        return Err(format!(
-            "only {} message(s): cannot tell the sample rate",
-            t.len()
-        ));
-    }
-    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] as f64 - w[0] as f64).collect();
-    if let Some(k) = d.iter().position(|&x| x <= 0.0) {
-        return Err(format!("log times do not increase at message {}", k + 1));
-    }
-    let mut s = d.clone();
-    s.sort_by(f64::total_cmp);
-    let med = s[s.len() / 2];
-    if let Some(k) = d.iter().position(|&x| (x - med).abs() > 0.1 * med) {
-        return Err(format!(
-            "non-uniform time stamps: step {} ns after message {k}, the median step is {med} ns",
-            d[k]
-        ));
-    }
-    d.clear();
-    Ok(1e9 * (t.len() - 1) as f64 / (t[t.len() - 1] - t[0]) as f64)
-}
-
-/// Decode a ROS 2 std_msgs number message in CDR.
-fn decode_cdr(schema: &str, data: &[u8]) -> Result<Vec<f64>> {
-    if data.len() < 4 {
-        bail!("{} bytes: too short for a CDR header", data.len());
-    }
-    let le = match data[1] {
-        0x01 | 0x03 => true,
-        0x00 | 0x02 => false,
-        x => bail!("unknown CDR encapsulation kind {x:#04x}"),
-    };
-    let body = &data[4..];
-    let mut pos = 0usize;
-    let take = |pos: &mut usize, n: usize, align: usize| -> Result<&[u8]> {
-        *pos = pos.div_ceil(align) * align;
-        if *pos + n > body.len() {
-            bail!(
-                "truncated: needs {} bytes at offset {}, message has {}",
-                n,
-                *pos,
-                body.len()
-            );
+/// Read every record from the start, one at a time.
+fn read_linear(
+    mut file: File,
+    limit: usize,
+    sel: &Selection<'_>,
+    path: &Path,
+) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+    file.seek(SeekFrom::Start(0))
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let opts = LinearReaderOptions::default()
+        .with_record_length_limit(limit)
+        .with_validate_chunk_crcs(true);
+    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), opts);
+    let mut chans = Channels::new(sel, path);
+    let mut topics = BTreeMap::new();
+    for msg in reader {
+        let msg = msg.map_err(corrupt(path))?;
+        if let std::collections::btree_map::Entry::Vacant(e) = topics.entry(msg.channel.id) {
+            e.insert(msg.channel.topic.clone());
+            chans.add(&msg.channel);
         }
-        let s = &body[*pos..*pos + n];
-        *pos += n;
-        Ok(s)
-    };
-    let u32_at = |b: &[u8]| {
-        let a = [b[0], b[1], b[2], b[3]];
-        if le {
-            u32::from_le_bytes(a)
-        } else {
-            u32::from_be_bytes(a)
-        }
-    };
-    let f64_at = |b: &[u8]| {
-        let a: [u8; 8] = b.try_into().expect("8 bytes");
-        if le {
-            f64::from_le_bytes(a)
-        } else {
-            f64::from_be_bytes(a)
-        }
-    };
-    let short = schema.rsplit('/').next().unwrap_or(schema);
-    match short {
-        "Float64" => Ok(vec![f64_at(take(&mut pos, 8, 8)?)]),
-        "Float32" => {
-            let b = take(&mut pos, 4, 4)?;
-            let a = [b[0], b[1], b[2], b[3]];
-            Ok(vec![if le {
-                f32::from_le_bytes(a)
-            } else {
-                f32::from_be_bytes(a)
-            } as f64])
-        }
-        "Float64MultiArray" => {
-            let ndim = u32_at(take(&mut pos, 4, 4)?) as usize;
-            if ndim > body.len() / 12 {
-                bail!(
-                    "layout claims {ndim} dimensions in a {}-byte message",
-                    body.len()
-                );
-            }
-            for _ in 0..ndim {
-                let len = u32_at(take(&mut pos, 4, 4)?) as usize;
-                take(&mut pos, len, 1)?;
-                take(&mut pos, 8, 4)?;
-            }
-            take(&mut pos, 4, 4)?; // data_offset
-            let n = u32_at(take(&mut pos, 4, 4)?) as usize;
-            if n > body.len() / 8 {
-                bail!("claims {n} values in a {}-byte message", body.len());
-            }
-            let raw = take(&mut pos, 8 * n, 8)?;
-            Ok(raw.chunks_exact(8).map(f64_at).collect())
-        }
-        other => bail!(
-            "schema `{other}` is not supported (expected std_msgs/msg/Float64, Float32 or Float64MultiArray)"
-        ),
+        chans.message(msg.channel.id, msg.log_time, &msg.data)?;
     }
+    chans.finish(|id| topics.get(&id).cloned().unwrap_or_default())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::mcap_out::{Layout, Signal, encode};
 
-    #[test]
-    fn cdr_numbers_decode_and_truncation_is_an_error() {
-        let mut m = vec![0, 1, 0, 0];
-        m.extend_from_slice(&2.5f64.to_le_bytes());
-        assert_eq!(decode_cdr("std_msgs/msg/Float64", &m).unwrap(), vec![2.5]);
-        assert!(decode_cdr("std_msgs/msg/Float64", &m[..9]).is_err());
-        // Float64MultiArray: no dims, offset 0, 2 values.
-        let mut a = vec![0, 1, 0, 0];
-        a.extend_from_slice(&0u32.to_le_bytes());
-        a.extend_from_slice(&0u32.to_le_bytes());
-        a.extend_from_slice(&2u32.to_le_bytes());
-        a.extend_from_slice(&[0; 4]); // align to 8
-        a.extend_from_slice(&1.0f64.to_le_bytes());
-        a.extend_from_slice(&(-3.0f64).to_le_bytes());
-        assert_eq!(
-            decode_cdr("std_msgs/msg/Float64MultiArray", &a).unwrap(),
-            vec![1.0, -3.0]
-        );
-        let mut huge = a.clone();
-        huge[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
-        assert!(decode_cdr("std_msgs/msg/Float64MultiArray", &huge).is_err());
-    }
-
-    #[test]
-    fn block_layout_round_trip_with_the_writer() {
-        let u: Vec<f64> = (0..3000).map(|k| (k as f64 * 0.01).sin()).collect();
-        let y: Vec<f64> = u.iter().map(|v| 2.0 * v).collect();
-        let sig = [
-            super::super::mcap_out::Signal {
+    fn signals<'a>(u: &'a [f64], y: &'a [f64]) -> [Signal<'a>; 2] {
+        [
+            Signal {
                 topic: "/u",
                 unit: "V",
                 quantity: "u",
-                values: &u,
+                values: u,
             },
-            super::super::mcap_out::Signal {
+            Signal {
                 topic: "/y",
                 unit: "um",
                 quantity: "y",
-                values: &y,
+                values: y,
             },
-        ];
+        ]
+    }
+
+    fn uy() -> (Vec<f64>, Vec<f64>) {
+        let u: Vec<f64> = (0..3000).map(|k| (k as f64 * 0.01).sin()).collect();
+        let y: Vec<f64> = u.iter().map(|v| 2.0 * v).collect();
+        (u, y)
+    }
+
+    #[test]
+    fn block_layout_round_trip_with_the_writer_and_truncation() {
+        let (u, y) = uy();
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("r.mcap");
         std::fs::write(
             &p,
-            super::super::mcap_out::encode(&sig, 50e3, super::super::mcap_out::Layout::Block(1000))
-                .unwrap(),
+            encode(&signals(&u, &y), 50e3, Layout::Block(1000)).unwrap(),
         )
         .unwrap();
-        let ch = read(&p, None).unwrap();
+        let (ch, skipped) = read(&p, None, None).unwrap();
         assert_eq!(ch.len(), 2);
+        assert!(skipped.is_empty());
         assert_eq!(ch[0].values, u);
         assert_eq!(ch[1].unit.as_deref(), Some("um"));
         assert_eq!(ch[1].sample_rate_hz, 50e3);
-        // Truncated file: an error naming the file, no panic.
+        // Only the named channel is decoded; the other is listed as not read.
+        let (ch, skipped) = read(&p, None, Some(&["y"])).unwrap();
+        assert_eq!((ch.len(), ch[0].name.as_str()), (1, "/y"));
+        assert_eq!(skipped[0].name, "/u");
+        assert!(skipped[0].why.contains("not read"), "{}", skipped[0].why);
+        // Truncated anywhere: an error naming the file, no panic.
         let bytes = std::fs::read(&p).unwrap();
-        std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
-        let e = read(&p, None).unwrap_err();
-        assert!(format!("{e:#}").contains("r.mcap"), "{e:#}");
+        for cut in [
+            0,
+            4,
+            8,
+            100,
+            bytes.len() / 2,
+            bytes.len() - 9,
+            bytes.len() - 1,
+        ] {
+            std::fs::write(&p, &bytes[..cut]).unwrap();
+            let e = format!("{:#}", read(&p, None, None).unwrap_err());
+            assert!(e.contains("r.mcap"), "{e}");
+            assert!(e.contains("corrupt or truncated"), "cut {cut}: {e}");
+        }
+        std::fs::write(&p, b"time_s,u\n0,1\n").unwrap();
+        let e = format!("{:#}", read(&p, None, None).unwrap_err());
+        assert!(e.contains("not an MCAP file"), "{e}");
+    }
+
+    #[test]
+    fn indexed_and_linear_reads_agree() {
+        let (u, y) = uy();
+        let dir = tempfile::tempdir().unwrap();
+        let mut got = Vec::new();
+        // Per-sample JSON with small chunks: many chunk indexes.
+        for (name, summary) in [("indexed.mcap", true), ("plain.mcap", false)] {
+            let mut w = mcap::WriteOptions::new()
+                .chunk_size(Some(4096))
+                .emit_summary_records(summary)
+                .emit_summary_offsets(summary)
+                .emit_message_indexes(summary)
+                .emit_chunk_indexes(summary)
+                .emit_statistics(summary)
+                .create(std::io::Cursor::new(Vec::new()))
+                .unwrap();
+            let sid = w.add_schema("s", "jsonschema", b"{}").unwrap();
+            let md = |unit: &str| [("unit".to_string(), unit.to_string())].into();
+            let ids = [
+                w.add_channel(sid, "/u", "json", &md("V")).unwrap(),
+                w.add_channel(sid, "/y", "json", &md("um")).unwrap(),
+                w.add_channel(sid, "/log", "json", &md("")).unwrap(),
+            ];
+            for k in 0..u.len() {
+                let t = 20_000 * k as u64;
+                for (i, v) in [(0, u[k]), (1, y[k])] {
+                    let h = mcap::records::MessageHeader {
+                        channel_id: ids[i],
+                        sequence: k as u32,
+                        log_time: t,
+                        publish_time: t,
+                    };
+                    w.write_to_known_channel(&h, format!("{{\"value\":{v}}}").as_bytes())
+                        .unwrap();
+                }
+                if k % 1000 == 0 {
+                    let h = mcap::records::MessageHeader {
+                        channel_id: ids[2],
+                        sequence: 0,
+                        log_time: t,
+                        publish_time: t,
+                    };
+                    w.write_to_known_channel(&h, br#"{"text":"hello"}"#)
+                        .unwrap();
+                }
+            }
+            w.finish().unwrap();
+            let p = dir.path().join(name);
+            std::fs::write(&p, w.into_inner().into_inner()).unwrap();
+            got.push(read_how(&p, None, None).unwrap());
+        }
+        assert_eq!(got[0].2, How::Indexed);
+        assert_eq!(got[1].2, How::Linear);
+        assert_eq!((&got[0].0, &got[0].1), (&got[1].0, &got[1].1));
+        let (ch, skipped, _) = &got[0];
+        assert_eq!(ch[0].values, u);
+        assert_eq!(ch[1].values, y);
+        assert_eq!(ch[0].sample_rate_hz, 50_000.0);
+        assert_eq!(skipped.len(), 1);
+        assert!(skipped[0].why.contains("no field `value`"), "{:?}", skipped);
     }
 }

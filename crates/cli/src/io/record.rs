@@ -4,7 +4,8 @@
 //! Checks made here, each failing with a message that names the file and channel:
 //! finite samples, one sample rate for both channels, aligned starts (an offset of a
 //! whole number of samples is trimmed and reported), equal lengths (the common span is
-//! kept and reported).
+//! kept and reported). Messages about channels list what the file has, including the
+//! MCAP channels that were not read (not numeric, or not named).
 
 use std::path::{Path, PathBuf};
 
@@ -25,13 +26,30 @@ pub struct Channel {
     pub values: Vec<f64>,
 }
 
+/// A channel of the file that was not read, and why (not numeric, not named, empty).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skipped {
+    /// Topic.
+    pub name: String,
+    /// Why it was not read, e.g. `not numeric: rcl_interfaces/msg/Log: ...`.
+    pub why: String,
+}
+
 /// A file's channels.
 #[derive(Debug, Clone)]
 pub struct Record {
     /// Where it came from.
     pub path: PathBuf,
-    /// Its numeric channels.
+    /// Its numeric channels (those read).
     pub channels: Vec<Channel>,
+    /// The channels that were not read.
+    pub skipped: Vec<Skipped>,
+}
+
+/// Whether channel `name` is what the user's `wanted` names: the same, or the same
+/// but for a leading `/`.
+pub fn name_matches(name: &str, wanted: &str) -> bool {
+    name == wanted || name.trim_start_matches('/') == wanted.trim_start_matches('/')
 }
 
 /// The input/output pair chosen from a record.
@@ -53,25 +71,68 @@ pub struct IoPair {
 
 impl Record {
     /// Read a record, by extension: `.mcap`, or `.csv` (`sample_rate_hz` is needed for
-    /// CSV files without a time column).
+    /// CSV files without a time column). Every numeric channel is read.
     pub fn read(path: &Path, field: Option<&str>, sample_rate_hz: Option<f64>) -> Result<Record> {
+        Record::read_only(path, field, sample_rate_hz, None)
+    }
+
+    /// Read what [`Record::select`] with `input` and `output` needs: with both named,
+    /// only those MCAP channels are decoded (the others are listed as not read);
+    /// otherwise every numeric channel, since the choice depends on how many there are.
+    #[cfg_attr(
+        not(test),
+        expect(
+            dead_code,
+            reason = "for identify and compare, whose files are being edited elsewhere: they call read + select"
+        )
+    )]
+    pub fn read_io(
+        path: &Path,
+        field: Option<&str>,
+        sample_rate_hz: Option<f64>,
+        input: Option<&str>,
+        output: Option<&str>,
+    ) -> Result<Record> {
+        match (input, output) {
+            (Some(i), Some(o)) => Record::read_only(path, field, sample_rate_hz, Some(&[i, o])),
+            _ => Record::read_only(path, field, sample_rate_hz, None),
+        }
+    }
+
+    /// [`Record::read`], decoding only the MCAP channels that `only` names (CSV files
+    /// are read whole).
+    pub fn read_only(
+        path: &Path,
+        field: Option<&str>,
+        sample_rate_hz: Option<f64>,
+        only: Option<&[&str]>,
+    ) -> Result<Record> {
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
-        let channels = match ext.as_str() {
-            "mcap" => super::mcap_in::read(path, field)?,
-            "csv" => read_csv(path, sample_rate_hz)?,
+        let (channels, skipped) = match ext.as_str() {
+            "mcap" => super::mcap_in::read(path, field, only)?,
+            "csv" => (read_csv(path, sample_rate_hz)?, Vec::new()),
             _ => bail!(
                 "{}: unknown record format `.{ext}`: expected a .mcap or .csv file",
                 path.display()
             ),
         };
-        if channels.is_empty() {
-            bail!("{}: no numeric channels found", path.display());
+        let rec = Record {
+            path: path.to_path_buf(),
+            channels,
+            skipped,
+        };
+        if rec.channels.is_empty() {
+            bail!(
+                "{}: no numeric channels found; the file has: {}",
+                path.display(),
+                rec.list()
+            );
         }
-        for c in &channels {
+        for c in &rec.channels {
             if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
                 bail!(
                     "{}: channel {} has a non-finite sample ({}) at index {i} (t = {:.6} s)",
@@ -82,13 +143,16 @@ impl Record {
                 );
             }
         }
-        Ok(Record {
-            path: path.to_path_buf(),
-            channels,
-        })
+        Ok(rec)
     }
 
+    /// The channels for messages: name, samples, rate and unit of each one read, then
+    /// those not read with the reason.
     fn list(&self) -> String {
+        let skipped = self
+            .skipped
+            .iter()
+            .map(|s| format!("{} ({})", s.name, s.why));
         self.channels
             .iter()
             .map(|c| {
@@ -103,6 +167,7 @@ impl Record {
                         .unwrap_or_default()
                 )
             })
+            .chain(skipped)
             .collect::<Vec<_>>()
             .join("; ")
     }
@@ -113,17 +178,23 @@ impl Record {
         let hits: Vec<&Channel> = self
             .channels
             .iter()
-            .filter(|c| {
-                c.name == name || c.name.trim_start_matches('/') == name.trim_start_matches('/')
-            })
+            .filter(|c| name_matches(&c.name, name))
             .collect();
         match hits.len() {
             1 => Ok(hits[0]),
-            0 => bail!(
-                "{}: no channel `{name}` (from {flag}); the file has: {}",
-                self.path.display(),
-                self.list()
-            ),
+            0 => match self.skipped.iter().find(|s| name_matches(&s.name, name)) {
+                Some(s) => bail!(
+                    "{}: channel `{name}` (from {flag}) is {}; the file has: {}",
+                    self.path.display(),
+                    s.why,
+                    self.list()
+                ),
+                None => bail!(
+                    "{}: no channel `{name}` (from {flag}); the file has: {}",
+                    self.path.display(),
+                    self.list()
+                ),
+            },
             _ => bail!(
                 "{}: channel `{name}` (from {flag}) is ambiguous; the file has: {}",
                 self.path.display(),
@@ -183,6 +254,14 @@ impl Record {
                 (&self.channels[0], &self.channels[1])
             }
         };
+        if (input.is_none() || output.is_none()) && !self.skipped.is_empty() {
+            let left: Vec<String> = self
+                .skipped
+                .iter()
+                .map(|s| format!("{} ({})", s.name, s.why))
+                .collect();
+            notes.push(format!("left out: {}", left.join("; ")));
+        }
         if u.name == y.name {
             bail!(
                 "{}: --input and --output name the same channel {}",
@@ -379,4 +458,45 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
             }
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::mcap_out::{Layout, Signal, encode};
+
+    #[test]
+    fn read_io_decodes_only_named_channels_and_messages_list_the_rest() {
+        let v: Vec<f64> = (0..500).map(|k| (k as f64 * 0.1).sin()).collect();
+        let sig = |topic| Signal {
+            topic,
+            unit: "V",
+            quantity: "x",
+            values: &v,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("three.mcap");
+        let bytes = encode(&[sig("/u"), sig("/y"), sig("/z")], 1e3, Layout::Block(100)).unwrap();
+        std::fs::write(&p, bytes).unwrap();
+        let all = Record::read_io(&p, None, None, None, None).unwrap();
+        assert_eq!(all.channels.len(), 3);
+        let e = all.select(None, None).unwrap_err().to_string();
+        assert!(
+            e.contains("3 channels") && e.contains("/z (500 samples"),
+            "{e}"
+        );
+        let two = Record::read_io(&p, None, None, Some("u"), Some("/y")).unwrap();
+        assert_eq!(two.channels.len(), 2);
+        assert_eq!(two.skipped[0].name, "/z");
+        let pair = two.select(Some("u"), Some("/y")).unwrap();
+        assert_eq!((pair.u.len(), pair.notes.len()), (500, 0));
+        let e = two.find("/w", "--input").unwrap_err().to_string();
+        assert!(
+            e.contains("no channel `/w`") && e.contains("/z (not read"),
+            "{e}"
+        );
+        // One name given: every channel is needed to tell which is the other.
+        let one = Record::read_io(&p, None, None, Some("/u"), None).unwrap();
+        assert_eq!(one.channels.len(), 3);
+    }
 }

@@ -1,0 +1,417 @@
+//! One channel's samples, accumulated message by message in file order, and its sample
+//! rate and start time once every message is in.
+//!
+//! Layouts, one per channel:
+//! - JSON blocks (piezoctl's, `io::mcap_out`): `{"t0_ns", "sample_rate_hz", "unit",
+//!   "values"}`; each block must continue the previous one to half a sample.
+//! - One sample per message: JSON `{"value": x}` (or the `--field` path), ROS 2
+//!   `Float64` or `Float32`. The message log times give the start and, without a
+//!   `sample_rate_hz` in the channel metadata, the rate.
+//! - Arrays: ROS 2 `Float64MultiArray`, a block of samples per message, logged at its
+//!   first sample. The rate is the metadata's or comes from the log times and the
+//!   samples per message.
+//!
+//! Log times must increase and be uniform: every step, per sample, within 10 % of the
+//! median step (a dropped message or a stalled clock is an error, jitter is not). A
+//! metadata rate must agree with the log times to 1 %.
+
+use anyhow::{Context, Result, bail};
+
+use super::cdr;
+use crate::io::record::{Channel, round_rate};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Decoder {
+    Json,
+    Cdr(cdr::Kind),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layout {
+    /// No numeric message yet.
+    Unknown,
+    JsonBlocks,
+    PerSample,
+    Arrays,
+}
+
+/// The samples of one channel as its messages are decoded.
+pub struct Acc {
+    topic: String,
+    decoder: Decoder,
+    field: String,
+    unit: Option<String>,
+    meta_rate: Option<String>,
+    layout: Layout,
+    block_rate: Option<f64>,
+    t0_ns: Option<u64>,
+    /// Log times: one per sample (per-sample layout) or per message (arrays).
+    times: Vec<u64>,
+    /// Samples in each message (arrays).
+    counts: Vec<u32>,
+    values: Vec<f64>,
+    messages: u64,
+    not_numeric: Option<String>,
+}
+
+impl Acc {
+    /// An accumulator for `ch`, or why the channel cannot hold numbers. `field` is the
+    /// JSON field path of per-sample messages.
+    pub fn new(ch: &mcap::Channel<'_>, field: &str) -> Result<Acc, String> {
+        let schema = ch.schema.as_ref().map(|s| s.name.as_str()).unwrap_or("");
+        let decoder = match ch.message_encoding.as_str() {
+            "json" => Decoder::Json,
+            "cdr" => match cdr::Kind::from_schema(schema) {
+                Some(k) => Decoder::Cdr(k),
+                None => {
+                    return Err(format!(
+                        "{schema}: not a number message (std_msgs/msg/Float64, Float32 or Float64MultiArray)"
+                    ));
+                }
+            },
+            other => {
+                return Err(format!(
+                    "message encoding `{other}`: only json and cdr are read"
+                ));
+            }
+        };
+        Ok(Acc {
+            topic: ch.topic.clone(),
+            decoder,
+            field: field.to_string(),
+            unit: ch.metadata.get("unit").cloned(),
+            meta_rate: ch.metadata.get("sample_rate_hz").cloned(),
+            layout: Layout::Unknown,
+            block_rate: None,
+            t0_ns: None,
+            times: Vec::new(),
+            counts: Vec::new(),
+            values: Vec::new(),
+            messages: 0,
+            not_numeric: None,
+        })
+    }
+
+    /// The channel's topic.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// Why the channel turned out not to hold numbers (its first JSON message had no
+    /// number at the field path), if it did not.
+    pub fn not_numeric(&self) -> Option<&str> {
+        self.not_numeric.as_deref()
+    }
+
+    /// Messages seen (decoded, or passed over once the channel is known not to be
+    /// numeric).
+    pub fn messages(&self) -> u64 {
+        self.messages
+    }
+
+    /// Decode one message. Errors say which message; the caller names file and channel.
+    pub fn push(&mut self, log_time: u64, data: &[u8]) -> Result<()> {
+        let k = self.messages;
+        self.messages += 1;
+        if self.not_numeric.is_some() {
+            return Ok(());
+        }
+        match self.decoder {
+            Decoder::Json => self
+                .push_json(log_time, data)
+                .with_context(|| format!("message {k} (log time {log_time} ns)"))?,
+            Decoder::Cdr(kind) => {
+                let n = cdr::decode(kind, data, &mut self.values)
+                    .with_context(|| format!("message {k} (log time {log_time} ns)"))?;
+                let layout = if kind == cdr::Kind::Float64MultiArray {
+                    if n == 0 {
+                        bail!("message {k} (log time {log_time} ns): an empty array");
+                    }
+                    self.counts.push(u32::try_from(n).unwrap_or(u32::MAX));
+                    Layout::Arrays
+                } else {
+                    Layout::PerSample
+                };
+                self.layout = layout;
+                self.times.push(log_time);
+            }
+        }
+        Ok(())
+    }
+
+    fn set_layout(&mut self, l: Layout) -> Result<()> {
+        if self.layout != Layout::Unknown && self.layout != l {
+            bail!("the channel mixes sample blocks and one-sample messages");
+        }
+        self.layout = l;
+        Ok(())
+    }
+
+    fn push_json(&mut self, log_time: u64, data: &[u8]) -> Result<()> {
+        let v: serde_json::Value = match serde_json::from_slice(data) {
+            Ok(v) => v,
+            Err(e) => {
+                let text = String::from_utf8_lossy(data);
+                if ["NaN", "Infinity"].iter().any(|w| text.contains(w)) {
+                    bail!(
+                        "holds a NaN or Infinity, which JSON cannot represent (write null or a finite number): {}",
+                        truncate(&text)
+                    );
+                }
+                bail!("not valid JSON ({e}): {}", truncate(&text));
+            }
+        };
+        if let (Some(vals), Some(rate)) = (
+            v.get("values").and_then(|x| x.as_array()),
+            v.get("sample_rate_hz").and_then(|x| x.as_f64()),
+        ) {
+            self.set_layout(Layout::JsonBlocks)?;
+            let t0 = v.get("t0_ns").and_then(|x| x.as_u64()).unwrap_or(log_time);
+            match self.t0_ns {
+                None => {
+                    self.t0_ns = Some(t0);
+                    self.block_rate = Some(rate);
+                }
+                Some(first) => {
+                    let expect = first as f64 + self.values.len() as f64 * 1e9 / rate;
+                    if (t0 as f64 - expect).abs() > 0.5e9 / rate {
+                        bail!(
+                            "block at t0 = {t0} ns does not continue the previous one (expected {expect:.0} ns): samples are missing"
+                        );
+                    }
+                }
+            }
+            if let Some(u) = v.get("unit").and_then(|x| x.as_str()) {
+                self.unit.get_or_insert_with(|| u.to_string());
+            }
+            for (i, x) in vals.iter().enumerate() {
+                // piezoctl writes a non-finite sample as null.
+                match x.as_f64() {
+                    Some(f) => self.values.push(f),
+                    None if x.is_null() => self.values.push(f64::NAN),
+                    None => bail!("values[{i}] is not a number: {}", truncate(&x.to_string())),
+                }
+            }
+            return Ok(());
+        }
+        let mut cur = &v;
+        for part in self.field.split('.') {
+            match cur.get(part) {
+                Some(next) => cur = next,
+                None => {
+                    let what = format!(
+                        "no field `{}` (give the field path with --field): {}",
+                        self.field,
+                        truncate(&v.to_string())
+                    );
+                    if self.layout == Layout::Unknown {
+                        self.not_numeric = Some(format!("json, {what}"));
+                        return Ok(());
+                    }
+                    bail!("{what}");
+                }
+            }
+        }
+        let x = match cur.as_f64() {
+            Some(x) => x,
+            None if cur.is_null() => f64::NAN,
+            None => {
+                let what = format!(
+                    "field `{}` is not a number: {}",
+                    self.field,
+                    truncate(&cur.to_string())
+                );
+                if self.layout == Layout::Unknown {
+                    self.not_numeric = Some(format!("json, {what}"));
+                    return Ok(());
+                }
+                bail!("{what}");
+            }
+        };
+        self.set_layout(Layout::PerSample)?;
+        self.times.push(log_time);
+        self.values.push(x);
+        Ok(())
+    }
+
+    /// The finished channel: its rate and start time from the layout's timing.
+    pub fn finish(self) -> Result<Channel> {
+        let meta_rate = match &self.meta_rate {
+            None => None,
+            Some(s) => match s.trim().parse::<f64>() {
+                Ok(r) if r.is_finite() && r > 0.0 => Some(r),
+                _ => bail!("channel metadata sample_rate_hz = `{s}` is not a positive number"),
+            },
+        };
+        let (rate, t0_ns) = match self.layout {
+            Layout::Unknown => bail!("no samples"),
+            Layout::JsonBlocks => (
+                self.block_rate.or(meta_rate).unwrap_or(f64::NAN),
+                self.t0_ns.unwrap_or(0),
+            ),
+            Layout::PerSample => (
+                rate_from_times(&self.times, &[], meta_rate).map_err(anyhow::Error::msg)?,
+                self.times[0],
+            ),
+            Layout::Arrays => (
+                rate_from_times(&self.times, &self.counts, meta_rate)
+                    .map_err(anyhow::Error::msg)?,
+                self.times[0],
+            ),
+        };
+        if !(rate.is_finite() && rate > 0.0) {
+            bail!("sample rate {rate} Hz is not positive");
+        }
+        Ok(Channel {
+            name: self.topic,
+            unit: self.unit,
+            sample_rate_hz: round_rate(rate),
+            t0_s: t0_ns as f64 * 1e-9,
+            values: self.values,
+        })
+    }
+}
+
+/// At most 120 characters of `s`, for messages.
+fn truncate(s: &str) -> String {
+    if s.len() > 120 {
+        format!(
+            "{}...",
+            &s[..s.char_indices().nth(117).map_or(s.len(), |c| c.0)]
+        )
+    } else {
+        s.to_string()
+    }
+}
+
+/// Sample rate from the log times `t` of the messages, which hold `counts[k]` samples
+/// each (one each when `counts` is empty). Steps per sample must be uniform to 10 % of
+/// their median; the rate is the samples before the last message over the time span,
+/// or `meta_hz` when given, which must then agree with the log times to 1 %.
+fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f64, String> {
+    let n_of = |k: usize| counts.get(k).map_or(1.0, |&c| c as f64);
+    if t.len() < 2 {
+        return match meta_hz {
+            Some(r) => Ok(r),
+            None => Err(format!(
+                "only {} message(s) and no sample_rate_hz in the channel metadata: cannot tell the sample rate",
+                t.len()
+            )),
+        };
+    }
+    let mut step = Vec::with_capacity(t.len() - 1);
+    for k in 0..t.len() - 1 {
+        if t[k + 1] <= t[k] {
+            return Err(format!(
+                "log times do not increase at message {} ({} ns after {} ns)",
+                k + 1,
+                t[k + 1],
+                t[k]
+            ));
+        }
+        step.push((t[k + 1] - t[k]) as f64 / n_of(k));
+    }
+    let mut sorted = step.clone();
+    sorted.sort_by(f64::total_cmp);
+    let med = sorted[sorted.len() / 2];
+    drop(sorted);
+    if let Some(k) = step.iter().position(|&x| (x - med).abs() > 0.1 * med) {
+        let dt = t[k + 1] - t[k];
+        return Err(if counts.is_empty() {
+            format!(
+                "non-uniform time stamps: step {dt} ns after message {k}, the median step is {med} ns"
+            )
+        } else {
+            format!(
+                "non-uniform time stamps: step {dt} ns after message {k} of {} samples, the median is {med} ns per sample",
+                n_of(k)
+            )
+        });
+    }
+    let samples: f64 = (0..t.len() - 1).map(n_of).sum();
+    let from_times = 1e9 * samples / (t[t.len() - 1] - t[0]) as f64;
+    match meta_hz {
+        Some(r) if (from_times - r).abs() > 0.01 * r => Err(format!(
+            "the channel metadata says sample_rate_hz = {r}, the log times say {from_times:.3} Hz"
+        )),
+        Some(r) => Ok(r),
+        None => Ok(from_times),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rate_from_uniform_times_and_blocks() {
+        let t: Vec<u64> = (0..100).map(|k| 20_000 * k).collect();
+        assert_eq!(rate_from_times(&t, &[], None).unwrap(), 50_000.0);
+        // Jitter under 10 % of a step is accepted; the rate is the span's.
+        let mut j = t.clone();
+        j[50] += 1_500;
+        assert!((rate_from_times(&j, &[], None).unwrap() - 50_000.0).abs() < 1e-6);
+        // Blocks of 256 samples logged at their first sample.
+        let tb: Vec<u64> = (0..10).map(|k| 256 * 20_000 * k).collect();
+        let c = vec![256u32; 10];
+        assert_eq!(rate_from_times(&tb, &c, None).unwrap(), 50_000.0);
+        assert_eq!(rate_from_times(&tb, &c, Some(50_000.0)).unwrap(), 50_000.0);
+        // One message is enough with a metadata rate, not without.
+        assert_eq!(rate_from_times(&tb[..1], &c, Some(1e3)).unwrap(), 1e3);
+        assert!(rate_from_times(&tb[..1], &c, None).is_err());
+    }
+
+    #[test]
+    fn gaps_reversals_and_a_wrong_metadata_rate_are_errors() {
+        let mut t: Vec<u64> = (0..100).map(|k| 20_000 * k).collect();
+        let e = rate_from_times(&t, &[], Some(48_000.0)).unwrap_err();
+        assert!(e.contains("metadata"), "{e}");
+        t[60..].iter_mut().for_each(|x| *x += 20_000); // a dropped sample
+        let e = rate_from_times(&t, &[], None).unwrap_err();
+        assert!(e.contains("non-uniform") && e.contains("message 59"), "{e}");
+        t[10] = t[9];
+        let e = rate_from_times(&t, &[], None).unwrap_err();
+        assert!(e.contains("do not increase at message 10"), "{e}");
+        let tb = [0, 5_120_000, 15_360_000];
+        let e = rate_from_times(&tb, &[256, 256, 256], None).unwrap_err();
+        assert!(e.contains("of 256 samples"), "{e}");
+    }
+
+    fn channel(encoding: &str) -> mcap::Channel<'static> {
+        mcap::Channel {
+            id: 1,
+            topic: "/y".into(),
+            schema: None,
+            message_encoding: encoding.into(),
+            metadata: [("unit".to_string(), "um".to_string())].into(),
+        }
+    }
+
+    #[test]
+    fn json_per_sample_with_a_field_path_null_and_not_numeric_channels() {
+        let mut a = Acc::new(&channel("json"), "data.pos").unwrap();
+        a.push(0, br#"{"data": {"pos": 1.5}}"#).unwrap();
+        a.push(20_000, br#"{"data": {"pos": null}}"#).unwrap();
+        a.push(40_000, br#"{"data": {"pos": -2}}"#).unwrap();
+        let e = a.push(60_000, br#"{"data": {}}"#).unwrap_err();
+        assert!(format!("{e:#}").contains("message 3"), "{e:#}");
+        let c = a.finish().unwrap();
+        assert_eq!(c.values.len(), 3);
+        assert!(c.values[1].is_nan());
+        assert_eq!(
+            (c.sample_rate_hz, c.unit.as_deref()),
+            (50_000.0, Some("um"))
+        );
+        // A channel whose first message has no number at the path is not numeric.
+        let mut s = Acc::new(&channel("json"), "value").unwrap();
+        s.push(0, br#"{"state": "ok"}"#).unwrap();
+        s.push(1, b"not even json").unwrap();
+        assert!(s.not_numeric().unwrap().contains("no field `value`"));
+        // NaN written by Python's json module gets its own message.
+        let mut n = Acc::new(&channel("json"), "value").unwrap();
+        let e = n.push(0, br#"{"value": NaN}"#).unwrap_err();
+        assert!(format!("{e:#}").contains("NaN or Infinity"), "{e:#}");
+        assert!(Acc::new(&channel("protobuf"), "value").is_err());
+        assert!(Acc::new(&channel("cdr"), "value").is_err());
+    }
+}
