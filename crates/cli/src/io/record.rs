@@ -22,6 +22,9 @@ pub struct Channel {
     pub sample_rate_hz: f64,
     /// Time of the first sample in seconds.
     pub t0_s: f64,
+    /// The same in nanoseconds, exactly, when the file keeps time so (MCAP log times,
+    /// often nanoseconds since 1970, whose f64 seconds are 0.24 us apart).
+    pub t0_ns: Option<u64>,
     /// Samples.
     pub values: Vec<f64>,
 }
@@ -281,7 +284,10 @@ impl Record {
             );
         }
         let ts = 1.0 / u.sample_rate_hz;
-        let offset = (y.t0_s - u.t0_s) / ts;
+        let offset = match (u.t0_ns, y.t0_ns) {
+            (Some(a), Some(b)) => (i128::from(b) - i128::from(a)) as f64 * 1e-9 / ts,
+            _ => (y.t0_s - u.t0_s) / ts,
+        };
         let shift = offset.round();
         if (offset - shift).abs() > 0.01 {
             bail!(
@@ -454,6 +460,7 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
                 unit,
                 sample_rate_hz: fs,
                 t0_s: t0,
+                t0_ns: None,
                 values: std::mem::take(&mut cols[j]),
             }
         })

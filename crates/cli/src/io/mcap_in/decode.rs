@@ -65,7 +65,7 @@ impl Acc {
                 Some(k) => Decoder::Cdr(k),
                 None => {
                     return Err(format!(
-                        "{schema}: not a number message (std_msgs/msg/Float64, Float32 or Float64MultiArray)"
+                        "{schema}, not std_msgs/msg/Float64, Float32 or Float64MultiArray"
                     ));
                 }
             },
@@ -173,10 +173,13 @@ impl Acc {
                     self.block_rate = Some(rate);
                 }
                 Some(first) => {
-                    let expect = first as f64 + self.values.len() as f64 * 1e9 / rate;
-                    if (t0 as f64 - expect).abs() > 0.5e9 / rate {
+                    // In differences: times since 1970 in ns are not exact in f64.
+                    let since = (i128::from(t0) - i128::from(first)) as f64;
+                    let expect = self.values.len() as f64 * 1e9 / rate;
+                    if (since - expect).abs() > 0.5e9 / rate {
                         bail!(
-                            "block at t0 = {t0} ns does not continue the previous one (expected {expect:.0} ns): samples are missing"
+                            "block at t0 = {t0} ns does not continue the previous one (expected {:.0} ns): samples are missing",
+                            first as f64 + expect
                         );
                     }
                 }
@@ -267,6 +270,7 @@ impl Acc {
             unit: self.unit,
             sample_rate_hz: round_rate(rate),
             t0_s: t0_ns as f64 * 1e-9,
+            t0_ns: Some(t0_ns),
             values: self.values,
         })
     }
@@ -319,11 +323,13 @@ fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f6
         let dt = t[k + 1] - t[k];
         return Err(if counts.is_empty() {
             format!(
-                "non-uniform time stamps: step {dt} ns after message {k}, the median step is {med} ns"
+                "non-uniform time stamps: step {dt} ns after message {k} (log time {} ns), the median step is {med} ns",
+                t[k]
             )
         } else {
             format!(
-                "non-uniform time stamps: step {dt} ns after message {k} of {} samples, the median is {med} ns per sample",
+                "non-uniform time stamps: step {dt} ns after message {k} (log time {} ns) of {} samples, the median is {med} ns per sample",
+                t[k],
                 n_of(k)
             )
         });
