@@ -2,6 +2,7 @@
 mod common;
 mod hybas;
 mod identify;
+mod records;
 mod reproduce;
 mod simulate;
 mod tune;

@@ -9,38 +9,38 @@
 //!
 //! 1. The footer, then the summary section it points to: channels, schemas, statistics
 //!    and the chunk indexes.
-//! 2. With chunk indexes, one chunk at a time: its compressed bytes are read and
-//!    decompressed, and only the messages of the channels being decoded are looked at
-//!    (chunks without such messages, by their message indexes, are not read at all).
+//! 2. With chunk indexes, the chunks in file order, each streamed from the file and
+//!    decompressed record by record; chunks that hold none of the channels being
+//!    decoded (by their message indexes) are not read at all, and other channels'
+//!    messages are passed over.
 //! 3. Without a summary or chunk indexes (files written without them, or truncated
 //!    ones), or when the statistics count messages that the chunks do not hold, a
 //!    linear scan from the start, streaming one record at a time.
 //!
-//! Memory is the decoded samples of the selected channels plus one chunk (compressed
-//! and decompressed). Message counts from the statistics are only compared with what
-//! was read, never used to size a buffer.
+//! Memory is the decoded samples of the selected channels plus one record and the
+//! decompressor's window, whatever the chunk size. Message counts from the statistics
+//! are only compared with what was read, never used to size a buffer.
 //!
 //! # Corrupt files
 //!
 //! A damaged header field cannot make the reader allocate without bound: every chunk
 //! index is checked before any chunk is read (its bytes must lie inside the file, and
 //! its declared uncompressed size must be at most 64 times the file size and 4 GiB),
-//! and the same bound limits every record length in the linear scan. Any record error
-//! reads "corrupt or truncated MCAP file" and names the file.
+//! and the same bound limits every record length, in chunks and in the linear scan.
+//! Chunk CRCs are checked (when the writer stored one). Any record error reads
+//! "corrupt or truncated MCAP file" and names the file.
 
 mod cdr;
 mod decode;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
-use mcap::sans_io::indexed_reader::{
-    IndexedReadEvent, IndexedReader, IndexedReaderOptions, ReadOrder,
-};
-use mcap::sans_io::linear_reader::LinearReaderOptions;
+use mcap::records::{ChunkIndex, Record, op};
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
 use super::record::{Channel, Skipped, name_matches};
@@ -90,14 +90,12 @@ impl<'a> Channels<'a> {
         });
     }
 
-    /// Ids of the channels being decoded, with their topics.
-    fn reading(&self) -> Vec<(u16, String)> {
+    /// Ids of the channels being decoded.
+    fn reading(&self) -> BTreeSet<u16> {
         self.by_id
             .iter()
-            .filter_map(|(id, e)| match e {
-                Entry::Read(a) => Some((*id, a.topic().to_string())),
-                Entry::Skip(_) => None,
-            })
+            .filter(|(_, e)| matches!(e, Entry::Read(_)))
+            .map(|(id, _)| *id)
             .collect()
     }
 
@@ -249,8 +247,9 @@ fn read_summary(file: &mut File, size: u64, limit: usize) -> Result<Option<mcap:
     Ok(reader.finish())
 }
 
-/// Read through the chunk indexes, one chunk at a time; `None` when the statistics
-/// count messages of a selected channel that the chunks do not hold.
+/// Read through the chunk indexes, one chunk at a time in file order, skipping the
+/// chunks that hold none of the selected channels; `None` when the statistics count
+/// messages of a selected channel that the chunks do not hold.
 fn read_indexed(
     file: &mut File,
     size: u64,
@@ -285,49 +284,86 @@ fn read_indexed(
     for ch in summary.channels.values() {
         chans.add(ch);
     }
-    let reading = chans.reading();
+    let ids = chans.reading();
+    // Without message indexes a chunk's channels are unknown: it is read.
+    let mut chunks: Vec<&ChunkIndex> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|ci| {
+            !ids.is_empty()
+                && (ci.message_index_offsets.is_empty()
+                    || ci.message_index_offsets.keys().any(|id| ids.contains(id)))
+        })
+        .collect();
+    chunks.sort_by_key(|ci| ci.chunk_start_offset);
+    for ci in chunks {
+        read_chunk(file, ci, limit, path, &mut chans)?;
+    }
+    if let Some(stats) = &summary.stats {
+        for id in &ids {
+            if stats
+                .channel_message_counts
+                .get(id)
+                .is_some_and(|&n| n != chans.messages(*id))
+            {
+                return Ok(None);
+            }
+        }
+    }
     let topic_of = |id: u16| {
         summary
             .channels
             .get(&id)
             .map_or_else(|| format!("channel {id}"), |c| c.topic.clone())
     };
-    if reading.is_empty() {
-        return chans.finish(topic_of).map(Some);
+    chans.finish(topic_of).map(Some)
+}
+
+/// Stream the records of the chunk `ci` from the file, decompressing as they are
+/// needed, and check the chunk's CRC at its end; memory is one record, not the chunk.
+fn read_chunk(
+    file: &mut File,
+    ci: &ChunkIndex,
+    limit: usize,
+    path: &Path,
+    chans: &mut Channels<'_>,
+) -> Result<()> {
+    let io_err = |e: std::io::Error| corrupt(path)(e.into());
+    file.seek(SeekFrom::Start(ci.chunk_start_offset))
+        .map_err(io_err)?;
+    let mut region = BufReader::new(file.take(ci.chunk_length));
+    if region.fill_buf().map_err(io_err)?.first() != Some(&op::CHUNK) {
+        bail!(
+            "{}: corrupt or truncated MCAP file: the chunk index points to byte {}, where no chunk starts",
+            path.display(),
+            ci.chunk_start_offset
+        );
     }
-    let opts = IndexedReaderOptions::new()
-        .with_order(ReadOrder::File)
-        .include_topics(reading.iter().map(|(_, t)| t.clone()))
-        .with_record_length_limit(limit);
-    let mut reader = IndexedReader::new_with_options(summary, opts).map_err(corrupt(path))?;
-    let mut buf = Vec::new();
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_start_magic(true)
+            .with_skip_end_magic(true)
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(limit),
+    );
     while let Some(event) = reader.next_event() {
         match event.map_err(corrupt(path))? {
-            IndexedReadEvent::ReadChunkRequest { offset, length } => {
-                // `length` is a checked compressed size: inside the file.
-                buf.resize(length, 0);
-                file.seek(SeekFrom::Start(offset))
-                    .and_then(|_| file.read_exact(&mut buf))
-                    .map_err(|e| corrupt(path)(e.into()))?;
-                reader
-                    .insert_chunk_record_data(offset, &buf)
-                    .map_err(corrupt(path))?;
+            LinearReadEvent::ReadRequest(n) => {
+                let got = region.read(reader.insert(n)).map_err(io_err)?;
+                reader.notify_read(got);
             }
-            IndexedReadEvent::Message { header, data } => {
-                chans.message(header.channel_id, header.log_time, data)?;
-            }
-        }
-    }
-    if let Some(stats) = &summary.stats {
-        for (id, _) in &reading {
-            if let Some(&n) = stats.channel_message_counts.get(id) {
-                if n != chans.messages(*id) {
-                    return Ok(None);
+            LinearReadEvent::Record { opcode, data } => {
+                if opcode == op::MESSAGE {
+                    if let Record::Message { header, data } =
+                        mcap::parse_record(opcode, data).map_err(corrupt(path))?
+                    {
+                        chans.message(header.channel_id, header.log_time, &data)?;
+                    }
                 }
             }
         }
     }
-    chans.finish(topic_of).map(Some)
+    Ok(())
 }
 
 /// Read every record from the start, one at a time.

@@ -1,0 +1,351 @@
+//! End-to-end tests of reading users' recordings (issue 3) with `piezoctl identify` on
+//! files written by other writers (tests/fixtures, made by
+//! tests/crosscheck/make_ros2_fixtures.py): ROS 2 bags in CDR (Float64, Float32,
+//! Float64MultiArray) and JSON per-sample MCAP. Each must give the model identified
+//! from the CSV of the same samples; each bad input must exit 2 with a message naming
+//! the problem and leave no output file; truncated or damaged copies must exit 2,
+//! never panic.
+
+use std::path::{Path, PathBuf};
+
+use crate::common::{fails, ok_json, root};
+
+fn fixture(name: &str) -> PathBuf {
+    root().join("tests/fixtures").join(name)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("UTF-8 path")
+}
+
+/// `identify FILE --structure oe --nk 1 --nperseg N --json EXTRA...`.
+fn identify(file: &Path, nperseg: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "identify",
+        s(file),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "--nperseg",
+        nperseg,
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    ok_json(&args)
+}
+
+/// The identified model's B and F coefficients, one vector.
+fn coefficients(r: &serde_json::Value) -> Vec<f64> {
+    let m = &r["model"];
+    ["b", "f"]
+        .iter()
+        .flat_map(|k| {
+            m[k].as_array()
+                .unwrap_or_else(|| panic!("model.{k} in {r}"))
+        })
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+/// |a - b| / |b| over the coefficient vectors (Euclidean norms).
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let d: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let n: f64 = b.iter().map(|y| y * y).sum();
+    (d / n).sqrt()
+}
+
+/// The rows `range` of tests/fixtures/ident_4k.csv, with each value mapped by `f`,
+/// written to `out` with the original header and time column.
+fn csv_rows(out: &Path, range: std::ops::Range<usize>, f: impl Fn(f64) -> f64) {
+    let text = std::fs::read_to_string(fixture("ident_4k.csv")).expect("the CSV fixture");
+    let mut lines = text.lines();
+    let mut csv = format!("{}\n", lines.next().expect("header"));
+    for line in lines.skip(range.start).take(range.len()) {
+        let mut cells = line.split(',');
+        let t = cells.next().expect("time");
+        csv.push_str(t);
+        for c in cells {
+            csv.push_str(&format!(",{}", f(c.parse().expect("a number"))));
+        }
+        csv.push('\n');
+    }
+    std::fs::write(out, csv).expect("write the CSV");
+}
+
+#[test]
+fn independent_writers_give_the_model_of_the_csv() {
+    let csv = identify(&fixture("ident_4k.csv"), "1024", &[]);
+    let want = coefficients(&csv);
+    assert_eq!(csv["samples"], 4096);
+    for (file, extra, input, output) in [
+        ("ros2_float64.mcap", &[][..], "/u", "/y"),
+        ("ros2_float64_multiarray.mcap", &[], "/u", "/y"),
+        ("json_value.mcap", &[], "/u [V]", "/y [um]"),
+        (
+            "json_nested.mcap",
+            &["--field", "data.pos"],
+            "/u [V]",
+            "/y [um]",
+        ),
+    ] {
+        let r = identify(&fixture(file), "1024", extra);
+        assert_eq!(r["samples"], 4096, "{file}");
+        assert_eq!(r["sample_rate_hz"], 50_000.0, "{file}");
+        assert_eq!(
+            (r["input"].as_str(), r["output"].as_str()),
+            (Some(input), Some(output)),
+            "{file}"
+        );
+        assert!(
+            r["notes"][0]
+                .as_str()
+                .is_some_and(|n| n.contains("took /u as the input and /y as the output")),
+            "{file}: {}",
+            r["notes"]
+        );
+        // The same samples: the same model, to rounding.
+        let d = rel_diff(&coefficients(&r), &want);
+        assert!(d <= 1e-9, "{file}: model differs from the CSV's by {d:e}");
+    }
+}
+
+#[test]
+fn float32_bag_is_the_record_rounded_to_single_precision() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let rounded = dir.path().join("f32.csv");
+    csv_rows(&rounded, 0..4096, |v| v as f32 as f64);
+    let bag = identify(&fixture("ros2_float32.mcap"), "1024", &[]);
+    let got = coefficients(&bag);
+    // Decoded exactly: the model of the f32-rounded samples.
+    let d = rel_diff(&got, &coefficients(&identify(&rounded, "1024", &[])));
+    assert!(d <= 1e-9, "differs from the rounded CSV's model by {d:e}");
+    // And close to the double-precision model: rounding to f32 perturbs each sample by
+    // at most 2^-24 = 6e-8 relative, which a fit on this well-excited chirp passes on
+    // with a gain of order one (4e-9 observed); 1e-6 leaves a factor 16 over the
+    // perturbation itself and is far below any difference that matters (fit % moves
+    // by under 1e-4 points).
+    let full = coefficients(&identify(&fixture("ident_4k.csv"), "1024", &[]));
+    let d = rel_diff(&got, &full);
+    assert!(d <= 1e-6, "differs from the f64 model by {d:e}");
+}
+
+#[test]
+fn extra_channels_are_listed_and_only_the_named_ones_are_used() {
+    let f = fixture("ros2_extra_channels.mcap");
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let model = dir.path().join("model.toml");
+    let base = ["identify", s(&f), "--nk", "1", "-o", s(&model)];
+    let with = |extra: &[&'static str]| {
+        let mut v = base.to_vec();
+        v.extend_from_slice(extra);
+        v
+    };
+    // Three numeric channels and the node log: the user must choose; all are listed.
+    let e = fails(&with(&[]));
+    for part in [
+        "3 channels, so name them with --input and --output",
+        "/u (1024 samples at 50000 Hz)",
+        "/y_ref (1024 samples at 50000 Hz)",
+        "/rosout (not numeric: rcl_interfaces/msg/Log",
+    ] {
+        assert!(e.contains(part), "missing `{part}` in: {e}");
+    }
+    let e = fails(&with(&["--input", "/u"]));
+    assert!(
+        e.contains("name both --input and --output") && e.contains("/y_ref"),
+        "{e}"
+    );
+    let e = fails(&with(&["--input", "/u", "--output", "/v"]));
+    assert!(
+        e.contains("no channel `/v` (from --output); the file has: /u"),
+        "{e}"
+    );
+    let e = fails(&with(&["--input", "/u", "--output", "/rosout"]));
+    assert!(
+        e.contains("channel `/rosout` (from --output) is not numeric"),
+        "{e}"
+    );
+    assert!(!model.exists(), "a failed run wrote {}", model.display());
+
+    // Named: the model of the same 1024 samples from CSV.
+    let csv = dir.path().join("first_1k.csv");
+    csv_rows(&csv, 0..1024, |v| v);
+    let r = identify(&f, "256", &["--input", "u", "--output", "/y"]);
+    assert_eq!(
+        (r["input"].as_str(), r["output"].as_str()),
+        (Some("/u"), Some("/y"))
+    );
+    let d = rel_diff(
+        &coefficients(&r),
+        &coefficients(&identify(&csv, "256", &[])),
+    );
+    assert!(d <= 1e-9, "model differs from the CSV's by {d:e}");
+}
+
+#[test]
+fn mismatched_starts_and_lengths_are_aligned_and_reported() {
+    // /y starts 3 samples after /u and ends 5 samples before it.
+    let r = identify(&fixture("ros2_offset.mcap"), "256", &[]);
+    let notes: Vec<&str> = r["notes"]
+        .as_array()
+        .expect("notes")
+        .iter()
+        .map(|n| n.as_str().expect("a note"))
+        .collect();
+    assert!(
+        notes.contains(&"/y starts 3 samples after /u: dropped the first 3 input samples"),
+        "{notes:?}"
+    );
+    assert!(
+        notes.contains(
+            &"lengths differ (1021 input, 1016 output samples after alignment): kept the common 1016"
+        ),
+        "{notes:?}"
+    );
+    assert_eq!(r["samples"], 1016);
+    // The pairs kept are samples 3..1019 of the record.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let csv = dir.path().join("aligned.csv");
+    csv_rows(&csv, 3..1019, |v| v);
+    let d = rel_diff(
+        &coefficients(&r),
+        &coefficients(&identify(&csv, "256", &[])),
+    );
+    assert!(d <= 1e-9, "model differs from the aligned CSV's by {d:e}");
+}
+
+#[test]
+fn bad_timing_and_samples_exit_2_and_write_nothing() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let model = dir.path().join("model.toml");
+    let frf = dir.path().join("frf.csv");
+    for (file, parts) in [
+        (
+            "ros2_gap.mcap",
+            &[
+                "channel /u",
+                "non-uniform time stamps: step 420000 ns after message 499",
+                "the median step is 19500 ns",
+            ][..],
+        ),
+        (
+            "ros2_misaligned.mcap",
+            &[
+                "channels /u and /y start 0.500 samples apart",
+                "not aligned",
+            ],
+        ),
+        (
+            "ros2_nan.mcap",
+            &["channel /y has a non-finite sample (NaN) at index 700"],
+        ),
+        (
+            "json_nan.mcap",
+            &["channel /y", "message 100", "NaN or Infinity"],
+        ),
+    ] {
+        let f = fixture(file);
+        let e = fails(&[
+            "identify",
+            s(&f),
+            "--nk",
+            "1",
+            "-o",
+            s(&model),
+            "--frf-out",
+            s(&frf),
+        ]);
+        assert!(e.contains(file), "{file}: the message names the file: {e}");
+        for p in parts {
+            assert!(e.contains(p), "{file}: missing `{p}` in: {e}");
+        }
+        assert!(
+            !model.exists() && !frf.exists(),
+            "{file}: a failed run wrote output"
+        );
+    }
+}
+
+#[test]
+fn truncated_and_damaged_copies_exit_2_and_never_panic() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let cut = dir.path().join("cut.mcap");
+    let model = dir.path().join("model.toml");
+    for file in [
+        "ros2_float64_multiarray.mcap",
+        "json_nested.mcap",
+        "ros2_extra_channels.mcap",
+    ] {
+        let bytes = std::fs::read(fixture(file)).expect("fixture");
+        let n = bytes.len();
+        // Inside the magic, the header, chunks, the summary, the footer, the end magic.
+        for at in [0, 5, 8, 100, n / 3, n / 2, n - 300, n - 30, n - 8, n - 1] {
+            std::fs::write(&cut, &bytes[..at]).expect("write the copy");
+            let e = fails(&[
+                "identify",
+                s(&cut),
+                "--input",
+                "/u",
+                "--output",
+                "/y",
+                "--field",
+                "data.pos",
+                "--nk",
+                "1",
+                "-o",
+                s(&model),
+            ]);
+            assert!(
+                e.contains("cut.mcap: corrupt or truncated MCAP file"),
+                "{file} cut at {at} of {n}: {e}"
+            );
+            assert!(!model.exists(), "{file} cut at {at}: wrote a model");
+        }
+    }
+
+    // A chunk index that claims a huge uncompressed size: refused before allocating.
+    let bytes = std::fs::read(fixture("ros2_float64.mcap")).expect("fixture");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("summary")
+        .expect("the fixture has a summary");
+    let ci = &summary.chunk_indexes[0];
+    let mut pattern = ci.compressed_size.to_le_bytes().to_vec();
+    pattern.extend_from_slice(&ci.uncompressed_size.to_le_bytes());
+    let at = bytes
+        .windows(16)
+        .rposition(|w| w == pattern.as_slice())
+        .expect("the chunk index's sizes in the summary")
+        + 8;
+    let mut huge = bytes.clone();
+    huge[at..at + 8].copy_from_slice(&(1u64 << 62).to_le_bytes());
+    let bad = dir.path().join("huge.mcap");
+    std::fs::write(&bad, &huge).expect("write the copy");
+    let e = fails(&["identify", s(&bad), "--nk", "1"]);
+    assert!(
+        e.contains("a chunk claims 4611686018427387904 uncompressed bytes, more than 64 times the file size"),
+        "{e}"
+    );
+
+    // A bit flipped in the middle of each chunk's compressed data, read through the
+    // summary and, with the file's end cut off, by the linear scan: the decompressor or
+    // the chunk's CRC catches it.
+    for (k, ci) in summary.chunk_indexes.iter().enumerate() {
+        let at = (ci.compressed_data_offset().expect("offset") + ci.compressed_size / 2) as usize;
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0x01;
+        for (name, data) in [
+            (format!("flip{k}.mcap"), &damaged[..]),
+            (format!("flip{k}_cut.mcap"), &damaged[..bytes.len() - 40]),
+        ] {
+            let p = dir.path().join(&name);
+            std::fs::write(&p, data).expect("write the copy");
+            let e = fails(&["identify", s(&p), "--nk", "1"]);
+            assert!(
+                e.contains(&format!("{name}: corrupt or truncated MCAP file")),
+                "bit {at}: {e}"
+            );
+        }
+    }
+}
