@@ -269,6 +269,35 @@ fn bad_timing_and_samples_exit_2_and_write_nothing() {
 }
 
 #[test]
+fn csv_records_with_non_finite_samples_or_bad_times_exit_2() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let model = dir.path().join("model.toml");
+    for (name, body, part) in [
+        (
+            "inf.csv",
+            "time_s,voltage_v,output_um\n0,1,0\n0.00002,inf,0.1\n0.00004,1,0.2\n",
+            "channel voltage_v has a non-finite sample (inf) at index 1 (t = 0.000020 s)",
+        ),
+        (
+            "nan.csv",
+            "time_s,voltage_v,output_um\n0,1,0\n0.00002,2,NaN\n0.00004,1,0.2\n",
+            "channel output_um has a non-finite sample (NaN) at index 1",
+        ),
+        (
+            "gap.csv",
+            "time_s,voltage_v,output_um\n0,1,0\n0.00002,2,1\n0.00008,1,0.2\n0.0001,1,0.2\n",
+            "non-uniform time stamps in column time_s",
+        ),
+    ] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).expect("write the CSV");
+        let e = fails(&["identify", s(&p), "--nk", "1", "-o", s(&model)]);
+        assert!(e.contains(name) && e.contains(part), "{name}: {e}");
+        assert!(!model.exists(), "{name}: wrote a model");
+    }
+}
+
+#[test]
 fn truncated_and_damaged_copies_exit_2_and_never_panic() {
     let dir = tempfile::tempdir().expect("temporary directory");
     let cut = dir.path().join("cut.mcap");

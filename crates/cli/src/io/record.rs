@@ -309,8 +309,10 @@ impl Record {
         } else if shift < 0 {
             ys = &ys[((-shift) as usize).min(ys.len())..];
             notes.push(format!(
-                "{} starts {} samples after {}: dropped the first output samples",
-                u.name, -shift, y.name
+                "{} starts {n} samples after {}: dropped the first {n} output samples",
+                u.name,
+                y.name,
+                n = -shift
             ));
         }
         let n = us.len().min(ys.len());
@@ -505,5 +507,49 @@ mod tests {
         // One name given: every channel is needed to tell which is the other.
         let one = Record::read_io(&p, None, None, Some("/u"), None).unwrap();
         assert_eq!(one.channels.len(), 3);
+    }
+
+    #[test]
+    fn choosing_two_channels_says_which_were_left_out() {
+        let ch = |name: &str| Channel {
+            name: name.into(),
+            unit: None,
+            sample_rate_hz: 1e3,
+            t0_s: 1.7e9,
+            t0_ns: Some(1_700_000_000_000_000_000),
+            values: vec![0.0, 1.0, 0.0],
+        };
+        let rec = Record {
+            path: "r.mcap".into(),
+            channels: vec![ch("/u"), ch("/y")],
+            skipped: vec![Skipped {
+                name: "/rosout".into(),
+                why: "not numeric: rcl_interfaces/msg/Log".into(),
+            }],
+        };
+        let p = rec.select(None, None).unwrap();
+        assert_eq!(
+            p.notes[1],
+            "left out: /rosout (not numeric: rcl_interfaces/msg/Log)"
+        );
+        let e = rec.find("rosout", "--output").unwrap_err().to_string();
+        assert!(e.contains("`rosout` (from --output) is not numeric"), "{e}");
+        // Log times since 1970 at 100 kHz, /y 3 samples late: exact in ns, while the
+        // f64 seconds (0.24 us apart there) make it 2.98 samples, "not aligned".
+        let mut late = rec.clone();
+        let t0_ns = 1_718_000_000_123_456_789u64;
+        for (c, t) in late.channels.iter_mut().zip([t0_ns, t0_ns + 30_000]) {
+            c.sample_rate_hz = 100e3;
+            c.t0_ns = Some(t);
+            c.t0_s = t as f64 * 1e-9;
+        }
+        let f64_offset = (late.channels[1].t0_s - late.channels[0].t0_s) * 100e3;
+        assert!((f64_offset - 3.0).abs() > 0.01, "{f64_offset}");
+        let p = late.select(None, None).unwrap();
+        assert!(
+            p.notes[2].contains("/y starts 3 samples after /u"),
+            "{:?}",
+            p.notes
+        );
     }
 }
