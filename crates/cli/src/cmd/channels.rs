@@ -31,7 +31,13 @@ impl ChannelArgs {
     /// Read `path` and pick the input/output pair (checked: one rate, aligned, equal
     /// lengths, finite; what was done to pair them is in the notes).
     pub fn read_pair(&self, path: &Path) -> Result<IoPair> {
-        let rec = Record::read(path, self.field.as_deref(), self.sample_rate)?;
+        let rec = Record::read_io(
+            path,
+            self.field.as_deref(),
+            self.sample_rate,
+            self.input.as_deref(),
+            self.output.as_deref(),
+        )?;
         rec.select(self.input.as_deref(), self.output.as_deref())
     }
 }

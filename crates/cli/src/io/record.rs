@@ -82,13 +82,6 @@ impl Record {
     /// Read what [`Record::select`] with `input` and `output` needs: with both named,
     /// only those MCAP channels are decoded (the others are listed as not read);
     /// otherwise every numeric channel, since the choice depends on how many there are.
-    #[cfg_attr(
-        not(test),
-        expect(
-            dead_code,
-            reason = "for identify and compare, whose files are being edited elsewhere: they call read + select"
-        )
-    )]
     pub fn read_io(
         path: &Path,
         field: Option<&str>,

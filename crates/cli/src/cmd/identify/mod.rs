@@ -197,21 +197,19 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             );
         }
     }
-    let est = read_pair(&a.file, a)?;
-    let fits: u64 = match a.structure {
-        StructureArg::Auto => 3,
-        _ => 1,
-    };
-    let scan = u64::from(a.nk.is_none() && !matches!(a.structure, StructureArg::Tf));
-    let pb = progress(
-        u64::from(a.validate.is_some()) + 1 + scan + fits,
-        est.u.len(),
-    );
-    let val = match &a.validate {
-        Some(p) => {
-            pb.set_message("reading the validation record");
-            let v = read_pair(p, a)?;
-            pb.inc(1);
+    // The estimation and validation records are read at the same time (decoding JSON
+    // blocks is most of the reading).
+    let (est, val) = std::thread::scope(|scope| {
+        let val = a
+            .validate
+            .as_ref()
+            .map(|p| scope.spawn(move || read_pair(p, a)));
+        (read_pair(&a.file, a), val.map(|h| h.join()))
+    });
+    let est = est?;
+    let val = match (val, &a.validate) {
+        (Some(Ok(v)), Some(p)) => {
+            let v = v?;
             if (v.ts_s - est.ts_s).abs() > 1e-9 * est.ts_s {
                 bail!(
                     "{}: sample rate {} Hz differs from the estimation record's {} Hz",
@@ -222,8 +220,15 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             }
             Some(v)
         }
-        None => None,
+        (Some(Err(_)), _) => bail!("internal error: reading the validation record panicked"),
+        _ => None,
     };
+    let fits: u64 = match a.structure {
+        StructureArg::Auto => 3,
+        _ => 1,
+    };
+    let scan = u64::from(a.nk.is_none() && !matches!(a.structure, StructureArg::Tf));
+    let pb = progress(1 + scan + fits, est.u.len());
     let (vu, vy) = match &val {
         Some(v) => (&v.u, &v.y),
         None => (&est.u, &est.y),

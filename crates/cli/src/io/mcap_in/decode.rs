@@ -20,6 +20,16 @@ use anyhow::{Context, Result, bail};
 use super::cdr;
 use crate::io::record::{Channel, round_rate};
 
+/// piezoctl's JSON block message (`io::mcap_out`); unknown fields are ignored.
+#[derive(serde::Deserialize)]
+struct JsonBlock<'a> {
+    t0_ns: Option<u64>,
+    sample_rate_hz: f64,
+    #[serde(borrow)]
+    unit: Option<std::borrow::Cow<'a, str>>,
+    values: Vec<Option<f64>>,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Decoder {
     Json,
@@ -139,6 +149,39 @@ impl Acc {
         Ok(())
     }
 
+    /// One block of samples starting at `t0` ns, which must continue the previous one.
+    fn push_block(
+        &mut self,
+        t0: u64,
+        rate: f64,
+        unit: Option<&str>,
+        samples: impl Iterator<Item = f64>,
+    ) -> Result<()> {
+        self.set_layout(Layout::JsonBlocks)?;
+        match self.t0_ns {
+            None => {
+                self.t0_ns = Some(t0);
+                self.block_rate = Some(rate);
+            }
+            Some(first) => {
+                // In differences: times since 1970 in ns are not exact in f64.
+                let since = (i128::from(t0) - i128::from(first)) as f64;
+                let expect = self.values.len() as f64 * 1e9 / rate;
+                if (since - expect).abs() > 0.5e9 / rate {
+                    bail!(
+                        "block at t0 = {t0} ns does not continue the previous one (expected {:.0} ns): samples are missing",
+                        first as f64 + expect
+                    );
+                }
+            }
+        }
+        if let Some(u) = unit {
+            self.unit.get_or_insert_with(|| u.to_string());
+        }
+        self.values.extend(samples);
+        Ok(())
+    }
+
     fn set_layout(&mut self, l: Layout) -> Result<()> {
         if self.layout != Layout::Unknown && self.layout != l {
             bail!("the channel mixes sample blocks and one-sample messages");
@@ -148,6 +191,19 @@ impl Acc {
     }
 
     fn push_json(&mut self, log_time: u64, data: &[u8]) -> Result<()> {
+        // Fast path for piezoctl's blocks: straight into typed fields, no JSON tree
+        // (no tree of values per block); anything else, or anything
+        // wrong, goes the general way below, which names the problem.
+        if self.layout != Layout::PerSample {
+            if let Ok(b) = serde_json::from_slice::<JsonBlock<'_>>(data) {
+                return self.push_block(
+                    b.t0_ns.unwrap_or(log_time),
+                    b.sample_rate_hz,
+                    b.unit.as_deref(),
+                    b.values.iter().map(|v| v.unwrap_or(f64::NAN)),
+                );
+            }
+        }
         let v: serde_json::Value = match serde_json::from_slice(data) {
             Ok(v) => v,
             Err(e) => {
@@ -165,36 +221,18 @@ impl Acc {
             v.get("values").and_then(|x| x.as_array()),
             v.get("sample_rate_hz").and_then(|x| x.as_f64()),
         ) {
-            self.set_layout(Layout::JsonBlocks)?;
             let t0 = v.get("t0_ns").and_then(|x| x.as_u64()).unwrap_or(log_time);
-            match self.t0_ns {
-                None => {
-                    self.t0_ns = Some(t0);
-                    self.block_rate = Some(rate);
-                }
-                Some(first) => {
-                    // In differences: times since 1970 in ns are not exact in f64.
-                    let since = (i128::from(t0) - i128::from(first)) as f64;
-                    let expect = self.values.len() as f64 * 1e9 / rate;
-                    if (since - expect).abs() > 0.5e9 / rate {
-                        bail!(
-                            "block at t0 = {t0} ns does not continue the previous one (expected {:.0} ns): samples are missing",
-                            first as f64 + expect
-                        );
-                    }
-                }
-            }
-            if let Some(u) = v.get("unit").and_then(|x| x.as_str()) {
-                self.unit.get_or_insert_with(|| u.to_string());
-            }
+            let mut samples = Vec::with_capacity(vals.len());
             for (i, x) in vals.iter().enumerate() {
                 // piezoctl writes a non-finite sample as null.
                 match x.as_f64() {
-                    Some(f) => self.values.push(f),
-                    None if x.is_null() => self.values.push(f64::NAN),
+                    Some(f) => samples.push(f),
+                    None if x.is_null() => samples.push(f64::NAN),
                     None => bail!("values[{i}] is not a number: {}", truncate(&x.to_string())),
                 }
             }
+            let unit = v.get("unit").and_then(|x| x.as_str());
+            self.push_block(t0, rate, unit, samples.into_iter())?;
             return Ok(());
         }
         let mut cur = &v;
