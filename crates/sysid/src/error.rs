@@ -82,6 +82,14 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
 
 /// Check an input/output pair: same length, finite, at least `needed` samples.
 pub(crate) fn check_io(u: &[f64], y: &[f64], needed: usize, what: &str) -> Result<()> {
+    check_lengths(u, y, needed, what)?;
+    check_finite("input", u)?;
+    check_finite("output", y)
+}
+
+/// [`check_io`] without the finiteness check (for callers that fold it into their own
+/// pass over the samples).
+pub(crate) fn check_lengths(u: &[f64], y: &[f64], needed: usize, what: &str) -> Result<()> {
     if u.len() != y.len() {
         return Err(SysidError::LengthMismatch {
             input: u.len(),
@@ -95,6 +103,5 @@ pub(crate) fn check_io(u: &[f64], y: &[f64], needed: usize, what: &str) -> Resul
             got: u.len(),
         });
     }
-    check_finite("input", u)?;
-    check_finite("output", y)
+    Ok(())
 }

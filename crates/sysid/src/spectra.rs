@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 
 use plant::Frf;
 
-use crate::error::{Result, SysidError, check_io};
+use crate::error::{Result, SysidError, check_finite, check_io, check_lengths};
 
 /// Segment windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -222,7 +222,14 @@ impl Welch {
     pub fn estimate(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
-        check_io(u, y, o.nperseg, "a Welch estimate")?;
+        // With detrending, every segment's mean is computed anyway: a non-finite sample
+        // makes it non-finite, so the finiteness check rides on that pass (below) and
+        // only the samples after the last segment are checked here.
+        if o.detrend == Detrend::None {
+            check_io(u, y, o.nperseg, "a Welch estimate")?;
+        } else {
+            check_lengths(u, y, o.nperseg, "a Welch estimate")?;
+        }
         if !(fs_hz.is_finite() && fs_hz > 0.0) {
             return Err(SysidError::BadOption {
                 name: "sample rate",
@@ -281,6 +288,26 @@ impl Welch {
         let mut puu = vec![0.0; nf];
         let mut pyy = vec![0.0; nf];
         let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        if o.detrend != Detrend::None {
+            // A non-finite trend, or samples no segment covers: the exact check (it
+            // names the first bad sample; a finite record whose segment sums merely
+            // overflowed passes it).
+            let covered = (segments - 1) * step + n;
+            if parts.iter().flatten().any(|p| !p.finite) {
+                check_finite("input", u)?;
+                check_finite("output", y)?;
+            } else {
+                check_finite("input", &u[covered..])
+                    .and_then(|_| check_finite("output", &y[covered..]))
+                    .map_err(|e| match e {
+                        SysidError::NonFinite { what, index } => SysidError::NonFinite {
+                            what,
+                            index: index + covered,
+                        },
+                        e => e,
+                    })?;
+            }
+        }
         for part in parts.into_iter().flatten() {
             for k in 0..nf {
                 puu[k] += part.puu[k];
@@ -352,6 +379,8 @@ const SEGMENTS_PER_GROUP: usize = 8;
 /// Unscaled sums over a group of segments.
 #[derive(Clone)]
 struct Partial {
+    /// Every segment's trend was finite (else a sample may be non-finite).
+    finite: bool,
     puu: Vec<f64>,
     pyy: Vec<f64>,
     pyu: Vec<Complex64>,
@@ -402,6 +431,7 @@ impl Segmenter<'_> {
         let mut pp = vec![0.0; 2 * nf];
         let mut pc = vec![Complex64::new(0.0, 0.0); nf];
         let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
+        let mut finite = true;
         let first = g * SEGMENTS_PER_GROUP;
         let last = (first + SEGMENTS_PER_GROUP).min(self.segments);
         for s in first..last {
@@ -409,6 +439,7 @@ impl Segmenter<'_> {
             let ys = &self.y[s * self.step..s * self.step + n];
             let (mu, su) = trend(us, self.detrend);
             let (my, sy) = trend(ys, self.detrend);
+            finite &= (mu + su + my + sy).is_finite();
             if su == 0.0 && sy == 0.0 {
                 for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
                     *b = Complex64::new((uk - mu) * w, (yk - my) * w);
@@ -438,7 +469,12 @@ impl Segmenter<'_> {
             pyy[k] = 0.25 * pp[2 * k + 1];
             pyu[k] = 0.25 * pc[k];
         }
-        Partial { puu, pyy, pyu }
+        Partial {
+            finite,
+            puu,
+            pyy,
+            pyu,
+        }
     }
 }
 
@@ -726,6 +762,43 @@ mod tests {
             assert!((s.puu[k] - c * puu[k]).abs() < tol, "Puu bin {k}");
             assert!((s.pyy[k] - c * pyy[k]).abs() < tol, "Pyy bin {k}");
             assert!((s.pyu[k] - c * pyu[k]).norm() < tol, "Pyu bin {k}");
+        }
+    }
+
+    #[test]
+    fn non_finite_samples_are_refused_with_their_index() {
+        // 1000 samples, segments of 256 overlapping by 128: samples 896.. are in no
+        // segment (the finiteness check there is separate from the segment pass).
+        let u = white_noise(1000, 1.0, 3);
+        let opts = WelchOptions {
+            nperseg: 256,
+            ..Default::default()
+        };
+        for detrend in [Detrend::Mean, Detrend::Linear, Detrend::None] {
+            let opts = WelchOptions {
+                detrend,
+                ..opts.clone()
+            };
+            for (at, bad) in [
+                (5, f64::NAN),
+                (500, f64::INFINITY),
+                (990, f64::NEG_INFINITY),
+            ] {
+                let mut y = u.clone();
+                y[at] = bad;
+                match welch(&u, &y, 1.0, &opts).unwrap_err() {
+                    SysidError::NonFinite { what, index } => {
+                        assert_eq!((what, index), ("output", at), "{detrend:?}")
+                    }
+                    e => panic!("{detrend:?}, {at}: {e}"),
+                }
+                match welch(&y, &u, 1.0, &opts).unwrap_err() {
+                    SysidError::NonFinite { what, index } => {
+                        assert_eq!((what, index), ("input", at), "{detrend:?}")
+                    }
+                    e => panic!("{detrend:?}, {at}: {e}"),
+                }
+            }
         }
     }
 
