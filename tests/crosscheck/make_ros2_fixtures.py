@@ -98,11 +98,11 @@ def read_csv():
     return u, y
 
 
-def ros2_bag(name, topics, defs, jitter_ns=None):
+def ros2_bag(name, topics, defs, jitter_ns=None, compression=CompressionType.ZSTD):
     """A ROS 2 bag, one message per entry: topics maps topic -> (type, [(t_ns, msg)])."""
     path = OUT / name
     with open(path, "wb") as f:
-        w = Ros2Writer(f, chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+        w = Ros2Writer(f, chunk_size=256 * 1024, compression=compression)
         schemas = {t: w.register_msgdef(t, d) for t, d in defs.items()}
         # Interleave the topics in time order, as a recorder receives them.
         events = []
@@ -200,6 +200,11 @@ def main():
              {"/u": per_sample(u4), "/y": per_sample(y4),
               "/y_ref": per_sample([0.0] * n), "/rosout": (log, log_msgs)},
              {"std_msgs/msg/Float64": FLOAT64, log: LOG})
+
+    # (e2) the first 1024 samples again, in LZ4-compressed chunks (the other codec MCAP
+    # writers offer).
+    ros2_bag("ros2_lz4.mcap", {"/u": per_sample(u4), "/y": per_sample(y4)}, f64,
+             compression=CompressionType.LZ4)
 
     # (f) non-uniform time stamps: +-0.5 us jitter throughout (accepted: steps within
     # 5 %), and 20 samples lost at sample 500 on both channels (a gap of 21 steps).

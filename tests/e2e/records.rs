@@ -112,6 +112,20 @@ fn independent_writers_give_the_model_of_the_csv() {
 }
 
 #[test]
+fn lz4_compressed_bag_reads_like_the_csv() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let csv = dir.path().join("first_1024.csv");
+    csv_rows(&csv, 0..1024, |v| v);
+    let r = identify(&fixture("ros2_lz4.mcap"), "256", &[]);
+    assert_eq!(r["samples"], 1024);
+    let d = rel_diff(
+        &coefficients(&r),
+        &coefficients(&identify(&csv, "256", &[])),
+    );
+    assert!(d <= 1e-9, "model differs from the CSV's by {d:e}");
+}
+
+#[test]
 fn float32_bag_is_the_record_rounded_to_single_precision() {
     let dir = tempfile::tempdir().expect("temporary directory");
     let rounded = dir.path().join("f32.csv");

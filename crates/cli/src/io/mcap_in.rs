@@ -1,6 +1,6 @@
 //! MCAP recordings: piezoctl's block layout, one JSON message per sample, and ROS 2
 //! `std_msgs/msg/Float64`, `Float32` and `Float64MultiArray` in CDR (`decode` and `cdr`
-//! say how each is decoded and timed).
+//! say how each is decoded and timed); chunks uncompressed or compressed with zstd or lz4.
 //!
 //! # Reading without loading the file
 //!
