@@ -349,13 +349,12 @@ fn name_unit(h: &str) -> (String, Option<String>) {
             );
         }
     }
-    if let Some((n, u)) = h.rsplit_once('_') {
-        if ["s", "um", "nm", "mm", "m", "v", "mv", "kv", "hz", "a", "ma"]
-            .contains(&u.to_ascii_lowercase().as_str())
-        {
-            return (h.to_string(), Some(u.to_string()));
+    if let Some((_, u)) = h.rsplit_once('_') {
+        // A lower-case suffix (`voltage_v`) names the unit in its usual spelling.
+        const UNITS: [&str; 11] = ["s", "um", "nm", "mm", "m", "V", "mV", "kV", "Hz", "A", "mA"];
+        if let Some(unit) = UNITS.iter().find(|c| c.eq_ignore_ascii_case(u)) {
+            return (h.to_string(), Some(unit.to_string()));
         }
-        let _ = n;
     }
     (h.to_string(), None)
 }
@@ -466,6 +465,17 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
 mod tests {
     use super::*;
     use crate::io::mcap_out::{Layout, Signal, encode};
+
+    #[test]
+    fn header_units_in_their_usual_spelling() {
+        let u = |h: &str| name_unit(h);
+        assert_eq!(u("voltage_v"), ("voltage_v".into(), Some("V".into())));
+        assert_eq!(u("output_um"), ("output_um".into(), Some("um".into())));
+        assert_eq!(u("f_HZ"), ("f_HZ".into(), Some("Hz".into())));
+        assert_eq!(u("position [um]"), ("position".into(), Some("um".into())));
+        assert_eq!(u("drive (mV)"), ("drive".into(), Some("mV".into())));
+        assert_eq!(u("sample_index"), ("sample_index".into(), None));
+    }
 
     #[test]
     fn read_io_decodes_only_named_channels_and_messages_list_the_rest() {
