@@ -348,7 +348,11 @@ fn read_input_voltage(path: &Path, channel: Option<&str>) -> Result<csv_in::Colu
         }
         return csv_in::read_column(path, &["voltage_v"]);
     }
-    let rec = Record::read(path, None, None)?;
+    // A named channel is the only one decoded.
+    let rec = match channel {
+        Some(name) => Record::read_only(path, None, None, Some(&[name]))?,
+        None => Record::read(path, None, None)?,
+    };
     let ch = match channel {
         Some(name) => rec.find(name, "--input-channel")?,
         None => match ["/u", "/voltage"].iter().find_map(|n| rec.find(n, "").ok()) {

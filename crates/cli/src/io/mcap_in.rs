@@ -81,7 +81,7 @@ impl<'a> Channels<'a> {
                 .only
                 .is_none_or(|names| names.iter().any(|n| name_matches(&ch.topic, n)));
             if !named {
-                return Entry::Skip("not read: not named by --input/--output".into());
+                return Entry::Skip("not read: not asked for".into());
             }
             match Acc::new(ch, sel.field) {
                 Ok(acc) => Entry::Read(Box::new(acc)),

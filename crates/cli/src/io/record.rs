@@ -122,11 +122,19 @@ impl Record {
             skipped,
         };
         if rec.channels.is_empty() {
-            bail!(
-                "{}: no numeric channels found; the file has: {}",
-                path.display(),
-                rec.list()
-            );
+            match only {
+                Some(names) => bail!(
+                    "{}: no numeric channel named {}; the file has: {}",
+                    path.display(),
+                    names.join(" or "),
+                    rec.list()
+                ),
+                None => bail!(
+                    "{}: no numeric channels found; the file has: {}",
+                    path.display(),
+                    rec.list()
+                ),
+            }
         }
         for c in &rec.channels {
             if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
