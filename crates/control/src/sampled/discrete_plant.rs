@@ -18,6 +18,13 @@ pub(super) struct FastPlant {
     pub(super) a: [[f64; 4]; MAX_BLOCKS],
     pub(super) b: [[f64; 2]; MAX_BLOCKS],
     pub(super) c: [[f64; 2]; MAX_BLOCKS],
+    /// `C_i A_i` per block: the output one step ahead is `sum_i ca_i . x_i + g u`,
+    /// which depends on `u` through one multiply-add only (the loop's critical path).
+    pub(super) ca: [[f64; 2]; MAX_BLOCKS],
+    /// `D + sum_i C_i B_i`.
+    pub(super) g: f64,
+    /// The block form's output `C x + D u` for the last `u` passed to `advance`.
+    pub(super) y: f64,
     /// Dense fallback: A row-major, B, C.
     pub(super) dense: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
     pub(super) d: f64,
@@ -44,6 +51,9 @@ impl FastPlant {
             a: [[0.0; 4]; MAX_BLOCKS],
             b: [[0.0; 2]; MAX_BLOCKS],
             c: [[0.0; 2]; MAX_BLOCKS],
+            ca: [[0.0; 2]; MAX_BLOCKS],
+            g: 0.0,
+            y: 0.0,
             dense: Some((
                 a,
                 ss.b.iter().copied().collect(),
@@ -111,6 +121,9 @@ impl FastPlant {
             a: [[0.0; 4]; MAX_BLOCKS],
             b: [[0.0; 2]; MAX_BLOCKS],
             c: [[0.0; 2]; MAX_BLOCKS],
+            ca: [[0.0; 2]; MAX_BLOCKS],
+            g: pd.d,
+            y: 0.0,
             dense: None,
             d: pd.d,
             blocks: blocks.len(),
@@ -122,21 +135,21 @@ impl FastPlant {
             fp.a[i] = a;
             fp.b[i] = b;
             fp.c[i] = c;
+            fp.ca[i] = [c[0] * a[0] + c[1] * a[2], c[0] * a[1] + c[1] * a[3]];
+            fp.g += c[0] * b[0] + c[1] * b[1];
         }
         Ok(fp)
     }
 
+    /// The output `C x + D u`, where `u` is the input last passed to [`Self::advance`]
+    /// (0 before the first): in block form it was computed there as
+    /// `sum_i (C_i A_i) x_i + (D + sum_i C_i B_i) u` from the state before the step.
     #[inline(always)]
     pub(super) fn output(&self, u: f64) -> f64 {
         if let Some((_, _, c)) = &self.dense {
             return self.d * u + c.iter().zip(&self.xd).map(|(c, x)| c * x).sum::<f64>();
         }
-        let x = &self.xb;
-        let mut y = self.d * u;
-        for i in 0..MAX_BLOCKS {
-            y += self.c[i][0] * x[2 * i] + self.c[i][1] * x[2 * i + 1];
-        }
-        y
+        self.y
     }
 
     #[inline(always)]
@@ -155,6 +168,11 @@ impl FastPlant {
             return;
         }
         let x = &mut self.xb;
+        let mut q = 0.0;
+        for i in 0..MAX_BLOCKS {
+            q += self.ca[i][0] * x[2 * i] + self.ca[i][1] * x[2 * i + 1];
+        }
+        self.y = q + self.g * u;
         for i in 0..MAX_BLOCKS {
             let (x0, x1) = (x[2 * i], x[2 * i + 1]);
             let a = &self.a[i];

@@ -44,10 +44,11 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     let (da, db) = (c.tf_s / denom, c.kd / denom);
     let (kp, ki_ts) = (c.kp, c.ki * ts);
     let on_meas = c.derivative_on == DerivativeOn::Measurement;
-    let (a, b, cc, dd) = (plant.a, plant.b, plant.c, plant.d);
+    let (a, b, ca, g) = (plant.a, plant.b, plant.ca, plant.g);
     let mut x = [0.0f64; 2 * MAX_BLOCKS];
     let (mut xi, mut dstate, mut sig_prev) = (0.0f64, 0.0f64, 0.0f64);
-    let mut u_prev = 0.0f64;
+    // The output C x + D u_prev, computed one step ahead (see FastPlant::advance).
+    let mut y = 0.0f64;
     let mut acc = Acc::new(reference, opts, n, ts);
     let mut step_acc = acc.step.take();
     let (tail_start, skip) = (acc.tail_start, acc.skip);
@@ -70,10 +71,6 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
             }
             None => reference.at(t, k),
         };
-        let mut y = dd * u_prev;
-        for i in 0..NB {
-            y += cc[i][0] * x[2 * i] + cc[i][1] * x[2 * i + 1];
-        }
         let pos = hgain * y;
         let e = r - pos;
         if c.kd != 0.0 {
@@ -116,12 +113,16 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
         if let Some(s) = step_acc.as_mut() {
             s.push(t, pos);
         }
+        let mut q = 0.0;
+        for i in 0..NB {
+            q += ca[i][0] * x[2 * i] + ca[i][1] * x[2 * i + 1];
+        }
+        y = q + g * usat;
         for i in 0..NB {
             let (x0, x1) = (x[2 * i], x[2 * i + 1]);
             x[2 * i] = a[i][0] * x0 + a[i][1] * x1 + b[i][0] * usat;
             x[2 * i + 1] = a[i][2] * x0 + a[i][3] * x1 + b[i][1] * usat;
         }
-        u_prev = usat;
     }
     // A non-finite position makes the sums non-finite: one check at the end suffices.
     if !(iae.is_finite() && ise.is_finite() && tail_sum.is_finite()) {
