@@ -1,0 +1,400 @@
+//! `piezoctl simulate`: the sampled-data loop of thesis 5.1/5.3 (or the open loop) on a
+//! plant file and a controller file, with a reference given with its unit.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::{ArgGroup, Args};
+use control::reference::Reference;
+use control::sampled::{self, Drive, LoopConfig, RunMetrics, Trace};
+use serde_json::json;
+
+use sysid::model::{PolyModel, Structure};
+use sysid::validate::InitialState;
+
+use crate::io::model_file::{self, BjActuator, ControllerSpec, PlantSpec};
+use crate::io::record::Record;
+use crate::io::{atomic, csv_in, csv_out, mcap_out};
+use crate::plot::{self, Panel};
+use crate::units;
+
+mod direct;
+mod output;
+
+use direct::{direct_bj, read_input_voltage, run_direct};
+use output::{decimate, draw, ext_of, json_report, print_report, write_trace};
+
+/// Arguments of `piezoctl simulate`.
+#[derive(Debug, Args)]
+#[command(group(ArgGroup::new("reference").args(["step", "staircase", "triangle", "sine", "doublet", "reference_file", "input"])))]
+pub struct SimulateArgs {
+    /// Step reference with its unit, e.g. `1um`, `250nm` (the default is a 1 um step).
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true)]
+    pub step: Option<f64>,
+
+    /// Staircase reference: the height of one step with its unit (thesis Fig 5.14:
+    /// `0.25um`, four steps up and back).
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true)]
+    pub staircase: Option<f64>,
+
+    /// Number of staircase steps up.
+    #[arg(long, default_value_t = 4, requires = "staircase")]
+    pub steps: usize,
+
+    /// Time each staircase level is held, with unit.
+    #[arg(long, value_parser = units::positive_time_s, default_value = "100ms")]
+    pub dwell: f64,
+
+    /// Staircase goes up only, without coming back down.
+    #[arg(long, requires = "staircase")]
+    pub no_return: bool,
+
+    /// Triangle scan between 0 and this peak, with unit (thesis Fig 1.4 b).
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true)]
+    pub triangle: Option<f64>,
+
+    /// Period of the triangle scan, with unit.
+    #[arg(long, value_parser = units::positive_time_s, default_value = "100ms")]
+    pub period: f64,
+
+    /// Sine reference amplitude with unit (see --freq and --offset).
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true)]
+    pub sine: Option<f64>,
+
+    /// Sine frequency, with unit.
+    #[arg(long, value_parser = units::positive_frequency_hz, default_value = "10Hz")]
+    pub freq: f64,
+
+    /// Offset added to the sine, with unit.
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true, default_value = "0um")]
+    pub offset: f64,
+
+    /// Doublet reference amplitude with unit (+a then -a, each for --width).
+    #[arg(long, value_parser = units::length_um, allow_hyphen_values = true)]
+    pub doublet: Option<f64>,
+
+    /// Width of each half of the doublet, with unit.
+    #[arg(long, value_parser = units::positive_time_s, default_value = "20ms")]
+    pub width: f64,
+
+    /// Reference read from a CSV file with columns `time_s` and `reference_um`,
+    /// held between samples.
+    #[arg(long = "reference", value_name = "FILE")]
+    pub reference_file: Option<PathBuf>,
+
+    /// Drive the plant open loop with a recorded voltage: a CSV file with columns
+    /// `time_s` and `voltage_v`, or an MCAP record (channel --input-channel), held
+    /// between samples. With a plant file whose actuator is discrete Box-Jenkins
+    /// (form = "bj") at the controller period and which has no [amplifier], the samples
+    /// drive the BJ model itself, `y = B/F u + C/D e` (e of sd `noise_sd_um` with
+    /// --noise), and the output has the input /u (V) and the recorded output /y (um).
+    #[arg(long, value_name = "FILE")]
+    pub input: Option<PathBuf>,
+
+    /// Channel of an MCAP --input file (default: `/u`, else `/voltage`, else the only
+    /// channel).
+    #[arg(long, value_name = "TOPIC", requires = "input")]
+    pub input_channel: Option<String>,
+
+    /// Plant file (TOML, see data/plant/thesis.toml), or `thesis` (the default, Eq 5.3)
+    /// or `thesis-bj` (actuator from the Box-Jenkins model Eq 3.12).
+    #[arg(long, value_name = "FILE")]
+    pub plant: Option<PathBuf>,
+
+    /// Controller: `zn-pi` (default, thesis Eq 5.6), `ise-pi` (Eq 4.6), `pi-d`
+    /// (Eqs 4.9-4.10) or a controller file (TOML, as written by `piezoctl tune`).
+    #[arg(long, default_value = "zn-pi")]
+    pub controller: String,
+
+    /// Open loop: the reference scaled by the inverse DC gain of the plant drives it.
+    #[arg(long, conflicts_with = "input")]
+    pub open_loop: bool,
+
+    /// Length of the run, with unit (default: 100 ms for a step, the natural length of
+    /// other references).
+    #[arg(long, value_parser = units::positive_time_s)]
+    pub duration: Option<f64>,
+
+    /// Controller (sampling) rate, with unit.
+    #[arg(long, value_parser = units::positive_frequency_hz, default_value = "50kHz")]
+    pub rate: f64,
+
+    /// Output trace samples per controller period (finer trace of the continuous plant).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub oversample: u32,
+
+    /// Voltage limits `LOW,HIGH` with units (default: the plant file's operating range,
+    /// thesis -50V,500V).
+    #[arg(long, value_name = "LOW,HIGH", allow_hyphen_values = true)]
+    pub limits: Option<String>,
+
+    /// No voltage saturation at all.
+    #[arg(long, conflicts_with = "limits")]
+    pub no_limits: bool,
+
+    /// Quantise as the hardware does: the DAC (16 bit, 0.305 V at the actuator), the
+    /// displacement decoder (8 nm steps) and the ADC (16 bit, 0.61 nm). Off by default,
+    /// as in the thesis's model simulations (Table 5.3).
+    #[arg(long)]
+    pub quantization: bool,
+
+    /// Add the plant file's low-frequency disturbance and sensor noise.
+    #[arg(long)]
+    pub noise: bool,
+
+    /// Seed of the disturbance and noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+
+    /// Settling band in percent.
+    #[arg(long, default_value_t = 2.0)]
+    pub settling_pct: f64,
+
+    /// Write the time series: `.csv` (header with units) or `.mcap`.
+    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    pub output: Option<PathBuf>,
+
+    /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.
+    #[arg(long)]
+    pub mcap_per_sample: bool,
+
+    /// Draw position and voltage against time: `.svg` or `.png`.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+
+    /// Print the metrics as one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_limits(text: &str) -> Result<(f64, f64)> {
+    let (a, b) = text.split_once(',').with_context(|| {
+        format!("--limits '{text}': expected LOW,HIGH with units, e.g. -50V,500V")
+    })?;
+    let lo = units::voltage_v(a).map_err(|e| anyhow::anyhow!("--limits: {e}"))?;
+    let hi = units::voltage_v(b).map_err(|e| anyhow::anyhow!("--limits: {e}"))?;
+    if !(lo < hi) {
+        bail!("--limits {text}: the lower limit {lo} V must be below the upper limit {hi} V");
+    }
+    Ok((lo, hi))
+}
+
+struct Setup {
+    plant: PlantSpec,
+    controller: Option<ControllerSpec>,
+    reference: Reference,
+    reference_label: String,
+    drive: Drive,
+    duration_s: f64,
+    cfg: LoopConfig,
+    inputs: Vec<PathBuf>,
+}
+
+fn setup(args: &SimulateArgs) -> Result<Setup> {
+    let ts_s = 1.0 / args.rate;
+    let plant = model_file::load_plant(&model_file::plant_source(args.plant.as_deref())?)?;
+    let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
+    let (reference, label) = if let Some(a) = args.staircase {
+        (
+            Reference::Staircase {
+                step_um: a,
+                steps: args.steps,
+                dwell_s: args.dwell,
+                back: !args.no_return,
+            },
+            format!("staircase of {} x {} um", args.steps, a),
+        )
+    } else if let Some(a) = args.triangle {
+        (
+            Reference::Triangle {
+                amplitude_um: a,
+                period_s: args.period,
+            },
+            format!("triangle scan 0..{a} um, period {} ms", args.period * 1e3),
+        )
+    } else if let Some(a) = args.sine {
+        (
+            Reference::Sine {
+                amplitude_um: a,
+                freq_hz: args.freq,
+                offset_um: args.offset,
+            },
+            format!("sine {a} um at {} Hz", args.freq),
+        )
+    } else if let Some(a) = args.doublet {
+        (
+            Reference::Doublet {
+                amplitude_um: a,
+                t0_s: 0.0,
+                width_s: args.width,
+            },
+            format!("doublet {a} um, {} ms each", args.width * 1e3),
+        )
+    } else if let Some(path) = &args.reference_file {
+        inputs.push(path.clone());
+        let col = csv_in::read_column(path, &["reference_um"])?;
+        let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
+        let n = (span / ts_s).floor() as usize + 1;
+        (
+            Reference::Samples {
+                values_um: csv_in::hold_resample(&col, ts_s, n),
+            },
+            format!("reference from {}", path.display()),
+        )
+    } else if args.input.is_some() {
+        (
+            Reference::Step {
+                amplitude_um: 0.0,
+                t0_s: 0.0,
+            },
+            "recorded input voltage".to_string(),
+        )
+    } else {
+        let a = args.step.unwrap_or(1.0);
+        if a == 0.0 {
+            bail!("--step 0um: a step needs a nonzero amplitude");
+        }
+        (
+            Reference::Step {
+                amplitude_um: a,
+                t0_s: 0.0,
+            },
+            format!("{a} um step"),
+        )
+    };
+    let mut duration_s = args
+        .duration
+        .or(reference.natural_duration_s(ts_s))
+        .unwrap_or(0.1);
+    let (drive, controller) = if let Some(path) = &args.input {
+        inputs.push(path.clone());
+        let col = read_input_voltage(path, args.input_channel.as_deref())?;
+        let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
+        if args.duration.is_none() {
+            duration_s = span + ts_s;
+        }
+        let n = (duration_s / ts_s).round() as usize;
+        (
+            Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)),
+            None,
+        )
+    } else if args.open_loop {
+        if !plant.loop_plant.is_stable() {
+            bail!(
+                "{}: the plant is unstable: open-loop simulation needs a stable plant",
+                plant.source_name
+            );
+        }
+        (Drive::OpenFeedforward, None)
+    } else {
+        let src = model_file::controller_source(&args.controller)?;
+        if let Some(p) = &src.path {
+            inputs.push(p.clone());
+        }
+        let c = model_file::load_controller(&src)?;
+        (Drive::Closed(c.pid), Some(c))
+    };
+    let u_limits_v = if args.no_limits {
+        None
+    } else if let Some(text) = &args.limits {
+        Some(parse_limits(text)?)
+    } else {
+        Some(plant.operating_v)
+    };
+    if let (Some((lo, hi)), Some((alo, ahi))) = (u_limits_v, plant.absolute_v) {
+        if lo < alo || hi > ahi {
+            bail!(
+                "--limits [{lo}, {hi}] V exceed the absolute range [{alo}, {ahi}] V of {}",
+                plant.source_name
+            );
+        }
+    }
+    let q = args.quantization;
+    let cfg = LoopConfig {
+        plant: plant.loop_ss.clone(),
+        sensor_gain: plant.sensor_gain,
+        ts_s,
+        oversample: args.oversample as usize,
+        u_limits_v,
+        dac: if q { plant.dac } else { None },
+        decoder: if q { plant.decoder } else { None },
+        adc: if q { plant.adc } else { None },
+        disturbance: if args.noise { plant.disturbance } else { None },
+        noise: if args.noise {
+            plant.noise.clone()
+        } else {
+            None
+        },
+        seed: args.seed,
+    };
+    Ok(Setup {
+        plant,
+        controller,
+        reference,
+        reference_label: label,
+        drive,
+        duration_s,
+        cfg,
+        inputs,
+    })
+}
+
+/// Run `piezoctl simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    if !(args.settling_pct > 0.0 && args.settling_pct < 100.0) {
+        bail!(
+            "--settling-pct {}: expected a percentage in (0, 100)",
+            args.settling_pct
+        );
+    }
+    // Check output extensions before the work.
+    if let Some(o) = &args.output {
+        ext_of(o, &["csv", "mcap"], "-o")?;
+    }
+    if let Some(p) = &args.plot {
+        ext_of(p, &["svg", "png"], "--plot")?;
+    }
+    if args.input.is_some() {
+        let plant = model_file::load_plant(&model_file::plant_source(args.plant.as_deref())?)?;
+        if let Some(bj) = direct_bj(&plant, args) {
+            return run_direct(args, &plant, &bj);
+        }
+    }
+    let s = setup(args)?;
+    let opts = control::StepInfoOptions {
+        settling_pct: args.settling_pct,
+        ..Default::default()
+    };
+    let keep = args.output.is_some() || args.plot.is_some();
+    let (trace, metrics) = if keep {
+        let (t, m) = sampled::simulate_with(&s.cfg, &s.drive, &s.reference, s.duration_s, &opts)?;
+        (Some(t), m)
+    } else {
+        (
+            None,
+            sampled::simulate_metrics(&s.cfg, &s.drive, &s.reference, s.duration_s, &opts)?,
+        )
+    };
+    let inputs: Vec<&Path> = s.inputs.iter().map(|p| p.as_path()).collect();
+    if let (Some(o), Some(trace)) = (&args.output, &trace) {
+        write_trace(
+            o,
+            &inputs,
+            trace,
+            args.rate * args.oversample as f64,
+            args.mcap_per_sample,
+        )?;
+    }
+    if let (Some(p), Some(trace)) = (&args.plot, &trace) {
+        draw(p, trace, &s)?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json_report(&s, &metrics, args))?
+        );
+    } else {
+        print_report(&s, &metrics, args);
+    }
+    Ok(())
+}
