@@ -250,8 +250,13 @@ fn frf_out_feeds_the_ms_design() {
     for r in &rows {
         assert!(r[3] >= 0.6 && r[0] > 50.0 && r[0] < 12_000.0, "{r:?}");
     }
-    // The measured response is Eq 3.12's: median relative error under 10 % (65536 samples).
-    let g = plant::thesis::bj_eq_3_12().to_zpk().expect("zpk");
+    // The measured response is Eq 3.12's times the sensor sign of the -o plant file
+    // (-1: Eq 3.12's DC gain is negative), i.e. H P as tune --frf reads it: median
+    // relative error under 10 % (65536 samples).
+    let g = plant::thesis::bj_eq_3_12()
+        .to_zpk()
+        .expect("zpk")
+        .scaled(-1.0);
     let w: Vec<f64> = rows.iter().map(|r| 2.0 * PI * r[0]).collect();
     let mut err: Vec<f64> = g
         .freqresp(&w)
@@ -263,6 +268,14 @@ fn frf_out_feeds_the_ms_design() {
     let median = err[err.len() / 2];
     assert!(median < 0.1, "median relative error {median}");
 
+    // Designed on the data with the plant file whose sensor sign matches (Eq 3.12
+    // with the sensor reversal, as identify -o writes it): a stable loop with
+    // right-signed gains.
+    let plant = dir.path().join("reversed.toml");
+    let text = std::fs::read_to_string(root().join("data/plant/actuator_bj.toml"))
+        .expect("plant file")
+        .replace("gain = 1.0", "gain = -1.0");
+    std::fs::write(&plant, text).expect("write plant");
     let t = json(&[
         "tune",
         "--method",
@@ -270,12 +283,12 @@ fn frf_out_feeds_the_ms_design() {
         "--frf",
         s(&frf),
         "--plant",
-        "data/plant/actuator_bj.toml",
+        s(&plant),
     ]);
     let rep = &t["report"];
     assert_eq!(rep["margins"]["closed_loop"]["stable"], true, "{rep}");
     let ki = t["controller"]["ki"].as_f64().expect("ki");
-    assert!(ki < 0.0, "ki {ki}: the plant's gain is negative");
+    assert!(ki > 0.0, "ki {ki}: H P has a positive DC gain");
     let settle = rep["step"]["metrics"]["step"]["settling_time_s"]
         .as_f64()
         .expect("the step settles");
@@ -439,10 +452,27 @@ fn identify_bad_input_gets_a_message_and_exit_code_2() {
     write_csv(&constant, &vec![2.0; n], &y);
     identify_refuses(&[s(&constant)], &["constant", "persistently exciting"]);
 
-    // A record shorter than one Welch segment.
+    // A record shorter than the Welch segment asked for; without --nperseg the
+    // segment shrinks to the record and the report says so.
     let short = dir.path().join("short.csv");
     write_csv(&short, &u[..4000], &y[..4000]);
-    identify_refuses(&[s(&short)], &["8192"]);
+    identify_refuses(&[s(&short), "--nperseg", "8192"], &["8192"]);
+    let r = ok_json(&[
+        "identify",
+        s(&short),
+        "--structure",
+        "arx",
+        "--nk",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        r["notes"].as_array().expect("notes").iter().any(|n| n
+            .as_str()
+            .is_some_and(|n| n.contains("segments of 128 samples"))),
+        "{}",
+        r["notes"]
+    );
     // ... and one too short for the model orders asked for.
     identify_refuses(
         &[
@@ -522,7 +552,82 @@ fn identify_bad_input_gets_a_message_and_exit_code_2() {
     )
     .into_owned();
     assert!(
-        text.contains("MaxIterations") && text.contains("the best iterate is reported"),
+        text.contains("stopped at --max-iter") && text.contains("the best iterate is reported"),
         "{text}"
     );
+}
+
+#[test]
+fn delays_tf_validation_and_outputs_checked_first() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let rec = chirp_record(dir.path(), 65536, 9);
+    // A delay of two samples: one sample of it is a pure delay (a pole at z = 0),
+    // reported as the delay, not listed as a pole, and the written plant file loads
+    // (the delay as its Pade approximant in the loop) in simulate and compare.
+    let nk2 = dir.path().join("nk2.toml");
+    let r = json(&[
+        "identify",
+        s(&rec),
+        "--structure",
+        "oe",
+        "--nk",
+        "2",
+        "-o",
+        s(&nk2),
+    ]);
+    assert_eq!(r["input_delay_samples"], 2);
+    assert_eq!(r["extra_delay_samples"], 1);
+    let poles = r["poles"].as_array().expect("poles");
+    assert_eq!(poles.len(), 4, "{poles:?}");
+    assert!(
+        poles
+            .iter()
+            .all(|p| p["f_hz"].as_f64().is_some_and(f64::is_finite))
+    );
+    assert_eq!(r["continuous_poles"].as_array().map(Vec::len), Some(4));
+    piezoctl(&["simulate", "--step", "1um", "--plant", s(&nk2)]);
+    let c = json(&["compare", s(&nk2), s(&rec)]);
+    let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
+    let back = c["fit_estimated_initial_state_pct"].as_f64().expect("fit");
+    assert!((fit - back).abs() < 1e-6, "{fit} vs {back}");
+    // A large delay stays cheap (the delay is a shift, not a longer recursion).
+    let r = json(&["identify", s(&rec), "--structure", "arx", "--nk", "300"]);
+    assert_eq!(r["extra_delay_samples"], 299);
+
+    // The continuous fit is validated like the others (behind a zero-order hold).
+    let r = json(&[
+        "identify",
+        s(&rec),
+        "--structure",
+        "tf",
+        "--validate",
+        "data/records/valid.mcap",
+    ]);
+    let c = &r["candidates"][0];
+    assert!(
+        c["name"]
+            .as_str()
+            .is_some_and(|n| n.starts_with("continuous tf")),
+        "{c}"
+    );
+    let fit = c["fit_percent"].as_f64().expect("fit");
+    assert!(fit > 75.0, "tf fit {fit} % on the validation record");
+    assert_eq!(r["continuous_fit"], true);
+
+    // Outputs are checked before any work: nothing is written when one is bad.
+    let model = dir.path().join("m.toml");
+    let csv = dir.path().join("f.csv");
+    for bad in [
+        vec!["--frf-out", s(&csv), "--plot", "/nonexistent/dir/b.png"],
+        vec!["--frf-out", s(&csv), "--plot", "b.jpg"],
+        vec!["--frf-out", "f.txt"],
+    ] {
+        let mut args = vec!["identify", s(&rec), "--structure", "arx", "--nk", "1"];
+        args.extend_from_slice(&["-o", s(&model)]);
+        args.extend_from_slice(&bad);
+        let named = bad[bad.len() - 1];
+        let err = crate::common::fails(&args);
+        assert!(err.contains(named), "{err}");
+        assert!(!model.exists() && !csv.exists(), "{bad:?} left an output");
+    }
 }

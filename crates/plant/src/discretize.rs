@@ -210,6 +210,46 @@ pub fn d2c_matched(sys: &Zpk) -> Result<Zpk> {
     Ok(unit.scaled(gain))
 }
 
+/// [`d2c_matched`] of a discrete model with a pure delay: its poles at `z = 0` beyond
+/// the zeros there are `d` samples of delay, which the matched map cannot take; the
+/// rest is mapped. Returns the continuous model without the delay, and `d`.
+pub fn d2c_matched_delay(sys: &Zpk) -> Result<(Zpk, usize)> {
+    let (rest, d) = split_delay(sys)?;
+    Ok((d2c_matched(&rest)?, d))
+}
+
+/// A discrete model as `z^-d` times the rest: the poles at `z = 0` beyond the zeros
+/// there, and the model without its roots at the origin.
+pub fn split_delay(sys: &Zpk) -> Result<(Zpk, usize)> {
+    sys.timebase.require_discrete("split_delay")?;
+    let at0 = |r: &&Complex64| r.norm() == 0.0;
+    let np0 = sys.poles.iter().filter(at0).count();
+    let nz0 = sys.zeros.iter().filter(at0).count();
+    // Every pole at the origin goes, with as many zeros there as it cancels.
+    let poles: Vec<Complex64> = sys
+        .poles
+        .iter()
+        .filter(|r| r.norm() != 0.0)
+        .copied()
+        .collect();
+    let mut drop = np0.min(nz0);
+    let zeros: Vec<Complex64> = sys
+        .zeros
+        .iter()
+        .filter(|r| {
+            if r.norm() == 0.0 && drop > 0 {
+                drop -= 1;
+                false
+            } else {
+                true
+            }
+        })
+        .copied()
+        .collect();
+    let rest = Zpk::new(zeros, poles, sys.gain, sys.timebase)?;
+    Ok((rest, np0.saturating_sub(nz0)))
+}
+
 /// Gain that makes `unit` (gain 1) match `target` at DC, or at a quarter of the Nyquist
 /// frequency of whichever is discrete when a pole or zero sits at DC.
 fn match_gain(target: &Zpk, unit: &Zpk) -> Result<f64> {

@@ -188,6 +188,28 @@ impl Zpk {
         })
     }
 
+    /// The (2,2) Padé approximant of the delay `e^{-s T}`:
+    /// `(1 - sT/2 + (sT)^2/12) / (1 + sT/2 + (sT)^2/12)`, poles `(-3 +- j sqrt 3) / T`,
+    /// zeros their mirror images; exact in magnitude, phase within 1 degree of `-w T`
+    /// up to `w T = 1.7` (2 degrees at `w T = 2`). `T = 0` is the identity.
+    pub fn pade_delay(delay_s: f64) -> Result<Zpk> {
+        if !(delay_s.is_finite() && delay_s >= 0.0) {
+            return Err(PlantError::NonFinite(format!(
+                "delay {delay_s} s (expected a finite non-negative delay)"
+            )));
+        }
+        if delay_s == 0.0 {
+            return Zpk::new(Vec::new(), Vec::new(), 1.0, Timebase::Continuous);
+        }
+        let (re, im) = (3.0 / delay_s, 3f64.sqrt() / delay_s);
+        Zpk::new(
+            vec![Complex64::new(re, im), Complex64::new(re, -im)],
+            vec![Complex64::new(-re, im), Complex64::new(-re, -im)],
+            1.0,
+            Timebase::Continuous,
+        )
+    }
+
     /// Multiply by a constant.
     pub fn scaled(&self, k: f64) -> Zpk {
         Zpk {

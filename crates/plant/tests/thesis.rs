@@ -203,3 +203,34 @@ fn c2d_zoh_then_matched_poles_agree() {
     let _ = poly::degree(&g.num);
     let _ = Zpk::gain(1.0, Timebase::Continuous);
 }
+
+#[test]
+fn an_extra_input_delay_is_split_off_before_the_matched_map() {
+    // Eq 3.12 with two more samples of delay: z^-2 G(z). The matched map cannot take
+    // poles at z = 0; split off they are the delay, and the rest maps to Eq 3.15's
+    // model exactly as without them.
+    let mut b = vec![0.0, 0.0];
+    b.extend_from_slice(&B);
+    let delayed = Tf::from_q_inverse(&b, &F, TS).unwrap().to_zpk().unwrap();
+    assert!(discretize::d2c_matched(&delayed).is_err());
+    let (c, d) = discretize::d2c_matched_delay(&delayed).unwrap();
+    assert_eq!(d, 2);
+    let plain = discretize::d2c_matched(&bj().to_zpk().unwrap()).unwrap();
+    for w in [10.0, 1e3, 1.5e4, 5e4] {
+        let (x, y) = (c.freqresp(&[w])[0], plain.freqresp(&[w])[0]);
+        assert!((x - y).norm() <= 1e-9 * y.norm(), "{w} rad/s: {x} vs {y}");
+    }
+    // The delay's (2,2) Pade approximant: unit magnitude, phase -w T within a degree
+    // up to w T = 1.7, two at w T = 2.
+    let t = 2.0 * TS;
+    let p = Zpk::pade_delay(t).unwrap();
+    for (wt, deg) in [(0.1, 1.0), (0.5, 1.0), (1.0, 1.0), (1.7, 1.0), (2.0, 2.0)] {
+        let h = p.freqresp(&[wt / t])[0];
+        assert!((h.norm() - 1.0).abs() < 1e-12);
+        assert!(
+            (h.arg() + wt).abs().to_degrees() < deg,
+            "w T {wt}: {}",
+            h.arg()
+        );
+    }
+}

@@ -286,14 +286,26 @@ pub fn arx_procedure(
     };
     let mut delay_scan = Vec::new();
     let mut best: Option<(f64, usize)> = None;
+    // An order above the system's own makes the regressors dependent on noise-free
+    // data: such entries are left out of a scan (the scan says what fits), and only a
+    // scan with no estimable entry at all is an error.
+    let mut first_err = None;
     for nk in opts.nk_min..=opts.nk_max {
-        let e = entry(opts.order, opts.order, nk)?;
+        let e = match entry(opts.order, opts.order, nk) {
+            Ok(e) => e,
+            Err(err) => {
+                first_err.get_or_insert(err);
+                continue;
+            }
+        };
         if best.is_none_or(|(l, _)| e.loss < l) {
             best = Some((e.loss, nk));
         }
         delay_scan.push(e);
     }
-    let nk = best.map(|b| b.1).unwrap_or(opts.nk_min).max(opts.nk_min);
+    let Some((_, nk)) = best else {
+        return Err(first_err.expect("an empty delay scan has an error"));
+    };
     let score = |e: &ScanEntry| match opts.criterion {
         Criterion::Aic => e.aic,
         Criterion::Fpe => e.fpe,
@@ -303,14 +315,22 @@ pub fn arx_procedure(
     let mut pick: Option<(f64, usize, usize)> = None;
     for na in 1..=opts.max_order {
         for nb in 1..=opts.max_order {
-            let e = entry(na, nb, nk)?;
+            let e = match entry(na, nb, nk) {
+                Ok(e) => e,
+                Err(err) => {
+                    first_err.get_or_insert(err);
+                    continue;
+                }
+            };
             if pick.is_none_or(|(s, _, _)| score(&e) < s) {
                 pick = Some((score(&e), na, nb));
             }
             order_scan.push(e);
         }
     }
-    let (_, na, nb) = pick.expect("order scan is not empty");
+    let Some((_, na, nb)) = pick else {
+        return Err(first_err.expect("an empty order scan has an error"));
+    };
     let chosen = arx(u, y, ts_s, na, nb, nk)?;
     let cancellations = cancellations(&chosen.model, opts.cancel_tol_z)?;
     let suggested_order = chosen.model.orders().na - cancellations.len();

@@ -12,8 +12,25 @@ pub fn filter(b: &[f64], a: &[f64], x: &[f64]) -> Vec<f64> {
 }
 
 /// [`filter`] writing into `y` (same length as `x`).
+///
+/// A numerator with `k >= 2` leading zeros (an input delay of `k` samples) is run as
+/// the delay `q^-(k-1)` followed by the filter with one leading zero, so that the
+/// recursion's length does not grow with the delay (the arithmetic is the same as for
+/// `k = 1`).
 pub fn filter_into(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), y.len(), "filter_into: output length");
+    let lead = b.iter().take_while(|v| **v == 0.0).count();
+    if lead >= 2 && lead < b.len() {
+        let n = x.len();
+        let shift = lead - 1;
+        if shift >= n {
+            y.fill(0.0);
+            return;
+        }
+        y[..shift].fill(0.0);
+        filter_into(&b[shift..], a, &x[..n - shift], &mut y[shift..]);
+        return;
+    }
     let a0 = a[0];
     let n = b.len().max(a.len());
     let mut bn = vec![0.0; n];
@@ -233,6 +250,24 @@ mod tests {
         let y2 = filter(&b, &a[..2], &x);
         for (p, q) in y1.iter().zip(&y2) {
             assert!((p - q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_long_input_delay_is_a_shift() {
+        // B = q^-k (0.5 + 0.2 q^-1): the output is the k = 1 output delayed k-1 more
+        // samples, bit for bit (the delay is not run through the recursion).
+        let x: Vec<f64> = (0..400).map(|i| ((i * 7919) % 13) as f64 - 6.0).collect();
+        let a = [1.0, -0.9, 0.3];
+        let one = filter(&[0.0, 0.5, 0.2], &a, &x);
+        for k in [2usize, 3, 37, 399, 450] {
+            let mut b = vec![0.0; k];
+            b.extend([0.5, 0.2]);
+            let y = filter(&b, &a, &x);
+            for t in 0..x.len() {
+                let want = if t + 1 >= k { one[t + 1 - k] } else { 0.0 };
+                assert_eq!(y[t], want, "k {k}, t {t}");
+            }
         }
     }
 

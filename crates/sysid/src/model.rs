@@ -119,6 +119,35 @@ impl PolyModel {
         }
     }
 
+    /// A discrete transfer function `G(z)` as the output-error model `y = B/F u + e`
+    /// (descending powers of `z` divided by `z^deg(den)`: the leading zeros of `B` in
+    /// `q^-1` are the delay `nk`).
+    pub fn from_discrete_tf(tf: &Tf) -> Result<PolyModel> {
+        let ts = tf
+            .timebase
+            .ts_s()
+            .ok_or(crate::error::SysidError::BadOption {
+                name: "model",
+                reason: "an output-error model needs a discrete transfer function".into(),
+            })?;
+        let (m, n) = tf.degrees();
+        let d0 = tf.den[0];
+        let mut bq = vec![0.0; n.saturating_sub(m)];
+        bq.extend(tf.num.iter().map(|v| v / d0));
+        let nk = bq.iter().take_while(|v| **v == 0.0).count().min(bq.len());
+        let f: Vec<f64> = tf.den[1..].iter().map(|v| v / d0).collect();
+        Ok(PolyModel::new(
+            Structure::Oe,
+            &[],
+            &bq[nk..],
+            &[],
+            &[],
+            &f,
+            nk,
+            ts,
+        ))
+    }
+
     /// Orders of this model.
     pub fn orders(&self) -> Orders {
         Orders {
@@ -227,9 +256,16 @@ impl PolyModel {
         Ok(self.g_tf()?.to_zpk()?)
     }
 
-    /// Continuous-time equivalent of `G` by matched pole-zero (thesis Eq 3.14).
+    /// Continuous-time equivalent of `G` by matched pole-zero (thesis Eq 3.14); an
+    /// error when `G` has a delay beyond one sample (see [`Self::g_continuous_delay`]).
     pub fn g_continuous(&self) -> Result<Zpk> {
         Ok(plant::discretize::d2c_matched(&self.g_zpk()?)?)
+    }
+
+    /// [`Self::g_continuous`] of `G` without its pure delay, and that delay in samples
+    /// (the poles of `G` at `z = 0`: `nk - 1` for `nb <= nf + 1`).
+    pub fn g_continuous_delay(&self) -> Result<(Zpk, usize)> {
+        Ok(plant::discretize::d2c_matched_delay(&self.g_zpk()?)?)
     }
 
     /// Timebase of the model.

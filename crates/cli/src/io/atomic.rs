@@ -73,6 +73,56 @@ fn set_mode(tmp: &Path, target: &Path) {
     let _ = (tmp, target);
 }
 
+/// Check, before any work is done, that `path` can be written as the output of `flag`:
+/// its extension is one of `exts`, it is none of `inputs`, and its directory exists and
+/// takes a new file. A command that checks all its outputs first never fails half-way
+/// through writing them for a reason it could have seen at the start.
+pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if !exts.contains(&ext.as_str()) {
+        let want: Vec<String> = exts.iter().map(|e| format!(".{e}")).collect();
+        bail!(
+            "{flag} {}: unknown extension '{ext}', expected {}",
+            path.display(),
+            want.join(" or ")
+        );
+    }
+    for input in inputs {
+        if same_file(path, input) {
+            bail!(
+                "{flag} {} is also an input of this command: refusing to overwrite it",
+                path.display()
+            );
+        }
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "{flag} {}: directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    tempfile::Builder::new()
+        .prefix(".piezoctl-")
+        .tempfile_in(dir)
+        .with_context(|| {
+            format!(
+                "{flag} {}: directory {} is not writable",
+                path.display(),
+                dir.display()
+            )
+        })?;
+    Ok(())
+}
+
 fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,

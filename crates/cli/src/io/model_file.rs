@@ -347,14 +347,25 @@ fn continuous_method(src: &Source, m: Option<&str>) -> Result<Option<Method>> {
     }
 }
 
+/// The continuous equivalent of a discrete actuator. A pure delay (poles at `z = 0`:
+/// an input delay of more than one sample) has no continuous equivalent by any of the
+/// maps; it is split off first and put back as its (2,2) Padé approximant, so the
+/// loop keeps the delay's phase lag.
 fn to_continuous(src: &Source, d: &Tf, method: Option<Method>) -> Result<Zpk> {
     let z = d.to_zpk().map_err(|e| src.err_at("actuator", "form", e))?;
-    let c = match method {
-        None => discretize::d2c_matched(&z),
-        Some(m) => Ss::from_zpk(&z)
-            .and_then(|s| discretize::d2c(&s, m))
-            .and_then(|s| s.to_zpk()),
-    };
+    let c = discretize::split_delay(&z).and_then(|(rest, delay)| {
+        let c = match method {
+            None => discretize::d2c_matched(&rest),
+            Some(m) => Ss::from_zpk(&rest)
+                .and_then(|s| discretize::d2c(&s, m))
+                .and_then(|s| s.to_zpk()),
+        }?;
+        if delay == 0 {
+            return Ok(c);
+        }
+        let ts = z.timebase.ts_s().unwrap_or(0.0);
+        c.series(&Zpk::pade_delay(delay as f64 * ts)?)
+    });
     c.map_err(|e| src.err_at("actuator", "continuous", e))
 }
 

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 
-use sysid::model::PolyModel;
+use sysid::model::{PolyModel, Structure};
 use sysid::pem::{FitStatus, PemOptions};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
@@ -20,7 +20,7 @@ use sysid::validate::{InitialState, compare};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cmd::channels::ChannelArgs;
-use crate::io::atomic::write_atomic;
+use crate::io::atomic::{check_output, write_atomic};
 use crate::io::record::IoPair;
 
 mod output;
@@ -80,9 +80,11 @@ pub struct IdentifyArgs {
     /// stopped there keeps its best iterate and the report says so.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_iter: u64,
-    /// Welch segment length in samples (default 8192).
-    #[arg(long, default_value_t = 8192)]
-    pub nperseg: usize,
+    /// Welch segment length in samples. Default 8192 (the thesis's 6.1 Hz bins at 50
+    /// kHz), halved for shorter records until about 32 half-overlapping segments are
+    /// averaged (the report says so).
+    #[arg(long)]
+    pub nperseg: Option<usize>,
     /// Initial state of the validation simulation: `estimate` (MATLAB compare's
     /// default) or `zero`.
     #[arg(long, default_value = "estimate", value_parser = ["estimate", "zero"])]
@@ -95,7 +97,9 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Write the estimated frequency response (Welch H1) as CSV with columns
-    /// `f_hz,re,im,coherence` (volts to recorded output), the format
+    /// `f_hz,re,im,coherence`: the response of H P, i.e. volts to recorded output
+    /// times the sensor gain the -o plant file carries (-1 when the DC gain is
+    /// negative, as the thesis's sensor reversal), the format
     /// `piezoctl tune --method ms --frf FILE` reads. The DC bin and the bins with
     /// coherence under --frf-min-coherence are left out.
     #[arg(long, value_name = "FILE.csv")]
@@ -139,6 +143,52 @@ impl Fitted {
         }
     }
 }
+
+/// `v` sorted in ascending order.
+fn ascending(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// Candidates whose fits are this close (percentage points) count as a tie.
+const FIT_TIE_POINTS: f64 = 0.01;
+
+/// The candidate to report: the best fit, except that among fits within
+/// [`FIT_TIE_POINTS`] of it the structure with the fuller noise model is preferred
+/// (BJ, then ARMAX, then OE, then ARX): it predicts as well and also describes the
+/// disturbance. Returns its index and, when the tie rule decided, a note saying so.
+fn choose(fitted: &[(f64, Fitted)]) -> (Option<usize>, Option<String>) {
+    let rank = |s: Structure| match s {
+        Structure::Bj => 3,
+        Structure::Armax => 2,
+        Structure::Oe => 1,
+        Structure::Arx => 0,
+    };
+    let Some(top) = fitted.iter().map(|f| f.0).reduce(f64::max) else {
+        return (None, None);
+    };
+    let by_fit = fitted.iter().position(|f| f.0 == top);
+    let pick = fitted
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.0 >= top - FIT_TIE_POINTS)
+        .max_by_key(|(i, f)| (rank(f.1.model.structure), std::cmp::Reverse(*i)))
+        .map(|(i, _)| i);
+    let note = match (pick, by_fit) {
+        (Some(p), Some(b)) if p != b => Some(format!(
+            "{} fits within {FIT_TIE_POINTS} points of {} ({:.4} vs {:.4} %): the structure with a noise model is preferred",
+            fitted[p].1.name, fitted[b].1.name, fitted[p].0, fitted[b].0
+        )),
+        _ => None,
+    };
+    (pick, note)
+}
+
+/// The thesis's Welch segment length (8192 samples: 6.1 Hz bins at 50 kHz).
+const DEFAULT_NPERSEG: usize = 8192;
+
+/// Half-overlapping Welch segments the default segment length keeps at least.
+const MIN_SEGMENTS: usize = 32;
 
 /// Records at least this long get a progress bar (on a terminal).
 const PROGRESS_MIN_SAMPLES: usize = 1 << 16;
@@ -184,18 +234,20 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             a.frf_min_coherence
         );
     }
+    // Every output is checked before any work: a bad path fails now, not after the
+    // fit and after other outputs were written.
+    let mut inputs = vec![a.file.as_path()];
+    if let Some(v) = &a.validate {
+        inputs.push(v.as_path());
+    }
+    if let Some(p) = &a.output_model {
+        check_output(p, "-o", &["toml"], &inputs)?;
+    }
+    if let Some(p) = &a.plot {
+        check_output(p, "--plot", &["svg", "png"], &inputs)?;
+    }
     if let Some(p) = &a.frf_out {
-        let ext = p
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("")
-            .to_ascii_lowercase();
-        if ext != "csv" {
-            bail!(
-                "--frf-out {}: unknown extension '{ext}', expected .csv",
-                p.display()
-            );
-        }
+        check_output(p, "--frf-out", &["csv"], &inputs)?;
     }
     // The estimation and validation records are read at the same time (decoding JSON
     // blocks is most of the reading).
@@ -240,18 +292,43 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     };
     let fs = crate::io::record::round_rate(1.0 / est.ts_s);
     let ts = est.ts_s;
+    let mut notes_extra = Vec::new();
+    // The default keeps at least ~30 half-overlapping segments: fewer make the H1 and
+    // coherence estimates too noisy for the fits (and coherence biased towards 1).
+    let nperseg = match a.nperseg {
+        Some(n) => n,
+        None => {
+            let mut n = DEFAULT_NPERSEG;
+            while n > 64 && n * MIN_SEGMENTS / 2 > est.u.len() {
+                n /= 2;
+            }
+            if n != DEFAULT_NPERSEG {
+                notes_extra.push(format!(
+                    "record of {} samples: Welch segments of {n} samples ({:.1} Hz bins), so that about {MIN_SEGMENTS} segments are averaged (the default {DEFAULT_NPERSEG} needs {} samples)",
+                    est.u.len(),
+                    fs / n as f64,
+                    DEFAULT_NPERSEG * MIN_SEGMENTS / 2
+                ));
+            }
+            n
+        }
+    };
     let wopts = WelchOptions {
-        nperseg: a.nperseg,
+        nperseg,
         ..Default::default()
     };
     pb.set_message("frequency response");
     let spectra = welch(&est.u, &est.y, fs, &wopts).with_context(|| {
         format!(
-            "{}: frequency response (--nperseg {})",
-            a.file.display(),
-            a.nperseg
+            "{}: frequency response (--nperseg {nperseg})",
+            a.file.display()
         )
     })?;
+    if spectra.segments == 1 {
+        notes_extra.push(
+            "one Welch segment: the coherence is 1 by construction and says nothing; use a shorter --nperseg".into(),
+        );
+    }
     pb.inc(1);
     let ctx = |what: &str| format!("{}: {what}", a.file.display());
     let opts = PemOptions {
@@ -259,7 +336,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         ..Default::default()
     };
     let mut candidates = Vec::new();
-    let mut best: Option<(f64, String, PolyModel, Option<Vec<f64>>)> = None;
+    let mut fitted: Vec<(f64, Fitted)> = Vec::new();
     let mut consider = |f: Fitted, cands: &mut Vec<Candidate>| -> Result<()> {
         pb.inc(1);
         let fit = compare(&f.model, vu, vy, init)
@@ -271,9 +348,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             status: f.status,
             iterations: f.iterations,
         });
-        if best.as_ref().is_none_or(|b| fit > b.0) {
-            best = Some((fit, f.name, f.model, f.sd));
-        }
+        fitted.push((fit, f));
         Ok(())
     };
     let (mut arx_delay, mut arx_order, mut arx_cancel) = (None, None, None);
@@ -307,9 +382,11 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             // threads of their own while ARX runs here; they are reported in order.
             pb.set_message("ARX, OE and BJ");
             let (m, o, b) = std::thread::scope(|scope| {
-                let oe = scope.spawn(|| sysid::pem::oe(&est.u, &est.y, ts, 4, 4, nk, &opts));
-                let bj = scope.spawn(|| sysid::pem::bj(&est.u, &est.y, ts, 4, 1, 1, 4, nk, &opts));
-                let m = sysid::arx::arx(&est.u, &est.y, ts, 4, 4, nk);
+                let oe = scope.spawn(|| sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts));
+                let bj = scope.spawn(|| {
+                    sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
+                });
+                let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk);
                 let join = |h: std::thread::ScopedJoinHandle<'_, _>, what: &str| {
                     h.join()
                         .map_err(|_| anyhow::anyhow!("internal error: the {what} fit panicked"))
@@ -319,10 +396,16 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let m = m.with_context(|| ctx("ARX"))?;
             let o = o?.with_context(|| ctx("OE"))?;
             let b = b?.with_context(|| ctx("BJ"))?;
-            consider(Fitted::arx(format!("ARX [4 4 {nk}]"), m), &mut candidates)?;
-            consider(Fitted::pem(format!("OE [4 4 {nk}]"), o), &mut candidates)?;
             consider(
-                Fitted::pem(format!("BJ [4 1 1 4 {nk}]"), b),
+                Fitted::arx(format!("ARX [{} {} {nk}]", a.na, a.nb), m),
+                &mut candidates,
+            )?;
+            consider(
+                Fitted::pem(format!("OE [{} {} {nk}]", a.nb, a.nf), o),
+                &mut candidates,
+            )?;
+            consider(
+                Fitted::pem(format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf), b),
                 &mut candidates,
             )?;
         }
@@ -369,40 +452,77 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
                 &sysid::tffit::TfFitOptions {
                     n_poles: a.nf,
                     n_zeros: a.nf.saturating_sub(1),
+                    // A zero-order hold lags half a sample: removed before the fit, it
+                    // is put back by the hold the validation simulates behind.
+                    delay_s: 0.5 * ts,
                     ..Default::default()
                 },
             )
             .with_context(|| ctx("transfer function fit (--nf poles)"))?;
+            // Validated like the others: the continuous model behind a zero-order hold
+            // at the record's period, simulated on the validation record.
+            let held = plant::Ss::from_zpk(&t.zpk)
+                .and_then(|ss| plant::discretize::c2d(&ss, ts, plant::discretize::Method::Zoh))
+                .and_then(|d| d.to_zpk())
+                .map(|z| z.to_tf())
+                .context("the fitted transfer function behind a zero-order hold")?;
+            let m = PolyModel::from_discrete_tf(&held)?;
+            let fit = compare(&m, vu, vy, init)
+                .with_context(|| ctx("validation"))?
+                .fit_percent;
+            candidates.push(Candidate {
+                name: format!(
+                    "continuous tf ({} poles, {} zeros; ZOH)",
+                    t.zpk.poles.len(),
+                    t.zpk.zeros.len()
+                ),
+                fit_percent: fit,
+                status: Some(t.status),
+                iterations: Some(t.iterations),
+            });
+            notes_extra.push(format!(
+                "continuous fit to the FRF with the zero-order hold's half-sample lag ({:.1} us) taken out; validated behind a zero-order hold",
+                0.5e6 * ts
+            ));
             tf_fit = Some(t);
             pb.inc(1);
         }
     }
     pb.finish_and_clear();
-    let (chosen, model, sd) = match best {
-        Some((_, name, m, sd)) => (name, Some(m), sd),
+    let (chosen, choice_note) = choose(&fitted);
+    let (chosen, model, sd) = match chosen.map(|i| fitted.swap_remove(i).1) {
+        Some(f) => (f.name, Some(f.model), f.sd),
         None => ("continuous tf".to_string(), None, None),
     };
-    let (poles, zeros, dc, cz, cp, cg) = match (&model, &tf_fit) {
+    let mut notes = est.notes.clone();
+    notes.extend(notes_extra);
+    notes.extend(choice_note);
+    // A delay beyond the first sample is poles at z = 0: reported as the delay, not
+    // as poles, and kept out of the matched continuous form (which cannot take it).
+    let (poles, zeros, dc, cz, cp, cg, delay) = match (&model, &tf_fit) {
         (Some(m), _) => {
             let z = m.g_zpk()?;
             let dc = z.dcgain();
-            let c = m.g_continuous().ok();
+            let (rest, delay) = plant::discretize::split_delay(&z)?;
+            let c = m.g_continuous_delay().ok().map(|c| c.0);
             (
-                roots_out(&z, false),
-                roots_out(&z, true),
+                roots_out(&rest, false),
+                roots_out(&rest, true),
                 dc,
                 c.as_ref().map(|c| roots_out(c, true)).unwrap_or_default(),
                 c.as_ref().map(|c| roots_out(c, false)).unwrap_or_default(),
                 c.map(|c| c.gain),
+                delay,
             )
         }
         (None, Some(t)) => (
             roots_out(&t.zpk, false),
             roots_out(&t.zpk, true),
             t.zpk.dcgain(),
-            roots_out(&t.zpk, true),
-            roots_out(&t.zpk, false),
-            Some(t.zpk.gain),
+            Vec::new(),
+            Vec::new(),
+            None,
+            0,
         ),
         _ => unreachable!("a model or a tf fit"),
     };
@@ -430,14 +550,17 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         output_unit: est.output.1.clone(),
         samples: est.u.len(),
         sample_rate_hz: fs,
-        notes: est.notes.clone(),
+        notes,
+        input_delay_samples: model.as_ref().map(|m| m.nk),
+        extra_delay_samples: delay,
+        continuous_fit: tf_fit.is_some(),
         validation: match &a.validate {
             Some(p) => p.display().to_string(),
             None => "estimation record (no --validate given)".into(),
         },
         initial_state: format!("{init:?}").to_lowercase(),
-        resonances_hz: spectra.resonances.iter().map(|p| p.f_hz).collect(),
-        antiresonances_hz: spectra.antiresonances.iter().map(|p| p.f_hz).collect(),
+        resonances_hz: ascending(spectra.resonances.iter().map(|p| p.f_hz).collect()),
+        antiresonances_hz: ascending(spectra.antiresonances.iter().map(|p| p.f_hz).collect()),
         low_coherence_bins: spectra.low_coherence.iter().filter(|&&b| b).count(),
         arx_delay,
         arx_order_chosen: arx_order,
@@ -458,30 +581,48 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         continuous_poles: cp,
         continuous_gain: cg,
     };
-    let mut inputs = vec![a.file.as_path()];
-    if let Some(v) = &a.validate {
-        inputs.push(v.as_path());
-    }
-    if let Some(p) = &a.frf_out {
-        output::write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence)?;
-    }
-    let tf_zpk = tf_fit.as_ref().map(|t| &t.zpk);
-    if let Some(p) = &a.output_model {
-        let text = output::plant_file(&report, tf_zpk)?;
-        write_atomic(p, &inputs, |w| {
-            w.write_all(text.as_bytes())?;
-            Ok(())
-        })?;
-    }
-    if let Some(p) = &a.plot {
-        let model_h = |w: &[f64]| -> Result<Vec<num_complex::Complex64>> {
-            Ok(match (&model, tf_zpk) {
-                (Some(m), _) => m.g_zpk()?.freqresp(w),
-                (None, Some(z)) => z.freqresp(w),
-                _ => Vec::new(),
-            })
-        };
-        output::bode_plot(p, &spectra, &model_h)?;
+    // Written one after the other; should one still fail (disk full), the ones already
+    // written by this run are removed, so that no half set of outputs is left.
+    // --frf-out is H P, with the sensor sign of the -o plant file (-1 for a negative
+    // DC gain), which is what `tune --frf` expects.
+    let frf_sign = if report.dc_gain.is_some_and(|g| g < 0.0) {
+        -1.0
+    } else {
+        1.0
+    };
+    let mut written: Vec<&Path> = Vec::new();
+    let result = (|| -> Result<()> {
+        if let Some(p) = &a.frf_out {
+            output::write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence, frf_sign)?;
+            written.push(p);
+        }
+        let tf_zpk = tf_fit.as_ref().map(|t| &t.zpk);
+        if let Some(p) = &a.output_model {
+            let text = output::plant_file(&report, tf_zpk)?;
+            write_atomic(p, &inputs, |w| {
+                w.write_all(text.as_bytes())?;
+                Ok(())
+            })?;
+            written.push(p);
+        }
+        if let Some(p) = &a.plot {
+            let model_h = |w: &[f64]| -> Result<Vec<num_complex::Complex64>> {
+                Ok(match (&model, tf_zpk) {
+                    (Some(m), _) => m.g_zpk()?.freqresp(w),
+                    (None, Some(z)) => z.freqresp(w),
+                    _ => Vec::new(),
+                })
+            };
+            output::bode_plot(p, &spectra, &model_h)?;
+            written.push(p);
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        for p in &written {
+            let _ = std::fs::remove_file(p);
+        }
+        return Err(e);
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);

@@ -16,13 +16,15 @@ use crate::io::atomic::write_atomic;
 use crate::plot::{self, Panel, Scale};
 use crate::units;
 
-/// Write `frf` as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
+/// Write `sensor_sign * frf` (the response of H P, with the sensor gain the `-o` plant
+/// file carries) as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
 /// coherence under `min_coherence`.
 pub(super) fn write_frf_csv(
     path: &Path,
     inputs: &[&Path],
     frf: &plant::Frf,
     min_coherence: f64,
+    sensor_sign: f64,
 ) -> Result<()> {
     let coh = frf.coherence.as_deref();
     let kept = frf
@@ -48,8 +50,14 @@ pub(super) fn write_frf_csv(
                 continue;
             }
             match coh {
-                Some(c) => writeln!(w, "{f},{},{},{}", h.re, h.im, c[i])?,
-                None => writeln!(w, "{f},{},{}", h.re, h.im)?,
+                Some(c) => writeln!(
+                    w,
+                    "{f},{},{},{}",
+                    sensor_sign * h.re,
+                    sensor_sign * h.im,
+                    c[i]
+                )?,
+                None => writeln!(w, "{f},{},{}", sensor_sign * h.re, sensor_sign * h.im)?,
             }
         }
         Ok(())

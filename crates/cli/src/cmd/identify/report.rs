@@ -35,6 +35,14 @@ pub(super) struct Report {
     pub(super) samples: usize,
     pub(super) sample_rate_hz: f64,
     pub(super) notes: Vec<String>,
+    /// The chosen discrete model's input delay `nk` (samples).
+    pub(super) input_delay_samples: Option<usize>,
+    /// Samples of pure delay beyond the first (poles of G at z = 0, not listed as
+    /// poles; the continuous form is without them).
+    pub(super) extra_delay_samples: usize,
+    /// The chosen model is the continuous fit to the FRF (`--structure tf`): `poles`
+    /// and `zeros` are then in s.
+    pub(super) continuous_fit: bool,
     pub(super) validation: String,
     pub(super) initial_state: String,
     pub(super) resonances_hz: Vec<f64>,
@@ -106,9 +114,17 @@ pub(super) fn print_report(r: &Report) {
         list(&r.antiresonances_hz),
         r.low_coherence_bins
     );
+    let samples = |n: usize| {
+        if n == 1 {
+            "1 sample".to_string()
+        } else {
+            format!("{n} samples")
+        }
+    };
     if let (Some(nk), Some((na, nb))) = (r.arx_delay, r.arx_order_chosen) {
         println!(
-            "ARX procedure: delay {nk} samples; AIC order [{na} {nb}]; {} pole-zero cancellations",
+            "ARX procedure: delay {} (least loss at order 4); AIC order [{na} {nb}] (scanned 1..6); {} pole-zero cancellations",
+            samples(nk),
             r.arx_cancellations.unwrap_or(0)
         );
     }
@@ -119,45 +135,78 @@ pub(super) fn print_report(r: &Report) {
     for c in &r.candidates {
         let st = c
             .status
-            .map(|s| format!("  ({s:?}, {} iterations)", c.iterations.unwrap_or(0)))
+            .map(|s| {
+                let what = match s {
+                    FitStatus::ConvergedCost => "converged: cost",
+                    FitStatus::ConvergedStep => "converged: step",
+                    FitStatus::NoProgress => "stopped: no progress",
+                    FitStatus::MaxIterations => "stopped at --max-iter",
+                };
+                format!("  ({what}, {} iterations)", c.iterations.unwrap_or(0))
+            })
             .unwrap_or_default();
-        println!("  {:<20} {:>7.2} %{st}", c.name, c.fit_percent);
+        println!("  {:<24} {:>7.2} %{st}", c.name, c.fit_percent);
         if c.status.is_some_and(|s| !s.converged()) {
             println!(
-                "  {:<20} note: did not converge ({:?}): the best iterate is reported",
-                "",
-                c.status.expect("checked")
+                "  {:<24} note: did not converge: the best iterate is reported",
+                ""
             );
         }
     }
     println!("chosen: {}", r.chosen);
-    for (what, v) in [("poles", &r.poles), ("zeros", &r.zeros)] {
-        for p in v.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  {what:<5} {:>12.6} {:+.6}i   {:>9.1} Hz  damping {:.4}",
-                p.re, p.im, p.f_hz, p.damping
-            );
-        }
+    let domain = if r.continuous_fit { "s" } else { "z" };
+    if let Some(nk) = r.input_delay_samples {
+        let extra = if r.extra_delay_samples > 0 {
+            format!(
+                "; beyond the first sample, {} of pure delay (poles at z = 0: not listed, and not in the continuous form)",
+                samples(r.extra_delay_samples)
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "  input delay {} ({:.1} us){extra}",
+            samples(nk),
+            nk as f64 * 1e6 / r.sample_rate_hz
+        );
     }
+    print_roots(&format!("poles ({domain})"), &r.poles);
+    print_roots(&format!("zeros ({domain})"), &r.zeros);
+    if r.continuous_fit {
+        println!("  (the fitted model is continuous: no matched d2c form below)");
+    }
+    let units = match (&r.output_unit, &r.input_unit) {
+        (Some(y), Some(u)) => format!("{y}/{u}"),
+        _ => "output units per input unit".into(),
+    };
     if let (Some(db), Some(g)) = (r.dc_gain_db, r.dc_gain) {
-        println!("DC gain {db:.2} dB ({g:+.5} output units per input unit)");
+        println!("DC gain {db:.2} dB ({g:+.5} {units})");
     }
     if !r.continuous_poles.is_empty() {
         println!(
-            "continuous (matched d2c, thesis Eq 3.14): gain {:.4e}",
+            "continuous form (matched d2c, thesis Eq 3.14): gain {:.4e}",
             r.continuous_gain.unwrap_or(f64::NAN)
         );
-        for p in r.continuous_poles.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  pole {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
-                p.re, p.im, p.f_hz, p.damping
-            );
+        print_roots("poles (s)", &r.continuous_poles);
+        print_roots("zeros (s)", &r.continuous_zeros);
+    }
+}
+
+/// Roots sorted by frequency, a conjugate pair on one line as `re +- im i` (s-plane
+/// roots in rad/s to 0.1, z-plane roots to 1e-6).
+fn print_roots(what: &str, v: &[RootOut]) {
+    let s_plane = what.ends_with("(s)");
+    let mut v: Vec<&RootOut> = v.iter().filter(|p| p.im >= 0.0).collect();
+    v.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    for p in v {
+        let digits = if s_plane { 1 } else { 6 };
+        let mut root = format!("{:.*}", digits, p.re);
+        if p.im > 0.0 {
+            root.push_str(&format!(" +- {:.*}i", digits, p.im));
         }
-        for z in r.continuous_zeros.iter().filter(|p| p.im >= 0.0) {
-            println!(
-                "  zero {:>10.1} {:+.1}i   {:>9.1} Hz  damping {:.4}",
-                z.re, z.im, z.f_hz, z.damping
-            );
-        }
+        println!(
+            "  {what:<10} {root:>28}   {:>9.1} Hz  damping {:.4}",
+            p.f_hz, p.damping
+        );
     }
 }
