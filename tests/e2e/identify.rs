@@ -631,3 +631,56 @@ fn delays_tf_validation_and_outputs_checked_first() {
         assert!(!model.exists() && !csv.exists(), "{bad:?} left an output");
     }
 }
+
+#[test]
+fn delay_check_corrects_the_arx_scan_on_a_multisine_record() {
+    // A Schroeder multisine (200 tones, 2^17 samples) through the thesis's BJ actuator
+    // (seed 13; validation record seed 14): the ARX delay scan at order 4, biased by
+    // the coloured noise, picks 2 samples; the IV delay check picks the true 1.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let ms = dir.path().join("ms.mcap");
+    piezoctl(&[
+        "excite",
+        "--signal",
+        "multisine",
+        "--tones",
+        "200",
+        "--samples",
+        "131072",
+        "-o",
+        s(&ms),
+    ]);
+    let mut recs = Vec::new();
+    for seed in ["13", "14"] {
+        let rec = dir.path().join(format!("rec{seed}.mcap"));
+        piezoctl(&[
+            "simulate",
+            "--input",
+            s(&ms),
+            "--plant",
+            "data/plant/actuator_bj.toml",
+            "--noise",
+            "--seed",
+            seed,
+            "-o",
+            s(&rec),
+        ]);
+        recs.push(rec);
+    }
+    let r = json(&["identify", s(&recs[0]), "--validate", s(&recs[1])]);
+    assert_eq!(
+        r["arx_delay"], 2,
+        "the scan's choice changed: {}",
+        r["arx_delay"]
+    );
+    assert_eq!(r["input_delay_samples"], 1, "{}", r["delay_check"]);
+    let check: Vec<(u64, f64)> = r["delay_check"]
+        .as_array()
+        .expect("delay check")
+        .iter()
+        .map(|e| (e[0].as_u64().unwrap(), e[1].as_f64().unwrap()))
+        .collect();
+    eprintln!("delay check: {check:?}");
+    assert_eq!(check.iter().map(|c| c.0).collect::<Vec<_>>(), [1, 2, 3]);
+    assert!(check[0].1 > check[1].1 + 10.0, "{check:?}");
+}

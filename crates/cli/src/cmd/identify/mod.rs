@@ -352,7 +352,8 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         Ok(())
     };
     let (mut arx_delay, mut arx_order, mut arx_cancel) = (None, None, None);
-    let nk = match a.nk {
+    let mut delay_check: Vec<(usize, f64)> = Vec::new();
+    let mut nk = match a.nk {
         Some(k) => k,
         None if matches!(a.structure, StructureArg::Tf) => 1,
         None => {
@@ -378,8 +379,45 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     let mut tf_fit = None;
     match a.structure {
         StructureArg::Auto => {
-            // The three candidates are independent: OE and BJ (the long ones) run on
-            // threads of their own while ARX runs here; they are reported in order.
+            // The ARX delay scan is biased by coloured noise (a multisine record can
+            // make it pick one sample too many): when it chose the delay, the
+            // instrumental-variable estimate (consistent under coloured noise, and
+            // cheap) is made at that delay and its neighbours, and the best validation
+            // fit decides, the scan's delay winning ties within 0.01 points.
+            if a.nk.is_none() {
+                pb.set_message("delay check: IV at the scan's delay and its neighbours");
+                let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
+                let fits: Vec<(usize, Option<f64>)> = std::thread::scope(|scope| {
+                    let hs: Vec<_> = ks
+                        .iter()
+                        .map(|&k| {
+                            let (u, y) = (&est.u, &est.y);
+                            scope.spawn(move || {
+                                let m = sysid::iv::iv(u, y, ts, a.nf, a.nb, k).ok()?;
+                                compare(&m, vu, vy, init).ok().map(|c| c.fit_percent)
+                            })
+                        })
+                        .collect();
+                    ks.iter()
+                        .zip(hs)
+                        .map(|(&k, h)| (k, h.join().ok().flatten()))
+                        .collect()
+                });
+                let mut best: Option<(f64, usize)> = None;
+                for (k, f) in fits {
+                    let Some(f) = f else { continue };
+                    delay_check.push((k, f));
+                    let better = match best {
+                        None => true,
+                        Some((bf, bk)) if bk == nk => f > bf + FIT_TIE_POINTS,
+                        Some((bf, _)) => f > bf || (k == nk && f >= bf - FIT_TIE_POINTS),
+                    };
+                    if better {
+                        best = Some((f, k));
+                    }
+                }
+                nk = best.map(|b| b.1).unwrap_or(nk);
+            }
             pb.set_message("ARX, OE and BJ");
             let (m, o, b) = std::thread::scope(|scope| {
                 let oe = scope.spawn(|| sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts));
@@ -565,6 +603,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         arx_delay,
         arx_order_chosen: arx_order,
         arx_cancellations: arx_cancel,
+        delay_check,
         candidates,
         chosen,
         params_sd: sd,

@@ -51,6 +51,9 @@ pub(super) struct Report {
     pub(super) arx_delay: Option<usize>,
     pub(super) arx_order_chosen: Option<(usize, usize)>,
     pub(super) arx_cancellations: Option<usize>,
+    /// The delay check: the IV estimate's validation fit % at the scan's delay and its
+    /// neighbours.
+    pub(super) delay_check: Vec<(usize, f64)>,
     pub(super) candidates: Vec<Candidate>,
     pub(super) chosen: String,
     pub(super) model: Option<PolyModel>,
@@ -126,6 +129,18 @@ pub(super) fn print_report(r: &Report) {
             "ARX procedure: delay {} (least loss at order 4); AIC order [{na} {nb}] (scanned 1..6); {} pole-zero cancellations",
             samples(nk),
             r.arx_cancellations.unwrap_or(0)
+        );
+    }
+    if !r.delay_check.is_empty() {
+        let fits: Vec<String> = r
+            .delay_check
+            .iter()
+            .map(|(k, f)| format!("nk {k}: {f:.2} %"))
+            .collect();
+        println!(
+            "delay check (IV estimate's fit on the validation data): {}; delay {}",
+            fits.join(", "),
+            r.input_delay_samples.map_or("?".into(), samples)
         );
     }
     println!(
