@@ -4,7 +4,7 @@
 //! Float64MultiArray) and JSON per-sample MCAP. Each must give the model identified
 //! from the CSV of the same samples; each bad input must exit 2 with a message naming
 //! the problem and leave no output file; truncated or damaged copies must exit 2,
-//! never panic.
+//! never panic. `--sample-rate` must agree with a file that has its own rate.
 
 use std::path::{Path, PathBuf};
 
@@ -391,4 +391,121 @@ fn truncated_and_damaged_copies_exit_2_and_never_panic() {
             );
         }
     }
+}
+
+/// tests/fixtures/ident_4k.csv with its time column rewritten by `time` (header and
+/// values), or dropped with `None`.
+fn csv_with_time(out: &Path, time: Option<(&str, f64)>) {
+    let text = std::fs::read_to_string(fixture("ident_4k.csv")).expect("the CSV fixture");
+    let mut lines = text.lines();
+    let header = lines.next().expect("header");
+    let rest = header.split_once(',').expect("a time column").1;
+    let mut csv = match time {
+        Some((h, _)) => format!("{h},{rest}\n"),
+        None => format!("{rest}\n"),
+    };
+    for line in lines {
+        let (t, cells) = line.split_once(',').expect("time");
+        match time {
+            Some((_, scale)) => {
+                let t: f64 = t.parse().expect("a time");
+                csv.push_str(&format!("{:?},{cells}\n", t * scale));
+            }
+            None => csv.push_str(&format!("{cells}\n")),
+        }
+    }
+    std::fs::write(out, csv).expect("write the CSV");
+}
+
+#[test]
+fn sample_rate_flag_must_agree_with_the_file_and_lie_in_1_mhz_to_1_ghz() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let model = dir.path().join("model.toml");
+    let csv = fixture("ident_4k.csv");
+    // A rate that contradicts the time column is refused, naming both.
+    let e = fails(&[
+        "identify",
+        s(&csv),
+        "--nk",
+        "1",
+        "--sample-rate",
+        "5Hz",
+        "-o",
+        s(&model),
+    ]);
+    assert!(
+        e.contains("ident_4k.csv")
+            && e.contains("--sample-rate 5 Hz disagrees with the time stamps in column time_s")
+            && e.contains("(50000 Hz)"),
+        "{e}"
+    );
+    assert!(!model.exists(), "a refused rate wrote a model");
+    // One that agrees (within 1e-6 relative) is accepted.
+    let want = coefficients(&identify(&csv, "1024", &[]));
+    for rate in ["50kHz", "50.00001kHz"] {
+        let r = identify(&csv, "1024", &["--sample-rate", rate]);
+        assert_eq!(r["sample_rate_hz"], 50_000.0, "{rate}");
+        assert_eq!(coefficients(&r), want, "{rate}");
+    }
+    let e = fails(&[
+        "identify",
+        s(&csv),
+        "--nk",
+        "1",
+        "--sample-rate",
+        "50.0001kHz",
+    ]);
+    assert!(e.contains("disagrees") && e.contains("50000.1"), "{e}");
+    // Rates outside 1 mHz .. 1 GHz are refused, and not printed with 300 digits.
+    let notime = dir.path().join("notime.csv");
+    csv_with_time(&notime, None);
+    for rate in ["1e300Hz", "0.0005Hz", "1001MHz"] {
+        let e = fails(&["identify", s(&notime), "--nk", "1", "--sample-rate", rate]);
+        assert!(
+            e.contains("notime.csv: --sample-rate")
+                && e.contains("outside the sample rates accepted, 1 mHz to 1 GHz"),
+            "{rate}: {e}"
+        );
+        assert!(e.len() < 300 && !e.contains("00000000"), "{rate}: {e}");
+    }
+    let r = identify(&notime, "1024", &["--sample-rate", "50kHz"]);
+    assert_eq!(coefficients(&r), want);
+    // An MCAP file has its own rate too.
+    let step = root().join("data/records/step5v.mcap");
+    let bj = root().join("data/plant/actuator_bj.toml");
+    let e = fails(&["compare", s(&bj), s(&step), "--sample-rate", "5Hz"]);
+    assert!(
+        e.contains("step5v.mcap: --sample-rate 5 Hz disagrees with the rate of channel /u"),
+        "{e}"
+    );
+    ok_json(&[
+        "compare",
+        s(&bj),
+        s(&step),
+        "--sample-rate",
+        "50kHz",
+        "--json",
+    ]);
+}
+
+#[test]
+fn csv_time_columns_are_read_in_their_unit() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let want = coefficients(&identify(&fixture("ident_4k.csv"), "1024", &[]));
+    // `time [ms]` used to be read as seconds: 50 Hz instead of 50 kHz.
+    for (header, scale) in [("time [ms]", 1e3), ("t (us)", 1e6), ("time [s]", 1.0)] {
+        let p = dir.path().join("t.csv");
+        csv_with_time(&p, Some((header, scale)));
+        let r = identify(&p, "1024", &[]);
+        assert_eq!(r["sample_rate_hz"], 50_000.0, "{header}");
+        let d = rel_diff(&coefficients(&r), &want);
+        assert!(d < 1e-9, "{header}: model differs by {d:e}");
+    }
+    let p = dir.path().join("minutes.csv");
+    csv_with_time(&p, Some(("time [min]", 1.0 / 60.0)));
+    let e = fails(&["identify", s(&p), "--nk", "1"]);
+    assert!(
+        e.contains("minutes.csv: time column time [min] is in `min`: expected s, ms, us or ns"),
+        "{e}"
+    );
 }

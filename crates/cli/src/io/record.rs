@@ -2,7 +2,8 @@
 //! the choice of the input and output channels for identification.
 //!
 //! Checks made here, each failing with a message that names the file and channel:
-//! finite samples, one sample rate for both channels, aligned starts (an offset of a
+//! a `--sample-rate` within 1 mHz .. 1 GHz that agrees with the file's own rate when the
+//! file has one, finite samples, one sample rate for both channels, aligned starts (an offset of a
 //! whole number of samples is trimmed and reported), equal lengths (the common span is
 //! kept and reported). Messages about channels list what the file has, including the
 //! MCAP channels that were not read (not numeric, or not named).
@@ -72,9 +73,41 @@ pub struct IoPair {
     pub notes: Vec<String>,
 }
 
+/// The sample rates `--sample-rate` may give, in Hz: 1 mHz to 1 GHz.
+pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1e-3, 1e9);
+
+/// A rate from `--sample-rate`, checked against [`SAMPLE_RATE_RANGE_HZ`] (the clap
+/// parser only asks for a positive frequency: `1e300Hz` is one).
+fn check_rate_flag(path: &Path, fs: f64) -> Result<()> {
+    let (lo, hi) = SAMPLE_RATE_RANGE_HZ;
+    if !(lo..=hi).contains(&fs) {
+        bail!(
+            "{}: --sample-rate {fs:e} Hz is outside the sample rates accepted, 1 mHz to \
+             1 GHz ({lo:e} to {hi:e} Hz)",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The rate to use when the file has its own (`from_file`, from `what`) and the user may
+/// have given `--sample-rate` too: they must agree within 1e-6 relative.
+fn agree_rate(path: &Path, flag: Option<f64>, from_file: f64, what: &str) -> Result<f64> {
+    match flag {
+        Some(fs) if (fs - from_file).abs() > 1e-6 * from_file => bail!(
+            "{}: --sample-rate {fs} Hz disagrees with the {what} ({from_file} Hz): give the \
+             file's rate or leave --sample-rate out",
+            path.display()
+        ),
+        _ => Ok(from_file),
+    }
+}
+
 impl Record {
     /// Read a record, by extension: `.mcap`, or `.csv` (`sample_rate_hz` is needed for
-    /// CSV files without a time column). Every numeric channel is read.
+    /// CSV files without a time column). Every numeric channel is read. A
+    /// `sample_rate_hz` given for a file that has its own rate (MCAP, or a CSV time
+    /// column) must agree with it.
     pub fn read(path: &Path, field: Option<&str>, sample_rate_hz: Option<f64>) -> Result<Record> {
         Record::read_only(path, field, sample_rate_hz, None)
     }
@@ -103,13 +136,27 @@ impl Record {
         sample_rate_hz: Option<f64>,
         only: Option<&[&str]>,
     ) -> Result<Record> {
+        if let Some(fs) = sample_rate_hz {
+            check_rate_flag(path, fs)?;
+        }
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
         let (channels, skipped) = match ext.as_str() {
-            "mcap" => super::mcap_in::read(path, field, only)?,
+            "mcap" => {
+                let (channels, skipped) = super::mcap_in::read(path, field, only)?;
+                for c in &channels {
+                    agree_rate(
+                        path,
+                        sample_rate_hz,
+                        c.sample_rate_hz,
+                        &format!("rate of channel {} in the file", c.name),
+                    )?;
+                }
+                (channels, skipped)
+            }
             "csv" => (read_csv(path, sample_rate_hz)?, Vec::new()),
             _ => bail!(
                 "{}: unknown record format `.{ext}`: expected a .mcap or .csv file",
@@ -367,9 +414,22 @@ fn name_unit(h: &str) -> (String, Option<String>) {
     (h.to_string(), None)
 }
 
+/// Seconds per unit of a time column's header unit (`time_s`, `time [ms]`, `t (us)`);
+/// a bare `time` or `t` is in seconds.
+fn time_scale_s(unit: Option<&str>) -> Option<f64> {
+    match unit {
+        None | Some("s" | "sec") => Some(1.0),
+        Some("ms") => Some(1e-3),
+        Some("us" | "µs" | "μs") => Some(1e-6),
+        Some("ns") => Some(1e-9),
+        Some(_) => None,
+    }
+}
+
 /// Read every numeric column of a CSV file with a header. A column `time_s` (or
-/// `time`, `t`) gives the sample rate and must be uniform; otherwise `sample_rate_hz`
-/// must be given.
+/// `time`, `t`, with a unit as in `time [ms]`: s, ms, us or ns) gives the sample rate
+/// and must be uniform; `sample_rate_hz`, when given too, must agree with it. Without
+/// a time column `sample_rate_hz` must be given.
 pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
@@ -416,7 +476,22 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
         bail!("{}: needs at least two samples, found {n}", path.display());
     }
     let (fs, t0) = match (t_col, sample_rate_hz) {
-        (Some(tc), _) => {
+        (Some(tc), flag) => {
+            let unit = name_unit(&headers[tc]).1;
+            let Some(scale) = time_scale_s(unit.as_deref()) else {
+                bail!(
+                    "{}: time column {} is in `{}`: expected s, ms, us or ns (seconds when it \
+                     has no unit)",
+                    path.display(),
+                    headers[tc],
+                    unit.unwrap_or_default()
+                );
+            };
+            if scale != 1.0 {
+                for v in cols[tc].iter_mut() {
+                    *v *= scale;
+                }
+            }
             let t = &cols[tc];
             let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
             if !(dt > 0.0) {
@@ -436,13 +511,9 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
                 );
             }
             // Time columns printed in decimal make 1/dt miss a round rate by an ulp.
-            let fs = 1.0 / dt;
-            let fs = if (fs - fs.round()).abs() < 1e-9 * fs {
-                fs.round()
-            } else {
-                fs
-            };
-            (fs, t[0])
+            let fs = round_rate(1.0 / dt);
+            let what = format!("time stamps in column {}", headers[tc]);
+            (agree_rate(path, flag, fs, &what)?, t[0])
         }
         (None, Some(fs)) => (fs, 0.0),
         (None, None) => bail!(
@@ -483,6 +554,32 @@ mod tests {
         assert_eq!(u("position [um]"), ("position".into(), Some("um".into())));
         assert_eq!(u("drive (mV)"), ("drive".into(), Some("mV".into())));
         assert_eq!(u("sample_index"), ("sample_index".into(), None));
+    }
+
+    #[test]
+    fn time_column_units_and_rate_flag_checks() {
+        assert_eq!(time_scale_s(None), Some(1.0));
+        assert_eq!(time_scale_s(Some("ms")), Some(1e-3));
+        assert_eq!(time_scale_s(Some("µs")), Some(1e-6));
+        assert_eq!(time_scale_s(Some("ns")), Some(1e-9));
+        assert_eq!(time_scale_s(Some("min")), None);
+        let p = Path::new("r.csv");
+        assert!(check_rate_flag(p, 1e-3).is_ok() && check_rate_flag(p, 1e9).is_ok());
+        for bad in [9.9e-4, 1.000001e9, 1e300, f64::NAN] {
+            assert!(check_rate_flag(p, bad).is_err(), "{bad}");
+        }
+        assert_eq!(agree_rate(p, None, 5e4, "x").unwrap(), 5e4);
+        assert_eq!(
+            agree_rate(p, Some(5e4 * (1.0 + 9e-7)), 5e4, "x").unwrap(),
+            5e4
+        );
+        let e = agree_rate(p, Some(5.0), 5e4, "time stamps in column t")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--sample-rate 5 Hz disagrees with the time stamps in column t (50000 Hz)"),
+            "{e}"
+        );
     }
 
     #[test]
