@@ -4,11 +4,12 @@
 //! Float64MultiArray) and JSON per-sample MCAP. Each must give the model identified
 //! from the CSV of the same samples; each bad input must exit 2 with a message naming
 //! the problem and leave no output file; truncated or damaged copies must exit 2,
-//! never panic. `--sample-rate` must agree with a file that has its own rate.
+//! never panic. `--sample-rate` must agree with a file that has its own rate, and
+//! `compare` says when coloured residuals void its cross-correlation bound.
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{fails, ok_json, root};
+use crate::common::{fails, ok_json, ok_text, root};
 
 fn fixture(name: &str) -> PathBuf {
     root().join("tests/fixtures").join(name)
@@ -508,4 +509,87 @@ fn csv_time_columns_are_read_in_their_unit() {
         e.contains("minutes.csv: time column time [min] is in `min`: expected s, ms, us or ns"),
         "{e}"
     );
+}
+
+/// `compare MODEL data/records/step5v.mcap --json`.
+fn compare_step(model: &Path) -> serde_json::Value {
+    let step = root().join("data/records/step5v.mcap");
+    ok_json(&["compare", s(model), s(&step), "--json"])
+}
+
+#[test]
+fn compare_says_when_coloured_residuals_void_the_cross_correlation_bound() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let oe = dir.path().join("oe.toml");
+    let ident = root().join("data/records/ident.mcap");
+    ok_text(&[
+        "identify",
+        s(&ident),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "-o",
+        s(&oe),
+    ]);
+    // The OE model's plant part is right, but its residuals are coloured (the records'
+    // noise is C/D e, Eq 3.12): the plain test's 51 of 51 lags mean nothing.
+    let v = compare_step(&oe);
+    assert_eq!(v["residual_cross_outside"], 51, "{v}");
+    assert_eq!(v["residual_auto_lags"], 25);
+    assert_eq!(v["residual_cross_lags"], 51);
+    assert_eq!(v["residual_auto_chance_limit"], 2);
+    assert_eq!(v["residual_cross_chance_limit"], 3);
+    assert!(v["residual_auto_outside"].as_u64().unwrap() > 2, "{v}");
+    assert_eq!(v["residual_white"], false);
+    let w = v["residual_warning"].as_str().expect("a warning");
+    assert!(
+        w.contains("residuals are not white")
+            && w.contains("not valid for the input cross-correlation")
+            && w.contains("overstates its significance")
+            && w.contains("--structure bj or armax"),
+        "{w}"
+    );
+    // Prewhitened by an AR model of the residuals, it passes, as the true model does.
+    let pw = &v["prewhitened"];
+    assert_eq!(pw["ar_order"], 30, "{v}");
+    assert_eq!(pw["residual_auto_outside"], 0, "{v}");
+    assert_eq!(pw["residual_cross_outside"], 0, "{v}");
+    assert_eq!(pw["residual_white"], true);
+    assert_eq!(pw["residual_cross_within_chance"], true);
+    let step = root().join("data/records/step5v.mcap");
+    let t = ok_text(&["compare", s(&oe), s(&step)]);
+    assert!(
+        t.contains("51 of 51 input cross-correlation lags outside the 99 % bound")
+            && t.contains("warning: the residuals are not white")
+            && t.contains("prewhitened by an AR(30) model of the residuals (Ljung 1999, 16.6)")
+            && t.contains("0 of 51 input cross-correlation lags outside the bound: within chance"),
+        "{t}"
+    );
+    // The true Box-Jenkins model: white residuals, 0 of 51, no warning.
+    let bj = root().join("data/plant/actuator_bj.toml");
+    let v = compare_step(&bj);
+    assert_eq!(v["residual_white"], true, "{v}");
+    assert_eq!(v["residual_cross_outside"], 0, "{v}");
+    assert!(v["residual_warning"].is_null(), "{v}");
+    assert_eq!(v["prewhitened"]["residual_cross_outside"], 0, "{v}");
+    let t = ok_text(&["compare", s(&bj), s(&step)]);
+    assert!(!t.contains("warning") && !t.contains("prewhitened"), "{t}");
+    // The prewhitened test still sees a wrong plant: the true B/F with 5 % less gain.
+    let text = std::fs::read_to_string(&bj).expect("the BJ plant file");
+    let low = text
+        .replace(
+            "b = [0.0, -0.0199, 0.03581, -0.02098, 0.0006357]",
+            "b = [0.0, -0.018905, 0.0340195, -0.019931, 0.000603915]",
+        )
+        .replace("c = [1.0, 0.5793]", "c = [1.0]")
+        .replace("d = [1.0, -0.4078]", "d = [1.0]");
+    assert_ne!(low, text);
+    let low_path = dir.path().join("oe_low_gain.toml");
+    std::fs::write(&low_path, low).expect("write the plant file");
+    let v = compare_step(&low_path);
+    assert_eq!(v["residual_white"], false, "{v}");
+    assert_eq!(v["prewhitened"]["residual_white"], true, "{v}");
+    assert_eq!(v["prewhitened"]["residual_cross_outside"], 51, "{v}");
+    assert_eq!(v["prewhitened"]["residual_cross_within_chance"], false);
 }
