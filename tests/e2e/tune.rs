@@ -352,3 +352,188 @@ fn a_grid_that_misses_a_crossing_is_reported() {
     let e = fails(&["analyze", "--frf", bad.to_str().unwrap()]);
     assert!(e.contains("f_hz, re, im"), "{e}");
 }
+
+#[test]
+fn zn_on_the_actuator_alone_asks_for_the_amplifier_not_the_sensor_sign() {
+    let dir = tempfile::tempdir().unwrap();
+    // The thesis actuator alone with the sensor reversal (H P(0) > 0): GM inf for K > 0.
+    let bj =
+        std::fs::read_to_string(crate::common::root().join("data/plant/actuator_bj.toml")).unwrap();
+    let reversed = bj.replace("\ngain = 1.0\n", "\ngain = -1.0\n");
+    assert_ne!(reversed, bj);
+    let p = dir.path().join("actuator_h_minus_1.toml");
+    std::fs::write(&p, reversed).unwrap();
+    let e = fails(&["tune", "--method", "zn", "--plant", p.to_str().unwrap()]);
+    assert!(
+        e.contains("actuator_h_minus_1.toml (the actuator alone)")
+            && e.contains("the gain margin is infinite for K > 0")
+            && e.contains("(G H; thesis: P control K = 1 on G H, GM inf)")
+            && e.contains("the amplifier's poles (A G H, Eq 5.3)")
+            && e.contains("[amplifier] table")
+            && e.contains("--method ms"),
+        "{e}"
+    );
+    assert!(
+        !e.contains("sign"),
+        "the sensor's sign is not the cause: {e}"
+    );
+    // The suggested alternative works there.
+    let v = ok_json(&[
+        "tune",
+        "--method",
+        "ms",
+        "--plant",
+        p.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["report"]["margins"]["closed_loop"]["stable"], true, "{v}");
+    assert_eq!(v["warnings"], serde_json::json!([]));
+    // So does adding the thesis's amplifier (Eq 5.2) to the file.
+    let with_amp = format!(
+        "{}\n[amplifier]\nnum = [1.374e9]\nden = [1.0, 51900.0, 1.374e9]\n",
+        std::fs::read_to_string(&p).unwrap()
+    );
+    let pa = dir.path().join("with_amplifier.toml");
+    std::fs::write(&pa, with_amp).unwrap();
+    let v = ok_json(&[
+        "tune",
+        "--method",
+        "zn",
+        "--plant",
+        pa.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(f(&v["zn"]["critical"]["gain"]) > 0.0, "{v}");
+    assert_eq!(v["report"]["margins"]["closed_loop"]["stable"], true, "{v}");
+    // A file that has the amplifier, left out with --no-amplifier.
+    let e = fails(&["tune", "--method", "zn", "--no-amplifier"]);
+    assert!(
+        e.contains("drop --no-amplifier") && !e.contains("sign"),
+        "{e}"
+    );
+    // A negative DC loop gain and no oscillation: there the sensor's sign is the cause.
+    let neg = plant_file(dir.path(), "negative_dc", "[-1.0]", "[1.0e-3, 1.0]", 1.0);
+    let e = fails(&["tune", "--method", "zn", "--plant", &neg]);
+    assert!(
+        e.contains("H P(0) = -1.0000 is negative")
+            && e.contains("check the sign of the sensor gain (H = 1)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn ms_from_a_response_of_p_names_the_wrong_signed_gains_and_warns() {
+    // The thesis actuator's response G (negative DC gain) given for H P, while the
+    // plant's loop is H P = -G (H = -1): the design follows the data's sign.
+    let dir = tempfile::tempdir().unwrap();
+    let g = Tf::new(
+        vec![-307.4, -5.294e7, -1.867e11, -3.105e16],
+        vec![1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        Timebase::Continuous,
+    )
+    .unwrap()
+    .to_zpk()
+    .unwrap();
+    let mut csv = String::from("f_hz,re,im\n");
+    for fr in plant::freq::logspace(5.0, 20e3, 4000) {
+        let h = g.eval(Complex64::new(0.0, 2.0 * std::f64::consts::PI * fr));
+        csv.push_str(&format!("{fr},{},{}\n", h.re, h.im));
+    }
+    let path = dir.path().join("p_not_hp.csv");
+    std::fs::write(&path, csv).unwrap();
+    let args = [
+        "tune",
+        "--method",
+        "ms",
+        "--frf",
+        path.to_str().unwrap(),
+        "--no-amplifier",
+    ];
+    let out = crate::common::run(&args);
+    assert_eq!(out.status.code(), Some(0));
+    let (text, err) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    // kp < 0 and ki < 0 against H P(0) > 0; the design's own list (against the data's
+    // sign) is empty, and the text used to say nothing.
+    assert!(
+        text.contains("wrong-signed gains (against the sign of the model's H P(0)): kp, ki\n"),
+        "{text}"
+    );
+    assert!(
+        err.contains("p_not_hp.csv: the measured response and the model's H P have opposite signs")
+            && err.contains("without the sensor gain H = -1")
+            && err.contains("warning: Ms/Mt-constrained PI (Ms 1.4, Mt 1.4): UNSTABLE closed loop")
+            && err.contains("do not use this controller")
+            && err.contains("wrong-signed gains against H P(0): kp, ki"),
+        "{err}"
+    );
+    let mut json = args.to_vec();
+    json.push("--json");
+    let v = ok_json(&json);
+    assert_eq!(v["report"]["margins"]["closed_loop"]["stable"], false);
+    assert_eq!(v["wrong_sign"], serde_json::json!(["kp", "ki"]));
+    assert_eq!(v["ms"]["wrong_sign"], serde_json::json!([]));
+    let w = v["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 2, "{v}");
+    assert!(w[1].as_str().unwrap().contains("UNSTABLE"), "{v}");
+    // The same data as H P (negated): a stable design and no warning.
+    let hp = dir.path().join("hp.csv");
+    let negated: String = std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return format!("{l}\n");
+            }
+            let c: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            format!("{},{},{}\n", c[0], -c[1], -c[2])
+        })
+        .collect();
+    std::fs::write(&hp, negated).unwrap();
+    let v = ok_json(&[
+        "tune",
+        "--method",
+        "ms",
+        "--frf",
+        hp.to_str().unwrap(),
+        "--no-amplifier",
+        "--json",
+    ]);
+    assert_eq!(v["report"]["margins"]["closed_loop"]["stable"], true, "{v}");
+    assert_eq!(v["warnings"], serde_json::json!([]));
+}
+
+#[test]
+fn an_unstable_designed_loop_is_a_warning_on_stderr() {
+    // Table 5.2's PID on the thesis loop is unstable (GM -0.52 dB at 8.3 kHz).
+    let out = crate::common::run(&["tune", "--method", "zn", "--structure", "pid"]);
+    assert_eq!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "warning: ZN-PID (thesis Table 5.2): UNSTABLE closed loop on <embedded data/plant/thesis.toml> (2 closed-loop pole(s) in the right half plane)"
+        ),
+        "{err}"
+    );
+    let v = ok_json(&["tune", "--method", "zn", "--structure", "pid", "--json"]);
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 1, "{v}");
+    assert_eq!(v["wrong_sign"], serde_json::json!([]));
+    // The ZN-PI is stable: no warning.
+    let out = crate::common::run(&["tune", "--method", "zn"]);
+    assert!(out.status.success());
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    // With the sensor's sign wrong (H P(0) < 0), the warning says so.
+    let bj = crate::common::root().join("data/plant/actuator_bj.toml");
+    let out = crate::common::run(&["tune", "--method", "zn", "--plant", bj.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("UNSTABLE closed loop")
+            && err.contains("H P(0) = -0.0485 is negative")
+            && err.contains("check the sign of the sensor gain (H = 1)"),
+        "{err}"
+    );
+}

@@ -11,8 +11,10 @@ use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
 use control::tuning::ise::{IseOptions, IseReport, IseStatus, IseStructure, VoltageCheck};
 use control::tuning::ms::{MsOptions, MsReport, MsStatus, MsStructure};
-use control::tuning::{ise, ms, zn};
-use control::{AntiWindup, DerivativeOn, Pid};
+use control::tuning::{ise, loop_sign, ms, zn};
+use control::{AntiWindup, DerivativeOn, Pid, rootlocus};
+use num_complex::Complex64;
+use plant::{Frf, Zpk};
 use serde::Serialize;
 
 use crate::cmd::analyze::{
@@ -137,6 +139,13 @@ struct TuneJson<'a> {
     ise_constrained: Option<&'a IseReport>,
     ms: Option<&'a MsReport>,
     output: Option<String>,
+    /// Gains whose sign is opposite to the DC gain of the loop `H P` that the report
+    /// analyses (the model's; `ms.wrong_sign` is against the `--frf` data when given).
+    wrong_sign: Vec<String>,
+    /// What is printed as `warning:` lines on stderr after the report (text or JSON): an
+    /// unstable closed loop, a frequency response whose sign disagrees with the model's
+    /// `H P`.
+    warnings: Vec<String>,
 }
 
 fn structure_name(s: Structure) -> &'static str {
@@ -246,6 +255,47 @@ fn run_ise(
     Ok((with_aw(chosen.pid), free, cons))
 }
 
+/// Gains of `pid` whose sign is opposite to `sign` (the sign of the loop's DC gain).
+fn wrong_signed(pid: &Pid, sign: f64) -> Vec<String> {
+    [("kp", pid.kp), ("ki", pid.ki), ("kd", pid.kd)]
+        .iter()
+        .filter(|(_, g)| sign * g < 0.0)
+        .map(|(n, _)| n.to_string())
+        .collect()
+}
+
+/// The sign of the DC gain of `H P`, when it has one (no pole at s = 0).
+fn dc_sign(hp: &Zpk) -> Option<f64> {
+    hp.dcgain()
+        .filter(|g| g.is_finite() && *g != 0.0)
+        .map(loop_sign)
+}
+
+/// Whether a measured response and the model's `H P` have opposite signs: `Re(F
+/// conj(H P)) < 0` (more than 90 degrees apart) at most of the measured frequencies.
+/// A model and a response of the same plant agree nearly everywhere but at its
+/// resonances and anti-resonances, so a majority is a robust vote.
+fn frf_opposes_model(frf: &Frf, hp: &Zpk) -> Option<f64> {
+    let w: Vec<f64> = frf
+        .f_hz
+        .iter()
+        .map(|f| 2.0 * std::f64::consts::PI * f)
+        .collect();
+    let m = hp.freqresp(&w);
+    let (mut against, mut n) = (0usize, 0usize);
+    for (a, b) in frf.h.iter().zip(&m) {
+        let d: Complex64 = a * b.conj();
+        if d.is_finite() && d.norm() > 0.0 {
+            n += 1;
+            if d.re < 0.0 {
+                against += 1;
+            }
+        }
+    }
+    let share = against as f64 / n.max(1) as f64;
+    (n > 0 && share > 0.5).then_some(share)
+}
+
 fn run_ms(args: &TuneArgs, lp: &LoopPlant, text: &mut String) -> Result<(Pid, MsReport)> {
     let structure = match args.structure {
         Structure::Pi => MsStructure::Pi,
@@ -261,9 +311,10 @@ fn run_ms(args: &TuneArgs, lp: &LoopPlant, text: &mut String) -> Result<(Pid, Ms
         sign_constraint: args.sign_constraint,
         ..Default::default()
     };
+    let hp = lp.p.scaled(lp.spec.sensor_gain);
     let r = match &args.frf {
         Some(p) => ms::ms_design_frf(&analyze::read_frf(p)?, &opts)?,
-        None => ms::ms_design(&lp.p.scaled(lp.spec.sensor_gain), &opts)?,
+        None => ms::ms_design(&hp, &opts)?,
     };
     if let MsStatus::Infeasible(why) = &r.status {
         bail!(
@@ -289,10 +340,18 @@ fn run_ms(args: &TuneArgs, lp: &LoopPlant, text: &mut String) -> Result<(Pid, Ms
         r.grid_points,
         r.ms_achieved,
         r.mt_achieved,
-        if r.wrong_sign.is_empty() {
-            String::new()
-        } else {
-            format!("; wrong-signed gains: {}", r.wrong_sign.join(", "))
+        // Against the model's H P, the loop that the report analyses (the design from
+        // --frf signs its gains by the data's DC sign, which may differ).
+        match dc_sign(&hp).map(|sg| wrong_signed(&r.pid, sg)) {
+            Some(w) if !w.is_empty() => format!(
+                "; wrong-signed gains (against the sign of the model's H P(0)): {}",
+                w.join(", ")
+            ),
+            Some(_) => String::new(),
+            None if !r.wrong_sign.is_empty() => {
+                format!("; wrong-signed gains: {}", r.wrong_sign.join(", "))
+            }
+            None => String::new(),
         }
     ));
     Ok((with_aw(r.pid), r))
@@ -431,6 +490,76 @@ pub fn controller_toml(pid: &Pid, name: &str, source: &str, ts: f64) -> String {
     s
 }
 
+/// Why Ziegler-Nichols does not apply to `lp`, when the loop `H P` is stable but no
+/// positive gain puts poles on the imaginary axis above 0 Hz (`None` otherwise: `zn`'s
+/// own message is right then). The actuator alone (thesis G H) has an infinite gain
+/// margin for K > 0; the critical point of the thesis's Table 5.2 comes from the
+/// amplifier's poles (A G H, Eq 5.3). The sensor's sign is named only when the DC loop
+/// gain is negative.
+fn zn_no_critical_point(lp: &LoopPlant, hp: &Zpk) -> Option<String> {
+    if !hp.is_stable() {
+        return None;
+    }
+    let crossings = rootlocus::axis_crossings(hp).ok()?;
+    if crossings
+        .iter()
+        .any(|c| c.gain > 0.0 && c.omega_rad_s > 0.0)
+    {
+        return None;
+    }
+    let mut s = format!(
+        "Ziegler-Nichols does not apply to {}{}: no positive gain K puts closed-loop poles \
+         of 1 + K H P on the imaginary axis at a frequency above 0, so there is no critical \
+         gain and period",
+        lp.spec.source_name,
+        if lp.amplifier {
+            ""
+        } else {
+            " (the actuator alone)"
+        }
+    );
+    match hp.dcgain().filter(|g| g.is_finite() && *g < 0.0) {
+        Some(dc) => {
+            s.push_str(&format!(
+                "; the DC loop gain H P(0) = {dc:.4} is negative (positive feedback at DC: a \
+                 real closed-loop pole enters the right half plane at K = {:.4}): check the \
+                 sign of the sensor gain (H = {})",
+                -1.0 / dc,
+                lp.spec.sensor_gain
+            ));
+            if let Some(c) = crossings
+                .iter()
+                .find(|c| c.gain < 0.0 && c.omega_rad_s > 0.0)
+            {
+                s.push_str(&format!(
+                    "; with the sign reversed the locus would cross at K = {:.4}, {:.1} Hz",
+                    -c.gain, c.f_hz
+                ));
+            }
+        }
+        None if !lp.amplifier => {
+            s.push_str(
+                ": the gain margin is infinite for K > 0, as it is for the actuator alone \
+                 (G H; thesis: P control K = 1 on G H, GM inf), and the critical point of \
+                 Table 5.2 comes from the amplifier's poles (A G H, Eq 5.3)",
+            );
+            if lp.spec.amplifier.is_some() {
+                s.push_str("; drop --no-amplifier to include the file's [amplifier]");
+            } else {
+                s.push_str(
+                    "; add the amplifier to the plant file as an [amplifier] table (format in \
+                     data/plant/thesis.toml), or tune the actuator alone with another method, \
+                     e.g. --method ms",
+                );
+            }
+        }
+        None => s.push_str(
+            " (the gain margin is infinite for K > 0); use another method, e.g. --method ms",
+        ),
+    }
+    Some(s)
+}
+
 fn zn_text(z: &zn::ZnReport) -> String {
     let c = &z.critical;
     let mut s = format!(
@@ -475,16 +604,20 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let mut ms_report = None;
     let (pid, name, source) = match args.method {
         Method::Zn => {
-            let z = zn::zn(&lp.p.scaled(h), tf_for(args, false)).map_err(|e| {
-                anyhow::anyhow!(
-                    "Ziegler-Nichols does not apply to {}{}: {e}",
-                    lp.spec.source_name,
-                    if lp.amplifier {
-                        ""
-                    } else {
-                        " (the actuator alone)"
-                    }
-                )
+            let hp = lp.p.scaled(h);
+            let z = zn::zn(&hp, tf_for(args, false)).map_err(|e| {
+                match zn_no_critical_point(&lp, &hp) {
+                    Some(why) => anyhow::anyhow!(why),
+                    None => anyhow::anyhow!(
+                        "Ziegler-Nichols does not apply to {}{}: {e}",
+                        lp.spec.source_name,
+                        if lp.amplifier {
+                            ""
+                        } else {
+                            " (the actuator alone)"
+                        }
+                    ),
+                }
             })?;
             text.push_str(&zn_text(&z));
             let rule = match args.structure {
@@ -599,6 +732,52 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         .closed_loop
         .as_ref()
         .is_some_and(|c| !c.stable);
+    let hp = lp.p.scaled(h);
+    let dc = hp.dcgain().filter(|g| g.is_finite());
+    let wrong_sign = dc_sign(&hp)
+        .map(|sg| wrong_signed(&pid, sg))
+        .unwrap_or_default();
+    let mut warnings = Vec::new();
+    if let (Some(f), Some(path)) = (&frf, &args.frf) {
+        if let Some(share) = frf_opposes_model(f, &hp) {
+            warnings.push(format!(
+                "{}: the measured response and the model's H P have opposite signs (more \
+                 than 90 degrees apart at {:.0} % of its frequencies): it may be P, from the \
+                 recorded input to the recorded output, without the sensor gain H = {} \
+                 (negate its re and im to make it H P); the design follows the data's sign",
+                path.display(),
+                100.0 * share,
+                lp.spec.sensor_gain
+            ));
+        }
+    }
+    if unstable {
+        let rhp = built
+            .report
+            .margins
+            .closed_loop
+            .as_ref()
+            .map_or(0, |c| c.poles.iter().filter(|m| m.s.re >= 0.0).count());
+        let mut w = format!(
+            "{name}: UNSTABLE closed loop on {} ({rhp} closed-loop pole(s) in the right half \
+             plane); do not use this controller as it stands",
+            lp.spec.source_name
+        );
+        if dc.is_some_and(|g| g < 0.0) {
+            w.push_str(&format!(
+                "; the DC loop gain H P(0) = {:.4} is negative (positive feedback at DC): \
+                 check the sign of the sensor gain (H = {})",
+                dc.unwrap_or(f64::NAN),
+                lp.spec.sensor_gain
+            ));
+        } else if !wrong_sign.is_empty() {
+            w.push_str(&format!(
+                "; wrong-signed gains against H P(0): {}",
+                wrong_sign.join(", ")
+            ));
+        }
+        warnings.push(w);
+    }
     if args.common.json {
         let j = TuneJson {
             method: args.method,
@@ -611,6 +790,8 @@ pub fn run(args: &TuneArgs) -> Result<()> {
             ise_constrained: ise_reports.as_ref().map(|r| &r.1),
             ms: ms_report.as_ref(),
             output: written.clone(),
+            wrong_sign: wrong_sign.clone(),
+            warnings: warnings.clone(),
         };
         emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
@@ -649,6 +830,11 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         if !args.common.json {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
+    }
+    // Last, on stderr: seen on a terminal after the report, and with --json or a
+    // redirected report too.
+    for w in &warnings {
+        eprintln!("warning: {w}");
     }
     Ok(())
 }
