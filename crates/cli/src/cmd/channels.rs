@@ -22,7 +22,8 @@ pub struct ChannelArgs {
     /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
     #[arg(long)]
     pub field: Option<String>,
-    /// Sample rate with unit (e.g. `50kHz`) for CSV files without a `time_s` column.
+    /// Sample rate with unit (e.g. `50kHz`): needed for CSV files without a `time_s`
+    /// column; for any other file it must agree with the rate the file gives.
     #[arg(long, value_parser = units::positive_frequency_hz)]
     pub sample_rate: Option<f64>,
 }

@@ -28,7 +28,8 @@ pub struct NoiseArgs {
     /// Half-width of the band around the reference that is not noise (default 2Hz).
     #[arg(long, default_value = "2Hz", value_parser = units::positive_frequency_hz)]
     pub band: f64,
-    /// Sample rate with unit for CSV files without `time_s`.
+    /// Sample rate with unit: needed for CSV files without `time_s`; otherwise it must
+    /// agree with the rate the file gives.
     #[arg(long, value_parser = units::positive_frequency_hz)]
     pub sample_rate: Option<f64>,
     /// Target SNAR for the smallest displacement (default 10).
