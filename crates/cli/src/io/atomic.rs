@@ -16,25 +16,7 @@ pub fn write_atomic<F>(path: &Path, inputs: &[&Path], fill: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
-    for input in inputs {
-        if same_file(path, input) {
-            bail!(
-                "output file {} is also an input of this command: refusing to overwrite it",
-                path.display()
-            );
-        }
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "cannot write {}: directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
+    let dir = target_dir(path, inputs, &format!("output file {}", path.display()))?;
     let tmp = tempfile::Builder::new()
         .prefix(".piezoctl-")
         .suffix(".tmp")
@@ -91,25 +73,7 @@ pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) ->
             want.join(" or ")
         );
     }
-    for input in inputs {
-        if same_file(path, input) {
-            bail!(
-                "{flag} {} is also an input of this command: refusing to overwrite it",
-                path.display()
-            );
-        }
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "{flag} {}: directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
+    let dir = target_dir(path, inputs, &format!("{flag} {}", path.display()))?;
     tempfile::Builder::new()
         .prefix(".piezoctl-")
         .tempfile_in(dir)
@@ -121,6 +85,27 @@ pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) ->
             )
         })?;
     Ok(())
+}
+
+/// The directory `path` goes into, checked to exist, with `path` checked to be none of
+/// `inputs`; `what` names the output in the messages.
+fn target_dir<'a>(path: &'a Path, inputs: &[&Path], what: &str) -> Result<&'a Path> {
+    for input in inputs {
+        if same_file(path, input) {
+            bail!("{what} is also an input of this command: refusing to overwrite it");
+        }
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "cannot write {what}: directory {} does not exist",
+            dir.display()
+        );
+    }
+    Ok(dir)
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
