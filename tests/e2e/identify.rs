@@ -368,6 +368,27 @@ fn identified_model_file_is_a_plant_file_for_the_other_commands() {
             s(&model),
         ]);
         let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
+        // Discrete zeros the matched map cannot take (ARX puts one near -3.5 here) are
+        // said to be left out of the continuous form, exactly when some are.
+        let n_z = r["zeros"].as_array().map_or(0, Vec::len);
+        let n_c = r["continuous_zeros"].as_array().map_or(0, Vec::len);
+        let said = r["notes"].as_array().expect("notes").iter().any(|n| {
+            n.as_str()
+                .is_some_and(|n| n.contains("no matched continuous equivalent"))
+        });
+        assert_eq!(
+            said,
+            n_z > n_c,
+            "{structure}: {n_z} vs {n_c} zeros, {}",
+            r["notes"]
+        );
+        if structure == "arx" {
+            assert!(
+                n_z > n_c,
+                "ARX's zero on the negative real axis: {}",
+                r["zeros"]
+            );
+        }
         // compare reads the file back through the plant loader (ARX/ARMAX rewritten
         // in Box-Jenkins form): the same fit on the same record, to print precision
         // of the model coefficients (17 digits).

@@ -543,6 +543,14 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let dc = z.dcgain();
             let (rest, delay) = plant::discretize::split_delay(&z)?;
             let c = m.g_continuous_delay().ok().map(|c| c.0);
+            if let Some(c) = &c {
+                let dropped = rest.zeros.len().saturating_sub(c.zeros.len());
+                if dropped > 0 {
+                    notes.push(format!(
+                        "{dropped} discrete zero(s) at the origin or on the negative real axis have no matched continuous equivalent (z = e^(s Ts) never reaches them): the continuous form leaves them out"
+                    ));
+                }
+            }
             (
                 roots_out(&rest, false),
                 roots_out(&rest, true),
