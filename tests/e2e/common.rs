@@ -17,9 +17,27 @@ pub fn run(args: &[&str]) -> Output {
         .expect("run piezoctl")
 }
 
+/// `piezoctl ARGS...` run from the repository root (for relative data paths).
+pub fn run_at_root(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_piezoctl"))
+        .current_dir(root())
+        .args(args)
+        .output()
+        .expect("run piezoctl")
+}
+
+/// [`run_at_root`], asserting success.
+pub fn ok_at_root(args: &[&str]) -> Output {
+    succeeded(args, run_at_root(args))
+}
+
 /// `piezoctl ARGS...`, asserting success; stdout.
 pub fn ok(args: &[&str]) -> Output {
-    let out = run(args);
+    succeeded(args, run(args))
+}
+
+/// `out`, after asserting that `piezoctl ARGS...` succeeded (stderr in the message).
+fn succeeded(args: &[&str], out: Output) -> Output {
     assert!(
         out.status.success(),
         "{args:?}: {}",

@@ -16,17 +16,7 @@ const TS_S: f64 = 20e-6;
 
 /// `piezoctl ARGS...` from the repository root, asserting success.
 fn piezoctl(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .expect("run piezoctl");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    crate::common::ok_at_root(args)
 }
 
 fn json(args: &[&str]) -> serde_json::Value {

@@ -6,16 +6,7 @@ use std::process::Command;
 use crate::common::rel;
 
 fn reproduce(args: &[&str]) -> serde_json::Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .arg("reproduce")
-        .args(args)
-        .output()
-        .expect("run piezoctl");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = crate::common::ok(&crate::common::with("reproduce", args));
     // Progress goes to stderr only on a terminal.
     assert!(
         out.stderr.is_empty(),

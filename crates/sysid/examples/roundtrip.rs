@@ -5,16 +5,9 @@ use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 
+/// Fit % (thesis Eq 3.13) of a simulation.
 fn fit(y: &[f64], yhat: &[f64]) -> f64 {
-    let m = y.iter().sum::<f64>() / y.len() as f64;
-    let num: f64 = y
-        .iter()
-        .zip(yhat)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let den: f64 = y.iter().map(|a| (a - m).powi(2)).sum::<f64>().sqrt();
-    100.0 * (1.0 - num / den)
+    sysid::validate::fit_percent(y, yhat).expect("a non-constant record of equal length")
 }
 
 fn main() {

@@ -31,16 +31,8 @@ pub fn filter_into(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
         filter_into(&b[shift..], a, &x[..n - shift], &mut y[shift..]);
         return;
     }
-    let a0 = a[0];
-    let n = b.len().max(a.len());
-    let mut bn = vec![0.0; n];
-    let mut an = vec![0.0; n];
-    for (i, &v) in b.iter().enumerate() {
-        bn[i] = v / a0;
-    }
-    for (i, &v) in a.iter().enumerate() {
-        an[i] = v / a0;
-    }
+    let (bn, an) = normalized(b, a);
+    let n = bn.len();
     // Small fixed orders dominate (1..=8): a state array on the stack when it fits.
     match n {
         1 => {
@@ -77,20 +69,23 @@ fn run<const M: usize>(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `b` and `a` divided by `a[0]` and padded with zeros to a common length.
+fn normalized(b: &[f64], a: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = b.len().max(a.len());
+    let pad = |p: &[f64]| {
+        let mut v: Vec<f64> = p.iter().map(|c| c / a[0]).collect();
+        v.resize(n, 0.0);
+        v
+    };
+    (pad(b), pad(a))
+}
+
 /// The same filter `b / a` applied to two signals at once (two independent recursions
 /// interleaved, so the loop is not bound by the latency of one).
 pub fn filter2(b: &[f64], a: &[f64], x1: &[f64], x2: &[f64]) -> (Vec<f64>, Vec<f64>) {
     assert_eq!(x1.len(), x2.len(), "filter2: lengths");
-    let a0 = a[0];
-    let n = b.len().max(a.len());
-    let mut bn = vec![0.0; n];
-    let mut an = vec![0.0; n];
-    for (i, &v) in b.iter().enumerate() {
-        bn[i] = v / a0;
-    }
-    for (i, &v) in a.iter().enumerate() {
-        an[i] = v / a0;
-    }
+    let (bn, an) = normalized(b, a);
+    let n = bn.len();
     let mut y1 = vec![0.0; x1.len()];
     let mut y2 = vec![0.0; x2.len()];
     match n {
