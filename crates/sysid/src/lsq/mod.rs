@@ -19,140 +19,8 @@ pub const BLOCK_ROWS: usize = 256;
 #[cfg(target_arch = "x86_64")]
 const G: usize = 4;
 
-/// AVX2 + FMA kernels of the block update, over one column `b_j` and `N` trailing
-/// columns of `m` rows. Callers guarantee the CPU features and that every pointer is
-/// valid for `m` reads (and writes, for `update` and `scale`).
 #[cfg(target_arch = "x86_64")]
-mod avx {
-    use std::arch::x86_64::*;
-
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn hsum(v: __m256d) -> f64 {
-        let lo = _mm256_castpd256_pd128(v);
-        let hi = _mm256_extractf128_pd(v, 1);
-        let s = _mm_add_pd(lo, hi);
-        let h = _mm_unpackhi_pd(s, s);
-        _mm_cvtsd_f64(_mm_add_sd(s, h))
-    }
-
-    /// `|b_j|^2`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn sigma(bj: *const f64, m: usize) -> f64 {
-        let m8 = m / 8 * 8;
-        let (mut s0, mut s1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-        let mut i = 0;
-        while i < m8 {
-            // SAFETY: i + 8 <= m.
-            unsafe {
-                let x0 = _mm256_loadu_pd(bj.add(i));
-                let x1 = _mm256_loadu_pd(bj.add(i + 4));
-                s0 = _mm256_fmadd_pd(x0, x0, s0);
-                s1 = _mm256_fmadd_pd(x1, x1, s1);
-            }
-            i += 8;
-        }
-        let mut s = unsafe { hsum(_mm256_add_pd(s0, s1)) };
-        for i in m8..m {
-            // SAFETY: i < m.
-            let x = unsafe { *bj.add(i) };
-            s += x * x;
-        }
-        s
-    }
-
-    /// `out[q] = b_j . cols[q]` for `q < N`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn dots<const N: usize>(
-        bj: *const f64,
-        cols: &[*mut f64; super::G],
-        m: usize,
-        out: &mut [f64; super::G],
-    ) {
-        let m8 = m / 8 * 8;
-        let mut a0 = [_mm256_setzero_pd(); N];
-        let mut a1 = [_mm256_setzero_pd(); N];
-        let mut i = 0;
-        while i < m8 {
-            // SAFETY: i + 8 <= m.
-            unsafe {
-                let x0 = _mm256_loadu_pd(bj.add(i));
-                let x1 = _mm256_loadu_pd(bj.add(i + 4));
-                for q in 0..N {
-                    a0[q] = _mm256_fmadd_pd(x0, _mm256_loadu_pd(cols[q].add(i)), a0[q]);
-                    a1[q] = _mm256_fmadd_pd(x1, _mm256_loadu_pd(cols[q].add(i + 4)), a1[q]);
-                }
-            }
-            i += 8;
-        }
-        for q in 0..N {
-            let mut t = unsafe { hsum(_mm256_add_pd(a0[q], a1[q])) };
-            for i in m8..m {
-                // SAFETY: i < m.
-                t += unsafe { *bj.add(i) * *cols[q].add(i) };
-            }
-            out[q] = t;
-        }
-    }
-
-    /// `b_j *= s`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn scale(bj: *mut f64, m: usize, s: f64) {
-        let m4 = m / 4 * 4;
-        let v = _mm256_set1_pd(s);
-        let mut i = 0;
-        while i < m4 {
-            // SAFETY: i + 4 <= m.
-            unsafe { _mm256_storeu_pd(bj.add(i), _mm256_mul_pd(_mm256_loadu_pd(bj.add(i)), v)) };
-            i += 4;
-        }
-        for i in m4..m {
-            // SAFETY: i < m.
-            unsafe { *bj.add(i) *= s };
-        }
-    }
-
-    /// `cols[q] += coef[q] b_j` for `q < N`.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn update<const N: usize>(
-        bj: *const f64,
-        cols: &[*mut f64; super::G],
-        m: usize,
-        coef: &[f64; super::G],
-    ) {
-        let m8 = m / 8 * 8;
-        let mut c = [_mm256_setzero_pd(); N];
-        for q in 0..N {
-            c[q] = _mm256_set1_pd(coef[q]);
-        }
-        let mut i = 0;
-        while i < m8 {
-            // SAFETY: i + 8 <= m.
-            unsafe {
-                let x0 = _mm256_loadu_pd(bj.add(i));
-                let x1 = _mm256_loadu_pd(bj.add(i + 4));
-                for q in 0..N {
-                    let p = cols[q];
-                    _mm256_storeu_pd(
-                        p.add(i),
-                        _mm256_fmadd_pd(c[q], x0, _mm256_loadu_pd(p.add(i))),
-                    );
-                    _mm256_storeu_pd(
-                        p.add(i + 4),
-                        _mm256_fmadd_pd(c[q], x1, _mm256_loadu_pd(p.add(i + 4))),
-                    );
-                }
-            }
-            i += 8;
-        }
-        for i in m8..m {
-            // SAFETY: i < m.
-            let x = unsafe { *bj.add(i) };
-            for q in 0..N {
-                unsafe { *cols[q].add(i) += coef[q] * x };
-            }
-        }
-    }
-}
+mod avx;
 
 /// Accumulates the triangular factor of a tall matrix pushed in row blocks.
 #[derive(Debug, Clone)]
@@ -730,6 +598,19 @@ mod tests {
         }
     }
 
+    /// `a` and `b` are the same triangular factor: R is unique up to the signs of its
+    /// rows; `tol(b_ij)` bounds each entry's difference.
+    fn assert_same_factor(a: &Triangular, b: &Triangular, tol: impl Fn(f64) -> f64) {
+        assert_eq!(a.n, b.n);
+        for i in 0..a.n {
+            let sign = (a.at(i, i) * b.at(i, i)).signum();
+            for j in i..a.n {
+                let (x, y) = (a.at(i, j), sign * b.at(i, j));
+                assert!((x - y).abs() < tol(y), "({i},{j}): {x} vs {y}");
+            }
+        }
+    }
+
     #[test]
     fn selected_columns_factor_like_the_sub_matrix() {
         let mut seed = 13;
@@ -749,17 +630,7 @@ mod tests {
         let sub = sub.finish();
         let sel = full.select_columns(&cols);
         assert_eq!(sel.rows, m);
-        // R is unique up to the signs of its rows.
-        for i in 0..cols.len() {
-            let sign = (sel.at(i, i) * sub.at(i, i)).signum();
-            for j in i..cols.len() {
-                let (x, y) = (sel.at(i, j), sign * sub.at(i, j));
-                assert!(
-                    (x - y).abs() < 1e-11 * y.abs().max(1.0),
-                    "({i},{j}): {x} vs {y}"
-                );
-            }
-        }
+        assert_same_factor(&sel, &sub, |y| 1e-11 * y.abs().max(1.0));
     }
 
     #[test]
@@ -777,16 +648,8 @@ mod tests {
         acc.push_columns(&cols);
         let seq = acc.finish();
         assert_eq!(tsqr.rows, m);
-        for i in 0..n {
-            let sign = (tsqr.at(i, i) * seq.at(i, i)).signum();
-            for j in i..n {
-                let (x, y) = (tsqr.at(i, j), sign * seq.at(i, j));
-                assert!(
-                    (x - y).abs() < 1e-9 * seq.at(0, 0).abs(),
-                    "({i},{j}): {x} vs {y}"
-                );
-            }
-        }
+        let scale = seq.at(0, 0).abs();
+        assert_same_factor(&tsqr, &seq, |_| 1e-9 * scale);
     }
 
     #[test]

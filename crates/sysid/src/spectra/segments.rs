@@ -1,0 +1,187 @@
+//! The per-segment work of the Welch estimate: detrend and window each segment, one
+//! complex FFT for both signals, and the paired bins summed over a group of segments.
+
+use num_complex::Complex64;
+
+use super::{Detrend, trend};
+
+/// Segments summed together before the groups' sums are added.
+pub(super) const SEGMENTS_PER_GROUP: usize = 8;
+
+/// Unscaled sums over a group of segments.
+#[derive(Clone)]
+pub(super) struct Partial {
+    /// Every segment's trend was finite (else a sample may be non-finite).
+    pub(super) finite: bool,
+    pub(super) puu: Vec<f64>,
+    pub(super) pyy: Vec<f64>,
+    pub(super) pyu: Vec<Complex64>,
+}
+
+/// What every segment group needs (shared read-only across threads).
+pub(super) struct Segmenter<'a> {
+    pub(super) fft: &'a dyn rustfft::Fft<f64>,
+    pub(super) window: &'a [f64],
+    pub(super) detrend: Detrend,
+    pub(super) n: usize,
+    pub(super) step: usize,
+    pub(super) segments: usize,
+    pub(super) u: &'a [f64],
+    pub(super) y: &'a [f64],
+}
+
+impl Segmenter<'_> {
+    /// Sums of `|U_k|^2`, `|Y_k|^2` and `conj(U_k) Y_k` over the segments of group `g`
+    /// (the windowing and pairing loops compiled for AVX2 + FMA when the CPU has them;
+    /// rustfft picks its own kernels at run time).
+    pub(super) fn group(
+        &self,
+        g: usize,
+        buf: &mut [Complex64],
+        scratch: &mut [Complex64],
+    ) -> Partial {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn group_avx2(
+                seg: &Segmenter<'_>,
+                g: usize,
+                buf: &mut [Complex64],
+                scratch: &mut [Complex64],
+            ) -> Partial {
+                seg.group_generic(g, buf, scratch)
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features enabled on `group_avx2`.
+                return unsafe { group_avx2(self, g, buf, scratch) };
+            }
+        }
+        self.group_generic(g, buf, scratch)
+    }
+
+    #[inline(always)]
+    fn group_generic(&self, g: usize, buf: &mut [Complex64], scratch: &mut [Complex64]) -> Partial {
+        let n = self.n;
+        let nf = n / 2 + 1;
+        // Bins 1..nf accumulate 4 |U_k|^2 and 4 |Y_k|^2 interleaved (`pp`), and
+        // 4 conj(U_k) Y_k (`pc`); bin 0 separately.
+        let mut pp = vec![0.0; 2 * nf];
+        let mut pc = vec![Complex64::new(0.0, 0.0); nf];
+        let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
+        let mut finite = true;
+        let first = g * SEGMENTS_PER_GROUP;
+        let last = (first + SEGMENTS_PER_GROUP).min(self.segments);
+        for s in first..last {
+            let us = &self.u[s * self.step..s * self.step + n];
+            let ys = &self.y[s * self.step..s * self.step + n];
+            let (mu, su) = trend(us, self.detrend);
+            let (my, sy) = trend(ys, self.detrend);
+            finite &= (mu + su + my + sy).is_finite();
+            if su == 0.0 && sy == 0.0 {
+                for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
+                    *b = Complex64::new((uk - mu) * w, (yk - my) * w);
+                }
+            } else {
+                let c = (n as f64 - 1.0) / 2.0;
+                for (k, (((b, &uk), &yk), &w)) in
+                    buf.iter_mut().zip(us).zip(ys).zip(self.window).enumerate()
+                {
+                    let t = k as f64 - c;
+                    *b = Complex64::new((uk - mu - su * t) * w, (yk - my - sy * t) * w);
+                }
+            }
+            self.fft.process_with_scratch(buf, scratch);
+            let z0 = buf[0];
+            p0u += z0.re * z0.re;
+            p0y += z0.im * z0.im;
+            p0c += z0.re * z0.im;
+            pair_bins(buf, &mut pp, &mut pc);
+        }
+        let mut puu = vec![0.0; nf];
+        let mut pyy = vec![0.0; nf];
+        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        (puu[0], pyy[0], pyu[0]) = (p0u, p0y, Complex64::new(p0c, 0.0));
+        for k in 1..nf {
+            puu[k] = 0.25 * pp[2 * k];
+            pyy[k] = 0.25 * pp[2 * k + 1];
+            pyu[k] = 0.25 * pc[k];
+        }
+        Partial {
+            finite,
+            puu,
+            pyy,
+            pyu,
+        }
+    }
+}
+
+/// Add, for the bins `k = 1 ..= n/2` of one transformed segment `buf` (`z = Z_k`,
+/// `r = Z_{n-k}`), `4 |U_k|^2 = |z + conj r|^2` and `4 |Y_k|^2 = |z - conj r|^2` to
+/// `pp[2k]`, `pp[2k+1]` and `4 conj(U_k) Y_k` to `pc[k]`. With `S = z + r = (ur, yr)`
+/// and `D = z - r = (-yi, ui)` (2 U = ur + i ui, 2 Y = yr + i yi):
+/// `4|U|^2 = S0^2 + D1^2`, `4|Y|^2 = S1^2 + D0^2`, `4 conj(U) Y = (S0 S1 - D0 D1) -
+/// i (S0 D0 + S1 D1)`. Two bins at a time with AVX2 (the `n - k` side loaded as a pair
+/// and its halves swapped), else one at a time.
+fn pair_bins(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) {
+    let n = buf.len();
+    let nf = n / 2 + 1;
+    assert!(pp.len() >= 2 * nf && pc.len() >= nf);
+    let mut k = 1;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA; the lengths were checked above.
+            k = unsafe { pair_bins_avx2(buf, pp, pc) };
+        }
+    }
+    for k in k..nf {
+        let (z, r) = (buf[k], buf[n - k]);
+        let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
+        pp[2 * k] += s0 * s0 + d1 * d1;
+        pp[2 * k + 1] += s1 * s1 + d0 * d0;
+        pc[k] += Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+    }
+}
+
+/// [`pair_bins`] two bins at a time; returns the first bin it did not do.
+///
+/// # Safety
+/// AVX2 and FMA must be available; `pp.len() >= 2 nf`, `pc.len() >= nf` with
+/// `nf = buf.len() / 2 + 1`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pair_bins_avx2(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) -> usize {
+    use std::arch::x86_64::*;
+    let n = buf.len();
+    let nf = n / 2 + 1;
+    let b = buf.as_ptr() as *const f64;
+    let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
+    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
+    let mut k = 1;
+    while k + 1 < nf {
+        // SAFETY: bins k, k+1 < nf <= n and n-k-1 >= n/2 - 1 >= 0 index `buf`; the
+        // accumulators hold 2 nf and nf entries.
+        unsafe {
+            let z = _mm256_loadu_pd(b.add(2 * k));
+            let rr = _mm256_loadu_pd(b.add(2 * (n - k - 1)));
+            let r = _mm256_permute2f128_pd(rr, rr, 0x01);
+            let s = _mm256_add_pd(z, r);
+            let d = _mm256_sub_pd(z, r);
+            let ssw = _mm256_permute_pd(s, 0b0101);
+            let dsw = _mm256_permute_pd(d, 0b0101);
+            // [S0^2 + D1^2, S1^2 + D0^2] per bin.
+            let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
+            let acc = ppp.add(2 * k);
+            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
+            // [S0 S1 - D0 D1, S0 D0 + S1 D1] per bin, the second negated.
+            let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
+            let sd = _mm256_mul_pd(s, d);
+            let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
+            let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
+            let acc = pcp.add(2 * k);
+            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
+        }
+        k += 2;
+    }
+    k
+}
