@@ -5,10 +5,10 @@
 //! dispatches to one module per subcommand under `cmd/`. Every error that reaches `main`
 //! is the user's input being unusable (a file, a flag, a value); it is printed with its
 //! chain of causes and the process exits with code 2. Nothing is ever half-written:
-//! outputs go through [`io::atomic`].
+//! outputs go through [`piezo_io::atomic`].
 
 mod cmd;
-mod io;
+
 mod plot;
 mod units;
 

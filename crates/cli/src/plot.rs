@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::io::atomic::write_atomic_via_path;
+use piezo_io::atomic::write_atomic_via_path;
 
 static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();

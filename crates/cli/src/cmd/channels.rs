@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::Result;
 use clap::Args;
 
-use crate::io::record::{IoPair, Record};
 use crate::units;
+use piezo_io::record::{IoPair, Record};
 
 /// Where the input and output samples are in a recording.
 #[derive(Debug, Clone, Args)]

@@ -21,7 +21,8 @@ use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, ResidualTests, compare, prediction_fit, residual_tests};
 
 use crate::cmd::channels::ChannelArgs;
-use crate::io::model_file::{PlantSpec, Source, load_plant};
+use piezo_io::plant_file::{PlantSpec, load_plant};
+use piezo_io::source::Source;
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]

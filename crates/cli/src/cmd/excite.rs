@@ -9,9 +9,9 @@ use clap::{Args, ValueEnum};
 
 use sysid::signals::{self, Sweep};
 
-use crate::io::atomic::write_atomic;
-use crate::io::{csv_out, mcap_out};
 use crate::units;
+use piezo_io::atomic::write_atomic;
+use piezo_io::{csv_out, mcap_out};
 
 /// Signal shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -16,8 +16,8 @@ use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 use hybas::{Active, Drive, Geometry, Hybas, MaterialDb, Quadrature, Settings, VoltageConvention};
 
-use crate::io::atomic::write_atomic;
 use crate::units;
+use piezo_io::atomic::write_atomic;
 
 /// Which components are driven.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -10,8 +10,8 @@ use clap::Args;
 use sysid::noise::{Snar, Stats, analyze_sine_record};
 use sysid::spectra::Window;
 
-use crate::io::record::Record;
 use crate::units;
+use piezo_io::record::Record;
 
 /// Arguments of `piezoctl noise`.
 #[derive(Debug, Args)]

@@ -31,7 +31,7 @@ use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
 
 use crate::cmd::analyze::{self, CutArg, LoopArgs, LoopPlant, emit, load_loop_plant};
-use crate::io::model_file;
+use piezo_io::controller_file;
 
 /// Arguments of `piezoctl reproduce`.
 #[derive(Debug, Args)]
@@ -329,7 +329,7 @@ fn common(cut: CutArg) -> LoopArgs {
 }
 
 fn embedded_controller(name: &str) -> Result<Pid> {
-    Ok(model_file::load_controller(&model_file::controller_source(name)?)?.pid)
+    Ok(controller_file::load_controller(&controller_file::controller_source(name)?)?.pid)
 }
 
 /// Every figure of one branch, in the order of [`ROWS`]: `d2c` the continuous actuator

@@ -20,9 +20,9 @@ use serde::Serialize;
 use crate::cmd::analyze::{
     self, Built, LoopArgs, LoopPlant, controller_lines, emit, load_loop_plant, print_report,
 };
-use crate::io::atomic::write_atomic;
-use crate::io::model_file;
 use crate::units;
+use piezo_io::atomic::write_atomic;
+use piezo_io::controller_file;
 
 /// Tuning method (`--method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
@@ -359,8 +359,8 @@ fn run_ms(args: &TuneArgs, lp: &LoopPlant, text: &mut String) -> Result<(Pid, Ms
 
 fn run_manual(args: &TuneArgs) -> Result<Pid> {
     if let Some(c) = &args.controller {
-        let src = model_file::controller_source(c)?;
-        return Ok(model_file::load_controller(&src)?.pid);
+        let src = controller_file::controller_source(c)?;
+        return Ok(controller_file::load_controller(&src)?.pid);
     }
     if args.kp.is_none() && args.ki.is_none() && args.kd.is_none() {
         bail!("--method manual needs gains (--kp, --ki, --kd) or --controller FILE");
@@ -842,7 +842,8 @@ pub fn run(args: &TuneArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::model_file::{Source, load_controller};
+    use piezo_io::controller_file::load_controller;
+    use piezo_io::source::Source;
 
     #[test]
     fn written_controller_reads_back() {

@@ -20,9 +20,10 @@ use num_complex::Complex64;
 use plant::{Frf, Mode, Ss, Zpk};
 use serde::Serialize;
 
-use crate::io::model_file::{self, PlantSpec};
 use crate::plot::{self, Legend, Panel, Scale};
 use crate::units;
+use piezo_io::controller_file;
+use piezo_io::plant_file::{self, PlantSpec};
 
 mod figure;
 mod text;
@@ -246,8 +247,8 @@ pub struct LoopPlant {
 
 /// Load the plant (default: the embedded thesis plant).
 pub fn load_loop_plant(model: Option<&Path>, no_amplifier: bool) -> Result<LoopPlant> {
-    let src = model_file::plant_source(model)?;
-    let spec = model_file::load_plant(&src)?;
+    let src = plant_file::plant_source(model)?;
+    let spec = plant_file::load_plant(&src)?;
     let (p, amplifier) = if no_amplifier || spec.amplifier.is_none() {
         (spec.actuator.clone(), false)
     } else {
@@ -461,8 +462,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let controller = match &args.controller {
         None => None,
         Some(c) => {
-            let src = model_file::controller_source(c)?;
-            Some(model_file::load_controller(&src)?)
+            let src = controller_file::controller_source(c)?;
+            Some(controller_file::load_controller(&src)?)
         }
     };
     let frf = args.frf.as_deref().map(read_frf).transpose()?;

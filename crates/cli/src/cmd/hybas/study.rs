@@ -10,7 +10,7 @@ use hybas::{
 use serde::Serialize;
 
 use super::{HybasArgs, Inputs, figures};
-use crate::io::atomic::write_atomic;
+use piezo_io::atomic::write_atomic;
 
 /// One row of the Table 2 comparison.
 #[derive(Debug, Serialize)]

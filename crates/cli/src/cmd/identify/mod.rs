@@ -20,8 +20,8 @@ use sysid::validate::{InitialState, compare};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cmd::channels::ChannelArgs;
-use crate::io::atomic::{check_output, write_atomic};
-use crate::io::record::IoPair;
+use piezo_io::atomic::{check_output, write_atomic};
+use piezo_io::record::IoPair;
 
 mod output;
 mod report;
@@ -290,7 +290,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     } else {
         InitialState::Estimate
     };
-    let fs = crate::io::record::round_rate(1.0 / est.ts_s);
+    let fs = piezo_io::record::round_rate(1.0 / est.ts_s);
     let ts = est.ts_s;
     let mut notes_extra = Vec::new();
     // The default keeps at least ~30 half-overlapping segments: fewer make the H1 and

@@ -12,9 +12,9 @@ use sysid::model::PolyModel;
 use sysid::spectra::Spectra;
 
 use super::report::Report;
-use crate::io::atomic::write_atomic;
 use crate::plot::{self, Panel, Scale};
 use crate::units;
+use piezo_io::atomic::write_atomic;
 
 /// Write `sensor_sign * frf` (the response of H P, with the sensor gain the `-o` plant
 /// file carries) as `f_hz,re,im,coherence`, skipping the DC bin and the bins with

@@ -12,11 +12,12 @@ use serde_json::json;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::InitialState;
 
-use crate::io::model_file::{self, BjActuator, ControllerSpec, PlantSpec};
-use crate::io::record::Record;
-use crate::io::{atomic, csv_in, csv_out, mcap_out};
 use crate::plot::{self, Panel};
 use crate::units;
+use piezo_io::controller_file::{self, ControllerSpec};
+use piezo_io::plant_file::{self, BjActuator, PlantSpec};
+use piezo_io::record::Record;
+use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
 mod direct;
 mod output;
@@ -192,7 +193,7 @@ struct Setup {
 
 fn setup(args: &SimulateArgs) -> Result<Setup> {
     let ts_s = 1.0 / args.rate;
-    let plant = model_file::load_plant(&model_file::plant_source(args.plant.as_deref())?)?;
+    let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
     let (reference, label) = if let Some(a) = args.staircase {
         (
@@ -287,11 +288,11 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         }
         (Drive::OpenFeedforward, None)
     } else {
-        let src = model_file::controller_source(&args.controller)?;
+        let src = controller_file::controller_source(&args.controller)?;
         if let Some(p) = &src.path {
             inputs.push(p.clone());
         }
-        let c = model_file::load_controller(&src)?;
+        let c = controller_file::load_controller(&src)?;
         (Drive::Closed(c.pid), Some(c))
     };
     let u_limits_v = if args.no_limits {
@@ -355,7 +356,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         ext_of(p, &["svg", "png"], "--plot")?;
     }
     if args.input.is_some() {
-        let plant = model_file::load_plant(&model_file::plant_source(args.plant.as_deref())?)?;
+        let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
         if let Some(bj) = direct_bj(&plant, args) {
             return run_direct(args, &plant, &bj);
         }

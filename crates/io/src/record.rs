@@ -543,7 +543,7 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::mcap_out::{Layout, Signal, encode};
+    use crate::mcap_out::{Layout, Signal, encode};
 
     #[test]
     fn header_units_in_their_usual_spelling() {

@@ -395,7 +395,7 @@ fn read_linear(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::mcap_out::{Layout, Signal, encode};
+    use crate::mcap_out::{Layout, Signal, encode};
 
     fn signals<'a>(u: &'a [f64], y: &'a [f64]) -> [Signal<'a>; 2] {
         [

@@ -18,7 +18,7 @@
 use anyhow::{Context, Result, bail};
 
 use super::cdr;
-use crate::io::record::{Channel, round_rate};
+use crate::record::{Channel, round_rate};
 
 /// piezoctl's JSON block message (`io::mcap_out`); unknown fields are ignored.
 #[derive(serde::Deserialize)]

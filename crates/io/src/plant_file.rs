@@ -1,124 +1,30 @@
-//! Plant and controller files (TOML, format version 1; documented in
-//! `data/plant/thesis.toml` and `data/controllers/zn_pi.toml`) and the embedded defaults.
+//! Plant files (TOML, format version 1; documented in `data/plant/thesis.toml`) and the
+//! embedded default plants.
 //!
 //! Every error names the file, the line and the key, says what was expected and what
 //! was found.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use anyhow::{Context, Result, anyhow, bail};
-use control::Pid;
+use anyhow::{Result, anyhow};
 use control::sampled::{Disturbance, Quantizer, SensorNoise};
 use num_complex::Complex64;
 use plant::discretize::{self, Method};
 use plant::{Ss, Tf, Timebase, Zpk};
 use serde::Deserialize;
 
+use crate::source::{Source, parse_toml};
+
 /// The embedded default plant: the thesis's complete loop (Eq 5.3).
 pub const DEFAULT_PLANT: (&str, &str) = (
     "<embedded data/plant/thesis.toml>",
-    include_str!("../../../../data/plant/thesis.toml"),
+    include_str!("../../../data/plant/thesis.toml"),
 );
 /// The thesis actuator straight from the Box-Jenkins model (Eq 3.12).
 pub const BJ_PLANT: (&str, &str) = (
     "<embedded data/plant/thesis_bj.toml>",
-    include_str!("../../../../data/plant/thesis_bj.toml"),
+    include_str!("../../../data/plant/thesis_bj.toml"),
 );
-/// The embedded controllers: ZN-PI (Eq 5.6), ISE-PI (Eq 4.6), PI-D (Eqs 4.9, 4.10).
-pub const CONTROLLERS: [(&str, &str, &str); 3] = [
-    (
-        "zn-pi",
-        "<embedded data/controllers/zn_pi.toml>",
-        include_str!("../../../../data/controllers/zn_pi.toml"),
-    ),
-    (
-        "ise-pi",
-        "<embedded data/controllers/ise_pi.toml>",
-        include_str!("../../../../data/controllers/ise_pi.toml"),
-    ),
-    (
-        "pi-d",
-        "<embedded data/controllers/pi_d.toml>",
-        include_str!("../../../../data/controllers/pi_d.toml"),
-    ),
-];
-
-/// 1-based line of a byte offset.
-fn line_of_offset(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].matches('\n').count() + 1
-}
-
-/// Line where `key` is set inside `[table]` (or at the top level for an empty table).
-pub fn line_of_key(text: &str, table: &str, key: &str) -> Option<usize> {
-    let mut current = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let l = line.trim();
-        if l.starts_with('[') {
-            current = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-            continue;
-        }
-        if current == table {
-            if let Some((k, _)) = l.split_once('=') {
-                if k.trim() == key {
-                    return Some(i + 1);
-                }
-            }
-        }
-    }
-    None
-}
-
-fn parse_toml<T: serde::de::DeserializeOwned>(name: &str, text: &str) -> Result<T> {
-    toml::from_str::<T>(text).map_err(|e| {
-        let line = e.span().map(|s| line_of_offset(text, s.start));
-        let msg = e.message().trim().to_string();
-        match line {
-            Some(l) => anyhow!("{name}, line {l}: {msg}"),
-            None => anyhow!("{name}: {msg}"),
-        }
-    })
-}
-
-/// Where a file was read from, for messages.
-#[derive(Debug, Clone)]
-pub struct Source {
-    /// Display name (path or embedded name).
-    pub name: String,
-    /// The text.
-    pub text: String,
-    /// The path, when read from disk.
-    pub path: Option<PathBuf>,
-}
-
-impl Source {
-    /// Read a file from disk.
-    pub fn read(path: &Path) -> Result<Source> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        Ok(Source {
-            name: path.display().to_string(),
-            text,
-            path: Some(path.to_path_buf()),
-        })
-    }
-
-    /// An embedded default.
-    pub fn embedded(name: &str, text: &str) -> Source {
-        Source {
-            name: name.to_string(),
-            text: text.to_string(),
-            path: None,
-        }
-    }
-
-    fn err_at(&self, table: &str, key: &str, msg: impl std::fmt::Display) -> anyhow::Error {
-        match line_of_key(&self.text, table, key) {
-            Some(l) => anyhow!("{}, line {l}, key {table}.{key}: {msg}", self.name),
-            None => anyhow!("{}, key {table}.{key}: {msg}", self.name),
-        }
-    }
-}
-
 #[derive(Debug, Deserialize)]
 #[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
 #[serde(deny_unknown_fields)]
@@ -701,65 +607,6 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
     })
 }
 
-#[derive(Debug, Deserialize)]
-#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
-#[serde(deny_unknown_fields)]
-struct ControllerToml {
-    version: u32,
-    name: String,
-    #[serde(default)]
-    source: String,
-    pid: Pid,
-    #[serde(default)]
-    discrete: Option<toml::Value>,
-}
-
-/// A controller file, checked.
-#[derive(Debug, Clone)]
-pub struct ControllerSpec {
-    /// Where it came from.
-    pub source_name: String,
-    /// Its `name`.
-    pub name: String,
-    /// The controller.
-    pub pid: Pid,
-}
-
-/// Parse a controller file.
-pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
-    let c: ControllerToml = parse_toml(&src.name, &src.text)?;
-    if c.version != 1 {
-        return Err(src.err_at(
-            "",
-            "version",
-            format!("expected version 1, found {}", c.version),
-        ));
-    }
-    c.pid.validate().map_err(|e| src.err_at("pid", "kp", e))?;
-    let _ = (&c.source, &c.discrete);
-    Ok(ControllerSpec {
-        source_name: src.name.clone(),
-        name: c.name,
-        pid: c.pid,
-    })
-}
-
-/// Resolve a controller argument: an embedded name (zn-pi, ise-pi, pi-d) or a file.
-pub fn controller_source(arg: &str) -> Result<Source> {
-    if let Some((_, name, text)) = CONTROLLERS.iter().find(|(k, _, _)| *k == arg) {
-        return Ok(Source::embedded(name, text));
-    }
-    let p = Path::new(arg);
-    if !p.exists() {
-        let names: Vec<&str> = CONTROLLERS.iter().map(|c| c.0).collect();
-        bail!(
-            "controller '{arg}' is neither a file nor one of the embedded controllers ({})",
-            names.join(", ")
-        );
-    }
-    Source::read(p)
-}
-
 /// Resolve a plant argument: `thesis` / `thesis-bj` (embedded) or a file; `None` is the default.
 pub fn plant_source(arg: Option<&Path>) -> Result<Source> {
     match arg {
@@ -788,14 +635,11 @@ mod tests {
         // DC gain of the matched d2c of Eq 3.12: -26.28 dB (SPEC.md).
         let g = bj.actuator.dcgain().unwrap();
         assert!((20.0 * g.abs().log10() + 26.28).abs() < 0.01);
-        for (_, name, text) in CONTROLLERS {
-            load_controller(&Source::embedded(name, text)).unwrap();
-        }
     }
 
     #[test]
     fn bj_actuator_keeps_the_box_jenkins_model() {
-        let text = include_str!("../../../../data/plant/actuator_bj.toml");
+        let text = include_str!("../../../data/plant/actuator_bj.toml");
         let p = load_plant(&Source::embedded("actuator_bj.toml", text)).unwrap();
         let bj = p.actuator_bj.expect("form bj");
         assert_eq!(bj.b, [0.0, -0.0199, 0.03581, -0.02098, 0.0006357]);
