@@ -5,39 +5,41 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
+use plant::Timebase;
+use sysid::IoData;
 use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{Welch, WelchOptions};
 use sysid::tffit::{TfFitOptions, tffit};
 
-fn record() -> (Vec<f64>, Vec<f64>) {
+fn record() -> IoData {
     let truth = PolyModel::thesis_eq_3_12();
     let n = 1 << 19;
     let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
     let y = truth.simulate_with_noise(&u, &white_noise(n, 0.098, 11));
-    (u, y)
+    IoData::new(u, y, Timebase::discrete(20e-6).unwrap()).unwrap()
 }
 
 fn benches(c: &mut Criterion) {
-    let (u, y) = record();
+    let data = record();
     let mut g = c.benchmark_group("2^19 samples");
     g.sample_size(10);
     let mut welch = Welch::new(WelchOptions::default());
     g.bench_function("welch H1+H2+coherence, nperseg 8192, Hann, 50 %", |b| {
-        b.iter(|| welch.estimate(black_box(&u), black_box(&y), 50e3).unwrap())
+        b.iter(|| welch.estimate(black_box(&data)).unwrap())
     });
     g.bench_function("ARX [4 4 1] (block QR)", |b| {
-        b.iter(|| sysid::arx::arx(black_box(&u), black_box(&y), 20e-6, 4, 4, 1).unwrap())
+        b.iter(|| sysid::arx::arx(black_box(&data), 4, 4, 1).unwrap())
     });
     let opts = PemOptions::default();
     g.bench_function("BJ nb4 nc1 nd1 nf4 nk1 (IV start + LM)", |b| {
-        b.iter(|| bj(black_box(&u), black_box(&y), 20e-6, 4, 1, 1, 4, 1, &opts).unwrap())
+        b.iter(|| bj(black_box(&data), 4, 1, 1, 4, 1, &opts).unwrap())
     });
     g.bench_function("OE nb4 nf4 nk1 (IV start + LM)", |b| {
-        b.iter(|| oe(black_box(&u), black_box(&y), 20e-6, 4, 4, 1, &opts).unwrap())
+        b.iter(|| oe(black_box(&data), 4, 4, 1, &opts).unwrap())
     });
-    let frf = welch.estimate(&u, &y, 50e3).unwrap().frf;
+    let frf = welch.estimate(&data).unwrap().frf;
     let topts = TfFitOptions {
         f_min_hz: 100.0,
         f_max_hz: Some(10e3),

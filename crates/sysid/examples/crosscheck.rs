@@ -8,7 +8,14 @@ use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
+use plant::Timebase;
+use sysid::IoData;
 
+
+/// A record of copies of `u` and `y` sampled every `ts_s` seconds.
+fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {
+    IoData::new(u.to_vec(), y.to_vec(), Timebase::Discrete { ts_s }).expect("a valid record")
+}
 fn dump(path: &std::path::Path, x: &[f64]) {
     let mut f = std::fs::File::create(path).unwrap();
     for v in x {
@@ -30,7 +37,7 @@ fn main() {
     dump(&dir.join("yv.f64"), &yv);
     let mut out = std::fs::File::create(dir.join("rust.txt")).unwrap();
     let t = Instant::now();
-    let s = welch(&u, &y, 50e3, &WelchOptions::default()).unwrap();
+    let s = welch(&rec(&u, &y, 20e-6), &WelchOptions::default()).unwrap();
     writeln!(out, "welch_s {}", t.elapsed().as_secs_f64()).unwrap();
     dump(
         &dir.join("h_re.f64"),
@@ -59,7 +66,7 @@ fn main() {
         .unwrap();
     }
     let t = Instant::now();
-    let a = sysid::arx::arx(&u, &y, 20e-6, 4, 4, 1).unwrap();
+    let a = sysid::arx::arx(&rec(&u, &y, 20e-6), 4, 4, 1).unwrap();
     writeln!(out, "arx_s {}", t.elapsed().as_secs_f64()).unwrap();
     writeln!(
         out,
@@ -75,13 +82,13 @@ fn main() {
     writeln!(
         out,
         "arx_fit {}",
-        compare(&a.model, &u, &yv, InitialState::Zero)
+        compare(&a.model, &rec(&u, &yv, 20e-6), InitialState::Zero)
             .unwrap()
             .fit_percent
     )
     .unwrap();
     let t = Instant::now();
-    let r = bj(&u, &y, 20e-6, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    let r = bj(&rec(&u, &y, 20e-6), 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
     writeln!(out, "bj_s {}", t.elapsed().as_secs_f64()).unwrap();
     writeln!(
         out,
@@ -97,7 +104,7 @@ fn main() {
     writeln!(
         out,
         "bj_fit {}",
-        compare(&r.model, &u, &yv, InitialState::Zero)
+        compare(&r.model, &rec(&u, &yv, 20e-6), InitialState::Zero)
             .unwrap()
             .fit_percent
     )
@@ -105,7 +112,7 @@ fn main() {
     writeln!(
         out,
         "bj_fit_est {}",
-        compare(&r.model, &u, &yv, InitialState::Estimate)
+        compare(&r.model, &rec(&u, &yv, 20e-6), InitialState::Estimate)
             .unwrap()
             .fit_percent
     )
@@ -113,19 +120,19 @@ fn main() {
     writeln!(
         out,
         "true_fit {}",
-        compare(&truth, &u, &yv, InitialState::Zero)
+        compare(&truth, &rec(&u, &yv, 20e-6), InitialState::Zero)
             .unwrap()
             .fit_percent
     )
     .unwrap();
     writeln!(out, "bj_status {:?} {}", r.status, r.iterations).unwrap();
     let t = Instant::now();
-    let o = oe(&u, &y, 20e-6, 4, 4, 1, &PemOptions::default()).unwrap();
+    let o = oe(&rec(&u, &y, 20e-6), 4, 4, 1, &PemOptions::default()).unwrap();
     writeln!(out, "oe_s {}", t.elapsed().as_secs_f64()).unwrap();
     writeln!(
         out,
         "oe_fit {}",
-        compare(&o.model, &u, &yv, InitialState::Zero)
+        compare(&o.model, &rec(&u, &yv, 20e-6), InitialState::Zero)
             .unwrap()
             .fit_percent
     )

@@ -4,7 +4,14 @@ use std::time::Instant;
 use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
+use plant::Timebase;
+use sysid::IoData;
 
+
+/// A record of copies of `u` and `y` sampled every `ts_s` seconds.
+fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {
+    IoData::new(u.to_vec(), y.to_vec(), Timebase::Discrete { ts_s }).expect("a valid record")
+}
 /// Fit % (thesis Eq 3.13) of a simulation.
 fn fit(y: &[f64], yhat: &[f64]) -> f64 {
     sysid::validate::fit_percent(y, yhat).expect("a non-constant record of equal length")
@@ -26,7 +33,7 @@ fn main() {
         fit(&yv, &truth.simulate(&u))
     );
     let t = Instant::now();
-    let r = bj(&u, &y, 20e-6, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    let r = bj(&rec(&u, &y, 20e-6), 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
     println!(
         "BJ {:?} in {:?}: status {:?} iters {} costs {:?}",
         r.params,
@@ -37,7 +44,7 @@ fn main() {
     );
     println!("BJ val fit {:.3}", fit(&yv, &r.model.simulate(&u)));
     let t = Instant::now();
-    let r = oe(&u, &y, 20e-6, 4, 4, 1, &PemOptions::default()).unwrap();
+    let r = oe(&rec(&u, &y, 20e-6), 4, 4, 1, &PemOptions::default()).unwrap();
     println!(
         "OE in {:?}: status {:?} iters {} val fit {:.3}",
         t.elapsed(),

@@ -10,6 +10,7 @@ use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SysidError, check_io};
+use crate::iddata::IoData;
 use crate::lsq::qr_columns;
 use crate::model::{PolyModel, Structure};
 
@@ -33,7 +34,19 @@ pub struct ArxFit {
 }
 
 /// Estimate `A y = B u + e` with `na`, `nb`, `nk` (MATLAB `arx(data, [na nb nk])`).
-pub fn arx(u: &[f64], y: &[f64], ts_s: f64, na: usize, nb: usize, nk: usize) -> Result<ArxFit> {
+pub fn arx(data: &IoData, na: usize, nb: usize, nk: usize) -> Result<ArxFit> {
+    arx_slices(data.u(), data.y(), data.ts_s(), na, nb, nk)
+}
+
+/// [`arx`] on bare slices (for the estimators that build on it).
+pub(crate) fn arx_slices(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    na: usize,
+    nb: usize,
+    nk: usize,
+) -> Result<ArxFit> {
     let p = na + nb;
     if p == 0 {
         return Err(SysidError::BadOption {
@@ -236,13 +249,9 @@ pub struct ArxProcedureReport {
 /// (`t >= max(order, max_order, nk_max + max(order, max_order) - 1)`), so their losses
 /// and criteria compare like with like; [`ArxProcedureReport::chosen`] is re-estimated
 /// on its own rows and equals [`arx`] with the chosen orders.
-pub fn arx_procedure(
-    u: &[f64],
-    y: &[f64],
-    ts_s: f64,
-    opts: &ArxProcedure,
-) -> Result<ArxProcedureReport> {
+pub fn arx_procedure(data: &IoData, opts: &ArxProcedure) -> Result<ArxProcedureReport> {
     opts.validate()?;
+    let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
     // One QR of the widest regressor [y(t-1) .. y(t-la), u(t-lmin) .. u(t-lmax), y(t)]
     // serves every model of both scans (Triangular::select_columns), all on the
     // common rows t >= max(la, lmax); the chosen model is then re-estimated by `arx`
@@ -331,7 +340,7 @@ pub fn arx_procedure(
     let Some((_, na, nb)) = pick else {
         return Err(first_err.expect("an empty order scan has an error"));
     };
-    let chosen = arx(u, y, ts_s, na, nb, nk)?;
+    let chosen = arx_slices(u, y, ts_s, na, nb, nk)?;
     let cancellations = cancellations(&chosen.model, opts.cancel_tol_z)?;
     let suggested_order = chosen.model.orders().na - cancellations.len();
     Ok(ArxProcedureReport {
@@ -382,6 +391,7 @@ pub fn cancellations(m: &PolyModel, tol_z: f64) -> Result<Vec<Cancellation>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::iddata::io;
     use crate::signals::white_noise;
 
     #[test]
@@ -398,7 +408,7 @@ mod tests {
         );
         let u = white_noise(2000, 1.0, 3);
         let y = truth.simulate(&u);
-        let fit = arx(&u, &y, 1.0, 2, 2, 1).unwrap();
+        let fit = arx(&io(&u, &y, 1.0), 2, 2, 1).unwrap();
         for (a, b) in fit.model.params().iter().zip(truth.params()) {
             assert!((a - b).abs() <= 1e-9 * b.abs(), "{a} vs {b}");
         }
@@ -426,7 +436,7 @@ mod tests {
             nk_max: 3,
             ..Default::default()
         };
-        let rep = arx_procedure(&u, &y, 1.0, &opts).unwrap();
+        let rep = arx_procedure(&io(&u, &y, 1.0), &opts).unwrap();
         assert_eq!(rep.nk, 2);
         // Common first row: max(la, lmax), la = max(order, max_order) = 4,
         // lmax = nk_max + la - 1 = 6.
@@ -434,7 +444,7 @@ mod tests {
         for e in rep.delay_scan.iter().chain(&rep.order_scan) {
             let own = (e.na).max(e.nk + e.nb - 1);
             let s = t0 - own;
-            let direct = arx(&u[s..], &y[s..], 1.0, e.na, e.nb, e.nk).unwrap();
+            let direct = arx(&io(&u[s..], &y[s..], 1.0), e.na, e.nb, e.nk).unwrap();
             assert!(
                 (e.loss - direct.loss).abs() <= 1e-10 * direct.loss,
                 "[{} {} {}]: {} vs {}",
@@ -447,7 +457,7 @@ mod tests {
             assert!((e.aic - direct.aic).abs() <= 1e-8 * direct.aic.abs());
         }
         let o = rep.chosen.model.orders();
-        let direct = arx(&u, &y, 1.0, o.na, o.nb, o.nk).unwrap();
+        let direct = arx(&io(&u, &y, 1.0), o.na, o.nb, o.nk).unwrap();
         assert_eq!(rep.chosen, direct);
     }
 
@@ -455,7 +465,7 @@ mod tests {
     fn constant_input_is_not_exciting() {
         let u = vec![1.0; 500];
         let y: Vec<f64> = (0..500).map(|i| (i as f64 * 0.1).sin()).collect();
-        let err = arx(&u, &y, 1.0, 2, 2, 1).unwrap_err();
+        let err = arx(&io(&u, &y, 1.0), 2, 2, 1).unwrap_err();
         assert!(matches!(err, SysidError::NotExciting { .. }), "{err}");
     }
 }

@@ -51,6 +51,9 @@ pub enum SysidError {
         /// What is wrong and what was expected.
         reason: String,
     },
+    /// Samples that cannot make a record ([`crate::iddata::IoData`]).
+    #[error("{0}")]
+    Data(#[from] crate::iddata::DataError),
     /// The model vocabulary refused a model (e.g. a conversion failed).
     #[error("model error: {0}")]
     Plant(#[from] plant::PlantError),

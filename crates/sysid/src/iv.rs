@@ -9,15 +9,28 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::arx::arx;
+use crate::arx::arx_slices;
 use crate::error::{Result, SysidError, check_io};
 use crate::filt::{filter, reflect_unstable};
+use crate::iddata::IoData;
 use crate::model::{PolyModel, Structure};
 
 /// `y = B/F u + v` estimated by instrumental variables (`nf`, `nb`, `nk`); returned in
 /// OE form.
-pub fn iv(u: &[f64], y: &[f64], ts_s: f64, nf: usize, nb: usize, nk: usize) -> Result<PolyModel> {
-    let start = arx(u, y, ts_s, nf, nb, nk)?.model;
+pub fn iv(data: &IoData, nf: usize, nb: usize, nk: usize) -> Result<PolyModel> {
+    iv_slices(data.u(), data.y(), data.ts_s(), nf, nb, nk)
+}
+
+/// [`iv`] on bare slices (the start of OE and BJ).
+pub(crate) fn iv_slices(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    nf: usize,
+    nb: usize,
+    nk: usize,
+) -> Result<PolyModel> {
+    let start = arx_slices(u, y, ts_s, nf, nb, nk)?.model;
     let mut a = reflect_unstable(&start.a);
     let mut b = start.b.clone();
     for _ in 0..2 {

@@ -51,15 +51,18 @@
 pub mod arx;
 pub mod error;
 pub mod filt;
+pub mod iddata;
 pub mod iv;
 pub mod lsq;
 pub mod model;
 pub mod noise;
 pub mod pem;
+pub mod procedure;
 pub mod signals;
 pub mod spectra;
 pub mod tffit;
 pub mod validate;
 
 pub use error::{Result, SysidError};
+pub use iddata::IoData;
 pub use model::{Orders, PolyModel, Structure};

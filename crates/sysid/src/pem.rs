@@ -25,10 +25,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::arx::arx;
+use crate::arx::arx_slices;
 use crate::error::{Result, SysidError, check_io};
 use crate::filt::{conv, filter, filter_into, filter2, reflect_unstable, spectral_radius};
-use crate::iv::iv;
+use crate::iddata::IoData;
+use crate::iv::iv_slices;
 use crate::lsq::{lagged_regression, qr_columns, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
@@ -250,7 +251,12 @@ fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> crate::lsq::Triangular {
 
 /// Minimise the prediction error from the start `init` (its structure and orders fix
 /// which parameters are free).
-pub fn pem(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Result<FitReport> {
+pub fn pem(data: &IoData, init: &PolyModel, opts: &PemOptions) -> Result<FitReport> {
+    pem_slices(data.u(), data.y(), init, opts)
+}
+
+/// [`pem`] on bare slices (the last stage of ARMAX, OE and BJ).
+fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Result<FitReport> {
     opts.validate()?;
     let o = init.orders();
     let p = o.n_params();
@@ -425,7 +431,7 @@ fn innovations(
     };
     loop {
         let nb = if u.is_some() { long } else { 0 };
-        match arx(uu, y, ts_s, long, nb, nk) {
+        match arx_slices(uu, y, ts_s, long, nb, nk) {
             Ok(f) => return Ok(f.model.residuals(uu, y)),
             Err(SysidError::NotExciting { .. }) if long > 1 => long /= 2,
             Err(SysidError::NotExciting { .. }) => return Ok(vec![0.0; n]),
@@ -471,11 +477,8 @@ pub fn arma_start(
 }
 
 /// ARMAX `A y = B u + C e` (MATLAB `armax(data, [na nb nc nk])`).
-#[allow(clippy::too_many_arguments)]
 pub fn armax(
-    u: &[f64],
-    y: &[f64],
-    ts_s: f64,
+    data: &IoData,
     na: usize,
     nb: usize,
     nc: usize,
@@ -483,6 +486,7 @@ pub fn armax(
     opts: &PemOptions,
 ) -> Result<FitReport> {
     opts.validate()?;
+    let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
     check_io(u, y, 4 * (na + nb + nc + nk) + 10, "ARMAX")?;
     let ehat = innovations(Some(u), y, ts_s, opts.long_order.max(na + nb), nk)?;
     let neg: Vec<f64> = y.iter().map(|x| -x).collect();
@@ -511,30 +515,20 @@ pub fn armax(
         nk,
         ts_s,
     );
-    pem(u, y, &init, opts)
+    pem_slices(u, y, &init, opts)
 }
 
 /// Output error `y = B/F u + e` (MATLAB `oe(data, [nb nf nk])`).
-pub fn oe(
-    u: &[f64],
-    y: &[f64],
-    ts_s: f64,
-    nb: usize,
-    nf: usize,
-    nk: usize,
-    opts: &PemOptions,
-) -> Result<FitReport> {
+pub fn oe(data: &IoData, nb: usize, nf: usize, nk: usize, opts: &PemOptions) -> Result<FitReport> {
     opts.validate()?;
-    let init = iv(u, y, ts_s, nf, nb, nk)?;
-    pem(u, y, &init, opts)
+    let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
+    let init = iv_slices(u, y, ts_s, nf, nb, nk)?;
+    pem_slices(u, y, &init, opts)
 }
 
 /// Box-Jenkins `y = B/F u + C/D e` (MATLAB `bj(data, [nb nc nd nf nk])`).
-#[allow(clippy::too_many_arguments)]
 pub fn bj(
-    u: &[f64],
-    y: &[f64],
-    ts_s: f64,
+    data: &IoData,
     nb: usize,
     nc: usize,
     nd: usize,
@@ -543,7 +537,8 @@ pub fn bj(
     opts: &PemOptions,
 ) -> Result<FitReport> {
     opts.validate()?;
-    let io = iv(u, y, ts_s, nf, nb, nk)?;
+    let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
+    let io = iv_slices(u, y, ts_s, nf, nb, nk)?;
     let yw = io.simulate(u);
     let v: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
     // The noise is stationary: a prefix of the residual is enough for the start.
@@ -559,5 +554,5 @@ pub fn bj(
         nk,
         ts_s,
     );
-    pem(u, y, &init, opts)
+    pem_slices(u, y, &init, opts)
 }

@@ -21,8 +21,10 @@ use serde::{Deserialize, Serialize};
 use plant::{Frf, Mode, Tf, Timebase, Zpk};
 
 use crate::error::{Result, SysidError};
+use crate::iddata::IoData;
 use crate::lsq::solve_dense;
 use crate::pem::FitStatus;
+use crate::spectra::WelchOptions;
 
 /// Options of the fit (plain data, `serde(default)`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,15 +94,21 @@ fn poly_asc(c: &[f64], x: Complex64) -> Complex64 {
         .fold(Complex64::new(0.0, 0.0), |acc, &v| acc * x + v)
 }
 
-/// Fit a continuous-time model to `frf`.
-pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
+/// The bins a fit uses, in the scaled variable `x = j w / w0`.
+struct Bins {
+    /// `j w / w0` per bin.
+    x: Vec<Complex64>,
+    /// The response with the known delay removed.
+    hs: Vec<Complex64>,
+    /// Weights `gamma^2 / |H|^2`.
+    ws: Vec<f64>,
+    /// The frequency scale (rad/s): the highest fitted frequency.
+    w0: f64,
+}
+
+/// The trusted bins of `frf` in the band, with their weights (stage 0).
+fn fitted_bins(frf: &Frf, opts: &TfFitOptions) -> Result<Bins> {
     let (np, nz) = (opts.n_poles, opts.n_zeros);
-    if np == 0 || nz > np {
-        return Err(SysidError::BadOption {
-            name: "orders",
-            reason: format!("need 1 <= poles and zeros <= poles, got {np} poles and {nz} zeros"),
-        });
-    }
     let fmax = opts.f_max_hz.unwrap_or(f64::INFINITY);
     let mut xs = Vec::new();
     let mut hs = Vec::new();
@@ -130,14 +138,19 @@ pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
     }
     let w0 = xs.iter().fold(0.0f64, |a, &b| a.max(b));
     let x: Vec<Complex64> = xs.iter().map(|w| Complex64::new(0.0, w / w0)).collect();
-    let m = x.len();
+    Ok(Bins { x, hs, ws, w0 })
+}
 
-    // 1. Sanathanan-Koerner. Unknowns: n_0..n_nz, d_0..d_{np-1}; d_np = 1.
+/// Stage 1, Sanathanan-Koerner: the numerator and (monic, ascending) denominator.
+fn sanathanan_koerner(bins: &Bins, opts: &TfFitOptions) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (np, nz) = (opts.n_poles, opts.n_zeros);
+    let nparam = nz + 1 + np;
+    let Bins { x, hs, ws, .. } = bins;
+    let m = x.len();
+    // Unknowns: n_0..n_nz, d_0..d_{np-1}; d_np = 1; the start is D = x^np.
     let mut den = vec![0.0; np + 1];
     den[np] = 1.0;
-    // Start: poles spread over the band (D = prod (x - p)) is unnecessary: D = x^np.
     let mut num = vec![0.0; nz + 1];
-    let mut sk_cost = f64::INFINITY;
     for _ in 0..opts.sk_iterations {
         let mut a = vec![0.0; 2 * m * nparam];
         let mut b = vec![0.0; 2 * m];
@@ -185,48 +198,74 @@ pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
             .sum::<f64>()
             / new_den.iter().map(|v| v.abs()).sum::<f64>();
         den = new_den;
-        sk_cost = cost(&num, &den, &x, &hs, &ws);
         if change < 1e-12 {
             break;
         }
     }
     // The SK numerator with a stabilised denominator: refit N alone (linear).
-    num = refit_numerator(&den, &x, &hs, &ws, nz).unwrap_or(num);
-    sk_cost = sk_cost.min(cost(&num, &den, &x, &hs, &ws));
+    num = refit_numerator(&den, x, hs, ws, nz).unwrap_or(num);
+    Ok((num, den))
+}
 
-    // 2. Levenberg-Marquardt on the output error.
+/// What the Levenberg-Marquardt stage ends with.
+struct Refined {
+    /// `[n_0..n_nz, d_0..d_{np-1}]`.
+    theta: Vec<f64>,
+    /// Final cost.
+    cost: f64,
+    cost_history: Vec<f64>,
+    status: FitStatus,
+    iterations: usize,
+}
+
+/// The weighted residual `-(G - H)` (re, im interleaved) and its Jacobian (row major,
+/// `2 m` rows) at `theta`.
+fn residual_jacobian(bins: &Bins, theta: &[f64], nz: usize, np: usize) -> (Vec<f64>, Vec<f64>) {
+    let nparam = nz + 1 + np;
+    let Bins { x, hs, ws, .. } = bins;
+    let m = x.len();
+    let (nn, dd) = split(theta, nz, np);
+    let mut jac = vec![0.0; 2 * m * nparam];
+    let mut r = vec![0.0; 2 * m];
+    for i in 0..m {
+        let d = poly_asc(&dd, x[i]);
+        let g = poly_asc(&nn, x[i]) / d;
+        let s = ws[i].sqrt();
+        let e = (g - hs[i]) * s;
+        r[2 * i] = -e.re;
+        r[2 * i + 1] = -e.im;
+        let mut xp = Complex64::new(1.0, 0.0);
+        for j in 0..=np {
+            if j <= nz {
+                let t = xp / d * s;
+                jac[2 * i * nparam + j] = t.re;
+                jac[(2 * i + 1) * nparam + j] = t.im;
+            }
+            if j < np {
+                let t = -g * xp / d * s;
+                jac[2 * i * nparam + nz + 1 + j] = t.re;
+                jac[(2 * i + 1) * nparam + nz + 1 + j] = t.im;
+            }
+            xp *= x[i];
+        }
+    }
+    (r, jac)
+}
+
+/// Stage 2, Levenberg-Marquardt on the output error from the SK estimate.
+fn levenberg_marquardt(bins: &Bins, num: &[f64], den: &[f64], opts: &TfFitOptions) -> Refined {
+    let (np, nz) = (opts.n_poles, opts.n_zeros);
+    let nparam = nz + 1 + np;
+    let Bins { x, hs, ws, .. } = bins;
+    let m = x.len();
     let mut theta: Vec<f64> = num.iter().chain(&den[..np]).copied().collect();
-    let mut c0 = cost(&num, &den, &x, &hs, &ws);
+    let mut c0 = cost(num, den, x, hs, ws);
     let mut cost_history = vec![c0];
     let mut lambda: f64 = 1e-6;
     let mut status = FitStatus::MaxIterations;
     let mut iterations = 0;
     while iterations < opts.lm_iterations {
-        let (nn, dd) = split(&theta, nz, np);
-        let mut jac = vec![0.0; 2 * m * nparam];
-        let mut r = vec![0.0; 2 * m];
-        for i in 0..m {
-            let d = poly_asc(&dd, x[i]);
-            let g = poly_asc(&nn, x[i]) / d;
-            let s = ws[i].sqrt();
-            let e = (g - hs[i]) * s;
-            r[2 * i] = -e.re;
-            r[2 * i + 1] = -e.im;
-            let mut xp = Complex64::new(1.0, 0.0);
-            for j in 0..=np {
-                if j <= nz {
-                    let t = xp / d * s;
-                    jac[2 * i * nparam + j] = t.re;
-                    jac[(2 * i + 1) * nparam + j] = t.im;
-                }
-                if j < np {
-                    let t = -g * xp / d * s;
-                    jac[2 * i * nparam + nz + 1 + j] = t.re;
-                    jac[(2 * i + 1) * nparam + nz + 1 + j] = t.im;
-                }
-                xp *= x[i];
-            }
-        }
+        let (r, jac) = residual_jacobian(bins, &theta, nz, np);
         let colnorm: Vec<f64> = (0..nparam)
             .map(|j| {
                 (0..2 * m)
@@ -256,7 +295,7 @@ pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
             let cand: Vec<f64> = theta.iter().zip(&step).map(|(t, s)| t + s).collect();
             let (cn, cd) = split(&cand, nz, np);
             let stable_ok = !opts.stable || stabilise(&cd).map(|s| s == cd).unwrap_or(false);
-            let c1 = cost(&cn, &cd, &x, &hs, &ws);
+            let c1 = cost(&cn, &cd, x, hs, ws);
             if stable_ok && c1 <= c0 {
                 last_step = step.iter().map(|v| v * v).sum::<f64>().sqrt()
                     / theta.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
@@ -287,7 +326,29 @@ pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
             break;
         }
     }
-    let (nn, dd) = split(&theta, nz, np);
+    Refined {
+        theta,
+        cost: c0,
+        cost_history,
+        status,
+        iterations,
+    }
+}
+
+/// Fit a continuous-time model to `frf`.
+pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
+    let (np, nz) = (opts.n_poles, opts.n_zeros);
+    if np == 0 || nz > np {
+        return Err(SysidError::BadOption {
+            name: "orders",
+            reason: format!("need 1 <= poles and zeros <= poles, got {np} poles and {nz} zeros"),
+        });
+    }
+    let bins = fitted_bins(frf, opts)?;
+    let (num, den) = sanathanan_koerner(&bins, opts)?;
+    let fit = levenberg_marquardt(&bins, &num, &den, opts);
+    let w0 = bins.w0;
+    let (nn, dd) = split(&fit.theta, nz, np);
     let desc = |c: &[f64]| c.iter().rev().copied().collect::<Vec<f64>>();
     let zeros: Vec<Complex64> = plant::poly::roots(&desc(&nn))?
         .iter()
@@ -305,23 +366,30 @@ pub fn tffit(frf: &Frf, opts: &TfFitOptions) -> Result<TfFit> {
         .into_iter()
         .filter(|md| md.s.im >= 0.0)
         .collect();
-    let hnorm: f64 = hs
+    let hnorm: f64 = bins
+        .hs
         .iter()
-        .zip(&ws)
+        .zip(&bins.ws)
         .map(|(h, w)| h.norm_sqr() * w)
         .sum::<f64>()
         .sqrt();
-    let _ = sk_cost;
     Ok(TfFit {
         zpk,
         tf,
         modes,
-        status,
-        iterations,
-        bins_used: m,
-        fit_percent: 100.0 * (1.0 - c0.sqrt() / hnorm),
-        cost_history,
+        status: fit.status,
+        iterations: fit.iterations,
+        bins_used: bins.x.len(),
+        fit_percent: 100.0 * (1.0 - fit.cost.sqrt() / hnorm),
+        cost_history: fit.cost_history,
     })
+}
+
+/// Estimate the frequency response of `data` by Welch ([`crate::spectra::welch`]) and
+/// fit a continuous-time model to it (MATLAB `tfest(data, np, nz)` in the frequency
+/// domain).
+pub fn tfest(data: &IoData, welch: &WelchOptions, opts: &TfFitOptions) -> Result<TfFit> {
+    tffit(&crate::spectra::welch(data, welch)?.frf, opts)
 }
 
 fn split(theta: &[f64], nz: usize, np: usize) -> (Vec<f64>, Vec<f64>) {

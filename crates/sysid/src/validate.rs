@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SysidError, check_io};
 use crate::filt::{conv, filter};
+use crate::iddata::IoData;
 use crate::lsq::QrAccumulator;
 use crate::model::PolyModel;
 
@@ -71,9 +72,19 @@ fn check_y(y: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Simulate `m` on `u` and compare with `y` (MATLAB `compare(data, m)` with `Inf`
-/// horizon).
-pub fn compare(m: &PolyModel, u: &[f64], y: &[f64], init: InitialState) -> Result<Comparison> {
+/// Simulate `m` on the record's input and compare with its output (MATLAB
+/// `compare(data, m)` with `Inf` horizon).
+pub fn compare(m: &PolyModel, data: &IoData, init: InitialState) -> Result<Comparison> {
+    compare_slices(m, data.u(), data.y(), init)
+}
+
+/// [`compare`] on bare slices.
+pub(crate) fn compare_slices(
+    m: &PolyModel,
+    u: &[f64],
+    y: &[f64],
+    init: InitialState,
+) -> Result<Comparison> {
     check_io(u, y, 2, "a comparison")?;
     check_y(y)?;
     let mut yhat = m.simulate(u);
@@ -150,8 +161,13 @@ fn decaying_impulse_response(den: &[f64], max_len: usize) -> Vec<f64> {
     h
 }
 
-/// k-step-ahead predictions of `y` (`k >= 1`) from zero initial conditions.
-pub fn predict(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<Vec<f64>> {
+/// k-step-ahead predictions of the record's output (`k >= 1`) from zero initial
+/// conditions.
+pub fn predict(m: &PolyModel, data: &IoData, k: usize) -> Result<Vec<f64>> {
+    predict_slices(m, data.u(), data.y(), k)
+}
+
+fn predict_slices(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<Vec<f64>> {
     check_io(u, y, 1, "a prediction")?;
     if k == 0 {
         return Err(SysidError::BadOption {
@@ -168,9 +184,10 @@ pub fn predict(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<Vec<f64>
 }
 
 /// Fit % of the k-step predictor.
-pub fn prediction_fit(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<f64> {
+pub fn prediction_fit(m: &PolyModel, data: &IoData, k: usize) -> Result<f64> {
+    let y = data.y();
     check_y(y)?;
-    let p = predict(m, u, y, k)?;
+    let p = predict(m, data, k)?;
     Ok(fit_percent(y, &p).expect("checked non-constant"))
 }
 
@@ -192,12 +209,8 @@ pub struct ResidualTests {
 }
 
 /// Residual tests with lags up to `max_lag` (MATLAB `resid`, default 25).
-pub fn residual_tests(
-    m: &PolyModel,
-    u: &[f64],
-    y: &[f64],
-    max_lag: usize,
-) -> Result<ResidualTests> {
+pub fn residual_tests(m: &PolyModel, data: &IoData, max_lag: usize) -> Result<ResidualTests> {
+    let (u, y) = (data.u(), data.y());
     check_io(u, y, 2 * max_lag + 2, "residual tests")?;
     let e = m.residuals(u, y);
     let n = e.len();
@@ -239,6 +252,7 @@ pub fn residual_tests(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::iddata::io;
     use crate::model::Structure;
     use crate::signals::white_noise;
 
@@ -262,8 +276,8 @@ mod tests {
         for (a, b) in y.iter_mut().zip(&free) {
             *a += b;
         }
-        let z = compare(&m, &u, &y, InitialState::Zero).unwrap();
-        let e = compare(&m, &u, &y, InitialState::Estimate).unwrap();
+        let z = compare(&m, &io(&u, &y, 1.0), InitialState::Zero).unwrap();
+        let e = compare(&m, &io(&u, &y, 1.0), InitialState::Estimate).unwrap();
         assert!(z.fit_percent < 95.0, "{}", z.fit_percent);
         assert!(e.fit_percent > 99.999, "{}", e.fit_percent);
     }
@@ -285,7 +299,7 @@ mod tests {
         for ((a, b), e) in y.iter_mut().zip(&free).zip(&noise) {
             *a += b + e;
         }
-        let fast = compare(&m, &u, &y, InitialState::Estimate).unwrap();
+        let fast = compare(&m, &io(&u, &y, 1.0), InitialState::Estimate).unwrap();
         // Brute force: every basis sequence over the whole record.
         let yhat0 = m.simulate(&u);
         let order = 2;
@@ -324,15 +338,15 @@ mod tests {
         let u = white_noise(4000, 1.0, 1);
         let e = white_noise(4000, 0.1, 2);
         let y = m.simulate_with_noise(&u, &e);
-        let p1 = predict(&m, &u, &y, 1).unwrap();
+        let p1 = predict(&m, &io(&u, &y, 1.0), 1).unwrap();
         for t in 0..y.len() {
             assert!((y[t] - p1[t] - e[t]).abs() < 1e-10);
         }
-        let r = residual_tests(&m, &u, &y, 25).unwrap();
+        let r = residual_tests(&m, &io(&u, &y, 1.0), 25).unwrap();
         assert!(r.auto_outside <= 2 && r.cross_outside <= 2, "{r:?}");
         // Longer horizons predict worse.
-        let f1 = prediction_fit(&m, &u, &y, 1).unwrap();
-        let f5 = prediction_fit(&m, &u, &y, 5).unwrap();
+        let f1 = prediction_fit(&m, &io(&u, &y, 1.0), 1).unwrap();
+        let f5 = prediction_fit(&m, &io(&u, &y, 1.0), 5).unwrap();
         assert!(f1 > f5);
     }
 }

@@ -11,7 +11,14 @@ use sysid::model::{PolyModel, Structure};
 use sysid::pem::{PemOptions, oe};
 use sysid::signals::white_noise;
 use sysid::spectra::{Detrend, WelchOptions, Window, welch};
+use plant::Timebase;
+use sysid::IoData;
 
+
+/// A record of copies of `u` and `y` sampled every `ts_s` seconds.
+fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {
+    IoData::new(u.to_vec(), y.to_vec(), Timebase::Discrete { ts_s }).expect("a valid record")
+}
 fn config(cases: u32) -> Config {
     Config {
         cases,
@@ -65,7 +72,7 @@ proptest! {
             detrend,
             ..Default::default()
         };
-        let s = welch(&u, &y, 100.0, &opts).unwrap();
+        let s = welch(&rec(&u, &y, 0.01), &opts).unwrap();
         let coh = s.frf.coherence.as_ref().unwrap();
         for i in 0..s.frf.h.len() {
             // Bins without input power (DC after detrending) carry no estimate.
@@ -109,7 +116,7 @@ proptest! {
         let truth = PolyModel::new(Structure::Arx, &a[1..], &bb, &[], &[], &[], nk, 1.0);
         let u = white_noise(3000, 1.0, seed);
         let y = truth.simulate(&u);
-        let fit = arx(&u, &y, 1.0, na, nb, nk).unwrap();
+        let fit = arx(&rec(&u, &y, 1.0), na, nb, nk).unwrap();
         let (p, q) = (fit.model.params(), truth.params());
         let err = p.iter().zip(&q).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
             / q.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -134,7 +141,7 @@ proptest! {
         let truth = PolyModel::new(Structure::Oe, &[], &bb, &[], &[], &f[1..], 1, 1.0);
         let u = white_noise(4000, 1.0, seed);
         let y = truth.simulate(&u);
-        let fit = oe(&u, &y, 1.0, nb, nf, 1, &PemOptions::default()).unwrap();
+        let fit = oe(&rec(&u, &y, 1.0), nb, nf, 1, &PemOptions::default()).unwrap();
         let (p, q) = (fit.model.params(), truth.params());
         let err = p.iter().zip(&q).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt()
             / q.iter().map(|x| x * x).sum::<f64>().sqrt();

@@ -3,7 +3,14 @@
 use sysid::model::{PolyModel, Structure};
 use sysid::pem::{FitStatus, PemOptions, armax, bj, oe};
 use sysid::signals::white_noise;
+use plant::Timebase;
+use sysid::IoData;
 
+
+/// A record of copies of `u` and `y` sampled every `ts_s` seconds.
+fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {
+    IoData::new(u.to_vec(), y.to_vec(), Timebase::Discrete { ts_s }).expect("a valid record")
+}
 fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     let d: f64 = a
         .iter()
@@ -24,7 +31,7 @@ fn noise_free_oe_is_recovered() {
     let truth = thesis_bj();
     let u = white_noise(20_000, 1.0, 1);
     let y = truth.simulate(&u);
-    let r = oe(&u, &y, 20e-6, 4, 4, 1, &PemOptions::default()).unwrap();
+    let r = oe(&rec(&u, &y, 20e-6), 4, 4, 1, &PemOptions::default()).unwrap();
     let want = [&truth.b[..], &truth.f[1..]].concat();
     let e = rel_err(&r.params, &want);
     println!(
@@ -41,7 +48,7 @@ fn noise_free_bj_is_recovered() {
     let truth = thesis_bj();
     let u = white_noise(20_000, 1.0, 2);
     let y = truth.simulate(&u);
-    let r = bj(&u, &y, 20e-6, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    let r = bj(&rec(&u, &y, 20e-6), 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
     let got = [&r.model.b[..], &r.model.f[1..]].concat();
     let want = [&truth.b[..], &truth.f[1..]].concat();
     let err = rel_err(&got, &want);
@@ -66,7 +73,7 @@ fn noise_free_armax_is_recovered() {
     );
     let u = white_noise(5000, 1.0, 4);
     let y = truth.simulate(&u);
-    let r = armax(&u, &y, 1.0, 2, 2, 1, 1, &PemOptions::default()).unwrap();
+    let r = armax(&rec(&u, &y, 1.0), 2, 2, 1, 1, &PemOptions::default()).unwrap();
     let got = [&r.model.a[1..], &r.model.b[..]].concat();
     let err = rel_err(&got, &truth.params());
     println!(
@@ -105,14 +112,14 @@ fn a_fit_stopped_at_max_iter_keeps_its_best_iterate_and_says_so() {
         max_iter: 1,
         ..Default::default()
     };
-    let r = sysid::pem::pem(&u, &y, &start, &opts).unwrap();
+    let r = sysid::pem::pem(&rec(&u, &y, truth.ts_s), &start, &opts).unwrap();
     assert_eq!(r.status, FitStatus::MaxIterations, "{:?}", r.cost_history);
     assert!(r.iterations <= 1);
     let best = r.cost_history.iter().copied().fold(f64::INFINITY, f64::min);
     assert_eq!(r.loss, best, "{:?}", r.cost_history);
     assert!(r.loss < r.cost_history[0]);
     // The same start with the default budget converges to a lower cost.
-    let full = sysid::pem::pem(&u, &y, &start, &PemOptions::default()).unwrap();
+    let full = sysid::pem::pem(&rec(&u, &y, truth.ts_s), &start, &PemOptions::default()).unwrap();
     assert!(full.status.converged(), "{:?}", full.status);
     assert!(full.loss < r.loss);
 }

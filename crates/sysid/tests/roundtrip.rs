@@ -10,7 +10,14 @@ use sysid::pem::{PemOptions, bj};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
+use plant::Timebase;
+use sysid::IoData;
 
+
+/// A record of copies of `u` and `y` sampled every `ts_s` seconds.
+fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {
+    IoData::new(u.to_vec(), y.to_vec(), Timebase::Discrete { ts_s }).expect("a valid record")
+}
 fn thesis_bj() -> PolyModel {
     PolyModel::thesis_eq_3_12()
 }
@@ -25,7 +32,7 @@ fn thesis_bj_round_trip() {
     let y = truth.simulate_with_noise(&u, &white_noise(n, sd, 101));
     let yv = truth.simulate_with_noise(&u, &white_noise(n, sd, 202));
 
-    let true_fit = compare(&truth, &u, &yv, InitialState::Zero)
+    let true_fit = compare(&truth, &rec(&u, &yv, ts), InitialState::Zero)
         .unwrap()
         .fit_percent;
     assert!(
@@ -33,9 +40,9 @@ fn thesis_bj_round_trip() {
         "true model's validation fit {true_fit}"
     );
 
-    let r = bj(&u, &y, ts, 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
+    let r = bj(&rec(&u, &y, ts), 4, 1, 1, 4, 1, &PemOptions::default()).unwrap();
     assert!(r.status.converged(), "{:?}", r.status);
-    let fit = compare(&r.model, &u, &yv, InitialState::Zero)
+    let fit = compare(&r.model, &rec(&u, &yv, ts), InitialState::Zero)
         .unwrap()
         .fit_percent;
     println!(
@@ -61,9 +68,7 @@ fn thesis_bj_round_trip() {
 
     // FRF peaks within one bin of the true resonances (2435 and 8292 Hz, SPEC.md).
     let s = welch(
-        &u,
-        &y,
-        1.0 / ts,
+        &rec(&u, &y, ts),
         &WelchOptions {
             nperseg: 4096,
             ..Default::default()
@@ -97,7 +102,7 @@ fn thesis_procedure_finds_the_delay_and_a_tf_fit_finds_the_modes() {
         max_order: 6,
         ..Default::default()
     };
-    let rep = sysid::arx::arx_procedure(&u, &y, ts, &opts).unwrap();
+    let rep = sysid::arx::arx_procedure(&rec(&u, &y, ts), &opts).unwrap();
     println!(
         "delay scan losses: {:?}",
         rep.delay_scan
@@ -119,9 +124,7 @@ fn thesis_procedure_finds_the_delay_and_a_tf_fit_finds_the_modes() {
     // Continuous-time fit to the measured FRF: modes within 1 % in frequency of the
     // matched-d2c modes of the true model.
     let s = welch(
-        &u,
-        &y,
-        1.0 / ts,
+        &rec(&u, &y, ts),
         &WelchOptions {
             nperseg: 4096,
             ..Default::default()

@@ -28,9 +28,15 @@ use serde::{Deserialize, Serialize};
 use plant::Frf;
 
 use crate::error::{Result, SysidError, check_finite, check_io, check_lengths};
+use crate::iddata::IoData;
 
+mod peaks;
 mod segments;
+use peaks::find_peaks;
 use segments::{Partial, SEGMENTS_PER_GROUP, Segmenter};
+
+#[cfg(test)]
+mod tests;
 
 /// Segment windows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -221,8 +227,13 @@ impl Welch {
         }
     }
 
-    /// Estimate from input `u` and output `y` sampled at `fs_hz`.
-    pub fn estimate(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
+    /// Estimate from a record (at its [`IoData::sample_rate_hz`]).
+    pub fn estimate(&mut self, data: &IoData) -> Result<Spectra> {
+        self.estimate_slices(data.u(), data.y(), data.sample_rate_hz())
+    }
+
+    /// [`Welch::estimate`] on bare slices sampled at `fs_hz`.
+    pub(crate) fn estimate_slices(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
         // With detrending, every segment's mean is computed anyway: a non-finite sample
@@ -247,10 +258,6 @@ impl Welch {
         // as the machine offers), then the group sums added in group order: the
         // result depends on the record only, not on the thread count.
         let groups = segments.div_ceil(SEGMENTS_PER_GROUP);
-        let threads = std::thread::available_parallelism()
-            .map_or(1, |t| t.get())
-            .min(groups);
-        let mut parts: Vec<Option<Partial>> = vec![None; groups];
         let seg = Segmenter {
             fft: &*self.fft,
             window: &self.window,
@@ -261,33 +268,7 @@ impl Welch {
             u,
             y,
         };
-        if threads <= 1 {
-            for (g, slot) in parts.iter_mut().enumerate() {
-                *slot = Some(seg.group(g, &mut self.buf, &mut self.scratch));
-            }
-        } else {
-            let scratch_len = self.scratch.len();
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = (0..threads)
-                    .map(|t| {
-                        let seg = &seg;
-                        scope.spawn(move || {
-                            let mut buf = vec![Complex64::new(0.0, 0.0); n];
-                            let mut scratch = vec![Complex64::new(0.0, 0.0); scratch_len];
-                            (t..groups)
-                                .step_by(threads)
-                                .map(|g| (g, seg.group(g, &mut buf, &mut scratch)))
-                                .collect::<Vec<_>>()
-                        })
-                    })
-                    .collect();
-                for h in handles {
-                    for (g, part) in h.join().expect("a Welch segment group panicked") {
-                        parts[g] = Some(part);
-                    }
-                }
-            });
-        }
+        let parts = sum_groups(&seg, groups, &mut self.buf, &mut self.scratch);
         let mut puu = vec![0.0; nf];
         let mut pyy = vec![0.0; nf];
         let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
@@ -376,10 +357,52 @@ impl Welch {
     }
 }
 
+/// The segment groups' sums, in group order (on up to as many threads as the
+/// machine offers; the result does not depend on their number).
+fn sum_groups(
+    seg: &Segmenter<'_>,
+    groups: usize,
+    buf: &mut [Complex64],
+    scratch: &mut [Complex64],
+) -> Vec<Option<Partial>> {
+    let n = seg.n;
+    let mut parts: Vec<Option<Partial>> = vec![None; groups];
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |t| t.get())
+        .min(groups);
+    if threads <= 1 {
+        for (g, slot) in parts.iter_mut().enumerate() {
+            *slot = Some(seg.group(g, buf, scratch));
+        }
+    } else {
+        let scratch_len = scratch.len();
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|t| {
+                    scope.spawn(move || {
+                        let mut buf = vec![Complex64::new(0.0, 0.0); n];
+                        let mut scratch = vec![Complex64::new(0.0, 0.0); scratch_len];
+                        (t..groups)
+                            .step_by(threads)
+                            .map(|g| (g, seg.group(g, &mut buf, &mut scratch)))
+                            .collect::<Vec<_>>()
+                    })
+                })
+                .collect();
+            for h in handles {
+                for (g, part) in h.join().expect("a Welch segment group panicked") {
+                    parts[g] = Some(part);
+                }
+            }
+        });
+    }
+    parts
+}
+
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).
-pub fn welch(u: &[f64], y: &[f64], fs_hz: f64, opts: &WelchOptions) -> Result<Spectra> {
-    opts.validate(u.len())?;
-    Welch::new(opts.clone()).estimate(u, y, fs_hz)
+pub fn welch(data: &IoData, opts: &WelchOptions) -> Result<Spectra> {
+    opts.validate(data.len())?;
+    Welch::new(opts.clone()).estimate(data)
 }
 
 /// Sum with sixteen independent partial sums (a serial sum is latency bound).
@@ -412,227 +435,5 @@ fn trend(x: &[f64], d: Detrend) -> (f64, f64) {
             }
             (mean, if sxx > 0.0 { sxy / sxx } else { 0.0 })
         }
-    }
-}
-
-/// Local maxima and minima of |H| in dB, with prominence.
-///
-/// Anti-resonances sit where the output falls below the noise floor, so coherence is
-/// low there (thesis Fig 3.4): extrema are searched on all excited bins, on |H| in dB
-/// smoothed over five bins (noise in low-coherence regions then gives no spurious
-/// extrema), refined to the raw extremum within two bins, and reported with their
-/// coherence and whether the bin is trusted. Resonances must be trusted; an extremum
-/// within 10 % in frequency of a more prominent one of its kind is dropped.
-fn find_peaks(
-    f: &[f64],
-    h: &[Complex64],
-    coh: &[f64],
-    low: &[bool],
-    excited: &[bool],
-    min_prom: f64,
-) -> (Vec<Peak>, Vec<Peak>) {
-    let idx: Vec<usize> = (1..h.len())
-        .filter(|&k| excited[k] && h[k].norm() > 0.0)
-        .collect();
-    let db: Vec<f64> = idx.iter().map(|&k| 20.0 * h[k].norm().log10()).collect();
-    let half = 2usize;
-    let smooth: Vec<f64> = (0..db.len())
-        .map(|i| {
-            let lo = i.saturating_sub(half);
-            let hi = (i + half + 1).min(db.len());
-            db[lo..hi].iter().sum::<f64>() / (hi - lo) as f64
-        })
-        .collect();
-    let pick = |sign: f64| -> Vec<Peak> {
-        let v: Vec<f64> = smooth.iter().map(|d| sign * d).collect();
-        let mut out: Vec<Peak> = Vec::new();
-        for i in 1..v.len().saturating_sub(1) {
-            if !(v[i] > v[i - 1] && v[i] >= v[i + 1]) {
-                continue;
-            }
-            // Prominence: walk out until a higher point; the lowest value on each side.
-            let mut left_min = v[i];
-            let mut j = i;
-            while j > 0 {
-                j -= 1;
-                if v[j] > v[i] {
-                    break;
-                }
-                left_min = left_min.min(v[j]);
-            }
-            let mut right_min = v[i];
-            let mut j = i;
-            while j + 1 < v.len() {
-                j += 1;
-                if v[j] > v[i] {
-                    break;
-                }
-                right_min = right_min.min(v[j]);
-            }
-            let prom = v[i] - left_min.max(right_min);
-            if prom < min_prom {
-                continue;
-            }
-            let lo = i.saturating_sub(half);
-            let hi = (i + half + 1).min(db.len());
-            let best = (lo..hi)
-                .max_by(|&a, &b| (sign * db[a]).total_cmp(&(sign * db[b])))
-                .unwrap_or(i);
-            let k = idx[best];
-            if out.iter().any(|p| p.bin == k) {
-                continue;
-            }
-            out.push(Peak {
-                bin: k,
-                f_hz: f[k],
-                mag_db: db[best],
-                prominence_db: prom,
-                coherence: coh[k],
-                trusted: !low[k],
-            });
-        }
-        out.sort_by(|a, b| b.prominence_db.total_cmp(&a.prominence_db));
-        let mut kept: Vec<Peak> = Vec::new();
-        for p in out {
-            if sign > 0.0 && !p.trusted {
-                continue;
-            }
-            if kept.iter().all(|q| (q.f_hz - p.f_hz).abs() > 0.1 * q.f_hz) {
-                kept.push(p);
-            }
-        }
-        kept
-    };
-    (pick(1.0), pick(-1.0))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::signals::white_noise;
-
-    #[test]
-    fn identity_system_has_unit_response_and_coherence() {
-        let u = white_noise(1 << 14, 1.0, 5);
-        let s = welch(
-            &u,
-            &u,
-            1000.0,
-            &WelchOptions {
-                nperseg: 512,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        for k in 1..s.frf.h.len() {
-            assert!((s.frf.h[k] - 1.0).norm() < 1e-12);
-            assert!((s.h2[k] - 1.0).norm() < 1e-12);
-            assert!((s.frf.coherence.as_ref().unwrap()[k] - 1.0).abs() < 1e-12);
-        }
-        assert_eq!(s.segments, (16384 - 512) / 256 + 1);
-    }
-
-    #[test]
-    fn spectra_equal_a_direct_dft_of_each_segment() {
-        // Brute force: each Hann-windowed, mean-removed segment transformed by the DFT
-        // sum of its own, U and Y separately; the packed-FFT sums must agree for every
-        // bin (both parities of the paired bins, Nyquist included).
-        let (n, nseg) = (64usize, 9usize);
-        let len = n / 2 * (nseg + 1);
-        let u = white_noise(len, 1.0, 7);
-        let e = white_noise(len, 0.3, 8);
-        let y: Vec<f64> = (0..len)
-            .map(|t| 0.5 * u[t] + if t > 0 { 0.3 * u[t - 1] } else { 0.0 } + e[t] + 2.0)
-            .collect();
-        let fs = 1000.0;
-        let s = welch(
-            &u,
-            &y,
-            fs,
-            &WelchOptions {
-                nperseg: n,
-                ..Default::default()
-            },
-        )
-        .unwrap();
-        assert_eq!(s.segments, nseg);
-        let w = Window::Hann.coefficients(n);
-        let nf = n / 2 + 1;
-        let (mut puu, mut pyy) = (vec![0.0; nf], vec![0.0; nf]);
-        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
-        for g in 0..nseg {
-            let seg = |x: &[f64]| {
-                let x = &x[g * n / 2..g * n / 2 + n];
-                let m = x.iter().sum::<f64>() / n as f64;
-                (0..nf)
-                    .map(|k| {
-                        (0..n)
-                            .map(|t| {
-                                let ph = -2.0 * PI * (k * t) as f64 / n as f64;
-                                Complex64::from_polar((x[t] - m) * w[t], ph)
-                            })
-                            .sum::<Complex64>()
-                    })
-                    .collect::<Vec<_>>()
-            };
-            let (uk, yk) = (seg(&u), seg(&y));
-            for k in 0..nf {
-                puu[k] += uk[k].norm_sqr();
-                pyy[k] += yk[k].norm_sqr();
-                pyu[k] += uk[k].conj() * yk[k];
-            }
-        }
-        let s2: f64 = w.iter().map(|v| v * v).sum();
-        for k in 0..nf {
-            let c = if k == 0 || k == n / 2 { 1.0 } else { 2.0 } / (fs * s2 * nseg as f64);
-            let tol = 1e-12 * puu[k].max(pyy[k]).max(1.0) * c;
-            assert!((s.puu[k] - c * puu[k]).abs() < tol, "Puu bin {k}");
-            assert!((s.pyy[k] - c * pyy[k]).abs() < tol, "Pyy bin {k}");
-            assert!((s.pyu[k] - c * pyu[k]).norm() < tol, "Pyu bin {k}");
-        }
-    }
-
-    #[test]
-    fn non_finite_samples_are_refused_with_their_index() {
-        // 1000 samples, segments of 256 overlapping by 128: samples 896.. are in no
-        // segment (the finiteness check there is separate from the segment pass).
-        let u = white_noise(1000, 1.0, 3);
-        let opts = WelchOptions {
-            nperseg: 256,
-            ..Default::default()
-        };
-        for detrend in [Detrend::Mean, Detrend::Linear, Detrend::None] {
-            let opts = WelchOptions {
-                detrend,
-                ..opts.clone()
-            };
-            for (at, bad) in [
-                (5, f64::NAN),
-                (500, f64::INFINITY),
-                (990, f64::NEG_INFINITY),
-            ] {
-                let mut y = u.clone();
-                y[at] = bad;
-                match welch(&u, &y, 1.0, &opts).unwrap_err() {
-                    SysidError::NonFinite { what, index } => {
-                        assert_eq!((what, index), ("output", at), "{detrend:?}")
-                    }
-                    e => panic!("{detrend:?}, {at}: {e}"),
-                }
-                match welch(&y, &u, 1.0, &opts).unwrap_err() {
-                    SysidError::NonFinite { what, index } => {
-                        assert_eq!((what, index), ("input", at), "{detrend:?}")
-                    }
-                    e => panic!("{detrend:?}, {at}: {e}"),
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn record_shorter_than_a_segment_is_refused() {
-        let u = vec![1.0; 100];
-        let e = welch(&u, &u, 1.0, &WelchOptions::default()).unwrap_err();
-        assert!(matches!(e, SysidError::TooShort { .. }), "{e}");
     }
 }

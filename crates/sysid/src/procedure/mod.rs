@@ -1,0 +1,736 @@
+//! The thesis's identification procedure (chapter 3) as one call: from an estimation
+//! record (and optionally an independent validation record) to a validated model.
+//!
+//! [`identify`] runs, for [`Structures::Auto`]:
+//!
+//! 1. the Welch H1 estimate and coherence ([`crate::spectra`]), with segments of
+//!    [`rules::default_nperseg`] samples unless [`Options::nperseg`] is given, and its
+//!    resonances and anti-resonances;
+//! 2. the ARX procedure of thesis 3.2.2 ([`crate::arx::arx_procedure`]: delay scan at
+//!    order 4, order scan by AIC up to 6, pole-zero cancellations), unless the delay
+//!    [`Options::nk`] is given;
+//! 3. the delay check: the ARX delay scan is biased by coloured noise (a multisine
+//!    record can make it pick one sample too many), so the instrumental-variable
+//!    estimate ([`crate::iv`], consistent under coloured noise, and cheap) is made at
+//!    the scan's delay and its neighbours, and the validation fit decides
+//!    ([`rules::delay_check_choice`]: the scan's delay wins ties);
+//! 4. the candidates ARX [na nb nk], OE [nb nf nk] and BJ [nb nc nd nf nk] (OE and BJ
+//!    on threads of their own), each validated by fit % (thesis Eq 3.13) on the
+//!    validation record (else the estimation record);
+//! 5. the choice ([`rules::choose`]): the best fit, ties within
+//!    [`rules::FIT_TIE_POINTS`] going to the structure with the fuller noise model;
+//! 6. the chosen model's forms ([`ModelForms`]): the discrete poles and zeros with a
+//!    delay beyond the first sample split off (poles at z = 0), the DC gain, and the
+//!    matched continuous form (thesis Eq 3.14).
+//!
+//! One structure can be asked for instead ([`Structures`]); [`Structures::Tf`] fits a
+//! continuous transfer function to the FRF with the zero-order hold's half-sample lag
+//! taken out, and validates it behind a zero-order hold.
+//!
+//! A fit that stops at [`Options::max_iter`] is not an error: its candidate carries
+//! the status and the best iterate is used.
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use plant::Zpk;
+
+use crate::arx::{ArxFit, ArxProcedure, ArxProcedureReport, arx, arx_procedure};
+use crate::error::SysidError;
+use crate::iddata::IoData;
+use crate::model::{PolyModel, Structure};
+use crate::pem::{FitReport, FitStatus, PemOptions, armax, bj, oe};
+use crate::spectra::{Spectra, WelchOptions, welch};
+use crate::tffit::{TfFit, TfFitOptions, tffit};
+use crate::validate::{InitialState, compare};
+
+pub mod rules;
+#[cfg(test)]
+mod tests;
+
+/// Which models [`identify`] fits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Structures {
+    /// The thesis procedure: ARX, OE and BJ compared (with the delay check when the
+    /// delay is scanned).
+    #[default]
+    Auto,
+    /// ARX [na nb nk] by least squares.
+    Arx,
+    /// ARMAX [na nb nc nk] by prediction-error minimisation.
+    Armax,
+    /// Output error OE [nb nf nk].
+    Oe,
+    /// Box-Jenkins BJ [nb nc nd nf nk].
+    Bj,
+    /// A continuous transfer function with `nf` poles and `nf - 1` zeros fitted to the
+    /// FRF.
+    Tf,
+}
+
+/// Options of [`identify`] (plain data; [`Options::validate`] checks them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Options {
+    /// The models to fit.
+    pub structures: Structures,
+    /// Order of A (ARX, ARMAX).
+    pub na: usize,
+    /// Number of B coefficients.
+    pub nb: usize,
+    /// Order of C (ARMAX, BJ).
+    pub nc: usize,
+    /// Order of D (BJ).
+    pub nd: usize,
+    /// Order of F (OE, BJ; the IV estimates of the delay check); for
+    /// [`Structures::Tf`] the number of poles.
+    pub nf: usize,
+    /// Input delay in samples; `None`: the ARX delay scan's choice, checked by the IV
+    /// estimates (for [`Structures::Tf`], which needs none, 1).
+    pub nk: Option<usize>,
+    /// Largest number of Levenberg-Marquardt iterations of the ARMAX/OE/BJ fits.
+    pub max_iter: usize,
+    /// Welch segment length in samples; `None`: [`rules::default_nperseg`].
+    pub nperseg: Option<usize>,
+    /// Initial state of the validation simulations.
+    pub initial_state: InitialState,
+    /// The ARX procedure's scans (delay scan order, delays, largest order, criterion).
+    pub arx: ArxProcedure,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            structures: Structures::Auto,
+            na: 4,
+            nb: 4,
+            nc: 1,
+            nd: 1,
+            nf: 4,
+            nk: None,
+            max_iter: 50,
+            nperseg: None,
+            initial_state: InitialState::Estimate,
+            arx: ArxProcedure {
+                max_order: 6,
+                ..ArxProcedure::default()
+            },
+        }
+    }
+}
+
+impl Options {
+    /// Check what does not depend on the record (the orders and the segment length are
+    /// checked against the record by the estimators).
+    pub fn validate(&self) -> crate::Result<()> {
+        if self.max_iter == 0 {
+            return Err(SysidError::BadOption {
+                name: "max_iter",
+                reason: "at least one iteration is needed".into(),
+            });
+        }
+        self.arx.validate()
+    }
+
+    /// Whether the delay comes from the ARX scan (no delay given, not a tf fit).
+    pub fn scans_delay(&self) -> bool {
+        self.nk.is_none() && self.structures != Structures::Tf
+    }
+
+    /// How many [`Progress::Finished`] events [`identify`] reports that end a unit of
+    /// work (the frequency response, the scan, each candidate): the length of a
+    /// progress bar.
+    pub fn work_units(&self) -> u64 {
+        let fits = match self.structures {
+            Structures::Auto => 3,
+            _ => 1,
+        };
+        1 + u64::from(self.scans_delay()) + fits
+    }
+}
+
+/// A stage of [`identify`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Stage {
+    /// The Welch estimate (one unit of work).
+    FrequencyResponse,
+    /// The ARX delay and order scans (one unit of work).
+    ArxScan,
+    /// The IV estimates at the scan's delay and its neighbours.
+    DelayCheck,
+    /// The fits of these structures (each candidate is one unit of work when it has
+    /// been validated: [`Stage::Candidate`]).
+    Fits(Structures),
+    /// A candidate fitted and validated (one unit of work).
+    Candidate,
+}
+
+/// What [`identify`] reports to its progress callback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Progress {
+    /// A stage began.
+    Started(Stage),
+    /// A stage ended.
+    Finished(Stage),
+}
+
+/// The step of [`identify`] an error came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Step {
+    /// The Welch estimate with segments of this many samples.
+    FrequencyResponse {
+        /// Segment length.
+        nperseg: usize,
+    },
+    /// The ARX delay and order scans.
+    ArxScan,
+    /// The fit of one structure (`procedure`: as a candidate of [`Structures::Auto`]).
+    Fit {
+        /// The structure.
+        structure: Structure,
+        /// Part of the thesis procedure rather than asked for alone.
+        procedure: bool,
+    },
+    /// The continuous transfer function fit.
+    TfFit,
+    /// The fitted transfer function put behind a zero-order hold.
+    Hold,
+    /// The held model in polynomial form.
+    HeldModel,
+    /// A candidate's validation simulation.
+    Validation,
+    /// The chosen model's discrete, delay and continuous forms.
+    Forms,
+}
+
+impl fmt::Display for Step {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Step::FrequencyResponse { nperseg } => {
+                write!(f, "frequency response ({nperseg}-sample segments)")
+            }
+            Step::ArxScan => write!(f, "ARX order procedure"),
+            Step::Fit { structure, .. } => write!(f, "{structure} fit"),
+            Step::TfFit => write!(f, "transfer function fit"),
+            Step::Hold => write!(f, "the fitted transfer function behind a zero-order hold"),
+            Step::HeldModel => write!(f, "the held transfer function as a model"),
+            Step::Validation => write!(f, "validation"),
+            Step::Forms => write!(f, "the chosen model's forms"),
+        }
+    }
+}
+
+/// Why [`identify`] could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The options are unusable.
+    #[error("invalid options: {0}")]
+    Options(#[source] SysidError),
+    /// The validation record's sample time differs from the estimation record's.
+    #[error("the validation record's sample time {valid_s} s differs from the estimation record's {est_s} s")]
+    RateMismatch {
+        /// Estimation record's period.
+        est_s: f64,
+        /// Validation record's period.
+        valid_s: f64,
+    },
+    /// An estimator refused the data.
+    #[error("{step}")]
+    Sysid {
+        /// Where.
+        step: Step,
+        /// Why.
+        #[source]
+        source: SysidError,
+    },
+    /// The model vocabulary refused a conversion.
+    #[error("{step}")]
+    Plant {
+        /// Where.
+        step: Step,
+        /// Why.
+        #[source]
+        source: plant::PlantError,
+    },
+    /// A fit's thread panicked (a bug).
+    #[error("the {0} fit panicked")]
+    Panicked(Structure),
+}
+
+/// Something the report should say about how the procedure ran.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum Note {
+    /// The record was too short for the default segments: shorter ones were used.
+    ShorterSegments {
+        /// Record length.
+        samples: usize,
+        /// Segment length used.
+        nperseg: usize,
+        /// Bin width (Hz).
+        bin_hz: f64,
+    },
+    /// Only one Welch segment: the coherence is 1 by construction.
+    OneSegment,
+    /// The tf fit took the zero-order hold's half-sample lag out.
+    HoldLagRemoved {
+        /// The lag removed (s).
+        lag_s: f64,
+    },
+    /// The tie rule chose `chosen` over the better-fitting `best`.
+    TieRule {
+        /// The chosen candidate.
+        chosen: String,
+        /// Its fit %.
+        chosen_fit: f64,
+        /// The best-fitting candidate.
+        best: String,
+        /// Its fit %.
+        best_fit: f64,
+    },
+    /// Discrete zeros at the origin or on the negative real axis that the matched
+    /// continuous form leaves out.
+    ZerosWithoutContinuousMatch(usize),
+}
+
+/// One fitted candidate and its validation fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Its name with its orders, as MATLAB writes them (`BJ [4 1 1 4 2]`).
+    pub name: String,
+    /// Fit % (thesis Eq 3.13) on the validation record.
+    pub fit_percent: f64,
+    /// How its iterative fit ended (`None` for least squares).
+    pub status: Option<FitStatus>,
+    /// Its accepted iterations (`None` for least squares).
+    pub iterations: Option<usize>,
+}
+
+/// The chosen model's forms, as reported.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelForms {
+    /// Poles and zeros of G: the discrete model without the delay beyond its first
+    /// sample, or the continuous tf fit.
+    pub zpk: Zpk,
+    /// Signed DC gain.
+    pub dc_gain: Option<f64>,
+    /// Samples of pure delay beyond the first (poles at z = 0 split off).
+    pub extra_delay_samples: usize,
+    /// The matched continuous form (thesis Eq 3.14) of the discrete model without its
+    /// delay; `None` for the tf fit, or when the conversion fails.
+    pub matched_continuous: Option<Zpk>,
+}
+
+/// Everything [`identify`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentifyReport {
+    /// The Welch segment length used.
+    pub nperseg: usize,
+    /// The Welch estimate (H1 with coherence, peaks).
+    pub spectra: Spectra,
+    /// The ARX procedure, when the delay was scanned.
+    pub arx_scan: Option<ArxProcedureReport>,
+    /// The delay check: the IV estimate's validation fit % at the scan's delay and its
+    /// neighbours (empty when not run).
+    pub delay_check: Vec<(usize, f64)>,
+    /// The candidates in the order fitted.
+    pub candidates: Vec<Candidate>,
+    /// The chosen candidate's name (`continuous tf` for the tf fit).
+    pub chosen: String,
+    /// The chosen discrete model (`None` for the tf fit).
+    pub model: Option<PolyModel>,
+    /// Its parameters' standard deviations, when known.
+    pub params_sd: Option<Vec<f64>>,
+    /// The continuous fit (for [`Structures::Tf`]).
+    pub tf_fit: Option<TfFit>,
+    /// The chosen model's forms.
+    pub forms: ModelForms,
+    /// RMS one-step prediction error of the chosen discrete model on the estimation
+    /// record (its innovation sd estimate, in output units).
+    pub innovation_sd: Option<f64>,
+    /// What the report should say, in order.
+    pub notes: Vec<Note>,
+}
+
+/// A fitted candidate before its validation.
+struct Fitted {
+    name: String,
+    model: PolyModel,
+    sd: Option<Vec<f64>>,
+    status: Option<FitStatus>,
+    iterations: Option<usize>,
+}
+
+impl Fitted {
+    fn arx(name: String, f: ArxFit) -> Fitted {
+        Fitted {
+            name,
+            model: f.model,
+            sd: Some(f.sd),
+            status: None,
+            iterations: None,
+        }
+    }
+
+    fn pem(name: String, r: FitReport) -> Fitted {
+        Fitted {
+            name,
+            model: r.model,
+            sd: r.sd,
+            status: Some(r.status),
+            iterations: Some(r.iterations),
+        }
+    }
+}
+
+/// The procedure's state between stages.
+struct Run<'a, 'p> {
+    est: &'a IoData,
+    valid: &'a IoData,
+    opts: &'a Options,
+    progress: &'a mut (dyn FnMut(Progress) + 'p),
+    candidates: Vec<Candidate>,
+    fitted: Vec<(f64, Fitted)>,
+    notes: Vec<Note>,
+}
+
+fn sysid_at(step: Step) -> impl FnOnce(SysidError) -> Error {
+    move |source| Error::Sysid { step, source }
+}
+
+fn plant_at(step: Step) -> impl FnOnce(plant::PlantError) -> Error {
+    move |source| Error::Plant { step, source }
+}
+
+/// Run the identification procedure on `est`, validating on `valid` (else on `est`).
+///
+/// `progress` hears of each stage as it starts and ends (for a progress bar:
+/// [`Options::work_units`] of the `Finished` events end a unit of work).
+pub fn identify(
+    est: &IoData,
+    valid: Option<&IoData>,
+    opts: &Options,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<IdentifyReport, Error> {
+    opts.validate().map_err(Error::Options)?;
+    if let Some(v) = valid
+        && !v.timebase().same_as(&est.timebase())
+    {
+        return Err(Error::RateMismatch {
+            est_s: est.ts_s(),
+            valid_s: v.ts_s(),
+        });
+    }
+    let mut run = Run {
+        est,
+        valid: valid.unwrap_or(est),
+        opts,
+        progress,
+        candidates: Vec::new(),
+        fitted: Vec::new(),
+        notes: Vec::new(),
+    };
+    let (nperseg, spectra) = run.spectra()?;
+    let (mut nk, arx_scan) = match (opts.nk, opts.structures) {
+        (Some(k), _) => (k, None),
+        (None, Structures::Tf) => (1, None),
+        (None, _) => {
+            let rep = run.arx_scan()?;
+            (rep.nk, Some(rep))
+        }
+    };
+    let mut delay_check = Vec::new();
+    let mut tf_fit = None;
+    match opts.structures {
+        Structures::Auto => {
+            if opts.nk.is_none() {
+                delay_check = run.delay_check(nk);
+                nk = rules::delay_check_choice(nk, &delay_check);
+            }
+            run.auto_candidates(nk)?;
+        }
+        Structures::Tf => tf_fit = Some(run.tf_candidate(&spectra)?),
+        one => run.one_candidate(one, nk)?,
+    }
+    let choice = rules::choose(
+        &run.fitted
+            .iter()
+            .map(|(f, c)| (*f, c.model.structure))
+            .collect::<Vec<_>>(),
+    );
+    if let Some(c) = choice
+        && c.pick != c.best_fit
+    {
+        run.notes.push(Note::TieRule {
+            chosen: run.fitted[c.pick].1.name.clone(),
+            chosen_fit: run.fitted[c.pick].0,
+            best: run.fitted[c.best_fit].1.name.clone(),
+            best_fit: run.fitted[c.best_fit].0,
+        });
+    }
+    let Run {
+        mut fitted,
+        candidates,
+        mut notes,
+        ..
+    } = run;
+    let (chosen, model, params_sd) = match choice.map(|c| fitted.swap_remove(c.pick).1) {
+        Some(f) => (f.name, Some(f.model), f.sd),
+        None => ("continuous tf".to_string(), None, None),
+    };
+    let forms = match (&model, &tf_fit) {
+        (Some(m), _) => discrete_forms(m, &mut notes)?,
+        (None, Some(t)) => ModelForms {
+            zpk: t.zpk.clone(),
+            dc_gain: t.zpk.dcgain(),
+            extra_delay_samples: 0,
+            matched_continuous: None,
+        },
+        (None, None) => unreachable!("every structure gives a model or a tf fit"),
+    };
+    let innovation_sd = model.as_ref().map(|m| {
+        let e = m.residuals(est.u(), est.y());
+        (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt()
+    });
+    Ok(IdentifyReport {
+        nperseg,
+        spectra,
+        arx_scan,
+        delay_check,
+        candidates,
+        chosen,
+        model,
+        params_sd,
+        tf_fit,
+        forms,
+        innovation_sd,
+        notes,
+    })
+}
+
+/// The forms of a chosen discrete model: a delay beyond the first sample is poles at
+/// z = 0, reported as the delay, not as poles, and kept out of the matched continuous
+/// form (which cannot take it).
+fn discrete_forms(m: &PolyModel, notes: &mut Vec<Note>) -> Result<ModelForms, Error> {
+    let z = m.g_zpk().map_err(sysid_at(Step::Forms))?;
+    let dc_gain = z.dcgain();
+    let (rest, extra_delay_samples) =
+        plant::discretize::split_delay(&z).map_err(plant_at(Step::Forms))?;
+    let matched_continuous = m.g_continuous_delay().ok().map(|c| c.0);
+    if let Some(c) = &matched_continuous {
+        let dropped = rest.zeros.len().saturating_sub(c.zeros.len());
+        if dropped > 0 {
+            notes.push(Note::ZerosWithoutContinuousMatch(dropped));
+        }
+    }
+    Ok(ModelForms {
+        zpk: rest,
+        dc_gain,
+        extra_delay_samples,
+        matched_continuous,
+    })
+}
+
+impl Run<'_, '_> {
+    /// Stage 1: the Welch estimate, with the default segment length unless given.
+    fn spectra(&mut self) -> Result<(usize, Spectra), Error> {
+        let n = self.est.len();
+        let nperseg = match self.opts.nperseg {
+            Some(k) => k,
+            None => {
+                let k = rules::default_nperseg(n);
+                if k != rules::DEFAULT_NPERSEG {
+                    self.notes.push(Note::ShorterSegments {
+                        samples: n,
+                        nperseg: k,
+                        bin_hz: self.est.sample_rate_hz() / k as f64,
+                    });
+                }
+                k
+            }
+        };
+        let wopts = WelchOptions {
+            nperseg,
+            ..Default::default()
+        };
+        (self.progress)(Progress::Started(Stage::FrequencyResponse));
+        let spectra =
+            welch(self.est, &wopts).map_err(sysid_at(Step::FrequencyResponse { nperseg }))?;
+        if spectra.segments == 1 {
+            self.notes.push(Note::OneSegment);
+        }
+        (self.progress)(Progress::Finished(Stage::FrequencyResponse));
+        Ok((nperseg, spectra))
+    }
+
+    /// Stage 2: the ARX delay and order scans.
+    fn arx_scan(&mut self) -> Result<ArxProcedureReport, Error> {
+        (self.progress)(Progress::Started(Stage::ArxScan));
+        let rep = arx_procedure(self.est, &self.opts.arx).map_err(sysid_at(Step::ArxScan))?;
+        (self.progress)(Progress::Finished(Stage::ArxScan));
+        Ok(rep)
+    }
+
+    /// Stage 3: the IV estimates' validation fits at `nk - 1 ..= nk + 1` (on threads
+    /// of their own; a delay whose estimate or simulation fails is left out).
+    fn delay_check(&mut self, nk: usize) -> Vec<(usize, f64)> {
+        (self.progress)(Progress::Started(Stage::DelayCheck));
+        let (est, valid, o) = (self.est, self.valid, self.opts);
+        let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
+        let fits = std::thread::scope(|scope| {
+            let hs: Vec<_> = ks
+                .iter()
+                .map(|&k| {
+                    scope.spawn(move || {
+                        let m = crate::iv::iv(est, o.nf, o.nb, k).ok()?;
+                        compare(&m, valid, o.initial_state)
+                            .ok()
+                            .map(|c| c.fit_percent)
+                    })
+                })
+                .collect();
+            ks.iter()
+                .zip(hs)
+                .filter_map(|(&k, h)| h.join().ok().flatten().map(|f| (k, f)))
+                .collect()
+        });
+        (self.progress)(Progress::Finished(Stage::DelayCheck));
+        fits
+    }
+
+    /// Validate a fitted candidate and keep it.
+    fn consider(&mut self, f: Fitted) -> Result<(), Error> {
+        (self.progress)(Progress::Finished(Stage::Candidate));
+        let fit = compare(&f.model, self.valid, self.opts.initial_state)
+            .map_err(sysid_at(Step::Validation))?
+            .fit_percent;
+        self.candidates.push(Candidate {
+            name: f.name.clone(),
+            fit_percent: fit,
+            status: f.status,
+            iterations: f.iterations,
+        });
+        self.fitted.push((fit, f));
+        Ok(())
+    }
+
+    /// Stage 4 of the procedure: ARX, OE and BJ at delay `nk` (OE and BJ on threads of
+    /// their own).
+    fn auto_candidates(&mut self, nk: usize) -> Result<(), Error> {
+        (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
+        let (est, o) = (self.est, self.opts);
+        let pem = PemOptions {
+            max_iter: o.max_iter,
+            ..Default::default()
+        };
+        let (m, oe_fit, bj_fit) = std::thread::scope(|scope| {
+            let oe_h = scope.spawn(|| oe(est, o.nb, o.nf, nk, &pem));
+            let bj_h = scope.spawn(|| bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem));
+            let m = arx(est, o.na, o.nb, nk);
+            let join = |h: std::thread::ScopedJoinHandle<'_, _>, s| {
+                h.join().map_err(|_| Error::Panicked(s))
+            };
+            (m, join(oe_h, Structure::Oe), join(bj_h, Structure::Bj))
+        });
+        let at = |structure| {
+            sysid_at(Step::Fit {
+                structure,
+                procedure: true,
+            })
+        };
+        let m = m.map_err(at(Structure::Arx))?;
+        let oe_fit = oe_fit?.map_err(at(Structure::Oe))?;
+        let bj_fit = bj_fit?.map_err(at(Structure::Bj))?;
+        self.consider(Fitted::arx(name(Structure::Arx, o, nk), m))?;
+        self.consider(Fitted::pem(name(Structure::Oe, o, nk), oe_fit))?;
+        self.consider(Fitted::pem(name(Structure::Bj, o, nk), bj_fit))
+    }
+
+    /// One structure asked for alone, at delay `nk`.
+    fn one_candidate(&mut self, which: Structures, nk: usize) -> Result<(), Error> {
+        (self.progress)(Progress::Started(Stage::Fits(which)));
+        let (est, o) = (self.est, self.opts);
+        let pem = PemOptions {
+            max_iter: o.max_iter,
+            ..Default::default()
+        };
+        let structure = match which {
+            Structures::Arx => Structure::Arx,
+            Structures::Armax => Structure::Armax,
+            Structures::Oe => Structure::Oe,
+            Structures::Bj => Structure::Bj,
+            Structures::Auto | Structures::Tf => unreachable!("fitted by their own stages"),
+        };
+        let at = sysid_at(Step::Fit {
+            structure,
+            procedure: false,
+        });
+        let n = name(structure, o, nk);
+        let fitted = match structure {
+            Structure::Arx => Fitted::arx(n, arx(est, o.na, o.nb, nk).map_err(at)?),
+            Structure::Armax => Fitted::pem(n, armax(est, o.na, o.nb, o.nc, nk, &pem).map_err(at)?),
+            Structure::Oe => Fitted::pem(n, oe(est, o.nb, o.nf, nk, &pem).map_err(at)?),
+            Structure::Bj => Fitted::pem(
+                n,
+                bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem).map_err(at)?,
+            ),
+        };
+        self.consider(fitted)
+    }
+
+    /// The continuous tf fit to the FRF: the zero-order hold lags half a sample, which
+    /// is removed before the fit and put back by the hold the validation simulates
+    /// behind (the continuous model behind a zero-order hold at the record's period).
+    fn tf_candidate(&mut self, spectra: &Spectra) -> Result<TfFit, Error> {
+        (self.progress)(Progress::Started(Stage::Fits(Structures::Tf)));
+        let ts = self.est.ts_s();
+        let nf = self.opts.nf;
+        let t = tffit(
+            &spectra.frf,
+            &TfFitOptions {
+                n_poles: nf,
+                n_zeros: nf.saturating_sub(1),
+                delay_s: 0.5 * ts,
+                ..Default::default()
+            },
+        )
+        .map_err(sysid_at(Step::TfFit))?;
+        let held = plant::Ss::from_zpk(&t.zpk)
+            .and_then(|ss| plant::discretize::c2d(&ss, ts, plant::discretize::Method::Zoh))
+            .and_then(|d| d.to_zpk())
+            .map(|z| z.to_tf())
+            .map_err(plant_at(Step::Hold))?;
+        let m = PolyModel::from_discrete_tf(&held).map_err(sysid_at(Step::HeldModel))?;
+        let fit = compare(&m, self.valid, self.opts.initial_state)
+            .map_err(sysid_at(Step::Validation))?
+            .fit_percent;
+        self.candidates.push(Candidate {
+            name: format!(
+                "continuous tf ({} poles, {} zeros; ZOH)",
+                t.zpk.poles.len(),
+                t.zpk.zeros.len()
+            ),
+            fit_percent: fit,
+            status: Some(t.status),
+            iterations: Some(t.iterations),
+        });
+        self.notes.push(Note::HoldLagRemoved { lag_s: 0.5 * ts });
+        (self.progress)(Progress::Finished(Stage::Candidate));
+        Ok(t)
+    }
+}
+
+/// A candidate's name with its orders, as MATLAB writes them.
+fn name(s: Structure, o: &Options, nk: usize) -> String {
+    match s {
+        Structure::Arx => format!("ARX [{} {} {nk}]", o.na, o.nb),
+        Structure::Armax => format!("ARMAX [{} {} {} {nk}]", o.na, o.nb, o.nc),
+        Structure::Oe => format!("OE [{} {} {nk}]", o.nb, o.nf),
+        Structure::Bj => format!("BJ [{} {} {} {} {nk}]", o.nb, o.nc, o.nd, o.nf),
+    }
+}

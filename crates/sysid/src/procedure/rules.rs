@@ -1,0 +1,166 @@
+//! The decisions of the identification procedure, each a small pure function: the
+//! default Welch segment length, the delay check's choice of delay, and the choice
+//! between candidates.
+
+use crate::model::Structure;
+
+/// The thesis's Welch segment length (8192 samples: 6.1 Hz bins at 50 kHz, thesis
+/// 3.1.2).
+pub const DEFAULT_NPERSEG: usize = 8192;
+
+/// Half-overlapping Welch segments the default segment length keeps at least.
+pub const MIN_SEGMENTS: usize = 32;
+
+/// The shortest segment the default halves down to.
+pub const MIN_NPERSEG: usize = 64;
+
+/// Fits this close (percentage points of Eq 3.13) count as a tie, in the delay check
+/// and in the choice between candidates.
+pub const FIT_TIE_POINTS: f64 = 0.01;
+
+/// The default Welch segment length for a record of `samples` samples:
+/// [`DEFAULT_NPERSEG`], halved (not below [`MIN_NPERSEG`]) while the record holds
+/// fewer than about [`MIN_SEGMENTS`] half-overlapping segments of it. Fewer segments
+/// make the H1 and coherence estimates too noisy for the fits (and the coherence
+/// biased towards 1).
+pub fn default_nperseg(samples: usize) -> usize {
+    let mut n = DEFAULT_NPERSEG;
+    while n > MIN_NPERSEG && n * MIN_SEGMENTS / 2 > samples {
+        n /= 2;
+    }
+    n
+}
+
+/// The delay the check keeps, from the IV estimates' validation fits `(nk, fit %)` in
+/// ascending `nk` (the scan's delay `scan_nk` and its neighbours; delays whose estimate
+/// failed are left out).
+///
+/// The best fit wins, except that the scan's delay wins ties within
+/// [`FIT_TIE_POINTS`]: a neighbour must beat it by more than that, and it beats a
+/// neighbour by reaching within that of it. With no fit at all the scan's delay stays.
+pub fn delay_check_choice(scan_nk: usize, fits: &[(usize, f64)]) -> usize {
+    let mut best: Option<(f64, usize)> = None;
+    for &(k, f) in fits {
+        let better = match best {
+            None => true,
+            Some((bf, bk)) if bk == scan_nk => f > bf + FIT_TIE_POINTS,
+            Some((bf, _)) => f > bf || (k == scan_nk && f >= bf - FIT_TIE_POINTS),
+        };
+        if better {
+            best = Some((f, k));
+        }
+    }
+    best.map_or(scan_nk, |b| b.1)
+}
+
+/// How [`choose`] decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Choice {
+    /// The candidate to report.
+    pub pick: usize,
+    /// The candidate with the best fit (the first of equal ones); differs from
+    /// `pick` when the tie rule decided.
+    pub best_fit: usize,
+}
+
+/// How full a structure's noise model is: BJ, then ARMAX, then OE, then ARX.
+fn noise_rank(s: Structure) -> u8 {
+    match s {
+        Structure::Bj => 3,
+        Structure::Armax => 2,
+        Structure::Oe => 1,
+        Structure::Arx => 0,
+    }
+}
+
+/// The candidate to report among `(fit %, structure)`: the best fit, except that among
+/// fits within [`FIT_TIE_POINTS`] of it the structure with the fuller noise model is
+/// preferred (BJ, then ARMAX, then OE, then ARX; the earlier of equal structures): it
+/// predicts as well and also describes the disturbance. `None` for no candidates.
+pub fn choose(fits: &[(f64, Structure)]) -> Option<Choice> {
+    let top = fits.iter().map(|f| f.0).reduce(f64::max)?;
+    let best_fit = fits.iter().position(|f| f.0 == top)?;
+    let pick = fits
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.0 >= top - FIT_TIE_POINTS)
+        .max_by_key(|(i, f)| (noise_rank(f.1), std::cmp::Reverse(*i)))
+        .map(|(i, _)| i)?;
+    Some(Choice { pick, best_fit })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Structure::{Armax, Arx, Bj, Oe};
+
+    #[test]
+    fn segment_length_keeps_about_32_segments() {
+        // 8192 * 32 / 2 = 131072 samples keep the thesis's 8192.
+        assert_eq!(default_nperseg(1 << 19), 8192);
+        assert_eq!(default_nperseg(131_072), 8192);
+        assert_eq!(default_nperseg(131_071), 4096);
+        // The shipped step record (25000 samples): 1024 * 16 = 16384 <= 25000 < 32768.
+        assert_eq!(default_nperseg(25_000), 1024);
+        assert_eq!(default_nperseg(16_384), 1024);
+        assert_eq!(default_nperseg(16_383), 512);
+        // Never below 64, however short the record.
+        assert_eq!(default_nperseg(100), 64);
+        assert_eq!(default_nperseg(0), 64);
+    }
+
+    #[test]
+    fn delay_check_keeps_the_best_fit() {
+        assert_eq!(delay_check_choice(5, &[(4, 10.0), (5, 20.0), (6, 30.0)]), 6);
+        assert_eq!(delay_check_choice(5, &[(4, 30.0), (5, 20.0), (6, 10.0)]), 4);
+        assert_eq!(delay_check_choice(5, &[(4, 10.0), (5, 30.0), (6, 20.0)]), 5);
+    }
+
+    #[test]
+    fn delay_check_ties_go_to_the_scan() {
+        // Within 0.01 points either side of the scan's delay: the scan wins.
+        assert_eq!(delay_check_choice(5, &[(4, 20.005), (5, 20.0), (6, 19.0)]), 5);
+        assert_eq!(delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.009)]), 5);
+        // The scan's delay after a better neighbour: within 0.01 below it still ties.
+        assert_eq!(delay_check_choice(5, &[(4, 20.0), (5, 19.995)]), 5);
+        assert_eq!(delay_check_choice(5, &[(4, 20.0), (5, 19.98)]), 4);
+        // More than 0.01 better: the neighbour wins.
+        assert_eq!(delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.02)]), 6);
+        assert_eq!(delay_check_choice(5, &[(4, 20.02), (5, 20.0)]), 4);
+        // Neighbours beating the scan's delay by far, equal to each other: the first.
+        assert_eq!(delay_check_choice(5, &[(4, 17.49), (5, 4.16), (6, 17.49)]), 4);
+    }
+
+    #[test]
+    fn delay_check_without_fits_keeps_the_scan() {
+        assert_eq!(delay_check_choice(3, &[]), 3);
+        // Only a neighbour could be estimated: it is taken.
+        assert_eq!(delay_check_choice(3, &[(4, 1.0)]), 4);
+    }
+
+    #[test]
+    fn choice_is_the_best_fit_outside_a_tie() {
+        let c = choose(&[(50.0, Arx), (60.0, Oe), (55.0, Bj)]).unwrap();
+        assert_eq!(c, Choice { pick: 1, best_fit: 1 });
+    }
+
+    #[test]
+    fn ties_go_to_the_fuller_noise_model() {
+        // The shipped step record: OE 17.5009 %, BJ 17.5005 % (within 0.01): BJ.
+        let c = choose(&[(17.47, Arx), (17.5009, Oe), (17.5005, Bj)]).unwrap();
+        assert_eq!(c, Choice { pick: 2, best_fit: 1 });
+        // BJ over ARMAX over OE over ARX.
+        assert_eq!(choose(&[(1.0, Arx), (1.0, Oe)]).unwrap().pick, 1);
+        assert_eq!(choose(&[(1.0, Armax), (1.0, Oe)]).unwrap().pick, 0);
+        assert_eq!(choose(&[(1.0, Armax), (1.0, Bj)]).unwrap().pick, 1);
+        // Outside the tie (0.02 points) the better fit stays.
+        assert_eq!(choose(&[(17.52, Oe), (17.50, Bj)]).unwrap().pick, 0);
+        // Equal structures: the earlier one.
+        assert_eq!(choose(&[(1.0, Bj), (1.0, Bj)]).unwrap().pick, 0);
+    }
+
+    #[test]
+    fn no_candidates_no_choice() {
+        assert_eq!(choose(&[]), None);
+    }
+}

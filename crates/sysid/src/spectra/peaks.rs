@@ -1,0 +1,97 @@
+//! Resonances and anti-resonances of an estimated response: local extrema of |H| in
+//! dB with their prominence.
+
+use num_complex::Complex64;
+
+use super::Peak;
+
+/// Local maxima and minima of |H| in dB, with prominence.
+///
+/// Anti-resonances sit where the output falls below the noise floor, so coherence is
+/// low there (thesis Fig 3.4): extrema are searched on all excited bins, on |H| in dB
+/// smoothed over five bins (noise in low-coherence regions then gives no spurious
+/// extrema), refined to the raw extremum within two bins, and reported with their
+/// coherence and whether the bin is trusted. Resonances must be trusted; an extremum
+/// within 10 % in frequency of a more prominent one of its kind is dropped.
+pub(super) fn find_peaks(
+    f: &[f64],
+    h: &[Complex64],
+    coh: &[f64],
+    low: &[bool],
+    excited: &[bool],
+    min_prom: f64,
+) -> (Vec<Peak>, Vec<Peak>) {
+    let idx: Vec<usize> = (1..h.len())
+        .filter(|&k| excited[k] && h[k].norm() > 0.0)
+        .collect();
+    let db: Vec<f64> = idx.iter().map(|&k| 20.0 * h[k].norm().log10()).collect();
+    let half = 2usize;
+    let smooth: Vec<f64> = (0..db.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(db.len());
+            db[lo..hi].iter().sum::<f64>() / (hi - lo) as f64
+        })
+        .collect();
+    let pick = |sign: f64| -> Vec<Peak> {
+        let v: Vec<f64> = smooth.iter().map(|d| sign * d).collect();
+        let mut out: Vec<Peak> = Vec::new();
+        for i in 1..v.len().saturating_sub(1) {
+            if !(v[i] > v[i - 1] && v[i] >= v[i + 1]) {
+                continue;
+            }
+            // Prominence: walk out until a higher point; the lowest value on each side.
+            let mut left_min = v[i];
+            let mut j = i;
+            while j > 0 {
+                j -= 1;
+                if v[j] > v[i] {
+                    break;
+                }
+                left_min = left_min.min(v[j]);
+            }
+            let mut right_min = v[i];
+            let mut j = i;
+            while j + 1 < v.len() {
+                j += 1;
+                if v[j] > v[i] {
+                    break;
+                }
+                right_min = right_min.min(v[j]);
+            }
+            let prom = v[i] - left_min.max(right_min);
+            if prom < min_prom {
+                continue;
+            }
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(db.len());
+            let best = (lo..hi)
+                .max_by(|&a, &b| (sign * db[a]).total_cmp(&(sign * db[b])))
+                .unwrap_or(i);
+            let k = idx[best];
+            if out.iter().any(|p| p.bin == k) {
+                continue;
+            }
+            out.push(Peak {
+                bin: k,
+                f_hz: f[k],
+                mag_db: db[best],
+                prominence_db: prom,
+                coherence: coh[k],
+                trusted: !low[k],
+            });
+        }
+        out.sort_by(|a, b| b.prominence_db.total_cmp(&a.prominence_db));
+        let mut kept: Vec<Peak> = Vec::new();
+        for p in out {
+            if sign > 0.0 && !p.trusted {
+                continue;
+            }
+            if kept.iter().all(|q| (q.f_hz - p.f_hz).abs() > 0.1 * q.f_hz) {
+                kept.push(p);
+            }
+        }
+        kept
+    };
+    (pick(1.0), pick(-1.0))
+}

@@ -1,0 +1,126 @@
+//! Tests of the Welch estimate.
+
+use super::*;
+use crate::iddata::io;
+use crate::signals::white_noise;
+
+#[test]
+fn identity_system_has_unit_response_and_coherence() {
+    let u = white_noise(1 << 14, 1.0, 5);
+    let s = welch(
+        &io(&u, &u, 1000.0),
+        &WelchOptions {
+            nperseg: 512,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for k in 1..s.frf.h.len() {
+        assert!((s.frf.h[k] - 1.0).norm() < 1e-12);
+        assert!((s.h2[k] - 1.0).norm() < 1e-12);
+        assert!((s.frf.coherence.as_ref().unwrap()[k] - 1.0).abs() < 1e-12);
+    }
+    assert_eq!(s.segments, (16384 - 512) / 256 + 1);
+}
+
+#[test]
+fn spectra_equal_a_direct_dft_of_each_segment() {
+    // Brute force: each Hann-windowed, mean-removed segment transformed by the DFT
+    // sum of its own, U and Y separately; the packed-FFT sums must agree for every
+    // bin (both parities of the paired bins, Nyquist included).
+    let (n, nseg) = (64usize, 9usize);
+    let len = n / 2 * (nseg + 1);
+    let u = white_noise(len, 1.0, 7);
+    let e = white_noise(len, 0.3, 8);
+    let y: Vec<f64> = (0..len)
+        .map(|t| 0.5 * u[t] + if t > 0 { 0.3 * u[t - 1] } else { 0.0 } + e[t] + 2.0)
+        .collect();
+    let fs = 1000.0;
+    let s = welch(
+        &io(&u, &y, fs),
+        &WelchOptions {
+            nperseg: n,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(s.segments, nseg);
+    let w = Window::Hann.coefficients(n);
+    let nf = n / 2 + 1;
+    let (mut puu, mut pyy) = (vec![0.0; nf], vec![0.0; nf]);
+    let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+    for g in 0..nseg {
+        let seg = |x: &[f64]| {
+            let x = &x[g * n / 2..g * n / 2 + n];
+            let m = x.iter().sum::<f64>() / n as f64;
+            (0..nf)
+                .map(|k| {
+                    (0..n)
+                        .map(|t| {
+                            let ph = -2.0 * PI * (k * t) as f64 / n as f64;
+                            Complex64::from_polar((x[t] - m) * w[t], ph)
+                        })
+                        .sum::<Complex64>()
+                })
+                .collect::<Vec<_>>()
+        };
+        let (uk, yk) = (seg(&u), seg(&y));
+        for k in 0..nf {
+            puu[k] += uk[k].norm_sqr();
+            pyy[k] += yk[k].norm_sqr();
+            pyu[k] += uk[k].conj() * yk[k];
+        }
+    }
+    let s2: f64 = w.iter().map(|v| v * v).sum();
+    for k in 0..nf {
+        let c = if k == 0 || k == n / 2 { 1.0 } else { 2.0 } / (fs * s2 * nseg as f64);
+        let tol = 1e-12 * puu[k].max(pyy[k]).max(1.0) * c;
+        assert!((s.puu[k] - c * puu[k]).abs() < tol, "Puu bin {k}");
+        assert!((s.pyy[k] - c * pyy[k]).abs() < tol, "Pyy bin {k}");
+        assert!((s.pyu[k] - c * pyu[k]).norm() < tol, "Pyu bin {k}");
+    }
+}
+
+#[test]
+fn non_finite_samples_are_refused_with_their_index() {
+    // 1000 samples, segments of 256 overlapping by 128: samples 896.. are in no
+    // segment (the finiteness check there is separate from the segment pass).
+    let u = white_noise(1000, 1.0, 3);
+    let opts = WelchOptions {
+        nperseg: 256,
+        ..Default::default()
+    };
+    for detrend in [Detrend::Mean, Detrend::Linear, Detrend::None] {
+        let opts = WelchOptions {
+            detrend,
+            ..opts.clone()
+        };
+        for (at, bad) in [
+            (5, f64::NAN),
+            (500, f64::INFINITY),
+            (990, f64::NEG_INFINITY),
+        ] {
+            let mut y = u.clone();
+            y[at] = bad;
+            match Welch::new(opts.clone()).estimate_slices(&u, &y, 1.0).unwrap_err() {
+                SysidError::NonFinite { what, index } => {
+                    assert_eq!((what, index), ("output", at), "{detrend:?}")
+                }
+                e => panic!("{detrend:?}, {at}: {e}"),
+            }
+            match Welch::new(opts.clone()).estimate_slices(&y, &u, 1.0).unwrap_err() {
+                SysidError::NonFinite { what, index } => {
+                    assert_eq!((what, index), ("input", at), "{detrend:?}")
+                }
+                e => panic!("{detrend:?}, {at}: {e}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn record_shorter_than_a_segment_is_refused() {
+    let u = vec![1.0; 100];
+    let e = welch(&io(&u, &u, 1.0), &WelchOptions::default()).unwrap_err();
+    assert!(matches!(e, SysidError::TooShort { .. }), "{e}");
+}
