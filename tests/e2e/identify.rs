@@ -115,7 +115,8 @@ fn shipped_records_meet_the_acceptance() {
     let (u, y) = read_io_csv(&valid_csv);
     assert_eq!(u.len(), 1 << 19);
     let truth = true_model();
-    let true_fit = compare(&truth, &u, &y, InitialState::Estimate)
+    let data = sysid::IoData::new(u, y, truth.timebase()).expect("a valid record");
+    let true_fit = compare(&truth, &data, InitialState::Estimate)
         .expect("true model's fit")
         .fit_percent;
     assert!(

@@ -3,14 +3,13 @@
 use std::io::Write;
 use std::time::Instant;
 
+use plant::Timebase;
+use sysid::IoData;
 use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
-use plant::Timebase;
-use sysid::IoData;
-
 
 /// A record of copies of `u` and `y` sampled every `ts_s` seconds.
 fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {

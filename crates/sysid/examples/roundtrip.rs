@@ -1,12 +1,11 @@
 //! Thesis round trip at full length: chirp -> BJ plant with noise -> BJ fit.
 //! `cargo run --release -p sysid --example roundtrip`
+use plant::Timebase;
 use std::time::Instant;
+use sysid::IoData;
 use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj, oe};
 use sysid::signals::{Sweep, chirp, white_noise};
-use plant::Timebase;
-use sysid::IoData;
-
 
 /// A record of copies of `u` and `y` sampled every `ts_s` seconds.
 fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {

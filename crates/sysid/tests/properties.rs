@@ -5,15 +5,14 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
+use plant::Timebase;
+use sysid::IoData;
 use sysid::arx::arx;
 use sysid::lsq::QrAccumulator;
 use sysid::model::{PolyModel, Structure};
 use sysid::pem::{PemOptions, oe};
 use sysid::signals::white_noise;
 use sysid::spectra::{Detrend, WelchOptions, Window, welch};
-use plant::Timebase;
-use sysid::IoData;
-
 
 /// A record of copies of `u` and `y` sampled every `ts_s` seconds.
 fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {

@@ -1,11 +1,10 @@
 //! Noise-free data from known models is recovered to 1e-6 relative (issue 3 acceptance).
 
+use plant::Timebase;
+use sysid::IoData;
 use sysid::model::{PolyModel, Structure};
 use sysid::pem::{FitStatus, PemOptions, armax, bj, oe};
 use sysid::signals::white_noise;
-use plant::Timebase;
-use sysid::IoData;
-
 
 /// A record of copies of `u` and `y` sampled every `ts_s` seconds.
 fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {

@@ -5,14 +5,13 @@
 //! 2^17 samples (a quarter of the thesis's record) keeps the test quick in debug builds;
 //! `examples/roundtrip.rs` runs the full 2^19.
 
+use plant::Timebase;
+use sysid::IoData;
 use sysid::model::PolyModel;
 use sysid::pem::{PemOptions, bj};
 use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
-use plant::Timebase;
-use sysid::IoData;
-
 
 /// A record of copies of `u` and `y` sampled every `ts_s` seconds.
 fn rec(u: &[f64], y: &[f64], ts_s: f64) -> IoData {

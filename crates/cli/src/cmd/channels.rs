@@ -4,8 +4,10 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
+
+use sysid::IoData;
 
 use crate::io::record::{IoPair, Record};
 use crate::units;
@@ -40,5 +42,31 @@ impl ChannelArgs {
             self.output.as_deref(),
         )?;
         rec.select(self.input.as_deref(), self.output.as_deref())
+    }
+}
+
+/// A record read for the estimators: the samples with their timebase and channel names
+/// and units, and what was done to pair the channels (for the report).
+#[derive(Debug)]
+pub struct ReadRecord {
+    /// The samples, timebase, names and units.
+    pub data: IoData,
+    /// What was done to pair the channels (channel choice, alignment).
+    pub notes: Vec<String>,
+}
+
+impl ReadRecord {
+    /// The record of a checked input/output pair read from `path`.
+    pub fn from_pair(p: IoPair, path: &Path) -> Result<ReadRecord> {
+        let tb = plant::Timebase::discrete(p.ts_s)
+            .with_context(|| format!("{}: sample period", path.display()))?;
+        let data = IoData::new(p.u, p.y, tb)
+            .with_context(|| format!("{}", path.display()))?
+            .with_input(&p.input.0, p.input.1.as_deref())
+            .with_output(&p.output.0, p.output.1.as_deref());
+        Ok(ReadRecord {
+            data,
+            notes: p.notes,
+        })
     }
 }

@@ -15,12 +15,13 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
+use sysid::IoData;
 use sysid::filt::filter;
 use sysid::lsq::lagged_regression;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, ResidualTests, compare, prediction_fit, residual_tests};
 
-use crate::cmd::channels::ChannelArgs;
+use crate::cmd::channels::{ChannelArgs, ReadRecord};
 use crate::io::model_file::{PlantSpec, Source, load_plant};
 
 /// Arguments of `piezoctl compare`.
@@ -130,7 +131,8 @@ fn prewhitened_tests(m: &PolyModel, u: &[f64], y: &[f64], order: usize) -> Optio
     l.extend(ar.theta.iter().map(|a| -a));
     let uf = filter(&l, &[1.0], u);
     let yf = filter(&l, &[1.0], y);
-    residual_tests(m, &uf, &yf, MAX_LAG).ok()
+    let filtered = IoData::new(uf, yf, m.timebase()).ok()?;
+    residual_tests(m, &filtered, MAX_LAG).ok()
 }
 
 /// The residual tests on the prewhitened residuals and input.
@@ -194,28 +196,29 @@ struct CompareOut {
 pub fn run(a: &CompareArgs) -> Result<()> {
     let spec = load_plant(&Source::read(&a.model)?)?;
     let m = discrete_model(&spec, &a.model)?;
-    let p = a.channels.read_pair(&a.data)?;
-    if (p.ts_s - m.ts_s).abs() > 1e-9 * m.ts_s {
+    let rec = ReadRecord::from_pair(a.channels.read_pair(&a.data)?, &a.data)?;
+    let d = &rec.data;
+    if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(
             "{}: sample rate {} Hz differs from the model's {} Hz ({})",
             a.data.display(),
-            1.0 / p.ts_s,
+            1.0 / d.ts_s(),
             1.0 / m.ts_s,
             a.model.display()
         );
     }
     let ctx = || format!("{}", a.data.display());
-    let est = compare(&m, &p.u, &p.y, InitialState::Estimate).with_context(ctx)?;
-    let zero = compare(&m, &p.u, &p.y, InitialState::Zero).with_context(ctx)?;
+    let est = compare(&m, d, InitialState::Estimate).with_context(ctx)?;
+    let zero = compare(&m, d, InitialState::Zero).with_context(ctx)?;
     let mut predictions = Vec::new();
     for &k in &a.horizons {
-        let f = prediction_fit(&m, &p.u, &p.y, k).with_context(|| format!("--horizons {k}"))?;
+        let f = prediction_fit(&m, d, k).with_context(|| format!("--horizons {k}"))?;
         predictions.push(Prediction {
             horizon: k,
             fit_percent: f,
         });
     }
-    let r = residual_tests(&m, &p.u, &p.y, MAX_LAG).with_context(ctx)?;
+    let r = residual_tests(&m, d, MAX_LAG).with_context(ctx)?;
     let (auto_lags, cross_lags) = (MAX_LAG, 2 * MAX_LAG + 1);
     let (auto_limit, cross_limit) = (chance_limit(auto_lags), chance_limit(cross_lags));
     let white = r.auto_outside <= auto_limit;
@@ -229,7 +232,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
             r.auto_outside
         )
     });
-    let prewhitened = prewhitened_tests(&m, &p.u, &p.y, PREWHITEN_ORDER).map(|w| Prewhitened {
+    let prewhitened = prewhitened_tests(&m, d.u(), d.y(), PREWHITEN_ORDER).map(|w| Prewhitened {
         ar_order: PREWHITEN_ORDER,
         residual_auto_outside: w.auto_outside,
         residual_cross_outside: w.cross_outside,
@@ -239,10 +242,10 @@ pub fn run(a: &CompareArgs) -> Result<()> {
     let out = CompareOut {
         model: a.model.display().to_string(),
         data: a.data.display().to_string(),
-        samples: p.u.len(),
-        input: p.input.0.clone(),
-        output: p.output.0.clone(),
-        notes: p.notes.clone(),
+        samples: d.len(),
+        input: d.input().name.clone(),
+        output: d.output().name.clone(),
+        notes: rec.notes.clone(),
         fit_estimated_initial_state_pct: est.fit_percent,
         fit_zero_initial_state_pct: zero.fit_percent,
         predictions,

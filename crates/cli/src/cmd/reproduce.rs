@@ -478,28 +478,27 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     };
     let n = usize::try_from(args.samples).context("--samples")?;
     let ts = plant::thesis::TS_S;
-    let fs = 1.0 / ts;
     progress("synthetic chirp experiment on the thesis BJ model (Eq 3.12)");
     let truth = thesis_bj();
     let u = chirp(n, ts, CHIRP.0, CHIRP.1, CHIRP.2, Sweep::Linear)?;
     let y = truth.simulate_with_noise(&u, &white_noise(n, NOISE_SD_UM, args.seed));
     let yv = truth.simulate_with_noise(&u, &white_noise(n, NOISE_SD_UM, args.seed.wrapping_add(1)));
     progress("Welch frequency response and its peaks");
-    let sp = welch(&u, &y, fs, &WelchOptions::default())?;
+    let est = sysid::IoData::new(u.clone(), y, plant::Timebase::discrete(ts)?)?;
+    let val = sysid::IoData::new(u.clone(), yv, est.timebase())?;
+    let sp = welch(&est, &WelchOptions::default())?;
     progress("ARX delay and order procedure (thesis 3.2.2)");
     let arx = arx_procedure(
-        &u,
-        &y,
-        ts,
+        &est,
         &ArxProcedure {
             max_order: 6,
             ..Default::default()
         },
     )?;
     progress("Box-Jenkins [nb4 nc1 nd1 nf4 nk1] by prediction-error minimisation");
-    let fit = bj(&u, &y, ts, 4, 1, 1, 4, 1, &PemOptions::default())?;
-    let true_fit = compare(&truth, &u, &yv, InitialState::Estimate)?.fit_percent;
-    let id_fit = compare(&fit.model, &u, &yv, InitialState::Estimate)?.fit_percent;
+    let fit = bj(&est, 4, 1, 1, 4, 1, &PemOptions::default())?;
+    let true_fit = compare(&truth, &val, InitialState::Estimate)?.fit_percent;
+    let id_fit = compare(&fit.model, &val, InitialState::Estimate)?.fit_percent;
     progress("analysis on the embedded models and on the identified one");
     let gh = load_loop_plant(None, true)?;
     let agh = load_loop_plant(None, false)?;

@@ -232,7 +232,9 @@ pub enum Error {
     #[error("invalid options: {0}")]
     Options(#[source] SysidError),
     /// The validation record's sample time differs from the estimation record's.
-    #[error("the validation record's sample time {valid_s} s differs from the estimation record's {est_s} s")]
+    #[error(
+        "the validation record's sample time {valid_s} s differs from the estimation record's {est_s} s"
+    )]
     RateMismatch {
         /// Estimation record's period.
         est_s: f64,
@@ -675,10 +677,7 @@ impl Run<'_, '_> {
             Structure::Arx => Fitted::arx(n, arx(est, o.na, o.nb, nk).map_err(at)?),
             Structure::Armax => Fitted::pem(n, armax(est, o.na, o.nb, o.nc, nk, &pem).map_err(at)?),
             Structure::Oe => Fitted::pem(n, oe(est, o.nb, o.nf, nk, &pem).map_err(at)?),
-            Structure::Bj => Fitted::pem(
-                n,
-                bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem).map_err(at)?,
-            ),
+            Structure::Bj => Fitted::pem(n, bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem).map_err(at)?),
         };
         self.consider(fitted)
     }

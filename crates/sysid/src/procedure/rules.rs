@@ -119,16 +119,28 @@ mod tests {
     #[test]
     fn delay_check_ties_go_to_the_scan() {
         // Within 0.01 points either side of the scan's delay: the scan wins.
-        assert_eq!(delay_check_choice(5, &[(4, 20.005), (5, 20.0), (6, 19.0)]), 5);
-        assert_eq!(delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.009)]), 5);
+        assert_eq!(
+            delay_check_choice(5, &[(4, 20.005), (5, 20.0), (6, 19.0)]),
+            5
+        );
+        assert_eq!(
+            delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.009)]),
+            5
+        );
         // The scan's delay after a better neighbour: within 0.01 below it still ties.
         assert_eq!(delay_check_choice(5, &[(4, 20.0), (5, 19.995)]), 5);
         assert_eq!(delay_check_choice(5, &[(4, 20.0), (5, 19.98)]), 4);
         // More than 0.01 better: the neighbour wins.
-        assert_eq!(delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.02)]), 6);
+        assert_eq!(
+            delay_check_choice(5, &[(4, 19.0), (5, 20.0), (6, 20.02)]),
+            6
+        );
         assert_eq!(delay_check_choice(5, &[(4, 20.02), (5, 20.0)]), 4);
         // Neighbours beating the scan's delay by far, equal to each other: the first.
-        assert_eq!(delay_check_choice(5, &[(4, 17.49), (5, 4.16), (6, 17.49)]), 4);
+        assert_eq!(
+            delay_check_choice(5, &[(4, 17.49), (5, 4.16), (6, 17.49)]),
+            4
+        );
     }
 
     #[test]
@@ -141,14 +153,26 @@ mod tests {
     #[test]
     fn choice_is_the_best_fit_outside_a_tie() {
         let c = choose(&[(50.0, Arx), (60.0, Oe), (55.0, Bj)]).unwrap();
-        assert_eq!(c, Choice { pick: 1, best_fit: 1 });
+        assert_eq!(
+            c,
+            Choice {
+                pick: 1,
+                best_fit: 1
+            }
+        );
     }
 
     #[test]
     fn ties_go_to_the_fuller_noise_model() {
         // The shipped step record: OE 17.5009 %, BJ 17.5005 % (within 0.01): BJ.
         let c = choose(&[(17.47, Arx), (17.5009, Oe), (17.5005, Bj)]).unwrap();
-        assert_eq!(c, Choice { pick: 2, best_fit: 1 });
+        assert_eq!(
+            c,
+            Choice {
+                pick: 2,
+                best_fit: 1
+            }
+        );
         // BJ over ARMAX over OE over ARX.
         assert_eq!(choose(&[(1.0, Arx), (1.0, Oe)]).unwrap().pick, 1);
         assert_eq!(choose(&[(1.0, Armax), (1.0, Oe)]).unwrap().pick, 0);

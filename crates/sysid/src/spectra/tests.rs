@@ -8,7 +8,7 @@ use crate::signals::white_noise;
 fn identity_system_has_unit_response_and_coherence() {
     let u = white_noise(1 << 14, 1.0, 5);
     let s = welch(
-        &io(&u, &u, 1000.0),
+        &io(&u, &u, 1e-3),
         &WelchOptions {
             nperseg: 512,
             ..Default::default()
@@ -37,7 +37,7 @@ fn spectra_equal_a_direct_dft_of_each_segment() {
         .collect();
     let fs = 1000.0;
     let s = welch(
-        &io(&u, &y, fs),
+        &io(&u, &y, 1.0 / fs),
         &WelchOptions {
             nperseg: n,
             ..Default::default()
@@ -102,13 +102,19 @@ fn non_finite_samples_are_refused_with_their_index() {
         ] {
             let mut y = u.clone();
             y[at] = bad;
-            match Welch::new(opts.clone()).estimate_slices(&u, &y, 1.0).unwrap_err() {
+            match Welch::new(opts.clone())
+                .estimate_slices(&u, &y, 1.0)
+                .unwrap_err()
+            {
                 SysidError::NonFinite { what, index } => {
                     assert_eq!((what, index), ("output", at), "{detrend:?}")
                 }
                 e => panic!("{detrend:?}, {at}: {e}"),
             }
-            match Welch::new(opts.clone()).estimate_slices(&y, &u, 1.0).unwrap_err() {
+            match Welch::new(opts.clone())
+                .estimate_slices(&y, &u, 1.0)
+                .unwrap_err()
+            {
                 SysidError::NonFinite { what, index } => {
                     assert_eq!((what, index), ("input", at), "{detrend:?}")
                 }

@@ -7,26 +7,29 @@
 //! estimation record, which the report says), and the best one reported with its
 //! poles and zeros (Hz, damping), DC gain and matched-d2c continuous form.
 
+//!
+//! The procedure itself is [`sysid::procedure::identify`]; this module turns the flags
+//! into its [`Options`] (in [`IdentifyArgs::options`]), reads the records, shows the
+//! progress bar and renders the report (text, JSON, plot, files).
+
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
 
-use sysid::model::{PolyModel, Structure};
-use sysid::pem::{FitStatus, PemOptions};
-use sysid::spectra::{WelchOptions, welch};
-use sysid::validate::{InitialState, compare};
+use sysid::model::Structure;
+use sysid::procedure::{self, Options, Progress, Stage, Step, Structures};
+use sysid::validate::InitialState;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::cmd::channels::ChannelArgs;
+use crate::cmd::channels::{ChannelArgs, ReadRecord};
 use crate::io::atomic::{check_output, write_atomic};
-use crate::io::record::IoPair;
 
 mod output;
 mod report;
 
-use report::{Candidate, Report, roots_out};
+use report::Report;
 
 /// Model structures `identify` can fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -113,82 +116,35 @@ pub struct IdentifyArgs {
     pub json: bool,
 }
 
-/// A fitted candidate before its validation.
-struct Fitted {
-    name: String,
-    model: PolyModel,
-    sd: Option<Vec<f64>>,
-    status: Option<FitStatus>,
-    iterations: Option<usize>,
-}
-
-impl Fitted {
-    fn arx(name: String, f: sysid::arx::ArxFit) -> Fitted {
-        Fitted {
-            name,
-            model: f.model,
-            sd: Some(f.sd),
-            status: None,
-            iterations: None,
+impl IdentifyArgs {
+    /// The flags as the procedure's options (the one place they are turned into them).
+    pub fn options(&self) -> Options {
+        Options {
+            structures: match self.structure {
+                StructureArg::Auto => Structures::Auto,
+                StructureArg::Arx => Structures::Arx,
+                StructureArg::Armax => Structures::Armax,
+                StructureArg::Oe => Structures::Oe,
+                StructureArg::Bj => Structures::Bj,
+                StructureArg::Tf => Structures::Tf,
+            },
+            na: self.na,
+            nb: self.nb,
+            nc: self.nc,
+            nd: self.nd,
+            nf: self.nf,
+            nk: self.nk,
+            max_iter: usize::try_from(self.max_iter).unwrap_or(usize::MAX),
+            nperseg: self.nperseg,
+            initial_state: if self.initial_state == "zero" {
+                InitialState::Zero
+            } else {
+                InitialState::Estimate
+            },
+            ..Options::default()
         }
     }
-
-    fn pem(name: String, r: sysid::pem::FitReport) -> Fitted {
-        Fitted {
-            name,
-            model: r.model,
-            sd: r.sd,
-            status: Some(r.status),
-            iterations: Some(r.iterations),
-        }
-    }
 }
-
-/// `v` sorted in ascending order.
-fn ascending(mut v: Vec<f64>) -> Vec<f64> {
-    v.sort_by(f64::total_cmp);
-    v
-}
-
-/// Candidates whose fits are this close (percentage points) count as a tie.
-const FIT_TIE_POINTS: f64 = 0.01;
-
-/// The candidate to report: the best fit, except that among fits within
-/// [`FIT_TIE_POINTS`] of it the structure with the fuller noise model is preferred
-/// (BJ, then ARMAX, then OE, then ARX): it predicts as well and also describes the
-/// disturbance. Returns its index and, when the tie rule decided, a note saying so.
-fn choose(fitted: &[(f64, Fitted)]) -> (Option<usize>, Option<String>) {
-    let rank = |s: Structure| match s {
-        Structure::Bj => 3,
-        Structure::Armax => 2,
-        Structure::Oe => 1,
-        Structure::Arx => 0,
-    };
-    let Some(top) = fitted.iter().map(|f| f.0).reduce(f64::max) else {
-        return (None, None);
-    };
-    let by_fit = fitted.iter().position(|f| f.0 == top);
-    let pick = fitted
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| f.0 >= top - FIT_TIE_POINTS)
-        .max_by_key(|(i, f)| (rank(f.1.model.structure), std::cmp::Reverse(*i)))
-        .map(|(i, _)| i);
-    let note = match (pick, by_fit) {
-        (Some(p), Some(b)) if p != b => Some(format!(
-            "{} fits within {FIT_TIE_POINTS} points of {} ({:.4} vs {:.4} %): the structure with a noise model is preferred",
-            fitted[p].1.name, fitted[b].1.name, fitted[p].0, fitted[b].0
-        )),
-        _ => None,
-    };
-    (pick, note)
-}
-
-/// The thesis's Welch segment length (8192 samples: 6.1 Hz bins at 50 kHz).
-const DEFAULT_NPERSEG: usize = 8192;
-
-/// Half-overlapping Welch segments the default segment length keeps at least.
-const MIN_SEGMENTS: usize = 32;
 
 /// Records at least this long get a progress bar (on a terminal).
 const PROGRESS_MIN_SAMPLES: usize = 1 << 16;
@@ -210,7 +166,66 @@ fn progress(stages: u64, samples: usize) -> ProgressBar {
     pb
 }
 
-fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
+/// The bar's message for a stage starting.
+fn stage_message(s: Stage) -> Option<&'static str> {
+    Some(match s {
+        Stage::FrequencyResponse => "frequency response",
+        Stage::ArxScan => "ARX delay and order scan",
+        Stage::DelayCheck => "delay check: IV at the scan's delay and its neighbours",
+        Stage::Fits(Structures::Auto) => "ARX, OE and BJ",
+        Stage::Fits(Structures::Arx) => "ARX",
+        Stage::Fits(Structures::Armax) => "ARMAX",
+        Stage::Fits(Structures::Oe) => "OE",
+        Stage::Fits(Structures::Bj) => "BJ",
+        Stage::Fits(Structures::Tf) => "transfer function fit",
+        _ => return None,
+    })
+}
+
+/// The procedure's error with the file and the flags that matter.
+fn procedure_error(e: procedure::Error, file: &Path) -> anyhow::Error {
+    let at = |what: &str| format!("{}: {what}", file.display());
+    match e {
+        procedure::Error::Sysid { step, source } => {
+            let what = match step {
+                Step::FrequencyResponse { nperseg } => {
+                    Some(format!("frequency response (--nperseg {nperseg})"))
+                }
+                Step::ArxScan => Some("ARX order procedure".into()),
+                Step::Fit {
+                    structure,
+                    procedure: true,
+                } => Some(structure.to_string()),
+                Step::Fit { structure, .. } => Some(
+                    match structure {
+                        Structure::Arx => "ARX (--na, --nb)",
+                        Structure::Armax => "ARMAX (--na, --nb, --nc)",
+                        Structure::Oe => "OE (--nb, --nf)",
+                        Structure::Bj => "BJ (--nb, --nc, --nd, --nf)",
+                    }
+                    .into(),
+                ),
+                Step::TfFit => Some("transfer function fit (--nf poles)".into()),
+                Step::Validation => Some("validation".into()),
+                _ => None,
+            };
+            match what {
+                Some(w) => anyhow::Error::new(source).context(at(&w)),
+                None => source.into(),
+            }
+        }
+        procedure::Error::Plant {
+            step: Step::Hold,
+            source,
+        } => anyhow::Error::new(source)
+            .context("the fitted transfer function behind a zero-order hold"),
+        procedure::Error::Plant { source, .. } => source.into(),
+        procedure::Error::Panicked(s) => anyhow!("internal error: the {s} fit panicked"),
+        e => e.into(),
+    }
+}
+
+fn read_record(path: &Path, a: &IdentifyArgs) -> Result<ReadRecord> {
     let p = a.channels.read_pair(path)?;
     let mean = p.u.iter().sum::<f64>() / p.u.len().max(1) as f64;
     if p.u
@@ -223,7 +238,7 @@ fn read_pair(path: &Path, a: &IdentifyArgs) -> Result<IoPair> {
             p.input.0
         );
     }
-    Ok(p)
+    ReadRecord::from_pair(p, path)
 }
 
 /// Run `piezoctl identify`.
@@ -255,19 +270,20 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         let val = a
             .validate
             .as_ref()
-            .map(|p| scope.spawn(move || read_pair(p, a)));
-        (read_pair(&a.file, a), val.map(|h| h.join()))
+            .map(|p| scope.spawn(move || read_record(p, a)));
+        (read_record(&a.file, a), val.map(|h| h.join()))
     });
     let est = est?;
     let val = match (val, &a.validate) {
         (Some(Ok(v)), Some(p)) => {
             let v = v?;
-            if (v.ts_s - est.ts_s).abs() > 1e-9 * est.ts_s {
+            let (vts, ets) = (v.data.ts_s(), est.data.ts_s());
+            if (vts - ets).abs() > 1e-9 * ets {
                 bail!(
                     "{}: sample rate {} Hz differs from the estimation record's {} Hz",
                     p.display(),
-                    1.0 / v.ts_s,
-                    1.0 / est.ts_s
+                    1.0 / vts,
+                    1.0 / ets
                 );
             }
             Some(v)
@@ -275,378 +291,64 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         (Some(Err(_)), _) => bail!("internal error: reading the validation record panicked"),
         _ => None,
     };
-    let fits: u64 = match a.structure {
-        StructureArg::Auto => 3,
-        _ => 1,
-    };
-    let scan = u64::from(a.nk.is_none() && !matches!(a.structure, StructureArg::Tf));
-    let pb = progress(1 + scan + fits, est.u.len());
-    let (vu, vy) = match &val {
-        Some(v) => (&v.u, &v.y),
-        None => (&est.u, &est.y),
-    };
-    let init = if a.initial_state == "zero" {
-        InitialState::Zero
-    } else {
-        InitialState::Estimate
-    };
-    let fs = crate::io::record::round_rate(1.0 / est.ts_s);
-    let ts = est.ts_s;
-    let mut notes_extra = Vec::new();
-    // The default keeps at least ~30 half-overlapping segments: fewer make the H1 and
-    // coherence estimates too noisy for the fits (and coherence biased towards 1).
-    let nperseg = match a.nperseg {
-        Some(n) => n,
-        None => {
-            let mut n = DEFAULT_NPERSEG;
-            while n > 64 && n * MIN_SEGMENTS / 2 > est.u.len() {
-                n /= 2;
-            }
-            if n != DEFAULT_NPERSEG {
-                notes_extra.push(format!(
-                    "record of {} samples: Welch segments of {n} samples ({:.1} Hz bins), so that about {MIN_SEGMENTS} segments are averaged (the default {DEFAULT_NPERSEG} needs {} samples)",
-                    est.u.len(),
-                    fs / n as f64,
-                    DEFAULT_NPERSEG * MIN_SEGMENTS / 2
-                ));
-            }
-            n
-        }
-    };
-    let wopts = WelchOptions {
-        nperseg,
-        ..Default::default()
-    };
-    pb.set_message("frequency response");
-    let spectra = welch(&est.u, &est.y, fs, &wopts).with_context(|| {
-        format!(
-            "{}: frequency response (--nperseg {nperseg})",
-            a.file.display()
-        )
-    })?;
-    if spectra.segments == 1 {
-        notes_extra.push(
-            "one Welch segment: the coherence is 1 by construction and says nothing; use a shorter --nperseg".into(),
-        );
-    }
-    pb.inc(1);
-    let ctx = |what: &str| format!("{}: {what}", a.file.display());
-    let opts = PemOptions {
-        max_iter: a.max_iter as usize,
-        ..Default::default()
-    };
-    let mut candidates = Vec::new();
-    let mut fitted: Vec<(f64, Fitted)> = Vec::new();
-    let mut consider = |f: Fitted, cands: &mut Vec<Candidate>| -> Result<()> {
-        pb.inc(1);
-        let fit = compare(&f.model, vu, vy, init)
-            .with_context(|| ctx("validation"))?
-            .fit_percent;
-        cands.push(Candidate {
-            name: f.name.clone(),
-            fit_percent: fit,
-            status: f.status,
-            iterations: f.iterations,
-        });
-        fitted.push((fit, f));
-        Ok(())
-    };
-    let (mut arx_delay, mut arx_order, mut arx_cancel) = (None, None, None);
-    let mut delay_check: Vec<(usize, f64)> = Vec::new();
-    let mut nk = match a.nk {
-        Some(k) => k,
-        None if matches!(a.structure, StructureArg::Tf) => 1,
-        None => {
-            pb.set_message("ARX delay and order scan");
-            let rep = sysid::arx::arx_procedure(
-                &est.u,
-                &est.y,
-                ts,
-                &sysid::arx::ArxProcedure {
-                    max_order: 6,
-                    ..Default::default()
-                },
-            )
-            .with_context(|| ctx("ARX order procedure"))?;
-            arx_delay = Some(rep.nk);
-            let o = rep.chosen.model.orders();
-            arx_order = Some((o.na, o.nb));
-            arx_cancel = Some(rep.cancellations.len());
-            pb.inc(1);
-            rep.nk
-        }
-    };
-    let mut tf_fit = None;
-    match a.structure {
-        StructureArg::Auto => {
-            // The ARX delay scan is biased by coloured noise (a multisine record can
-            // make it pick one sample too many): when it chose the delay, the
-            // instrumental-variable estimate (consistent under coloured noise, and
-            // cheap) is made at that delay and its neighbours, and the best validation
-            // fit decides, the scan's delay winning ties within 0.01 points.
-            if a.nk.is_none() {
-                pb.set_message("delay check: IV at the scan's delay and its neighbours");
-                let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
-                let fits: Vec<(usize, Option<f64>)> = std::thread::scope(|scope| {
-                    let hs: Vec<_> = ks
-                        .iter()
-                        .map(|&k| {
-                            let (u, y) = (&est.u, &est.y);
-                            scope.spawn(move || {
-                                let m = sysid::iv::iv(u, y, ts, a.nf, a.nb, k).ok()?;
-                                compare(&m, vu, vy, init).ok().map(|c| c.fit_percent)
-                            })
-                        })
-                        .collect();
-                    ks.iter()
-                        .zip(hs)
-                        .map(|(&k, h)| (k, h.join().ok().flatten()))
-                        .collect()
-                });
-                let mut best: Option<(f64, usize)> = None;
-                for (k, f) in fits {
-                    let Some(f) = f else { continue };
-                    delay_check.push((k, f));
-                    let better = match best {
-                        None => true,
-                        Some((bf, bk)) if bk == nk => f > bf + FIT_TIE_POINTS,
-                        Some((bf, _)) => f > bf || (k == nk && f >= bf - FIT_TIE_POINTS),
-                    };
-                    if better {
-                        best = Some((f, k));
+    let opts = a.options();
+    let pb = progress(opts.work_units(), est.data.len());
+    let found =
+        procedure::identify(
+            &est.data,
+            val.as_ref().map(|v| &v.data),
+            &opts,
+            &mut |p| match p {
+                Progress::Started(s) => {
+                    if let Some(m) = stage_message(s) {
+                        pb.set_message(m);
                     }
                 }
-                nk = best.map(|b| b.1).unwrap_or(nk);
-            }
-            pb.set_message("ARX, OE and BJ");
-            let (m, o, b) = std::thread::scope(|scope| {
-                let oe = scope.spawn(|| sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts));
-                let bj = scope.spawn(|| {
-                    sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
-                });
-                let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk);
-                let join = |h: std::thread::ScopedJoinHandle<'_, _>, what: &str| {
-                    h.join()
-                        .map_err(|_| anyhow::anyhow!("internal error: the {what} fit panicked"))
-                };
-                (m, join(oe, "OE"), join(bj, "BJ"))
-            });
-            let m = m.with_context(|| ctx("ARX"))?;
-            let o = o?.with_context(|| ctx("OE"))?;
-            let b = b?.with_context(|| ctx("BJ"))?;
-            consider(
-                Fitted::arx(format!("ARX [{} {} {nk}]", a.na, a.nb), m),
-                &mut candidates,
-            )?;
-            consider(
-                Fitted::pem(format!("OE [{} {} {nk}]", a.nb, a.nf), o),
-                &mut candidates,
-            )?;
-            consider(
-                Fitted::pem(format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf), b),
-                &mut candidates,
-            )?;
-        }
-        StructureArg::Arx => {
-            pb.set_message("ARX");
-            let m = sysid::arx::arx(&est.u, &est.y, ts, a.na, a.nb, nk)
-                .with_context(|| ctx("ARX (--na, --nb)"))?;
-            consider(
-                Fitted::arx(format!("ARX [{} {} {nk}]", a.na, a.nb), m),
-                &mut candidates,
-            )?;
-        }
-        StructureArg::Armax => {
-            pb.set_message("ARMAX");
-            let r = sysid::pem::armax(&est.u, &est.y, ts, a.na, a.nb, a.nc, nk, &opts)
-                .with_context(|| ctx("ARMAX (--na, --nb, --nc)"))?;
-            consider(
-                Fitted::pem(format!("ARMAX [{} {} {} {nk}]", a.na, a.nb, a.nc), r),
-                &mut candidates,
-            )?;
-        }
-        StructureArg::Oe => {
-            pb.set_message("OE");
-            let r = sysid::pem::oe(&est.u, &est.y, ts, a.nb, a.nf, nk, &opts)
-                .with_context(|| ctx("OE (--nb, --nf)"))?;
-            consider(
-                Fitted::pem(format!("OE [{} {} {nk}]", a.nb, a.nf), r),
-                &mut candidates,
-            )?;
-        }
-        StructureArg::Bj => {
-            pb.set_message("BJ");
-            let r = sysid::pem::bj(&est.u, &est.y, ts, a.nb, a.nc, a.nd, a.nf, nk, &opts)
-                .with_context(|| ctx("BJ (--nb, --nc, --nd, --nf)"))?;
-            consider(
-                Fitted::pem(format!("BJ [{} {} {} {} {nk}]", a.nb, a.nc, a.nd, a.nf), r),
-                &mut candidates,
-            )?;
-        }
-        StructureArg::Tf => {
-            pb.set_message("transfer function fit");
-            let t = sysid::tffit::tffit(
-                &spectra.frf,
-                &sysid::tffit::TfFitOptions {
-                    n_poles: a.nf,
-                    n_zeros: a.nf.saturating_sub(1),
-                    // A zero-order hold lags half a sample: removed before the fit, it
-                    // is put back by the hold the validation simulates behind.
-                    delay_s: 0.5 * ts,
-                    ..Default::default()
-                },
-            )
-            .with_context(|| ctx("transfer function fit (--nf poles)"))?;
-            // Validated like the others: the continuous model behind a zero-order hold
-            // at the record's period, simulated on the validation record.
-            let held = plant::Ss::from_zpk(&t.zpk)
-                .and_then(|ss| plant::discretize::c2d(&ss, ts, plant::discretize::Method::Zoh))
-                .and_then(|d| d.to_zpk())
-                .map(|z| z.to_tf())
-                .context("the fitted transfer function behind a zero-order hold")?;
-            let m = PolyModel::from_discrete_tf(&held)?;
-            let fit = compare(&m, vu, vy, init)
-                .with_context(|| ctx("validation"))?
-                .fit_percent;
-            candidates.push(Candidate {
-                name: format!(
-                    "continuous tf ({} poles, {} zeros; ZOH)",
-                    t.zpk.poles.len(),
-                    t.zpk.zeros.len()
-                ),
-                fit_percent: fit,
-                status: Some(t.status),
-                iterations: Some(t.iterations),
-            });
-            notes_extra.push(format!(
-                "continuous fit to the FRF with the zero-order hold's half-sample lag ({:.1} us) taken out; validated behind a zero-order hold",
-                0.5e6 * ts
-            ));
-            tf_fit = Some(t);
-            pb.inc(1);
-        }
-    }
+                Progress::Finished(
+                    Stage::FrequencyResponse | Stage::ArxScan | Stage::Candidate,
+                ) => pb.inc(1),
+                Progress::Finished(_) => {}
+            },
+        )
+        .map_err(|e| procedure_error(e, &a.file))?;
     pb.finish_and_clear();
-    let (chosen, choice_note) = choose(&fitted);
-    let (chosen, model, sd) = match chosen.map(|i| fitted.swap_remove(i).1) {
-        Some(f) => (f.name, Some(f.model), f.sd),
-        None => ("continuous tf".to_string(), None, None),
-    };
-    let mut notes = est.notes.clone();
-    notes.extend(notes_extra);
-    notes.extend(choice_note);
-    // A delay beyond the first sample is poles at z = 0: reported as the delay, not
-    // as poles, and kept out of the matched continuous form (which cannot take it).
-    let (poles, zeros, dc, cz, cp, cg, delay) = match (&model, &tf_fit) {
-        (Some(m), _) => {
-            let z = m.g_zpk()?;
-            let dc = z.dcgain();
-            let (rest, delay) = plant::discretize::split_delay(&z)?;
-            let c = m.g_continuous_delay().ok().map(|c| c.0);
-            if let Some(c) = &c {
-                let dropped = rest.zeros.len().saturating_sub(c.zeros.len());
-                if dropped > 0 {
-                    notes.push(format!(
-                        "{dropped} discrete zero(s) at the origin or on the negative real axis have no matched continuous equivalent (z = e^(s Ts) never reaches them): the continuous form leaves them out"
-                    ));
-                }
-            }
-            (
-                roots_out(&rest, false),
-                roots_out(&rest, true),
-                dc,
-                c.as_ref().map(|c| roots_out(c, true)).unwrap_or_default(),
-                c.as_ref().map(|c| roots_out(c, false)).unwrap_or_default(),
-                c.map(|c| c.gain),
-                delay,
-            )
-        }
-        (None, Some(t)) => (
-            roots_out(&t.zpk, false),
-            roots_out(&t.zpk, true),
-            t.zpk.dcgain(),
-            Vec::new(),
-            Vec::new(),
-            None,
-            0,
-        ),
-        _ => unreachable!("a model or a tf fit"),
-    };
-    let report = Report {
-        file: a.file.display().to_string(),
-        input: format!(
-            "{}{}",
-            est.input.0,
-            est.input
-                .1
-                .as_deref()
-                .map(|u| format!(" [{u}]"))
-                .unwrap_or_default()
-        ),
-        output: format!(
-            "{}{}",
-            est.output.0,
-            est.output
-                .1
-                .as_deref()
-                .map(|u| format!(" [{u}]"))
-                .unwrap_or_default()
-        ),
-        input_unit: est.input.1.clone(),
-        output_unit: est.output.1.clone(),
-        samples: est.u.len(),
-        sample_rate_hz: fs,
-        notes,
-        input_delay_samples: model.as_ref().map(|m| m.nk),
-        extra_delay_samples: delay,
-        continuous_fit: tf_fit.is_some(),
-        validation: match &a.validate {
-            Some(p) => p.display().to_string(),
-            None => "estimation record (no --validate given)".into(),
-        },
-        initial_state: format!("{init:?}").to_lowercase(),
-        resonances_hz: ascending(spectra.resonances.iter().map(|p| p.f_hz).collect()),
-        antiresonances_hz: ascending(spectra.antiresonances.iter().map(|p| p.f_hz).collect()),
-        low_coherence_bins: spectra.low_coherence.iter().filter(|&&b| b).count(),
-        arx_delay,
-        arx_order_chosen: arx_order,
-        arx_cancellations: arx_cancel,
-        delay_check,
-        candidates,
-        chosen,
-        params_sd: sd,
-        innovation_sd: model.as_ref().map(|m| {
-            let e = m.residuals(&est.u, &est.y);
-            (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt()
-        }),
-        model: model.clone(),
-        poles,
-        zeros,
-        dc_gain_db: dc.map(|g| 20.0 * g.abs().log10()),
-        dc_gain: dc,
-        continuous_zeros: cz,
-        continuous_poles: cp,
-        continuous_gain: cg,
-    };
-    // Written one after the other; should one still fail (disk full), the ones already
-    // written by this run are removed, so that no half set of outputs is left.
-    // --frf-out is H P, with the sensor sign of the -o plant file (-1 for a negative
-    // DC gain), which is what `tune --frf` expects.
+    let report = Report::new(a, &est, &opts, &found);
+    write_outputs(a, &inputs, &report, &found)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        report::print_report(&report);
+    }
+    Ok(())
+}
+
+/// Write the files asked for, one after the other; should one still fail (disk full),
+/// the ones already written by this run are removed, so that no half set of outputs is
+/// left. --frf-out is H P, with the sensor sign of the -o plant file (-1 for a negative
+/// DC gain), which is what `tune --frf` expects.
+fn write_outputs(
+    a: &IdentifyArgs,
+    inputs: &[&Path],
+    report: &Report,
+    found: &procedure::IdentifyReport,
+) -> Result<()> {
     let frf_sign = if report.dc_gain.is_some_and(|g| g < 0.0) {
         -1.0
     } else {
         1.0
     };
+    let spectra = &found.spectra;
+    let model = &found.model;
     let mut written: Vec<&Path> = Vec::new();
     let result = (|| -> Result<()> {
         if let Some(p) = &a.frf_out {
-            output::write_frf_csv(p, &inputs, &spectra.frf, a.frf_min_coherence, frf_sign)?;
+            output::write_frf_csv(p, inputs, &spectra.frf, a.frf_min_coherence, frf_sign)?;
             written.push(p);
         }
-        let tf_zpk = tf_fit.as_ref().map(|t| &t.zpk);
+        let tf_zpk = found.tf_fit.as_ref().map(|t| &t.zpk);
         if let Some(p) = &a.output_model {
-            let text = output::plant_file(&report, tf_zpk)?;
-            write_atomic(p, &inputs, |w| {
+            let text = output::plant_file(report, tf_zpk)?;
+            write_atomic(p, inputs, |w| {
                 w.write_all(text.as_bytes())?;
                 Ok(())
             })?;
@@ -654,13 +356,13 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         }
         if let Some(p) = &a.plot {
             let model_h = |w: &[f64]| -> Result<Vec<num_complex::Complex64>> {
-                Ok(match (&model, tf_zpk) {
+                Ok(match (model, tf_zpk) {
                     (Some(m), _) => m.g_zpk()?.freqresp(w),
                     (None, Some(z)) => z.freqresp(w),
                     _ => Vec::new(),
                 })
             };
-            output::bode_plot(p, &spectra, &model_h)?;
+            output::bode_plot(p, spectra, &model_h)?;
             written.push(p);
         }
         Ok(())
@@ -670,11 +372,6 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
             let _ = std::fs::remove_file(p);
         }
         return Err(e);
-    }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        report::print_report(&report);
     }
     Ok(())
 }

@@ -4,15 +4,14 @@ use serde::Serialize;
 
 use sysid::model::PolyModel;
 use sysid::pem::FitStatus;
+use sysid::procedure::rules::{DEFAULT_NPERSEG, FIT_TIE_POINTS, MIN_SEGMENTS};
+use sysid::procedure::{IdentifyReport, Note, Options};
+
+use super::IdentifyArgs;
+use crate::cmd::channels::ReadRecord;
 
 /// One fitted candidate and its validation fit.
-#[derive(Debug, Serialize)]
-pub(super) struct Candidate {
-    pub(super) name: String,
-    pub(super) fit_percent: f64,
-    pub(super) status: Option<FitStatus>,
-    pub(super) iterations: Option<usize>,
-}
+pub(super) type Candidate = sysid::procedure::Candidate;
 
 /// A pole or zero with its natural frequency and damping.
 #[derive(Debug, Serialize)]
@@ -71,8 +70,102 @@ pub(super) struct Report {
     pub(super) continuous_gain: Option<f64>,
 }
 
+/// The text of a note of the procedure.
+fn note_text(n: &Note) -> String {
+    match n {
+        Note::ShorterSegments {
+            samples,
+            nperseg,
+            bin_hz,
+        } => format!(
+            "record of {samples} samples: Welch segments of {nperseg} samples ({bin_hz:.1} Hz bins), so that about {MIN_SEGMENTS} segments are averaged (the default {DEFAULT_NPERSEG} needs {} samples)",
+            DEFAULT_NPERSEG * MIN_SEGMENTS / 2
+        ),
+        Note::OneSegment => "one Welch segment: the coherence is 1 by construction and says nothing; use a shorter --nperseg".into(),
+        Note::HoldLagRemoved { lag_s } => format!(
+            "continuous fit to the FRF with the zero-order hold's half-sample lag ({:.1} us) taken out; validated behind a zero-order hold",
+            lag_s * 1e6
+        ),
+        Note::TieRule {
+            chosen,
+            chosen_fit,
+            best,
+            best_fit,
+        } => format!(
+            "{chosen} fits within {FIT_TIE_POINTS} points of {best} ({chosen_fit:.4} vs {best_fit:.4} %): the structure with a noise model is preferred"
+        ),
+        Note::ZerosWithoutContinuousMatch(dropped) => format!(
+            "{dropped} discrete zero(s) at the origin or on the negative real axis have no matched continuous equivalent (z = e^(s Ts) never reaches them): the continuous form leaves them out"
+        ),
+        other => format!("{other:?}"),
+    }
+}
+
+impl Report {
+    /// The report of what the procedure found on the record `est` read for `a`.
+    pub(super) fn new(
+        a: &IdentifyArgs,
+        est: &ReadRecord,
+        opts: &Options,
+        r: &IdentifyReport,
+    ) -> Report {
+        let d = &est.data;
+        let mut notes = est.notes.clone();
+        notes.extend(r.notes.iter().map(note_text));
+        let arx = r.arx_scan.as_ref();
+        let forms = &r.forms;
+        let cont = forms.matched_continuous.as_ref();
+        Report {
+            file: a.file.display().to_string(),
+            input: d.input().label(),
+            output: d.output().label(),
+            input_unit: d.input().unit.clone(),
+            output_unit: d.output().unit.clone(),
+            samples: d.len(),
+            sample_rate_hz: d.sample_rate_hz(),
+            notes,
+            input_delay_samples: r.model.as_ref().map(|m| m.nk),
+            extra_delay_samples: forms.extra_delay_samples,
+            continuous_fit: r.tf_fit.is_some(),
+            validation: match &a.validate {
+                Some(p) => p.display().to_string(),
+                None => "estimation record (no --validate given)".into(),
+            },
+            initial_state: format!("{:?}", opts.initial_state).to_lowercase(),
+            resonances_hz: ascending(r.spectra.resonances.iter().map(|p| p.f_hz).collect()),
+            antiresonances_hz: ascending(r.spectra.antiresonances.iter().map(|p| p.f_hz).collect()),
+            low_coherence_bins: r.spectra.low_coherence.iter().filter(|&&b| b).count(),
+            arx_delay: arx.map(|s| s.nk),
+            arx_order_chosen: arx.map(|s| {
+                let o = s.chosen.model.orders();
+                (o.na, o.nb)
+            }),
+            arx_cancellations: arx.map(|s| s.cancellations.len()),
+            delay_check: r.delay_check.clone(),
+            candidates: r.candidates.clone(),
+            chosen: r.chosen.clone(),
+            params_sd: r.params_sd.clone(),
+            innovation_sd: r.innovation_sd,
+            model: r.model.clone(),
+            poles: roots_out(&forms.zpk, false),
+            zeros: roots_out(&forms.zpk, true),
+            dc_gain_db: forms.dc_gain.map(|g| 20.0 * g.abs().log10()),
+            dc_gain: forms.dc_gain,
+            continuous_zeros: cont.map(|c| roots_out(c, true)).unwrap_or_default(),
+            continuous_poles: cont.map(|c| roots_out(c, false)).unwrap_or_default(),
+            continuous_gain: cont.map(|c| c.gain),
+        }
+    }
+}
+
+/// `v` sorted in ascending order.
+fn ascending(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v
+}
+
 /// Roots of `z` (zeros or poles) with their modes.
-pub(super) fn roots_out(z: &plant::Zpk, zeros: bool) -> Vec<RootOut> {
+fn roots_out(z: &plant::Zpk, zeros: bool) -> Vec<RootOut> {
     let modes = if zeros {
         z.zero_modes()
     } else {

@@ -142,8 +142,9 @@ pub(super) fn run_bj(bj: &BjActuator, plant: &PlantSpec, args: &SimulateArgs) ->
             }
         }
     }
+    let data = sysid::IoData::new(u.clone(), y.clone(), model.timebase()).ok();
     let fit = |init| {
-        sysid::validate::compare(&model, &u, &y, init)
+        sysid::validate::compare(&model, data.as_ref()?, init)
             .ok()
             .map(|c| c.fit_percent)
     };
