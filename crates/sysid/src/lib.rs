@@ -2,6 +2,13 @@
 //! model (thesis chapter 3; section 2.7 for noise).
 //!
 //! Principal types and functions, one module per stage:
+//! - [`iddata`]: [`IoData`], one recorded experiment (input, output, their
+//!   [`plant::Timebase`], channel names and units), checked at construction: the one
+//!   input of every estimator below, as MATLAB's `iddata`.
+//! - [`procedure`]: the thesis's identification procedure as one call,
+//!   [`procedure::identify`] (segment choice, ARX delay and order scans, the IV delay
+//!   check, the candidate fits, the choice between them, validation, the matched
+//!   continuous form), with its rules in [`procedure::rules`].
 //! - [`signals`]: excitation (linear/log [`signals::chirp`], [`signals::prbs`],
 //!   Schroeder [`signals::multisine`], sine, step, doublet) and seeded noise.
 //! - [`spectra`]: Welch cross-spectra ([`spectra::Welch`], [`spectra::WelchOptions`])
@@ -28,7 +35,8 @@
 //! converge returns its best iterate with a status.
 //!
 //! ```
-//! use sysid::{PolyModel, Structure};
+//! use plant::Timebase;
+//! use sysid::{IoData, PolyModel, Structure};
 //! use sysid::pem::{oe, PemOptions};
 //! use sysid::signals::white_noise;
 //! use sysid::validate::{compare, InitialState};
@@ -38,11 +46,18 @@
 //! let u = white_noise(4000, 1.0, 1);
 //! let y: Vec<f64> = truth.simulate(&u).iter().zip(white_noise(4000, 0.05, 2))
 //!     .map(|(a, e)| a + e).collect();
-//! let fit = oe(&u, &y, 1e-3, 2, 2, 1, &PemOptions::default()).unwrap();
+//! let data = IoData::new(u, y, Timebase::discrete(1e-3).unwrap()).unwrap();
+//! let fit = oe(&data, 2, 2, 1, &PemOptions::default()).unwrap();
 //! assert!(fit.status.converged());
 //! assert!((fit.model.f[1] - (-1.6)).abs() < 0.01);
-//! let c = compare(&fit.model, &u, &y, InitialState::Zero).unwrap();
+//! let c = compare(&fit.model, &data, InitialState::Zero).unwrap();
 //! assert!(c.fit_percent > 80.0);
+//!
+//! // The whole thesis procedure (Welch, ARX scans, IV delay check, ARX/OE/BJ, choice).
+//! let opts = sysid::procedure::Options { na: 2, nb: 2, nf: 2, ..Default::default() };
+//! let found = sysid::procedure::identify(&data, None, &opts, &mut |_| {}).unwrap();
+//! assert_eq!(found.candidates.len(), 3);
+//! assert_eq!(found.model.unwrap().nk, 1);
 //! ```
 
 // Index loops mirror the formulas (R[i][j], lags t - k) more plainly than iterators.

@@ -129,13 +129,9 @@ fn a_fit_stopped_at_max_iter_carries_its_status() {
     let c = &r.candidates[0];
     assert_eq!(c.name, "OE [2 2 1]");
     assert_eq!(c.iterations, Some(1));
-    assert!(
-        matches!(
-            c.status,
-            Some(FitStatus::MaxIterations | FitStatus::ConvergedCost)
-        ),
-        "{c:?}"
-    );
+    assert_eq!(c.status, Some(FitStatus::MaxIterations), "{c:?}");
+    // The best iterate is the chosen model, not an error.
+    assert_eq!(r.chosen, "OE [2 2 1]");
     assert!(r.model.is_some());
 }
 
