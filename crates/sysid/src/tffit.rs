@@ -485,4 +485,51 @@ mod tests {
             (fit.modes[0].f_hz - 2436.2).abs() < 1.0 || (fit.modes[1].f_hz - 2436.2).abs() < 1.0
         );
     }
+
+    #[test]
+    fn a_record_of_a_held_plant_gives_back_its_resonance() {
+        // 200 Hz, damping 0.05, behind a zero-order hold at 10 kHz: the response
+        // estimated from the record, the hold's half-sample lag taken out, then the fit
+        // up to 2 kHz (nearer Nyquist the held response is no longer the plant's).
+        let (w0, zeta, ts) = (2.0 * std::f64::consts::PI * 200.0, 0.05, 1e-4);
+        let g = Tf::new(
+            vec![w0 * w0],
+            vec![1.0, 2.0 * zeta * w0, w0 * w0],
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let held = plant::discretize::c2d(
+            &plant::Ss::from_zpk(&g.to_zpk().unwrap()).unwrap(),
+            ts,
+            plant::discretize::Method::Zoh,
+        )
+        .unwrap()
+        .to_zpk()
+        .unwrap()
+        .to_tf();
+        let m = crate::model::PolyModel::from_discrete_tf(&held).unwrap();
+        let u = crate::signals::white_noise(1 << 15, 1.0, 3);
+        let y = m.simulate(&u);
+        let data = crate::iddata::io(&u, &y, ts);
+        let welch = WelchOptions {
+            nperseg: 2048,
+            ..Default::default()
+        };
+        let opts = TfFitOptions {
+            n_poles: 2,
+            n_zeros: 1,
+            delay_s: 0.5 * ts,
+            f_max_hz: Some(2000.0),
+            ..Default::default()
+        };
+        let fit = tfest(&data, &welch, &opts).unwrap();
+        assert_eq!(fit.modes.len(), 1);
+        let md = fit.modes[0];
+        assert!((md.f_hz - 200.0).abs() < 0.01 * 200.0, "{} Hz", md.f_hz);
+        assert!(
+            (md.damping - zeta).abs() < 0.2 * zeta,
+            "damping {}",
+            md.damping
+        );
+    }
 }
