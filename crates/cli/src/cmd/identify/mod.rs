@@ -6,7 +6,6 @@
 //! compared by fit % (Eq 3.13) on the validation record (`--validate`, else the
 //! estimation record, which the report says), and the best one reported with its
 //! poles and zeros (Hz, damping), DC gain and matched-d2c continuous form.
-
 //!
 //! The procedure itself is [`sysid::procedure::identify`]; this module turns the flags
 //! into its [`Options`] (in [`IdentifyArgs::options`]), reads the records, shows the
@@ -374,4 +373,73 @@ fn write_outputs(
         return Err(e);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: IdentifyArgs,
+    }
+
+    fn options(argv: &[&str]) -> Options {
+        let mut all = vec!["identify", "rec.mcap"];
+        all.extend_from_slice(argv);
+        Cli::try_parse_from(all)
+            .expect("valid flags")
+            .args
+            .options()
+    }
+
+    #[test]
+    fn the_flags_defaults_are_the_procedures_defaults() {
+        assert_eq!(options(&[]), Options::default());
+    }
+
+    #[test]
+    fn each_flag_lands_in_its_option() {
+        let o = options(&[
+            "--structure",
+            "bj",
+            "--na",
+            "3",
+            "--nb",
+            "2",
+            "--nc",
+            "5",
+            "--nd",
+            "6",
+            "--nf",
+            "7",
+            "--nk",
+            "8",
+            "--max-iter",
+            "9",
+            "--nperseg",
+            "1024",
+            "--initial-state",
+            "zero",
+        ]);
+        assert_eq!(
+            o,
+            Options {
+                structures: Structures::Bj,
+                na: 3,
+                nb: 2,
+                nc: 5,
+                nd: 6,
+                nf: 7,
+                nk: Some(8),
+                max_iter: 9,
+                nperseg: Some(1024),
+                initial_state: InitialState::Zero,
+                ..Options::default()
+            }
+        );
+        assert_eq!(options(&["--structure", "tf"]).structures, Structures::Tf);
+    }
 }
