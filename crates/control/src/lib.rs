@@ -43,7 +43,6 @@ pub mod lyap;
 pub mod margins;
 pub mod pid;
 pub mod reference;
-pub mod rng;
 pub mod rootlocus;
 pub mod sampled;
 pub mod stepinfo;

@@ -11,6 +11,8 @@
 //! - [`discretize`]: c2d by ZOH, Tustin (with prewarp) and matched pole-zero; d2c by
 //!   ZOH (matrix logarithm), Tustin and matched pole-zero (thesis Eq 3.14).
 //! - [`interconnect`]: series, parallel and feedback (with a sensor block in the loop).
+//! - [`signal`]: the primitives every crate shares, one seeded generator
+//!   ([`signal::Rng`]) and one IIR filter ([`signal::filter`], [`signal::Iir`]).
 //!
 //! ```
 //! use plant::{Tf, Timebase, discretize};
@@ -29,6 +31,7 @@ pub mod freq;
 pub mod interconnect;
 pub mod linalg;
 pub mod poly;
+pub mod signal;
 pub mod ss;
 pub mod tf;
 pub mod thesis;

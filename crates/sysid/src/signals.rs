@@ -1,5 +1,5 @@
 //! Excitation signals (thesis 3.1: a linear chirp 100 Hz - 10 kHz, 6 V peak, 2^19
-//! samples at 50 kHz) and seeded noise.
+//! samples at 50 kHz) and seeded noise (from [`plant::signal`]'s generator).
 //!
 //! All signals are sampled at `t_k = k ts_s`, `k = 0 .. n-1`.
 
@@ -8,6 +8,10 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SysidError};
+
+/// The one seeded generator of the workspace (SplitMix64, Box-Muller normals), shared
+/// with `control`'s sampled loop: see [`plant::signal`].
+pub use plant::signal::{Rng, white_noise};
 
 /// How a chirp's instantaneous frequency moves from `f0` to `f1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -205,52 +209,6 @@ pub fn doublet(
             }
         })
         .collect())
-}
-
-/// A small, fast, seeded generator (SplitMix64) for reproducible noise.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// A standard normal pair by Box-Muller.
-    pub fn normal_pair(&mut self) -> (f64, f64) {
-        let u1 = 1.0 - self.uniform();
-        let u2 = self.uniform();
-        let r = (-2.0 * u1.ln()).sqrt();
-        (r * (2.0 * PI * u2).cos(), r * (2.0 * PI * u2).sin())
-    }
-}
-
-/// `n` samples of Gaussian white noise with standard deviation `sd`, seeded.
-pub fn white_noise(n: usize, sd: f64, seed: u64) -> Vec<f64> {
-    let mut rng = Rng::new(seed);
-    let mut out = Vec::with_capacity(n + 1);
-    while out.len() < n {
-        let (a, b) = rng.normal_pair();
-        out.push(a * sd);
-        out.push(b * sd);
-    }
-    out.truncate(n);
-    out
 }
 
 #[cfg(test)]

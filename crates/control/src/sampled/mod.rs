@@ -13,13 +13,13 @@
 //! of the thesis's plots. The measurement taken at sample `k` sees the state before the
 //! controller's new output is applied.
 
+use plant::signal::{Iir, Rng};
 use plant::{Ss, Timebase};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
 use crate::pid::{AntiWindup, DerivativeOn, Pid};
 use crate::reference::Reference;
-use crate::rng::Rng;
 use crate::stepinfo::{StepInfo, StepInfoOptions};
 
 mod discrete_plant;
@@ -416,9 +416,8 @@ fn run(
         let phase = 2.0 * std::f64::consts::PI * rng.uniform();
         (2.0 * std::f64::consts::PI * f, amp, phase)
     });
-    // Noise filter state (direct form II transposed).
-    let noise = cfg.noise.clone();
-    let mut nz = vec![0.0; noise.as_ref().map_or(0, |n| n.c.len().max(n.d.len()))];
+    // Sensor noise: the innovation's sd and the filter C/D at rest.
+    let mut noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
 
     // The common case (closed loop, ideal converters, no noise, controller-rate trace,
     // metrics only) goes through a tight loop with the same arithmetic; a test checks
@@ -462,9 +461,8 @@ fn run(
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
         let pos = hgain * (fast.output(u_prev) + d_um);
         let mut meas = pos;
-        if let Some(nm) = &noise {
-            let e = nm.sd_um * rng.normal();
-            meas += filter_step(&nm.c, &nm.d, &mut nz, e);
+        if let Some((sd_um, iir)) = &mut noise {
+            meas += iir.step(*sd_um * rng.normal());
         }
         if let Some(q) = &cfg.decoder {
             meas = q.apply(meas);
@@ -558,17 +556,4 @@ pub(super) fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
     } else {
         x
     }
-}
-
-fn filter_step(c: &[f64], d: &[f64], z: &mut [f64], e: f64) -> f64 {
-    // y = (c/d) e, direct form II transposed; c[0] = d[0] = 1.
-    let n = z.len();
-    let cc = |i: usize| c.get(i).copied().unwrap_or(0.0);
-    let dd = |i: usize| d.get(i).copied().unwrap_or(0.0);
-    let y = cc(0) * e + z.first().copied().unwrap_or(0.0);
-    for i in 0..n {
-        let next = if i + 1 < n { z[i + 1] } else { 0.0 };
-        z[i] = next + cc(i + 1) * e - dd(i + 1) * y;
-    }
-    y
 }
