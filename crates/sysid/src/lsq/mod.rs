@@ -11,6 +11,9 @@
 //!
 //! From `R = [[R11, r12], [0, r22]]`: `theta = R11^-1 r12`, residual norm `|r22|`,
 //! and `(Phi^T Phi)^-1 = R11^-1 R11^-T` for parameter covariances.
+//!
+//! faer's QR was measured against this on the 2^19-sample ARX problem and is 12 to 26
+//! times slower there (nine columns leave it nothing to block): docs/faer.md.
 
 /// Rows per block: small enough that a block of ~10 columns stays in L1/L2 cache.
 pub const BLOCK_ROWS: usize = 256;
