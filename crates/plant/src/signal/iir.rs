@@ -2,6 +2,7 @@
 //! a time.
 
 /// `y = (b / a) x` with zero initial conditions; `a[0]` must be nonzero.
+#[inline]
 pub fn filter(b: &[f64], a: &[f64], x: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; x.len()];
     filter_into(b, a, x, &mut y);
@@ -14,6 +15,7 @@ pub fn filter(b: &[f64], a: &[f64], x: &[f64]) -> Vec<f64> {
 /// the delay `q^-(k-1)` followed by the filter with one leading zero, so that the
 /// recursion's length does not grow with the delay (the arithmetic is the same as for
 /// `k = 1`).
+#[inline]
 pub fn filter_into(b: &[f64], a: &[f64], x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), y.len(), "filter_into: output length");
     let lead = b.iter().take_while(|v| **v == 0.0).count();
@@ -79,6 +81,7 @@ pub fn normalized(b: &[f64], a: &[f64]) -> (Vec<f64>, Vec<f64>) {
 
 /// The same filter `b / a` applied to two signals at once (two independent recursions
 /// interleaved, so the loop is not bound by the latency of one).
+#[inline]
 pub fn filter2(b: &[f64], a: &[f64], x1: &[f64], x2: &[f64]) -> (Vec<f64>, Vec<f64>) {
     assert_eq!(x1.len(), x2.len(), "filter2: lengths");
     let (bn, an) = normalized(b, a);
