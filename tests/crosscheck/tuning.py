@@ -3,7 +3,7 @@
 
 Checks, independently of the Rust code:
 - the exact ISE of a unit step (Lyapunov, control.lyap) of the unconstrained ISE-PI
-  optimum (Kp -3.312, Ki 31317: SPEC.md 4.79e-4 um^2 s) and of the constrained one that
+  optimum (Kp -3.312, Ki 31317: docs/golden.md 4.79e-4 um^2 s) and of the constrained one that
   `piezoctl tune --method ise` reports (Kp 0, Ki 15244, piezoctl: 7.19e-4 um^2 s), and
   that scipy's Nelder-Mead from the ZN-PI reaches the same unconstrained optimum;
 - max|S| and max|T| on a dense grid (1e5 points plus the lightly damped bands) of the

@@ -22,7 +22,7 @@
 //! let g = Tf::from_q_inverse(&b, &f, 20e-6).unwrap();
 //! let gc = discretize::d2c_matched(&g.to_zpk().unwrap()).unwrap();
 //! let dc_db = 20.0 * gc.dcgain().unwrap().abs().log10();
-//! assert!((dc_db - (-26.28)).abs() < 0.01); // SPEC.md: -26.28 dB from the BJ model
+//! assert!((dc_db - (-26.28)).abs() < 0.01); // docs/golden.md: -26.28 dB from the BJ model
 //! ```
 
 pub mod discretize;

@@ -220,7 +220,7 @@ mod tests {
         let r = roots(&den).unwrap();
         let p1 = r.iter().find(|z| z.im > 0.0 && z.im < 3e4).unwrap();
         let p2 = r.iter().find(|z| z.im > 3e4).unwrap();
-        // SPEC.md, reproduced independently: -226.1 +- 15307i; -549.9 +- 52133i.
+        // docs/golden.md, reproduced independently: -226.1 +- 15307i; -549.9 +- 52133i.
         assert!((p1 - c(-226.1, 15307.0)).norm() < 1.0, "{p1}");
         assert!((p2 - c(-549.9, 52133.0)).norm() < 1.0, "{p2}");
         // Residual relative to the size of the terms.

@@ -1,7 +1,7 @@
 //! The thesis actuator at its real magnitudes.
 //!
 //! Golden values: the thesis (Eq 3.12, Eq 3.15, Table 4.2, the -26.2 dB DC gain of 4.3.1)
-//! and SPEC.md section 3, whose "reproduced" column was computed independently with
+//! and docs/golden.md 2, whose "reproduced" column was computed independently with
 //! python-control 0.10.2, scipy 1.17 and Octave 7.3 on the thesis's coefficients.
 
 use num_complex::Complex64;
@@ -39,7 +39,7 @@ fn matched_d2c_of_eq_3_12_reproduces_eq_3_15() {
     let gc = gc.normalized();
     assert_eq!(gc.num.len(), 4, "three finite zeros survive: {:?}", gc.num);
     assert_eq!(gc.den.len(), 5);
-    // Independent reproduction (SPEC.md section 3): numerator -307.4, -5.294e7,
+    // Independent reproduction (docs/golden.md 2): numerator -307.4, -5.294e7,
     // -1.868e11, -3.108e16; denominator 1, 1554, 2.953e9, 1.536e12, 6.407e17.
     let num_rep = [-307.4, -5.294e7, -1.868e11, -3.108e16];
     let den_rep = [1.0, 1554.0, 2.953e9, 1.536e12, 6.407e17];
@@ -50,7 +50,7 @@ fn matched_d2c_of_eq_3_12_reproduces_eq_3_15() {
         assert!(rel(*a, b) < 1e-3, "denominator {a} vs reproduced {b}");
     }
     // Against the printed Eq 3.15: the numerator within 0.2 %; the denominator's s^1
-    // term is 3.3 % off because F is printed to 4 digits (SPEC.md), the rest within 0.6 %.
+    // term is 3.3 % off because F is printed to 4 digits (docs/golden.md), the rest within 0.6 %.
     for (a, b) in gc.num.iter().zip(NUM_3_15) {
         assert!(rel(*a, b) < 2e-3, "numerator {a} vs Eq 3.15 {b}");
     }
@@ -72,7 +72,7 @@ fn table_4_2_poles_and_zeros() {
     let z = g.to_zpk().unwrap();
     let p1 = near(&z.poles, Complex64::new(-226.0, 15300.0));
     let p2 = near(&z.poles, Complex64::new(-550.0, 52100.0));
-    // SPEC.md reproduced: -226.1 +- 15307i; -549.9 +- 52133i; zeros -59.4 +- 24226i; -172100.
+    // docs/golden.md reproduced: -226.1 +- 15307i; -549.9 +- 52133i; zeros -59.4 +- 24226i; -172100.
     assert!((p1 - Complex64::new(-226.1, 15307.0)).norm() < 1.0, "{p1}");
     assert!((p2 - Complex64::new(-549.9, 52133.0)).norm() < 1.0, "{p2}");
     let z1 = near(&z.zeros, Complex64::new(-60.0, 24230.0));
@@ -90,7 +90,7 @@ fn table_4_2_poles_and_zeros() {
         (m2.f_hz - 8292.0).abs() < 6.0 && (m2.damping - 0.011).abs() < 5e-4,
         "{m2:?}"
     );
-    // From the printed F instead (SPEC.md): -235.7 +- 15356i, -541.3 +- 52117i.
+    // From the printed F instead (docs/golden.md): -235.7 +- 15356i, -541.3 +- 52117i.
     let gc = discretize::d2c_matched(&bj().to_zpk().unwrap()).unwrap();
     let q1 = near(&gc.poles, Complex64::new(-235.7, 15356.0));
     let q2 = near(&gc.poles, Complex64::new(-541.3, 52117.0));
@@ -100,7 +100,7 @@ fn table_4_2_poles_and_zeros() {
 
 #[test]
 fn dc_gain_is_minus_26_2_db() {
-    // Thesis 4.3.1: -26.2 dB; SPEC.md: -26.24 dB (Eq 3.15), -26.28 dB (BJ).
+    // Thesis 4.3.1: -26.2 dB; docs/golden.md: -26.24 dB (Eq 3.15), -26.28 dB (BJ).
     let g315 = Tf::new(NUM_3_15.to_vec(), DEN_3_15.to_vec(), Timebase::Continuous).unwrap();
     let db = |g: f64| 20.0 * g.abs().log10();
     assert!((db(g315.dcgain().unwrap()) - (-26.24)).abs() < 0.005);
@@ -122,7 +122,7 @@ fn dc_gain_is_minus_26_2_db() {
 
 #[test]
 fn zoh_d2c_puts_the_anti_resonance_in_the_rhp_and_tustin_adds_a_zero() {
-    // SPEC.md: ZOH d2c puts the 3856 Hz zero pair in the RHP; Tustin adds a zero at +2/Ts.
+    // docs/golden.md: ZOH d2c puts the 3856 Hz zero pair in the RHP; Tustin adds a zero at +2/Ts.
     let ss = bj().to_ss().unwrap();
     let zoh = discretize::d2c(&ss, Method::Zoh).unwrap().to_zpk().unwrap();
     let pair = near(&zoh.zeros, Complex64::new(0.0, 24230.0));

@@ -1,4 +1,4 @@
-//! Benchmarks on 2^19 samples, the thesis's record length (SPEC.md section 4 lists the
+//! Benchmarks on 2^19 samples, the thesis's record length (docs/golden.md 3 lists the
 //! peers: scipy Welch 0.105 s, numpy ARX 0.089 s, scipy least_squares BJ 3.3 s).
 //! `cargo bench -p sysid`
 

@@ -1,6 +1,6 @@
 //! Instrumental variables for the input-output part (a start for OE and BJ).
 //!
-//! ARX is biased when the noise is coloured (SPEC.md: the ARX [4 4 1] fit is 18 %).
+//! ARX is biased when the noise is coloured (docs/golden.md: the ARX [4 4 1] fit is 18 %).
 //! The IV estimate replaces the regressors `-y(t-i)` in the normal equations' left
 //! factor by `-x(t-i)`, with `x = B0/A0 u` the noise-free output of a previous model:
 //! `sum zeta(t) phi(t)^T theta = sum zeta(t) y(t)`. The instruments are uncorrelated

@@ -20,7 +20,7 @@ fn rel_err(a: &[f64], b: &[f64]) -> f64 {
     d / b.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Thesis Eq 3.12 (SPEC.md section 2).
+/// Thesis Eq 3.12 (docs/golden.md 1).
 fn thesis_bj() -> PolyModel {
     PolyModel::thesis_eq_3_12()
 }

@@ -1,4 +1,4 @@
-//! Round trip on the thesis's Box-Jenkins model (Eq 3.12, SPEC.md section 2): a
+//! Round trip on the thesis's Box-Jenkins model (Eq 3.12, docs/golden.md 1): a
 //! thesis-like chirp record with the BJ noise model at the level where the true model's
 //! validation fit is ~82 %, identified again with BJ nb4 nc1 nd1 nf4 nk1.
 //!
@@ -65,7 +65,7 @@ fn thesis_bj_round_trip() {
     let sd = r.sd.expect("full-rank Jacobian");
     assert!(sd.iter().all(|s| s.is_finite() && *s > 0.0));
 
-    // FRF peaks within one bin of the true resonances (2435 and 8292 Hz, SPEC.md).
+    // FRF peaks within one bin of the true resonances (2435 and 8292 Hz, docs/golden.md).
     let s = welch(
         &rec(&u, &y, ts),
         &WelchOptions {

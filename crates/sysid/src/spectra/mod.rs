@@ -12,7 +12,7 @@
 //! ```
 //!
 //! The thesis's Eq 3.2 prints `|Phi_yu| / (Phi_yy Phi_uu)`, which is not dimensionless:
-//! the squared form above is the standard one (SPEC.md). Bins with coherence below the
+//! the squared form above is the standard one (docs/golden.md 2). Bins with coherence below the
 //! threshold (0.6 in the thesis, after [49]) are marked untrusted.
 //!
 //! Speed: one complex FFT per segment carries both real signals (`z = u + i y`,
