@@ -160,24 +160,24 @@ pub fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
         bail!("nothing to plot");
     }
     let size = (1000u32, 320u32 * panels.len() as u32 + 40);
-    match ext.as_str() {
+    Ok(match ext.as_str() {
         "svg" => write_atomic_via_path(path, |tmp| {
             let root = SVGBackend::new(tmp, size).into_drawing_area();
             render(&root, panels)?;
             root.present().context("cannot finish the SVG")?;
             Ok(())
-        }),
+        })?,
         "png" => write_atomic_via_path(path, |tmp| {
             let root = BitMapBackend::new(tmp, size).into_drawing_area();
             render(&root, panels)?;
             root.present().context("cannot finish the PNG")?;
             Ok(())
-        }),
+        })?,
         other => bail!(
             "cannot plot to {}: unknown extension '{other}' (use .svg or .png)",
             path.display()
         ),
-    }
+    })
 }
 
 fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {

@@ -6,37 +6,38 @@
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{BoxError, Error, Result};
 
 /// Write `path` atomically: `fill` writes the whole content into a buffered writer;
 /// only if it succeeds is the temporary file renamed over `path`.
 ///
 /// Refuses to write over any of `inputs` (the files the command read).
+///
+/// `fill` may fail with any error ([`BoxError`]: the binary's `anyhow` errors, I/O and
+/// CSV errors convert with `?`); it becomes the cause of [`Error::Write`].
 pub fn write_atomic<F>(path: &Path, inputs: &[&Path], fill: F) -> Result<()>
 where
-    F: FnOnce(&mut dyn Write) -> Result<()>,
+    F: FnOnce(&mut dyn Write) -> Result<(), BoxError>,
 {
     let dir = target_dir(path, inputs, &format!("output file {}", path.display()))?;
     let tmp = tempfile::Builder::new()
         .prefix(".piezoctl-")
         .suffix(".tmp")
         .tempfile_in(dir)
-        .with_context(|| {
-            format!(
-                "cannot write {}: directory {} is not writable",
-                path.display(),
-                dir.display()
-            )
-        })?;
+        .map_err(|source| not_writable(format!("cannot write {}", path.display()), dir, source))?;
     {
         let mut w = BufWriter::new(tmp.as_file());
-        fill(&mut w).with_context(|| format!("while writing {}", path.display()))?;
-        w.flush()
-            .with_context(|| format!("while writing {}", path.display()))?;
+        let written = fill(&mut w).and_then(|()| w.flush().map_err(BoxError::from));
+        written.map_err(|source| Error::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
     }
     set_mode(tmp.path(), path);
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.persist(path).map_err(|source| Error::Persist {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }
 
@@ -67,24 +68,28 @@ pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) ->
         .to_ascii_lowercase();
     if !exts.contains(&ext.as_str()) {
         let want: Vec<String> = exts.iter().map(|e| format!(".{e}")).collect();
-        bail!(
-            "{flag} {}: unknown extension '{ext}', expected {}",
-            path.display(),
-            want.join(" or ")
-        );
+        return Err(Error::Output {
+            message: format!(
+                "{flag} {}: unknown extension '{ext}', expected {}",
+                path.display(),
+                want.join(" or ")
+            ),
+        });
     }
     let dir = target_dir(path, inputs, &format!("{flag} {}", path.display()))?;
     tempfile::Builder::new()
         .prefix(".piezoctl-")
         .tempfile_in(dir)
-        .with_context(|| {
-            format!(
-                "{flag} {}: directory {} is not writable",
-                path.display(),
-                dir.display()
-            )
-        })?;
+        .map_err(|source| not_writable(format!("{flag} {}", path.display()), dir, source))?;
     Ok(())
+}
+
+fn not_writable(what: String, dir: &Path, source: std::io::Error) -> Error {
+    Error::NotWritable {
+        what,
+        dir: dir.to_path_buf(),
+        source,
+    }
 }
 
 /// The directory `path` goes into, checked to exist, with `path` checked to be none of
@@ -92,7 +97,11 @@ pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) ->
 fn target_dir<'a>(path: &'a Path, inputs: &[&Path], what: &str) -> Result<&'a Path> {
     for input in inputs {
         if same_file(path, input) {
-            bail!("{what} is also an input of this command: refusing to overwrite it");
+            return Err(Error::Output {
+                message: format!(
+                    "{what} is also an input of this command: refusing to overwrite it"
+                ),
+            });
         }
     }
     let dir = match path.parent() {
@@ -100,10 +109,12 @@ fn target_dir<'a>(path: &'a Path, inputs: &[&Path], what: &str) -> Result<&'a Pa
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        bail!(
-            "cannot write {what}: directory {} does not exist",
-            dir.display()
-        );
+        return Err(Error::Output {
+            message: format!(
+                "cannot write {what}: directory {} does not exist",
+                dir.display()
+            ),
+        });
     }
     Ok(dir)
 }
@@ -120,18 +131,20 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// The temporary path keeps the extension of `path` so that format detection works.
 pub fn write_atomic_via_path<F>(path: &Path, fill: F) -> Result<()>
 where
-    F: FnOnce(&Path) -> Result<()>,
+    F: FnOnce(&Path) -> Result<(), BoxError>,
 {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        bail!(
-            "cannot write {}: directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
+        return Err(Error::Output {
+            message: format!(
+                "cannot write {}: directory {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+        });
     }
     let ext = path
         .extension()
@@ -141,18 +154,17 @@ where
         .prefix(".piezoctl-")
         .suffix(&ext)
         .tempfile_in(dir)
-        .with_context(|| {
-            format!(
-                "cannot write {}: directory {} is not writable",
-                path.display(),
-                dir.display()
-            )
-        })?;
+        .map_err(|source| not_writable(format!("cannot write {}", path.display()), dir, source))?;
     let tmp_path = tmp.path().to_path_buf();
-    fill(&tmp_path).with_context(|| format!("while writing {}", path.display()))?;
+    fill(&tmp_path).map_err(|source| Error::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
     set_mode(&tmp_path, path);
-    tmp.persist(path)
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    tmp.persist(path).map_err(|source| Error::Persist {
+        path: path.to_path_buf(),
+        source,
+    })?;
     Ok(())
 }
 
@@ -166,7 +178,7 @@ mod tests {
         let target = dir.path().join("out.csv");
         let r = write_atomic(&target, &[], |w| {
             w.write_all(b"partial")?;
-            bail!("boom")
+            Err("boom".into())
         });
         assert!(r.is_err());
         assert!(!target.exists());

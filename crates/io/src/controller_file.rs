@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
 use control::Pid;
 use serde::Deserialize;
 
+use crate::error::{Error, Result};
 use crate::source::{Source, parse_toml};
 
 /// The embedded controllers: ZN-PI (Eq 5.6), ISE-PI (Eq 4.6), PI-D (Eqs 4.9, 4.10).
@@ -78,11 +78,10 @@ pub fn controller_source(arg: &str) -> Result<Source> {
     }
     let p = Path::new(arg);
     if !p.exists() {
-        let names: Vec<&str> = CONTROLLERS.iter().map(|c| c.0).collect();
-        bail!(
-            "controller '{arg}' is neither a file nor one of the embedded controllers ({})",
-            names.join(", ")
-        );
+        return Err(Error::UnknownController {
+            arg: arg.to_string(),
+            known: CONTROLLERS.iter().map(|c| c.0.to_string()).collect(),
+        });
     }
     Source::read(p)
 }

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use anyhow::Result;
+use crate::error::Result;
 
 /// Write columns (name with unit, values) as CSV; all columns have the same length.
 pub fn write(out: &mut dyn Write, columns: &[(&str, &[f64])]) -> Result<()> {

@@ -38,7 +38,7 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow, bail};
+use crate::error::{Error, Result};
 use mcap::records::{ChunkIndex, Record, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
@@ -102,8 +102,11 @@ impl<'a> Channels<'a> {
     fn message(&mut self, id: u16, log_time: u64, data: &[u8]) -> Result<()> {
         if let Some(Entry::Read(acc)) = self.by_id.get_mut(&id) {
             let path = self.path;
-            acc.push(log_time, data)
-                .with_context(|| format!("{}: channel {}", path.display(), acc.topic()))?;
+            acc.push(log_time, data).map_err(|source| Error::Decode {
+                path: path.to_path_buf(),
+                channel: acc.topic().to_string(),
+                source,
+            })?;
         }
         Ok(())
     }
@@ -137,8 +140,10 @@ impl<'a> Channels<'a> {
                         });
                     } else {
                         let topic = acc.topic().to_string();
-                        channels.push(acc.finish().with_context(|| {
-                            format!("{}: channel {topic}", self.path.display())
+                        channels.push(acc.finish().map_err(|source| Error::Decode {
+                            path: self.path.to_path_buf(),
+                            channel: topic,
+                            source,
                         })?);
                     }
                 }
@@ -150,13 +155,28 @@ impl<'a> Channels<'a> {
     }
 }
 
-fn corrupt(path: &Path) -> impl Fn(mcap::McapError) -> anyhow::Error + '_ {
-    move |e| {
-        anyhow!(e).context(format!(
-            "{}: corrupt or truncated MCAP file",
-            path.display()
-        ))
+fn corrupt(path: &Path) -> impl Fn(mcap::McapError) -> Error + '_ {
+    move |source| Error::McapCorrupt {
+        path: path.to_path_buf(),
+        source,
     }
+}
+
+fn cannot_read(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// `return Err(Error::Mcap { path, message: format!(..) })`.
+macro_rules! bail_mcap {
+    ($path:expr, $($t:tt)*) => {
+        return Err(Error::Mcap {
+            path: $path.to_path_buf(),
+            message: format!($($t)*),
+        })
+    };
 }
 
 /// Read the numeric channels of an MCAP file (all of them, or those `only` names), and
@@ -183,11 +203,8 @@ fn read_how(
     field: Option<&str>,
     only: Option<&[&str]>,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
-    let mut file = File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let size = file
-        .metadata()
-        .with_context(|| format!("cannot read {}", path.display()))?
-        .len();
+    let mut file = File::open(path).map_err(cannot_read(path))?;
+    let size = file.metadata().map_err(cannot_read(path))?.len();
     check_magic(&mut file, size, path)?;
     let limit = usize::try_from(size.saturating_mul(64).min(4 << 30)).unwrap_or(usize::MAX);
     let sel = Selection {
@@ -208,25 +225,28 @@ fn read_how(
 fn check_magic(file: &mut File, size: u64, path: &Path) -> Result<()> {
     let mut head = [0u8; 8];
     let n = (size.min(8)) as usize;
-    file.read_exact(&mut head[..n])
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    file.read_exact(&mut head[..n]).map_err(cannot_read(path))?;
     if head[..n] != mcap::MAGIC[..n] {
-        bail!(
-            "{}: not an MCAP file (it does not start with the MCAP magic)",
-            path.display()
+        bail_mcap!(
+            path,
+            "not an MCAP file (it does not start with the MCAP magic)"
         );
     }
     if n < 8 {
-        bail!(
-            "{}: corrupt or truncated MCAP file: {size} bytes, not even the MCAP magic",
-            path.display()
+        bail_mcap!(
+            path,
+            "corrupt or truncated MCAP file: {size} bytes, not even the MCAP magic"
         );
     }
     Ok(())
 }
 
 /// The summary section, if the file has a footer pointing to one.
-fn read_summary(file: &mut File, size: u64, limit: usize) -> Result<Option<mcap::Summary>> {
+fn read_summary(
+    file: &mut File,
+    size: u64,
+    limit: usize,
+) -> mcap::McapResult<Option<mcap::Summary>> {
     let mut reader = SummaryReader::new_with_options(
         SummaryReaderOptions::default()
             .with_file_size(size)
@@ -265,17 +285,17 @@ fn read_indexed(
             .and_then(|o| o.checked_add(ci.compressed_size));
         let record_end = ci.chunk_start_offset.checked_add(ci.chunk_length);
         if end.is_none_or(|e| e > size) || record_end.is_none_or(|e| e > size) {
-            bail!(
-                "{}: corrupt or truncated MCAP file: the chunk at byte {} ({} bytes) extends past the end of the file ({size} bytes)",
-                path.display(),
+            bail_mcap!(
+                path,
+                "corrupt or truncated MCAP file: the chunk at byte {} ({} bytes) extends past the end of the file ({size} bytes)",
                 ci.chunk_start_offset,
                 ci.chunk_length
             );
         }
         if ci.uncompressed_size > limit as u64 {
-            bail!(
-                "{}: a chunk claims {} uncompressed bytes, more than 64 times the file size: the file is corrupt",
-                path.display(),
+            bail_mcap!(
+                path,
+                "a chunk claims {} uncompressed bytes, more than 64 times the file size: the file is corrupt",
                 ci.uncompressed_size
             );
         }
@@ -333,9 +353,9 @@ fn read_chunk(
         .map_err(io_err)?;
     let mut region = BufReader::new(file.take(ci.chunk_length));
     if region.fill_buf().map_err(io_err)?.first() != Some(&op::CHUNK) {
-        bail!(
-            "{}: corrupt or truncated MCAP file: the chunk index points to byte {}, where no chunk starts",
-            path.display(),
+        bail_mcap!(
+            path,
+            "corrupt or truncated MCAP file: the chunk index points to byte {}, where no chunk starts",
             ci.chunk_start_offset
         );
     }
@@ -373,8 +393,7 @@ fn read_linear(
     sel: &Selection<'_>,
     path: &Path,
 ) -> Result<(Vec<Channel>, Vec<Skipped>)> {
-    file.seek(SeekFrom::Start(0))
-        .with_context(|| format!("cannot read {}", path.display()))?;
+    file.seek(SeekFrom::Start(0)).map_err(cannot_read(path))?;
     let opts = LinearReaderOptions::default()
         .with_record_length_limit(limit)
         .with_validate_chunk_crcs(true);

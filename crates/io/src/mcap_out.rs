@@ -15,7 +15,7 @@
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
 
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
 
 /// One signal to write.
 pub struct Signal<'a> {
@@ -49,6 +49,13 @@ fn num(x: f64) -> String {
     }
 }
 
+fn encoding(source: mcap::McapError) -> Error {
+    Error::McapWrite {
+        what: "cannot encode the MCAP records",
+        source,
+    }
+}
+
 /// Encode `signals` (all of the same length and rate) as an MCAP file in memory.
 pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<Vec<u8>> {
     let mut w = mcap::WriteOptions::new()
@@ -56,12 +63,17 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
         .profile("")
         .library(concat!("piezoctl ", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))
-        .context("cannot start the MCAP writer")?;
+        .map_err(|source| Error::McapWrite {
+            what: "cannot start the MCAP writer",
+            source,
+        })?;
     let (schema_name, schema, layout_name) = match layout {
         Layout::Block(_) => ("piezoctl.Block", BLOCK_SCHEMA, "block"),
         Layout::PerSample => ("piezoctl.Sample", SAMPLE_SCHEMA, "sample"),
     };
-    let schema_id = w.add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+    let schema_id = w
+        .add_schema(schema_name, "jsonschema", schema.as_bytes())
+        .map_err(encoding)?;
     let mut ids = Vec::new();
     for s in signals {
         let mut md = BTreeMap::new();
@@ -69,7 +81,10 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
         md.insert("sample_rate_hz".to_string(), format!("{sample_rate_hz}"));
         md.insert("quantity".to_string(), s.quantity.to_string());
         md.insert("layout".to_string(), layout_name.to_string());
-        ids.push(w.add_channel(schema_id, s.topic, "json", &md)?);
+        ids.push(
+            w.add_channel(schema_id, s.topic, "json", &md)
+                .map_err(encoding)?,
+        );
     }
     let n = signals.iter().map(|s| s.values.len()).max().unwrap_or(0);
     let dt_ns = 1e9 / sample_rate_hz;
@@ -100,7 +115,8 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         publish_time: t0,
                     };
                     seq[i] += 1;
-                    w.write_to_known_channel(&header, buf.as_bytes())?;
+                    w.write_to_known_channel(&header, buf.as_bytes())
+                        .map_err(encoding)?;
                 }
                 start = end;
             }
@@ -121,13 +137,17 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                             publish_time: t,
                         };
                         seq[i] += 1;
-                        w.write_to_known_channel(&header, buf.as_bytes())?;
+                        w.write_to_known_channel(&header, buf.as_bytes())
+                            .map_err(encoding)?;
                     }
                 }
             }
         }
     }
-    w.finish().context("cannot finish the MCAP file")?;
+    w.finish().map_err(|source| Error::McapWrite {
+        what: "cannot finish the MCAP file",
+        source,
+    })?;
     Ok(w.into_inner().into_inner())
 }
 

@@ -10,7 +10,18 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::csv_in;
+use crate::error::{Error, Result};
+
+/// `return Err(Error::Channels { path, message: format!(..) })`.
+macro_rules! bail_channels {
+    ($path:expr, $($t:tt)*) => {
+        return Err(Error::Channels {
+            path: $path.to_path_buf(),
+            message: format!($($t)*),
+        })
+    };
+}
 
 /// One uniformly sampled channel.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,11 +92,10 @@ pub const SAMPLE_RATE_RANGE_HZ: (f64, f64) = (1e-3, 1e9);
 fn check_rate_flag(path: &Path, fs: f64) -> Result<()> {
     let (lo, hi) = SAMPLE_RATE_RANGE_HZ;
     if !(lo..=hi).contains(&fs) {
-        bail!(
-            "{}: --sample-rate {fs:e} Hz is outside the sample rates accepted, 1 mHz to \
-             1 GHz ({lo:e} to {hi:e} Hz)",
-            path.display()
-        );
+        return Err(Error::SampleRateRange {
+            path: path.to_path_buf(),
+            rate_hz: fs,
+        });
     }
     Ok(())
 }
@@ -94,11 +104,12 @@ fn check_rate_flag(path: &Path, fs: f64) -> Result<()> {
 /// have given `--sample-rate` too: they must agree within 1e-6 relative.
 fn agree_rate(path: &Path, flag: Option<f64>, from_file: f64, what: &str) -> Result<f64> {
     match flag {
-        Some(fs) if (fs - from_file).abs() > 1e-6 * from_file => bail!(
-            "{}: --sample-rate {fs} Hz disagrees with the {what} ({from_file} Hz): give the \
-             file's rate or leave --sample-rate out",
-            path.display()
-        ),
+        Some(fs) if (fs - from_file).abs() > 1e-6 * from_file => Err(Error::SampleRateDisagrees {
+            path: path.to_path_buf(),
+            flag_hz: fs,
+            file_hz: from_file,
+            what: what.to_string(),
+        }),
         _ => Ok(from_file),
     }
 }
@@ -158,10 +169,12 @@ impl Record {
                 (channels, skipped)
             }
             "csv" => (read_csv(path, sample_rate_hz)?, Vec::new()),
-            _ => bail!(
-                "{}: unknown record format `.{ext}`: expected a .mcap or .csv file",
-                path.display()
-            ),
+            _ => {
+                return Err(Error::UnknownFormat {
+                    path: path.to_path_buf(),
+                    ext,
+                });
+            }
         };
         let rec = Record {
             path: path.to_path_buf(),
@@ -170,28 +183,28 @@ impl Record {
         };
         if rec.channels.is_empty() {
             match only {
-                Some(names) => bail!(
-                    "{}: no numeric channel named {}; the file has: {}",
-                    path.display(),
+                Some(names) => bail_channels!(
+                    path,
+                    "no numeric channel named {}; the file has: {}",
                     names.join(" or "),
                     rec.list()
                 ),
-                None => bail!(
-                    "{}: no numeric channels found; the file has: {}",
-                    path.display(),
+                None => bail_channels!(
+                    path,
+                    "no numeric channels found; the file has: {}",
                     rec.list()
                 ),
             }
         }
         for c in &rec.channels {
             if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
-                bail!(
-                    "{}: channel {} has a non-finite sample ({}) at index {i} (t = {:.6} s)",
-                    path.display(),
-                    c.name,
-                    c.values[i],
-                    c.t0_s + i as f64 / c.sample_rate_hz
-                );
+                return Err(Error::NonFinite {
+                    path: path.to_path_buf(),
+                    channel: c.name.clone(),
+                    value: c.values[i],
+                    index: i,
+                    t_s: c.t0_s + i as f64 / c.sample_rate_hz,
+                });
             }
         }
         Ok(rec)
@@ -234,21 +247,21 @@ impl Record {
         match hits.len() {
             1 => Ok(hits[0]),
             0 => match self.skipped.iter().find(|s| name_matches(&s.name, name)) {
-                Some(s) => bail!(
-                    "{}: channel `{name}` (from {flag}) is {}; the file has: {}",
-                    self.path.display(),
+                Some(s) => bail_channels!(
+                    self.path,
+                    "channel `{name}` (from {flag}) is {}; the file has: {}",
                     s.why,
                     self.list()
                 ),
-                None => bail!(
-                    "{}: no channel `{name}` (from {flag}); the file has: {}",
-                    self.path.display(),
+                None => bail_channels!(
+                    self.path,
+                    "no channel `{name}` (from {flag}); the file has: {}",
                     self.list()
                 ),
             },
-            _ => bail!(
-                "{}: channel `{name}` (from {flag}) is ambiguous; the file has: {}",
-                self.path.display(),
+            _ => bail_channels!(
+                self.path,
+                "channel `{name}` (from {flag}) is ambiguous; the file has: {}",
                 self.list()
             ),
         }
@@ -275,9 +288,9 @@ impl Record {
                     .filter(|c| c.name != named.name)
                     .collect();
                 if others.len() != 1 {
-                    bail!(
-                        "{}: name both --input and --output; the file has {} channels: {}",
-                        self.path.display(),
+                    bail_channels!(
+                        self.path,
+                        "name both --input and --output; the file has {} channels: {}",
                         self.channels.len(),
                         self.list()
                     );
@@ -291,9 +304,9 @@ impl Record {
             }
             (None, None) => {
                 if self.channels.len() != 2 {
-                    bail!(
-                        "{}: {} channels, so name them with --input and --output: {}",
-                        self.path.display(),
+                    bail_channels!(
+                        self.path,
+                        "{} channels, so name them with --input and --output: {}",
                         self.channels.len(),
                         self.list()
                     );
@@ -314,17 +327,17 @@ impl Record {
             notes.push(format!("left out: {}", left.join("; ")));
         }
         if u.name == y.name {
-            bail!(
-                "{}: --input and --output name the same channel {}",
-                self.path.display(),
+            bail_channels!(
+                self.path,
+                "--input and --output name the same channel {}",
                 u.name
             );
         }
         let rel = (u.sample_rate_hz - y.sample_rate_hz).abs() / u.sample_rate_hz;
         if rel > 1e-6 {
-            bail!(
-                "{}: channels {} and {} have different sample rates ({} Hz and {} Hz): resample one first",
-                self.path.display(),
+            bail_channels!(
+                self.path,
+                "channels {} and {} have different sample rates ({} Hz and {} Hz): resample one first",
                 u.name,
                 y.name,
                 u.sample_rate_hz,
@@ -338,9 +351,9 @@ impl Record {
         };
         let shift = offset.round();
         if (offset - shift).abs() > 0.01 {
-            bail!(
-                "{}: channels {} and {} start {:.3} samples apart, not a whole number: their clocks are not aligned",
-                self.path.display(),
+            bail_channels!(
+                self.path,
+                "channels {} and {} start {:.3} samples apart, not a whole number: their clocks are not aligned",
                 u.name,
                 y.name,
                 offset
@@ -392,149 +405,69 @@ pub fn round_rate(fs: f64) -> f64 {
     }
 }
 
-/// Split a header like `position_um`, `position [um]` or `position (um)` into name and
-/// unit; a bare name has no unit.
-fn name_unit(h: &str) -> (String, Option<String>) {
-    let h = h.trim();
-    for (open, close) in [('[', ']'), ('(', ')')] {
-        if let (Some(a), true) = (h.find(open), h.ends_with(close)) {
-            return (
-                h[..a].trim().to_string(),
-                Some(h[a + 1..h.len() - 1].trim().to_string()),
-            );
-        }
-    }
-    if let Some((_, u)) = h.rsplit_once('_') {
-        // A lower-case suffix (`voltage_v`) names the unit in its usual spelling.
-        const UNITS: [&str; 11] = ["s", "um", "nm", "mm", "m", "V", "mV", "kV", "Hz", "A", "mA"];
-        if let Some(unit) = UNITS.iter().find(|c| c.eq_ignore_ascii_case(u)) {
-            return (h.to_string(), Some(unit.to_string()));
-        }
-    }
-    (h.to_string(), None)
-}
-
-/// Seconds per unit of a time column's header unit (`time_s`, `time [ms]`, `t (us)`);
-/// a bare `time` or `t` is in seconds.
-fn time_scale_s(unit: Option<&str>) -> Option<f64> {
-    match unit {
-        None | Some("s" | "sec") => Some(1.0),
-        Some("ms") => Some(1e-3),
-        Some("us" | "µs" | "μs") => Some(1e-6),
-        Some("ns") => Some(1e-9),
-        Some(_) => None,
-    }
-}
-
-/// Read every numeric column of a CSV file with a header. A column `time_s` (or
-/// `time`, `t`, with a unit as in `time [ms]`: s, ms, us or ns) gives the sample rate
-/// and must be uniform; `sample_rate_hz`, when given too, must agree with it. Without
-/// a time column `sample_rate_hz` must be given.
+/// Read every numeric column of a CSV file with a header ([`csv_in::read_table`]'s
+/// rules). The time column (`time_s`, or `time`, `t`, with a unit as in `time [ms]`)
+/// gives the sample rate and must be uniform; `sample_rate_hz`, when given too, must
+/// agree with it. Without a time column `sample_rate_hz` must be given.
 pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let headers: Vec<String> = rdr
-        .headers()
-        .with_context(|| format!("{}: cannot read the header line", path.display()))?
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let t_col = headers.iter().position(|h| {
-        let n = name_unit(h).0.to_ascii_lowercase();
-        n == "time_s" || n == "time" || n == "t"
-    });
-    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); headers.len()];
-    for (i, rec) in rdr.records().enumerate() {
-        let rec = rec.with_context(|| format!("{}: malformed line {}", path.display(), i + 2))?;
-        if rec.len() != headers.len() {
-            bail!(
-                "{}, line {}: {} fields, the header has {}",
-                path.display(),
-                i + 2,
-                rec.len(),
-                headers.len()
-            );
-        }
-        for (j, cell) in rec.iter().enumerate() {
-            let v: f64 = cell.parse().with_context(|| {
-                format!(
-                    "{}, line {}: `{cell}` in column {} is not a number",
-                    path.display(),
-                    i + 2,
-                    headers[j]
-                )
-            })?;
-            cols[j].push(v);
-        }
-    }
-    let n = cols.first().map_or(0, |c| c.len());
-    if n < 2 {
-        bail!("{}: needs at least two samples, found {n}", path.display());
-    }
-    let (fs, t0) = match (t_col, sample_rate_hz) {
+    let mut table = csv_in::read_table(path)?;
+    let n = table.lines.len();
+    let csv_err = |row: Option<u64>, message: String| Error::Csv {
+        path: path.to_path_buf(),
+        row,
+        message,
+    };
+    let (fs, t0) = match (table.time, sample_rate_hz) {
         (Some(tc), flag) => {
-            let unit = name_unit(&headers[tc]).1;
-            let Some(scale) = time_scale_s(unit.as_deref()) else {
-                bail!(
-                    "{}: time column {} is in `{}`: expected s, ms, us or ns (seconds when it \
-                     has no unit)",
-                    path.display(),
-                    headers[tc],
-                    unit.unwrap_or_default()
-                );
-            };
-            if scale != 1.0 {
-                for v in cols[tc].iter_mut() {
-                    *v *= scale;
-                }
-            }
-            let t = &cols[tc];
+            let t = &table.columns[tc];
+            let name = &table.headers[tc];
             let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
             if !(dt > 0.0) {
-                bail!(
-                    "{}: column {} does not increase",
-                    path.display(),
-                    headers[tc]
-                );
+                return Err(csv_err(None, format!("column {name} does not increase")));
             }
             if let Some(k) = (1..n).find(|&k| ((t[k] - t[k - 1]) - dt).abs() > 0.01 * dt) {
-                bail!(
-                    "{}: non-uniform time stamps in column {}: step {} s at line {}, the mean step is {dt} s",
-                    path.display(),
-                    headers[tc],
-                    t[k] - t[k - 1],
-                    k + 2
-                );
+                return Err(csv_err(
+                    None,
+                    format!(
+                        "non-uniform time stamps in column {name}: step {} s at line {}, the mean step is {dt} s",
+                        t[k] - t[k - 1],
+                        table.lines[k]
+                    ),
+                ));
             }
             // Time columns printed in decimal make 1/dt miss a round rate by an ulp.
             let fs = round_rate(1.0 / dt);
-            let what = format!("time stamps in column {}", headers[tc]);
+            let what = format!("time stamps in column {name}");
             (agree_rate(path, flag, fs, &what)?, t[0])
         }
         (None, Some(fs)) => (fs, 0.0),
-        (None, None) => bail!(
-            "{}: no time column (time_s) in the header ({}): give the rate with --sample-rate",
-            path.display(),
-            headers.join(", ")
-        ),
+        (None, None) => {
+            return Err(csv_err(
+                None,
+                format!(
+                    "no time column (time_s) in the header ({}): give the rate with --sample-rate",
+                    table.headers.join(", ")
+                ),
+            ));
+        }
     };
-    Ok(headers
+    let t_col = table.time;
+    let columns = std::mem::take(&mut table.columns);
+    Ok(table
+        .headers
         .iter()
+        .zip(columns)
         .enumerate()
         .filter(|(j, _)| Some(*j) != t_col)
-        .map(|(j, h)| {
-            let (name, unit) = name_unit(h);
+        .map(|(_, (h, values))| {
+            let (name, unit) = csv_in::name_unit(h);
             Channel {
                 name,
                 unit,
                 sample_rate_hz: fs,
                 t0_s: t0,
                 t0_ns: None,
-                values: std::mem::take(&mut cols[j]),
+                values,
             }
         })
         .collect())
@@ -546,23 +479,7 @@ mod tests {
     use crate::mcap_out::{Layout, Signal, encode};
 
     #[test]
-    fn header_units_in_their_usual_spelling() {
-        let u = |h: &str| name_unit(h);
-        assert_eq!(u("voltage_v"), ("voltage_v".into(), Some("V".into())));
-        assert_eq!(u("output_um"), ("output_um".into(), Some("um".into())));
-        assert_eq!(u("f_HZ"), ("f_HZ".into(), Some("Hz".into())));
-        assert_eq!(u("position [um]"), ("position".into(), Some("um".into())));
-        assert_eq!(u("drive (mV)"), ("drive".into(), Some("mV".into())));
-        assert_eq!(u("sample_index"), ("sample_index".into(), None));
-    }
-
-    #[test]
-    fn time_column_units_and_rate_flag_checks() {
-        assert_eq!(time_scale_s(None), Some(1.0));
-        assert_eq!(time_scale_s(Some("ms")), Some(1e-3));
-        assert_eq!(time_scale_s(Some("µs")), Some(1e-6));
-        assert_eq!(time_scale_s(Some("ns")), Some(1e-9));
-        assert_eq!(time_scale_s(Some("min")), None);
+    fn rate_flag_checks() {
         let p = Path::new("r.csv");
         assert!(check_rate_flag(p, 1e-3).is_ok() && check_rate_flag(p, 1e9).is_ok());
         for bad in [9.9e-4, 1.000001e9, 1e300, f64::NAN] {

@@ -1,12 +1,12 @@
-//! Text files read for a model (plant and controller TOML): where they came from, and
-//! errors that name the file, the line and the key.
+//! Text files read for a model (plant, controller and HYBAS TOML): where they came from,
+//! and errors that name the file, the line and the key.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use crate::error::{Error, Result};
 
 /// 1-based line of a byte offset.
-fn line_of_offset(text: &str, offset: usize) -> usize {
+pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
@@ -31,13 +31,10 @@ pub fn line_of_key(text: &str, table: &str, key: &str) -> Option<usize> {
 }
 
 pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(name: &str, text: &str) -> Result<T> {
-    toml::from_str::<T>(text).map_err(|e| {
-        let line = e.span().map(|s| line_of_offset(text, s.start));
-        let msg = e.message().trim().to_string();
-        match line {
-            Some(l) => anyhow!("{name}, line {l}: {msg}"),
-            None => anyhow!("{name}: {msg}"),
-        }
+    toml::from_str::<T>(text).map_err(|e| Error::Toml {
+        file: name.to_string(),
+        line: e.span().map(|s| line_of_offset(text, s.start)),
+        message: e.message().trim().to_string(),
     })
 }
 
@@ -55,8 +52,10 @@ pub struct Source {
 impl Source {
     /// Read a file from disk.
     pub fn read(path: &Path) -> Result<Source> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Ok(Source {
             name: path.display().to_string(),
             text,
@@ -73,15 +72,14 @@ impl Source {
         }
     }
 
-    pub(crate) fn err_at(
-        &self,
-        table: &str,
-        key: &str,
-        msg: impl std::fmt::Display,
-    ) -> anyhow::Error {
-        match line_of_key(&self.text, table, key) {
-            Some(l) => anyhow!("{}, line {l}, key {table}.{key}: {msg}", self.name),
-            None => anyhow!("{}, key {table}.{key}: {msg}", self.name),
+    /// The error for the value of `key` in `[table]` (`""` for the top level), with the
+    /// line where the key is set.
+    pub(crate) fn err_at(&self, table: &str, key: &str, msg: impl std::fmt::Display) -> Error {
+        Error::Key {
+            file: self.name.clone(),
+            line: line_of_key(&self.text, table, key),
+            key: format!("{table}.{key}"),
+            message: msg.to_string(),
         }
     }
 }

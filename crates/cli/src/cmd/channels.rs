@@ -39,6 +39,6 @@ impl ChannelArgs {
             self.input.as_deref(),
             self.output.as_deref(),
         )?;
-        rec.select(self.input.as_deref(), self.output.as_deref())
+        Ok(rec.select(self.input.as_deref(), self.output.as_deref())?)
     }
 }

@@ -110,7 +110,7 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
             let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
             // `voltage_v`: the column `piezoctl simulate --input` reads.
             write_atomic(&a.output, &[], |w| {
-                csv_out::write(w, &[("time_s", &t), ("voltage_v", &x)])
+                Ok(csv_out::write(w, &[("time_s", &t), ("voltage_v", &x)])?)
             })?;
         }
         "mcap" => {
@@ -121,7 +121,12 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
                 values: &x,
             }];
             write_atomic(&a.output, &[], |w| {
-                mcap_out::write(w, &sig, a.sample_rate, mcap_out::Layout::Block(1000))
+                Ok(mcap_out::write(
+                    w,
+                    &sig,
+                    a.sample_rate,
+                    mcap_out::Layout::Block(1000),
+                )?)
             })?;
         }
         _ => bail!(

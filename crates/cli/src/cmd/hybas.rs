@@ -6,7 +6,6 @@
 //! this module reads the TOML inputs, checks flags and writes the outputs.
 
 mod figures;
-mod input;
 mod study;
 
 use std::io::Write;
@@ -18,6 +17,7 @@ use hybas::{Active, Drive, Geometry, Hybas, MaterialDb, Quadrature, Settings, Vo
 
 use crate::units;
 use piezo_io::atomic::write_atomic;
+use piezo_io::hybas_file;
 
 /// Which components are driven.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -181,18 +181,18 @@ impl Inputs {
 
 /// Run `piezoctl hybas`.
 pub fn run(args: &HybasArgs) -> Result<()> {
-    let msrc = input::Source::read(
+    let msrc = hybas_file::source(
         args.materials.as_deref(),
-        input::DEFAULT_MATERIALS,
+        hybas_file::DEFAULT_MATERIALS,
         "materials.toml",
     )?;
-    let gsrc = input::Source::read(
+    let gsrc = hybas_file::source(
         args.geometry.as_deref(),
-        input::DEFAULT_GEOMETRY,
+        hybas_file::DEFAULT_GEOMETRY,
         "geometry.toml",
     )?;
-    let db = input::materials(&msrc)?;
-    let geometry = input::geometry(&gsrc)?;
+    let db = hybas_file::materials(&msrc)?;
+    let geometry = hybas_file::geometry(&gsrc)?;
     let quadrature = match args.riemann {
         Some(n) => Quadrature::LeftRiemann {
             subintervals: n as usize,

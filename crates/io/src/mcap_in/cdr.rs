@@ -7,7 +7,16 @@
 //! from a message is checked against the bytes that remain before anything is allocated,
 //! so a damaged message is an error, never a large allocation or a panic.
 
-use anyhow::{Result, bail};
+use crate::error::DecodeError;
+
+type Result<T> = std::result::Result<T, DecodeError>;
+
+/// `return Err(DecodeError::new(format!(..)))`.
+macro_rules! bail {
+    ($($t:tt)*) => {
+        return Err(DecodeError::new(format!($($t)*)))
+    };
+}
 
 /// The number messages this reader decodes, from a channel's schema name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,10 +57,10 @@ impl<'a> Body<'a> {
                 self.pos = end;
                 Ok(&self.bytes[start..end])
             }
-            _ => bail!(
+            _ => Err(DecodeError::new(format!(
                 "truncated: needs {n} bytes at offset {start}, the message body has {}",
                 self.bytes.len()
-            ),
+            ))),
         }
     }
 
@@ -82,7 +91,11 @@ pub fn decode(kind: Kind, data: &[u8], out: &mut Vec<f64>) -> Result<usize> {
     let le = match data[1] {
         0x01 | 0x03 => true,
         0x00 | 0x02 => false,
-        x => bail!("unknown CDR encapsulation kind {x:#04x}"),
+        x => {
+            return Err(DecodeError::new(format!(
+                "unknown CDR encapsulation kind {x:#04x}"
+            )));
+        }
     };
     let mut b = Body {
         bytes: &data[4..],

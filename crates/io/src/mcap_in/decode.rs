@@ -15,7 +15,16 @@
 //! median step (a dropped message or a stalled clock is an error, jitter is not). A
 //! metadata rate must agree with the log times to 1 %.
 
-use anyhow::{Context, Result, bail};
+use crate::error::DecodeError;
+
+type Result<T, E = DecodeError> = std::result::Result<T, E>;
+
+/// `return Err(DecodeError::new(format!(..)))`.
+macro_rules! bail {
+    ($($t:tt)*) => {
+        return Err(DecodeError::new(format!($($t)*)))
+    };
+}
 
 use super::cdr;
 use crate::record::{Channel, round_rate};
@@ -127,12 +136,13 @@ impl Acc {
             return Ok(());
         }
         match self.decoder {
-            Decoder::Json => self
-                .push_json(log_time, data)
-                .with_context(|| format!("message {k} (log time {log_time} ns)"))?,
+            Decoder::Json => self.push_json(log_time, data).map_err(|e| {
+                DecodeError::context(format!("message {k} (log time {log_time} ns)"), e)
+            })?,
             Decoder::Cdr(kind) => {
-                let n = cdr::decode(kind, data, &mut self.values)
-                    .with_context(|| format!("message {k} (log time {log_time} ns)"))?;
+                let n = cdr::decode(kind, data, &mut self.values).map_err(|e| {
+                    DecodeError::context(format!("message {k} (log time {log_time} ns)"), e)
+                })?;
                 let layout = if kind == cdr::Kind::Float64MultiArray {
                     if n == 0 {
                         bail!("message {k} (log time {log_time} ns): an empty array");
@@ -291,12 +301,11 @@ impl Acc {
                 self.t0_ns.unwrap_or(0),
             ),
             Layout::PerSample => (
-                rate_from_times(&self.times, &[], meta_rate).map_err(anyhow::Error::msg)?,
+                rate_from_times(&self.times, &[], meta_rate).map_err(DecodeError::new)?,
                 self.times[0],
             ),
             Layout::Arrays => (
-                rate_from_times(&self.times, &self.counts, meta_rate)
-                    .map_err(anyhow::Error::msg)?,
+                rate_from_times(&self.times, &self.counts, meta_rate).map_err(DecodeError::new)?,
                 self.times[0],
             ),
         };

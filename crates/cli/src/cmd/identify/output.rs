@@ -6,15 +6,15 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 use num_complex::Complex64;
-use serde::Serialize;
 
-use sysid::model::PolyModel;
 use sysid::spectra::Spectra;
 
-use super::report::Report;
+use super::report::{Report, RootOut};
 use crate::plot::{self, Panel, Scale};
 use crate::units;
 use piezo_io::atomic::write_atomic;
+use piezo_io::plant_file::schema::FitToml;
+use piezo_io::plant_file::{Identified, IdentifiedChannel, plant_toml};
 
 /// Write `sensor_sign * frf` (the response of H P, with the sensor gain the `-o` plant
 /// file carries) as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
@@ -39,7 +39,7 @@ pub(super) fn write_frf_csv(
             path.display()
         );
     }
-    write_atomic(path, inputs, |w| {
+    Ok(write_atomic(path, inputs, |w| {
         writeln!(
             w,
             "f_hz,re,im{}",
@@ -61,7 +61,7 @@ pub(super) fn write_frf_csv(
             }
         }
         Ok(())
-    })
+    })?)
 }
 
 /// Factor from the record's unit to the plant file's unit (`um` for the output, `V`
@@ -76,204 +76,41 @@ fn to_unit(unit: Option<&str>, output: bool) -> Option<f64> {
     }
 }
 
-/// The chosen model as a piezoctl plant file (format version 1, the one `simulate`,
-/// `analyze`, `tune` and `compare` read with `--plant`): the discrete model in
-/// Box-Jenkins form `y = B/F u + C/D e` (`[actuator] form = "bj"`; ARX and ARMAX
-/// models exactly rewritten with `F = A F`, `D = A D`), or the continuous fit as
-/// `form = "zpk"`; scaled to volts in and micrometres out when the channels' units
-/// say how; and an `[identification]` table with what it came from (data, channels,
-/// the model as estimated, parameter sd, fits, the matched-d2c continuous form). The
-/// voltage limits are not identified: the file carries the thesis's operating range
-/// and says so; the sensor gain is -1 when the model's DC gain is negative, so that the
-/// loop's feedback is negative as with the thesis's sensor reversal.
+/// The chosen model as a piezoctl plant file ([`piezo_io::plant_file::plant_toml`]
+/// says what it holds), with the channels' units converted to volts in and micrometres
+/// out where they say how.
 pub(super) fn plant_file(r: &Report, tf: Option<&plant::Zpk>) -> Result<String> {
-    #[derive(Serialize)]
-    struct Actuator {
-        source: String,
-        form: &'static str,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        ts_s: Option<f64>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        b: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        f: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        c: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        d: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        noise_sd_um: Option<f64>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        continuous: Option<&'static str>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        zeros_re: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        zeros_im: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        poles_re: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        poles_im: Option<Vec<f64>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        gain: Option<f64>,
-    }
-    #[derive(Serialize)]
-    struct Sensor {
-        source: &'static str,
-        gain: f64,
-    }
-    #[derive(Serialize)]
-    struct Limits {
-        source: &'static str,
-        operating_v: [f64; 2],
-    }
-    #[derive(Serialize)]
-    struct Fit<'a> {
-        model: &'a str,
-        fit_percent: f64,
-    }
-    #[derive(Serialize)]
-    struct Identification<'a> {
-        data: &'a str,
-        input: &'a str,
-        output: &'a str,
-        units: String,
-        validation: &'a str,
-        initial_state: &'a str,
-        chosen: &'a str,
-        fits: Vec<Fit<'a>>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        estimated: Option<&'a PolyModel>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        params_sd: Option<&'a Vec<f64>>,
-        continuous_zeros_re: Vec<f64>,
-        continuous_zeros_im: Vec<f64>,
-        continuous_poles_re: Vec<f64>,
-        continuous_poles_im: Vec<f64>,
-        #[serde(skip_serializing_if = "Option::is_none")]
-        continuous_gain: Option<f64>,
-    }
-    #[derive(Serialize)]
-    struct Out<'a> {
-        version: u32,
-        name: String,
-        actuator: Actuator,
-        sensor: Sensor,
-        limits: Limits,
-        identification: Identification<'a>,
-    }
-    let (ku, ky) = (
-        to_unit(r.input_unit.as_deref(), false),
-        to_unit(r.output_unit.as_deref(), true),
-    );
-    let scale = ky.unwrap_or(1.0) / ku.unwrap_or(1.0);
-    let units = match (ku, ky) {
-        (Some(a), Some(b)) if a == 1.0 && b == 1.0 => "recorded in V and um".to_string(),
-        (Some(_), Some(_)) => format!(
-            "input [{}] and output [{}] converted to V and um",
-            r.input_unit.as_deref().unwrap_or(""),
-            r.output_unit.as_deref().unwrap_or("")
-        ),
-        _ => format!(
-            "input {} and output {}: not both known units, coefficients kept in the record's units (plant files assume V in, um out)",
-            r.input_unit
-                .as_deref()
-                .map_or("without unit".to_string(), |u| format!("[{u}]")),
-            r.output_unit
-                .as_deref()
-                .map_or("without unit".to_string(), |u| format!("[{u}]"))
-        ),
+    let channel = |name: &str, unit: &Option<String>, output: bool| IdentifiedChannel {
+        name: name.to_string(),
+        unit: unit.clone(),
+        to_file_unit: to_unit(unit.as_deref(), output),
     };
-    let fit = r
-        .candidates
-        .iter()
-        .find(|c| c.name == r.chosen)
-        .map(|c| format!(", fit {:.2} % on {}", c.fit_percent, r.validation))
-        .unwrap_or_default();
-    let source = format!("piezoctl identify: {} from {}{fit}", r.chosen, r.file);
-    let actuator = match (&r.model, tf) {
-        (Some(m), _) => {
-            let bj = m.as_bj();
-            Actuator {
-                source,
-                form: "bj",
-                ts_s: Some(m.ts_s),
-                b: Some(bj.b_q().iter().map(|v| v * scale).collect()),
-                f: Some(bj.f.clone()),
-                c: Some(bj.c.clone()),
-                d: Some(bj.d.clone()),
-                noise_sd_um: r.innovation_sd.map(|s| s * ky.unwrap_or(1.0)),
-                continuous: Some("matched"),
-                zeros_re: None,
-                zeros_im: None,
-                poles_re: None,
-                poles_im: None,
-                gain: None,
-            }
-        }
-        (None, Some(z)) => Actuator {
-            source,
-            form: "zpk",
-            ts_s: None,
-            b: None,
-            f: None,
-            c: None,
-            d: None,
-            noise_sd_um: None,
-            continuous: None,
-            zeros_re: Some(z.zeros.iter().map(|v| v.re).collect()),
-            zeros_im: Some(z.zeros.iter().map(|v| v.im).collect()),
-            poles_re: Some(z.poles.iter().map(|v| v.re).collect()),
-            poles_im: Some(z.poles.iter().map(|v| v.im).collect()),
-            gain: Some(z.gain * scale),
-        },
-        (None, None) => bail!("no model to write"),
+    let roots = |v: &[RootOut]| v.iter().map(|z| Complex64::new(z.re, z.im)).collect();
+    let id = Identified {
+        data: r.file.clone(),
+        input: channel(&r.input, &r.input_unit, false),
+        output: channel(&r.output, &r.output_unit, true),
+        validation: r.validation.clone(),
+        initial_state: r.initial_state.clone(),
+        chosen: r.chosen.clone(),
+        fits: r
+            .candidates
+            .iter()
+            .map(|c| FitToml {
+                model: c.name.clone(),
+                fit_percent: c.fit_percent,
+            })
+            .collect(),
+        model: r.model.clone(),
+        params_sd: r.params_sd.clone(),
+        innovation_sd: r.innovation_sd,
+        continuous_fit: tf.cloned(),
+        dc_gain: r.dc_gain,
+        continuous_zeros: roots(&r.continuous_zeros),
+        continuous_poles: roots(&r.continuous_poles),
+        continuous_gain: r.continuous_gain,
     };
-    let negative = r.dc_gain.is_some_and(|g| g < 0.0);
-    let o = Out {
-        version: 1,
-        name: format!("{} identified from {}", r.chosen, r.file),
-        actuator,
-        sensor: Sensor {
-            source: if negative {
-                "the model maps the recorded input to the recorded output, whose DC gain is negative: -1 makes the loop's feedback negative, as the thesis's sensor reversal does for its Eq 3.15; set your sensor's sign"
-            } else {
-                "the model maps the recorded input to the recorded output: no further sensor gain"
-            },
-            gain: if negative { -1.0 } else { 1.0 },
-        },
-        limits: Limits {
-            source: "not identified: the thesis's operating range (2.1); set your actuator's",
-            operating_v: [-50.0, 500.0],
-        },
-        identification: Identification {
-            data: &r.file,
-            input: &r.input,
-            output: &r.output,
-            units,
-            validation: &r.validation,
-            initial_state: &r.initial_state,
-            chosen: &r.chosen,
-            fits: r
-                .candidates
-                .iter()
-                .map(|c| Fit {
-                    model: &c.name,
-                    fit_percent: c.fit_percent,
-                })
-                .collect(),
-            estimated: r.model.as_ref(),
-            params_sd: r.params_sd.as_ref(),
-            continuous_zeros_re: r.continuous_zeros.iter().map(|z| z.re).collect(),
-            continuous_zeros_im: r.continuous_zeros.iter().map(|z| z.im).collect(),
-            continuous_poles_re: r.continuous_poles.iter().map(|z| z.re).collect(),
-            continuous_poles_im: r.continuous_poles.iter().map(|z| z.im).collect(),
-            continuous_gain: r.continuous_gain,
-        },
-    };
-    let body = toml::to_string(&o)?;
-    Ok(format!(
-        "# piezoctl plant file, format version 1 (written by `piezoctl identify -o`; the\n# format is described in data/plant/thesis.toml). Use it with --plant.\n{body}"
-    ))
+    Ok(plant_toml(&id)?)
 }
 
 /// Bode magnitude and phase of the H1 estimate and of the model, with the coherence

@@ -17,7 +17,7 @@ pub(super) fn read_input_voltage(path: &Path, channel: Option<&str>) -> Result<c
                 path.display()
             );
         }
-        return csv_in::read_column(path, &["voltage_v"]);
+        return Ok(csv_in::read_column(path, &["voltage_v"])?);
     }
     // A named channel is the only one decoded.
     let rec = match channel {
@@ -170,14 +170,14 @@ pub(super) fn run_direct(args: &SimulateArgs, plant: &PlantSpec, bj: &BjActuator
         atomic::write_atomic(o, &inputs, |w| {
             if ext == "csv" {
                 let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
-                csv_out::write(
+                Ok(csv_out::write(
                     w,
                     &[
                         ("time_s", &t),
                         ("voltage_v", &r.u_v),
                         ("output_um", &r.y_um),
                     ],
-                )
+                )?)
             } else {
                 let signals = [
                     mcap_out::Signal {
@@ -198,7 +198,7 @@ pub(super) fn run_direct(args: &SimulateArgs, plant: &PlantSpec, bj: &BjActuator
                 } else {
                     mcap_out::Layout::Block(1000)
                 };
-                mcap_out::write(w, &signals, args.rate, layout)
+                Ok(mcap_out::write(w, &signals, args.rate, layout)?)
             }
         })?;
     }

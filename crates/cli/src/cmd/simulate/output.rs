@@ -25,9 +25,9 @@ pub(super) fn write_trace(
     per_sample: bool,
 ) -> Result<()> {
     let ext = ext_of(path, &["csv", "mcap"], "-o")?;
-    atomic::write_atomic(path, inputs, |w| {
+    Ok(atomic::write_atomic(path, inputs, |w| {
         if ext == "csv" {
-            csv_out::write(
+            Ok(csv_out::write(
                 w,
                 &[
                     ("time_s", &tr.t_s),
@@ -38,7 +38,7 @@ pub(super) fn write_trace(
                     ("command_v", &tr.command_v),
                     ("error_um", &tr.error_um),
                 ],
-            )
+            )?)
         } else {
             let signals = [
                 mcap_out::Signal {
@@ -83,9 +83,9 @@ pub(super) fn write_trace(
             } else {
                 mcap_out::Layout::Block(1000)
             };
-            mcap_out::write(w, &signals, rate_hz, layout)
+            Ok(mcap_out::write(w, &signals, rate_hz, layout)?)
         }
-    })
+    })?)
 }
 
 /// Min/max decimation to at most about `max_points` points (keeps peaks visible).

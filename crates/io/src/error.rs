@@ -1,0 +1,433 @@
+//! The errors of reading and writing piezoctl's files.
+//!
+//! Every variant names the file (or the flag, for outputs) and says where in it: the
+//! line, the key, the column or the channel, what was expected and what was found. The
+//! `Display` of a variant is the message a user reads; causes (an I/O error, the MCAP
+//! library's error, a failed rendering) are its [`std::error::Error::source`], so that
+//! a caller printing the chain (`anyhow`'s `{:#}` or a loop over `source()`) prints each
+//! once.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// What a writer's `fill` closure may fail with: any error (the binary's `anyhow`
+/// errors convert into it with `?`, as do I/O, CSV and this crate's errors).
+pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// `", line N"` when the line is known.
+fn at_line(line: &Option<usize>) -> String {
+    line.map(|l| format!(", line {l}")).unwrap_or_default()
+}
+
+/// An error reading or writing a file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file could not be opened or read.
+    #[error("cannot read {}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// An input file of a named kind (`materials.toml`, ...) could not be read.
+    #[error("cannot read {what} file {}", path.display())]
+    ReadInput {
+        /// What the file is, e.g. `materials.toml`.
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// A TOML file does not parse, or does not fit its schema (an unknown key, a
+    /// value of the wrong type, a missing table).
+    #[error("{file}{}: {message}", at_line(line))]
+    Toml {
+        /// The file's name (a path, or `<embedded ...>`).
+        file: String,
+        /// The line, when the TOML parser located the problem.
+        line: Option<usize>,
+        /// The parser's message.
+        message: String,
+    },
+
+    /// A TOML file that parses but whose value at a key is unusable.
+    #[error("{file}{}, key {key}: {message}", at_line(line))]
+    Key {
+        /// The file's name.
+        file: String,
+        /// The line of the key, when it is in the file.
+        line: Option<usize>,
+        /// `table.key` (or `key` at the top level, written `.key`).
+        key: String,
+        /// What was expected and what was found.
+        message: String,
+    },
+
+    /// A model file's content is unusable as a whole (no single key is at fault).
+    #[error("{file}: {message}")]
+    Model {
+        /// The file's name.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// A HYBAS input file (materials or geometry) does not parse: where, with the key
+    /// and the table in force when they are known.
+    #[error(
+        "{file} line {line}, column {column}{}: {message}",
+        hybas_place(key, table)
+    )]
+    TomlAt {
+        /// The file's name.
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The key set on that line, if any.
+        key: Option<String>,
+        /// The table in force, e.g. `[[material]] #3`.
+        table: Option<String>,
+        /// The parser's message.
+        message: String,
+    },
+
+    /// A HYBAS input file parses, but a value fails the physical checks.
+    #[error("{file}{} (key `{key}`): {error}", line.map(|l| format!(" line {l}")).unwrap_or_default())]
+    Hybas {
+        /// The file's name.
+        file: String,
+        /// The line of the key, when it could be located.
+        line: Option<usize>,
+        /// The key at fault.
+        key: String,
+        /// The check that failed.
+        error: hybas::HybasError,
+    },
+
+    /// A controller argument that is neither a file nor an embedded controller.
+    #[error(
+        "controller '{arg}' is neither a file nor one of the embedded controllers ({})",
+        known.join(", ")
+    )]
+    UnknownController {
+        /// The argument.
+        arg: String,
+        /// The embedded controllers' names.
+        known: Vec<String>,
+    },
+
+    /// A CSV file whose content is unusable: a row, a column or the time stamps.
+    #[error("{}{}: {message}", path.display(), row.map(|r| format!(", line {r}")).unwrap_or_default())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line of the file, when one row is at fault.
+        row: Option<u64>,
+        /// What is wrong, naming the column.
+        message: String,
+    },
+
+    /// A CSV file that the CSV parser cannot read (the header line, a malformed row).
+    #[error("{}: {what}", path.display())]
+    CsvSyntax {
+        /// The file.
+        path: PathBuf,
+        /// What was being read, e.g. `malformed line 12`.
+        what: String,
+        /// The parser's error.
+        #[source]
+        source: csv::Error,
+    },
+
+    /// A record of an unknown format.
+    #[error("{}: unknown record format `.{ext}`: expected a .mcap or .csv file", path.display())]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+        /// Its extension.
+        ext: String,
+    },
+
+    /// `--sample-rate` outside [`crate::record::SAMPLE_RATE_RANGE_HZ`].
+    #[error(
+        "{}: --sample-rate {rate_hz:e} Hz is outside the sample rates accepted, 1 mHz to \
+         1 GHz ({:e} to {:e} Hz)",
+        path.display(),
+        crate::record::SAMPLE_RATE_RANGE_HZ.0,
+        crate::record::SAMPLE_RATE_RANGE_HZ.1
+    )]
+    SampleRateRange {
+        /// The record.
+        path: PathBuf,
+        /// The rate given.
+        rate_hz: f64,
+    },
+
+    /// `--sample-rate` disagrees with the rate the file has.
+    #[error(
+        "{}: --sample-rate {flag_hz} Hz disagrees with the {what} ({file_hz} Hz): give the \
+         file's rate or leave --sample-rate out",
+        path.display()
+    )]
+    SampleRateDisagrees {
+        /// The record.
+        path: PathBuf,
+        /// The rate given.
+        flag_hz: f64,
+        /// The file's rate.
+        file_hz: f64,
+        /// Where the file's rate comes from, e.g. `time stamps in column time_s`.
+        what: String,
+    },
+
+    /// A channel holds a NaN or an infinity.
+    #[error(
+        "{}: channel {channel} has a non-finite sample ({value}) at index {index} (t = {t_s:.6} s)",
+        path.display()
+    )]
+    NonFinite {
+        /// The record.
+        path: PathBuf,
+        /// The channel.
+        channel: String,
+        /// The sample.
+        value: f64,
+        /// Its index.
+        index: usize,
+        /// Its time.
+        t_s: f64,
+    },
+
+    /// The channels asked for are not in a record, are ambiguous, or do not pair
+    /// (rates, alignment); the message lists what the file has.
+    #[error("{}: {message}", path.display())]
+    Channels {
+        /// The record.
+        path: PathBuf,
+        /// What is wrong, with the file's channels.
+        message: String,
+    },
+
+    /// An MCAP file that is not one, or whose structure is damaged.
+    #[error("{}: {message}", path.display())]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// An MCAP record the MCAP library could not read.
+    #[error("{}: corrupt or truncated MCAP file", path.display())]
+    McapCorrupt {
+        /// The file.
+        path: PathBuf,
+        /// The library's error.
+        #[source]
+        source: mcap::McapError,
+    },
+
+    /// A channel of an MCAP file whose messages cannot be decoded.
+    #[error("{}: channel {channel}", path.display())]
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// The channel's topic.
+        channel: String,
+        /// Which message and what is wrong with it.
+        #[source]
+        source: DecodeError,
+    },
+
+    /// The MCAP writer failed (in memory).
+    #[error("{what}")]
+    McapWrite {
+        /// The step, e.g. `cannot finish the MCAP file`.
+        what: &'static str,
+        /// The library's error.
+        #[source]
+        source: mcap::McapError,
+    },
+
+    /// An output that cannot be written where asked: its extension, its directory, or
+    /// it is one of the command's inputs.
+    #[error("{message}")]
+    Output {
+        /// What is wrong, naming the flag or the file.
+        message: String,
+    },
+
+    /// An output whose directory refuses a new file.
+    #[error("{what}: directory {} is not writable", dir.display())]
+    NotWritable {
+        /// The output, e.g. `cannot write out.csv` or `-o out.toml`.
+        what: String,
+        /// Its directory.
+        dir: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// Rendering an output failed; nothing was written.
+    #[error("while writing {}", path.display())]
+    Write {
+        /// The output.
+        path: PathBuf,
+        /// What failed.
+        #[source]
+        source: BoxError,
+    },
+
+    /// The finished output could not be moved into place.
+    #[error("cannot write {}", path.display())]
+    Persist {
+        /// The output.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: tempfile::PersistError,
+    },
+
+    /// Nothing to write: the identification chose no model.
+    #[error("no model to write")]
+    NoModel,
+
+    /// Serialising a file failed.
+    #[error("cannot serialise {what}: {message}")]
+    Serialize {
+        /// What was being written.
+        what: &'static str,
+        /// The serialiser's message.
+        message: String,
+    },
+
+    /// Writing to an output stream failed.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
+
+fn hybas_place(key: &Option<String>, table: &Option<String>) -> String {
+    match (key, table) {
+        (Some(k), Some(t)) => format!(" (key `{k}` in {t})"),
+        (Some(k), None) => format!(" (key `{k}`)"),
+        (None, Some(t)) => format!(" (in {t})"),
+        (None, None) => String::new(),
+    }
+}
+
+/// Why a message of an MCAP channel cannot be decoded, with what it came from (e.g.
+/// `message 12 (log time .. ns)` caused by `truncated: needs 8 bytes ..`).
+#[derive(Debug)]
+pub struct DecodeError {
+    what: String,
+    cause: Option<Box<DecodeError>>,
+}
+
+impl DecodeError {
+    /// An error saying `what`.
+    pub fn new(what: impl Into<String>) -> DecodeError {
+        DecodeError {
+            what: what.into(),
+            cause: None,
+        }
+    }
+
+    /// `cause`, in the context `what` (which message, which block).
+    pub fn context(what: impl Into<String>, cause: DecodeError) -> DecodeError {
+        DecodeError {
+            what: what.into(),
+            cause: Some(Box::new(cause)),
+        }
+    }
+}
+
+/// `{}` is this error's own message; `{:#}` adds its causes, `: `-separated.
+impl fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.what)?;
+        if f.alternate() {
+            if let Some(c) = &self.cause {
+                write!(f, ": {c:#}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for DecodeError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.cause
+            .as_deref()
+            .map(|c| c as &(dyn std::error::Error + 'static))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chain(e: &dyn std::error::Error) -> Vec<String> {
+        let mut out = vec![e.to_string()];
+        let mut cur = e.source();
+        while let Some(c) = cur {
+            out.push(c.to_string());
+            cur = c.source();
+        }
+        out
+    }
+
+    #[test]
+    fn messages_name_the_place_and_causes_follow() {
+        let e = Error::Key {
+            file: "p.toml".into(),
+            line: Some(12),
+            key: "limits.operating_v".into(),
+            message: "expected [min, max] with min < max, found [500, -50]".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "p.toml, line 12, key limits.operating_v: expected [min, max] with min < max, found [500, -50]"
+        );
+        let e = Error::Decode {
+            path: "r.mcap".into(),
+            channel: "/u".into(),
+            source: DecodeError::context(
+                "message 3 (log time 60000 ns)",
+                DecodeError::new("3 bytes: too short for a CDR header"),
+            ),
+        };
+        assert_eq!(
+            chain(&e),
+            [
+                "r.mcap: channel /u",
+                "message 3 (log time 60000 ns)",
+                "3 bytes: too short for a CDR header"
+            ]
+        );
+        let e = Error::TomlAt {
+            file: "m.toml".into(),
+            line: 4,
+            column: 16,
+            key: Some("modulus_gpa".into()),
+            table: Some("[[material]] #1".into()),
+            message: "invalid type".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "m.toml line 4, column 16 (key `modulus_gpa` in [[material]] #1): invalid type"
+        );
+    }
+}

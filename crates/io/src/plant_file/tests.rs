@@ -1,0 +1,104 @@
+use super::*;
+
+#[test]
+fn embedded_files_load() {
+    let p = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+    assert_eq!(p.loop_plant.poles.len(), 6);
+    assert_eq!(p.operating_v, (-50.0, 500.0));
+    assert!((p.dac.unwrap().lsb - 20_000.0 / 65536.0).abs() < 1e-12);
+    assert!((p.adc.unwrap().lsb - 40.0 / 65536.0).abs() < 1e-12);
+    let bj = load_plant(&Source::embedded(BJ_PLANT.0, BJ_PLANT.1)).unwrap();
+    assert!(bj.actuator_discrete.is_some());
+    // DC gain of the matched d2c of Eq 3.12: -26.28 dB (SPEC.md).
+    let g = bj.actuator.dcgain().unwrap();
+    assert!((20.0 * g.abs().log10() + 26.28).abs() < 0.01);
+}
+
+#[test]
+fn bj_actuator_keeps_the_box_jenkins_model() {
+    let text = include_str!("../../../../data/plant/actuator_bj.toml");
+    let p = load_plant(&Source::embedded("actuator_bj.toml", text)).unwrap();
+    let bj = p.actuator_bj.expect("form bj");
+    assert_eq!(bj.b, [0.0, -0.0199, 0.03581, -0.02098, 0.0006357]);
+    assert_eq!(bj.c, [1.0, 0.5793]);
+    assert_eq!(bj.d, [1.0, -0.4078]);
+    assert_eq!(bj.ts_s, 20e-6);
+    assert_eq!(bj.noise_sd_um, Some(0.097));
+    assert!(p.amplifier.is_none());
+    // Without c and d the noise model is white; a non-monic c and a negative sd are
+    // refused, naming the key.
+    let white = text
+        .replace("c = [1.0, 0.5793]\n", "")
+        .replace("d = [1.0, -0.4078]\n", "");
+    let bj = load_plant(&Source::embedded("w", &white))
+        .unwrap()
+        .actuator_bj
+        .unwrap();
+    assert_eq!((bj.c, bj.d), (vec![1.0], vec![1.0]));
+    let bad = text.replace("c = [1.0, 0.5793]", "c = [2.0, 0.5793]");
+    let e = load_plant(&Source::embedded("bad", &bad))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("monic"), "{e}");
+    let bad = text.replace("noise_sd_um = 0.097", "noise_sd_um = -1.0");
+    let e = load_plant(&Source::embedded("bad", &bad))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("noise_sd_um"), "{e}");
+    // The plant files with an amplifier have no direct BJ path but keep the model.
+    let t = load_plant(&Source::embedded(BJ_PLANT.0, BJ_PLANT.1)).unwrap();
+    assert!(t.actuator_bj.is_some() && t.amplifier.is_some());
+}
+
+#[test]
+fn embedded_default_is_the_printed_thesis_plant() {
+    let p = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+    let want = plant::thesis::plant_eq_5_3();
+    let w: Vec<f64> = plant::freq::logspace(1.0, 1e5, 50)
+        .iter()
+        .map(|f| 2.0 * std::f64::consts::PI * f)
+        .collect();
+    for (a, b) in p.loop_plant.freqresp(&w).iter().zip(want.freqresp(&w)) {
+        assert!((a - b).norm() <= 1e-12 * b.norm());
+    }
+    assert_eq!(p.sensor_gain, plant::thesis::SENSOR_GAIN);
+}
+
+fn err(text: &str) -> String {
+    load_plant(&Source::embedded("p.toml", text))
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn errors_name_file_line_and_key() {
+    let base = DEFAULT_PLANT.1;
+    let e = err(&base.replace(
+        "operating_v = [-50.0, 500.0]",
+        "operating_v = [500.0, -50.0]",
+    ));
+    assert!(
+        e.contains("p.toml, line") && e.contains("limits.operating_v") && e.contains("min < max"),
+        "{e}"
+    );
+    let e = err(&base.replace("gain = -1.0", "gian = -1.0"));
+    assert!(e.contains("p.toml, line") && e.contains("gian"), "{e}");
+    let e = err(&base.replace(
+        "num = [-307.4, -5.294e7, -1.867e11, -3.105e16]",
+        "num = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]",
+    ));
+    assert!(e.contains("improper"), "{e}");
+    let e = err(&base.replace("form = \"tf\"", "form = \"ss\""));
+    assert!(e.contains("actuator.form") && e.contains("\"ss\""), "{e}");
+    let e = err(&base.replace("version = 1", "version = 7"));
+    assert!(e.contains("version 1"), "{e}");
+    let e = err(&base.replace("den = [1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]\n", ""));
+    assert!(e.contains("actuator.den") && e.contains("missing"), "{e}");
+    let e = err(&base.replace(
+        "bits = 16\nrange_v = [-10.0, 10.0]\namplifier",
+        "bits = \"sixteen\"\nrange_v = [-10.0, 10.0]\namplifier",
+    ));
+    assert!(e.contains("p.toml, line"), "{e}");
+    let e = err("version = 1\nname = [");
+    assert!(e.contains("p.toml, line"), "{e}");
+}
