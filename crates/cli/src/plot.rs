@@ -160,7 +160,7 @@ pub fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
         bail!("nothing to plot");
     }
     let size = (1000u32, 320u32 * panels.len() as u32 + 40);
-    Ok(match ext.as_str() {
+    match ext.as_str() {
         "svg" => write_atomic_via_path(path, |tmp| {
             let root = SVGBackend::new(tmp, size).into_drawing_area();
             render(&root, panels)?;
@@ -177,7 +177,8 @@ pub fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
             "cannot plot to {}: unknown extension '{other}' (use .svg or .png)",
             path.display()
         ),
-    })
+    }
+    Ok(())
 }
 
 fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {

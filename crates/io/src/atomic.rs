@@ -186,6 +186,20 @@ mod tests {
     }
 
     #[test]
+    fn a_failed_fill_is_the_cause_of_while_writing() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.toml");
+        let inner = Error::Output {
+            message: "nothing to plot".into(),
+        };
+        let e = write_atomic(&target, &[], |_| Err(inner.into())).unwrap_err();
+        assert!(matches!(e, Error::Write { .. }), "{e:?}");
+        assert_eq!(e.to_string(), format!("while writing {}", target.display()));
+        let cause = std::error::Error::source(&e).expect("the fill's error");
+        assert_eq!(cause.to_string(), "nothing to plot");
+    }
+
+    #[test]
     fn refuses_to_overwrite_an_input() {
         let dir = tempfile::tempdir().unwrap();
         let input = dir.path().join("in.csv");

@@ -3,7 +3,7 @@
 //!
 //! - A header line of names, each with its unit where it has one: `position_um`,
 //!   `position [um]` or `position (um)` ([`name_unit`]).
-//! - Lines starting with `#` and blank lines are skipped; cells are trimmed.
+//! - Lines starting with `#` and lines of blanks are skipped; cells are trimmed.
 //! - Every row has as many fields as the header, and every cell is a number.
 //! - A time column is `time_s`, `time` or `t`, in its header's unit (s, ms, us or ns;
 //!   seconds without one); it is returned in seconds.
@@ -105,14 +105,14 @@ pub fn read_table(path: &Path) -> Result<Table> {
     let mut file_lines = bytes
         .split(|&b| b == b'\n')
         .enumerate()
-        .filter(|(_, l)| {
-            let l = l.trim_ascii();
-            !l.is_empty() && !l.starts_with(b"#")
-        })
+        .filter(|(_, l)| !l.trim_ascii().is_empty() && !l.starts_with(b"#"))
         .map(|(i, _)| i as u64 + 1)
         .skip(1);
     for (i, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(syntax(format!("malformed line {}", i + 2)))?;
+        if rec.len() == 1 && rec[0].is_empty() {
+            continue; // a line of blanks
+        }
         let line = file_lines
             .next()
             .unwrap_or_else(|| rec.position().map_or(i as u64 + 2, |p| p.line()));
@@ -356,9 +356,9 @@ mod tests {
             msg.contains("e.csv, line 4: 3 fields, the header has 2"),
             "{msg}"
         );
-        let msg = e("time_s,voltage_v\n0,0\n0.001,one\n");
+        let msg = e("time_s,voltage_v\n0,0\n   \n0.001,one\n");
         assert!(
-            msg.contains("line 3: `one` in column voltage_v is not a number"),
+            msg.contains("line 4: `one` in column voltage_v is not a number"),
             "{msg}"
         );
         let msg = e("time_s,voltage_v\n0,0\n");

@@ -113,7 +113,7 @@ pub enum Error {
         /// The key at fault.
         key: String,
         /// The check that failed.
-        error: hybas::HybasError,
+        error: Box<hybas::HybasError>,
     },
 
     /// A controller argument that is neither a file nor an embedded controller.

@@ -139,7 +139,7 @@ fn at(src: &Source, place: (&str, bool, usize), key: &str, error: HybasError) ->
         file: src.name.clone(),
         line: locate(&src.text, table, array, index, key),
         key: key.to_string(),
-        error,
+        error: Box::new(error),
     }
 }
 

@@ -56,6 +56,25 @@ fn encoding(source: mcap::McapError) -> Error {
     }
 }
 
+/// Write one message of channel `id` at log time `t` ns, numbering it with `seq`.
+fn send(
+    w: &mut mcap::Writer<Cursor<Vec<u8>>>,
+    id: u16,
+    seq: &mut u32,
+    t: u64,
+    data: &str,
+) -> Result<()> {
+    let header = mcap::records::MessageHeader {
+        channel_id: id,
+        sequence: *seq,
+        log_time: t,
+        publish_time: t,
+    };
+    *seq += 1;
+    w.write_to_known_channel(&header, data.as_bytes())
+        .map_err(encoding)
+}
+
 /// Encode `signals` (all of the same length and rate) as an MCAP file in memory.
 pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<Vec<u8>> {
     let mut w = mcap::WriteOptions::new()
@@ -108,15 +127,7 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str(&num(*v));
                     }
                     buf.push_str("]}");
-                    let header = mcap::records::MessageHeader {
-                        channel_id: ids[i],
-                        sequence: seq[i],
-                        log_time: t0,
-                        publish_time: t0,
-                    };
-                    seq[i] += 1;
-                    w.write_to_known_channel(&header, buf.as_bytes())
-                        .map_err(encoding)?;
+                    send(&mut w, ids[i], &mut seq[i], t0, &buf)?;
                 }
                 start = end;
             }
@@ -130,15 +141,7 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str("{\"value\":");
                         buf.push_str(&num(*v));
                         buf.push('}');
-                        let header = mcap::records::MessageHeader {
-                            channel_id: ids[i],
-                            sequence: seq[i],
-                            log_time: t,
-                            publish_time: t,
-                        };
-                        seq[i] += 1;
-                        w.write_to_known_channel(&header, buf.as_bytes())
-                            .map_err(encoding)?;
+                        send(&mut w, ids[i], &mut seq[i], t, &buf)?;
                     }
                 }
             }

@@ -350,8 +350,11 @@ fn adc(src: &Source, d: &AdcToml, scale: f64) -> Result<Quantizer> {
     Quantizer::bits(d.bits, lo * scale, hi * scale).map_err(|e| src.err_at("adc", "bits", e))
 }
 
+/// A voltage range `(min, max)`.
+type Range = (f64, f64);
+
 /// The operating and absolute voltage ranges.
-fn limits(src: &Source, l: &LimitsToml) -> Result<((f64, f64), Option<(f64, f64)>)> {
+fn limits(src: &Source, l: &LimitsToml) -> Result<(Range, Option<Range>)> {
     let operating_v = range(src, "limits", "operating_v", l.operating_v)?;
     let Some(r) = l.absolute_v else {
         return Ok((operating_v, None));

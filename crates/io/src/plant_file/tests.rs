@@ -1,4 +1,5 @@
 use super::*;
+use plant::Zpk;
 
 #[test]
 fn embedded_files_load() {
@@ -9,7 +10,8 @@ fn embedded_files_load() {
     assert!((p.adc.unwrap().lsb - 40.0 / 65536.0).abs() < 1e-12);
     let bj = load_plant(&Source::embedded(BJ_PLANT.0, BJ_PLANT.1)).unwrap();
     assert!(bj.actuator_discrete.is_some());
-    // DC gain of the matched d2c of Eq 3.12: -26.28 dB (SPEC.md).
+    // DC gain of the matched d2c of Eq 3.12: B(1)/F(1) = -26.28 dB, from the
+    // equation's coefficients (the matched map keeps the DC gain).
     let g = bj.actuator.dcgain().unwrap();
     assert!((20.0 * g.abs().log10() + 26.28).abs() < 0.01);
 }
@@ -101,4 +103,125 @@ fn errors_name_file_line_and_key() {
     assert!(e.contains("p.toml, line"), "{e}");
     let e = err("version = 1\nname = [");
     assert!(e.contains("p.toml, line"), "{e}");
+}
+
+/// A first-order BJ model identified from a record in mV and um.
+fn identified() -> Identified {
+    let model = sysid::model::PolyModel {
+        structure: sysid::model::Structure::Bj,
+        a: vec![1.0],
+        b: vec![0.1],
+        c: vec![1.0, 0.2],
+        d: vec![1.0, -0.3],
+        f: vec![1.0, -0.5],
+        nk: 1,
+        ts_s: 20e-6,
+    };
+    let channel = |name: &str, unit: &str, k: f64| IdentifiedChannel {
+        name: name.into(),
+        unit: Some(unit.into()),
+        to_file_unit: Some(k),
+    };
+    Identified {
+        data: "r.mcap".into(),
+        input: channel("/u", "mV", 1e-3),
+        output: channel("/y", "um", 1.0),
+        validation: "v.mcap".into(),
+        initial_state: "zero".into(),
+        chosen: "BJ".into(),
+        fits: vec![schema::FitToml {
+            model: "BJ".into(),
+            fit_percent: 81.5,
+        }],
+        model: Some(model),
+        params_sd: Some(vec![0.01; 4]),
+        innovation_sd: Some(0.1),
+        continuous_fit: None,
+        dc_gain: Some(0.2),
+        continuous_zeros: vec![],
+        continuous_poles: vec![num_complex::Complex64::new(-3.0e4, 0.0)],
+        continuous_gain: Some(6.0e3),
+    }
+}
+
+#[test]
+fn written_plant_files_load_back_as_written() {
+    let id = identified();
+    let text = plant_toml(&id).unwrap();
+    let p = load_plant(&Source::embedded("w.toml", &text)).unwrap();
+    let bj = p.actuator_bj.expect("form bj");
+    // B in V: 0.1 um/mV is 100 um/V; one sample of delay.
+    assert_eq!(bj.b, [0.0, 100.0]);
+    assert_eq!(
+        (bj.f, bj.c, bj.d),
+        (vec![1.0, -0.5], vec![1.0, 0.2], vec![1.0, -0.3])
+    );
+    assert_eq!((bj.ts_s, bj.noise_sd_um), (20e-6, Some(0.1)));
+    assert_eq!(p.sensor_gain, 1.0);
+    assert_eq!(p.operating_v, (-50.0, 500.0));
+    // The same schema reads what it wrote, [identification] included.
+    let back: schema::PlantToml = toml::from_str(&text).unwrap();
+    let ident = back.identification.unwrap();
+    assert_eq!(ident.fits, id.fits);
+    assert_eq!(ident.estimated, id.model);
+    assert_eq!(
+        ident.units,
+        "input [mV] and output [um] converted to V and um"
+    );
+    assert!(back.actuator.source.contains("fit 81.50 % on v.mcap"));
+    // A negative DC gain flips the sensor; no model at all is an error.
+    let neg = Identified {
+        dc_gain: Some(-0.2),
+        ..id.clone()
+    };
+    let p = load_plant(&Source::embedded("n.toml", &plant_toml(&neg).unwrap())).unwrap();
+    assert_eq!(p.sensor_gain, -1.0);
+    let none = Identified { model: None, ..id };
+    assert!(matches!(plant_toml(&none), Err(crate::Error::NoModel)));
+}
+
+#[test]
+fn written_continuous_fits_load_as_zpk() {
+    let z = Zpk::new(
+        vec![],
+        vec![
+            num_complex::Complex64::new(-100.0, 2.0e4),
+            num_complex::Complex64::new(-100.0, -2.0e4),
+        ],
+        4.0e8,
+        plant::Timebase::Continuous,
+    )
+    .unwrap();
+    let id = Identified {
+        model: None,
+        params_sd: None,
+        innovation_sd: None,
+        continuous_fit: Some(z.clone()),
+        input: IdentifiedChannel {
+            unit: None,
+            to_file_unit: None,
+            ..identified().input
+        },
+        ..identified()
+    };
+    let text = plant_toml(&id).unwrap();
+    assert!(text.contains("form = \"zpk\""), "{text}");
+    assert!(text.contains("not both known units"), "{text}");
+    let p = load_plant(&Source::embedded("z.toml", &text)).unwrap();
+    assert_eq!(p.actuator.poles, z.poles);
+    assert_eq!(p.actuator.gain, z.gain);
+    assert!(p.actuator_discrete.is_none());
+}
+
+#[test]
+fn shipped_plant_files_survive_the_schema_both_ways() {
+    for text in [
+        DEFAULT_PLANT.1,
+        BJ_PLANT.1,
+        include_str!("../../../../data/plant/actuator_bj.toml"),
+    ] {
+        let a: schema::PlantToml = toml::from_str(text).unwrap();
+        let b: schema::PlantToml = toml::from_str(&toml::to_string(&a).unwrap()).unwrap();
+        assert_eq!(a, b);
+    }
 }
