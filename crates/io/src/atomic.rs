@@ -68,12 +68,10 @@ pub fn check_output(path: &Path, flag: &str, exts: &[&str], inputs: &[&Path]) ->
         .to_ascii_lowercase();
     if !exts.contains(&ext.as_str()) {
         let want: Vec<String> = exts.iter().map(|e| format!(".{e}")).collect();
-        return Err(Error::Output {
-            message: format!(
-                "{flag} {}: unknown extension '{ext}', expected {}",
-                path.display(),
-                want.join(" or ")
-            ),
+        return Err(Error::OutputExtension {
+            output: format!("{flag} {}", path.display()),
+            ext,
+            expected: want.join(" or "),
         });
     }
     let dir = target_dir(path, inputs, &format!("{flag} {}", path.display()))?;
@@ -97,10 +95,8 @@ fn not_writable(what: String, dir: &Path, source: std::io::Error) -> Error {
 fn target_dir<'a>(path: &'a Path, inputs: &[&Path], what: &str) -> Result<&'a Path> {
     for input in inputs {
         if same_file(path, input) {
-            return Err(Error::Output {
-                message: format!(
-                    "{what} is also an input of this command: refusing to overwrite it"
-                ),
+            return Err(Error::OutputIsInput {
+                output: what.to_string(),
             });
         }
     }
@@ -109,11 +105,9 @@ fn target_dir<'a>(path: &'a Path, inputs: &[&Path], what: &str) -> Result<&'a Pa
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(Error::Output {
-            message: format!(
-                "cannot write {what}: directory {} does not exist",
-                dir.display()
-            ),
+        return Err(Error::NoDirectory {
+            output: what.to_string(),
+            dir: dir.to_path_buf(),
         });
     }
     Ok(dir)
@@ -138,12 +132,9 @@ where
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        return Err(Error::Output {
-            message: format!(
-                "cannot write {}: directory {} does not exist",
-                path.display(),
-                dir.display()
-            ),
+        return Err(Error::NoDirectory {
+            output: path.display().to_string(),
+            dir: dir.to_path_buf(),
         });
     }
     let ext = path
@@ -189,14 +180,12 @@ mod tests {
     fn a_failed_fill_is_the_cause_of_while_writing() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("out.toml");
-        let inner = Error::Output {
-            message: "nothing to plot".into(),
-        };
+        let inner = Error::NoModel;
         let e = write_atomic(&target, &[], |_| Err(inner.into())).unwrap_err();
         assert!(matches!(e, Error::Write { .. }), "{e:?}");
         assert_eq!(e.to_string(), format!("while writing {}", target.display()));
         let cause = std::error::Error::source(&e).expect("the fill's error");
-        assert_eq!(cause.to_string(), "nothing to plot");
+        assert_eq!(cause.to_string(), "no model to write");
     }
 
     #[test]

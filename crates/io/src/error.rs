@@ -261,12 +261,31 @@ pub enum Error {
         source: mcap::McapError,
     },
 
-    /// An output that cannot be written where asked: its extension, its directory, or
-    /// it is one of the command's inputs.
-    #[error("{message}")]
-    Output {
-        /// What is wrong, naming the flag or the file.
-        message: String,
+    /// An output whose extension names no format the command writes.
+    #[error("{output}: unknown extension '{ext}', expected {expected}")]
+    OutputExtension {
+        /// The flag and the file, e.g. `--plot out.txt`.
+        output: String,
+        /// The extension found.
+        ext: String,
+        /// Those accepted, e.g. `.svg or .png`.
+        expected: String,
+    },
+
+    /// An output that is one of the command's inputs.
+    #[error("{output} is also an input of this command: refusing to overwrite it")]
+    OutputIsInput {
+        /// The output, e.g. `output file r.csv` or `-o r.csv`.
+        output: String,
+    },
+
+    /// An output whose directory does not exist.
+    #[error("cannot write {output}: directory {} does not exist", dir.display())]
+    NoDirectory {
+        /// The output.
+        output: String,
+        /// Its directory.
+        dir: PathBuf,
     },
 
     /// An output whose directory refuses a new file.
