@@ -210,14 +210,88 @@ pub enum Error {
         t_s: f64,
     },
 
-    /// The channels asked for are not in a record, are ambiguous, or do not pair
-    /// (rates, alignment); the message lists what the file has.
-    #[error("{}: {message}", path.display())]
-    Channels {
+    /// A record has no numeric channel (named so, when `named`).
+    #[error("{}: {}; the file has: {found}", path.display(), named.as_ref().map_or("no numeric channels found".to_string(), |n| format!("no numeric channel named {n}")))]
+    NoNumericChannel {
         /// The record.
         path: PathBuf,
-        /// What is wrong, with the file's channels.
-        message: String,
+        /// The names asked for, `a or b`.
+        named: Option<String>,
+        /// The file's channels, read and not.
+        found: String,
+    },
+
+    /// A channel named by a flag is missing, not read, or ambiguous.
+    #[error("{}: {}; the file has: {found}", path.display(), problem.describe(name, flag))]
+    Channel {
+        /// The record.
+        path: PathBuf,
+        /// The name given.
+        name: String,
+        /// The flag it came from.
+        flag: String,
+        /// What is wrong with it.
+        problem: ChannelProblem,
+        /// The file's channels, read and not.
+        found: String,
+    },
+
+    /// The input and output channels must be named.
+    #[error(
+        "{}: {}: {found}",
+        path.display(),
+        if *one_named {
+            format!("name both --input and --output; the file has {count} channels")
+        } else {
+            format!("{count} channels, so name them with --input and --output")
+        }
+    )]
+    NameChannels {
+        /// The record.
+        path: PathBuf,
+        /// One of the two was named (and the rest is not one channel).
+        one_named: bool,
+        /// Channels in the file.
+        count: usize,
+        /// The file's channels.
+        found: String,
+    },
+
+    /// `--input` and `--output` name the same channel.
+    #[error("{}: --input and --output name the same channel {channel}", path.display())]
+    SameChannel {
+        /// The record.
+        path: PathBuf,
+        /// The channel.
+        channel: String,
+    },
+
+    /// The input and output channels have different sample rates.
+    #[error(
+        "{}: channels {} and {} have different sample rates ({} Hz and {} Hz): resample one first",
+        path.display(), channels.0, channels.1, rates_hz.0, rates_hz.1
+    )]
+    RatesDiffer {
+        /// The record.
+        path: PathBuf,
+        /// Input and output.
+        channels: (String, String),
+        /// Their rates.
+        rates_hz: (f64, f64),
+    },
+
+    /// The input and output channels start a fraction of a sample apart.
+    #[error(
+        "{}: channels {} and {} start {offset_samples:.3} samples apart, not a whole number: their clocks are not aligned",
+        path.display(), channels.0, channels.1
+    )]
+    NotAligned {
+        /// The record.
+        path: PathBuf,
+        /// Input and output.
+        channels: (String, String),
+        /// The output's start after the input's, in samples.
+        offset_samples: f64,
     },
 
     /// An MCAP file that is not one, or whose structure is damaged.
@@ -336,6 +410,28 @@ pub enum Error {
     /// Writing to an output stream failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),
+}
+
+/// What is wrong with a channel a flag names.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ChannelProblem {
+    /// No channel has that name.
+    Missing,
+    /// The file has it, but it was not read: why (not numeric, empty, not asked for).
+    NotRead(String),
+    /// More than one channel has that name (with and without a leading `/`).
+    Ambiguous,
+}
+
+impl ChannelProblem {
+    fn describe(&self, name: &str, flag: &str) -> String {
+        match self {
+            ChannelProblem::Missing => format!("no channel `{name}` (from {flag})"),
+            ChannelProblem::NotRead(why) => format!("channel `{name}` (from {flag}) is {why}"),
+            ChannelProblem::Ambiguous => format!("channel `{name}` (from {flag}) is ambiguous"),
+        }
+    }
 }
 
 fn hybas_place(key: &Option<String>, table: &Option<String>) -> String {

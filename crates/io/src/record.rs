@@ -11,17 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::csv_in;
-use crate::error::{Error, Result};
-
-/// `return Err(Error::Channels { path, message: format!(..) })`.
-macro_rules! bail_channels {
-    ($path:expr, $($t:tt)*) => {
-        return Err(Error::Channels {
-            path: $path.to_path_buf(),
-            message: format!($($t)*),
-        })
-    };
-}
+use crate::error::{ChannelProblem, Error, Result};
 
 /// One uniformly sampled channel.
 #[derive(Debug, Clone, PartialEq)]
@@ -182,19 +172,11 @@ impl Record {
             skipped,
         };
         if rec.channels.is_empty() {
-            match only {
-                Some(names) => bail_channels!(
-                    path,
-                    "no numeric channel named {}; the file has: {}",
-                    names.join(" or "),
-                    rec.list()
-                ),
-                None => bail_channels!(
-                    path,
-                    "no numeric channels found; the file has: {}",
-                    rec.list()
-                ),
-            }
+            return Err(Error::NoNumericChannel {
+                path: path.to_path_buf(),
+                named: only.map(|n| n.join(" or ")),
+                found: rec.list(),
+            });
         }
         for c in &rec.channels {
             if let Some(i) = c.values.iter().position(|v| !v.is_finite()) {
@@ -236,6 +218,17 @@ impl Record {
             .join("; ")
     }
 
+    /// The input and output must be named: `one` when one was (and the other is not
+    /// the only one left).
+    fn name_them(&self, one: bool) -> Error {
+        Error::NameChannels {
+            path: self.path.clone(),
+            one_named: one,
+            count: self.channels.len(),
+            found: self.list(),
+        }
+    }
+
     /// The channel called `name` (a leading `/` is optional); `flag` names the option
     /// it came from in the messages, which list the file's channels.
     pub fn find(&self, name: &str, flag: &str) -> Result<&Channel> {
@@ -246,24 +239,17 @@ impl Record {
             .collect();
         match hits.len() {
             1 => Ok(hits[0]),
-            0 => match self.skipped.iter().find(|s| name_matches(&s.name, name)) {
-                Some(s) => bail_channels!(
-                    self.path,
-                    "channel `{name}` (from {flag}) is {}; the file has: {}",
-                    s.why,
-                    self.list()
-                ),
-                None => bail_channels!(
-                    self.path,
-                    "no channel `{name}` (from {flag}); the file has: {}",
-                    self.list()
-                ),
-            },
-            _ => bail_channels!(
-                self.path,
-                "channel `{name}` (from {flag}) is ambiguous; the file has: {}",
-                self.list()
-            ),
+            n => Err(Error::Channel {
+                path: self.path.clone(),
+                name: name.to_string(),
+                flag: flag.to_string(),
+                problem: match self.skipped.iter().find(|s| name_matches(&s.name, name)) {
+                    _ if n > 1 => ChannelProblem::Ambiguous,
+                    Some(s) => ChannelProblem::NotRead(s.why.clone()),
+                    None => ChannelProblem::Missing,
+                },
+                found: self.list(),
+            }),
         }
     }
 
@@ -288,12 +274,7 @@ impl Record {
                     .filter(|c| c.name != named.name)
                     .collect();
                 if others.len() != 1 {
-                    bail_channels!(
-                        self.path,
-                        "name both --input and --output; the file has {} channels: {}",
-                        self.channels.len(),
-                        self.list()
-                    );
+                    return Err(self.name_them(true));
                 }
                 notes.push(format!("took {} as the other channel", others[0].name));
                 if input.is_some() {
@@ -304,12 +285,7 @@ impl Record {
             }
             (None, None) => {
                 if self.channels.len() != 2 {
-                    bail_channels!(
-                        self.path,
-                        "{} channels, so name them with --input and --output: {}",
-                        self.channels.len(),
-                        self.list()
-                    );
+                    return Err(self.name_them(false));
                 }
                 notes.push(format!(
                     "two channels: took {} as the input and {} as the output (override with --input/--output)",
@@ -327,22 +303,18 @@ impl Record {
             notes.push(format!("left out: {}", left.join("; ")));
         }
         if u.name == y.name {
-            bail_channels!(
-                self.path,
-                "--input and --output name the same channel {}",
-                u.name
-            );
+            return Err(Error::SameChannel {
+                path: self.path.clone(),
+                channel: u.name.clone(),
+            });
         }
         let rel = (u.sample_rate_hz - y.sample_rate_hz).abs() / u.sample_rate_hz;
         if rel > 1e-6 {
-            bail_channels!(
-                self.path,
-                "channels {} and {} have different sample rates ({} Hz and {} Hz): resample one first",
-                u.name,
-                y.name,
-                u.sample_rate_hz,
-                y.sample_rate_hz
-            );
+            return Err(Error::RatesDiffer {
+                path: self.path.clone(),
+                channels: (u.name.clone(), y.name.clone()),
+                rates_hz: (u.sample_rate_hz, y.sample_rate_hz),
+            });
         }
         let ts = 1.0 / u.sample_rate_hz;
         let offset = match (u.t0_ns, y.t0_ns) {
@@ -351,13 +323,11 @@ impl Record {
         };
         let shift = offset.round();
         if (offset - shift).abs() > 0.01 {
-            bail_channels!(
-                self.path,
-                "channels {} and {} start {:.3} samples apart, not a whole number: their clocks are not aligned",
-                u.name,
-                y.name,
-                offset
-            );
+            return Err(Error::NotAligned {
+                path: self.path.clone(),
+                channels: (u.name.clone(), y.name.clone()),
+                offset_samples: offset,
+            });
         }
         let (mut us, mut ys) = (&u.values[..], &y.values[..]);
         let shift = shift as i64;
