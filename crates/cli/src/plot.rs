@@ -166,18 +166,19 @@ pub fn draw(path: &Path, panels: &[Panel<'_>]) -> Result<()> {
             render(&root, panels)?;
             root.present().context("cannot finish the SVG")?;
             Ok(())
-        }),
+        })?,
         "png" => write_atomic_via_path(path, |tmp| {
             let root = BitMapBackend::new(tmp, size).into_drawing_area();
             render(&root, panels)?;
             root.present().context("cannot finish the PNG")?;
             Ok(())
-        }),
+        })?,
         other => bail!(
             "cannot plot to {}: unknown extension '{other}' (use .svg or .png)",
             path.display()
         ),
     }
+    Ok(())
 }
 
 fn finite_range(vals: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {

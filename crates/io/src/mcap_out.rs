@@ -15,7 +15,7 @@
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
 
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
 
 /// One signal to write.
 pub struct Signal<'a> {
@@ -49,6 +49,32 @@ fn num(x: f64) -> String {
     }
 }
 
+fn encoding(source: mcap::McapError) -> Error {
+    Error::McapWrite {
+        what: "cannot encode the MCAP records",
+        source,
+    }
+}
+
+/// Write one message of channel `id` at log time `t` ns, numbering it with `seq`.
+fn send(
+    w: &mut mcap::Writer<Cursor<Vec<u8>>>,
+    id: u16,
+    seq: &mut u32,
+    t: u64,
+    data: &str,
+) -> Result<()> {
+    let header = mcap::records::MessageHeader {
+        channel_id: id,
+        sequence: *seq,
+        log_time: t,
+        publish_time: t,
+    };
+    *seq += 1;
+    w.write_to_known_channel(&header, data.as_bytes())
+        .map_err(encoding)
+}
+
 /// Encode `signals` (all of the same length and rate) as an MCAP file in memory.
 pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<Vec<u8>> {
     let mut w = mcap::WriteOptions::new()
@@ -56,12 +82,17 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
         .profile("")
         .library(concat!("piezoctl ", env!("CARGO_PKG_VERSION")))
         .create(Cursor::new(Vec::new()))
-        .context("cannot start the MCAP writer")?;
+        .map_err(|source| Error::McapWrite {
+            what: "cannot start the MCAP writer",
+            source,
+        })?;
     let (schema_name, schema, layout_name) = match layout {
         Layout::Block(_) => ("piezoctl.Block", BLOCK_SCHEMA, "block"),
         Layout::PerSample => ("piezoctl.Sample", SAMPLE_SCHEMA, "sample"),
     };
-    let schema_id = w.add_schema(schema_name, "jsonschema", schema.as_bytes())?;
+    let schema_id = w
+        .add_schema(schema_name, "jsonschema", schema.as_bytes())
+        .map_err(encoding)?;
     let mut ids = Vec::new();
     for s in signals {
         let mut md = BTreeMap::new();
@@ -69,7 +100,10 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
         md.insert("sample_rate_hz".to_string(), format!("{sample_rate_hz}"));
         md.insert("quantity".to_string(), s.quantity.to_string());
         md.insert("layout".to_string(), layout_name.to_string());
-        ids.push(w.add_channel(schema_id, s.topic, "json", &md)?);
+        ids.push(
+            w.add_channel(schema_id, s.topic, "json", &md)
+                .map_err(encoding)?,
+        );
     }
     let n = signals.iter().map(|s| s.values.len()).max().unwrap_or(0);
     let dt_ns = 1e9 / sample_rate_hz;
@@ -93,14 +127,7 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str(&num(*v));
                     }
                     buf.push_str("]}");
-                    let header = mcap::records::MessageHeader {
-                        channel_id: ids[i],
-                        sequence: seq[i],
-                        log_time: t0,
-                        publish_time: t0,
-                    };
-                    seq[i] += 1;
-                    w.write_to_known_channel(&header, buf.as_bytes())?;
+                    send(&mut w, ids[i], &mut seq[i], t0, &buf)?;
                 }
                 start = end;
             }
@@ -114,20 +141,16 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
                         buf.push_str("{\"value\":");
                         buf.push_str(&num(*v));
                         buf.push('}');
-                        let header = mcap::records::MessageHeader {
-                            channel_id: ids[i],
-                            sequence: seq[i],
-                            log_time: t,
-                            publish_time: t,
-                        };
-                        seq[i] += 1;
-                        w.write_to_known_channel(&header, buf.as_bytes())?;
+                        send(&mut w, ids[i], &mut seq[i], t, &buf)?;
                     }
                 }
             }
         }
     }
-    w.finish().context("cannot finish the MCAP file")?;
+    w.finish().map_err(|source| Error::McapWrite {
+        what: "cannot finish the MCAP file",
+        source,
+    })?;
     Ok(w.into_inner().into_inner())
 }
 

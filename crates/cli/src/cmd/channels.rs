@@ -41,7 +41,7 @@ impl ChannelArgs {
             self.input.as_deref(),
             self.output.as_deref(),
         )?;
-        rec.select(self.input.as_deref(), self.output.as_deref())
+        Ok(rec.select(self.input.as_deref(), self.output.as_deref())?)
     }
 }
 
