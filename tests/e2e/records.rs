@@ -160,31 +160,37 @@ fn extra_channels_are_listed_and_only_the_named_ones_are_used() {
     // Three numeric channels and the node log: the user must choose; all are listed.
     let e = fails(&with(&[]));
     for part in [
-        "3 channels, so name them with --input and --output",
+        "3 channels, so name them with --input-channel and --output-channel",
         "/u (1024 samples at 50000 Hz)",
         "/y_ref (1024 samples at 50000 Hz)",
         "/rosout (not numeric: rcl_interfaces/msg/Log",
     ] {
         assert!(e.contains(part), "missing `{part}` in: {e}");
     }
-    let e = fails(&with(&["--input", "/u"]));
+    let e = fails(&with(&["--input-channel", "/u"]));
     assert!(
-        e.contains("name both --input and --output") && e.contains("/y_ref"),
+        e.contains("name both --input-channel and --output-channel") && e.contains("/y_ref"),
         "{e}"
     );
-    let e = fails(&with(&["--input", "/u", "--output", "/v"]));
+    let e = fails(&with(&["--input-channel", "/u", "--output-channel", "/v"]));
     assert!(
-        e.contains("no channel `/v` (from --output); the file has: /u"),
+        e.contains("no channel `/v` (from --output-channel); the file has: /u"),
         "{e}"
     );
-    let e = fails(&with(&["--input", "/u", "--output", "/rosout"]));
+    let e = fails(&with(&[
+        "--input-channel",
+        "/u",
+        "--output-channel",
+        "/rosout",
+    ]));
     assert!(
-        e.contains("channel `/rosout` (from --output) is not numeric"),
+        e.contains("channel `/rosout` (from --output-channel) is not numeric"),
         "{e}"
     );
     assert!(!model.exists(), "a failed run wrote {}", model.display());
 
-    // Named: the model of the same 1024 samples from CSV.
+    // Named: the model of the same 1024 samples from CSV (with the old spellings
+    // `--input`/`--output`, hidden aliases of `--input-channel`/`--output-channel`).
     let csv = dir.path().join("first_1k.csv");
     csv_rows(&csv, 0..1024, |v| v);
     let r = identify(&f, "256", &["--input", "u", "--output", "/y"]);

@@ -241,9 +241,9 @@ pub enum Error {
         "{}: {}: {found}",
         path.display(),
         if *one_named {
-            format!("name both --input and --output; the file has {count} channels")
+            format!("name both --input-channel and --output-channel; the file has {count} channels")
         } else {
-            format!("{count} channels, so name them with --input and --output")
+            format!("{count} channels, so name them with --input-channel and --output-channel")
         }
     )]
     NameChannels {
@@ -257,8 +257,8 @@ pub enum Error {
         found: String,
     },
 
-    /// `--input` and `--output` name the same channel.
-    #[error("{}: --input and --output name the same channel {channel}", path.display())]
+    /// `--input-channel` and `--output-channel` name the same channel.
+    #[error("{}: --input-channel and --output-channel name the same channel {channel}", path.display())]
     SameChannel {
         /// The record.
         path: PathBuf,

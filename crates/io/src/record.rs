@@ -258,14 +258,17 @@ impl Record {
     pub fn select(&self, input: Option<&str>, output: Option<&str>) -> Result<IoPair> {
         let mut notes = Vec::new();
         let (u, y) = match (input, output) {
-            (Some(i), Some(o)) => (self.find(i, "--input")?, self.find(o, "--output")?),
+            (Some(i), Some(o)) => (
+                self.find(i, "--input-channel")?,
+                self.find(o, "--output-channel")?,
+            ),
             (Some(i), None) | (None, Some(i)) => {
                 let named = self.find(
                     i,
                     if input.is_some() {
-                        "--input"
+                        "--input-channel"
                     } else {
-                        "--output"
+                        "--output-channel"
                     },
                 )?;
                 let others: Vec<&Channel> = self
@@ -288,7 +291,7 @@ impl Record {
                     return Err(self.name_them(false));
                 }
                 notes.push(format!(
-                    "two channels: took {} as the input and {} as the output (override with --input/--output)",
+                    "two channels: took {} as the input and {} as the output (override with --input-channel/--output-channel)",
                     self.channels[0].name, self.channels[1].name
                 ));
                 (&self.channels[0], &self.channels[1])

@@ -15,11 +15,11 @@ use piezo_io::record::{IoPair, Record};
 /// Where the input and output samples are in a recording.
 #[derive(Debug, Clone, Args)]
 pub struct ChannelArgs {
-    /// Input channel (topic or CSV column); with two channels the first is taken.
-    #[arg(long)]
+    /// Input channel (MCAP topic or CSV column); with two channels the first is taken.
+    #[arg(long = "input-channel", alias = "input", value_name = "CHANNEL")]
     pub input: Option<String>,
-    /// Output channel (topic or CSV column).
-    #[arg(long)]
+    /// Output channel (MCAP topic or CSV column).
+    #[arg(long = "output-channel", alias = "output", value_name = "CHANNEL")]
     pub output: Option<String>,
     /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
     #[arg(long)]

@@ -39,7 +39,7 @@ pub struct ExciteArgs {
     #[arg(long, value_enum, default_value = "chirp")]
     pub signal: Shape,
     /// Output file, .csv or .mcap.
-    #[arg(short = 'o', long)]
+    #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE")]
     pub output: PathBuf,
     /// Number of samples (default 2^19 = 524288, the thesis's record).
     #[arg(long, default_value_t = 1 << 19)]

@@ -124,7 +124,7 @@ pub struct HybasArgs {
     pub json: bool,
 
     /// Write a CSV file: the profile (x_mm, w_um), the trade study, or Table 2.
-    #[arg(short = 'o', long, value_name = "FILE")]
+    #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
 
     /// Number of profile points across the beam, printed and written (>= 2).

@@ -20,7 +20,7 @@ pub struct NoiseArgs {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Output (displacement) channel; needed when a file has more than one channel.
-    #[arg(long)]
+    #[arg(long = "output-channel", alias = "output", value_name = "CHANNEL")]
     pub output: Option<String>,
     /// Reference frequency with unit (default 210Hz, the thesis's).
     #[arg(long, default_value = "210Hz", value_parser = units::positive_frequency_hz)]
@@ -57,7 +57,7 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         let Some(ch) = ch else {
             let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
             bail!(
-                "{}: name the displacement channel with --output; the file has {}",
+                "{}: name the displacement channel with --output-channel; the file has {}",
                 f.display(),
                 names.join(", ")
             );

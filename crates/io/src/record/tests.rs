@@ -47,7 +47,7 @@ fn read_io_decodes_only_named_channels_and_messages_list_the_rest() {
     assert_eq!(two.skipped[0].name, "/z");
     let pair = two.select(Some("u"), Some("/y")).unwrap();
     assert_eq!((pair.u.len(), pair.notes.len()), (500, 0));
-    let e = two.find("/w", "--input").unwrap_err().to_string();
+    let e = two.find("/w", "--input-channel").unwrap_err().to_string();
     assert!(
         e.contains("no channel `/w`") && e.contains("/z (not read"),
         "{e}"
@@ -80,8 +80,14 @@ fn choosing_two_channels_says_which_were_left_out() {
         p.notes[1],
         "left out: /rosout (not numeric: rcl_interfaces/msg/Log)"
     );
-    let e = rec.find("rosout", "--output").unwrap_err().to_string();
-    assert!(e.contains("`rosout` (from --output) is not numeric"), "{e}");
+    let e = rec
+        .find("rosout", "--output-channel")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`rosout` (from --output-channel) is not numeric"),
+        "{e}"
+    );
     // Log times since 1970 at 100 kHz, /y 3 samples late: exact in ns, while the
     // f64 seconds (0.24 us apart there) make it 2.98 samples, "not aligned".
     let mut late = rec.clone();

@@ -92,7 +92,12 @@ pub struct IdentifyArgs {
     #[arg(long, default_value = "estimate", value_parser = ["estimate", "zero"])]
     pub initial_state: String,
     /// Write the chosen model (discrete and continuous forms, data, fit) as TOML.
-    #[arg(short = 'o', long)]
+    #[arg(
+        short = 'o',
+        long = "out",
+        alias = "output-model",
+        value_name = "FILE.toml"
+    )]
     pub output_model: Option<PathBuf>,
     /// Write a Bode plot (magnitude, phase) of estimate and model with the coherence
     /// beneath (.svg or .png).
