@@ -25,6 +25,13 @@ pub enum ControlError {
     /// A model that does not fit the operation (unstable, improper, empty ...).
     #[error("{0}")]
     BadModel(String),
+    /// A sampled-data run that diverged, for callers that cannot use its metrics (the
+    /// run itself returns [`crate::sampled::RunStatus::Diverged`]).
+    #[error("{0}")]
+    Diverged(crate::sampled::Divergence),
+    /// Ziegler-Nichols does not apply to this loop: there is no critical point.
+    #[error("{0}")]
+    NoCriticalPoint(crate::rootlocus::NoCriticalPoint),
     /// A method that does not apply to this plant (e.g. Ziegler-Nichols with an
     /// infinite gain margin).
     #[error("{0}")]

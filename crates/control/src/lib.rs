@@ -13,6 +13,10 @@
 //!   delay margin, Ms, Mt, bandwidth, closed-loop poles; [`margins::margins_frf`] on
 //!   measured data. [`rootlocus`]: imaginary-axis crossings of `1 + K L` for both signs
 //!   of `K`, and the Ziegler-Nichols critical gain.
+//! - [`report::LoopReport::of`]: the loop report of `analyze` and `tune` (margins, root
+//!   locus, closed loop, continuous and sampled step) on a model or measured data.
+//! - [`discrete::DiscretePid`]: the one discrete law of the PID family, run by the
+//!   sampled loop and recorded in controller files.
 //! - [`lyap::step_ise`]: the exact ISE of a step; [`tuning`]: Ziegler-Nichols (thesis
 //!   Table 5.2), ISE-optimal PI/PID/PI-D, and the Ms/Mt-constrained PID solved as a
 //!   sequence of linear programs with clarabel.
@@ -36,6 +40,7 @@
 //! assert!(m.phase.is_none());
 //! ```
 
+pub mod discrete;
 pub mod error;
 pub mod freqgrid;
 pub mod loops;
@@ -43,17 +48,20 @@ pub mod lyap;
 pub mod margins;
 pub mod pid;
 pub mod reference;
+pub mod report;
 pub mod rng;
 pub mod rootlocus;
 pub mod sampled;
 pub mod stepinfo;
 pub mod tuning;
 
+pub use discrete::DiscretePid;
 pub use error::{ControlError, Result};
 pub use loops::{Cut, OpenLoop, closed_loop_ss, open_loop};
 pub use margins::{GainCrossover, Margins, PhaseCrossover, margins, margins_frf};
 pub use pid::{AntiWindup, DerivativeOn, Pid, StandardForm};
 pub use reference::Reference;
+pub use report::{LoopAnalysis, LoopPlant, LoopReport, ReportOptions};
 pub use rootlocus::{AxisCrossing, axis_crossings, critical_gain};
-pub use sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace};
+pub use sampled::{Divergence, Drive, LoopConfig, Quantizer, RunMetrics, RunStatus, Trace};
 pub use stepinfo::{StepInfo, StepInfoOptions};

@@ -117,6 +117,28 @@ pub struct Margins {
     pub warnings: Vec<String>,
 }
 
+impl Margins {
+    /// The crossings found, every other figure still to be computed.
+    fn with_crossovers(
+        gain_crossovers: Vec<GainCrossover>,
+        phase_crossovers: Vec<PhaseCrossover>,
+    ) -> Margins {
+        Margins {
+            gain_crossovers,
+            phase_crossovers,
+            gain: None,
+            phase: None,
+            delay_margin_s: None,
+            stability_margin: Peak::new(0.0, 0.0),
+            ms: Peak::new(0.0, 0.0),
+            mt: Peak::new(0.0, 0.0),
+            bandwidth_hz: None,
+            closed_loop: None,
+            warnings: Vec::new(),
+        }
+    }
+}
+
 fn wrap_deg(x: f64) -> f64 {
     let mut y = x % 360.0;
     if y <= -180.0 {
@@ -221,25 +243,16 @@ pub fn margins_with(l: &Zpk, opts: &GridOptions) -> Result<Margins> {
         let v = ev(w);
         v.im / v.norm()
     });
-    let mut m = Margins {
-        gain_crossovers: gains.iter().map(|&w| gain_crossover(w, ev(w))).collect(),
-        phase_crossovers: reals
+    let mut m = Margins::with_crossovers(
+        gains.iter().map(|&w| gain_crossover(w, ev(w))).collect(),
+        reals
             .iter()
             .filter_map(|&w| {
                 let v = ev(w);
                 (v.re < 0.0 && v.norm().is_finite()).then(|| phase_crossover(w, v))
             })
             .collect(),
-        gain: None,
-        phase: None,
-        delay_margin_s: None,
-        stability_margin: Peak::new(0.0, 0.0),
-        ms: Peak::new(0.0, 0.0),
-        mt: Peak::new(0.0, 0.0),
-        bandwidth_hz: None,
-        closed_loop: None,
-        warnings: Vec::new(),
-    };
+    );
     pick(&mut m);
     // min |1 + L| and max |T| on the grid, refined by golden section.
     let one_plus: Vec<f64> = vals.iter().map(|v| (1.0 + v).norm()).collect();
@@ -328,19 +341,7 @@ pub fn margins_frf(frf: &Frf) -> Result<Margins> {
     }
     let w: Vec<f64> = frf.f_hz.iter().map(|f| f * TAU).collect();
     let h = &frf.h;
-    let mut m = Margins {
-        gain_crossovers: Vec::new(),
-        phase_crossovers: Vec::new(),
-        gain: None,
-        phase: None,
-        delay_margin_s: None,
-        stability_margin: Peak::new(0.0, 0.0),
-        ms: Peak::new(0.0, 0.0),
-        mt: Peak::new(0.0, 0.0),
-        bandwidth_hz: None,
-        closed_loop: None,
-        warnings: Vec::new(),
-    };
+    let mut m = Margins::with_crossovers(Vec::new(), Vec::new());
     let lerp_w = |i: usize, t: f64| (w[i - 1].ln() + t * (w[i].ln() - w[i - 1].ln())).exp();
     for i in 1..n {
         let (a, b) = (h[i - 1], h[i]);

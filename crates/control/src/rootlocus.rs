@@ -114,10 +114,8 @@ pub fn axis_crossings(l: &Zpk) -> Result<Vec<AxisCrossing>> {
 /// for a loop that is stable at `K = 0+`.
 pub fn critical_gain(l: &Zpk) -> Result<AxisCrossing> {
     if !l.is_stable() {
-        return Err(ControlError::NotApplicable(
-            "the open loop is unstable: Ziegler-Nichols needs a loop that is stable under \
-             small proportional gain"
-                .into(),
+        return Err(ControlError::NoCriticalPoint(
+            NoCriticalPoint::UnstableOpenLoop,
         ));
     }
     let all = axis_crossings(l)?;
@@ -125,20 +123,71 @@ pub fn critical_gain(l: &Zpk) -> Result<AxisCrossing> {
         .copied()
         .find(|c| c.gain > 0.0 && c.omega_rad_s > 0.0)
         .ok_or_else(|| {
-            ControlError::NotApplicable(format!(
-                "no positive gain puts a closed-loop pole on the imaginary axis (the gain \
-                 margin is infinite): proportional control cannot drive this loop to sustained \
-                 oscillation, so there is no critical gain and period for Ziegler-Nichols{}",
-                match all.iter().find(|c| c.gain < 0.0) {
-                    Some(c) => format!(
+            ControlError::NoCriticalPoint(NoCriticalPoint::NoPositiveCrossing {
+                dc_gain: l.dcgain().filter(|g| g.is_finite()),
+                crossings: all,
+            })
+        })
+}
+
+/// Why a loop has no Ziegler-Nichols critical point (no positive gain `K` that puts a
+/// closed-loop pole pair on the imaginary axis above 0 Hz).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum NoCriticalPoint {
+    /// The open loop is unstable: small proportional gains do not start from a stable
+    /// loop.
+    UnstableOpenLoop,
+    /// The gain margin is infinite for `K > 0`.
+    NoPositiveCrossing {
+        /// The loop's DC gain `L(0)` when finite (negative: positive feedback at DC).
+        dc_gain: Option<f64>,
+        /// Every crossing there is (all for `K < 0` or at the origin).
+        crossings: Vec<AxisCrossing>,
+    },
+}
+
+impl NoCriticalPoint {
+    /// The first crossing for a negative gain above 0 Hz: where the locus would cross
+    /// with the loop's sign reversed.
+    pub fn reversed_crossing(&self) -> Option<&AxisCrossing> {
+        match self {
+            NoCriticalPoint::NoPositiveCrossing { crossings, .. } => crossings
+                .iter()
+                .find(|c| c.gain < 0.0 && c.omega_rad_s > 0.0),
+            NoCriticalPoint::UnstableOpenLoop => None,
+        }
+    }
+}
+
+impl std::fmt::Display for NoCriticalPoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NoCriticalPoint::UnstableOpenLoop => write!(
+                f,
+                "the open loop is unstable: Ziegler-Nichols needs a loop that is stable under \
+                 small proportional gain"
+            ),
+            NoCriticalPoint::NoPositiveCrossing { crossings, .. } => {
+                write!(
+                    f,
+                    "no positive gain puts a closed-loop pole on the imaginary axis (the gain \
+                     margin is infinite): proportional control cannot drive this loop to \
+                     sustained oscillation, so there is no critical gain and period for \
+                     Ziegler-Nichols"
+                )?;
+                if let Some(c) = crossings.iter().find(|c| c.gain < 0.0) {
+                    write!(
+                        f,
                         "; the locus crosses for negative gain K = {:.4} at {:.1} Hz: \
                          check the sign of the loop (sensor gain)",
                         c.gain, c.f_hz
-                    ),
-                    None => String::new(),
+                    )?;
                 }
-            ))
-        })
+                Ok(())
+            }
+        }
+    }
 }
 
 #[cfg(test)]

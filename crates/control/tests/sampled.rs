@@ -2,7 +2,8 @@
 //! (tests/crosscheck/sampled_loop.py: python-control c2d + a numpy loop) and SPEC.md.
 
 use control::reference::Reference;
-use control::sampled::{Drive, LoopConfig, Quantizer, simulate};
+use control::sampled::{Drive, LoopConfig, Quantizer, RunStatus, simulate, simulate_metrics};
+use control::stepinfo::StepInfoOptions;
 use control::{AntiWindup, DerivativeOn, Pid};
 use plant::Ss;
 
@@ -282,8 +283,20 @@ fn ise_pi_needs_a_far_faster_loop_than_50_khz() {
     let os = m.step.unwrap().overshoot_pct;
     assert!((os - 10.25).abs() < 0.5, "overshoot {os} %");
     let slow = LoopConfig::ideal(g, -1.0, 20e-6, None);
-    let e = simulate(&slow, &pi, &step, 0.05).unwrap_err().to_string();
-    assert!(e.contains("diverged"), "{e}");
+    let (_, m) = simulate(&slow, &pi, &step, 0.05).unwrap();
+    let RunStatus::Diverged(d) = m.status else {
+        panic!("{:?}", m.status);
+    };
+    assert!(!d.position_um.is_finite() && d.sample > 0, "{d:?}");
+    assert!((d.t_s - d.sample as f64 * 20e-6).abs() < 1e-12, "{d:?}");
+    // The metrics-only run (the fast loop) finds the same place.
+    let m2 = simulate_metrics(&slow, &pi, &step, 0.05, &StepInfoOptions::default()).unwrap();
+    assert_eq!(m2.status, m.status);
+    let e = m.status.check().unwrap_err().to_string();
+    assert!(
+        e.contains("diverged") && e.contains(&format!("sample {}", d.sample)),
+        "{e}"
+    );
 }
 
 #[test]

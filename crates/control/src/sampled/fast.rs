@@ -4,21 +4,21 @@
 use super::discrete_plant::{FastPlant, MAX_BLOCKS};
 use super::metrics::Acc;
 use super::{LoopConfig, RunMetrics, clamp};
-use crate::error::{ControlError, Result};
-use crate::pid::{AntiWindup, DerivativeOn, Pid};
+use crate::discrete::{DiscretePid, PidState};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
 
 /// The closed loop with ideal converters and no noise, metrics only: the same arithmetic
-/// as the general loop in [`run`], with everything in locals.
+/// as the general loop in [`run`] (the one law, [`DiscretePid::step`]), with everything
+/// else in locals. `None` when the run diverged: the general loop then finds where.
 pub(super) fn fast_closed_loop(
     plant: &FastPlant,
-    c: &Pid,
+    c: &DiscretePid,
     cfg: &LoopConfig,
     reference: &Reference,
     opts: &StepInfoOptions,
     n: usize,
-) -> Result<RunMetrics> {
+) -> Option<RunMetrics> {
     // Dispatch on the number of blocks in use, so that the block loops unroll exactly.
     match plant.blocks {
         0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n),
@@ -30,23 +30,18 @@ pub(super) fn fast_closed_loop(
 
 pub(super) fn fast_closed_loop_n<const NB: usize>(
     plant: &FastPlant,
-    c: &Pid,
+    c: &DiscretePid,
     cfg: &LoopConfig,
     reference: &Reference,
     opts: &StepInfoOptions,
     n: usize,
-) -> Result<RunMetrics> {
-    c.validate()?;
+) -> Option<RunMetrics> {
     let ts = cfg.ts_s;
     let hgain = cfg.sensor_gain;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-    let denom = c.tf_s + ts;
-    let (da, db) = (c.tf_s / denom, c.kd / denom);
-    let (kp, ki_ts) = (c.kp, c.ki * ts);
-    let on_meas = c.derivative_on == DerivativeOn::Measurement;
     let (a, b, ca, g) = (plant.a, plant.b, plant.ca, plant.g);
     let mut x = [0.0f64; 2 * MAX_BLOCKS];
-    let (mut xi, mut dstate, mut sig_prev) = (0.0f64, 0.0f64, 0.0f64);
+    let mut st = PidState::default();
     // The output C x + D u_prev, computed one step ahead (see FastPlant::advance).
     let mut y = 0.0f64;
     let mut acc = Acc::new(reference, opts, n, ts);
@@ -73,26 +68,8 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
         };
         let pos = hgain * y;
         let e = r - pos;
-        if c.kd != 0.0 {
-            let sig = if on_meas { -pos } else { e };
-            if k == 0 && on_meas {
-                sig_prev = sig;
-            }
-            dstate = da * dstate + db * (sig - sig_prev);
-            sig_prev = sig;
-        }
-        let command = kp * e + xi + dstate;
+        let command = c.step(&mut st, k == 0, e, pos, lo, hi);
         let usat = clamp(command, lo, hi);
-        match c.anti_windup {
-            AntiWindup::None => xi += ki_ts * e,
-            AntiWindup::Clamping => {
-                let push = c.ki * e;
-                if !((command > hi && push > 0.0) || (command < lo && push < 0.0)) {
-                    xi += ki_ts * e;
-                }
-            }
-            AntiWindup::BackCalculation { tt_s } => xi += ts * (c.ki * e + (usat - command) / tt_s),
-        }
         if usat != command {
             saturated += 1;
         }
@@ -126,10 +103,7 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     }
     // A non-finite position makes the sums non-finite: one check at the end suffices.
     if !(iae.is_finite() && ise.is_finite() && tail_sum.is_finite()) {
-        return Err(ControlError::BadModel(
-            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
-                .into(),
-        ));
+        return None;
     }
     acc.k = n;
     acc.iae = iae;
@@ -140,5 +114,5 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     acc.u_min = u_min;
     acc.last_r = reference.at((n - 1) as f64 * ts, n - 1);
     acc.step = step_acc;
-    Ok(acc.finish(saturated, n))
+    Some(acc.finish(saturated, n))
 }

@@ -1,6 +1,6 @@
 //! Run and step metrics accumulated sample by sample.
 
-use super::RunMetrics;
+use super::{Divergence, RunMetrics, RunStatus};
 use crate::reference::Reference;
 use crate::stepinfo::{StepInfo, StepInfoOptions};
 
@@ -174,7 +174,8 @@ pub(super) struct Acc {
     pub(super) u_max: f64,
     pub(super) u_min: f64,
     pub(super) step: Option<StepAcc>,
-    pub(super) diverged: bool,
+    /// The first non-finite position.
+    pub(super) diverged: Option<Divergence>,
 }
 
 impl Acc {
@@ -201,14 +202,18 @@ impl Acc {
             u_max: f64::NEG_INFINITY,
             u_min: f64::INFINITY,
             step,
-            diverged: false,
+            diverged: None,
         }
     }
 
     #[inline(always)]
     pub(super) fn push(&mut self, t: f64, r: f64, y: f64, u: f64) {
-        if !y.is_finite() {
-            self.diverged = true;
+        if !y.is_finite() && self.diverged.is_none() {
+            self.diverged = Some(Divergence {
+                sample: self.k,
+                t_s: t,
+                position_um: y,
+            });
         }
         let e = r - y;
         self.iae += e.abs();
@@ -243,6 +248,7 @@ impl Acc {
             iae_um_s: self.iae * self.h,
             ise_um2_s: self.ise * self.h,
             max_abs_error_um: self.max_err,
+            status: RunStatus::Finished,
         }
     }
 }

@@ -16,8 +16,9 @@
 use plant::{Ss, Timebase};
 use serde::{Deserialize, Serialize};
 
+use crate::discrete::{DiscretePid, PidState};
 use crate::error::{ControlError, Result};
-use crate::pid::{AntiWindup, DerivativeOn, Pid};
+use crate::pid::Pid;
 use crate::reference::Reference;
 use crate::rng::Rng;
 use crate::stepinfo::{StepInfo, StepInfoOptions};
@@ -168,6 +169,9 @@ pub struct RunMetrics {
     pub ise_um2_s: f64,
     /// Largest |error| after the first 10 % of the run (um).
     pub max_abs_error_um: f64,
+    /// Whether the run stayed finite (left out of the JSON when it did).
+    #[serde(default, skip_serializing_if = "RunStatus::is_finished")]
+    pub status: RunStatus,
 }
 
 impl LoopConfig {
@@ -251,12 +255,55 @@ impl RequireContinuous for Timebase {
     }
 }
 
-struct PidState {
-    xi: f64,
-    d: f64,
-    sig_prev: f64,
-    a: f64,
-    b: f64,
+/// Where a run that could not stay finite left the finite numbers behind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Divergence {
+    /// Index of the first output sample whose position is not finite.
+    pub sample: usize,
+    /// Its time (s).
+    pub t_s: f64,
+    /// The position there (um): infinite or NaN.
+    pub position_um: f64,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the simulation diverged (non-finite position, {} at sample {}, t = {:.6} s): the \
+             loop is unstable and unbounded",
+            self.position_um, self.sample, self.t_s
+        )
+    }
+}
+
+/// How a run ended. A loop that ran but diverged is not an `Err`: its metrics are
+/// returned (non-finite) with the place where it diverged.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum RunStatus {
+    /// Every sample finite.
+    #[default]
+    Finished,
+    /// The position became infinite or NaN.
+    Diverged(Divergence),
+}
+
+impl RunStatus {
+    /// Whether every sample stayed finite.
+    pub fn is_finished(&self) -> bool {
+        *self == RunStatus::Finished
+    }
+
+    /// `Err(ControlError::Diverged)` for a diverged run, for callers that cannot use its
+    /// metrics.
+    pub fn check(&self) -> Result<()> {
+        match self {
+            RunStatus::Finished => Ok(()),
+            RunStatus::Diverged(d) => Err(ControlError::Diverged(*d)),
+        }
+    }
 }
 
 /// Run the loop for `duration_s` seconds with reference `reference`, driven by `drive`,
@@ -315,15 +362,14 @@ pub fn simulate_metrics_general(
     Ok(run(cfg, drive, reference, duration_s, opts, false, false)?.1)
 }
 
-fn run(
+/// Check the run's inputs; the number of controller samples.
+fn check_run(
     cfg: &LoopConfig,
-    drive: &Drive,
     reference: &Reference,
     duration_s: f64,
     opts: &StepInfoOptions,
     keep: bool,
-    allow_fast: bool,
-) -> Result<(Option<Trace>, RunMetrics)> {
+) -> Result<usize> {
     opts.validate()?;
     cfg.validate()?;
     reference.validate()?;
@@ -357,74 +403,84 @@ fn run(
             ),
         });
     }
-    let m = cfg.oversample;
-    let h = cfg.ts_s / m as f64;
-    let mut fast = FastPlant::new(&cfg.plant, h)?;
-    let hgain = cfg.sensor_gain;
+    Ok(n_ctrl)
+}
 
-    let mut pid = match drive {
-        Drive::Closed(c) => {
-            c.validate()?;
-            let denom = c.tf_s + cfg.ts_s;
-            Some((
-                c,
-                PidState {
-                    xi: 0.0,
-                    d: 0.0,
-                    sig_prev: 0.0,
-                    a: c.tf_s / denom,
-                    b: c.kd / denom,
-                },
-            ))
-        }
-        _ => None,
-    };
-    let ff_gain = match drive {
-        Drive::OpenFeedforward => {
-            let k = cfg
-                .plant
-                .dcgain()
-                .map(|g| g * hgain)
-                .filter(|g| *g != 0.0 && g.is_finite())
-                .ok_or_else(|| {
-                    ControlError::BadModel(
-                        "open-loop feedforward needs a plant with a finite, nonzero DC gain".into(),
-                    )
-                })?;
-            1.0 / k
-        }
-        _ => 0.0,
-    };
-    if let Drive::OpenVoltage(v) = drive {
-        if v.is_empty() {
-            return Err(ControlError::BadSignal(
-                "the recorded voltage has no samples".into(),
-            ));
-        }
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(ControlError::BadSignal(format!(
-                "voltage sample {i} is {}",
-                v[i]
-            )));
+/// How the drive computes the command: the discrete law, a feedforward gain or a
+/// recorded voltage.
+enum Law<'a> {
+    Closed(DiscretePid),
+    Feedforward(f64),
+    Voltage(&'a [f64]),
+}
+
+impl<'a> Law<'a> {
+    fn new(cfg: &LoopConfig, drive: &'a Drive) -> Result<Law<'a>> {
+        match drive {
+            Drive::Closed(c) => Ok(Law::Closed(DiscretePid::new(c, cfg.ts_s)?)),
+            Drive::OpenFeedforward => {
+                let k = cfg
+                    .plant
+                    .dcgain()
+                    .map(|g| g * cfg.sensor_gain)
+                    .filter(|g| *g != 0.0 && g.is_finite())
+                    .ok_or_else(|| {
+                        ControlError::BadModel(
+                            "open-loop feedforward needs a plant with a finite, nonzero DC gain"
+                                .into(),
+                        )
+                    })?;
+                Ok(Law::Feedforward(1.0 / k))
+            }
+            Drive::OpenVoltage(v) => {
+                if v.is_empty() {
+                    return Err(ControlError::BadSignal(
+                        "the recorded voltage has no samples".into(),
+                    ));
+                }
+                if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                    return Err(ControlError::BadSignal(format!(
+                        "voltage sample {i} is {}",
+                        v[i]
+                    )));
+                }
+                Ok(Law::Voltage(v))
+            }
         }
     }
+}
 
-    let mut rng = Rng::new(cfg.seed);
-    let dist = cfg.disturbance.map(|d| {
+/// The disturbance's angular frequency, peak and phase, drawn once from the seed.
+fn draw_disturbance(cfg: &LoopConfig, rng: &mut Rng) -> Option<(f64, f64, f64)> {
+    cfg.disturbance.map(|d| {
         let f = d.freq_hz.0 + (d.freq_hz.1 - d.freq_hz.0) * rng.uniform();
         let amp = (d.amplitude_mean_um + d.amplitude_sd_um * rng.normal()).max(0.0);
         let phase = 2.0 * std::f64::consts::PI * rng.uniform();
         (2.0 * std::f64::consts::PI * f, amp, phase)
-    });
-    // Noise filter state (direct form II transposed).
-    let noise = cfg.noise.clone();
-    let mut nz = vec![0.0; noise.as_ref().map_or(0, |n| n.c.len().max(n.d.len()))];
+    })
+}
+
+fn run(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+    keep: bool,
+    allow_fast: bool,
+) -> Result<(Option<Trace>, RunMetrics)> {
+    let n_ctrl = check_run(cfg, reference, duration_s, opts, keep)?;
+    let m = cfg.oversample;
+    let h = cfg.ts_s / m as f64;
+    let mut fast = FastPlant::new(&cfg.plant, h)?;
+    let law = Law::new(cfg, drive)?;
 
     // The common case (closed loop, ideal converters, no noise, controller-rate trace,
     // metrics only) goes through a tight loop with the same arithmetic; a test checks
-    // that both paths give identical metrics.
-    if let (Drive::Closed(c), false, 1, None, None, None, None, None, None) = (
-        drive,
+    // that both paths give identical metrics. A run that diverged there is run again
+    // through the general loop, which finds where.
+    if let (Law::Closed(c), false, 1, None, None, None, None, None, None) = (
+        &law,
         keep,
         m,
         &cfg.dac,
@@ -435,24 +491,42 @@ fn run(
         &fast.dense,
     ) {
         if allow_fast {
-            return Ok((
-                None,
-                fast_closed_loop(&fast, c, cfg, reference, opts, n_ctrl)?,
-            ));
+            if let Some(metrics) = fast_closed_loop(&fast, c, cfg, reference, opts, n_ctrl) {
+                return Ok((None, metrics));
+            }
+            fast = FastPlant::new(&cfg.plant, h)?;
         }
     }
+    let (tr, acc, saturated) = general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep);
+    let mut metrics = acc.finish(saturated, n_ctrl);
+    if let Some(d) = acc.diverged {
+        metrics.status = RunStatus::Diverged(d);
+    }
+    Ok((keep.then_some(tr), metrics))
+}
+
+/// The loop in every configuration: converters, disturbance, noise, oversampled trace.
+fn general_loop(
+    fast: &mut FastPlant,
+    law: &Law<'_>,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n_ctrl: usize,
+    keep: bool,
+) -> (Trace, Acc, usize) {
+    let m = cfg.oversample;
+    let h = cfg.ts_s / m as f64;
+    let hgain = cfg.sensor_gain;
+    let mut rng = Rng::new(cfg.seed);
+    let dist = draw_disturbance(cfg, &mut rng);
+    // Noise filter state (direct form II transposed).
+    let noise = cfg.noise.as_ref();
+    let mut nz = vec![0.0; noise.map_or(0, |n| n.c.len().max(n.d.len()))];
     let total = n_ctrl * m;
-    let cap = if keep { total } else { 0 };
-    let mut tr = Trace {
-        t_s: Vec::with_capacity(cap),
-        reference_um: Vec::with_capacity(cap),
-        position_um: Vec::with_capacity(cap),
-        measured_um: Vec::with_capacity(cap),
-        voltage_v: Vec::with_capacity(cap),
-        command_v: Vec::with_capacity(cap),
-        error_um: Vec::with_capacity(cap),
-    };
+    let mut tr = Trace::with_capacity(if keep { total } else { 0 });
     let mut acc = Acc::new(reference, opts, total, h);
+    let mut st = PidState::default();
     let mut u_prev = 0.0;
     let mut saturated = 0usize;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -462,7 +536,7 @@ fn run(
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
         let pos = hgain * (fast.output(u_prev) + d_um);
         let mut meas = pos;
-        if let Some(nm) = &noise {
+        if let Some(nm) = noise {
             let e = nm.sd_um * rng.normal();
             meas += filter_step(&nm.c, &nm.d, &mut nz, e);
         }
@@ -472,42 +546,10 @@ fn run(
         if let Some(q) = &cfg.adc {
             meas = q.apply(meas);
         }
-        let err_meas = r - meas;
-        let command = match drive {
-            Drive::Closed(_) => {
-                let (c, st) = pid
-                    .as_mut()
-                    .map(|(c, s)| (*c, s))
-                    .ok_or_else(|| ControlError::BadModel("no controller".into()))?;
-                let sig = match c.derivative_on {
-                    DerivativeOn::Error => err_meas,
-                    DerivativeOn::Measurement => -meas,
-                };
-                if k == 0 && c.derivative_on == DerivativeOn::Measurement {
-                    st.sig_prev = sig;
-                }
-                if c.kd != 0.0 {
-                    st.d = st.a * st.d + st.b * (sig - st.sig_prev);
-                    st.sig_prev = sig;
-                }
-                let u = c.kp * err_meas + st.xi + st.d;
-                let usat = clamp(u, lo, hi);
-                match c.anti_windup {
-                    AntiWindup::None => st.xi += c.ki * cfg.ts_s * err_meas,
-                    AntiWindup::Clamping => {
-                        let push = c.ki * err_meas;
-                        if !((u > hi && push > 0.0) || (u < lo && push < 0.0)) {
-                            st.xi += c.ki * cfg.ts_s * err_meas;
-                        }
-                    }
-                    AntiWindup::BackCalculation { tt_s } => {
-                        st.xi += cfg.ts_s * (c.ki * err_meas + (usat - u) / tt_s);
-                    }
-                }
-                u
-            }
-            Drive::OpenFeedforward => r * ff_gain,
-            Drive::OpenVoltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
+        let command = match law {
+            Law::Closed(c) => c.step(&mut st, k == 0, r - meas, meas, lo, hi),
+            Law::Feedforward(g) => r * g,
+            Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
         };
         let mut u = clamp(command, lo, hi);
         if u != command {
@@ -526,26 +568,38 @@ fn run(
             };
             acc.push(tj, r, pj, u);
             if keep {
-                tr.t_s.push(tj);
-                tr.reference_um.push(r);
-                tr.position_um.push(pj);
-                tr.measured_um.push(meas);
-                tr.voltage_v.push(u);
-                tr.command_v.push(command);
-                tr.error_um.push(r - pj);
+                tr.push(tj, r, pj, meas, u, command);
             }
             fast.advance(u);
         }
         u_prev = u;
     }
-    if acc.diverged {
-        return Err(ControlError::BadModel(
-            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
-                .into(),
-        ));
+    (tr, acc, saturated)
+}
+
+impl Trace {
+    fn with_capacity(n: usize) -> Trace {
+        Trace {
+            t_s: Vec::with_capacity(n),
+            reference_um: Vec::with_capacity(n),
+            position_um: Vec::with_capacity(n),
+            measured_um: Vec::with_capacity(n),
+            voltage_v: Vec::with_capacity(n),
+            command_v: Vec::with_capacity(n),
+            error_um: Vec::with_capacity(n),
+        }
     }
-    let metrics = acc.finish(saturated, n_ctrl);
-    Ok((keep.then_some(tr), metrics))
+
+    #[inline(always)]
+    fn push(&mut self, t: f64, r: f64, pos: f64, meas: f64, u: f64, command: f64) {
+        self.t_s.push(t);
+        self.reference_um.push(r);
+        self.position_um.push(pos);
+        self.measured_um.push(meas);
+        self.voltage_v.push(u);
+        self.command_v.push(command);
+        self.error_um.push(r - pos);
+    }
 }
 
 /// `x` limited to `[lo, hi]` (lo <= hi checked once, outside the loop).

@@ -137,6 +137,7 @@ fn voltage_ok(v: &VoltageCheck, pid: &Pid) -> Option<(f64, f64)> {
         t0_s: 0.0,
     };
     let (_, m) = simulate(&v.cfg, &Drive::Closed(*pid), &step, v.duration_s).ok()?;
+    m.status.check().ok()?;
     let settled = m.steady_state_error_um.abs() <= 0.02 * v.step_um.abs();
     (m.saturation_fraction == 0.0 && settled).then_some((m.u_min_v, m.u_max_v))
 }

@@ -138,7 +138,9 @@ pub struct MsReport {
     pub wrong_sign: Vec<String>,
 }
 
-fn wrong_sign(pid: &Pid, sgn: f64) -> Vec<String> {
+/// The gains of `pid` ("kp", "ki", "kd") whose sign is opposite to `sgn`, the sign of
+/// the loop's DC gain ([`super::loop_sign`]).
+pub fn wrong_sign(pid: &Pid, sgn: f64) -> Vec<String> {
     [("kp", pid.kp), ("ki", pid.ki), ("kd", pid.kd)]
         .iter()
         .filter(|(_, g)| sgn * g < 0.0)
