@@ -3,10 +3,14 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
-use control::Pid;
-use serde::Deserialize;
+use std::io::Write;
 
+use anyhow::{Result, bail};
+use control::discrete::DiscretePid;
+use control::{AntiWindup, DerivativeOn, Pid};
+use serde::{Deserialize, Serialize};
+
+use crate::atomic::write_atomic;
 use crate::source::{Source, parse_toml};
 
 /// The embedded controllers: ZN-PI (Eq 5.6), ISE-PI (Eq 4.6), PI-D (Eqs 4.9, 4.10).
@@ -28,17 +32,157 @@ pub const CONTROLLERS: [(&str, &str, &str); 3] = [
     ),
 ];
 
-#[derive(Debug, Deserialize)]
-#[allow(dead_code)] // `source` fields are informative: read so that unknown keys can be refused
+/// A controller file as written and read (format version 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct ControllerToml {
-    version: u32,
-    name: String,
+pub struct ControllerFile {
+    /// Format version (1).
+    pub version: u32,
+    /// Name of the controller.
+    pub name: String,
+    /// Where it came from (informative).
     #[serde(default)]
-    source: String,
-    pid: Pid,
+    pub source: String,
+    /// The continuous controller.
+    pub pid: Pid,
+    /// The discretisation at the controller rate (written by `piezoctl tune`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discrete: Option<DiscreteTable>,
+}
+
+/// The `[discrete]` table: the law of [`control::discrete`] at `ts_s`, as difference
+/// equations in powers of `z^-1`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiscreteTable {
+    /// Controller period (s).
+    pub ts_s: f64,
+    /// The integrator's discretisation (`forward_euler`: `Ki Ts z^-1 / (1 - z^-1)`).
     #[serde(default)]
-    discrete: Option<toml::Value>,
+    pub integrator: String,
+    /// The derivative's (`backward_euler`: `Kd (1 - z^-1) / ((Tf + Ts) - Tf z^-1)`).
+    #[serde(default)]
+    pub derivative: String,
+    /// Error path `C1(z)`, numerator.
+    #[serde(default)]
+    pub num_z: Vec<f64>,
+    /// Error path `C1(z)`, denominator (`den_z[0] = 1`).
+    #[serde(default)]
+    pub den_z: Vec<f64>,
+    /// Derivative on the measurement `C2(z)` (subtracted from u), numerator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement_num_z: Option<Vec<f64>>,
+    /// Its denominator.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement_den_z: Option<Vec<f64>>,
+}
+
+impl DiscreteTable {
+    /// The table of `pid` at `ts_s`: the coefficients of the law the loop runs.
+    pub fn of(pid: &Pid, ts_s: f64) -> Result<DiscreteTable> {
+        let c = DiscretePid::new(pid, ts_s)?.coefficients();
+        let (measurement_num_z, measurement_den_z) = match c.measurement {
+            Some(m) => (Some(m.num), Some(m.den)),
+            None => (None, None),
+        };
+        Ok(DiscreteTable {
+            ts_s,
+            integrator: "forward_euler".into(),
+            derivative: "backward_euler".into(),
+            num_z: c.error.num,
+            den_z: c.error.den,
+            measurement_num_z,
+            measurement_den_z,
+        })
+    }
+}
+
+impl ControllerFile {
+    /// The file for `pid` with its `[discrete]` table at `ts_s`.
+    pub fn new(pid: &Pid, name: &str, source: &str, ts_s: f64) -> Result<ControllerFile> {
+        Ok(ControllerFile {
+            version: 1,
+            name: name.to_string(),
+            source: source.to_string(),
+            pid: *pid,
+            discrete: Some(DiscreteTable::of(pid, ts_s)?),
+        })
+    }
+
+    /// The file's text, with the comments that say what the numbers are (the layout of
+    /// `data/controllers/zn_pi.toml`; floats in their shortest round-trip form).
+    pub fn to_toml(&self) -> String {
+        let pid = &self.pid;
+        let esc = |s: &str| s.replace('\\', "\\\\").replace('"', "\\\"");
+        let mut s = String::new();
+        s.push_str(
+            "# piezoctl controller file, format version 1 (see data/controllers/zn_pi.toml).\n",
+        );
+        s.push_str("# Written by `piezoctl tune`; [discrete] records the discretisation that\n");
+        s.push_str("# `simulate` applies itself at the controller rate (informative).\n");
+        s.push_str(&format!("version = {}\n", self.version));
+        s.push_str(&format!("name = \"{}\"\n", esc(&self.name)));
+        s.push_str(&format!("source = \"{}\"\n\n", esc(&self.source)));
+        s.push_str("[pid]\n");
+        s.push_str(&format!("kp = {:?}\n", pid.kp));
+        s.push_str(&format!("ki = {:?}\n", pid.ki));
+        s.push_str(&format!("kd = {:?}\n", pid.kd));
+        s.push_str(&format!("tf_s = {:?}\n", pid.tf_s));
+        s.push_str(&format!(
+            "derivative_on = \"{}\"\n",
+            match pid.derivative_on {
+                DerivativeOn::Error => "error",
+                DerivativeOn::Measurement => "measurement",
+            }
+        ));
+        s.push_str(&match pid.anti_windup {
+            AntiWindup::None => "anti_windup = { kind = \"none\" }\n".to_string(),
+            AntiWindup::Clamping => "anti_windup = { kind = \"clamping\" }\n".to_string(),
+            AntiWindup::BackCalculation { tt_s } => {
+                format!("anti_windup = {{ kind = \"back_calculation\", tt_s = {tt_s:?} }}\n")
+            }
+        });
+        if let Some(d) = &self.discrete {
+            s.push_str(&discrete_text(d));
+        }
+        s
+    }
+}
+
+fn toml_list(v: &[f64]) -> String {
+    let items: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+    format!("[{}]", items.join(", "))
+}
+
+fn discrete_text(d: &DiscreteTable) -> String {
+    let mut s = String::from("\n[discrete]\n");
+    s.push_str(&format!("ts_s = {:?}\n", d.ts_s));
+    s.push_str(&format!(
+        "integrator = \"{}\"  # Ki Ts z^-1 / (1 - z^-1)\n",
+        d.integrator
+    ));
+    s.push_str(&format!(
+        "derivative = \"{}\"  # Kd (1 - z^-1) / ((Tf + Ts) - Tf z^-1)\n",
+        d.derivative
+    ));
+    s.push_str("# error path C1(z) = num_z / den_z, coefficients of z^0, z^-1, ...\n");
+    s.push_str(&format!("num_z = {}\n", toml_list(&d.num_z)));
+    s.push_str(&format!("den_z = {}\n", toml_list(&d.den_z)));
+    if let (Some(n), Some(dd)) = (&d.measurement_num_z, &d.measurement_den_z) {
+        s.push_str("# derivative on the measurement C2(z) (subtracted from u)\n");
+        s.push_str(&format!("measurement_num_z = {}\n", toml_list(n)));
+        s.push_str(&format!("measurement_den_z = {}\n", toml_list(dd)));
+    }
+    s
+}
+
+/// Write `file` to `path` atomically, never over one of `inputs`.
+pub fn write_controller(path: &Path, inputs: &[&Path], file: &ControllerFile) -> Result<()> {
+    let body = file.to_toml();
+    write_atomic(path, inputs, |w: &mut dyn Write| {
+        w.write_all(body.as_bytes())?;
+        Ok(())
+    })
 }
 
 /// A controller file, checked.
@@ -48,13 +192,63 @@ pub struct ControllerSpec {
     pub source_name: String,
     /// Its `name`.
     pub name: String,
+    /// Its `source` note.
+    pub source: String,
     /// The controller.
     pub pid: Pid,
+    /// Its `[discrete]` table, when it has one.
+    pub discrete: Option<DiscreteTable>,
+}
+
+impl ControllerSpec {
+    /// Refuse a file whose `[discrete]` table was written for another controller rate
+    /// than the loop's `ts_s` (set by `flag`): its coefficients are not the law the loop
+    /// would run.
+    pub fn check_rate(&self, ts_s: f64, flag: &str) -> Result<()> {
+        let Some(d) = &self.discrete else {
+            return Ok(());
+        };
+        if (d.ts_s - ts_s).abs() <= 1e-9 * ts_s.abs() {
+            return Ok(());
+        }
+        bail!(
+            "{}: its [discrete] table records the controller at {} (ts_s = {:?} s), but the \
+             loop runs at {} ({flag}, {:?} s): the recorded coefficients are not what the \
+             loop would run; give {flag} {} or write the controller again at this rate \
+             (piezoctl tune ... {flag} {})",
+            self.source_name,
+            hz(1.0 / d.ts_s),
+            d.ts_s,
+            hz(1.0 / ts_s),
+            ts_s,
+            hz_arg(1.0 / d.ts_s),
+            hz_arg(1.0 / ts_s),
+        )
+    }
+}
+
+/// A rate for a message: `50 kHz`, `12.5 kHz`, `800 Hz`.
+fn hz(f: f64) -> String {
+    if f >= 1e3 {
+        format!("{} kHz", trim(f / 1e3))
+    } else {
+        format!("{} Hz", trim(f))
+    }
+}
+
+/// A rate as a flag value: `50kHz`.
+fn hz_arg(f: f64) -> String {
+    hz(f).replace(' ', "")
+}
+
+fn trim(x: f64) -> String {
+    let s = format!("{x:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// Parse a controller file.
 pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
-    let c: ControllerToml = parse_toml(&src.name, &src.text)?;
+    let c: ControllerFile = parse_toml(&src.name, &src.text)?;
     if c.version != 1 {
         return Err(src.err_at(
             "",
@@ -63,11 +257,21 @@ pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
         ));
     }
     c.pid.validate().map_err(|e| src.err_at("pid", "kp", e))?;
-    let _ = (&c.source, &c.discrete);
+    if let Some(d) = &c.discrete {
+        if !(d.ts_s > 0.0 && d.ts_s.is_finite()) {
+            return Err(src.err_at(
+                "discrete",
+                "ts_s",
+                format!("expected a positive period in seconds, found {}", d.ts_s),
+            ));
+        }
+    }
     Ok(ControllerSpec {
         source_name: src.name.clone(),
         name: c.name,
+        source: c.source,
         pid: c.pid,
+        discrete: c.discrete,
     })
 }
 
@@ -90,11 +294,124 @@ pub fn controller_source(arg: &str) -> Result<Source> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use control::discrete::PidState;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
     #[test]
     fn embedded_controllers_load() {
         for (_, name, text) in CONTROLLERS {
             load_controller(&Source::embedded(name, text)).unwrap();
         }
+    }
+
+    fn pi_d() -> Pid {
+        Pid {
+            kp: 0.5,
+            ki: 2000.0,
+            kd: 1e-5,
+            tf_s: 1e-4,
+            derivative_on: DerivativeOn::Measurement,
+            anti_windup: AntiWindup::Clamping,
+        }
+    }
+
+    #[test]
+    fn written_controller_reads_back() {
+        let f = ControllerFile::new(&pi_d(), "a \"test\"", "here", 2e-5).unwrap();
+        let c = load_controller(&Source::embedded("t.toml", &f.to_toml())).unwrap();
+        assert_eq!(c.pid, pi_d());
+        assert_eq!(c.name, "a \"test\"");
+        assert_eq!(c.discrete, f.discrete);
+        // The schema serialises to TOML that reads back to the same file.
+        let text = toml::to_string(&f).unwrap();
+        let back: ControllerFile = parse_toml("serde.toml", &text).unwrap();
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn a_file_for_another_rate_is_refused() {
+        let f = ControllerFile::new(&Pid::pi(0.864, 2894.0), "zn", "", 2e-5).unwrap();
+        let c = load_controller(&Source::embedded("zn.toml", &f.to_toml())).unwrap();
+        c.check_rate(1.0 / 50e3, "--rate").unwrap();
+        let e = c.check_rate(1e-5, "--rate").unwrap_err().to_string();
+        assert!(
+            e.starts_with("zn.toml: ") && e.contains("50 kHz") && e.contains("100 kHz"),
+            "{e}"
+        );
+        assert!(e.contains("--rate 50kHz"), "{e}");
+    }
+
+    /// The recorded `[discrete]` difference equations, run on `e` and `y` from rest
+    /// (`y` relative to its first sample, as the law starts its derivative there).
+    fn recorded_law(d: &DiscreteTable, e: &[f64], y: &[f64]) -> Vec<f64> {
+        let run = |num: &[f64], den: &[f64], x: &[f64]| {
+            control::discrete::ZPoly {
+                num: num.to_vec(),
+                den: den.to_vec(),
+            }
+            .filter(x)
+        };
+        let mut u = run(&d.num_z, &d.den_z, e);
+        if let (Some(n), Some(m)) = (&d.measurement_num_z, &d.measurement_den_z) {
+            let dy: Vec<f64> = y.iter().map(|v| v - y[0]).collect();
+            for (a, b) in u.iter_mut().zip(run(n, m, &dy)) {
+                *a -= b;
+            }
+        }
+        u
+    }
+
+    #[test]
+    fn recorded_coefficients_are_what_the_loop_runs() {
+        // Written, read back from the text, and run as difference equations: the same
+        // numbers as the loop's law (DiscretePid::step) on the same inputs, to 1e-12.
+        let mut runner = TestRunner::new_with_rng(
+            Config {
+                cases: 128,
+                ..Config::default()
+            },
+            TestRng::from_seed(RngAlgorithm::ChaCha, &[11u8; 32]),
+        );
+        let strategy = (
+            (-5.0f64..5.0, -5e3f64..5e3, -1e-3f64..1e-3, 0.0f64..1e-3),
+            (any::<bool>(), 1e-6f64..1e-3),
+            proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 100),
+        );
+        runner
+            .run(&strategy, |((kp, ki, kd, tf_s), (on_meas, ts), ey)| {
+                let pid = Pid {
+                    kp,
+                    ki,
+                    kd,
+                    tf_s,
+                    derivative_on: if on_meas {
+                        DerivativeOn::Measurement
+                    } else {
+                        DerivativeOn::Error
+                    },
+                    anti_windup: AntiWindup::None,
+                };
+                let text = ControllerFile::new(&pid, "p", "", ts).unwrap().to_toml();
+                let spec = load_controller(&Source::embedded("p.toml", &text)).unwrap();
+                let d = spec.discrete.unwrap();
+                prop_assert_eq!(d.ts_s, ts);
+                let (e, y): (Vec<f64>, Vec<f64>) = ey.into_iter().unzip();
+                let want = recorded_law(&d, &e, &y);
+                let law = DiscretePid::new(&spec.pid, d.ts_s).unwrap();
+                let mut st = PidState::default();
+                let inf = f64::INFINITY;
+                for k in 0..e.len() {
+                    let u = law.step(&mut st, k == 0, e[k], y[k], -inf, inf);
+                    let tol = 1e-12 * u.abs().max(want[k].abs()).max(1.0);
+                    prop_assert!(
+                        (u - want[k]).abs() <= tol,
+                        "{pid:?} at {ts}: {u} vs {}",
+                        want[k]
+                    );
+                }
+                Ok(())
+            })
+            .unwrap();
     }
 }

@@ -9,6 +9,7 @@ pub mod atomic;
 pub mod controller_file;
 pub mod csv_in;
 pub mod csv_out;
+pub mod frf_file;
 pub mod mcap_in;
 pub mod mcap_out;
 pub mod plant_file;
