@@ -9,7 +9,9 @@
 
 mod cmd;
 
+mod loop_args;
 mod plot;
+mod render;
 mod units;
 
 use std::process::ExitCode;

@@ -13,15 +13,15 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use control::loops::closed_loop_ss;
 use control::margins::Margins;
+use control::report::{self, ContinuousStep};
 use control::reference::Reference;
 use control::sampled::simulate_metrics;
-use control::stepinfo::{StepInfo, StepInfoOptions, step_info};
+use control::stepinfo::StepInfoOptions;
 use control::tuning::ise::{IseOptions, IseStructure};
 use control::tuning::{ise, zn};
 use control::{Drive, LoopConfig, Pid, RunMetrics};
-use plant::{Mode, Ss, Timebase, Zpk};
+use plant::{Mode, Zpk};
 use serde::Serialize;
 use sysid::PolyModel;
 use sysid::arx::{ArxProcedure, arx_procedure};
@@ -30,7 +30,8 @@ use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
 
-use crate::cmd::analyze::{self, CutArg, LoopArgs, LoopPlant, emit, load_loop_plant};
+use crate::loop_args::{self, CutArg, LoopArgs, LoopPlant, load_loop_plant};
+use crate::render::emit;
 use piezo_io::controller_file;
 
 /// Arguments of `piezoctl reproduce`.
@@ -260,29 +261,14 @@ fn sampled(m: &RunMetrics) -> Cell {
 
 /// Unit step of the continuous loop (no limits, no converters): metrics, final error
 /// and the control voltage's range (u jumps to kp at t = 0+: the feedthrough counts).
-fn continuous_step(
-    lp: &LoopPlant,
-    pid: &Pid,
-    duration_s: f64,
-) -> Result<(StepInfo, f64, f64, f64)> {
-    let cl = closed_loop_ss(&lp.p_ss, lp.spec.sensor_gain, pid)?;
-    let tb = Timebase::Continuous;
-    let y = Ss::new(cl.a.clone(), cl.b.clone(), -&cl.c_e, 1.0 - cl.d_e, tb)?;
-    let u = Ss::new(cl.a.clone(), cl.b.clone(), cl.c_u.clone(), cl.d_u, tb)?;
-    let n = 40_000;
-    let dt = duration_s / n as f64;
-    let (ry, ru) = (y.step(1.0, dt, n + 1)?, u.step(1.0, dt, n + 1)?);
-    let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
-    let opts = StepInfoOptions {
-        final_value: Some(1.0),
-        ..Default::default()
-    };
-    let info = step_info(&t, &ry, 0.0, 0.0, &opts)?;
-    let u_all = ru.iter().copied().chain([cl.d_u]);
-    let (lo, hi) = u_all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    Ok((info, (ry[n] - 1.0).abs(), lo, hi))
+fn continuous_step(lp: &LoopPlant, pid: &Pid, duration_s: f64) -> Result<ContinuousStep> {
+    Ok(report::continuous_step(
+        &lp.rig.p_ss,
+        lp.rig.sensor_gain,
+        pid,
+        1.0,
+        duration_s,
+    )?)
 }
 
 /// Unit step of the sampled loop at period `ts_s` with the -50..500 V limits and ideal
@@ -292,7 +278,7 @@ fn limited_step(lp: &LoopPlant, pid: &Pid, ts_s: f64, duration_s: f64) -> Result
         dac: None,
         decoder: None,
         adc: None,
-        ..analyze::loop_config(lp, ts_s)
+        ..lp.rig.loop_config(ts_s)
     };
     let r = Reference::Step {
         amplitude_um: 1.0,
@@ -303,7 +289,9 @@ fn limited_step(lp: &LoopPlant, pid: &Pid, ts_s: f64, duration_s: f64) -> Result
         ..Default::default()
     };
     let d = Drive::Closed(*pid);
-    Ok(simulate_metrics(&cfg, &d, &r, duration_s, &opts)?)
+    let m = simulate_metrics(&cfg, &d, &r, duration_s, &opts)?;
+    m.status.check()?;
+    Ok(m)
 }
 
 fn within(lp: &LoopPlant, lo: f64, hi: f64) -> &'static str {
@@ -311,20 +299,6 @@ fn within(lp: &LoopPlant, lo: f64, hi: f64) -> &'static str {
     match lo >= a && hi <= b {
         true => " V (within the voltage limits: no saturation)",
         false => " V (beyond the voltage limits, which are not applied here)",
-    }
-}
-
-fn common(cut: CutArg) -> LoopArgs {
-    LoopArgs {
-        no_amplifier: false,
-        cut,
-        step: 1.0,
-        ts: plant::thesis::TS_S,
-        duration: None,
-        points_per_decade: 200,
-        f_max: None,
-        json: false,
-        plot: None,
     }
 }
 
@@ -336,22 +310,24 @@ fn embedded_controller(name: &str) -> Result<Pid> {
 /// from the matched d2c, `gh` the chapter 4 loop G H, `agh` the chapter 5.3 loop A G H.
 fn figures(d2c: &Zpk, gh: &LoopPlant, agh: &LoopPlant, fit_percent: f64) -> Result<Vec<Cell>> {
     let report = |lp: &LoopPlant, c: Option<(&str, Pid)>, cut| {
-        analyze::build_report(lp, c, None, &common(cut)).map(|b| b.report)
+        loop_args::analyze(lp, c, None, &LoopArgs::defaults(cut)).map(|b| b.report)
     };
     let tf = d2c.to_tf();
     let norm = |v: &[f64]| v.iter().map(|x| x / tf.den[0]).collect::<Vec<_>>();
-    let dc_db = gh.p.dcgain().map_or(NAN, |k| 20.0 * k.abs().log10());
+    let dc_db = gh.rig.p.dcgain().map_or(NAN, |k| 20.0 * k.abs().log10());
     let p = report(gh, None, CutArg::Error)?;
     let (ise_pi, pid) = (embedded_controller("ise-pi")?, embedded_controller("pi-d")?);
     let ise_r = report(gh, Some(("ise-pi", ise_pi)), CutArg::Error)?;
-    let (ise_step, _, _, ise_u) = continuous_step(gh, &ise_pi, 5e-4)?;
-    let (pid_step, _, pid_lo, pid_hi) = continuous_step(gh, &pid, 5e-4)?;
+    let ise = continuous_step(gh, &ise_pi, 5e-4)?;
+    let (ise_step, ise_u) = (ise.info, ise.u_max_v);
+    let pd = continuous_step(gh, &pid, 5e-4)?;
+    let (pid_step, pid_lo, pid_hi) = (pd.info, pd.u_min_v, pd.u_max_v);
     let pm = |cut| -> Result<f64> {
         let r = report(gh, Some(("pi-d", pid)), cut)?;
         Ok(r.margins.phase.map_or(NAN, |c| c.phase_margin_deg))
     };
     let h = agh.spec.sensor_gain;
-    let z = zn::zn(&agh.p.scaled(h), 0.0).context("Ziegler-Nichols on A G H")?;
+    let z = zn::zn(&agh.rig.hp(), 0.0).context("Ziegler-Nichols on A G H")?;
     let c = &z.critical;
     let second = z
         .crossings
@@ -361,21 +337,22 @@ fn figures(d2c: &Zpk, gh: &LoopPlant, agh: &LoopPlant, fit_percent: f64) -> Resu
         .map_or((NAN, NAN), |x| (x.gain, x.f_hz));
     let zn_pi = z.thesis_printed;
     let zn_r = report(agh, Some(("zn-pi", zn_pi)), CutArg::Error)?;
-    let (zn_step, zn_ess, _, _) = continuous_step(agh, &zn_pi, 0.1)?;
+    let zs = continuous_step(agh, &zn_pi, 0.1)?;
+    let (zn_step, zn_ess) = (zs.info, zs.final_error_um);
     let opts = IseOptions {
         structure: IseStructure::Pi,
         start: Some(z.pi),
         ..Default::default()
     };
-    let opt = ise::ise(&agh.p_ss, h, &opts)?;
+    let opt = ise::ise(&agh.rig.p_ss, h, &opts)?;
     let ti = z.pi.standard().and_then(|s| s.ti_s).unwrap_or(NAN);
     let m = &zn_r.margins;
     let ms = |t: Option<f64>| t.map_or(NAN, |t| t * 1e3);
     Ok(vec![
         coeffs(&norm(&tf.num)),
         coeffs(&norm(&tf.den)),
-        modes(&gh.p.pole_modes()),
-        modes(&gh.p.zero_modes()),
+        modes(&gh.rig.p.pole_modes()),
+        modes(&gh.rig.p.zero_modes()),
         kv(&[("DC gain", dc_db, " dB")]),
         margins(&p.margins),
         margins(&ise_r.margins),
@@ -452,18 +429,8 @@ fn identified_plants(base: &LoopPlant, g: &Zpk, gd: plant::Tf) -> Result<(LoopPl
         .context("the embedded plant has an amplifier")?;
     spec.loop_plant = amp.series(g)?;
     spec.loop_ss = spec.loop_plant.to_ss()?;
-    let gh = LoopPlant {
-        spec: spec.clone(),
-        p: g.clone(),
-        p_ss: g.to_ss()?,
-        amplifier: false,
-    };
-    let agh = LoopPlant {
-        p: spec.loop_plant.clone(),
-        p_ss: spec.loop_ss.clone(),
-        spec,
-        amplifier: true,
-    };
+    let gh = LoopPlant::new(spec.clone(), false)?;
+    let agh = LoopPlant::new(spec, true)?;
     Ok((gh, agh))
 }
 

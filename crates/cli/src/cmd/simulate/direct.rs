@@ -86,13 +86,7 @@ pub(super) fn run_bj(bj: &BjActuator, plant: &PlantSpec, args: &SimulateArgs) ->
     if n < 2 {
         bail!("{}: the input is too short to simulate", path.display());
     }
-    let limits = if args.no_limits {
-        None
-    } else if let Some(text) = &args.limits {
-        Some(parse_limits(text)?)
-    } else {
-        Some(plant.operating_v)
-    };
+    let limits = u_limits(args, plant)?;
     let mut u = csv_in::hold_resample(&col, ts, n);
     for v in &mut u {
         if let Some((lo, hi)) = limits {
@@ -166,41 +160,18 @@ pub(super) fn run_direct(args: &SimulateArgs, plant: &PlantSpec, bj: &BjActuator
     let n = r.u_v.len();
     let ts = 1.0 / args.rate;
     if let Some(o) = &args.output {
-        let ext = ext_of(o, &["csv", "mcap"], "-o")?;
-        atomic::write_atomic(o, &inputs, |w| {
-            if ext == "csv" {
-                let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
-                csv_out::write(
-                    w,
-                    &[
-                        ("time_s", &t),
-                        ("voltage_v", &r.u_v),
-                        ("output_um", &r.y_um),
-                    ],
-                )
-            } else {
-                let signals = [
-                    mcap_out::Signal {
-                        topic: "/u",
-                        unit: "V",
-                        quantity: "actuator voltage (input)",
-                        values: &r.u_v,
-                    },
-                    mcap_out::Signal {
-                        topic: "/y",
-                        unit: "um",
-                        quantity: "recorded displacement (Box-Jenkins output)",
-                        values: &r.y_um,
-                    },
-                ];
-                let layout = if args.mcap_per_sample {
-                    mcap_out::Layout::PerSample
-                } else {
-                    mcap_out::Layout::Block(1000)
-                };
-                mcap_out::write(w, &signals, args.rate, layout)
-            }
-        })?;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+        let columns = [
+            Column::new("voltage_v", "/u", "V", "actuator voltage (input)", &r.u_v),
+            Column::new(
+                "output_um",
+                "/y",
+                "um",
+                "recorded displacement (Box-Jenkins output)",
+                &r.y_um,
+            ),
+        ];
+        write_columns(o, &inputs, &t, &columns, args.rate, args.mcap_per_sample)?;
     }
     if let Some(p) = &args.plot {
         ext_of(p, &["svg", "png"], "--plot")?;

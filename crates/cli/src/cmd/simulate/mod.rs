@@ -23,7 +23,9 @@ mod direct;
 mod output;
 
 use direct::{direct_bj, read_input_voltage, run_direct};
-use output::{decimate, draw, ext_of, json_report, print_report, write_trace};
+use output::{
+    Column, decimate, draw, ext_of, json_report, print_report, trace_columns, write_columns,
+};
 
 /// Arguments of `piezoctl simulate`.
 #[derive(Debug, Args)]
@@ -168,6 +170,18 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
+/// The voltage limits: none (`--no-limits`), `--limits`, or the plant file's operating
+/// range.
+fn u_limits(args: &SimulateArgs, plant: &PlantSpec) -> Result<Option<(f64, f64)>> {
+    Ok(if args.no_limits {
+        None
+    } else if let Some(text) = &args.limits {
+        Some(parse_limits(text)?)
+    } else {
+        Some(plant.operating_v)
+    })
+}
+
 fn parse_limits(text: &str) -> Result<(f64, f64)> {
     let (a, b) = text.split_once(',').with_context(|| {
         format!("--limits '{text}': expected LOW,HIGH with units, e.g. -50V,500V")
@@ -293,15 +307,10 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             inputs.push(p.clone());
         }
         let c = controller_file::load_controller(&src)?;
+        c.check_rate(ts_s, "--rate")?;
         (Drive::Closed(c.pid), Some(c))
     };
-    let u_limits_v = if args.no_limits {
-        None
-    } else if let Some(text) = &args.limits {
-        Some(parse_limits(text)?)
-    } else {
-        Some(plant.operating_v)
-    };
+    let u_limits_v = u_limits(args, &plant)?;
     if let (Some((lo, hi)), Some((alo, ahi))) = (u_limits_v, plant.absolute_v) {
         if lo < alo || hi > ahi {
             bail!(
@@ -378,10 +387,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     };
     let inputs: Vec<&Path> = s.inputs.iter().map(|p| p.as_path()).collect();
     if let (Some(o), Some(trace)) = (&args.output, &trace) {
-        write_trace(
+        write_columns(
             o,
             &inputs,
-            trace,
+            &trace.t_s,
+            &trace_columns(trace),
             args.rate * args.oversample as f64,
             args.mcap_per_sample,
         )?;

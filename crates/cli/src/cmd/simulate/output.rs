@@ -17,67 +17,53 @@ pub(super) fn ext_of(p: &Path, allowed: &[&str], flag: &str) -> Result<String> {
     Ok(e)
 }
 
-pub(super) fn write_trace(
+/// One signal of a trace file: its CSV column name and its MCAP topic.
+pub(super) struct Column<'a> {
+    pub csv: &'a str,
+    pub signal: mcap_out::Signal<'a>,
+}
+
+impl<'a> Column<'a> {
+    pub(super) fn new(
+        csv: &'a str,
+        topic: &'a str,
+        unit: &'a str,
+        quantity: &'a str,
+        values: &'a [f64],
+    ) -> Column<'a> {
+        Column {
+            csv,
+            signal: mcap_out::Signal {
+                topic,
+                unit,
+                quantity,
+                values,
+            },
+        }
+    }
+}
+
+/// Write signals sampled at `rate_hz` from t = 0 to `path`: CSV (the times `t_s` in a
+/// `time_s` column first) or MCAP (one topic per signal), by the extension.
+pub(super) fn write_columns(
     path: &Path,
     inputs: &[&Path],
-    tr: &Trace,
+    t_s: &[f64],
+    columns: &[Column<'_>],
     rate_hz: f64,
     per_sample: bool,
 ) -> Result<()> {
     let ext = ext_of(path, &["csv", "mcap"], "-o")?;
     atomic::write_atomic(path, inputs, |w| {
         if ext == "csv" {
-            csv_out::write(
-                w,
-                &[
-                    ("time_s", &tr.t_s),
-                    ("reference_um", &tr.reference_um),
-                    ("position_um", &tr.position_um),
-                    ("measured_um", &tr.measured_um),
-                    ("voltage_v", &tr.voltage_v),
-                    ("command_v", &tr.command_v),
-                    ("error_um", &tr.error_um),
-                ],
-            )
+            let mut cols: Vec<(&str, &[f64])> = vec![("time_s", t_s)];
+            cols.extend(columns.iter().map(|c| (c.csv, c.signal.values)));
+            csv_out::write(w, &cols)
         } else {
-            let signals = [
-                mcap_out::Signal {
-                    topic: "/reference",
-                    unit: "um",
-                    quantity: "reference position (sensor frame)",
-                    values: &tr.reference_um,
-                },
-                mcap_out::Signal {
-                    topic: "/position",
-                    unit: "um",
-                    quantity: "true position (sensor frame)",
-                    values: &tr.position_um,
-                },
-                mcap_out::Signal {
-                    topic: "/measured",
-                    unit: "um",
-                    quantity: "measured position after noise, decoder and ADC",
-                    values: &tr.measured_um,
-                },
-                mcap_out::Signal {
-                    topic: "/voltage",
-                    unit: "V",
-                    quantity: "actuator voltage after saturation and DAC",
-                    values: &tr.voltage_v,
-                },
-                mcap_out::Signal {
-                    topic: "/command",
-                    unit: "V",
-                    quantity: "controller output before saturation",
-                    values: &tr.command_v,
-                },
-                mcap_out::Signal {
-                    topic: "/error",
-                    unit: "um",
-                    quantity: "reference minus true position",
-                    values: &tr.error_um,
-                },
-            ];
+            let signals: Vec<mcap_out::Signal<'_>> = columns
+                .iter()
+                .map(|c| mcap_out::Signal { ..c.signal })
+                .collect();
             let layout = if per_sample {
                 mcap_out::Layout::PerSample
             } else {
@@ -86,6 +72,54 @@ pub(super) fn write_trace(
             mcap_out::write(w, &signals, rate_hz, layout)
         }
     })
+}
+
+/// The columns of a loop trace.
+pub(super) fn trace_columns(tr: &Trace) -> [Column<'_>; 6] {
+    [
+        Column::new(
+            "reference_um",
+            "/reference",
+            "um",
+            "reference position (sensor frame)",
+            &tr.reference_um,
+        ),
+        Column::new(
+            "position_um",
+            "/position",
+            "um",
+            "true position (sensor frame)",
+            &tr.position_um,
+        ),
+        Column::new(
+            "measured_um",
+            "/measured",
+            "um",
+            "measured position after noise, decoder and ADC",
+            &tr.measured_um,
+        ),
+        Column::new(
+            "voltage_v",
+            "/voltage",
+            "V",
+            "actuator voltage after saturation and DAC",
+            &tr.voltage_v,
+        ),
+        Column::new(
+            "command_v",
+            "/command",
+            "V",
+            "controller output before saturation",
+            &tr.command_v,
+        ),
+        Column::new(
+            "error_um",
+            "/error",
+            "um",
+            "reference minus true position",
+            &tr.error_um,
+        ),
+    ]
 }
 
 /// Min/max decimation to at most about `max_points` points (keeps peaks visible).

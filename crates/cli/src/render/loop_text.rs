@@ -1,6 +1,9 @@
 //! The loop report as text: controller forms, margins, step metrics.
 
-use super::*;
+use control::margins::Margins;
+use control::report::{LoopReport, StepReport};
+use control::Pid;
+use plant::Mode;
 
 pub(super) fn opt_s(v: Option<f64>, scale: f64, unit: &str) -> String {
     v.map_or("-".into(), |x| format!("{:.4} {unit}", x * scale))
@@ -232,17 +235,4 @@ pub fn step_text(st: &StepReport) -> String {
         None => s.push_str("  continuous loop: unstable or not computable, no step metrics\n"),
     }
     s
-}
-
-/// Write to stdout; a closed pipe (`piezoctl ... | head`) ends the output quietly instead
-/// of panicking.
-pub fn emit(text: &str) -> Result<()> {
-    use std::io::Write as _;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(anyhow!("cannot write to stdout: {e}"))
-        }
-        _ => Ok(()),
-    }
 }

@@ -1,9 +1,16 @@
 //! The loop report as a figure: Bode diagram with the margins, Nyquist plot, step.
 
-use super::*;
+use std::path::Path;
+
+use anyhow::{Result, bail};
+use control::freqgrid::GridOptions;
+use control::report::LoopAnalysis;
+use num_complex::Complex64;
+
+use crate::plot::{self, Legend, Panel, Scale};
 
 /// Plot the Bode diagram with the margins marked, the Nyquist plot and the step.
-pub fn plot_report(path: &Path, b: &Built) -> Result<()> {
+pub fn plot_report(path: &Path, b: &LoopAnalysis) -> Result<()> {
     let (f, l): (Vec<f64>, Vec<Complex64>) = match (&b.l, &b.l_frf) {
         (Some(z), _) => {
             let g = control::freqgrid::model_grid(z, &GridOptions::default());

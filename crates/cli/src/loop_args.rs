@@ -1,0 +1,183 @@
+//! What `analyze`, `tune` and `reproduce` share on the command-line side: the loop's
+//! flags ([`LoopArgs`], turned into [`control::report::ReportOptions`] here, once) and
+//! the plant of the loop loaded from a plant file ([`load_loop_plant`]). The report
+//! itself is a library call, [`control::report::analyze_loop`].
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Result, anyhow, bail};
+use clap::{Args, ValueEnum};
+use control::freqgrid::GridOptions;
+use control::loops::Cut;
+use control::report::{self, LoopAnalysis, ReportOptions};
+use control::{DerivativeOn, Pid};
+use plant::Frf;
+
+use crate::units;
+use piezo_io::plant_file::{self, PlantSpec};
+
+/// Where the loop is cut (`--cut`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CutArg {
+    /// At the error signal (outer loop): L = C1 H P / (1 + C2 H P).
+    Error,
+    /// At the plant input: L = (C1 + C2) H P.
+    PlantInput,
+}
+
+impl From<CutArg> for Cut {
+    fn from(c: CutArg) -> Cut {
+        match c {
+            CutArg::Error => Cut::Error,
+            CutArg::PlantInput => Cut::PlantInput,
+        }
+    }
+}
+
+/// Options shared by `analyze` and `tune`: the plant, the loop and the step test.
+#[derive(Debug, Clone, Args)]
+pub struct LoopArgs {
+    /// Analyse the actuator alone, leaving out the plant file's [amplifier] table (the
+    /// thesis's chapter 4 loop G H).
+    #[arg(long)]
+    pub no_amplifier: bool,
+    /// Where the loop is cut for the margins (the closed-loop poles do not depend on it).
+    #[arg(long, value_enum, default_value = "error")]
+    pub cut: CutArg,
+    /// Step size of the sampled-data step test, with unit (e.g. 1um, 250nm).
+    #[arg(long, default_value = "1um", value_parser = units::length_um)]
+    pub step: f64,
+    /// Controller period of the sampled-data loop, with unit (thesis 2.2: 20us, 50 kHz).
+    #[arg(long, default_value = "20us", value_parser = units::positive_time_s)]
+    pub ts: f64,
+    /// Length of the step test, with unit (default: 2 / bandwidth, between 5 ms and 2 s).
+    #[arg(long, value_parser = units::positive_time_s)]
+    pub duration: Option<f64>,
+    /// Density of the model's frequency grid in points per decade (a band around every
+    /// lightly damped pole and zero is always added).
+    #[arg(long, default_value_t = 200)]
+    pub points_per_decade: usize,
+    /// Highest frequency of the model's grid, with unit (default: 1000 x the fastest root).
+    /// A crossing above it is not found: the report then warns.
+    #[arg(long, value_parser = units::positive_frequency_hz)]
+    pub f_max: Option<f64>,
+    /// Print the figures as JSON on stdout instead of the text report.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the open-loop Bode diagram with the margins marked, the Nyquist plot and the
+    /// step response with the control voltage into this file (.svg or .png).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+impl LoopArgs {
+    /// The library's options for these flags.
+    pub fn report_options(&self) -> ReportOptions {
+        ReportOptions {
+            cut: self.cut.into(),
+            grid: GridOptions {
+                points_per_decade: self.points_per_decade.max(2),
+                omega_max: self.f_max.map(|f| f * 2.0 * std::f64::consts::PI),
+                ..Default::default()
+            },
+            step_um: self.step,
+            ts_s: self.ts,
+            duration_s: self.duration,
+        }
+    }
+
+    /// The defaults of every flag, with the cut `cut` (as `reproduce` runs the report).
+    pub fn defaults(cut: CutArg) -> LoopArgs {
+        LoopArgs {
+            no_amplifier: false,
+            cut,
+            step: 1.0,
+            ts: plant::thesis::TS_S,
+            duration: None,
+            points_per_decade: 200,
+            f_max: None,
+            json: false,
+            plot: None,
+        }
+    }
+}
+
+/// The plant of the loop, resolved from a plant file.
+#[derive(Debug, Clone)]
+pub struct LoopPlant {
+    /// The file's content.
+    pub spec: PlantSpec,
+    /// The loop's plant as the library takes it (amplifier x actuator, or the actuator
+    /// alone; sensor, limits, converters).
+    pub rig: report::LoopPlant,
+}
+
+impl LoopPlant {
+    /// The loop of `spec`, with its amplifier or without.
+    pub fn new(spec: PlantSpec, amplifier: bool) -> Result<LoopPlant> {
+        let p = if amplifier {
+            spec.loop_plant.clone()
+        } else {
+            spec.actuator.clone()
+        };
+        let p_ss = p
+            .to_ss()
+            .map_err(|e| anyhow!("{}: {e}", spec.source_name))?;
+        let rig = report::LoopPlant {
+            name: spec.name.clone(),
+            source: spec.source_name.clone(),
+            amplifier,
+            p,
+            p_ss,
+            sensor_gain: spec.sensor_gain,
+            u_limits_v: spec.operating_v,
+            converters: [spec.dac, spec.decoder, spec.adc],
+        };
+        Ok(LoopPlant { spec, rig })
+    }
+}
+
+/// Load the plant (default: the embedded thesis plant).
+pub fn load_loop_plant(model: Option<&Path>, no_amplifier: bool) -> Result<LoopPlant> {
+    let src = plant_file::plant_source(model)?;
+    let spec = plant_file::load_plant(&src)?;
+    let amplifier = !(no_amplifier || spec.amplifier.is_none());
+    let p = if amplifier {
+        &spec.loop_plant
+    } else {
+        &spec.actuator
+    };
+    if p.poles.is_empty() {
+        bail!(
+            "{}: the plant has no poles (a static gain): there is no loop dynamics to analyse",
+            spec.source_name
+        );
+    }
+    LoopPlant::new(spec, amplifier)
+}
+
+/// The report of `lp` under `controller` with these flags, on the model or on the
+/// measured response `frf` of `H P`.
+pub fn analyze(
+    lp: &LoopPlant,
+    controller: Option<(&str, Pid)>,
+    frf: Option<&Frf>,
+    args: &LoopArgs,
+) -> Result<LoopAnalysis> {
+    let pid = controller.map_or(Pid::pi(1.0, 0.0), |c| c.1);
+    if frf.is_some()
+        && pid.derivative_on == DerivativeOn::Measurement
+        && pid.kd != 0.0
+        && args.cut == CutArg::Error
+    {
+        bail!(
+            "margins of a measured response with the derivative on the measurement \
+             need the loop cut at the plant input (--cut plant-input)"
+        );
+    }
+    let a = report::analyze_loop(&lp.rig, controller, frf, &args.report_options())?;
+    if let Some(st) = &a.report.step {
+        st.metrics.status.check()?;
+    }
+    Ok(a)
+}
