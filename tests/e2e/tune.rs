@@ -7,7 +7,7 @@ use std::path::Path;
 use num_complex::Complex64;
 use plant::{Tf, Timebase};
 
-use crate::common::{fails, ok_json, ok_text, rel};
+use crate::common::{fails, ok, ok_json, ok_text, rel};
 
 fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
@@ -285,6 +285,29 @@ fn written_controller_is_read_back_by_analyze() {
         "tune", "--method", "manual", "--kp", "0.864", "--ki", "2894", "--json",
     ]);
     assert!((f(&v["report"]["margins"]["gain"]["gain_margin_db"]) - 4.13).abs() < 0.02);
+}
+
+#[test]
+fn a_controller_file_for_another_rate_is_refused() {
+    // `tune` records [discrete] at --ts 20us (50 kHz); the loop at another rate would not
+    // run the recorded coefficients: simulate and analyze refuse it, naming the file,
+    // both rates and the flag.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("zn.toml");
+    let file = out.to_str().unwrap();
+    ok(&["tune", "--method", "zn", "--thesis-variant", "-o", file]);
+    let e = fails(&["simulate", "--controller", file, "--rate", "100kHz"]);
+    assert!(
+        e.contains(file)
+            && e.contains("50 kHz")
+            && e.contains("100 kHz")
+            && e.contains("--rate 50kHz"),
+        "{e}"
+    );
+    let e = fails(&["analyze", "--controller", file, "--ts", "10us"]);
+    assert!(e.contains(file) && e.contains("--ts") && e.contains("100 kHz"), "{e}");
+    // At the recorded rate the file is used.
+    ok(&["simulate", "--controller", file, "--rate", "50kHz", "--duration", "10ms"]);
 }
 
 #[test]

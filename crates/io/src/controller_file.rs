@@ -221,8 +221,8 @@ impl ControllerSpec {
             d.ts_s,
             hz(1.0 / ts_s),
             ts_s,
-            hz_arg(1.0 / d.ts_s),
-            hz_arg(1.0 / ts_s),
+            flag_value(flag, d.ts_s),
+            flag_value(flag, ts_s),
         )
     }
 }
@@ -236,9 +236,14 @@ fn hz(f: f64) -> String {
     }
 }
 
-/// A rate as a flag value: `50kHz`.
-fn hz_arg(f: f64) -> String {
-    hz(f).replace(' ', "")
+/// The period `ts_s` as the value of `flag`: a rate (`--rate 50kHz`) or, for `--ts`, a
+/// period (`--ts 20us`).
+fn flag_value(flag: &str, ts_s: f64) -> String {
+    if flag == "--ts" {
+        format!("{}us", trim(ts_s * 1e6))
+    } else {
+        hz(1.0 / ts_s).replace(' ', "")
+    }
 }
 
 fn trim(x: f64) -> String {

@@ -14,7 +14,6 @@ use sysid::spectra::Spectra;
 use super::report::Report;
 use crate::plot::{self, Panel, Scale};
 use crate::units;
-use piezo_io::atomic::write_atomic;
 
 /// Write `sensor_sign * frf` (the response of H P, with the sensor gain the `-o` plant
 /// file carries) as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
@@ -39,29 +38,16 @@ pub(super) fn write_frf_csv(
             path.display()
         );
     }
-    write_atomic(path, inputs, |w| {
-        writeln!(
-            w,
-            "f_hz,re,im{}",
-            if coh.is_some() { ",coherence" } else { "" }
-        )?;
-        for (i, (f, h)) in frf.f_hz.iter().zip(&frf.h).enumerate() {
-            if *f <= 0.0 || coh.is_some_and(|c| c[i] < min_coherence) {
-                continue;
-            }
-            match coh {
-                Some(c) => writeln!(
-                    w,
-                    "{f},{},{},{}",
-                    sensor_sign * h.re,
-                    sensor_sign * h.im,
-                    c[i]
-                )?,
-                None => writeln!(w, "{f},{},{}", sensor_sign * h.re, sensor_sign * h.im)?,
-            }
-        }
-        Ok(())
-    })
+    let keep = |i: usize| frf.f_hz[i] > 0.0 && coh.is_none_or(|c| c[i] >= min_coherence);
+    let idx: Vec<usize> = (0..frf.f_hz.len()).filter(|&i| keep(i)).collect();
+    let out = plant::Frf::new(
+        idx.iter().map(|&i| frf.f_hz[i]).collect(),
+        idx.iter()
+            .map(|&i| Complex64::new(sensor_sign * frf.h[i].re, sensor_sign * frf.h[i].im))
+            .collect(),
+        coh.map(|c| idx.iter().map(|&i| c[i]).collect()),
+    )?;
+    piezo_io::frf_file::write_frf(path, inputs, &out)
 }
 
 /// Factor from the record's unit to the plant file's unit (`um` for the output, `V`
