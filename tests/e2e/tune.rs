@@ -305,9 +305,20 @@ fn a_controller_file_for_another_rate_is_refused() {
         "{e}"
     );
     let e = fails(&["analyze", "--controller", file, "--ts", "10us"]);
-    assert!(e.contains(file) && e.contains("--ts") && e.contains("100 kHz"), "{e}");
+    assert!(
+        e.contains(file) && e.contains("--ts") && e.contains("100 kHz"),
+        "{e}"
+    );
     // At the recorded rate the file is used.
-    ok(&["simulate", "--controller", file, "--rate", "50kHz", "--duration", "10ms"]);
+    ok(&[
+        "simulate",
+        "--controller",
+        file,
+        "--rate",
+        "50kHz",
+        "--duration",
+        "10ms",
+    ]);
 }
 
 #[test]

@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
 use clap::{Args, ValueEnum};
+use control::Pid;
 use control::freqgrid::GridOptions;
 use control::loops::Cut;
 use control::report::{self, LoopAnalysis, ReportOptions};
-use control::{DerivativeOn, Pid};
 use plant::Frf;
 
 use crate::units;
@@ -165,11 +165,7 @@ pub fn analyze(
     args: &LoopArgs,
 ) -> Result<LoopAnalysis> {
     let pid = controller.map_or(Pid::pi(1.0, 0.0), |c| c.1);
-    if frf.is_some()
-        && pid.derivative_on == DerivativeOn::Measurement
-        && pid.kd != 0.0
-        && args.cut == CutArg::Error
-    {
+    if frf.is_some() && !report::measured_cut_applies(&pid, args.cut.into()) {
         bail!(
             "margins of a measured response with the derivative on the measurement \
              need the loop cut at the plant input (--cut plant-input)"

@@ -227,11 +227,17 @@ impl LoopReport {
     }
 }
 
+/// Whether the loop of `pid` cut at `cut` is a product of a measured `H P` and the
+/// controller (not with the derivative on the measurement cut at the error).
+pub fn measured_cut_applies(pid: &Pid, cut: Cut) -> bool {
+    !(pid.derivative_on == DerivativeOn::Measurement && pid.kd != 0.0 && cut == Cut::Error)
+}
+
 /// The measured open loop `L = C H P` from a measured `H P`, cut as `cut` says. With the
 /// derivative on the measurement only the cut at the plant input is a product of the
 /// data and the controller.
 pub fn open_loop_frf(hp: &Frf, pid: &Pid, cut: Cut) -> Result<Frf> {
-    if pid.derivative_on == DerivativeOn::Measurement && pid.kd != 0.0 && cut == Cut::Error {
+    if !measured_cut_applies(pid, cut) {
         return Err(ControlError::NotApplicable(
             "margins of a measured response with the derivative on the measurement need \
              the loop cut at the plant input"

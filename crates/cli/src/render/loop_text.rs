@@ -1,8 +1,8 @@
 //! The loop report as text: controller forms, margins, step metrics.
 
+use control::Pid;
 use control::margins::Margins;
 use control::report::{LoopReport, StepReport};
-use control::Pid;
 use plant::Mode;
 
 pub(super) fn opt_s(v: Option<f64>, scale: f64, unit: &str) -> String {

@@ -3,11 +3,11 @@
 
 use anyhow::{Result, bail};
 use control::report::LoopAnalysis;
+use control::rootlocus::NoCriticalPoint;
 use control::tuning::ise::{IseOptions, IseReport, IseStructure, VoltageCheck};
 use control::tuning::ms::{MsOptions, MsReport, MsStatus, MsStructure};
 use control::tuning::{ise, ms, zn};
 use control::{AntiWindup, ControlError, DerivativeOn, Pid};
-use control::rootlocus::NoCriticalPoint;
 use plant::Frf;
 
 use super::text::{ise_text, zn_text};
@@ -107,8 +107,8 @@ pub(super) fn design(args: &TuneArgs, lp: &LoopPlant, frf: Option<&Frf>) -> Resu
 
 fn run_zn(args: &TuneArgs, lp: &LoopPlant) -> Result<Design> {
     let hp = lp.rig.hp();
-    let z = zn::zn(&hp, tf_for(args, false))
-        .map_err(|e| anyhow::anyhow!(zn_not_applicable(lp, &e)))?;
+    let z =
+        zn::zn(&hp, tf_for(args, false)).map_err(|e| anyhow::anyhow!(zn_not_applicable(lp, &e)))?;
     let text = zn_text(&z);
     let rule = match args.structure {
         Structure::P => z.p,
@@ -360,4 +360,3 @@ fn run_manual(args: &TuneArgs) -> Result<Pid> {
     p.validate()?;
     Ok(p)
 }
-

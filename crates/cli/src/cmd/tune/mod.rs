@@ -266,7 +266,12 @@ fn text_report(
     let mut out = d.text.clone();
     out.push_str(&format!("--- {} ---\n", d.name));
     out.push_str(&loop_text::print_report(report));
-    if report.margins.closed_loop.as_ref().is_some_and(|c| !c.stable) {
+    if report
+        .margins
+        .closed_loop
+        .as_ref()
+        .is_some_and(|c| !c.stable)
+    {
         out.push_str("warning: this controller gives an UNSTABLE continuous closed loop\n");
     }
     if let Some(f) = frf_report {
@@ -303,7 +308,12 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let (pid, name) = (d.pid, d.name.as_str());
     let built = loop_args::analyze(&lp, Some((name, pid)), None, &args.common)?;
     let frf_margins = match &frf {
-        Some(f) => Some(loop_args::analyze(&lp, Some((name, pid)), Some(f), &args.common)?),
+        Some(f) => Some(loop_args::analyze(
+            &lp,
+            Some((name, pid)),
+            Some(f),
+            &args.common,
+        )?),
         None => None,
     };
     let mut written = None;
@@ -339,7 +349,13 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
         let frf_report = frf_margins.as_ref().map(|f| &f.report);
-        emit(&text_report(args, &d, &built.report, frf_report, written.as_deref()))?;
+        emit(&text_report(
+            args,
+            &d,
+            &built.report,
+            frf_report,
+            written.as_deref(),
+        ))?;
     }
     if let Some(p) = &args.common.plot {
         loop_figure::plot_report(p, &built)?;

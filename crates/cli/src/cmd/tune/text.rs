@@ -68,4 +68,3 @@ pub(super) fn zn_text(z: &zn::ZnReport) -> String {
     s.push_str(&format!("  note: {}\n", zn::THESIS_FORMS_NOTE));
     s
 }
-
