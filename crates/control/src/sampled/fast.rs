@@ -11,6 +11,7 @@ use crate::stepinfo::StepInfoOptions;
 /// The closed loop with ideal converters and no noise, metrics only: the same arithmetic
 /// as the general loop in [`run`] (the one law, [`DiscretePid::step`]), with everything
 /// else in locals. `None` when the run diverged: the general loop then finds where.
+#[inline(never)]
 pub(super) fn fast_closed_loop(
     plant: &FastPlant,
     c: &DiscretePid,
@@ -41,6 +42,8 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
     let (a, b, ca, g) = (plant.a, plant.b, plant.ca, plant.g);
     let mut x = [0.0f64; 2 * MAX_BLOCKS];
+    // The law's constants in a local copy, not behind the reference.
+    let law = *c;
     let mut st = PidState::default();
     // The output C x + D u_prev, computed one step ahead (see FastPlant::advance).
     let mut y = 0.0f64;
@@ -68,7 +71,7 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
         };
         let pos = hgain * y;
         let e = r - pos;
-        let command = c.step(&mut st, k == 0, e, pos, lo, hi);
+        let command = law.step(&mut st, k == 0, e, pos, lo, hi);
         let usat = clamp(command, lo, hi);
         if usat != command {
             saturated += 1;

@@ -1,6 +1,6 @@
 //! Run and step metrics accumulated sample by sample.
 
-use super::{Divergence, RunMetrics, RunStatus};
+use super::{RunMetrics, RunStatus};
 use crate::reference::Reference;
 use crate::stepinfo::{StepInfo, StepInfoOptions};
 
@@ -174,8 +174,7 @@ pub(super) struct Acc {
     pub(super) u_max: f64,
     pub(super) u_min: f64,
     pub(super) step: Option<StepAcc>,
-    /// The first non-finite position.
-    pub(super) diverged: Option<Divergence>,
+    pub(super) diverged: bool,
 }
 
 impl Acc {
@@ -202,18 +201,14 @@ impl Acc {
             u_max: f64::NEG_INFINITY,
             u_min: f64::INFINITY,
             step,
-            diverged: None,
+            diverged: false,
         }
     }
 
     #[inline(always)]
     pub(super) fn push(&mut self, t: f64, r: f64, y: f64, u: f64) {
-        if !y.is_finite() && self.diverged.is_none() {
-            self.diverged = Some(Divergence {
-                sample: self.k,
-                t_s: t,
-                position_um: y,
-            });
+        if !y.is_finite() {
+            self.diverged = true;
         }
         let e = r - y;
         self.iae += e.abs();

@@ -424,9 +424,10 @@ fn run(
             fast = FastPlant::new(&cfg.plant, h)?;
         }
     }
-    let (tr, acc, saturated) = general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep);
+    let (tr, acc, saturated, diverged) =
+        general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep);
     let mut metrics = acc.finish(saturated, n_ctrl);
-    if let Some(d) = acc.diverged {
+    if let Some(d) = diverged {
         metrics.status = RunStatus::Diverged(d);
     }
     Ok((keep.then_some(tr), metrics))
@@ -441,7 +442,7 @@ fn general_loop(
     opts: &StepInfoOptions,
     n_ctrl: usize,
     keep: bool,
-) -> (Trace, Acc, usize) {
+) -> (Trace, Acc, usize, Option<Divergence>) {
     let m = cfg.oversample;
     let h = cfg.ts_s / m as f64;
     let hgain = cfg.sensor_gain;
@@ -456,6 +457,7 @@ fn general_loop(
     let mut st = PidState::default();
     let mut u_prev = 0.0;
     let mut saturated = 0usize;
+    let mut diverged = None;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
     for k in 0..n_ctrl {
         let t = k as f64 * cfg.ts_s;
@@ -493,6 +495,13 @@ fn general_loop(
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
                 hgain * (fast.output(u) + dj)
             };
+            if !pj.is_finite() && diverged.is_none() {
+                diverged = Some(Divergence {
+                    sample: k * m + j,
+                    t_s: tj,
+                    position_um: pj,
+                });
+            }
             acc.push(tj, r, pj, u);
             if keep {
                 tr.push(tj, r, pj, meas, u, command);
@@ -501,7 +510,7 @@ fn general_loop(
         }
         u_prev = u;
     }
-    (tr, acc, saturated)
+    (tr, acc, saturated, diverged)
 }
 
 impl Trace {
