@@ -91,11 +91,20 @@ impl DiscretePid {
         })
     }
 
-    /// One controller sample: the command `u_k` before saturation, from the error `e`
-    /// and the measurement `y`; the state advances to `k + 1` with the anti-windup
-    /// judged against the limits `[lo, hi]`. `first` marks sample 0.
+    /// One controller sample: the command `u_k` before saturation and the command
+    /// saturated to `[lo, hi]`, from the error `e` and the measurement `y`; the state
+    /// advances to `k + 1` with the anti-windup judged against the limits. `first` marks
+    /// sample 0.
     #[inline(always)]
-    pub fn step(&self, st: &mut PidState, first: bool, e: f64, y: f64, lo: f64, hi: f64) -> f64 {
+    pub fn step(
+        &self,
+        st: &mut PidState,
+        first: bool,
+        e: f64,
+        y: f64,
+        lo: f64,
+        hi: f64,
+    ) -> (f64, f64) {
         let c = &self.pid;
         if c.kd != 0.0 {
             let sig = if self.on_meas { -y } else { e };
@@ -106,6 +115,7 @@ impl DiscretePid {
             st.sig_prev = sig;
         }
         let u = c.kp * e + st.xi + st.d;
+        let usat = crate::sampled::clamp(u, lo, hi);
         match c.anti_windup {
             AntiWindup::None => st.xi += self.ki_ts * e,
             AntiWindup::Clamping => {
@@ -115,11 +125,10 @@ impl DiscretePid {
                 }
             }
             AntiWindup::BackCalculation { tt_s } => {
-                let usat = crate::sampled::clamp(u, lo, hi);
                 st.xi += self.ts_s * (c.ki * e + (usat - u) / tt_s);
             }
         }
-        u
+        (u, usat)
     }
 
     /// The law's difference equations, normalised to `den[0] = 1`.
@@ -220,7 +229,7 @@ mod tests {
         let mut st = PidState::default();
         let (lo, hi) = (f64::NEG_INFINITY, f64::INFINITY);
         let u: Vec<f64> = (0..e.len())
-            .map(|k| law.step(&mut st, k == 0, e[k], y[k], lo, hi))
+            .map(|k| law.step(&mut st, k == 0, e[k], y[k], lo, hi).0)
             .collect();
         let c = law.coefficients();
         let mut want = c.error.filter(e);

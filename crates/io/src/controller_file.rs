@@ -407,7 +407,7 @@ mod tests {
                 let mut st = PidState::default();
                 let inf = f64::INFINITY;
                 for k in 0..e.len() {
-                    let u = law.step(&mut st, k == 0, e[k], y[k], -inf, inf);
+                    let u = law.step(&mut st, k == 0, e[k], y[k], -inf, inf).0;
                     let tol = 1e-12 * u.abs().max(want[k].abs()).max(1.0);
                     prop_assert!(
                         (u - want[k]).abs() <= tol,

@@ -3,7 +3,7 @@
 
 use super::discrete_plant::{FastPlant, MAX_BLOCKS};
 use super::metrics::Acc;
-use super::{LoopConfig, RunMetrics, clamp};
+use super::{LoopConfig, RunMetrics};
 use crate::discrete::{DiscretePid, PidState};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
@@ -20,22 +20,44 @@ pub(super) fn fast_closed_loop(
     opts: &StepInfoOptions,
     n: usize,
 ) -> Option<RunMetrics> {
-    // Dispatch on the number of blocks in use, so that the block loops unroll exactly.
-    match plant.blocks {
-        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n),
-        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n),
-        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n),
-        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n),
+    // A step is evaluated in the loop itself: a call there (`Reference::at` need not be
+    // inlined) makes every live register spill around it, about 20 % of the loop's time.
+    match *reference {
+        Reference::Step { amplitude_um, t0_s } => {
+            let r = move |t: f64, _: usize| if t >= t0_s { amplitude_um } else { 0.0 };
+            by_blocks(plant, c, cfg, reference, opts, n, r)
+        }
+        _ => by_blocks(plant, c, cfg, reference, opts, n, |t, k| reference.at(t, k)),
     }
 }
 
-pub(super) fn fast_closed_loop_n<const NB: usize>(
+/// Dispatch on the number of blocks in use, so that the block loops unroll exactly.
+#[inline(always)]
+fn by_blocks(
     plant: &FastPlant,
     c: &DiscretePid,
     cfg: &LoopConfig,
     reference: &Reference,
     opts: &StepInfoOptions,
     n: usize,
+    r: impl Fn(f64, usize) -> f64 + Copy,
+) -> Option<RunMetrics> {
+    match plant.blocks {
+        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n, r),
+        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n, r),
+        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n, r),
+        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n, r),
+    }
+}
+
+fn fast_closed_loop_n<const NB: usize>(
+    plant: &FastPlant,
+    c: &DiscretePid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+    reference_at: impl Fn(f64, usize) -> f64,
 ) -> Option<RunMetrics> {
     let ts = cfg.ts_s;
     let hgain = cfg.sensor_gain;
@@ -53,26 +75,12 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut saturated = 0usize;
-    let step = match reference {
-        Reference::Step { amplitude_um, t0_s } => Some((*amplitude_um, *t0_s)),
-        _ => None,
-    };
     for k in 0..n {
         let t = k as f64 * ts;
-        let r = match step {
-            Some((amp, t0)) => {
-                if t >= t0 {
-                    amp
-                } else {
-                    0.0
-                }
-            }
-            None => reference.at(t, k),
-        };
+        let r = reference_at(t, k);
         let pos = hgain * y;
         let e = r - pos;
-        let command = law.step(&mut st, k == 0, e, pos, lo, hi);
-        let usat = clamp(command, lo, hi);
+        let (command, usat) = law.step(&mut st, k == 0, e, pos, lo, hi);
         if usat != command {
             saturated += 1;
         }

@@ -35,6 +35,7 @@ pub(super) struct StepAcc {
 }
 
 impl StepAcc {
+    #[inline]
     pub(super) fn new(t_step: f64, y0: f64, yf: f64, opts: &StepInfoOptions) -> StepAcc {
         let change = yf - y0;
         let (lo, hi) = opts.rise_limits_pct;
@@ -123,6 +124,7 @@ impl StepAcc {
         self.n_after += 1;
     }
 
+    #[inline]
     pub(super) fn finish(&self) -> Option<StepInfo> {
         if self.n_after < 2 {
             return None;
@@ -178,6 +180,7 @@ pub(super) struct Acc {
 }
 
 impl Acc {
+    #[inline]
     pub(super) fn new(reference: &Reference, opts: &StepInfoOptions, total: usize, h: f64) -> Acc {
         let step =
             match reference {
@@ -232,6 +235,7 @@ impl Acc {
         self.k += 1;
     }
 
+    #[inline]
     pub(super) fn finish(&self, saturated: usize, n_ctrl: usize) -> RunMetrics {
         let tail = (self.total - self.tail_start) as f64;
         RunMetrics {

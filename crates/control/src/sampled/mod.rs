@@ -476,7 +476,7 @@ fn general_loop(
             meas = q.apply(meas);
         }
         let command = match law {
-            Law::Closed(c) => c.step(&mut st, k == 0, r - meas, meas, lo, hi),
+            Law::Closed(c) => c.step(&mut st, k == 0, r - meas, meas, lo, hi).0,
             Law::Feedforward(g) => r * g,
             Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
         };
