@@ -215,14 +215,14 @@ impl ControllerSpec {
             "{}: its [discrete] table records the controller at {} (ts_s = {:?} s), but the \
              loop runs at {} ({flag}, {:?} s): the recorded coefficients are not what the \
              loop would run; give {flag} {} or write the controller again at this rate \
-             (piezoctl tune ... {flag} {})",
+             (piezoctl tune ... --ts {})",
             self.source_name,
             hz(1.0 / d.ts_s),
             d.ts_s,
             hz(1.0 / ts_s),
             ts_s,
             flag_value(flag, d.ts_s),
-            flag_value(flag, ts_s),
+            flag_value("--ts", ts_s),
         )
     }
 }
