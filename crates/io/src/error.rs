@@ -18,6 +18,20 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 pub type BoxError = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// `", line N"` when the line is known.
+/// A rate for a message: `50 kHz`, `12.5 kHz`, `800 Hz`, from a period in seconds.
+fn rate_text(ts_s: f64) -> String {
+    let f = 1.0 / ts_s;
+    let trim = |x: f64| {
+        let s = format!("{x:.6}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    };
+    if f >= 1e3 {
+        format!("{} kHz", trim(f / 1e3))
+    } else {
+        format!("{} Hz", trim(f))
+    }
+}
+
 fn at_line(line: &Option<usize>) -> String {
     line.map(|l| format!(", line {l}")).unwrap_or_default()
 }
@@ -114,6 +128,38 @@ pub enum Error {
         key: String,
         /// The check that failed.
         error: Box<hybas::HybasError>,
+    },
+
+    /// A controller file whose `[discrete]` table was written for another rate than the
+    /// loop's: its coefficients are not the law the loop would run.
+    #[error(
+        "{file}: its [discrete] table records the controller at {} (ts_s = {recorded_ts_s:?} s), \
+         but the loop runs at {} ({flag}, {loop_ts_s:?} s): the recorded coefficients are not \
+         what the loop would run; give {flag} {} or write the controller again at this rate \
+         (piezoctl tune ... --rate {})",
+        rate_text(*recorded_ts_s), rate_text(*loop_ts_s),
+        rate_text(*recorded_ts_s).replace(' ', ""), rate_text(*loop_ts_s).replace(' ', "")
+    )]
+    RateMismatch {
+        /// The controller file's name.
+        file: String,
+        /// The period its `[discrete]` table records (s).
+        recorded_ts_s: f64,
+        /// The loop's period (s).
+        loop_ts_s: f64,
+        /// The flag that set the loop's rate.
+        flag: String,
+    },
+
+    /// A model or controller that control refuses (e.g. a controller law that cannot be
+    /// discretised at the given rate).
+    #[error("{what}")]
+    Control {
+        /// What was being built.
+        what: String,
+        /// Why.
+        #[source]
+        source: control::ControlError,
     },
 
     /// A controller argument that is neither a file nor an embedded controller.

@@ -29,6 +29,7 @@ pub mod controller_file;
 pub mod csv_in;
 pub mod csv_out;
 pub mod error;
+pub mod frf_file;
 pub mod hybas_file;
 pub mod mcap_in;
 pub mod mcap_out;

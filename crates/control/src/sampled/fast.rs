@@ -3,50 +3,70 @@
 
 use super::discrete_plant::{FastPlant, MAX_BLOCKS};
 use super::metrics::Acc;
-use super::{LoopConfig, RunMetrics, clamp};
-use crate::error::{ControlError, Result};
-use crate::pid::{AntiWindup, DerivativeOn, Pid};
+use super::{LoopConfig, RunMetrics};
+use crate::discrete::{DiscretePid, PidState};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
 
 /// The closed loop with ideal converters and no noise, metrics only: the same arithmetic
-/// as the general loop in [`run`], with everything in locals.
+/// as the general loop in [`run`] (the one law, [`DiscretePid::step`]), with everything
+/// else in locals. `None` when the run diverged: the general loop then finds where.
+#[inline(never)]
 pub(super) fn fast_closed_loop(
     plant: &FastPlant,
-    c: &Pid,
+    c: &DiscretePid,
     cfg: &LoopConfig,
     reference: &Reference,
     opts: &StepInfoOptions,
     n: usize,
-) -> Result<RunMetrics> {
-    // Dispatch on the number of blocks in use, so that the block loops unroll exactly.
-    match plant.blocks {
-        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n),
-        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n),
-        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n),
-        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n),
+) -> Option<RunMetrics> {
+    // A step is evaluated in the loop itself: a call there (`Reference::at` need not be
+    // inlined) makes every live register spill around it, about 20 % of the loop's time.
+    match *reference {
+        Reference::Step { amplitude_um, t0_s } => {
+            let r = move |t: f64, _: usize| if t >= t0_s { amplitude_um } else { 0.0 };
+            by_blocks(plant, c, cfg, reference, opts, n, r)
+        }
+        _ => by_blocks(plant, c, cfg, reference, opts, n, |t, k| reference.at(t, k)),
     }
 }
 
-pub(super) fn fast_closed_loop_n<const NB: usize>(
+/// Dispatch on the number of blocks in use, so that the block loops unroll exactly.
+#[inline(always)]
+fn by_blocks(
     plant: &FastPlant,
-    c: &Pid,
+    c: &DiscretePid,
     cfg: &LoopConfig,
     reference: &Reference,
     opts: &StepInfoOptions,
     n: usize,
-) -> Result<RunMetrics> {
-    c.validate()?;
+    r: impl Fn(f64, usize) -> f64 + Copy,
+) -> Option<RunMetrics> {
+    match plant.blocks {
+        0 | 1 => fast_closed_loop_n::<1>(plant, c, cfg, reference, opts, n, r),
+        2 => fast_closed_loop_n::<2>(plant, c, cfg, reference, opts, n, r),
+        3 => fast_closed_loop_n::<3>(plant, c, cfg, reference, opts, n, r),
+        _ => fast_closed_loop_n::<MAX_BLOCKS>(plant, c, cfg, reference, opts, n, r),
+    }
+}
+
+fn fast_closed_loop_n<const NB: usize>(
+    plant: &FastPlant,
+    c: &DiscretePid,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    n: usize,
+    reference_at: impl Fn(f64, usize) -> f64,
+) -> Option<RunMetrics> {
     let ts = cfg.ts_s;
     let hgain = cfg.sensor_gain;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
-    let denom = c.tf_s + ts;
-    let (da, db) = (c.tf_s / denom, c.kd / denom);
-    let (kp, ki_ts) = (c.kp, c.ki * ts);
-    let on_meas = c.derivative_on == DerivativeOn::Measurement;
     let (a, b, ca, g) = (plant.a, plant.b, plant.ca, plant.g);
     let mut x = [0.0f64; 2 * MAX_BLOCKS];
-    let (mut xi, mut dstate, mut sig_prev) = (0.0f64, 0.0f64, 0.0f64);
+    // The law's constants in a local copy, not behind the reference.
+    let law = *c;
+    let mut st = PidState::default();
     // The output C x + D u_prev, computed one step ahead (see FastPlant::advance).
     let mut y = 0.0f64;
     let mut acc = Acc::new(reference, opts, n, ts);
@@ -55,44 +75,12 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut saturated = 0usize;
-    let step = match reference {
-        Reference::Step { amplitude_um, t0_s } => Some((*amplitude_um, *t0_s)),
-        _ => None,
-    };
     for k in 0..n {
         let t = k as f64 * ts;
-        let r = match step {
-            Some((amp, t0)) => {
-                if t >= t0 {
-                    amp
-                } else {
-                    0.0
-                }
-            }
-            None => reference.at(t, k),
-        };
+        let r = reference_at(t, k);
         let pos = hgain * y;
         let e = r - pos;
-        if c.kd != 0.0 {
-            let sig = if on_meas { -pos } else { e };
-            if k == 0 && on_meas {
-                sig_prev = sig;
-            }
-            dstate = da * dstate + db * (sig - sig_prev);
-            sig_prev = sig;
-        }
-        let command = kp * e + xi + dstate;
-        let usat = clamp(command, lo, hi);
-        match c.anti_windup {
-            AntiWindup::None => xi += ki_ts * e,
-            AntiWindup::Clamping => {
-                let push = c.ki * e;
-                if !((command > hi && push > 0.0) || (command < lo && push < 0.0)) {
-                    xi += ki_ts * e;
-                }
-            }
-            AntiWindup::BackCalculation { tt_s } => xi += ts * (c.ki * e + (usat - command) / tt_s),
-        }
+        let (command, usat) = law.step(&mut st, k == 0, e, pos, lo, hi);
         if usat != command {
             saturated += 1;
         }
@@ -126,10 +114,7 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     }
     // A non-finite position makes the sums non-finite: one check at the end suffices.
     if !(iae.is_finite() && ise.is_finite() && tail_sum.is_finite()) {
-        return Err(ControlError::BadModel(
-            "the simulation diverged (non-finite position): the loop is unstable and unbounded"
-                .into(),
-        ));
+        return None;
     }
     acc.k = n;
     acc.iae = iae;
@@ -140,5 +125,5 @@ pub(super) fn fast_closed_loop_n<const NB: usize>(
     acc.u_min = u_min;
     acc.last_r = reference.at((n - 1) as f64 * ts, n - 1);
     acc.step = step_acc;
-    Ok(acc.finish(saturated, n))
+    Some(acc.finish(saturated, n))
 }

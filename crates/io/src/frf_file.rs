@@ -1,0 +1,93 @@
+//! Frequency-response CSV files: a header `f_hz,re,im` (optionally `,coherence`), one
+//! row per frequency, `#` comments allowed. `piezoctl identify --frf-out` writes them
+//! and `piezoctl analyze --frf` / `tune --method ms --frf` read them.
+
+use std::io::Write;
+use std::path::Path;
+
+use num_complex::Complex64;
+use plant::Frf;
+
+use crate::atomic::write_atomic;
+use crate::csv_in::read_table;
+use crate::error::{Error, Result};
+
+/// Read a frequency response CSV (`f_hz,re,im[,coherence]`, columns in any order) by
+/// the one CSV reader's rules ([`crate::csv_in`]).
+pub fn read_frf(path: &Path) -> Result<Frf> {
+    let table = read_table(path)?;
+    let cf = table.column(&["f_hz"])?;
+    let cr = table.column(&["re"])?;
+    let ci = table.column(&["im"])?;
+    let cc = table.column(&["coherence"]).ok();
+    let col = |j: usize| table.columns[j].clone();
+    let h = col(cr)
+        .into_iter()
+        .zip(col(ci))
+        .map(|(re, im)| Complex64::new(re, im))
+        .collect();
+    Frf::new(col(cf), h, cc.map(col)).map_err(|e| Error::Csv {
+        path: path.to_path_buf(),
+        row: None,
+        message: e.to_string(),
+    })
+}
+
+/// Write `frf` as CSV to `w` (numbers in Rust's shortest round-trip form).
+pub fn write_frf_to(w: &mut dyn Write, frf: &Frf) -> std::io::Result<()> {
+    let coh = frf.coherence.as_deref();
+    writeln!(
+        w,
+        "f_hz,re,im{}",
+        if coh.is_some() { ",coherence" } else { "" }
+    )?;
+    for (i, (f, h)) in frf.f_hz.iter().zip(&frf.h).enumerate() {
+        match coh {
+            Some(c) => writeln!(w, "{f},{},{},{}", h.re, h.im, c[i])?,
+            None => writeln!(w, "{f},{},{}", h.re, h.im)?,
+        }
+    }
+    Ok(())
+}
+
+/// Write `frf` to `path` atomically, refusing to overwrite any of `inputs`.
+pub fn write_frf(path: &Path, inputs: &[&Path], frf: &Frf) -> Result<()> {
+    write_atomic(path, inputs, |w| Ok(write_frf_to(w, frf)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn written_frf_reads_back_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("frf.csv");
+        let frf = Frf::new(
+            vec![10.0, 20.5, 1e4 / 3.0],
+            vec![
+                Complex64::new(-0.1, 0.2),
+                Complex64::new(1e-9, -3.0),
+                Complex64::new(0.1 + 0.2, -1.0 / 7.0),
+            ],
+            Some(vec![0.9, 0.99, 1.0 / 3.0]),
+        )
+        .unwrap();
+        write_frf(&p, &[], &frf).unwrap();
+        assert_eq!(read_frf(&p).unwrap(), frf);
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(
+            text.starts_with("f_hz,re,im,coherence\n10,-0.1,0.2,0.9\n"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_missing_column_is_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("frf.csv");
+        std::fs::write(&p, "f_hz,re\n1,2\n3,4\n").unwrap();
+        let e = read_frf(&p).unwrap_err().to_string();
+        assert!(e.contains("no column named im (found: f_hz, re)"), "{e}");
+    }
+}
