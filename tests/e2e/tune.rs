@@ -289,7 +289,7 @@ fn written_controller_is_read_back_by_analyze() {
 
 #[test]
 fn a_controller_file_for_another_rate_is_refused() {
-    // `tune` records [discrete] at --ts 20us (50 kHz); the loop at another rate would not
+    // `tune` records [discrete] at --rate 50kHz; the loop at another rate would not
     // run the recorded coefficients: simulate and analyze refuse it, naming the file,
     // both rates and the flag.
     let dir = tempfile::tempdir().unwrap();
@@ -304,11 +304,14 @@ fn a_controller_file_for_another_rate_is_refused() {
             && e.contains("--rate 50kHz"),
         "{e}"
     );
-    let e = fails(&["analyze", "--controller", file, "--ts", "10us"]);
+    let e = fails(&["analyze", "--controller", file, "--rate", "100kHz"]);
     assert!(
-        e.contains(file) && e.contains("--ts") && e.contains("100 kHz"),
+        e.contains(file) && e.contains("--rate 50kHz") && e.contains("100 kHz"),
         "{e}"
     );
+    // The old spelling `--ts` (a period) is a hidden alias of `--rate`.
+    let e = fails(&["analyze", "--controller", file, "--ts", "10us"]);
+    assert!(e.contains("--rate 50kHz") && e.contains("100 kHz"), "{e}");
     // At the recorded rate the file is used.
     ok(&[
         "simulate",

@@ -7,9 +7,9 @@
 //! chain of causes and the process exits with code 2. Nothing is ever half-written:
 //! outputs go through [`piezo_io::atomic`].
 
+mod args;
 mod cmd;
 
-mod loop_args;
 mod plot;
 mod render;
 mod units;

@@ -131,6 +131,31 @@ pub fn positive_frequency_hz(s: &str) -> Result<f64, String> {
     }
 }
 
+/// clap value parser for a loop or controller rate in hertz (`--rate`): a frequency
+/// with unit (`50kHz`), or a period with unit (`20us`, the spelling of the old `--ts`),
+/// taken as its rate. A rate within 1e-9 of a whole number of hertz is that number, so
+/// `20us` and `50kHz` are the same loop.
+pub fn loop_rate_hz(s: &str) -> Result<f64, String> {
+    let hz = match parse(s, Kind::Frequency) {
+        Ok(v) => v,
+        Err(freq_err) => match parse(s, Kind::Time) {
+            Ok(t) => 1.0 / t,
+            Err(_) => return Err(freq_err),
+        },
+    };
+    if !(hz > 0.0 && hz.is_finite()) {
+        return Err(format!(
+            "'{s}' must be a positive rate (e.g. 50kHz) or period (e.g. 20us)"
+        ));
+    }
+    let whole = hz.round();
+    Ok(if (hz - whole).abs() <= 1e-9 * hz {
+        whole
+    } else {
+        hz
+    })
+}
+
 /// clap value parser for a voltage in volts.
 pub fn voltage_v(s: &str) -> Result<f64, String> {
     parse(s, Kind::Voltage)
@@ -181,6 +206,19 @@ mod tests {
         assert!(parse("abc", Kind::Time).is_err());
         assert!(positive_time_s("0s").is_err());
         assert!(positive_frequency_hz("-5Hz").is_err());
+    }
+
+    #[test]
+    fn a_loop_rate_is_a_rate_or_its_period() {
+        assert_eq!(loop_rate_hz("50kHz").unwrap(), 50e3);
+        // 20 * 1e-6 is one ulp below 2e-5: the rate is still exactly 50 kHz.
+        assert_eq!(loop_rate_hz("20us").unwrap(), 50e3);
+        assert_eq!(loop_rate_hz("1ms").unwrap(), 1e3);
+        assert!((loop_rate_hz("30us").unwrap() - 1e6 / 30.0).abs() < 1e-9);
+        assert!(loop_rate_hz("50").unwrap_err().contains("no unit"));
+        assert!(loop_rate_hz("0Hz").is_err());
+        assert!(loop_rate_hz("-20us").is_err());
+        assert!(loop_rate_hz("5V").is_err());
     }
 
     #[test]

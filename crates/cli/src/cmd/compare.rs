@@ -21,7 +21,7 @@ use sysid::lsq::lagged_regression;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, ResidualTests, compare, prediction_fit, residual_tests};
 
-use crate::cmd::channels::{ChannelArgs, ReadRecord};
+use crate::args::channels::{ChannelArgs, ReadRecord};
 use piezo_io::plant_file::{PlantSpec, load_plant};
 use piezo_io::source::Source;
 

@@ -1,7 +1,6 @@
 //! One module per subcommand.
 
 pub mod analyze;
-pub mod channels;
 pub mod compare;
 pub mod excite;
 pub mod hybas;

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use crate::loop_args::{self, LoopArgs, load_loop_plant};
+use crate::args::loops::{self, LoopArgs, load_loop_plant};
 use crate::render::{emit, loop_figure, loop_text};
 use piezo_io::controller_file;
 use piezo_io::frf_file::read_frf;
@@ -42,12 +42,12 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         Some(c) => {
             let src = controller_file::controller_source(c)?;
             let spec = controller_file::load_controller(&src)?;
-            spec.check_rate(args.common.ts, "--ts")?;
+            spec.check_rate(args.common.ts_s(), "--rate")?;
             Some(spec)
         }
     };
     let frf = args.frf.as_deref().map(read_frf).transpose()?;
-    let built = loop_args::analyze(
+    let built = loops::analyze(
         &lp,
         controller.as_ref().map(|c| (c.name.as_str(), c.pid)),
         frf.as_ref(),

@@ -22,7 +22,7 @@ use sysid::validate::InitialState;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::cmd::channels::{ChannelArgs, ReadRecord};
+use crate::args::channels::{ChannelArgs, ReadRecord};
 use piezo_io::atomic::{check_output, write_atomic};
 
 mod output;

@@ -8,7 +8,7 @@ use sysid::procedure::rules::{DEFAULT_NPERSEG, FIT_TIE_POINTS, MIN_SEGMENTS};
 use sysid::procedure::{IdentifyReport, Note, Options};
 
 use super::IdentifyArgs;
-use crate::cmd::channels::ReadRecord;
+use crate::args::channels::ReadRecord;
 
 /// One fitted candidate and its validation fit.
 pub(super) type Candidate = sysid::procedure::Candidate;

@@ -30,7 +30,7 @@ use sysid::signals::{Sweep, chirp, white_noise};
 use sysid::spectra::{WelchOptions, welch};
 use sysid::validate::{InitialState, compare};
 
-use crate::loop_args::{self, CutArg, LoopArgs, LoopPlant, load_loop_plant};
+use crate::args::loops::{self, CutArg, LoopArgs, LoopPlant, load_loop_plant};
 use crate::render::emit;
 use piezo_io::controller_file;
 
@@ -310,7 +310,7 @@ fn embedded_controller(name: &str) -> Result<Pid> {
 /// from the matched d2c, `gh` the chapter 4 loop G H, `agh` the chapter 5.3 loop A G H.
 fn figures(d2c: &Zpk, gh: &LoopPlant, agh: &LoopPlant, fit_percent: f64) -> Result<Vec<Cell>> {
     let report = |lp: &LoopPlant, c: Option<(&str, Pid)>, cut| {
-        loop_args::analyze(lp, c, None, &LoopArgs::defaults(cut)).map(|b| b.report)
+        loops::analyze(lp, c, None, &LoopArgs::defaults(cut)).map(|b| b.report)
     };
     let tf = d2c.to_tf();
     let norm = |v: &[f64]| v.iter().map(|x| x / tf.den[0]).collect::<Vec<_>>();

@@ -118,8 +118,9 @@ pub struct SimulateArgs {
     #[arg(long, value_parser = units::positive_time_s)]
     pub duration: Option<f64>,
 
-    /// Controller (sampling) rate, with unit.
-    #[arg(long, value_parser = units::positive_frequency_hz, default_value = "50kHz")]
+    /// Controller (sampling) rate, with unit (thesis 2.6.2: 50kHz on dSPACE); a period
+    /// (`20us`) is taken as its rate.
+    #[arg(long, value_parser = units::loop_rate_hz, default_value = "50kHz")]
     pub rate: f64,
 
     /// Output trace samples per controller period (finer trace of the continuous plant).
@@ -154,7 +155,7 @@ pub struct SimulateArgs {
     pub settling_pct: f64,
 
     /// Write the time series: `.csv` (header with units) or `.mcap`.
-    #[arg(short = 'o', long = "output", value_name = "FILE")]
+    #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
 
     /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.

@@ -12,7 +12,7 @@ use plant::Frf;
 
 use super::text::{ise_text, zn_text};
 use super::{DerivArg, Method, Structure, TuneArgs, dc_sign, structure_name, tf_for, with_aw};
-use crate::loop_args::{self, LoopPlant};
+use crate::args::loops::{self, LoopPlant};
 use piezo_io::controller_file;
 
 /// A design and what it found.
@@ -117,7 +117,7 @@ fn run_zn(args: &TuneArgs, lp: &LoopPlant) -> Result<Design> {
         Structure::PiD => bail!("Table 5.2 has P, PI and PID rules, not PI-D"),
     };
     let thesis = with_aw(z.thesis_printed);
-    let zn_thesis = loop_args::analyze(
+    let zn_thesis = loops::analyze(
         lp,
         Some(("ZN-PI, thesis Eq 5.6 as printed", thesis)),
         None,
@@ -238,7 +238,7 @@ fn run_ise(
         ..Default::default()
     };
     let free = ise::ise(&lp.rig.p_ss, h, &base)?;
-    let cfg = lp.rig.loop_config(args.common.ts);
+    let cfg = lp.rig.loop_config(args.common.ts_s());
     let cons = ise::ise(
         &lp.rig.p_ss,
         h,
@@ -334,7 +334,7 @@ fn run_manual(args: &TuneArgs) -> Result<Pid> {
     if let Some(c) = &args.controller {
         let src = controller_file::controller_source(c)?;
         let spec = controller_file::load_controller(&src)?;
-        spec.check_rate(args.common.ts, "--ts")?;
+        spec.check_rate(args.common.ts_s(), "--rate")?;
         return Ok(spec.pid);
     }
     if args.kp.is_none() && args.ki.is_none() && args.kd.is_none() {

@@ -17,7 +17,7 @@ use num_complex::Complex64;
 use plant::{Frf, Zpk};
 use serde::Serialize;
 
-use crate::loop_args::{self, LoopArgs, LoopPlant, load_loop_plant};
+use crate::args::loops::{self, LoopArgs, LoopPlant, load_loop_plant};
 use crate::render::{emit, loop_figure, loop_text};
 use crate::units;
 use piezo_io::controller_file::{ControllerFile, write_controller};
@@ -121,7 +121,7 @@ pub struct TuneArgs {
     pub controller: Option<String>,
     /// Write the controller here (TOML, the format of data/controllers/zn_pi.toml, with a
     /// [discrete] table at the controller rate). Never overwrites the plant file.
-    #[arg(long, short)]
+    #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE.toml")]
     pub output: Option<PathBuf>,
     /// Plant, loop and step-test options.
     #[command(flatten)]
@@ -161,7 +161,7 @@ fn structure_name(s: Structure) -> &'static str {
 
 fn tf_for(args: &TuneArgs, on_meas: bool) -> f64 {
     args.tf
-        .unwrap_or(if on_meas { 0.0 } else { args.common.ts })
+        .unwrap_or(if on_meas { 0.0 } else { args.common.ts_s() })
 }
 
 fn with_aw(p: Pid) -> Pid {
@@ -292,7 +292,7 @@ fn text_report(
     }
     match written {
         Some(p) => out.push_str(&format!("controller written to {p}\n")),
-        None => out.push_str("(controller not written: give --output FILE.toml)\n"),
+        None => out.push_str("(controller not written: give -o FILE.toml)\n"),
     }
     out
 }
@@ -306,9 +306,9 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     };
     let d = design::design(args, &lp, frf.as_ref())?;
     let (pid, name) = (d.pid, d.name.as_str());
-    let built = loop_args::analyze(&lp, Some((name, pid)), None, &args.common)?;
+    let built = loops::analyze(&lp, Some((name, pid)), None, &args.common)?;
     let frf_margins = match &frf {
-        Some(f) => Some(loop_args::analyze(
+        Some(f) => Some(loops::analyze(
             &lp,
             Some((name, pid)),
             Some(f),
@@ -322,7 +322,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
             .into_iter()
             .flatten()
             .collect();
-        let file = ControllerFile::new(&pid, name, &d.source, args.common.ts)?;
+        let file = ControllerFile::new(&pid, name, &d.source, args.common.ts_s())?;
         write_controller(out, &inputs, &file)?;
         written = Some(out.display().to_string());
     }

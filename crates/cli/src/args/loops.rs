@@ -47,9 +47,15 @@ pub struct LoopArgs {
     /// Step size of the sampled-data step test, with unit (e.g. 1um, 250nm).
     #[arg(long, default_value = "1um", value_parser = units::length_um)]
     pub step: f64,
-    /// Controller period of the sampled-data loop, with unit (thesis 2.2: 20us, 50 kHz).
-    #[arg(long, default_value = "20us", value_parser = units::positive_time_s)]
-    pub ts: f64,
+    /// Controller rate of the sampled-data loop, with unit (thesis 2.6.2: 50kHz on
+    /// dSPACE); a period (`20us`) is taken as its rate.
+    #[arg(
+        long = "rate",
+        alias = "ts",
+        default_value = "50kHz",
+        value_parser = units::loop_rate_hz
+    )]
+    pub rate_hz: f64,
     /// Length of the step test, with unit (default: 2 / bandwidth, between 5 ms and 2 s).
     #[arg(long, value_parser = units::positive_time_s)]
     pub duration: Option<f64>,
@@ -71,6 +77,11 @@ pub struct LoopArgs {
 }
 
 impl LoopArgs {
+    /// The controller period (s), from `--rate`.
+    pub fn ts_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
     /// The library's options for these flags.
     pub fn report_options(&self) -> ReportOptions {
         ReportOptions {
@@ -81,7 +92,7 @@ impl LoopArgs {
                 ..Default::default()
             },
             step_um: self.step,
-            ts_s: self.ts,
+            ts_s: self.ts_s(),
             duration_s: self.duration,
         }
     }
@@ -92,7 +103,7 @@ impl LoopArgs {
             no_amplifier: false,
             cut,
             step: 1.0,
-            ts: plant::thesis::TS_S,
+            rate_hz: (1.0 / plant::thesis::TS_S).round(),
             duration: None,
             points_per_decade: 200,
             f_max: None,
