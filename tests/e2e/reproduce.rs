@@ -1,5 +1,5 @@
 //! End-to-end test of `piezoctl reproduce` (issue 4, thesis reproduction). Golden
-//! figures: SPEC.md section 3 (python-control 0.10.2 on the thesis's coefficients).
+//! figures: docs/golden.md 2 (python-control 0.10.2 on the thesis's coefficients).
 
 use std::process::Command;
 

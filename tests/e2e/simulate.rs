@@ -1,4 +1,4 @@
-//! End-to-end tests of `piezoctl simulate`: the thesis's numbers (SPEC.md section 3,
+//! End-to-end tests of `piezoctl simulate`: the thesis's numbers (docs/golden.md 2,
 //! thesis Table 5.3 and 5.1), the output files, and the error messages of bad input.
 
 use std::path::Path;
@@ -20,7 +20,7 @@ fn fails(args: &[&str]) -> String {
 
 #[test]
 fn default_step_reproduces_table_5_3() {
-    // SPEC.md: ZN-PI unit step, settling 29.33 ms, rise 15.89 ms (10-90 %), overshoot
+    // docs/golden.md: ZN-PI unit step, settling 29.33 ms, rise 15.89 ms (10-90 %), overshoot
     // 0.002 %, ess 1e-7 um (continuous analysis). The 50 kHz sampled loop with ZOH:
     // settling within 2 %, rise within 2.5 % (tests/crosscheck/sampled_loop.py gives
     // 29.80 ms and 15.54 ms on the same loop with python-control).

@@ -1,5 +1,5 @@
 //! End-to-end tests of `piezoctl tune` and `piezoctl analyze` (thesis chapters 4 and 5.3,
-//! issue 4). Golden figures: SPEC.md section 3 (reproduced independently with
+//! issue 4). Golden figures: docs/golden.md 2 (reproduced independently with
 //! python-control 0.10.2) and python-control's margin tests.
 
 use std::path::Path;
@@ -28,7 +28,7 @@ fn plant_file(dir: &Path, name: &str, num: &str, den: &str, h: f64) -> String {
 fn zn_reproduces_the_thesis_critical_point_and_zn_pi() {
     let v = ok_json(&["tune", "--method", "zn", "--json"]);
     let c = &v["zn"]["critical"];
-    // SPEC.md: Kcr 1.9218 at 2497.8 Hz (Pcr 0.4004 ms), within 0.1 %.
+    // docs/golden.md: Kcr 1.9218 at 2497.8 Hz (Pcr 0.4004 ms), within 0.1 %.
     assert!(rel(f(&c["gain"]), 1.9218) < 1e-3, "{c}");
     assert!(rel(f(&c["f_hz"]), 2497.8) < 1e-3, "{c}");
     assert!(rel(f(&c["period_s"]), 0.4004e-3) < 1e-3, "{c}");
@@ -55,7 +55,7 @@ fn zn_reproduces_the_thesis_critical_point_and_zn_pi() {
     assert!(rel(f(&m["bandwidth_hz"]), 21.63) < 5e-3);
     assert!((f(&m["mt"]["db"]) - 7.98).abs() < 0.02);
     assert!(rel(f(&m["mt"]["f_hz"]), 2461.0) < 5e-3);
-    // Step (Table 5.3, SPEC.md): overshoot 0.002 %, settling 29.33 ms, rise 15.89 ms
+    // Step (Table 5.3, docs/golden.md): overshoot 0.002 %, settling 29.33 ms, rise 15.89 ms
     // (10-90) / 16.43 ms (0-90), for the continuous loop.
     let s = &t["step"]["continuous"];
     assert!(f(&s["overshoot_pct"]) < 0.01, "{s}");
@@ -84,7 +84,7 @@ fn zn_text_explains_the_two_printed_forms() {
 
 #[test]
 fn analyze_lists_every_crossing_of_the_p_and_ise_pi_loops() {
-    // SPEC.md: P, K = 1 on G H: PM 73.44 deg at 2450.7 Hz and a second 0 dB crossing at
+    // docs/golden.md: P, K = 1 on G H: PM 73.44 deg at 2450.7 Hz and a second 0 dB crossing at
     // 2419.6 Hz (120 deg); GM infinite.
     let v = ok_json(&["analyze", "--no-amplifier", "--json"]);
     let g = v["margins"]["gain_crossovers"].as_array().unwrap();
@@ -116,7 +116,7 @@ fn analyze_lists_every_crossing_of_the_p_and_ise_pi_loops() {
 
 #[test]
 fn analyze_says_where_the_pi_d_loop_is_cut() {
-    // SPEC.md: PI-D 48.90 deg cutting the outer loop, 55.5 deg at the plant input.
+    // docs/golden.md: PI-D 48.90 deg cutting the outer loop, 55.5 deg at the plant input.
     let v = ok_json(&[
         "analyze",
         "--no-amplifier",
@@ -169,7 +169,7 @@ fn analyze_python_control_golden_case() {
 #[test]
 fn ise_finds_the_wrong_signed_optimum_and_an_admissible_one() {
     let v = ok_json(&["tune", "--method", "ise", "--json"]);
-    // SPEC.md: unconstrained Kp -3.312, Ki +31317, exact ISE 4.79e-4 um^2 s.
+    // docs/golden.md: unconstrained Kp -3.312, Ki +31317, exact ISE 4.79e-4 um^2 s.
     let u = &v["ise_unconstrained"];
     assert!(rel(f(&u["pid"]["kp"]), -3.312) < 2e-3, "{u}");
     assert!(rel(f(&u["pid"]["ki"]), 31317.0) < 2e-3, "{u}");

@@ -44,8 +44,9 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
-    /// The whole thesis workflow on the embedded defaults, every SPEC.md section 3 figure
-    /// beside piezoctl's own: chirp experiment, identification, ZN tuning, step test.
+    /// The whole thesis workflow on the embedded defaults, every thesis figure (with its
+    /// independent reproduction, docs/golden.md) beside piezoctl's own: chirp experiment,
+    /// identification, ZN tuning, step test.
     Reproduce(cmd::reproduce::ReproduceArgs),
 }
 

@@ -1,4 +1,4 @@
-//! All margins and the step metrics of the thesis's ZN-PI loop (SPEC.md section 4:
+//! All margins and the step metrics of the thesis's ZN-PI loop (docs/golden.md 3:
 //! python-control takes 0.106 s for margins + step_info of this loop).
 
 use control::Pid;

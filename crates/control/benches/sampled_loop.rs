@@ -1,6 +1,6 @@
 //! The thesis closed loop for 2^19 controller periods (10.49 s at 50 kHz) with
 //! saturation at -50..500 V: the target is under 10 ms (scipy's dlsim needs 2 s
-//! for the linear part alone, SPEC.md section 4).
+//! for the linear part alone, docs/golden.md 3).
 
 use control::Pid;
 use control::StepInfoOptions;

@@ -10,7 +10,7 @@
 //!
 //! The two agree when the derivative acts on the error. They give the same closed-loop
 //! poles but different margins: the thesis's PI-D has 48.90 deg cut at the error and
-//! 55.5 deg cut at the plant input (SPEC.md).
+//! 55.5 deg cut at the plant input (docs/golden.md).
 //!
 //! [`closed_loop_ss`] assembles the whole loop `r -> (e, u)` in state space from the
 //! plant's realisation and the controller's parameters, with no duplicated states, for

@@ -190,7 +190,7 @@ mod tests {
     #[test]
     fn thesis_zn_pi_forms() {
         // Thesis Eq 5.6 as printed: 0.864 + 2894/s; its standard form gives Ti = 2.985e-4 s,
-        // not the printed 3.46e-4 s (which would give Ki = 2497; SPEC.md).
+        // not the printed 3.46e-4 s (which would give Ki = 2497; docs/golden.md).
         let c = Pid::pi(0.864, 2894.0);
         let s = c.standard().unwrap();
         assert!((s.ti_s.unwrap() - 0.864 / 2894.0).abs() < 1e-15);

@@ -1,5 +1,5 @@
 //! The thesis's sampled-data loop against an independent implementation
-//! (tests/crosscheck/sampled_loop.py: python-control c2d + a numpy loop) and SPEC.md.
+//! (tests/crosscheck/sampled_loop.py: python-control c2d + a numpy loop) and docs/golden.md.
 
 use control::reference::Reference;
 use control::sampled::{Drive, LoopConfig, Quantizer, RunStatus, simulate, simulate_metrics};
@@ -41,7 +41,7 @@ fn zn_pi_loop_matches_the_independent_loop() {
         );
     }
     let s = m.step.unwrap();
-    // SPEC.md (continuous analysis of Eq 5.8): settling 29.33 ms, rise 15.89 ms (10-90 %),
+    // docs/golden.md (continuous analysis of Eq 5.8): settling 29.33 ms, rise 15.89 ms (10-90 %),
     // overshoot 0.002 %. The 50 kHz loop: within 2 % on settling.
     let ts = s.settling_time_s.unwrap();
     assert!((ts - 29.33e-3).abs() < 0.02 * 29.33e-3, "settling {ts}");
@@ -266,7 +266,7 @@ fn fast_path_equals_the_general_loop() {
 
 #[test]
 fn ise_pi_needs_a_far_faster_loop_than_50_khz() {
-    // SPEC.md: the continuous ISE-PI loop on the 4th-order actuator (Eq 3.15 alone)
+    // docs/golden.md: the continuous ISE-PI loop on the 4th-order actuator (Eq 3.15 alone)
     // overshoots 10.25 %. Sampled at 10 MHz it approaches that; at 50 kHz (the thesis's
     // rate) Kp = 3030 puts the crossover (~148 kHz) far above Nyquist and it diverges.
     let g = plant::thesis::actuator_eq_3_15().to_ss().unwrap();

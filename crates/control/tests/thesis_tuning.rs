@@ -1,5 +1,5 @@
 //! Margins, root-locus crossings and tuning on the thesis's loops, against the figures of
-//! SPEC.md section 3 (reproduced independently with python-control 0.10.2) and the
+//! docs/golden.md 2 (reproduced independently with python-control 0.10.2) and the
 //! thesis (chapters 4 and 5.3).
 
 use control::freqgrid::GridOptions;
@@ -26,7 +26,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn zn_critical_point_and_second_crossing() {
-    // SPEC.md: Kcr 1.9218 at 2497.8 Hz (Pcr 0.4004 ms); second pair 2.682 at 8284 Hz.
+    // docs/golden.md: Kcr 1.9218 at 2497.8 Hz (Pcr 0.4004 ms); second pair 2.682 at 8284 Hz.
     let hp = complete().scaled(-1.0);
     let c = critical_gain(&hp).unwrap();
     assert!(rel(c.gain, 1.9218) < 1e-3, "{c:?}");
@@ -47,12 +47,12 @@ fn zn_critical_point_and_second_crossing() {
 fn zn_table_and_thesis_pi() {
     let hp = complete().scaled(-1.0);
     let r = zn::zn(&hp, 0.0).unwrap();
-    // SPEC.md: textbook table with Kcr, Pcr: Kp 0.8648, Ti 3.323e-4.
+    // docs/golden.md: textbook table with Kcr, Pcr: Kp 0.8648, Ti 3.323e-4.
     assert!(rel(r.pi.kp, 0.8648) < 1e-3);
     assert!(rel(r.pi.standard().unwrap().ti_s.unwrap(), 3.323e-4) < 1e-3);
     assert!((r.thesis_printed_standard.ki - 2497.1).abs() < 0.1);
     // ZN PI (0.864 + 2894/s): PM 92.14 deg at 22.47 Hz, GM 4.13 dB at 2476 Hz,
-    // bandwidth 21.63 Hz, peak 7.98 dB at 2461 Hz (SPEC.md).
+    // bandwidth 21.63 Hz, peak 7.98 dB at 2461 Hz (docs/golden.md).
     let l = open_loop(&complete(), -1.0, &r.thesis_printed, Cut::Error).unwrap();
     let m = margins(&l.l).unwrap();
     let pm = m.phase.unwrap();
@@ -82,7 +82,7 @@ fn zn_on_the_actuator_alone_does_not_apply() {
 
 #[test]
 fn p_control_lists_both_gain_crossovers() {
-    // SPEC.md: P, K = 1 on G H: PM 73.44 deg at 2450.7 Hz; a second 0 dB crossing at
+    // docs/golden.md: P, K = 1 on G H: PM 73.44 deg at 2450.7 Hz; a second 0 dB crossing at
     // 2419.6 Hz (120 deg); GM infinite.
     let l = open_loop(&actuator(), -1.0, &Pid::pi(1.0, 0.0), Cut::Error).unwrap();
     let m = margins(&l.l).unwrap();
@@ -98,7 +98,7 @@ fn p_control_lists_both_gain_crossovers() {
 
 #[test]
 fn ise_pi_crossings() {
-    // SPEC.md: ISE-PI C = 3030.85 + 0.10/s on G H: 47.60 deg at 3843.9 Hz, further
+    // docs/golden.md: ISE-PI C = 3030.85 + 0.10/s on G H: 47.60 deg at 3843.9 Hz, further
     // crossings at 3867.8 Hz and 151 kHz; GM infinite.
     let c = Pid::pi(3030.85, 0.10);
     let l = open_loop(&actuator(), -1.0, &c, Cut::Error).unwrap();
@@ -114,7 +114,7 @@ fn ise_pi_crossings() {
 
 #[test]
 fn pi_d_margin_depends_on_the_cut() {
-    // SPEC.md: PI-D, C2 = 0.0165 s on the measurement: PM 48.90 deg cutting the outer
+    // docs/golden.md: PI-D, C2 = 0.0165 s on the measurement: PM 48.90 deg cutting the outer
     // loop, 55.5 deg cutting at the plant input.
     let c = Pid {
         kp: 3030.85,
@@ -164,7 +164,7 @@ fn margins_do_not_move_when_the_grid_is_refined() {
 
 #[test]
 fn ise_unconstrained_optimum_has_a_wrong_signed_kp() {
-    // SPEC.md: ISE-optimal PI on the 6th-order loop: Kp -3.312, Ki +31317, exact ISE
+    // docs/golden.md: ISE-optimal PI on the 6th-order loop: Kp -3.312, Ki +31317, exact ISE
     // 4.79e-4 um^2 s via Lyapunov.
     let p = complete().to_ss().unwrap();
     let r = ise::ise(

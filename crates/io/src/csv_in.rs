@@ -74,6 +74,11 @@ fn is_time(h: &str) -> bool {
 
 /// Read a CSV file by the rules above. It needs at least two rows.
 pub fn read_table(path: &Path) -> Result<Table> {
+    read_table_rows(path, 2)
+}
+
+/// [`read_table`] with at least `min_rows` rows (a table of frequencies may have one).
+pub fn read_table_rows(path: &Path, min_rows: usize) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|source| Error::Read {
         path: path.to_path_buf(),
         source,
@@ -137,11 +142,14 @@ pub fn read_table(path: &Path) -> Result<Table> {
         lines.push(line);
     }
     let n = lines.len();
-    if n < 2 {
+    if n < min_rows {
         return Err(Error::Csv {
             path: path.to_path_buf(),
             row: None,
-            message: format!("needs at least two samples, found {n}"),
+            message: match min_rows {
+                2 => format!("needs at least two samples, found {n}"),
+                _ => format!("needs at least {min_rows} rows, found {n}"),
+            },
         });
     }
     let time = headers.iter().position(|h| is_time(h));

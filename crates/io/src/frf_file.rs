@@ -9,16 +9,24 @@ use num_complex::Complex64;
 use plant::Frf;
 
 use crate::atomic::write_atomic;
-use crate::csv_in::read_table;
+use crate::csv_in::read_table_rows;
 use crate::error::{Error, Result};
 
 /// Read a frequency response CSV (`f_hz,re,im[,coherence]`, columns in any order) by
 /// the one CSV reader's rules ([`crate::csv_in`]).
 pub fn read_frf(path: &Path) -> Result<Frf> {
-    let table = read_table(path)?;
-    let cf = table.column(&["f_hz"])?;
-    let cr = table.column(&["re"])?;
-    let ci = table.column(&["im"])?;
+    let table = read_table_rows(path, 1)?;
+    let header = |_| Error::Csv {
+        path: path.to_path_buf(),
+        row: None,
+        message: format!(
+            "expected a header with columns f_hz, re, im (and optionally coherence), found {}",
+            table.headers.join(", ")
+        ),
+    };
+    let cf = table.column(&["f_hz"]).map_err(header)?;
+    let cr = table.column(&["re"]).map_err(header)?;
+    let ci = table.column(&["im"]).map_err(header)?;
     let cc = table.column(&["coherence"]).ok();
     let col = |j: usize| table.columns[j].clone();
     let h = col(cr)
@@ -86,8 +94,12 @@ mod tests {
     fn a_missing_column_is_named() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("frf.csv");
-        std::fs::write(&p, "f_hz,re\n1,2\n3,4\n").unwrap();
+        std::fs::write(&p, "f_hz,re\n1,2\n").unwrap();
         let e = read_frf(&p).unwrap_err().to_string();
-        assert!(e.contains("no column named im (found: f_hz, re)"), "{e}");
+        assert!(
+            e.contains("expected a header with columns f_hz, re, im")
+                && e.contains("found f_hz, re"),
+            "{e}"
+        );
     }
 }

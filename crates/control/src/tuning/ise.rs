@@ -3,7 +3,7 @@
 //! truncated simulation.
 //!
 //! Unconstrained, the optimum may have gains of the wrong sign: on the thesis's
-//! 6th-order loop it is `Kp = -3.312, Ki = +31317` (ISE 4.79e-4 um^2 s, SPEC.md), a
+//! 6th-order loop it is `Kp = -3.312, Ki = +31317` (ISE 4.79e-4 um^2 s, docs/golden.md), a
 //! controller zero in the right half plane, which is what the thesis reports in 5.3
 //! ("negative controller gains"). The report names every wrong-signed gain, and says
 //! when the optimum runs away to the search bound (unbounded). The constrained variant

@@ -13,7 +13,7 @@
 //! The two forms disagree: `K / Ti = 0.864 / 3.46e-4 = 2497`, while `2894 = 1 / 3.455e-4`
 //! is `1 / Ti` without the factor `K`. Table 5.2 with `Kcr = 1.9218`, `Pcr = 0.4004 ms`
 //! gives `K = 0.8648`, `Ti = 3.323e-4 s` (`Ki = 2602`); only the printed parallel form
-//! `0.864 + 2894/s` reproduces the thesis's margins, bandwidth and step (SPEC.md), so it
+//! `0.864 + 2894/s` reproduces the thesis's margins, bandwidth and step (docs/golden.md), so it
 //! is kept as [`ZnReport::thesis_printed`].
 
 use plant::Zpk;

@@ -1,5 +1,5 @@
 //! `piezoctl reproduce`: the whole thesis workflow on the embedded defaults, with every
-//! figure of SPEC.md section 3 printed beside piezoctl's own.
+//! figure of docs/golden.md 2 printed beside piezoctl's own.
 //!
 //! The workflow: a synthetic chirp experiment on the thesis's Box-Jenkins model (Eq 3.12,
 //! with its noise model C/D at a seeded innovation), the Welch frequency response and its
@@ -51,12 +51,12 @@ pub struct ReproduceArgs {
 const NAN: f64 = f64::NAN;
 
 /// Innovation standard deviation (um): gives the true model a validation fit of ~82 %,
-/// the thesis's 82.2 % (SPEC.md section 3, last row).
+/// the thesis's 82.2 % (docs/golden.md 2, last row).
 const NOISE_SD_UM: f64 = 0.098;
 /// Thesis 3.1: linear chirp 100 Hz - 10 kHz, 6 V peak (mid 3-9 V), 50 kHz.
 const CHIRP: (f64, f64, f64) = (100.0, 10e3, 6.0);
 
-/// Each row of SPEC.md section 3: key, figure, thesis value, SPEC's reproduction.
+/// Each row of docs/golden.md 2: key, figure, thesis value, the independent reproduction.
 #[rustfmt::skip]
 const ROWS: [(&str, &str, &str, &str); 19] = [
     ("eq315_num", "Eq 3.15 numerator (matched d2c of Eq 3.12)",
@@ -109,7 +109,7 @@ const ROWS: [(&str, &str, &str, &str); 19] = [
      "0.002 %, 29.33 ms, 15.89 (10-90) / 16.43 (0-90) ms, 1e-7 um"),
     ("zn_step_sampled", "ZN-PI unit step, 50 kHz sampled loop (ideal converters)",
      "Table 5.3 (the row above)",
-     "not given (SPEC reproduces the continuous loop)"),
+     "not given (the reproduction is of the continuous loop)"),
     ("ise_optimum", "ISE-optimal PI on A G H (unconstrained)",
      "\"negative gains\"",
      "Kp -3.312, Ki +31317, ISE 4.79e-4 um^2 s"),
@@ -130,6 +130,7 @@ struct Row {
     key: &'static str,
     figure: &'static str,
     thesis: &'static str,
+    /// The independent reproduction (docs/golden.md 2); the JSON key keeps its old name.
     spec: &'static str,
     piezoctl: Cell,
     /// The same analysis on the simulation's true model, Eq 3.12 as printed.
@@ -161,7 +162,7 @@ struct Output {
     wall_time_s: f64,
 }
 
-/// Thesis Eq 3.12 with its noise model (SPEC.md section 2).
+/// Thesis Eq 3.12 with its noise model (docs/golden.md 1).
 fn thesis_bj() -> PolyModel {
     PolyModel::thesis_eq_3_12()
 }
@@ -553,7 +554,7 @@ fn text(o: &Output) -> String {
     for r in &o.rows {
         s.push_str(&format!("{}\n", r.figure));
         s.push_str(&format!("  thesis      {}\n", r.thesis));
-        s.push_str(&format!("  SPEC        {}\n", r.spec));
+        s.push_str(&format!("  reproduced  {}\n", r.spec));
         s.push_str(&format!("  piezoctl    {}\n", r.piezoctl.text));
         s.push_str(&format!("  Eq 3.12 BJ  {}\n", r.true_bj.text));
         s.push_str(&format!("  identified  {}\n", r.identified.text));
