@@ -162,6 +162,26 @@ pub enum Error {
         source: control::ControlError,
     },
 
+    /// A record's sample period is unusable as a timebase.
+    #[error("{}: sample period", path.display())]
+    Timebase {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: plant::PlantError,
+    },
+
+    /// A record's paired samples are unusable for the estimators.
+    #[error("{}", path.display())]
+    Data {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: sysid::iddata::DataError,
+    },
+
     /// A controller argument that is neither a file nor an embedded controller.
     #[error(
         "controller '{arg}' is neither a file nor one of the embedded controllers ({})",

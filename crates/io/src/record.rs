@@ -57,19 +57,13 @@ pub fn name_matches(name: &str, wanted: &str) -> bool {
     name == wanted || name.trim_start_matches('/') == wanted.trim_start_matches('/')
 }
 
-/// The input/output pair chosen from a record.
+/// A checked input/output pair, ready for the estimators: the samples with their
+/// timebase, channel names and units ([`sysid::IoData`]), and what was done to pair
+/// them (channel choice, alignment), for the report.
 #[derive(Debug, Clone)]
-pub struct IoPair {
-    /// Input samples.
-    pub u: Vec<f64>,
-    /// Output samples.
-    pub y: Vec<f64>,
-    /// Sample period in seconds.
-    pub ts_s: f64,
-    /// Input channel name and unit.
-    pub input: (String, Option<String>),
-    /// Output channel name and unit.
-    pub output: (String, Option<String>),
+pub struct Selected {
+    /// The samples, timebase, names and units.
+    pub data: sysid::IoData,
     /// What was done to pair them (channel choice, alignment), for the report.
     pub notes: Vec<String>,
 }
@@ -255,7 +249,7 @@ impl Record {
 
     /// Choose input and output. With neither named and exactly two channels, the first
     /// is the input (the report says so).
-    pub fn select(&self, input: Option<&str>, output: Option<&str>) -> Result<IoPair> {
+    pub fn select(&self, input: Option<&str>, output: Option<&str>) -> Result<Selected> {
         let mut notes = Vec::new();
         let (u, y) = match (input, output) {
             (Some(i), Some(o)) => (
@@ -357,14 +351,18 @@ impl Record {
                 ys.len()
             ));
         }
-        Ok(IoPair {
-            u: us[..n].to_vec(),
-            y: ys[..n].to_vec(),
-            ts_s: ts,
-            input: (u.name.clone(), u.unit.clone()),
-            output: (y.name.clone(), y.unit.clone()),
-            notes,
-        })
+        let timebase = plant::Timebase::discrete(ts).map_err(|source| Error::Timebase {
+            path: self.path.clone(),
+            source,
+        })?;
+        let data = sysid::IoData::new(us[..n].to_vec(), ys[..n].to_vec(), timebase)
+            .map_err(|source| Error::Data {
+                path: self.path.clone(),
+                source,
+            })?
+            .with_input(&u.name, u.unit.as_deref())
+            .with_output(&y.name, y.unit.as_deref());
+        Ok(Selected { data, notes })
     }
 }
 

@@ -1,16 +1,14 @@
 //! The channel options shared by the commands that read a recorded experiment
 //! (`identify`, `compare`): which channels are the input and the output, and how to
-//! read their samples.
+//! read their samples into a [`piezo_io::record::Selected`] (an `IoData` and notes).
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
-use sysid::IoData;
-
 use crate::units;
-use piezo_io::record::{IoPair, Record};
+use piezo_io::record::{Record, Selected};
 
 /// Where the input and output samples are in a recording.
 #[derive(Debug, Clone, Args)]
@@ -33,7 +31,7 @@ pub struct ChannelArgs {
 impl ChannelArgs {
     /// Read `path` and pick the input/output pair (checked: one rate, aligned, equal
     /// lengths, finite; what was done to pair them is in the notes).
-    pub fn read_pair(&self, path: &Path) -> Result<IoPair> {
+    pub fn read(&self, path: &Path) -> Result<Selected> {
         let rec = Record::read_io(
             path,
             self.field.as_deref(),
@@ -42,31 +40,5 @@ impl ChannelArgs {
             self.output.as_deref(),
         )?;
         Ok(rec.select(self.input.as_deref(), self.output.as_deref())?)
-    }
-}
-
-/// A record read for the estimators: the samples with their timebase and channel names
-/// and units, and what was done to pair the channels (for the report).
-#[derive(Debug)]
-pub struct ReadRecord {
-    /// The samples, timebase, names and units.
-    pub data: IoData,
-    /// What was done to pair the channels (channel choice, alignment).
-    pub notes: Vec<String>,
-}
-
-impl ReadRecord {
-    /// The record of a checked input/output pair read from `path`.
-    pub fn from_pair(p: IoPair, path: &Path) -> Result<ReadRecord> {
-        let tb = plant::Timebase::discrete(p.ts_s)
-            .with_context(|| format!("{}: sample period", path.display()))?;
-        let data = IoData::new(p.u, p.y, tb)
-            .with_context(|| format!("{}", path.display()))?
-            .with_input(&p.input.0, p.input.1.as_deref())
-            .with_output(&p.output.0, p.output.1.as_deref());
-        Ok(ReadRecord {
-            data,
-            notes: p.notes,
-        })
     }
 }

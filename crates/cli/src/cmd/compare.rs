@@ -21,7 +21,7 @@ use sysid::lsq::lagged_regression;
 use sysid::model::{PolyModel, Structure};
 use sysid::validate::{InitialState, ResidualTests, compare, prediction_fit, residual_tests};
 
-use crate::args::channels::{ChannelArgs, ReadRecord};
+use crate::args::channels::ChannelArgs;
 use piezo_io::plant_file::{PlantSpec, load_plant};
 use piezo_io::source::Source;
 
@@ -197,7 +197,7 @@ struct CompareOut {
 pub fn run(a: &CompareArgs) -> Result<()> {
     let spec = load_plant(&Source::read(&a.model)?)?;
     let m = discrete_model(&spec, &a.model)?;
-    let rec = ReadRecord::from_pair(a.channels.read_pair(&a.data)?, &a.data)?;
+    let rec = a.channels.read(&a.data)?;
     let d = &rec.data;
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(

@@ -46,7 +46,7 @@ fn read_io_decodes_only_named_channels_and_messages_list_the_rest() {
     assert_eq!(two.channels.len(), 2);
     assert_eq!(two.skipped[0].name, "/z");
     let pair = two.select(Some("u"), Some("/y")).unwrap();
-    assert_eq!((pair.u.len(), pair.notes.len()), (500, 0));
+    assert_eq!((pair.data.len(), pair.notes.len()), (500, 0));
     let e = two.find("/w", "--input-channel").unwrap_err().to_string();
     assert!(
         e.contains("no channel `/w`") && e.contains("/z (not read"),
@@ -65,7 +65,7 @@ fn choosing_two_channels_says_which_were_left_out() {
         sample_rate_hz: 1e3,
         t0_s: 1.7e9,
         t0_ns: Some(1_700_000_000_000_000_000),
-        values: vec![0.0, 1.0, 0.0],
+        values: vec![0.0, 1.0, 0.0, 1.0, 0.0, 1.0],
     };
     let rec = Record {
         path: "r.mcap".into(),

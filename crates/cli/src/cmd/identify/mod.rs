@@ -22,8 +22,9 @@ use sysid::validate::InitialState;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::args::channels::{ChannelArgs, ReadRecord};
+use crate::args::channels::ChannelArgs;
 use piezo_io::atomic::{check_output, write_atomic};
+use piezo_io::record::Selected;
 
 mod output;
 mod report;
@@ -229,20 +230,20 @@ fn procedure_error(e: procedure::Error, file: &Path) -> anyhow::Error {
     }
 }
 
-fn read_record(path: &Path, a: &IdentifyArgs) -> Result<ReadRecord> {
-    let p = a.channels.read_pair(path)?;
-    let mean = p.u.iter().sum::<f64>() / p.u.len().max(1) as f64;
-    if p.u
-        .iter()
+fn read_record(path: &Path, a: &IdentifyArgs) -> Result<Selected> {
+    let p = a.channels.read(path)?;
+    let u = p.data.u();
+    let mean = u.iter().sum::<f64>() / u.len().max(1) as f64;
+    if u.iter()
         .all(|v| (v - mean).abs() < 1e-12 * mean.abs().max(1e-300))
     {
         bail!(
             "{}: input channel {} is constant: it is not persistently exciting, nothing can be identified",
             path.display(),
-            p.input.0
+            p.data.input().name
         );
     }
-    ReadRecord::from_pair(p, path)
+    Ok(p)
 }
 
 /// Run `piezoctl identify`.

@@ -8,7 +8,7 @@ use sysid::procedure::rules::{DEFAULT_NPERSEG, FIT_TIE_POINTS, MIN_SEGMENTS};
 use sysid::procedure::{IdentifyReport, Note, Options};
 
 use super::IdentifyArgs;
-use crate::args::channels::ReadRecord;
+use piezo_io::record::Selected;
 
 /// One fitted candidate and its validation fit.
 pub(super) type Candidate = sysid::procedure::Candidate;
@@ -105,7 +105,7 @@ impl Report {
     /// The report of what the procedure found on the record `est` read for `a`.
     pub(super) fn new(
         a: &IdentifyArgs,
-        est: &ReadRecord,
+        est: &Selected,
         opts: &Options,
         r: &IdentifyReport,
     ) -> Report {
