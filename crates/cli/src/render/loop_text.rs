@@ -3,6 +3,7 @@
 use control::Pid;
 use control::margins::Margins;
 use control::report::{LoopReport, StepReport};
+use control::stepinfo::StepInfo;
 use plant::Mode;
 
 pub(super) fn opt_s(v: Option<f64>, scale: f64, unit: &str) -> String {
@@ -197,6 +198,17 @@ pub fn margins_text(m: &Margins) -> String {
 }
 
 /// Step metrics as text.
+/// Overshoot, rise times and settling of a step, in the report's words.
+fn step_figures(i: &StepInfo) -> String {
+    format!(
+        "overshoot {:.3} %, rise {} (10-90 %) / {} (0-90 %), settling {} (2 %)",
+        i.overshoot_pct,
+        opt_s(i.rise_time_s, 1e3, "ms"),
+        opt_s(i.rise_time_0_s, 1e3, "ms"),
+        opt_s(i.settling_time_s, 1e3, "ms"),
+    )
+}
+
 pub fn step_text(st: &StepReport) -> String {
     let mut s = format!(
         "step of {} um, sampled-data loop (Ts {} us, limits {}..{} V, DAC/ADC/decoder quantised), {:.1} ms simulated:\n",
@@ -208,13 +220,7 @@ pub fn step_text(st: &StepReport) -> String {
     );
     let m = &st.metrics;
     match &m.step {
-        Some(i) => s.push_str(&format!(
-            "  overshoot {:.3} %, rise {} (10-90 %) / {} (0-90 %), settling {} (2 %)\n",
-            i.overshoot_pct,
-            opt_s(i.rise_time_s, 1e3, "ms"),
-            opt_s(i.rise_time_0_s, 1e3, "ms"),
-            opt_s(i.settling_time_s, 1e3, "ms"),
-        )),
+        Some(i) => s.push_str(&format!("  {}\n", step_figures(i))),
         None => s.push_str("  no step metrics (the response does not move)\n"),
     }
     s.push_str(&format!(
@@ -226,11 +232,8 @@ pub fn step_text(st: &StepReport) -> String {
     ));
     match &st.continuous {
         Some(i) => s.push_str(&format!(
-            "  continuous loop (no limits, no converters): overshoot {:.3} %, rise {} (10-90 %) / {} (0-90 %), settling {} (2 %)\n",
-            i.overshoot_pct,
-            opt_s(i.rise_time_s, 1e3, "ms"),
-            opt_s(i.rise_time_0_s, 1e3, "ms"),
-            opt_s(i.settling_time_s, 1e3, "ms"),
+            "  continuous loop (no limits, no converters): {}\n",
+            step_figures(i)
         )),
         None => s.push_str("  continuous loop: unstable or not computable, no step metrics\n"),
     }
