@@ -122,8 +122,10 @@ impl ControllerFile {
         s.push_str(
             "# piezoctl controller file, format version 1 (see data/controllers/zn_pi.toml).\n",
         );
-        s.push_str("# Written by `piezoctl tune`; [discrete] records the discretisation that\n");
-        s.push_str("# `simulate` applies itself at the controller rate (informative).\n");
+        s.push_str("# Written by `piezoctl tune`; [discrete] records the difference equations\n");
+        s.push_str(
+            "# the sampled loop runs from [pid] at ts_s (a loop at another --rate refuses it).\n",
+        );
         s.push_str(&format!("version = {}\n", self.version));
         s.push_str(&format!("name = \"{}\"\n", esc(&self.name)));
         s.push_str(&format!("source = \"{}\"\n\n", esc(&self.source)));
