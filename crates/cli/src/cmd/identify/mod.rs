@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, anyhow, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
 
 use sysid::model::Structure;
 use sysid::procedure::{self, Options, Progress, Stage, Step, Structures};
@@ -31,21 +31,40 @@ mod report;
 
 use report::Report;
 
-/// Model structures `identify` can fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum StructureArg {
-    /// Run the thesis procedure and compare ARX, OE and BJ (default).
-    Auto,
-    /// ARX by least squares.
-    Arx,
-    /// ARMAX by prediction-error minimisation.
-    Armax,
-    /// Output error.
-    Oe,
-    /// Box-Jenkins.
-    Bj,
-    /// Continuous-time transfer function fitted to the FRF.
-    Tf,
+/// The `--structure` values: each name with its help, and the procedure's structure
+/// it stands for (the one list; `sysid` knows nothing of flags).
+const STRUCTURES: [(&str, &str, Structures); 6] = [
+    (
+        "auto",
+        "Run the thesis procedure and compare ARX, OE and BJ (default)",
+        Structures::Auto,
+    ),
+    ("arx", "ARX by least squares", Structures::Arx),
+    (
+        "armax",
+        "ARMAX by prediction-error minimisation",
+        Structures::Armax,
+    ),
+    ("oe", "Output error", Structures::Oe),
+    ("bj", "Box-Jenkins", Structures::Bj),
+    (
+        "tf",
+        "Continuous-time transfer function fitted to the FRF",
+        Structures::Tf,
+    ),
+];
+
+/// clap's parser of `--structure`: one of [`STRUCTURES`].
+fn structure_parser() -> impl clap::builder::TypedValueParser<Value = Structures> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(STRUCTURES.map(|(name, help, _)| PossibleValue::new(name).help(help)))
+        .map(|s| {
+            STRUCTURES
+                .iter()
+                .find(|(name, _, _)| *name == s)
+                .map(|(_, _, st)| *st)
+                .expect("clap accepted only the listed names")
+        })
 }
 
 /// Arguments of `piezoctl identify`.
@@ -59,8 +78,8 @@ pub struct IdentifyArgs {
     #[arg(long)]
     pub validate: Option<PathBuf>,
     /// Model structure.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub structure: StructureArg,
+    #[arg(long, default_value = "auto", value_parser = structure_parser())]
+    pub structure: Structures,
     /// Order of A (ARX, ARMAX).
     #[arg(long, default_value_t = 4)]
     pub na: usize,
@@ -125,14 +144,7 @@ impl IdentifyArgs {
     /// The flags as the procedure's options (the one place they are turned into them).
     pub fn options(&self) -> Options {
         Options {
-            structures: match self.structure {
-                StructureArg::Auto => Structures::Auto,
-                StructureArg::Arx => Structures::Arx,
-                StructureArg::Armax => Structures::Armax,
-                StructureArg::Oe => Structures::Oe,
-                StructureArg::Bj => Structures::Bj,
-                StructureArg::Tf => Structures::Tf,
-            },
+            structures: self.structure,
             na: self.na,
             nb: self.nb,
             nc: self.nc,
