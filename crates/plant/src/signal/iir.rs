@@ -164,7 +164,8 @@ pub struct Iir {
 }
 
 impl Iir {
-    /// The filter `b / a` at rest; `a[0]` must be nonzero.
+    /// The filter `b / a` at rest. `a` must be non-empty with `a[0]` nonzero (callers
+    /// check this on input: the plant file refuses an empty or non-monic C/D).
     pub fn new(b: &[f64], a: &[f64]) -> Iir {
         let (b, a) = normalized(b, a);
         let z = vec![0.0; b.len() - 1];

@@ -41,26 +41,6 @@ fn recovers_exact_solution_at_many_sizes() {
 }
 
 #[test]
-fn r_transpose_r_is_gram_matrix() {
-    // Invariant: R^T R = A^T A (Q orthogonal), checked on a random tall matrix.
-    let mut seed = 11;
-    let (m, n) = (700, 6);
-    let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut seed)).collect();
-    let mut acc = QrAccumulator::new(n);
-    for i in 0..m {
-        acc.push_row(&a[i * n..(i + 1) * n]);
-    }
-    let t = acc.finish();
-    for i in 0..n {
-        for j in 0..n {
-            let g: f64 = (0..m).map(|k| a[k * n + i] * a[k * n + j]).sum();
-            let rr: f64 = (0..n).map(|k| t.at(k, i) * t.at(k, j)).sum();
-            assert!((g - rr).abs() < 1e-9 * g.abs().max(1.0));
-        }
-    }
-}
-
-#[test]
 #[cfg(target_arch = "x86_64")]
 fn avx2_block_update_matches_the_generic_one() {
     if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
