@@ -2,13 +2,15 @@
 //! verified feedback controller.
 //!
 //! The binary is thin: `main` parses the command line and hands over to `run`, which
-//! dispatches to one module per subcommand under `cmd/`. Every error that reaches `main`
-//! is the user's input being unusable (a file, a flag, a value); it is printed with its
-//! chain of causes and the process exits with code 2. Nothing is ever half-written:
-//! outputs go through [`piezo_io::atomic`].
+//! dispatches to one module per subcommand under `cmd/`. An error that reaches `main` is
+//! printed with its chain of causes; the exit code says which kind it is ([`outcome`]):
+//! 2 for unusable input (a file, a flag, a value), 3 for work that ran but whose result
+//! failed ([`outcome::Failed`]: an unstable loop, a diverged run). Nothing is ever
+//! half-written: outputs go through [`piezo_io::atomic`].
 
 mod args;
 mod cmd;
+mod outcome;
 
 mod plot;
 mod render;
@@ -85,7 +87,7 @@ fn main() -> ExitCode {
             for cause in err.chain().skip(1) {
                 eprintln!("  caused by: {cause}");
             }
-            ExitCode::from(2)
+            ExitCode::from(outcome::exit_code(&err))
         }
     }
 }
