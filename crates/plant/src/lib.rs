@@ -28,6 +28,7 @@
 pub mod discretize;
 pub mod error;
 pub mod freq;
+pub mod hysteresis;
 pub mod interconnect;
 pub mod linalg;
 pub mod poly;
