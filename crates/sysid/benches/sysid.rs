@@ -51,5 +51,62 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(sysid_benches, benches);
+/// Issue 14: hysteresis (20 plays on another grid, creep) in front of the thesis
+/// dynamics, 2 s at 50 kHz of a decaying 5 Hz triangle; identified with 12 plays and
+/// two creep lags.
+fn hysteresis(c: &mut Criterion) {
+    use plant::hysteresis::{Creep, Hysteresis, PrandtlIshlinskii};
+    use sysid::hysteresis::{HysteresisOptions, identify};
+    let r = PrandtlIshlinskii::uniform_thresholds(550.0, 20);
+    let a: Vec<f64> = (0..20)
+        .map(|i| {
+            if i == 0 {
+                0.6
+            } else {
+                0.08 * (-(i as f64) / 6.0).exp()
+            }
+        })
+        .collect();
+    let truth = Hysteresis {
+        creep: Some(Creep::new(vec![0.05, 0.5], vec![0.02, 0.03], 20e-6).unwrap()),
+        ..Hysteresis::classical(PrandtlIshlinskii::new(r, a).unwrap())
+    };
+    let n = 100_000;
+    let v: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * 20e-6;
+            let p = (5.0 * t).fract();
+            let tri = if p < 0.25 {
+                4.0 * p
+            } else if p < 0.75 {
+                2.0 - 4.0 * p
+            } else {
+                4.0 * p - 4.0
+            };
+            225.0 + 275.0 * (1.0 - 0.4 * t) * tri
+        })
+        .collect();
+    let g = PolyModel::thesis_eq_3_12();
+    let y: Vec<f64> = g
+        .simulate(&truth.apply(&v))
+        .iter()
+        .zip(white_noise(n, 0.025, 7))
+        .map(|(a, e)| a + e)
+        .collect();
+    let data = IoData::new(v, y, Timebase::discrete(20e-6).unwrap()).unwrap();
+    let opts = HysteresisOptions {
+        creep_taus_s: vec![0.05, 0.5],
+        range_v: Some((-50.0, 500.0)),
+        ..Default::default()
+    };
+    let mut grp = c.benchmark_group("hysteresis, 2 s at 50 kHz");
+    grp.sample_size(10);
+    grp.bench_function(
+        "identify 12 plays + 2 creep lags through the BJ dynamics (clarabel)",
+        |b| b.iter(|| identify(black_box(&data), Some(&g), &opts).unwrap()),
+    );
+    grp.finish();
+}
+
+criterion_group!(sysid_benches, benches, hysteresis);
 criterion_main!(sysid_benches);

@@ -29,6 +29,8 @@
 //!   (Sanathanan-Koerner, then Levenberg-Marquardt), with modes in Hz and damping.
 //! - [`validate`]: fit % (thesis Eq 3.13) with zero or estimated initial state,
 //!   k-step prediction, residual tests.
+//! - [`hysteresis`]: Prandtl-Ishlinskii hysteresis and creep identified in front of a
+//!   linear model, non-negative weights by constrained least squares (clarabel).
 //! - [`noise`]: amplitude spectra of sine-driven records, SNAR (thesis 2.7).
 //!
 //! Errors ([`SysidError`]) are for unusable input; a fit that runs but does not
@@ -66,6 +68,7 @@
 pub mod arx;
 pub mod error;
 pub mod filt;
+pub mod hysteresis;
 pub mod iddata;
 pub mod iv;
 pub mod lsq;
