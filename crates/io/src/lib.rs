@@ -31,6 +31,7 @@ pub mod csv_out;
 pub mod error;
 pub mod frf_file;
 pub mod hybas_file;
+pub mod hysteresis_file;
 pub mod mcap_in;
 pub mod mcap_out;
 pub mod plant_file;
