@@ -40,6 +40,7 @@
 //! assert!(m.phase.is_none());
 //! ```
 
+pub mod budget;
 pub mod discrete;
 pub mod error;
 pub mod freqgrid;

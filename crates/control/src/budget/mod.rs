@@ -1,0 +1,521 @@
+//! The noise budget of a sampled loop: position noise in nm RMS, source by source.
+//!
+//! Fleming (*Measuring and predicting resolution in nanopositioning systems*,
+//! Mechatronics 2014) defines the resolution of a positioning loop from its closed-loop
+//! position noise and predicts it from the noise spectra and the loop. The loop here is
+//! the one `simulate` runs, at the controller rate `T` (thesis Fig 5.1):
+//!
+//! ```text
+//!   e = -(p + n),  u = C(z) e,  p = G(z) (u + q) + d
+//! ```
+//!
+//! `G` the ZOH plant in the sensor's frame (`H` times amplifier and actuator), `C` the
+//! discrete controller, `n` what enters with the measurement (sensor noise, decoder and
+//! ADC quantisation), `q` what enters with the voltage (DAC quantisation, amplifier
+//! noise), `d` what moves the stage itself (the floor disturbance of thesis 2.7). Each
+//! source reaches the position `p` through its own path:
+//!
+//! | source enters | path to `p` | |
+//! |---|---|---|
+//! | with the measurement | `-T = -G C / (1 + G C)` | [`Path::Sensor`] |
+//! | with the voltage | `G S = G / (1 + G C)` | [`Path::Actuator`] |
+//! | on the stage | `S = 1 / (1 + G C)` | [`Path::Stage`] |
+//!
+//! The variance of each source's contribution is exact: the closed loop (and the
+//! source's shaping filter) in state space, driven by white noise, has the stationary
+//! covariance `X = A X A^T + B B^T` (solved by Smith's doubling), and the variance is
+//! `C X C^T + D D^T`. The cumulative RMS against frequency comes from the spectra on a
+//! grid and ends, at the Nyquist frequency, on the exact figure to the grid's accuracy
+//! (a test holds them within 0.5 %).
+
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use plant::Ss;
+
+use crate::error::{ControlError, Result};
+
+#[cfg(test)]
+mod tests;
+
+/// Where a source enters the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Path {
+    /// With the measurement (sensor noise, decoder, ADC): through `-T`.
+    Sensor,
+    /// With the voltage (DAC, amplifier noise): through `G S`.
+    Actuator,
+    /// On the stage itself (floor vibration): through `S`.
+    Stage,
+}
+
+impl Path {
+    /// The transfer function's name.
+    pub fn transfer(&self) -> &'static str {
+        match self {
+            Path::Sensor => "T",
+            Path::Actuator => "G S",
+            Path::Stage => "S",
+        }
+    }
+}
+
+/// The spectrum of a source, in the unit of where it enters (um, or V on the actuator
+/// path).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Spectrum {
+    /// White noise of standard deviation `sd` per sample at the loop rate, shaped by
+    /// `c(q^-1) / d(q^-1)` (the Box-Jenkins noise model C/D of the plant file).
+    Shaped {
+        /// Standard deviation of the white innovation.
+        sd: f64,
+        /// Numerator in `q^-1`, starting with 1.
+        c: Vec<f64>,
+        /// Denominator in `q^-1`, starting with 1.
+        d: Vec<f64>,
+    },
+    /// Uniform quantisation error of step `lsb`, white: variance `lsb^2 / 12` (valid when
+    /// the signal moves over several steps between samples, as noise makes it).
+    Quantization {
+        /// Step.
+        lsb: f64,
+    },
+    /// A sinusoid of frequency uniform in `band_hz` and peak amplitude
+    /// `max(0, N(mean, sd))`, as the loop draws the floor disturbance: its expected
+    /// power `E[a^2] / 2` spread evenly over the band.
+    RandomSine {
+        /// Frequency band (Hz).
+        band_hz: (f64, f64),
+        /// Mean of the peak amplitude.
+        amplitude_mean: f64,
+        /// Standard deviation of the peak amplitude.
+        amplitude_sd: f64,
+    },
+}
+
+/// One source of the budget.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Source {
+    /// Name a person reads (e.g. "sensor noise (C/D, 2 nm)").
+    pub name: String,
+    /// Where it enters.
+    pub path: Path,
+    /// Its spectrum.
+    pub spectrum: Spectrum,
+}
+
+/// The loop of the budget: discrete plant and controller at one period.
+#[derive(Debug, Clone)]
+pub struct BudgetLoop {
+    /// `G(z)`: the ZOH plant in the sensor's frame (V -> um), strictly proper.
+    pub g: Ss,
+    /// `C(z)`: the discrete controller (um -> V).
+    pub c: Ss,
+    /// Loop period (s).
+    pub ts_s: f64,
+}
+
+/// One source's share.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceShare {
+    /// The source's name.
+    pub name: String,
+    /// Its path.
+    pub path: Path,
+    /// RMS of its contribution to the position (um), exact.
+    pub rms_um: f64,
+    /// Cumulative RMS against frequency (um), on [`Budget::freqs_hz`].
+    pub cumulative_um: Vec<f64>,
+}
+
+/// The noise budget of a loop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Budget {
+    /// Frequencies of the cumulative curves (Hz), from near 0 to the Nyquist frequency.
+    pub freqs_hz: Vec<f64>,
+    /// Each source.
+    pub sources: Vec<SourceShare>,
+    /// RMS of the position noise (um): the sources are independent, so their
+    /// variances add.
+    pub total_rms_um: f64,
+    /// Cumulative total RMS (um) on `freqs_hz`.
+    pub cumulative_um: Vec<f64>,
+}
+
+impl Budget {
+    /// Resolution as Fleming defines it: six standard deviations of the position
+    /// noise (um), the peak-to-peak band that holds 99.7 % of a Gaussian's samples.
+    pub fn resolution_6sigma_um(&self) -> f64 {
+        6.0 * self.total_rms_um
+    }
+}
+
+/// The budget of `sources` on `lp`.
+pub fn budget(lp: &BudgetLoop, sources: &[Source]) -> Result<Budget> {
+    let cl = ClosedLoop::new(lp)?;
+    let freqs = grid(lp, &cl, sources);
+    let mut shares = Vec::with_capacity(sources.len());
+    let mut total_var = 0.0;
+    let mut total_cum = vec![0.0; freqs.len()];
+    for s in sources {
+        check_source(s)?;
+        let var = cl.variance(s)?;
+        let cum = cl.cumulative_variance(s, &freqs);
+        for (t, c) in total_cum.iter_mut().zip(&cum) {
+            *t += c;
+        }
+        total_var += var;
+        shares.push(SourceShare {
+            name: s.name.clone(),
+            path: s.path,
+            rms_um: var.sqrt(),
+            cumulative_um: cum.iter().map(|v| v.sqrt()).collect(),
+        });
+    }
+    Ok(Budget {
+        freqs_hz: freqs,
+        sources: shares,
+        total_rms_um: total_var.sqrt(),
+        cumulative_um: total_cum.iter().map(|v| v.sqrt()).collect(),
+    })
+}
+
+fn check_source(s: &Source) -> Result<()> {
+    let bad = |reason: String| ControlError::InvalidParameter {
+        name: "noise source",
+        reason: format!("{}: {reason}", s.name),
+    };
+    match &s.spectrum {
+        Spectrum::Shaped { sd, c, d } => {
+            if !(sd.is_finite() && *sd >= 0.0) {
+                return Err(bad(format!("standard deviation {sd}")));
+            }
+            if c.first() != Some(&1.0) || d.first() != Some(&1.0) {
+                return Err(bad("the shaping filter's c and d must start with 1".into()));
+            }
+            if c.iter().chain(d).any(|x| !x.is_finite()) {
+                return Err(bad("non-finite shaping filter coefficient".into()));
+            }
+        }
+        Spectrum::Quantization { lsb } => {
+            if !(lsb.is_finite() && *lsb > 0.0) {
+                return Err(bad(format!("quantisation step {lsb}")));
+            }
+        }
+        Spectrum::RandomSine {
+            band_hz,
+            amplitude_mean,
+            amplitude_sd,
+        } => {
+            if !(band_hz.0 > 0.0 && band_hz.1 >= band_hz.0 && band_hz.1.is_finite()) {
+                return Err(bad(format!("band {} .. {} Hz", band_hz.0, band_hz.1)));
+            }
+            if !(amplitude_mean.is_finite() && amplitude_sd.is_finite() && *amplitude_sd >= 0.0) {
+                return Err(bad(format!(
+                    "amplitude mean {amplitude_mean}, sd {amplitude_sd}"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `E[max(0, X)^2]` for `X ~ N(m, s^2)`: `(m^2 + s^2) Phi(m / s) + m s phi(m / s)`.
+pub fn clipped_normal_second_moment(m: f64, s: f64) -> f64 {
+    if s == 0.0 {
+        return m.max(0.0).powi(2);
+    }
+    let z = m / s;
+    let phi = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    (m * m + s * s) * normal_cdf(z) + m * s * phi
+}
+
+/// The standard normal distribution function, from `erfc` (W. J. Cody's rational
+/// approximations are not needed at this accuracy: Numerical Recipes' Chebyshev fit,
+/// relative error below 1.2e-7 everywhere).
+pub fn normal_cdf(z: f64) -> f64 {
+    0.5 * erfc(-z / std::f64::consts::SQRT_2)
+}
+
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+/// The closed loop `p` from `(n, q, d)`, state `[x_g; x_c]`.
+struct ClosedLoop {
+    a: DMatrix<f64>,
+    b_meas: DVector<f64>,
+    b_volt: DVector<f64>,
+    c_pos: DVector<f64>,
+    ts_s: f64,
+    g: Ss,
+    c: Ss,
+}
+
+impl ClosedLoop {
+    fn new(lp: &BudgetLoop) -> Result<ClosedLoop> {
+        let (g, c) = (&lp.g, &lp.c);
+        if g.d != 0.0 {
+            return Err(ControlError::InvalidParameter {
+                name: "plant",
+                reason: "the sampled plant must be strictly proper (a ZOH plant is)".into(),
+            });
+        }
+        let (ng, nc) = (g.order(), c.order());
+        let n = ng + nc;
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        // x_g+ = (Ag - Bg Dc Cg) x_g + Bg Cc x_c + Bg q - Bg Dc (d + n)
+        // x_c+ = -Bc Cg x_g + Ac x_c - Bc (d + n)
+        let bg_dc_cg = &g.b * g.c.transpose() * c.d;
+        a.view_mut((0, 0), (ng, ng)).copy_from(&(&g.a - bg_dc_cg));
+        a.view_mut((0, ng), (ng, nc))
+            .copy_from(&(&g.b * c.c.transpose()));
+        a.view_mut((ng, 0), (nc, ng))
+            .copy_from(&(-(&c.b * g.c.transpose())));
+        a.view_mut((ng, ng), (nc, nc)).copy_from(&c.a);
+        let mut b_meas = DVector::<f64>::zeros(n);
+        b_meas.rows_mut(0, ng).copy_from(&(-(&g.b * c.d)));
+        b_meas.rows_mut(ng, nc).copy_from(&(-&c.b));
+        let mut b_volt = DVector::<f64>::zeros(n);
+        b_volt.rows_mut(0, ng).copy_from(&g.b);
+        let mut c_pos = DVector::<f64>::zeros(n);
+        c_pos.rows_mut(0, ng).copy_from(&g.c);
+        let eig = a.clone().complex_eigenvalues();
+        if let Some(p) = eig.iter().find(|p| p.norm() >= 1.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "loop",
+                reason: format!(
+                    "the sampled closed loop is unstable (pole at |z| = {:.6}): position noise has no stationary RMS",
+                    p.norm()
+                ),
+            });
+        }
+        Ok(ClosedLoop {
+            a,
+            b_meas,
+            b_volt,
+            c_pos,
+            ts_s: lp.ts_s,
+            g: g.clone(),
+            c: c.clone(),
+        })
+    }
+
+    /// Input vector and direct term of `path` (the stage path adds `d` to `p`).
+    fn path(&self, path: Path) -> (&DVector<f64>, f64) {
+        match path {
+            Path::Sensor => (&self.b_meas, 0.0),
+            Path::Actuator => (&self.b_volt, 0.0),
+            Path::Stage => (&self.b_meas, 1.0),
+        }
+    }
+
+    /// Exact variance of the source's contribution.
+    fn variance(&self, s: &Source) -> Result<f64> {
+        let (b, dd) = self.path(s.path);
+        match &s.spectrum {
+            Spectrum::Quantization { lsb } => {
+                Ok(lsb * lsb / 12.0 * white_variance(&self.a, b, &self.c_pos, dd))
+            }
+            Spectrum::Shaped { sd, c, d } => {
+                let (af, bf, cf, df) = shaping_ss(c, d);
+                // Series: white e -> filter -> loop input.
+                let (nf, n) = (af.nrows(), self.a.nrows());
+                let mut a = DMatrix::<f64>::zeros(n + nf, n + nf);
+                a.view_mut((0, 0), (nf, nf)).copy_from(&af);
+                a.view_mut((nf, 0), (n, nf))
+                    .copy_from(&(b * cf.transpose()));
+                a.view_mut((nf, nf), (n, n)).copy_from(&self.a);
+                let mut bb = DVector::<f64>::zeros(n + nf);
+                bb.rows_mut(0, nf).copy_from(&bf);
+                bb.rows_mut(nf, n).copy_from(&(b * df));
+                let mut cc = DVector::<f64>::zeros(n + nf);
+                cc.rows_mut(0, nf).copy_from(&(&cf * dd));
+                cc.rows_mut(nf, n).copy_from(&self.c_pos);
+                Ok(sd * sd * white_variance(&a, &bb, &cc, dd * df))
+            }
+            Spectrum::RandomSine {
+                band_hz,
+                amplitude_mean,
+                amplitude_sd,
+            } => {
+                let power = 0.5 * clipped_normal_second_moment(*amplitude_mean, *amplitude_sd);
+                // The mean of |S|^2 over the band (Simpson on 401 points).
+                let m = 400;
+                let h = (band_hz.1 - band_hz.0) / m as f64;
+                let mut acc = 0.0;
+                for i in 0..=m {
+                    let w = if i == 0 || i == m {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    acc += w * self.gain2(s.path, band_hz.0 + i as f64 * h);
+                }
+                let mean = if m > 0 && h > 0.0 {
+                    acc * h / 3.0 / (band_hz.1 - band_hz.0)
+                } else {
+                    self.gain2(s.path, band_hz.0)
+                };
+                Ok(power * mean)
+            }
+        }
+    }
+
+    /// `|path(e^{j 2 pi f T})|^2`.
+    fn gain2(&self, path: Path, f_hz: f64) -> f64 {
+        let z = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f_hz * self.ts_s);
+        let g = self.g.eval(z);
+        let c = self.c.eval(z);
+        let s = 1.0 / (1.0 + g * c);
+        let h = match path {
+            Path::Sensor => g * c * s,
+            Path::Actuator => g * s,
+            Path::Stage => s,
+        };
+        h.norm_sqr()
+    }
+
+    /// Cumulative variance from 0 to each grid frequency (trapezoids of the one-sided
+    /// spectrum; the random sine's power is spread evenly over its band).
+    fn cumulative_variance(&self, s: &Source, freqs: &[f64]) -> Vec<f64> {
+        let density = |f: f64| -> f64 {
+            match &s.spectrum {
+                Spectrum::Quantization { lsb } => {
+                    2.0 * self.ts_s * lsb * lsb / 12.0 * self.gain2(s.path, f)
+                }
+                Spectrum::Shaped { sd, c, d } => {
+                    let z = Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * f * self.ts_s);
+                    let num = c
+                        .iter()
+                        .rev()
+                        .fold(Complex64::new(0.0, 0.0), |acc, x| acc * z + x);
+                    let den = d
+                        .iter()
+                        .rev()
+                        .fold(Complex64::new(0.0, 0.0), |acc, x| acc * z + x);
+                    2.0 * self.ts_s * sd * sd * (num / den).norm_sqr() * self.gain2(s.path, f)
+                }
+                Spectrum::RandomSine {
+                    band_hz,
+                    amplitude_mean,
+                    amplitude_sd,
+                } => {
+                    if f < band_hz.0 || f > band_hz.1 || band_hz.1 <= band_hz.0 {
+                        0.0
+                    } else {
+                        0.5 * clipped_normal_second_moment(*amplitude_mean, *amplitude_sd)
+                            / (band_hz.1 - band_hz.0)
+                            * self.gain2(s.path, f)
+                    }
+                }
+            }
+        };
+        let mut out = Vec::with_capacity(freqs.len());
+        let mut acc = 0.0;
+        // From 0 to the first grid point at the first point's density (an integrator in
+        // C makes the paths 0/0 at f = 0 itself).
+        let mut prev = (0.0, freqs.first().map_or(0.0, |f| density(*f)));
+        for &f in freqs {
+            let d = density(f);
+            acc += 0.5 * (d + prev.1) * (f - prev.0);
+            prev = (f, d);
+            out.push(acc);
+        }
+        out
+    }
+}
+
+/// Variance of `y = C x + D w` for unit white `w`, `x+ = A x + B w`, stable `A`:
+/// `C X C^T + D^2`, `X = A X A^T + B B^T` by Smith's doubling
+/// (`X <- X + A_k X A_k^T`, `A_k <- A_k^2`) until `A_k` vanishes.
+fn white_variance(a: &DMatrix<f64>, b: &DVector<f64>, c: &DVector<f64>, d: f64) -> f64 {
+    let mut x = b * b.transpose();
+    let mut ak = a.clone();
+    for _ in 0..64 {
+        let next = &x + &ak * &x * ak.transpose();
+        ak = &ak * &ak;
+        let done = ak.amax() < 1e-18;
+        x = next;
+        if done {
+            break;
+        }
+    }
+    (c.transpose() * &x * c)[(0, 0)] + d * d
+}
+
+/// Controllable canonical state space of `c(q^-1) / d(q^-1)` (both monic), padded to
+/// one length: `(A, B, C, D)`.
+fn shaping_ss(c: &[f64], d: &[f64]) -> (DMatrix<f64>, DVector<f64>, DVector<f64>, f64) {
+    let n = c.len().max(d.len()) - 1;
+    let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+    if n == 0 {
+        return (
+            DMatrix::zeros(0, 0),
+            DVector::zeros(0),
+            DVector::zeros(0),
+            1.0,
+        );
+    }
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    for j in 0..n {
+        a[(0, j)] = -at(d, j + 1);
+    }
+    for i in 1..n {
+        a[(i, i - 1)] = 1.0;
+    }
+    let mut b = DVector::<f64>::zeros(n);
+    b[0] = 1.0;
+    // y = c0 w + sum_j (c_{j+1} - c0 d_{j+1}) x_j
+    let cc = DVector::<f64>::from_fn(n, |j, _| at(c, j + 1) - at(c, 0) * at(d, j + 1));
+    (a, b, cc, at(c, 0))
+}
+
+/// Frequencies of the cumulative curves: logarithmic from 1e-4 of the Nyquist frequency
+/// (or below the lowest disturbance band), linear over the whole band, and dense around
+/// every lightly damped closed-loop pole.
+fn grid(lp: &BudgetLoop, cl: &ClosedLoop, sources: &[Source]) -> Vec<f64> {
+    let nyq = 0.5 / lp.ts_s;
+    let mut lo = nyq * 1e-6;
+    for s in sources {
+        if let Spectrum::RandomSine { band_hz, .. } = &s.spectrum {
+            lo = lo.min(band_hz.0 * 0.5);
+        }
+    }
+    let mut f: Vec<f64> = Vec::new();
+    let decades = (nyq / lo).log10();
+    let nlog = (decades * 400.0).ceil() as usize;
+    f.extend((0..=nlog).map(|i| lo * 10f64.powf(decades * i as f64 / nlog as f64)));
+    f.extend((1..=20_000).map(|i| nyq * i as f64 / 20_000.0));
+    for s in sources {
+        if let Spectrum::RandomSine { band_hz, .. } = &s.spectrum {
+            f.extend((0..=400).map(|i| band_hz.0 + (band_hz.1 - band_hz.0) * i as f64 / 400.0));
+        }
+    }
+    for p in cl.a.clone().complex_eigenvalues().iter() {
+        let (r, th) = (p.norm(), p.arg().abs());
+        if r <= 0.0 || th == 0.0 {
+            continue;
+        }
+        let fc = th / (2.0 * std::f64::consts::PI * lp.ts_s);
+        // Half-power half-width of the mode, from its radius: (1 - r) / (2 pi T).
+        let hw = ((1.0 - r) / (2.0 * std::f64::consts::PI * lp.ts_s)).max(1e-9 * nyq);
+        f.extend((-400..=400).map(|i| fc + hw * 0.05 * i as f64));
+    }
+    f.retain(|x| *x > 0.0 && *x <= nyq);
+    f.sort_by(|a, b| a.total_cmp(b));
+    f.dedup();
+    f
+}
