@@ -23,8 +23,6 @@ pub const EXIT_FAILED: u8 = 3;
 pub struct Failed(pub String);
 
 impl Failed {
-    // The loop verdicts of issue 10 are its first users; the allow goes when they land.
-    #[allow(dead_code)]
     /// A failure described by `what`.
     pub fn new(what: impl Into<String>) -> Self {
         Self(what.into())

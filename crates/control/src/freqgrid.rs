@@ -36,6 +36,13 @@ impl Default for GridOptions {
     }
 }
 
+/// Lowest frequency of any grid (rad/s).
+const OMEGA_MIN: f64 = 1e-300;
+/// Highest frequency of any grid (rad/s).
+const OMEGA_MAX: f64 = 1e300;
+/// Most points of a grid's logarithmic part.
+pub const MAX_LOG_POINTS: usize = 200_000;
+
 /// The grid of a model (rad/s, increasing).
 pub fn model_grid(z: &Zpk, opts: &GridOptions) -> Vec<f64> {
     let mags: Vec<f64> = z
@@ -75,10 +82,19 @@ pub fn model_grid(z: &Zpk, opts: &GridOptions) -> Vec<f64> {
             auto_lo = auto_lo.min(w_est * 1e-2);
         }
     }
-    let lo = opts.omega_min.unwrap_or(auto_lo);
-    let hi = opts.omega_max.unwrap_or(rhi * 1e3);
+    // Roots and gains at the ends of the f64 range (a gain of 1e308, a filter of 1e-308 s)
+    // must not ask for an unbounded grid: the range is kept inside [1e-300, 1e300] rad/s
+    // and the logarithmic part to MAX_LOG_POINTS points (the density falls instead).
+    let lo = opts.omega_min.unwrap_or(auto_lo).clamp(OMEGA_MIN, OMEGA_MAX);
+    let hi = opts
+        .omega_max
+        .unwrap_or(rhi * 1e3)
+        .clamp(OMEGA_MIN, OMEGA_MAX)
+        .max(lo * 10.0);
     let decades = (hi / lo).log10().max(0.1);
-    let n = ((decades * opts.points_per_decade as f64).ceil() as usize).max(2);
+    let n = (decades * opts.points_per_decade.max(2) as f64)
+        .ceil()
+        .clamp(2.0, MAX_LOG_POINTS as f64) as usize;
     let mut w: Vec<f64> = (0..=n)
         .map(|i| lo * 10f64.powf(decades * i as f64 / n as f64))
         .collect();
@@ -104,6 +120,31 @@ pub fn model_grid(z: &Zpk, opts: &GridOptions) -> Vec<f64> {
     w.sort_by(|a, b| a.total_cmp(b));
     w.dedup_by(|a, b| (*a - *b).abs() <= 1e-13 * b.abs());
     w
+}
+
+/// Extend `grid` (rad/s, increasing) a decade at a time, at `points_per_decade`, while
+/// `|L|` at its upper end is not below 1 (at most 30 decades, never above 1e300 rad/s):
+/// a loop of positive relative degree then has its last gain crossover on the grid.
+/// Returns the number of decades added.
+pub fn extend_until_below_one(
+    grid: &mut Vec<f64>,
+    points_per_decade: usize,
+    ev: &dyn Fn(f64) -> num_complex::Complex64,
+) -> usize {
+    let Some(&last) = grid.last() else {
+        return 0;
+    };
+    let per = points_per_decade.clamp(2, 10_000);
+    let mut hi = last;
+    let mut added = 0;
+    while added < 30 && hi * 10.0 <= OMEGA_MAX && !(ev(hi).norm() < 1.0) {
+        for i in 1..=per {
+            grid.push(hi * 10f64.powf(i as f64 / per as f64));
+        }
+        hi *= 10.0;
+        added += 1;
+    }
+    added
 }
 
 /// `L(j omega)` of a zero-pole-gain model with one complex division (the products of
@@ -210,6 +251,39 @@ mod tests {
         let g = model_grid(&z, &GridOptions::default());
         let near: Vec<&f64> = g.iter().filter(|w| (**w - 15300.0).abs() < 226.0).collect();
         assert!(near.len() >= 10, "{}", near.len());
+        assert!(g.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn extreme_roots_give_a_bounded_grid() {
+        // issue 11 item 3: a derivative filter of 1e-308 s (a pole at -1e308 rad/s) and an
+        // integral gain of 1e-308 (a zero at -1e-308) asked for usize::MAX points.
+        let z = Zpk::new(
+            vec![Complex64::new(-1e-308, 0.0)],
+            vec![Complex64::new(-1e308, 0.0), Complex64::new(0.0, 0.0)],
+            1e308,
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let g = model_grid(&z, &GridOptions::default());
+        assert!(g.len() <= MAX_LOG_POINTS + 1 && g.len() > 2, "{}", g.len());
+        assert!(g.iter().all(|w| w.is_finite() && *w > 0.0));
+    }
+
+    #[test]
+    fn extension_reaches_below_one() {
+        // 1e6 / (s + 1): |L| = 1 near 1e6 rad/s; a grid ending at 1e3 is extended past it.
+        let z = Zpk::new(
+            vec![],
+            vec![Complex64::new(-1.0, 0.0)],
+            1e6,
+            Timebase::Continuous,
+        )
+        .unwrap();
+        let mut g = vec![1.0, 10.0, 1e3];
+        let added = extend_until_below_one(&mut g, 10, &|w| eval_jw(&z, w));
+        assert_eq!(added, 4);
+        assert!(eval_jw(&z, *g.last().unwrap()).norm() < 1.0);
         assert!(g.windows(2).all(|w| w[1] > w[0]));
     }
 

@@ -71,7 +71,8 @@ pub struct Peak {
 }
 
 impl Peak {
-    fn new(omega_rad_s: f64, value: f64) -> Peak {
+    /// The peak `value` at `omega_rad_s`.
+    pub fn new(omega_rad_s: f64, value: f64) -> Peak {
         Peak {
             omega_rad_s,
             f_hz: omega_rad_s / TAU,
@@ -119,7 +120,7 @@ pub struct Margins {
 
 impl Margins {
     /// The crossings found, every other figure still to be computed.
-    fn with_crossovers(
+    pub(crate) fn with_crossovers(
         gain_crossovers: Vec<GainCrossover>,
         phase_crossovers: Vec<PhaseCrossover>,
     ) -> Margins {
@@ -149,7 +150,7 @@ fn wrap_deg(x: f64) -> f64 {
     y
 }
 
-fn gain_crossover(omega: f64, l: Complex64) -> GainCrossover {
+pub(crate) fn gain_crossover(omega: f64, l: Complex64) -> GainCrossover {
     let phase_deg = l.arg().to_degrees();
     let pm = wrap_deg(phase_deg + 180.0);
     let pm_pos = pm.rem_euclid(360.0);
@@ -162,7 +163,7 @@ fn gain_crossover(omega: f64, l: Complex64) -> GainCrossover {
     }
 }
 
-fn phase_crossover(omega: f64, l: Complex64) -> PhaseCrossover {
+pub(crate) fn phase_crossover(omega: f64, l: Complex64) -> PhaseCrossover {
     let g = 1.0 / l.norm();
     PhaseCrossover {
         omega_rad_s: omega,
@@ -172,7 +173,7 @@ fn phase_crossover(omega: f64, l: Complex64) -> PhaseCrossover {
     }
 }
 
-fn pick(m: &mut Margins) {
+pub(crate) fn pick(m: &mut Margins) {
     m.gain = m
         .phase_crossovers
         .iter()
@@ -231,15 +232,64 @@ pub fn margins(l: &Zpk) -> Result<Margins> {
 }
 
 /// Margins of a continuous loop model on a grid with the given options.
+///
+/// When the grid's upper end is automatic (`opts.omega_max` is `None`) and `|L|` is
+/// still at or above 1 there, the grid is extended a decade at a time (up to 30) until
+/// `|L| < 1`, so that no gain crossover lies beyond it; only a loop whose `|L|` never
+/// falls below 1 (a biproper loop with `|L(inf)| >= 1`) or an explicit upper end that
+/// cuts a crossing off is warned about.
 pub fn margins_with(l: &Zpk, opts: &GridOptions) -> Result<Margins> {
     check_model(l)?;
-    let grid = freqgrid::model_grid(l, opts);
     let ev = |w: f64| freqgrid::eval_jw(l, w);
+    let mut grid = freqgrid::model_grid(l, opts);
+    if opts.omega_max.is_none() {
+        freqgrid::extend_until_below_one(&mut grid, opts.points_per_decade, &ev);
+    }
+    let l0 = l.eval(Complex64::new(0.0, 0.0));
+    let t0 = if l0.norm().is_finite() {
+        (l0 / (1.0 + l0)).norm()
+    } else {
+        1.0
+    };
+    let mut m = on_grid(&grid, &ev, t0);
+    let cl = closed_loop_poles(l)?;
+    if cl.stable {
+        m.delay_margin_s = m
+            .gain_crossovers
+            .iter()
+            .map(|g| g.delay_margin_s)
+            .min_by(|a, b| a.total_cmp(b));
+    }
+    m.closed_loop = Some(cl);
+    // Ends of the grid.
+    let w_hi = grid[grid.len() - 1];
+    let l_hi = ev(w_hi);
+    if l_hi.norm() >= 1.0 {
+        m.warnings.push(format!(
+            "|L| = {:.3} is still not below 1 at the highest frequency {:.4e} Hz: \
+             a gain crossover may lie beyond the grid{}",
+            l_hi.norm(),
+            w_hi / TAU,
+            if opts.omega_max.is_some() {
+                " (raise --f-max)"
+            } else {
+                ""
+            }
+        ));
+    }
+    Ok(m)
+}
+
+/// Every crossing, the stability margin, Ms, Mt and the bandwidth (against `|T(0)| =
+/// t0`) of the response `ev` on `grid` (rad/s, increasing): sign changes of `ln |L|` and
+/// of `Im L / |L|` between neighbours bisected on `ev`, extrema refined by golden
+/// section. The closed loop, the delay margin and the warnings are left to the caller.
+pub(crate) fn on_grid(grid: &[f64], ev: &dyn Fn(f64) -> Complex64, t0: f64) -> Margins {
     let vals: Vec<Complex64> = grid.iter().map(|&w| ev(w)).collect();
     let lnmag: Vec<f64> = vals.iter().map(|v| v.norm().ln()).collect();
-    let gains = sign_changes(&grid, &lnmag, |w| ev(w).norm().ln());
+    let gains = sign_changes(grid, &lnmag, |w| ev(w).norm().ln());
     let im: Vec<f64> = vals.iter().map(|v| v.im / v.norm()).collect();
-    let reals = sign_changes(&grid, &im, |w| {
+    let reals = sign_changes(grid, &im, |w| {
         let v = ev(w);
         v.im / v.norm()
     });
@@ -282,13 +332,6 @@ pub fn margins_with(l: &Zpk, opts: &GridOptions) -> Result<Margins> {
         &neg_t,
     );
     m.mt = Peak::new(w_t, -v_t);
-    // Bandwidth against |T(0)|.
-    let l0 = l.eval(Complex64::new(0.0, 0.0));
-    let t0 = if l0.norm().is_finite() {
-        (l0 / (1.0 + l0)).norm()
-    } else {
-        1.0
-    };
     if t0 > 0.0 && t0.is_finite() {
         let level = t0 * DB3;
         let f = |w: f64| {
@@ -299,26 +342,7 @@ pub fn margins_with(l: &Zpk, opts: &GridOptions) -> Result<Margins> {
             .find(|&i| t_mag[i - 1] >= level && t_mag[i] < level)
             .map(|i| bisect(f, grid[i - 1], grid[i]) / TAU);
     }
-    let cl = closed_loop_poles(l)?;
-    if cl.stable {
-        m.delay_margin_s = m
-            .gain_crossovers
-            .iter()
-            .map(|g| g.delay_margin_s)
-            .min_by(|a, b| a.total_cmp(b));
-    }
-    m.closed_loop = Some(cl);
-    // Ends of the grid.
-    let (w_hi, l_hi) = (grid[grid.len() - 1], vals[vals.len() - 1]);
-    if l_hi.norm() > 1.0 {
-        m.warnings.push(format!(
-            "|L| = {:.3} is still above 1 at the highest frequency {:.4e} Hz: \
-             a gain crossover may lie beyond the grid",
-            l_hi.norm(),
-            w_hi / TAU
-        ));
-    }
-    Ok(m)
+    m
 }
 
 /// Margins of a measured loop frequency response (no closed-loop poles).

@@ -20,6 +20,7 @@ use crate::margins::{Margins, margins_frf, margins_with};
 use crate::pid::{DerivativeOn, Pid, StandardForm};
 use crate::reference::Reference;
 use crate::rootlocus::{AxisCrossing, axis_crossings};
+use crate::sampled::margins::{SampledMargins, instability, sampled_margins};
 use crate::sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace, simulate};
 use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
 
@@ -197,8 +198,22 @@ pub struct LoopReport {
     pub margins: Margins,
     /// Root-locus imaginary-axis crossings of 1 + K L = 0 (models only).
     pub root_locus: Vec<AxisCrossing>,
+    /// The loop that runs: the ZOH plant under the discrete law at the controller period,
+    /// analysed in the z domain (models only; [`crate::sampled::margins`]).
+    pub sampled: Option<SampledMargins>,
     /// The step tests (with a controller).
     pub step: Option<StepReport>,
+}
+
+impl LoopReport {
+    /// Why the loop is unstable, in words (`None`: the sampled loop is stable and its
+    /// step stayed finite). The sampled loop decides: it is the one that runs.
+    pub fn instability(&self) -> Option<String> {
+        instability(
+            self.sampled.as_ref().map(|s| &s.closed_loop),
+            self.step.as_ref().map(|s| &s.metrics.status),
+        )
+    }
 }
 
 /// The report with the curves it was made from (for plots).
@@ -334,10 +349,20 @@ pub fn analyze_loop(
             (margins_frf(&l)?, Some(l))
         }
     };
-    let root_locus = if frf.is_none() {
-        axis_crossings(&ol.l)?
+    let (root_locus, sampled) = if frf.is_none() {
+        (
+            axis_crossings(&ol.l)?,
+            Some(sampled_margins(
+                &lp.p_ss,
+                lp.sensor_gain,
+                &pid,
+                opts.cut,
+                opts.ts_s,
+                &opts.grid,
+            )?),
+        )
     } else {
-        Vec::new()
+        (Vec::new(), None)
     };
     let (step, trace) = match controller {
         None => (None, None),
@@ -376,6 +401,7 @@ pub fn analyze_loop(
         from_measured_frf: frf.is_some(),
         margins,
         root_locus,
+        sampled,
         step,
     };
     Ok(LoopAnalysis {

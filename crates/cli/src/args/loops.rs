@@ -182,9 +182,11 @@ pub fn analyze(
              need the loop cut at the plant input (--cut plant-input)"
         );
     }
-    let a = report::analyze_loop(&lp.rig, controller, frf, &args.report_options())?;
-    if let Some(st) = &a.report.step {
-        st.metrics.status.check()?;
-    }
-    Ok(a)
+    // A diverged step is part of the report (its verdict exits 3 after it), not an error.
+    Ok(report::analyze_loop(
+        &lp.rig,
+        controller,
+        frf,
+        &args.report_options(),
+    )?)
 }

@@ -3,6 +3,7 @@
 use control::Pid;
 use control::margins::Margins;
 use control::report::{LoopReport, StepReport};
+use control::sampled::margins::SampledMargins;
 use control::stepinfo::StepInfo;
 use plant::Mode;
 
@@ -110,9 +111,91 @@ pub fn print_report(r: &LoopReport) -> String {
             ));
         }
     }
+    if let Some(sm) = &r.sampled {
+        s.push_str(&sampled_text(sm));
+    }
     if let Some(st) = &r.step {
         s.push_str(&step_text(st));
     }
+    if let Some(why) = r.instability() {
+        s.push_str(&format!("verdict: UNSTABLE LOOP: {why}\n"));
+    } else if r.sampled.is_some() {
+        s.push_str("verdict: the sampled loop is stable\n");
+    }
+    s
+}
+
+/// The sampled loop's z-domain figures as text.
+pub fn sampled_text(m: &SampledMargins) -> String {
+    let mut s = format!(
+        "sampled loop as it runs (ZOH plant, discrete law, Ts = {} us; z domain up to Nyquist {:.0} Hz):\n",
+        m.ts_s * 1e6,
+        m.nyquist_hz
+    );
+    if m.gain_crossovers.is_empty() {
+        s.push_str("  gain crossovers (|L| = 1): none (phase margin infinite)\n");
+    } else {
+        s.push_str("  gain crossovers (|L| = 1):\n");
+        for g in &m.gain_crossovers {
+            let c = &g.crossover;
+            s.push_str(&format!(
+                "    {:>12.3} Hz  phase margin {:>8.2} deg  delay margin {:.4e} s ({:.3} samples)\n",
+                c.f_hz, c.phase_margin_deg, c.delay_margin_s, g.delay_margin_samples
+            ));
+        }
+    }
+    if m.phase_crossovers.is_empty() {
+        s.push_str("  phase crossovers (L real < 0): none (gain margin infinite)\n");
+    } else {
+        s.push_str("  phase crossovers (L real < 0):\n");
+        for g in &m.phase_crossovers {
+            s.push_str(&format!(
+                "    {:>12.3} Hz  gain margin {:>8.3} dB ({:.4})\n",
+                g.f_hz, g.gain_margin_db, g.gain_margin
+            ));
+        }
+    }
+    s.push_str(&format!(
+        "  margins: GM {}, PM {}, delay margin {}\n",
+        m.gain_margin_db
+            .zip(m.gain_margin_f_hz)
+            .map_or("inf".into(), |(g, f)| format!("{g:.3} dB at {f:.2} Hz")),
+        m.phase_margin_deg
+            .zip(m.phase_margin_f_hz)
+            .map_or("inf".into(), |(p, f)| format!("{p:.2} deg at {f:.3} Hz")),
+        m.delay_margin_s
+            .zip(m.delay_margin_samples)
+            .map_or("- (closed loop unstable or no crossover)".into(), |(d, n)| format!(
+                "{d:.4e} s ({n:.3} samples)"
+            ))
+    ));
+    s.push_str(&format!(
+        "  Ms = {:.4} ({:.2} dB) at {:.2} Hz; Mt = {:.4} ({:.2} dB) at {:.2} Hz\n",
+        m.ms.value, m.ms.db, m.ms.f_hz, m.mt.value, m.mt.db, m.mt.f_hz
+    ));
+    match &m.critical {
+        Some(c) => s.push_str(&format!(
+            "  digital critical point of P control on H P_d: Kcr = {:.6} at {:.2} Hz\n",
+            c.gain, c.f_hz
+        )),
+        None => s.push_str("  digital critical point of P control on H P_d: none\n"),
+    }
+    if !m.root_locus.is_empty() {
+        s.push_str("  root locus 1 + K L(z) = 0, unit-circle crossings:\n");
+        for c in &m.root_locus {
+            s.push_str(&format!("    K = {:<12.6} at {:>10.2} Hz\n", c.gain, c.f_hz));
+        }
+    }
+    let cl = &m.closed_loop;
+    s.push_str(&format!(
+        "  closed loop: {} (largest |z| = {:.6})\n  poles |z| (f Hz):",
+        if cl.stable { "stable" } else { "UNSTABLE" },
+        cl.max_abs
+    ));
+    for p in cl.poles.iter().filter(|p| p.im >= 0.0) {
+        s.push_str(&format!(" {:.6} ({:.1});", p.abs, p.f_hz));
+    }
+    s.push('\n');
     s
 }
 

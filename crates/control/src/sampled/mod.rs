@@ -25,6 +25,7 @@ use crate::stepinfo::StepInfoOptions;
 
 mod discrete_plant;
 mod fast;
+pub mod margins;
 mod metrics;
 mod status;
 

@@ -1,7 +1,9 @@
 //! `piezoctl analyze`: poles and zeros (thesis Table 4.2), DC gain, every gain and phase
 //! crossover with its margin, delay margin, Ms, Mt, closed-loop poles, bandwidth,
 //! resonant peak, the root locus's imaginary-axis crossings and, with a controller, the
-//! step of the sampled-data loop at the voltage limits. The report is the library's
+//! step of the sampled-data loop at the voltage limits, and the z-domain figures of the
+//! sampled loop as it runs. An unstable sampled loop (or a diverged step) exits with code
+//! 3 after the report. The report is the library's
 //! ([`control::report`]); this module reads the files and renders it.
 
 use std::path::PathBuf;
@@ -10,6 +12,7 @@ use anyhow::Result;
 use clap::Args;
 
 use crate::args::loops::{self, LoopArgs, load_loop_plant};
+use crate::outcome::Failed;
 use crate::render::{emit, loop_figure, loop_text};
 use piezo_io::controller_file;
 use piezo_io::frf_file::read_frf;
@@ -67,5 +70,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
     }
-    Ok(())
+    // After the report and the plot: a loop that does not hold is not a success.
+    match built.report.instability() {
+        Some(why) => Err(Failed::new(format!("{}: {why}", lp.spec.source_name)).into()),
+        None => Ok(()),
+    }
 }

@@ -408,5 +408,22 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     } else {
         print_report(&s, &metrics, args);
     }
-    Ok(())
+    // After the report and the outputs: an unstable sampled loop or a diverged run exits 3.
+    let closed = match &s.drive {
+        Drive::Closed(pid) => Some(
+            sampled::margins::SampledLoop::new(
+                &s.cfg.plant,
+                s.cfg.sensor_gain,
+                pid,
+                control::Cut::Error,
+                s.cfg.ts_s,
+            )?
+            .closed_loop()?,
+        ),
+        _ => None,
+    };
+    match sampled::margins::instability(closed.as_ref(), Some(&metrics.status)) {
+        Some(why) => Err(crate::outcome::Failed::new(why).into()),
+        None => Ok(()),
+    }
 }

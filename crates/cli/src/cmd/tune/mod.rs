@@ -18,6 +18,7 @@ use plant::{Frf, Zpk};
 use serde::Serialize;
 
 use crate::args::loops::{self, LoopArgs, LoopPlant, load_loop_plant};
+use crate::outcome::Failed;
 use crate::render::{emit, loop_figure, loop_text};
 use crate::units;
 use piezo_io::controller_file::{ControllerFile, write_controller};
@@ -368,5 +369,10 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    Ok(())
+    // The designed controller, run as the loop runs it, must hold: exit 3 otherwise
+    // (the report and the controller file asked for are written).
+    match built.report.instability() {
+        Some(why) => Err(Failed::new(format!("{name}: {why}")).into()),
+        None => Ok(()),
+    }
 }
