@@ -394,10 +394,11 @@ fn a_grid_that_misses_a_crossing_is_reported() {
 fn zn_on_the_actuator_alone_asks_for_the_amplifier_not_the_sensor_sign() {
     let dir = tempfile::tempdir().unwrap();
     // The thesis actuator alone with the sensor reversal (H P(0) > 0): GM inf for K > 0.
+    // (The shipped file has H = -1 now; the copy keeps the file name the message names.)
     let bj =
         std::fs::read_to_string(crate::common::root().join("data/plant/actuator_bj.toml")).unwrap();
     let reversed = bj.replace("\ngain = 1.0\n", "\ngain = -1.0\n");
-    assert_ne!(reversed, bj);
+    assert!(reversed.contains("\ngain = -1.0\n"));
     let p = dir.path().join("actuator_h_minus_1.toml");
     std::fs::write(&p, reversed).unwrap();
     let e = fails(&["tune", "--method", "zn", "--plant", p.to_str().unwrap()]);

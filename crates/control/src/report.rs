@@ -206,6 +206,22 @@ pub struct LoopReport {
 }
 
 impl LoopReport {
+    /// A warning for an unstable open-loop plant: feedback makes sense (and may
+    /// stabilise it), so the loop is analysed and the verdict decides; `None` for a
+    /// stable plant.
+    pub fn unstable_plant_warning(&self) -> Option<String> {
+        let p = &self.plant;
+        if p.stable {
+            return None;
+        }
+        let rhp = p.poles.iter().filter(|m| m.re >= 0.0).count();
+        Some(format!(
+            "the plant {} is unstable in open loop ({rhp} pole(s) in the closed right half \
+             plane): only feedback can hold it, and only the loop's verdict says whether it does",
+            p.source
+        ))
+    }
+
     /// Why the loop is unstable, in words (`None`: the sampled loop is stable and its
     /// step stayed finite). The sampled loop decides: it is the one that runs.
     pub fn instability(&self) -> Option<String> {

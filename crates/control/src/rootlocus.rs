@@ -6,7 +6,11 @@
 //! `K < 0` where it is real and positive. `w = 0` is a crossing of a real pole through
 //! the origin when `L(0)` is finite and nonzero. The frequencies are found as in
 //! [`crate::margins`] (sign changes of `Im L / |L|` on a mode-resolving grid, bisected on
-//! the model) and each is checked against the eigenvalues of `A - K B C / (1 + K D)`.
+//! the model, on a grid extended until `|L| < 1`) and each is checked against the
+//! eigenvalues of `A - K B C / (1 + K D)` with a residual scaled to the gain: a crossing
+//! whose gain is too large for the eigenvalues to resolve it (rounding in `Im L` near a
+//! phase asymptote, e.g. K = -1.8e28 at 1.6e10 Hz on an ISE-PI with kp = 1.7e-13) is
+//! dropped.
 //!
 //! The Ziegler-Nichols critical gain is the first positive crossing met as `K` rises
 //! from 0 with a stable open loop: [`critical_gain`].
@@ -31,26 +35,43 @@ pub struct AxisCrossing {
     pub f_hz: f64,
     /// Period `1 / f` (s); `None` at the origin.
     pub period_s: Option<f64>,
-    /// Distance of the nearest eigenvalue of `A - K B C / (1 + K D)` from `j w`,
-    /// relative to `max(w, 1)` (a check of the crossing; `None` if the eigenvalues could
-    /// not be computed).
+    /// Distance of the nearest eigenvalue of `A - K B C / (1 + K D)` from `j w`, never
+    /// taken below the eigenvalues' own rounding `eps ||A - K B C / (1 + K D)||_F`
+    /// (which grows with `|K|`), relative to `max(w, 1)`: a check of the crossing that
+    /// a gain too large to resolve cannot pass (`None` if the eigenvalues could not be
+    /// computed). Crossings with a residual above [`MAX_RESIDUAL`] are not reported.
     pub residual: Option<f64>,
 }
 
-fn residual(l: &Zpk, k: f64, w: f64) -> Option<f64> {
-    let ss = l.to_ss().ok()?;
+/// The largest residual of a reported crossing.
+pub const MAX_RESIDUAL: f64 = 1e-6;
+
+/// The residual of a crossing at gain `k` and point `target` of the closed loop of the
+/// realisation `ss` (`x' = A x + B u`, `y = C x + D u`, `u = -K y`), relative to `scale`.
+pub(crate) fn gain_scaled_residual(
+    ss: &plant::Ss,
+    k: f64,
+    target: Complex64,
+    scale: f64,
+) -> Option<f64> {
     let den = 1.0 + k * ss.d;
-    if den.abs() < 1e-14 {
+    if den.abs() < 1e-14 || !k.is_finite() {
         return None;
     }
     let a = &ss.a - (&ss.b * ss.c.transpose()) * (k / den);
     let ev = plant::linalg::eigenvalues(&a).ok()?;
-    let target = Complex64::new(0.0, w);
     let d = ev
         .iter()
         .map(|e| (e - target).norm())
         .fold(f64::INFINITY, f64::min);
-    d.is_finite().then(|| d / w.max(1.0))
+    let floor = f64::EPSILON * a.norm();
+    let r = d.max(floor) / scale;
+    r.is_finite().then_some(r)
+}
+
+fn residual(l: &Zpk, k: f64, w: f64) -> Option<f64> {
+    let ss = l.to_ss().ok()?;
+    gain_scaled_residual(&ss, k, Complex64::new(0.0, w), w.max(1.0))
 }
 
 /// Every imaginary-axis crossing of `1 + K L = 0`, sorted by `K` (negative first).
@@ -66,8 +87,9 @@ pub fn axis_crossings(l: &Zpk) -> Result<Vec<AxisCrossing>> {
             "root-locus axis crossings need a proper, nonzero loop".into(),
         ));
     }
-    let grid = freqgrid::model_grid(l, &GridOptions::default());
     let ev = |w: f64| freqgrid::eval_jw(l, w);
+    let mut grid = freqgrid::model_grid(l, &GridOptions::default());
+    freqgrid::extend_until_below_one(&mut grid, GridOptions::default().points_per_decade, &ev);
     let im: Vec<f64> = grid
         .iter()
         .map(|&w| {
@@ -106,6 +128,9 @@ pub fn axis_crossings(l: &Zpk) -> Result<Vec<AxisCrossing>> {
             residual: residual(l, k, 0.0),
         });
     }
+    // A crossing the eigenvalues at its gain do not confirm (or cannot resolve) is not
+    // one: rounding in Im L near a phase asymptote of a multiple of 180 deg.
+    out.retain(|c| c.residual.is_some_and(|r| r <= MAX_RESIDUAL));
     out.sort_by(|a, b| a.gain.total_cmp(&b.gain));
     Ok(out)
 }

@@ -3,7 +3,7 @@
 use control::Pid;
 use control::margins::Margins;
 use control::report::{LoopReport, StepReport};
-use control::sampled::margins::SampledMargins;
+use control::sampled::margins::{SampledMargins, fmt_abs};
 use control::stepinfo::StepInfo;
 use plant::Mode;
 
@@ -74,6 +74,9 @@ pub fn print_report(r: &LoopReport) -> String {
                 m.f_hz, m.damping
             ));
         }
+    }
+    if let Some(w) = r.unstable_plant_warning() {
+        s.push_str(&format!("  warning: {w}\n"));
     }
     if let (Some(g), Some(db)) = (p.dc_gain_um_per_v, p.dc_gain_db) {
         s.push_str(&format!("  DC gain: H P(0) = {g:.5} um/V ({db:.2} dB)\n"));
@@ -188,12 +191,12 @@ pub fn sampled_text(m: &SampledMargins) -> String {
     }
     let cl = &m.closed_loop;
     s.push_str(&format!(
-        "  closed loop: {} (largest |z| = {:.6})\n  poles |z| (f Hz):",
+        "  closed loop: {} (largest |z| = {})\n  poles |z| (f Hz):",
         if cl.stable { "stable" } else { "UNSTABLE" },
-        cl.max_abs
+        fmt_abs(cl.max_abs)
     ));
     for p in cl.poles.iter().filter(|p| p.im >= 0.0) {
-        s.push_str(&format!(" {:.6} ({:.1});", p.abs, p.f_hz));
+        s.push_str(&format!(" {} ({:.1});", fmt_abs(p.abs), p.f_hz));
     }
     s.push('\n');
     s

@@ -21,7 +21,8 @@
 //! `Ms = 1 / min |1 + L|`, `Mt = max |T|`; the closed-loop poles from the eigenvalues of
 //! the loop's state matrix (stable when all `|z| < 1`); the root locus `1 + K L(z) = 0`
 //! on the unit circle (`K = -1 / L(e^{j w Ts})` where `L` is real, at `z = 1` and `z = -1`
-//! too), each checked against the eigenvalues of `A - K B C / (1 + K D)`; and the
+//! too), each checked against the eigenvalues of `A - K B C / (1 + K D)` with a residual
+//! scaled to the gain; and the
 //! digital critical point of proportional control, the smallest `K > 0` of the locus of
 //! `H P_d` alone (the sampled counterpart of [`crate::rootlocus::critical_gain`]).
 
@@ -65,7 +66,8 @@ pub struct ZPole {
     pub im: f64,
     /// `|z|` (stable below 1).
     pub abs: f64,
-    /// Frequency of `ln(z) / Ts` (Hz).
+    /// Oscillation frequency `|arg z| / (2 pi Ts)` (Hz): 0 for a positive real pole, the
+    /// Nyquist frequency for a negative real one.
     pub f_hz: f64,
     /// Damping of `ln(z) / Ts`.
     pub damping: f64,
@@ -93,8 +95,9 @@ pub struct UnitCircleCrossing {
     pub f_hz: f64,
     /// Period of the oscillation (s); `None` at `z = 1`.
     pub period_s: Option<f64>,
-    /// Distance of the nearest eigenvalue of `A - K B C / (1 + K D)` from `e^{j w Ts}`
-    /// (`None` if the eigenvalues could not be computed).
+    /// Distance of the nearest eigenvalue of `A - K B C / (1 + K D)` from `e^{j w Ts}`,
+    /// never below the eigenvalues' rounding (as [`crate::rootlocus::AxisCrossing`]);
+    /// crossings above `1e-6` are not reported.
     pub residual: Option<f64>,
 }
 
@@ -299,7 +302,7 @@ fn closed_loop_of(poles: &[Complex64], ts_s: f64) -> SampledClosedLoop {
                 re: z.re,
                 im: z.im,
                 abs: z.norm(),
-                f_hz: m.f_hz,
+                f_hz: z.arg().abs() / (TAU * ts_s),
                 damping: m.damping,
             }
         })
@@ -376,12 +379,8 @@ fn unit_circle_crossings(
             }
             let k = -1.0 / v.re;
             let zc = Complex64::from_polar(1.0, w * ts_s);
-            let residual = closed_poles(l, k).ok().map(|ev| {
-                ev.iter()
-                    .map(|e| (e - zc).norm())
-                    .fold(f64::INFINITY, f64::min)
-            });
-            if residual.is_some_and(|r| !(r <= 1e-6)) {
+            let residual = crate::rootlocus::gain_scaled_residual(l, k, zc, 1.0);
+            if !residual.is_some_and(|r| r <= crate::rootlocus::MAX_RESIDUAL) {
                 return None;
             }
             Some(UnitCircleCrossing {
@@ -504,6 +503,15 @@ pub fn bisect_critical_gain(l: &Ss, lo: f64, hi: f64) -> Result<f64> {
 #[cfg(test)]
 mod tests;
 
+/// `|z|` with six decimals, or in exponent form when large.
+pub fn fmt_abs(x: f64) -> String {
+    if x < 1e3 {
+        format!("{x:.6}")
+    } else {
+        format!("{x:.4e}")
+    }
+}
+
 /// What makes the loop that ran (or was designed) unstable, in words a person reads:
 /// closed-loop poles of the sampled loop outside the unit circle, and a run that
 /// diverged. `None` when the sampled loop is stable and the run (if any) stayed finite.
@@ -517,9 +525,9 @@ pub fn instability(
         let worst = out[0];
         parts.push(format!(
             "the sampled loop is UNSTABLE: {} closed-loop pole(s) on or outside the unit \
-             circle (largest |z| = {:.6} at {:.2} Hz)",
+             circle (largest |z| = {} at {:.2} Hz)",
             out.len(),
-            worst.abs,
+            fmt_abs(worst.abs),
             worst.f_hz
         ));
     }

@@ -70,6 +70,9 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
     }
+    if let Some(w) = built.report.unstable_plant_warning() {
+        eprintln!("warning: {w}");
+    }
     // After the report and the plot: a loop that does not hold is not a success.
     match built.report.instability() {
         Some(why) => Err(Failed::new(format!("{}: {why}", lp.spec.source_name)).into()),

@@ -410,7 +410,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     // After the report and the outputs: an unstable sampled loop or a diverged run exits 3.
     let closed = match &s.drive {
-        Drive::Closed(pid) => Some(
+        Drive::Closed(pid) => Some({
+            if !s.plant.loop_plant.is_stable() {
+                eprintln!(
+                    "warning: the plant {} is unstable in open loop: only feedback can hold it",
+                    s.plant.source_name
+                );
+            }
             sampled::margins::SampledLoop::new(
                 &s.cfg.plant,
                 s.cfg.sensor_gain,
@@ -418,8 +424,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 control::Cut::Error,
                 s.cfg.ts_s,
             )?
-            .closed_loop()?,
-        ),
+            .closed_loop()?
+        }),
         _ => None,
     };
     match sampled::margins::instability(closed.as_ref(), Some(&metrics.status)) {
