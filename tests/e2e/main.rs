@@ -6,4 +6,5 @@ mod identify;
 mod records;
 mod reproduce;
 mod simulate;
+mod stability;
 mod tune;
