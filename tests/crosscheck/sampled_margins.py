@@ -25,7 +25,9 @@ python-control 0.10's `margin` is not used: on this loop it falls back to an
 interpolating method (about 0.3 dB off, issue 10 item 2).
 
 Run: python3 tests/crosscheck/sampled_margins.py   (numpy, scipy). It prints the
-golden values of crates/control/src/sampled/margins/tests.rs as JSON.
+golden values of crates/control/src/sampled/margins/tests.rs and tests/e2e/stability.rs
+as JSON; with --piezoctl target/debug/piezoctl it compares them with the binary's
+`analyze --controller C --json` to 1e-6 relative and exits 1 on a disagreement.
 """
 import json
 
@@ -213,8 +215,60 @@ def digital_critical():
     return {"gain": kc, "f_hz": abs(np.angle(z)) / TS / (2 * np.pi)}
 
 
+def check(binary, res, tol=1e-6):
+    """Compare `piezoctl analyze --controller C --json` with these figures; the number
+    of disagreements."""
+    bad = 0
+
+    def same(what, a, b):
+        nonlocal bad
+        ok = abs(a - b) <= tol * abs(b)
+        print(f"  {what:<40} piezoctl {a:<24.16g} script {b:<24.16g} {'ok' if ok else 'DIFFERS'}")
+        bad += not ok
+
+    for lp in res["loops"]:
+        out = subprocess.run([binary, "analyze", "--controller", lp["controller"], "--json"],
+                             capture_output=True, text=True)
+        if out.returncode != (0 if lp["stable"] else 3):
+            print(f"{lp['controller']}: exit {out.returncode}, expected {0 if lp['stable'] else 3}")
+            bad += 1
+        s = json.loads(out.stdout)["sampled"]
+        print(lp["controller"])
+        if len(s["gain_crossovers"]) != len(lp["gain_crossovers"]) or \
+                len(s["phase_crossovers"]) != len(lp["phase_crossovers"]):
+            print("  the number of crossovers differs")
+            bad += 1
+            continue
+        for a, b in zip(s["gain_crossovers"], lp["gain_crossovers"]):
+            for k in ("f_hz", "phase_margin_deg", "delay_margin_s", "delay_margin_samples"):
+                same(f"gain crossover {k}", a[k], b[k])
+        for a, b in zip(s["phase_crossovers"], lp["phase_crossovers"]):
+            for k in ("f_hz", "gain_margin_db"):
+                same(f"phase crossover {k}", a[k], b[k])
+        same("Ms", s["ms"]["value"], lp["ms"])
+        same("Mt", s["mt"]["value"], lp["mt"])
+        same("largest closed-loop |z|", s["closed_loop"]["max_abs"], lp["max_pole_abs"])
+        if s["closed_loop"]["stable"] != lp["stable"]:
+            print("  the stability verdict differs")
+            bad += 1
+        same("digital critical gain", s["critical"]["gain"], res["critical"]["gain"])
+        same("digital critical f_hz", s["critical"]["f_hz"], res["critical"]["f_hz"])
+    return bad
+
+
 if __name__ == "__main__":
+    import argparse
+    import subprocess
+    import sys
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--piezoctl", help="compare with this piezoctl binary's analyze --json")
+    args = ap.parse_args()
     res = {"source": "tests/crosscheck/sampled_margins.py", "ts_s": TS,
            "critical": digital_critical(),
            "loops": [figures(n, c) for n, c in CONTROLLERS.items()]}
+    if args.piezoctl:
+        bad = check(args.piezoctl, res)
+        print("sampled margins: agree to 1e-6" if bad == 0 else f"{bad} disagreement(s)")
+        sys.exit(1 if bad else 0)
     print(json.dumps(res, indent=1))

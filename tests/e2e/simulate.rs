@@ -59,14 +59,18 @@ fn human_table_has_units() {
 #[test]
 fn ise_pi_oscillates_in_saturation_as_on_hardware() {
     // Thesis 5.1: the ISE-PI (Eq 4.6) oscillates on the real loop, voltage at the limits.
-    let v = json(&[
+    // The sampled loop is unstable: the report comes, then exit 3 (tests/e2e/stability.rs).
+    let out = run(&[
         "--step",
         "1um",
         "--controller",
         "ise-pi",
         "--duration",
         "50ms",
+        "--json",
     ]);
+    assert_eq!(out.status.code(), Some(3));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(num(&v, "saturation_fraction") > 0.95);
     assert!(v["settling_time_s"].is_null(), "never settles: {v}");
     assert!((num(&v, "u_min_v") + 50.0).abs() < 1e-9 && (num(&v, "u_max_v") - 500.0).abs() < 1e-9);
@@ -165,8 +169,11 @@ fn other_references_run() {
         vec!["--step", "1um", "--limits=-50V,300V", "--duration", "40ms"],
     ] {
         let out = run(&args);
-        assert!(
-            out.status.success(),
+        // The PI-D's sampled loop is unstable: it runs, reports and exits 3.
+        let want = if args.contains(&"pi-d") { 3 } else { 0 };
+        assert_eq!(
+            out.status.code(),
+            Some(want),
             "{args:?}: {}",
             String::from_utf8_lossy(&out.stderr)
         );

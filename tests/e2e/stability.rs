@@ -8,7 +8,11 @@ use std::process::Output;
 use crate::common::{fails, ok_json, ok_text, rel, root, run};
 
 fn path(rel_path: &str) -> String {
-    root().join(rel_path).to_str().expect("utf-8 path").to_string()
+    root()
+        .join(rel_path)
+        .to_str()
+        .expect("utf-8 path")
+        .to_string()
 }
 
 fn stdout_json(out: &Output) -> serde_json::Value {
@@ -37,17 +41,30 @@ fn analyze_reports_the_sampled_zn_pi_loop_as_the_crosscheck_finds_it() {
     // of L(e^{jwTs}) and bisection on the characteristic polynomial's roots).
     let v = ok_json(&["analyze", "--controller", "zn-pi", "--json"]);
     let s = &v["sampled"];
-    assert!(rel(s["gain_margin_db"].as_f64().unwrap(), 3.080565427627873) < 1e-6, "{s}");
+    assert!(
+        rel(s["gain_margin_db"].as_f64().unwrap(), 3.080565427627873) < 1e-6,
+        "{s}"
+    );
     assert!(rel(s["phase_margin_deg"].as_f64().unwrap(), 91.97627043844102) < 1e-6);
     assert!(rel(s["delay_margin_s"].as_f64().unwrap(), 0.011369651337800955) < 1e-6);
-    assert!(rel(s["delay_margin_samples"].as_f64().unwrap(), 568.4825668900477) < 1e-6);
+    assert!(
+        rel(
+            s["delay_margin_samples"].as_f64().unwrap(),
+            568.4825668900477
+        ) < 1e-6
+    );
     assert!(rel(s["ms"]["value"].as_f64().unwrap(), 3.9191814029451697) < 1e-6);
     assert!(rel(s["mt"]["value"].as_f64().unwrap(), 3.065411848089389) < 1e-6);
     assert!(rel(s["critical"]["gain"].as_f64().unwrap(), 1.5281225210511833) < 1e-6);
     assert!(rel(s["critical"]["f_hz"].as_f64().unwrap(), 2480.606901350452) < 1e-6);
     assert_eq!(s["phase_crossovers"].as_array().unwrap().len(), 3);
     assert_eq!(s["closed_loop"]["stable"], true);
-    assert!(rel(s["closed_loop"]["max_abs"].as_f64().unwrap(), 0.9986920444615328) < 1e-6);
+    assert!(
+        rel(
+            s["closed_loop"]["max_abs"].as_f64().unwrap(),
+            0.9986920444615328
+        ) < 1e-6
+    );
     // Beside the continuous figures, in the text too.
     let t = ok_text(&["analyze", "--controller", "zn-pi"]);
     assert!(t.contains("gain crossovers (|L| = 1):"), "{t}");
@@ -66,7 +83,10 @@ fn ise_pi_and_pi_d_are_unstable_sampled_and_every_command_says_so() {
         let v = stdout_json(&out);
         let cl = &v["sampled"]["closed_loop"];
         assert_eq!(cl["stable"], false, "{c}");
-        assert!(rel(cl["max_abs"].as_f64().unwrap(), max_abs) < 1e-6, "{c}: {cl}");
+        assert!(
+            rel(cl["max_abs"].as_f64().unwrap(), max_abs) < 1e-6,
+            "{c}: {cl}"
+        );
         assert!(v["sampled"]["delay_margin_s"].is_null(), "{c}");
         let (out, _) = unstable(&["analyze", "--controller", c]);
         let t = String::from_utf8_lossy(&out.stdout);
@@ -109,7 +129,10 @@ fn an_unstable_run_still_writes_what_was_asked_and_exits_3() {
     ]);
     assert!(ctl.exists(), "the controller asked for is written");
     assert!(String::from_utf8_lossy(&out.stdout).contains("sampled loop as it runs"));
-    assert!(err.contains("closed-loop pole(s) on or outside the unit circle"), "{err}");
+    assert!(
+        err.contains("closed-loop pole(s) on or outside the unit circle"),
+        "{err}"
+    );
     // The ZN-PI run is an ordinary success.
     let v = ok_json(&["simulate", "--controller", "zn-pi", "--json"]);
     assert!(v["overshoot_pct"].as_f64().unwrap() < 10.0, "{v}");
@@ -122,11 +145,17 @@ fn the_shipped_bj_plant_has_the_sensor_reversal() {
     let bj = path("data/plant/actuator_bj.toml");
     let v = ok_json(&["analyze", &bj, "--controller", "zn-pi", "--json"]);
     assert_eq!(v["plant"]["sensor_gain"], -1.0);
-    assert!(v["plant"]["dc_gain_um_per_v"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(
+        v["plant"]["dc_gain_um_per_v"].as_f64().unwrap() > 0.0,
+        "{v}"
+    );
     assert_eq!(v["sampled"]["closed_loop"]["stable"], true);
     let s = ok_json(&["simulate", "--plant", &bj, "--json"]);
     assert!(s["overshoot_pct"].as_f64().unwrap() < 1.0, "{s}");
-    assert!(s["steady_state_error_um"].as_f64().unwrap().abs() < 1e-3, "{s}");
+    assert!(
+        s["steady_state_error_um"].as_f64().unwrap().abs() < 1e-3,
+        "{s}"
+    );
 }
 
 #[test]

@@ -9,6 +9,23 @@ use plant::{Tf, Timebase};
 
 use crate::common::{fails, ok, ok_json, ok_text, rel};
 
+/// `piezoctl ARGS...` that ran but whose sampled loop is unstable: exit 3 after the report
+/// (tests/e2e/stability.rs); stdout.
+fn ran_unstable(args: &[&str]) -> std::process::Output {
+    let out = crate::common::run(args);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn unstable_json(args: &[&str]) -> serde_json::Value {
+    serde_json::from_slice(&ran_unstable(args).stdout).expect("JSON on stdout")
+}
+
 fn f(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
 }
@@ -98,8 +115,8 @@ fn analyze_lists_every_crossing_of_the_p_and_ise_pi_loops() {
     let poles = v["plant"]["poles"].as_array().unwrap();
     assert!(poles.iter().any(|p| rel(f(&p["f_hz"]), 2436.4) < 1e-3));
     // ISE-PI 3030.85 + 0.10/s: 47.60 deg at 3843.9 Hz; further crossings at 3867.8 Hz
-    // and 151 kHz.
-    let v = ok_json(&[
+    // and 151 kHz (the continuous loop; the sampled one is unstable: exit 3).
+    let v = unstable_json(&[
         "analyze",
         "--no-amplifier",
         "--controller",
@@ -116,8 +133,9 @@ fn analyze_lists_every_crossing_of_the_p_and_ise_pi_loops() {
 
 #[test]
 fn analyze_says_where_the_pi_d_loop_is_cut() {
-    // docs/golden.md: PI-D 48.90 deg cutting the outer loop, 55.5 deg at the plant input.
-    let v = ok_json(&[
+    // docs/golden.md: PI-D 48.90 deg cutting the outer loop, 55.5 deg at the plant input
+    // (continuous; the sampled loop is unstable: exit 3).
+    let v = unstable_json(&[
         "analyze",
         "--no-amplifier",
         "--controller",
@@ -131,7 +149,7 @@ fn analyze_says_where_the_pi_d_loop_is_cut() {
             .unwrap()
             .contains("error signal")
     );
-    let v = ok_json(&[
+    let v = unstable_json(&[
         "analyze",
         "--no-amplifier",
         "--controller",
@@ -190,13 +208,15 @@ fn ise_finds_the_wrong_signed_optimum_and_an_admissible_one() {
 
 #[test]
 fn ise_on_the_actuator_alone_is_unbounded() {
-    let t = ok_text(&[
+    // The design at the search bound is unstable sampled: exit 3 after the report.
+    let out = ran_unstable(&[
         "tune",
         "--method",
         "ise",
         "--no-amplifier",
         "--unconstrained",
     ]);
+    let t = String::from_utf8_lossy(&out.stdout);
     assert!(t.contains("unbounded"), "{t}");
 }
 
@@ -487,8 +507,7 @@ fn ms_from_a_response_of_p_names_the_wrong_signed_gains_and_warns() {
         path.to_str().unwrap(),
         "--no-amplifier",
     ];
-    let out = crate::common::run(&args);
-    assert_eq!(out.status.code(), Some(0));
+    let out = ran_unstable(&args);
     let (text, err) = (
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
@@ -509,7 +528,7 @@ fn ms_from_a_response_of_p_names_the_wrong_signed_gains_and_warns() {
     );
     let mut json = args.to_vec();
     json.push("--json");
-    let v = ok_json(&json);
+    let v = unstable_json(&json);
     assert_eq!(v["report"]["margins"]["closed_loop"]["stable"], false);
     assert_eq!(v["wrong_sign"], serde_json::json!(["kp", "ki"]));
     assert_eq!(v["ms"]["wrong_sign"], serde_json::json!([]));
@@ -547,6 +566,8 @@ fn ms_from_a_response_of_p_names_the_wrong_signed_gains_and_warns() {
 #[test]
 fn an_unstable_designed_loop_is_a_warning_on_stderr() {
     // Table 5.2's PID on the thesis loop is unstable (GM -0.52 dB at 8.3 kHz).
+    // The sampled loop that runs is stable (largest |z| 0.99873, checked independently with
+    // tests/crosscheck/sampled_margins.py's polynomials): a warning, exit 0.
     let out = crate::common::run(&["tune", "--method", "zn", "--structure", "pid"]);
     assert_eq!(out.status.code(), Some(0));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -563,10 +584,16 @@ fn an_unstable_designed_loop_is_a_warning_on_stderr() {
     let out = crate::common::run(&["tune", "--method", "zn"]);
     assert!(out.status.success());
     assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
-    // With the sensor's sign wrong (H P(0) < 0), the warning says so.
-    let bj = crate::common::root().join("data/plant/actuator_bj.toml");
-    let out = crate::common::run(&["tune", "--method", "zn", "--plant", bj.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(0));
+    // With the sensor's sign wrong (H P(0) < 0), the warning says so (the shipped file
+    // has H = -1, thesis 2.6.1: a copy with H = +1).
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        std::fs::read_to_string(crate::common::root().join("data/plant/actuator_bj.toml")).unwrap();
+    let wrong = shipped.replace("\ngain = -1.0\n", "\ngain = 1.0\n");
+    assert_ne!(wrong, shipped);
+    let bj = dir.path().join("actuator_h_plus_1.toml");
+    std::fs::write(&bj, wrong).unwrap();
+    let out = ran_unstable(&["tune", "--method", "zn", "--plant", bj.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("UNSTABLE closed loop")

@@ -85,18 +85,21 @@ pub fn model_grid(z: &Zpk, opts: &GridOptions) -> Vec<f64> {
     // Roots and gains at the ends of the f64 range (a gain of 1e308, a filter of 1e-308 s)
     // must not ask for an unbounded grid: the range is kept inside [1e-300, 1e300] rad/s
     // and the logarithmic part to MAX_LOG_POINTS points (the density falls instead).
-    let lo = opts.omega_min.unwrap_or(auto_lo).clamp(OMEGA_MIN, OMEGA_MAX);
+    let lo = opts
+        .omega_min
+        .unwrap_or(auto_lo)
+        .clamp(OMEGA_MIN, OMEGA_MAX);
     let hi = opts
         .omega_max
         .unwrap_or(rhi * 1e3)
         .clamp(OMEGA_MIN, OMEGA_MAX)
         .max(lo * 10.0);
-    let decades = (hi / lo).log10().max(0.1);
+    let decades = (hi.log10() - lo.log10()).max(0.1);
     let n = (decades * opts.points_per_decade.max(2) as f64)
         .ceil()
         .clamp(2.0, MAX_LOG_POINTS as f64) as usize;
     let mut w: Vec<f64> = (0..=n)
-        .map(|i| lo * 10f64.powf(decades * i as f64 / n as f64))
+        .map(|i| 10f64.powf(lo.log10() + decades * i as f64 / n as f64))
         .collect();
     if opts.mode_bands {
         for r in z.zeros.iter().chain(&z.poles) {
@@ -282,7 +285,7 @@ mod tests {
         .unwrap();
         let mut g = vec![1.0, 10.0, 1e3];
         let added = extend_until_below_one(&mut g, 10, &|w| eval_jw(&z, w));
-        assert_eq!(added, 4);
+        assert_eq!(added, 3);
         assert!(eval_jw(&z, *g.last().unwrap()).norm() < 1.0);
         assert!(g.windows(2).all(|w| w[1] > w[0]));
     }

@@ -166,11 +166,10 @@ pub fn sampled_text(m: &SampledMargins) -> String {
         m.phase_margin_deg
             .zip(m.phase_margin_f_hz)
             .map_or("inf".into(), |(p, f)| format!("{p:.2} deg at {f:.3} Hz")),
-        m.delay_margin_s
-            .zip(m.delay_margin_samples)
-            .map_or("- (closed loop unstable or no crossover)".into(), |(d, n)| format!(
-                "{d:.4e} s ({n:.3} samples)"
-            ))
+        m.delay_margin_s.zip(m.delay_margin_samples).map_or(
+            "- (closed loop unstable or no crossover)".into(),
+            |(d, n)| format!("{d:.4e} s ({n:.3} samples)")
+        )
     ));
     s.push_str(&format!(
         "  Ms = {:.4} ({:.2} dB) at {:.2} Hz; Mt = {:.4} ({:.2} dB) at {:.2} Hz\n",
@@ -186,7 +185,10 @@ pub fn sampled_text(m: &SampledMargins) -> String {
     if !m.root_locus.is_empty() {
         s.push_str("  root locus 1 + K L(z) = 0, unit-circle crossings:\n");
         for c in &m.root_locus {
-            s.push_str(&format!("    K = {:<12.6} at {:>10.2} Hz\n", c.gain, c.f_hz));
+            s.push_str(&format!(
+                "    K = {:<12.6} at {:>10.2} Hz\n",
+                c.gain, c.f_hz
+            ));
         }
     }
     let cl = &m.closed_loop;

@@ -36,7 +36,7 @@ use crate::discrete::{DiscretePid, ZPoly};
 use crate::error::{ControlError, Result};
 use crate::freqgrid::{self, GridOptions, bisect, sign_changes};
 use crate::loops::{Cut, open_loop};
-use crate::margins::{self, GainCrossover, PhaseCrossover, Peak, on_grid};
+use crate::margins::{self, GainCrossover, Peak, PhaseCrossover, on_grid};
 use crate::pid::Pid;
 use crate::sampled::RunStatus;
 
@@ -261,7 +261,8 @@ impl SampledLoop {
                 plant::interconnect::series(&self.hp, &c)?
             }
             (Some(c2), Cut::Error) => {
-                let inner = plant::interconnect::feedback(&self.hp, &zpoly_ss(c2, self.ts_s)?, -1.0)?;
+                let inner =
+                    plant::interconnect::feedback(&self.hp, &zpoly_ss(c2, self.ts_s)?, -1.0)?;
                 plant::interconnect::series(&inner, &c1)?
             }
         })
@@ -366,7 +367,9 @@ fn unit_circle_crossings(
     });
     ws.push(wn);
     // z = 1 unless the loop has a pole there (an integrator: L(1) is infinite).
-    let pole_at_one = l.poles().map_or(true, |p| p.iter().any(|z| (z - 1.0).norm() < 1e-9));
+    let pole_at_one = l
+        .poles()
+        .map_or(true, |p| p.iter().any(|z| (z - 1.0).norm() < 1e-9));
     if !pole_at_one {
         ws.insert(0, 0.0);
     }

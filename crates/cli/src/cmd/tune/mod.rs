@@ -366,7 +366,12 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     }
     // Last, on stderr: seen on a terminal after the report, and with --json or a
     // redirected report too.
-    for w in built.report.unstable_plant_warning().iter().chain(&warnings) {
+    for w in built
+        .report
+        .unstable_plant_warning()
+        .iter()
+        .chain(&warnings)
+    {
         eprintln!("warning: {w}");
     }
     // The designed controller, run as the loop runs it, must hold: exit 3 otherwise

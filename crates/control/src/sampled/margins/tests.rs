@@ -142,7 +142,10 @@ fn thesis_loops_agree_with_the_independent_script() {
         for (c, &(f, pm, dm, dms)) in m.gain_crossovers.iter().zip(g.gc) {
             let x = &c.crossover;
             assert!(rel(x.f_hz, f) < TOL, "{name}: gc {} vs {f}", x.f_hz);
-            assert!(rel(x.phase_margin_deg, pm) < TOL, "{name}: pm {x:?} vs {pm}");
+            assert!(
+                rel(x.phase_margin_deg, pm) < TOL,
+                "{name}: pm {x:?} vs {pm}"
+            );
             assert!(rel(x.delay_margin_s, dm) < TOL, "{name}: dm {x:?} vs {dm}");
             assert!(rel(c.delay_margin_samples, dms) < TOL, "{name}: {c:?}");
         }
@@ -151,8 +154,18 @@ fn thesis_loops_agree_with_the_independent_script() {
             assert!(rel(x.f_hz, f) < TOL, "{name}: pc {} vs {f}", x.f_hz);
             assert!(rel(x.gain_margin_db, gm) < TOL, "{name}: gm {x:?} vs {gm}");
         }
-        assert!(rel(m.ms.value, g.ms) < TOL, "{name}: ms {:?} vs {}", m.ms, g.ms);
-        assert!(rel(m.mt.value, g.mt) < TOL, "{name}: mt {:?} vs {}", m.mt, g.mt);
+        assert!(
+            rel(m.ms.value, g.ms) < TOL,
+            "{name}: ms {:?} vs {}",
+            m.ms,
+            g.ms
+        );
+        assert!(
+            rel(m.mt.value, g.mt) < TOL,
+            "{name}: mt {:?} vs {}",
+            m.mt,
+            g.mt
+        );
         let cl = &m.closed_loop;
         assert!(rel(cl.max_abs, g.max_pole_abs) < TOL, "{name}: {cl:?}");
         assert_eq!(cl.stable, g.stable, "{name}");
