@@ -32,7 +32,9 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use plant::Ss;
 
+use crate::discrete::ZPoly;
 use crate::error::{ControlError, Result};
+use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
 #[cfg(test)]
 mod tests;
@@ -112,6 +114,24 @@ pub struct BudgetLoop {
     pub c: Ss,
     /// Loop period (s).
     pub ts_s: f64,
+}
+
+impl BudgetLoop {
+    /// The loop `simulate` runs: `G` the ZOH plant with the sensor gain, `C` the whole
+    /// law seen from the measurement (`C1 + C2` when a derivative acts on the
+    /// measurement: with the reference at rest both act on `-y`).
+    pub fn of_sampled(lp: &SampledLoop) -> Result<BudgetLoop> {
+        let c1 = zpoly_ss(&lp.c1, lp.ts_s)?;
+        let c = match &lp.c2 {
+            Some(c2) => plant::interconnect::parallel(&c1, &zpoly_ss(c2, lp.ts_s)?)?,
+            None => c1,
+        };
+        Ok(BudgetLoop {
+            g: lp.hp.clone(),
+            c,
+            ts_s: lp.ts_s,
+        })
+    }
 }
 
 /// One source's share.
@@ -328,7 +348,14 @@ impl ClosedLoop {
                 Ok(lsb * lsb / 12.0 * white_variance(&self.a, b, &self.c_pos, dd))
             }
             Spectrum::Shaped { sd, c, d } => {
-                let (af, bf, cf, df) = shaping_ss(c, d);
+                let f = zpoly_ss(
+                    &ZPoly {
+                        num: c.clone(),
+                        den: d.clone(),
+                    },
+                    self.ts_s,
+                )?;
+                let (af, bf, cf, df) = (f.a, f.b, f.c, f.d);
                 // Series: white e -> filter -> loop input.
                 let (nf, n) = (af.nrows(), self.a.nrows());
                 let mut a = DMatrix::<f64>::zeros(n + nf, n + nf);
@@ -454,33 +481,6 @@ fn white_variance(a: &DMatrix<f64>, b: &DVector<f64>, c: &DVector<f64>, d: f64) 
         }
     }
     (c.transpose() * &x * c)[(0, 0)] + d * d
-}
-
-/// Controllable canonical state space of `c(q^-1) / d(q^-1)` (both monic), padded to
-/// one length: `(A, B, C, D)`.
-fn shaping_ss(c: &[f64], d: &[f64]) -> (DMatrix<f64>, DVector<f64>, DVector<f64>, f64) {
-    let n = c.len().max(d.len()) - 1;
-    let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
-    if n == 0 {
-        return (
-            DMatrix::zeros(0, 0),
-            DVector::zeros(0),
-            DVector::zeros(0),
-            1.0,
-        );
-    }
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    for j in 0..n {
-        a[(0, j)] = -at(d, j + 1);
-    }
-    for i in 1..n {
-        a[(i, i - 1)] = 1.0;
-    }
-    let mut b = DVector::<f64>::zeros(n);
-    b[0] = 1.0;
-    // y = c0 w + sum_j (c_{j+1} - c0 d_{j+1}) x_j
-    let cc = DVector::<f64>::from_fn(n, |j, _| at(c, j + 1) - at(c, 0) * at(d, j + 1));
-    (a, b, cc, at(c, 0))
 }
 
 /// Frequencies of the cumulative curves: logarithmic from 1e-4 of the Nyquist frequency
