@@ -1,5 +1,6 @@
 // end-to-end tests
 mod common;
+mod figures;
 mod flags;
 mod hybas;
 mod identify;

@@ -379,7 +379,7 @@ fn write_outputs(
                     _ => Vec::new(),
                 })
             };
-            output::bode_plot(p, spectra, &model_h)?;
+            output::bode_plot(p, &a.file, found, &model_h)?;
             written.push(p);
         }
         Ok(())

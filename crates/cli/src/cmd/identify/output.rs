@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::{Result, bail};
 use num_complex::Complex64;
 
-use sysid::spectra::Spectra;
+use sysid::procedure;
 
 use super::report::{Report, RootOut};
 use crate::plot::{self, Panel, Scale};
@@ -104,9 +104,11 @@ pub(super) fn plant_file(r: &Report, tf: Option<&plant::Zpk>) -> Result<String> 
 /// outside a chirp's band) are left blank: H1 there is noise over noise.
 pub(super) fn bode_plot(
     path: &Path,
-    spectra: &Spectra,
+    record: &Path,
+    found: &procedure::IdentifyReport,
     model_h: &dyn Fn(&[f64]) -> Result<Vec<Complex64>>,
 ) -> Result<()> {
+    let spectra = &found.spectra;
     let frf = &spectra.frf;
     let pmax = spectra.puu.iter().fold(0.0f64, |a, &b| a.max(b));
     let excited: Vec<bool> = spectra.puu[1..].iter().map(|&p| p >= 1e-3 * pmax).collect();
@@ -135,7 +137,14 @@ pub(super) fn bode_plot(
         ph
     };
     let ph = mask(ph);
-    let mut p1 = Panel::new("Frequency response", "frequency (Hz)", "magnitude (dB)")
+    let fit = found.candidates.iter().find(|c| c.name == found.chosen);
+    let title = format!(
+        "{}: H1 estimate and {}{}",
+        record.display(),
+        found.chosen,
+        fit.map_or(String::new(), |c| format!(", fit {:.1} %", c.fit_percent))
+    );
+    let mut p1 = Panel::new(title, "frequency (Hz)", "magnitude (dB re 1 um/V)")
         .line("H1 estimate", &f, &mag, 0)
         .dashed("model", &f, &mm, 1);
     p1.x_scale = Scale::Log;

@@ -176,16 +176,19 @@ pub(super) fn run_direct(args: &SimulateArgs, plant: &PlantSpec, bj: &BjActuator
     }
     if let Some(p) = &args.plot {
         ext_of(p, &["svg", "png"], "--plot")?;
-        let t_ms: Vec<f64> = (0..n).map(|k| k as f64 * ts * 1e3).collect();
-        let (t, cols) = decimate(&t_ms, &[&r.y_um, &r.u_v], 6000);
+        let t_s: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+        let (t, cols) = decimate(&t_s, &[&r.y_um, &r.u_v], 6000);
         let panels = [
             Panel::new(
                 format!("{} on {}", plant.name, input.display()),
-                "time (ms)",
+                "time",
                 "output (um)",
             )
+            .time_axis()
             .line("y", &t, &cols[0], 2),
-            Panel::new("Input voltage", "time (ms)", "voltage (V)").line("u", &t, &cols[1], 3),
+            Panel::new("Input voltage", "time", "voltage (V)")
+                .time_axis()
+                .line("u", &t, &cols[1], 3),
         ];
         plot::draw(p, &panels)?;
     }

@@ -164,9 +164,8 @@ pub(super) fn decimate(t: &[f64], ys: &[&[f64]], max_points: usize) -> (Vec<f64>
 }
 
 pub(super) fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
-    let t_ms: Vec<f64> = tr.t_s.iter().map(|t| t * 1e3).collect();
     let (t, cols) = decimate(
-        &t_ms,
+        &tr.t_s,
         &[
             &tr.reference_um,
             &tr.position_um,
@@ -183,7 +182,7 @@ pub(super) fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
         Some((lo, hi)) => format!("Actuator voltage (limits {lo} .. {hi} V)"),
         None => "Actuator voltage (no limits)".to_string(),
     };
-    let mut volts = Panel::new(title, "time (ms)", "voltage (V)").line("voltage", &t, &cols[3], 3);
+    let mut volts = Panel::new(title, "time", "voltage (V)").time_axis().line("voltage", &t, &cols[3], 3);
     if let Some((lo, hi)) = s.cfg.u_limits_v {
         // Draw a limit only when the voltage comes near it, so small voltages stay legible.
         let vmin = cols[3].iter().copied().fold(f64::INFINITY, f64::min);
@@ -198,9 +197,10 @@ pub(super) fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
     let panels = [
         Panel::new(
             format!("{}: {}", s.reference_label, ctrl),
-            "time (ms)",
+            "time",
             "position (um)",
         )
+        .time_axis()
         .dashed("reference", &t, &cols[0], 5)
         .line("measured", &t, &cols[2], 2)
         .line("true position", &t, &cols[1], 0),
