@@ -80,7 +80,12 @@ fn check_png(path: &Path, panels: usize) -> Vec<usize> {
     let (w, h) = (info.width as usize, info.height as usize);
     let rgb = &buf[..w * h * 3];
     let frames = png_frames(rgb, w);
-    assert_eq!(frames.len(), panels, "{}: frames {frames:?}", path.display());
+    assert_eq!(
+        frames.len(),
+        panels,
+        "{}: frames {frames:?}",
+        path.display()
+    );
     let mut seen = vec![0; panels];
     let mut outside = Vec::new();
     for (k, px) in rgb.chunks_exact(3).enumerate() {
@@ -100,7 +105,11 @@ fn check_png(path: &Path, panels: usize) -> Vec<usize> {
         &outside[..outside.len().min(5)]
     );
     for (i, n) in seen.iter().enumerate() {
-        assert!(*n > 50, "{}: panel {i} shows no line ({n} pixels)", path.display());
+        assert!(
+            *n > 50,
+            "{}: panel {i} shows no line ({n} pixels)",
+            path.display()
+        );
     }
     seen
 }
@@ -127,7 +136,12 @@ fn check_svg(path: &Path, panels: usize) {
             let (x, y) = (num(el, "x").unwrap(), num(el, "y").unwrap());
             let (w, h) = (num(el, "width").unwrap(), num(el, "height").unwrap());
             if w >= 500.0 {
-                frames.push(Frame { x0: x, y0: y, x1: x + w, y1: y + h });
+                frames.push(Frame {
+                    x0: x,
+                    y0: y,
+                    x1: x + w,
+                    y1: y + h,
+                });
             }
         } else if el.starts_with("polyline") {
             let stroke = attr(el, "stroke").unwrap_or("").to_ascii_uppercase();
@@ -136,18 +150,31 @@ fn check_svg(path: &Path, panels: usize) {
             }
         }
     }
-    assert_eq!(frames.len(), panels, "{}: frames {frames:?}", path.display());
+    assert_eq!(
+        frames.len(),
+        panels,
+        "{}: frames {frames:?}",
+        path.display()
+    );
     let mut seen = vec![0; panels];
     for pts in &lines {
         for p in pts.split_whitespace() {
             let (x, y) = p.split_once(',').unwrap();
             let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
             let i = frames.iter().position(|f| f.contains(x, y, 1.0));
-            assert!(i.is_some(), "{}: a line point ({x}, {y}) outside every panel", path.display());
+            assert!(
+                i.is_some(),
+                "{}: a line point ({x}, {y}) outside every panel",
+                path.display()
+            );
             seen[i.unwrap()] += 1;
         }
     }
-    assert!(seen.iter().all(|n| *n > 0), "{}: points per panel {seen:?}", path.display());
+    assert!(
+        seen.iter().all(|n| *n > 0),
+        "{}: points per panel {seen:?}",
+        path.display()
+    );
 }
 
 /// Run `piezoctl ARGS... --plot DIR/NAME.{png,svg}` and check both figures.
@@ -185,8 +212,18 @@ fn figure_dir() -> (Option<tempfile::TempDir>, PathBuf) {
 #[test]
 fn loop_figures_of_analyze_and_tune() {
     let (_t, dir) = figure_dir();
-    figure(&dir, "analyze", &["analyze", "--controller", "data/controllers/zn_pi.toml"], 5);
-    figure(&dir, "tune", &["tune", "--method", "zn", "--thesis-variant"], 5);
+    figure(
+        &dir,
+        "analyze",
+        &["analyze", "--controller", "data/controllers/zn_pi.toml"],
+        5,
+    );
+    figure(
+        &dir,
+        "tune",
+        &["tune", "--method", "zn", "--thesis-variant"],
+        5,
+    );
 }
 
 #[test]
@@ -199,19 +236,46 @@ fn identify_bode() {
 #[test]
 fn simulate_step_staircase_and_a_long_record() {
     let (_t, dir) = figure_dir();
-    figure(&dir, "step", &["simulate", "--controller", "data/controllers/zn_pi.toml"], 2);
+    figure(
+        &dir,
+        "step",
+        &["simulate", "--controller", "data/controllers/zn_pi.toml"],
+        2,
+    );
     figure(&dir, "staircase", &["simulate", "--staircase", "0.25um"], 2);
     // 2^19 samples of a chirp: the record of issue 12 item 1.
     let chirp = dir.join("chirp.mcap");
     let c = chirp.to_str().unwrap();
-    ok_at_root(&["excite", "--signal", "chirp", "--samples", "524288", "-o", c]);
-    let args = ["simulate", "--input", c, "--plant", "data/plant/actuator_bj.toml"];
+    ok_at_root(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--samples",
+        "524288",
+        "-o",
+        c,
+    ]);
+    let args = [
+        "simulate",
+        "--input",
+        c,
+        "--plant",
+        "data/plant/actuator_bj.toml",
+    ];
     figure(&dir, "recorded", &args, 2);
 }
 
 #[test]
 fn hybas_figures() {
     let (_t, dir) = figure_dir();
-    let args = ["hybas", "--active", "eap", "--voltage", "200Vrms", "--points", "11"];
+    let args = [
+        "hybas",
+        "--active",
+        "eap",
+        "--voltage",
+        "200Vrms",
+        "--points",
+        "11",
+    ];
     figure(&dir, "hybas_beam", &args, 1);
 }

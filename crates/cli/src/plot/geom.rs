@@ -52,6 +52,7 @@ impl Axis {
     }
 
     /// Data units per pixel (linear axes).
+    #[cfg_attr(not(test), allow(dead_code))]
     pub fn units_per_px(&self) -> f64 {
         (self.hi - self.lo) / (self.px_hi - self.px_lo).abs()
     }
@@ -69,7 +70,11 @@ pub fn data_range(vals: impl Iterator<Item = f64>, log: bool, pad: f64) -> Optio
         return None;
     }
     if log {
-        return Some(if hi > lo { (lo, hi) } else { (lo / 10.0, lo * 10.0) });
+        return Some(if hi > lo {
+            (lo, hi)
+        } else {
+            (lo / 10.0, lo * 10.0)
+        });
     }
     let span = hi - lo;
     let pad = if span > 0.0 {
@@ -121,7 +126,11 @@ pub fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     let (d0, d1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
     let inside = |v: &f64| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9);
     let decades: Vec<f64> = (d0..=d1).map(|d| 10f64.powi(d)).filter(inside).collect();
-    let mults: &[f64] = if decades.len() >= 3 { &[1.0] } else { &[1.0, 2.0, 5.0] };
+    let mults: &[f64] = if decades.len() >= 3 {
+        &[1.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
     let major = (d0..=d1)
         .flat_map(|d| mults.iter().map(move |m| m * 10f64.powi(d)))
         .filter(inside)
@@ -156,7 +165,10 @@ pub fn log_label(v: f64) -> String {
 pub fn linear_label(v: f64, step: f64) -> String {
     let decimals = (-step.log10().floor()).max(0.0) as usize;
     let s = format!("{:.*}", decimals, v);
-    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
         s.trim_start_matches('-').to_string()
     } else {
         s
@@ -350,8 +362,16 @@ pub fn place_legend(
     let corner = |p: Legend| {
         let right = matches!(p, Legend::UpperRight | Legend::LowerRight | Legend::Auto);
         let top = matches!(p, Legend::UpperRight | Legend::UpperLeft | Legend::Auto);
-        let x0 = if right { plot.x1 - inset - w } else { plot.x0 + inset };
-        let y0 = if top { plot.y0 + inset } else { plot.y1 - inset - h };
+        let x0 = if right {
+            plot.x1 - inset - w
+        } else {
+            plot.x0 + inset
+        };
+        let y0 = if top {
+            plot.y0 + inset
+        } else {
+            plot.y1 - inset - h
+        };
         Rect {
             x0,
             y0,

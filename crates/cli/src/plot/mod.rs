@@ -17,7 +17,7 @@ use piezo_io::atomic::write_atomic_via_path;
 pub mod geom;
 mod render;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use geom::Legend;
 

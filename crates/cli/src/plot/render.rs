@@ -13,6 +13,7 @@ use super::{Panel, Scale, color};
 
 /// What was drawn of one panel, in pixels (for the figure tests).
 #[derive(Debug, Clone)]
+#[cfg_attr(not(test), allow(dead_code))]
 pub struct DrawnPanel {
     /// The plot area: every line is inside it.
     pub plot: Rect,
@@ -164,7 +165,10 @@ where
         entries.push((&s.label, s.color, s.dashed, false));
     }
     let shown = |v: f64| v >= y.lo && v <= y.hi;
-    let hl = p.hlines.iter().chain(p.limits.iter().filter(|l| shown(l.0)));
+    let hl = p
+        .hlines
+        .iter()
+        .chain(p.limits.iter().filter(|l| shown(l.0)));
     for (_, l) in hl.filter(|h| !h.1.is_empty()) {
         entries.push((l, 5, true, false));
     }
@@ -208,7 +212,11 @@ where
             }
             continue;
         }
-        let parts = if *dashed { geom::dashes(pts, 8.0, 5.0) } else { vec![pts.clone()] };
+        let parts = if *dashed {
+            geom::dashes(pts, 8.0, 5.0)
+        } else {
+            vec![pts.clone()]
+        };
         // A reference line (palette 5) stays thin; data lines are bold.
         let offsets: &[(f64, f64)] = if *c == 5 || *dashed && !bitmap {
             &[(0.0, 0.0)]
@@ -220,43 +228,76 @@ where
         let width = if bitmap || *c == 5 { 1 } else { 2 };
         for part in &parts {
             for (dx, dy) in offsets {
-                let inner = Rect { x1: plot.x1 - dx, y1: plot.y1 - dy, ..plot };
+                let inner = Rect {
+                    x1: plot.x1 - dx,
+                    y1: plot.y1 - dy,
+                    ..plot
+                };
                 for q in geom::clip_polyline(part, &inner) {
-                    let v: Vec<(i32, i32)> = q.iter().map(|&(a, b)| ipt((a + dx, b + dy))).collect();
-                    root.draw(&PathElement::new(v, style.stroke_width(width))).map_err(err)?;
+                    let v: Vec<(i32, i32)> =
+                        q.iter().map(|&(a, b)| ipt((a + dx, b + dy))).collect();
+                    root.draw(&PathElement::new(v, style.stroke_width(width)))
+                        .map_err(err)?;
                 }
             }
         }
     }
     if let Some(r) = legend {
-        root.draw(&Rectangle::new([ipt((r.x0, r.y0)), ipt((r.x1, r.y1))], WHITE.filled()))
-            .map_err(err)?;
-        root.draw(&Rectangle::new([ipt((r.x0, r.y0)), ipt((r.x1, r.y1))], BLACK))
-            .map_err(err)?;
+        root.draw(&Rectangle::new(
+            [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
+            WHITE.filled(),
+        ))
+        .map_err(err)?;
+        root.draw(&Rectangle::new(
+            [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
+            BLACK,
+        ))
+        .map_err(err)?;
         for (k, (label, c, dashed, mark)) in entries.iter().enumerate() {
             let yk = r.y0 + 14.0 + 20.0 * k as f64;
             let style = ShapeStyle::from(&color(*c)).stroke_width(2);
             if *mark {
                 let (a, b) = ipt((r.x0 + 20.0, yk));
-                root.draw(&PathElement::new(vec![(a - 6, b), (a + 6, b)], style)).map_err(err)?;
-                root.draw(&PathElement::new(vec![(a, b - 6), (a, b + 6)], style)).map_err(err)?;
+                root.draw(&PathElement::new(vec![(a - 6, b), (a + 6, b)], style))
+                    .map_err(err)?;
+                root.draw(&PathElement::new(vec![(a, b - 6), (a, b + 6)], style))
+                    .map_err(err)?;
             } else {
                 let seg = vec![(r.x0 + 8.0, yk), (r.x0 + 34.0, yk)];
-                let parts = if *dashed { geom::dashes(&seg, 8.0, 5.0) } else { vec![seg] };
+                let parts = if *dashed {
+                    geom::dashes(&seg, 8.0, 5.0)
+                } else {
+                    vec![seg]
+                };
                 for q in parts {
                     let v: Vec<(i32, i32)> = q.into_iter().map(ipt).collect();
-                    root.draw(&PathElement::new(v, style.stroke_width(1 + u32::from(!dashed)))).map_err(err)?;
+                    root.draw(&PathElement::new(
+                        v,
+                        style.stroke_width(1 + u32::from(!dashed)),
+                    ))
+                    .map_err(err)?;
                 }
             }
             let pos = Pos::new(HPos::Left, VPos::Center);
-            root.draw(&Text::new(label.to_string(), ipt((r.x0 + 40.0, yk)), f14.pos(pos)))
-                .map_err(err)?;
+            root.draw(&Text::new(
+                label.to_string(),
+                ipt((r.x0 + 40.0, yk)),
+                f14.pos(pos),
+            ))
+            .map_err(err)?;
         }
     }
     let mut colors: Vec<usize> = p.series.iter().map(|s| s.color).collect();
     colors.extend(p.marks.iter().map(|m| m.color));
     colors.push(5);
-    Ok(DrawnPanel { plot, legend, x, y, colors, extremes })
+    Ok(DrawnPanel {
+        plot,
+        legend,
+        x,
+        y,
+        colors,
+        extremes,
+    })
 }
 
 /// Grid, frame, tick labels, axis labels and title.
@@ -272,7 +313,8 @@ where
 {
     let ipt = |q: (f64, f64)| (q.0.round() as i32, q.1.round() as i32);
     let line = |a: (f64, f64), b: (f64, f64), c: RGBColor| {
-        root.draw(&PathElement::new(vec![ipt(a), ipt(b)], c)).map_err(err)
+        root.draw(&PathElement::new(vec![ipt(a), ipt(b)], c))
+            .map_err(err)
     };
     let f14 = font(14.0);
     // x ticks: (position in data units, label).
@@ -287,47 +329,70 @@ where
         }
         Scale::Linear => {
             let (t, step) = geom::linear_ticks(x.lo, x.hi, 10);
-            t.into_iter().map(|v| (v, geom::linear_label(v, step))).collect()
+            t.into_iter()
+                .map(|v| (v, geom::linear_label(v, step)))
+                .collect()
         }
         Scale::Time => {
             let (unit, k) = geom::time_unit(x.lo.abs().max(x.hi.abs()));
             x_label = format!("{} ({unit})", p.x_label);
             let (t, step) = geom::linear_ticks(x.lo * k, x.hi * k, 10);
-            t.into_iter().map(|v| (v / k, geom::linear_label(v, step))).collect()
+            t.into_iter()
+                .map(|v| (v / k, geom::linear_label(v, step)))
+                .collect()
         }
     };
-    let (yt, ystep) = geom::linear_ticks(y.lo, y.hi, 6);
+    let (yt, ystep) = geom::linear_ticks(y.lo, y.hi, 8);
     for (v, _) in &xt {
         line((x.px(*v), plot.y0), (x.px(*v), plot.y1), GRID)?;
     }
     for v in &yt {
         line((plot.x0, y.px(*v)), (plot.x1, y.px(*v)), GRID)?;
     }
-    root.draw(&Rectangle::new([ipt((plot.x0, plot.y0)), ipt((plot.x1, plot.y1))], BLACK))
-        .map_err(err)?;
+    root.draw(&Rectangle::new(
+        [ipt((plot.x0, plot.y0)), ipt((plot.x1, plot.y1))],
+        BLACK,
+    ))
+    .map_err(err)?;
     for (v, l) in &xt {
         let at = ipt((x.px(*v), plot.y1 + 6.0));
         line((x.px(*v), plot.y1), (x.px(*v), plot.y1 + 4.0), BLACK)?;
-        root.draw(&Text::new(l.clone(), at, f14.pos(Pos::new(HPos::Center, VPos::Top))))
-            .map_err(err)?;
+        root.draw(&Text::new(
+            l.clone(),
+            at,
+            f14.pos(Pos::new(HPos::Center, VPos::Top)),
+        ))
+        .map_err(err)?;
     }
     for v in &yt {
         let at = ipt((plot.x0 - 7.0, y.px(*v)));
         line((plot.x0 - 4.0, y.px(*v)), (plot.x0, y.px(*v)), BLACK)?;
         let l = geom::linear_label(*v, ystep);
-        root.draw(&Text::new(l, at, f14.pos(Pos::new(HPos::Right, VPos::Center))))
-            .map_err(err)?;
+        root.draw(&Text::new(
+            l,
+            at,
+            f14.pos(Pos::new(HPos::Right, VPos::Center)),
+        ))
+        .map_err(err)?;
     }
     let f15 = font(15.0);
     let cx = 0.5 * (plot.x0 + plot.x1);
     let at = ipt((cx, plot.y1 + 28.0));
-    root.draw(&Text::new(x_label, at, f15.pos(Pos::new(HPos::Center, VPos::Top))))
-        .map_err(err)?;
-    let rot = f15.transform(FontTransform::Rotate270).pos(Pos::new(HPos::Center, VPos::Top));
+    root.draw(&Text::new(
+        x_label,
+        at,
+        f15.pos(Pos::new(HPos::Center, VPos::Top)),
+    ))
+    .map_err(err)?;
+    let rot = f15
+        .transform(FontTransform::Rotate270)
+        .pos(Pos::new(HPos::Center, VPos::Top));
     let at = ipt((14.0, 0.5 * (plot.y0 + plot.y1)));
-    root.draw(&Text::new(p.y_label.clone(), at, rot)).map_err(err)?;
+    root.draw(&Text::new(p.y_label.clone(), at, rot))
+        .map_err(err)?;
     let at = ipt((cx, plot.y0 - 30.0));
     let title = font(19.0).pos(Pos::new(HPos::Center, VPos::Top));
-    root.draw(&Text::new(p.title.clone(), at, title)).map_err(err)?;
+    root.draw(&Text::new(p.title.clone(), at, title))
+        .map_err(err)?;
     Ok(())
 }

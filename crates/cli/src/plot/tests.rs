@@ -30,22 +30,35 @@ pub(crate) fn check_figure(panels: &[Panel<'_>]) -> Vec<DrawnPanel> {
     let (buf, w, drawn) = render_rgb(panels);
     let mut seen = vec![0usize; drawn.len()];
     for (k, px) in buf.chunks_exact(3).enumerate() {
-        let Some(c) = PALETTE.iter().position(|p| (p.0, p.1, p.2) == (px[0], px[1], px[2])) else {
+        let Some(c) = PALETTE
+            .iter()
+            .position(|p| (p.0, p.1, p.2) == (px[0], px[1], px[2]))
+        else {
             continue;
         };
         let at = ((k as u32 % w) as f64, (k as u32 / w) as f64);
         let owner = drawn
             .iter()
             .position(|d| d.colors.contains(&c) && d.plot.contains(at));
-        assert!(owner.is_some(), "a pixel of colour {c} at {at:?} is outside its panel");
+        assert!(
+            owner.is_some(),
+            "a pixel of colour {c} at {at:?} is outside its panel"
+        );
         seen[owner.unwrap_or(0)] += 1;
     }
     for (i, (p, d)) in panels.iter().zip(&drawn).enumerate() {
         let has_data = p.series.iter().any(|s| s.y.iter().any(|v| v.is_finite()));
-        assert!(!has_data || seen[i] > 0, "panel {i} ({}) shows no line", p.title);
+        assert!(
+            !has_data || seen[i] > 0,
+            "panel {i} ({}) shows no line",
+            p.title
+        );
         if let Some(l) = d.legend {
             for e in &d.extremes {
-                assert!(!l.contains(*e), "panel {i}: the legend {l:?} covers the point {e:?}");
+                assert!(
+                    !l.contains(*e),
+                    "panel {i}: the legend {l:?} covers the point {e:?}"
+                );
             }
         }
     }
@@ -97,8 +110,16 @@ fn decimation_keeps_each_columns_extremes_and_order() {
     let d = decimate(&pts);
     assert!(d.len() <= 40, "{} points", d.len());
     for col in 0..10 {
-        let orig: Vec<f64> = pts.iter().filter(|p| p.0.floor() == col as f64).map(|p| p.1).collect();
-        let kept: Vec<f64> = d.iter().filter(|p| p.0.floor() == col as f64).map(|p| p.1).collect();
+        let orig: Vec<f64> = pts
+            .iter()
+            .filter(|p| p.0.floor() == col as f64)
+            .map(|p| p.1)
+            .collect();
+        let kept: Vec<f64> = d
+            .iter()
+            .filter(|p| p.0.floor() == col as f64)
+            .map(|p| p.1)
+            .collect();
         let mx = |v: &[f64]| v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let mn = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
         assert_eq!((mx(&orig), mn(&orig)), (mx(&kept), mn(&kept)));
@@ -108,7 +129,12 @@ fn decimation_keeps_each_columns_extremes_and_order() {
 
 #[test]
 fn clipping_keeps_only_what_is_inside() {
-    let r = Rect { x0: 0.0, y0: 0.0, x1: 10.0, y1: 10.0 };
+    let r = Rect {
+        x0: 0.0,
+        y0: 0.0,
+        x1: 10.0,
+        y1: 10.0,
+    };
     // In, out above, back in: two parts, each inside.
     let parts = clip_polyline(&[(1.0, 5.0), (5.0, -20.0), (9.0, 5.0)], &r);
     assert_eq!(parts.len(), 2);
@@ -138,7 +164,12 @@ fn equal_aspect_makes_a_circle_round() {
 
 #[test]
 fn legend_goes_to_the_free_corner() {
-    let plot = Rect { x0: 0.0, y0: 0.0, x1: 400.0, y1: 200.0 };
+    let plot = Rect {
+        x0: 0.0,
+        y0: 0.0,
+        x1: 400.0,
+        y1: 200.0,
+    };
     // A line rising to the right through the upper right corner: upper left is free.
     let line = vec![vec![(0.0, 200.0), (200.0, 150.0), (400.0, 0.0)]];
     let (r, hits) = place_legend(&plot, 100.0, 40.0, Legend::Auto, &line);
@@ -155,11 +186,26 @@ fn a_long_record_stays_in_its_panel() {
     // with spikes, drawn bold on the bitmap backend.
     let n = 1 << 19;
     let t: Vec<f64> = (0..n).map(|k| k as f64 * 2e-5).collect();
-    let u: Vec<f64> = t.iter().map(|t| 10.0 + 9.0 * (40.0 * t * t).sin()).collect();
-    let y: Vec<f64> = (0..n).map(|k| if k % 50_000 == 7 { 30.0 } else { (k as f64 * 1e-4).sin() }).collect();
+    let u: Vec<f64> = t
+        .iter()
+        .map(|t| 10.0 + 9.0 * (40.0 * t * t).sin())
+        .collect();
+    let y: Vec<f64> = (0..n)
+        .map(|k| {
+            if k % 50_000 == 7 {
+                30.0
+            } else {
+                (k as f64 * 1e-4).sin()
+            }
+        })
+        .collect();
     let panels = [
-        Panel::new("Position", "time", "position (um)").time_axis().line("y", &t, &y, 2),
-        Panel::new("Input voltage", "time", "voltage (V)").time_axis().line("u", &t, &u, 3),
+        Panel::new("Position", "time", "position (um)")
+            .time_axis()
+            .line("y", &t, &y, 2),
+        Panel::new("Input voltage", "time", "voltage (V)")
+            .time_axis()
+            .line("u", &t, &u, 3),
     ];
     let d = check_figure(&panels);
     assert_eq!(d.len(), 2);
@@ -168,8 +214,13 @@ fn a_long_record_stays_in_its_panel() {
 #[test]
 fn far_limits_do_not_flatten_the_signal() {
     let t: Vec<f64> = (0..200).map(|k| k as f64 * 1e-4).collect();
-    let u: Vec<f64> = t.iter().map(|t| 1.0 + 19.0 * (t * 300.0).sin().abs()).collect();
-    let mut p = Panel::new("Control voltage", "time", "voltage (V)").time_axis().line("u", &t, &u, 3);
+    let u: Vec<f64> = t
+        .iter()
+        .map(|t| 1.0 + 19.0 * (t * 300.0).sin().abs())
+        .collect();
+    let mut p = Panel::new("Control voltage", "time", "voltage (V)")
+        .time_axis()
+        .line("u", &t, &u, 3);
     p.limits = vec![(-50.0, "limit".into()), (500.0, String::new())];
     let d = check_figure(&[p]);
     assert!(d[0].y.lo > -5.0 && d[0].y.hi < 25.0, "{:?}", d[0].y);

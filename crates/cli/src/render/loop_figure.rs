@@ -80,10 +80,23 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
     let mag: Vec<f64> = l.iter().map(|v| 20.0 * v.norm().log10()).collect();
     let ph = plant::freq::unwrap_deg(&l.iter().map(|v| v.arg().to_degrees()).collect::<Vec<_>>());
     let m = &b.report.margins;
-    let finite = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).collect::<Vec<_>>();
+    let finite = |v: &[f64]| {
+        v.iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect::<Vec<_>>()
+    };
     let mag_f = finite(&mag);
-    let lo = mag_f.iter().copied().fold(f64::INFINITY, f64::min).max(-200.0);
-    let hi = mag_f.iter().copied().fold(f64::NEG_INFINITY, f64::max).min(200.0);
+    let lo = mag_f
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .max(-200.0);
+    let hi = mag_f
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
+        .min(200.0);
     // The unwrapped phase at f (linear interpolation on the grid).
     let at = |v: &[f64], x: f64| -> f64 {
         let k = f.partition_point(|q| *q < x).clamp(1, f.len().max(2) - 1);
@@ -107,7 +120,9 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
         ([p.f_hz; 2], [y - p.phase_margin_deg, y])
     });
     let pm_ref = pm_seg.map_or(-180.0, |s| s.1[0]);
-    let upto = f_nyq.map_or(String::new(), |fq| format!(", to the Nyquist frequency {}", hz(fq)));
+    let upto = f_nyq.map_or(String::new(), |fq| {
+        format!(", to the Nyquist frequency {}", hz(fq))
+    });
     let mut bode_mag = Panel::new(
         format!("Open loop |L|: {gm_text}, {pm_text}{upto}"),
         "frequency (Hz)",
@@ -130,7 +145,8 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
             color: 2,
         });
     }
-    let mut bode_ph = Panel::new("Open loop phase", "frequency (Hz)", "phase (deg)").line("arg L", &f, &ph, 0);
+    let mut bode_ph =
+        Panel::new("Open loop phase", "frequency (Hz)", "phase (deg)").line("arg L", &f, &ph, 0);
     bode_ph.x_scale = Scale::Log;
     bode_ph.hlines.push((pm_ref, format!("{pm_ref:.0} deg")));
     if let Some((x, y)) = &pm_seg {
@@ -139,7 +155,13 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
     // Nyquist, |L| <= 4 around the critical point, both signs of the frequency.
     let (re, im): (Vec<f64>, Vec<f64>) = l
         .iter()
-        .map(|v| if v.norm() > 4.0 { (f64::NAN, f64::NAN) } else { (v.re, v.im) })
+        .map(|v| {
+            if v.norm() > 4.0 {
+                (f64::NAN, f64::NAN)
+            } else {
+                (v.re, v.im)
+            }
+        })
         .unzip();
     let im_neg: Vec<f64> = im.iter().map(|v| -v).collect();
     let (cx, cy): (Vec<f64>, Vec<f64>) = (0..=200)
@@ -148,11 +170,22 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
             (t.cos(), t.sin())
         })
         .unzip();
-    let mut nyq = Panel::new("Nyquist (|L| <= 4), equal axes", "Re L", "Im L")
-        .line("L(jw), w > 0", &re, &im, 0)
-        .dashed("w < 0", &re, &im_neg, 0)
-        .dashed("unit circle", &cx, &cy, 5);
+    let mut nyq = Panel::new(
+        "Nyquist (|L| <= 4, |Im L| <= 2), equal axes",
+        "Re L",
+        "Im L",
+    )
+    .line("L(jw), w > 0", &re, &im, 0)
+    .dashed("w < 0", &re, &im_neg, 0)
+    .dashed("unit circle", &cx, &cy, 5);
     nyq.equal_aspect = true;
+    // A wide panel: the imaginary axis sets the scale, kept to the unit circle's region.
+    let im_max = im
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, |a, v| a.max(v.abs()));
+    nyq.y_range = Some((-im_max.min(2.0) * 1.05, im_max.min(2.0) * 1.05));
     nyq.marks.push(Mark {
         label: "-1".into(),
         at: (-1.0, 0.0),
@@ -176,10 +209,15 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
                 .dashed("reference", &tr_t, &tr_r, 5),
         );
         let title = match &b.report.step {
-            Some(st) => format!("Control voltage (limits {} .. {} V)", st.u_limits_v.0, st.u_limits_v.1),
+            Some(st) => format!(
+                "Control voltage (limits {} .. {} V)",
+                st.u_limits_v.0, st.u_limits_v.1
+            ),
             None => "Control voltage".to_string(),
         };
-        let mut pu = Panel::new(title, "time", "voltage (V)").time_axis().line("u", &tr_t, &tr_u, 3);
+        let mut pu = Panel::new(title, "time", "voltage (V)")
+            .time_axis()
+            .line("u", &tr_t, &tr_u, 3);
         if let Some(st) = &b.report.step {
             pu.limits.push((st.u_limits_v.0, "limit".into()));
             pu.limits.push((st.u_limits_v.1, "limit".into()));
@@ -188,3 +226,7 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
     }
     sink(&panels)
 }
+
+#[cfg(test)]
+#[path = "loop_figure_tests.rs"]
+mod tests;

@@ -182,7 +182,9 @@ pub(super) fn draw(path: &Path, tr: &Trace, s: &Setup) -> Result<()> {
         Some((lo, hi)) => format!("Actuator voltage (limits {lo} .. {hi} V)"),
         None => "Actuator voltage (no limits)".to_string(),
     };
-    let mut volts = Panel::new(title, "time", "voltage (V)").time_axis().line("voltage", &t, &cols[3], 3);
+    let mut volts = Panel::new(title, "time", "voltage (V)")
+        .time_axis()
+        .line("voltage", &t, &cols[3], 3);
     if let Some((lo, hi)) = s.cfg.u_limits_v {
         // Draw a limit only when the voltage comes near it, so small voltages stay legible.
         let vmin = cols[3].iter().copied().fold(f64::INFINITY, f64::min);
