@@ -242,6 +242,9 @@ where
             }
         }
     }
+    // The frame again, over the lines that run along it.
+    let frame = [ipt((plot.x0, plot.y0)), ipt((plot.x1, plot.y1))];
+    root.draw(&Rectangle::new(frame, BLACK)).map_err(err)?;
     if let Some(r) = legend {
         root.draw(&Rectangle::new(
             [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
@@ -349,11 +352,6 @@ where
     for v in &yt {
         line((plot.x0, y.px(*v)), (plot.x1, y.px(*v)), GRID)?;
     }
-    root.draw(&Rectangle::new(
-        [ipt((plot.x0, plot.y0)), ipt((plot.x1, plot.y1))],
-        BLACK,
-    ))
-    .map_err(err)?;
     for (v, l) in &xt {
         let at = ipt((x.px(*v), plot.y1 + 6.0));
         line((x.px(*v), plot.y1), (x.px(*v), plot.y1 + 4.0), BLACK)?;
