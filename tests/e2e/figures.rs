@@ -278,4 +278,5 @@ fn hybas_figures() {
         "11",
     ];
     figure(&dir, "hybas_beam", &args, 1);
+    figure(&dir, "hybas_study", &["hybas", "--trade-study"], 5);
 }

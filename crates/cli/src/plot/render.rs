@@ -157,7 +157,6 @@ fn panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let ipt = |q: (f64, f64)| (q.0.round() as i32, q.1.round() as i32);
     let (mut x, mut y, mut lines, mut extremes) = layout(p, &plot, 0.0);
     // The legend's entries: (label, colour, dashed, is a mark), each once.
     let mut entries: Vec<(&str, usize, bool, bool)> = Vec::new();
@@ -201,94 +200,12 @@ where
         legend = Some(r);
     }
     axes(root, p, &plot, &x, &y)?;
-    for (pts, c, dashed) in &lines {
-        let style = ShapeStyle::from(&color(*c)).stroke_width(1);
-        if pts.len() == 1 {
-            let (a, b) = ipt(pts[0]);
-            let st = ShapeStyle::from(&color(*c)).stroke_width(2);
-            for (d0, d1) in [((-6, 0), (6, 0)), ((0, -6), (0, 6))] {
-                let seg = vec![(a + d0.0, b + d0.1), (a + d1.0, b + d1.1)];
-                root.draw(&PathElement::new(seg, st)).map_err(err)?;
-            }
-            continue;
-        }
-        let parts = if *dashed {
-            geom::dashes(pts, 8.0, 5.0)
-        } else {
-            vec![pts.clone()]
-        };
-        // A reference line (palette 5) stays thin; data lines are bold.
-        let offsets: &[(f64, f64)] = if *c == 5 || *dashed && !bitmap {
-            &[(0.0, 0.0)]
-        } else if bitmap {
-            &[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
-        } else {
-            &[(0.0, 0.0)]
-        };
-        let width = if bitmap || *c == 5 { 1 } else { 2 };
-        for part in &parts {
-            for (dx, dy) in offsets {
-                let inner = Rect {
-                    x1: plot.x1 - dx,
-                    y1: plot.y1 - dy,
-                    ..plot
-                };
-                for q in geom::clip_polyline(part, &inner) {
-                    let v: Vec<(i32, i32)> =
-                        q.iter().map(|&(a, b)| ipt((a + dx, b + dy))).collect();
-                    root.draw(&PathElement::new(v, style.stroke_width(width)))
-                        .map_err(err)?;
-                }
-            }
-        }
-    }
+    draw_lines(root, &lines, &plot, bitmap)?;
     // The frame again, over the lines that run along it.
     let frame = [ipt((plot.x0, plot.y0)), ipt((plot.x1, plot.y1))];
     root.draw(&Rectangle::new(frame, BLACK)).map_err(err)?;
     if let Some(r) = legend {
-        root.draw(&Rectangle::new(
-            [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
-            WHITE.filled(),
-        ))
-        .map_err(err)?;
-        root.draw(&Rectangle::new(
-            [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
-            BLACK,
-        ))
-        .map_err(err)?;
-        for (k, (label, c, dashed, mark)) in entries.iter().enumerate() {
-            let yk = r.y0 + 14.0 + 20.0 * k as f64;
-            let style = ShapeStyle::from(&color(*c)).stroke_width(2);
-            if *mark {
-                let (a, b) = ipt((r.x0 + 20.0, yk));
-                root.draw(&PathElement::new(vec![(a - 6, b), (a + 6, b)], style))
-                    .map_err(err)?;
-                root.draw(&PathElement::new(vec![(a, b - 6), (a, b + 6)], style))
-                    .map_err(err)?;
-            } else {
-                let seg = vec![(r.x0 + 8.0, yk), (r.x0 + 34.0, yk)];
-                let parts = if *dashed {
-                    geom::dashes(&seg, 8.0, 5.0)
-                } else {
-                    vec![seg]
-                };
-                for q in parts {
-                    let v: Vec<(i32, i32)> = q.into_iter().map(ipt).collect();
-                    root.draw(&PathElement::new(
-                        v,
-                        style.stroke_width(1 + u32::from(!dashed)),
-                    ))
-                    .map_err(err)?;
-                }
-            }
-            let pos = Pos::new(HPos::Left, VPos::Center);
-            root.draw(&Text::new(
-                label.to_string(),
-                ipt((r.x0 + 40.0, yk)),
-                f14.pos(pos),
-            ))
-            .map_err(err)?;
-        }
+        draw_legend(root, &r, &entries)?;
     }
     let mut colors: Vec<usize> = p.series.iter().map(|s| s.color).collect();
     colors.extend(p.marks.iter().map(|m| m.color));
@@ -303,6 +220,127 @@ where
     })
 }
 
+fn ipt(q: (f64, f64)) -> (i32, i32) {
+    (q.0.round() as i32, q.1.round() as i32)
+}
+
+/// A "+" marker at `at` (pixels).
+fn plus<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, at: (f64, f64), c: usize) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (a, b) = ipt(at);
+    let st = ShapeStyle::from(&color(c)).stroke_width(2);
+    for seg in [[(a - 6, b), (a + 6, b)], [(a, b - 6), (a, b + 6)]] {
+        root.draw(&PathElement::new(seg.to_vec(), st))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The lines (pixels, already clipped to `plot`): solid ones bold (on a bitmap three
+/// one-pixel paths side by side, each clipped again), dashed ones thin; a single point
+/// is a marker.
+fn draw_lines<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    lines: &Lines,
+    plot: &Rect,
+    bitmap: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    for (pts, c, dashed) in lines {
+        let style = ShapeStyle::from(&color(*c)).stroke_width(1);
+        if pts.len() == 1 {
+            plus(root, pts[0], *c)?;
+            continue;
+        }
+        let parts = if *dashed {
+            geom::dashes(pts, 8.0, 5.0)
+        } else {
+            vec![pts.clone()]
+        };
+        // Solid lines are bold (on a bitmap: three one-pixel paths side by side), dashed
+        // ones (references, limits, a model over its data) thin.
+        let bold = !*dashed;
+        let offsets: &[(f64, f64)] = if bold && bitmap {
+            &[(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]
+        } else {
+            &[(0.0, 0.0)]
+        };
+        let width = if bold && !bitmap { 2 } else { 1 };
+        for part in &parts {
+            for (dx, dy) in offsets {
+                let inner = Rect {
+                    x1: plot.x1 - dx,
+                    y1: plot.y1 - dy,
+                    ..*plot
+                };
+                for q in geom::clip_polyline(part, &inner) {
+                    let v: Vec<(i32, i32)> =
+                        q.iter().map(|&(a, b)| ipt((a + dx, b + dy))).collect();
+                    root.draw(&PathElement::new(v, style.stroke_width(width)))
+                        .map_err(err)?;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The legend box `r` with its entries (label, colour, dashed, is a mark).
+fn draw_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    r: &Rect,
+    entries: &[(&str, usize, bool, bool)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let f14 = font(14.0);
+    root.draw(&Rectangle::new(
+        [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
+        WHITE.filled(),
+    ))
+    .map_err(err)?;
+    root.draw(&Rectangle::new(
+        [ipt((r.x0, r.y0)), ipt((r.x1, r.y1))],
+        BLACK,
+    ))
+    .map_err(err)?;
+    for (k, (label, c, dashed, mark)) in entries.iter().enumerate() {
+        let yk = r.y0 + 14.0 + 20.0 * k as f64;
+        let style = ShapeStyle::from(&color(*c)).stroke_width(2);
+        if *mark {
+            plus(root, (r.x0 + 20.0, yk), *c)?;
+        } else {
+            let seg = vec![(r.x0 + 8.0, yk), (r.x0 + 34.0, yk)];
+            let parts = if *dashed {
+                geom::dashes(&seg, 8.0, 5.0)
+            } else {
+                vec![seg]
+            };
+            for q in parts {
+                let v: Vec<(i32, i32)> = q.into_iter().map(ipt).collect();
+                root.draw(&PathElement::new(
+                    v,
+                    style.stroke_width(1 + u32::from(!dashed)),
+                ))
+                .map_err(err)?;
+            }
+        }
+        let pos = Pos::new(HPos::Left, VPos::Center);
+        root.draw(&Text::new(
+            (*label).to_string(),
+            ipt((r.x0 + 40.0, yk)),
+            f14.pos(pos),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
 /// Grid, frame, tick labels, axis labels and title.
 fn axes<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -314,7 +352,6 @@ fn axes<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let ipt = |q: (f64, f64)| (q.0.round() as i32, q.1.round() as i32);
     let line = |a: (f64, f64), b: (f64, f64), c: RGBColor| {
         root.draw(&PathElement::new(vec![ipt(a), ipt(b)], c))
             .map_err(err)

@@ -80,23 +80,9 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
     let mag: Vec<f64> = l.iter().map(|v| 20.0 * v.norm().log10()).collect();
     let ph = plant::freq::unwrap_deg(&l.iter().map(|v| v.arg().to_degrees()).collect::<Vec<_>>());
     let m = &b.report.margins;
-    let finite = |v: &[f64]| {
-        v.iter()
-            .copied()
-            .filter(|x| x.is_finite())
-            .collect::<Vec<_>>()
-    };
-    let mag_f = finite(&mag);
-    let lo = mag_f
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min)
-        .max(-200.0);
-    let hi = mag_f
-        .iter()
-        .copied()
-        .fold(f64::NEG_INFINITY, f64::max)
-        .min(200.0);
+    let finite = mag.iter().copied().filter(|x| x.is_finite());
+    let lo = finite.clone().fold(f64::INFINITY, f64::min).max(-200.0);
+    let hi = finite.fold(f64::NEG_INFINITY, f64::max).min(200.0);
     // The unwrapped phase at f (linear interpolation on the grid).
     let at = |v: &[f64], x: f64| -> f64 {
         let k = f.partition_point(|q| *q < x).clamp(1, f.len().max(2) - 1);
@@ -192,39 +178,29 @@ pub fn with_panels<R>(b: &LoopAnalysis, sink: impl FnOnce(&[Panel<'_>]) -> Resul
         color: 1,
     });
     let mut panels = vec![bode_mag, bode_ph, nyq];
-    let (tr_t, tr_y, tr_r, tr_u): (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) = match &b.trace {
-        Some(tr) => (
-            tr.t_s.clone(),
-            tr.position_um.clone(),
-            tr.reference_um.clone(),
-            tr.voltage_v.clone(),
-        ),
-        None => Default::default(),
-    };
-    if b.trace.is_some() {
-        panels.push(
-            Panel::new("Step response", "time", "position (um)")
-                .time_axis()
-                .line("position", &tr_t, &tr_y, 0)
-                .dashed("reference", &tr_t, &tr_r, 5),
-        );
-        let title = match &b.report.step {
-            Some(st) => format!(
-                "Control voltage (limits {} .. {} V)",
-                st.u_limits_v.0, st.u_limits_v.1
-            ),
-            None => "Control voltage".to_string(),
-        };
-        let mut pu = Panel::new(title, "time", "voltage (V)")
-            .time_axis()
-            .line("u", &tr_t, &tr_u, 3);
-        if let Some(st) = &b.report.step {
-            pu.limits.push((st.u_limits_v.0, "limit".into()));
-            pu.limits.push((st.u_limits_v.1, "limit".into()));
-        }
-        panels.push(pu);
-    }
+    panels.extend(step_panels(b));
     sink(&panels)
+}
+
+/// The step response and the control voltage (on the signal's scale, the limits dashed
+/// where the signal comes near them).
+fn step_panels(b: &LoopAnalysis) -> Vec<Panel<'_>> {
+    let Some(tr) = &b.trace else {
+        return Vec::new();
+    };
+    let step = Panel::new("Step response", "time", "position (um)")
+        .time_axis()
+        .line("position", &tr.t_s, &tr.position_um, 0)
+        .dashed("reference", &tr.t_s, &tr.reference_um, 5);
+    let mut pu = Panel::new("Control voltage", "time", "voltage (V)")
+        .time_axis()
+        .line("u", &tr.t_s, &tr.voltage_v, 3);
+    if let Some(st) = &b.report.step {
+        let (lo, hi) = st.u_limits_v;
+        pu.title = format!("Control voltage (limits {lo} .. {hi} V)");
+        pu.limits = vec![(lo, "limit".into()), (hi, "limit".into())];
+    }
+    vec![step, pu]
 }
 
 #[cfg(test)]

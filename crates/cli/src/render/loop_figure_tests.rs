@@ -9,7 +9,9 @@ use control::report::{ReportOptions, analyze_loop};
 
 fn thesis_zn_pi() -> LoopAnalysis {
     // The embedded thesis plant (amplifier and actuator), as `analyze` loads it.
-    let lp = crate::args::loops::load_loop_plant(None, false).unwrap().rig;
+    let lp = crate::args::loops::load_loop_plant(None, false)
+        .unwrap()
+        .rig;
     let opts = ReportOptions {
         cut: Cut::Error,
         grid: GridOptions::default(),
