@@ -2,6 +2,7 @@
 mod common;
 mod figures;
 mod flags;
+mod help;
 mod hybas;
 mod identify;
 mod records;

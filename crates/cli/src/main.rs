@@ -10,6 +10,7 @@
 
 mod args;
 mod cmd;
+mod examples;
 mod outcome;
 
 mod plot;
@@ -23,6 +24,7 @@ use clap::{Parser, Subcommand};
 /// piezoctl: model, identify, tune and simulate piezoelectric actuators.
 #[derive(Debug, Parser)]
 #[command(name = "piezoctl", version, about, long_about = None, propagate_version = true)]
+#[command(after_help = examples::EXIT_STATUS)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -50,6 +52,10 @@ enum Command {
     /// independent reproduction, docs/golden.md) beside piezoctl's own: chirp experiment,
     /// identification, ZN tuning, step test.
     Reproduce(cmd::reproduce::ReproduceArgs),
+    /// Print the shell completion script (bash, zsh, fish, elvish, powershell) on stdout.
+    Completions(cmd::shell::CompletionsArgs),
+    /// Print the man page (or write one per command into --dir).
+    Man(cmd::shell::ManArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -63,6 +69,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Noise(args) => cmd::noise::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
+        Command::Completions(args) => cmd::shell::completions(&args),
+        Command::Man(args) => cmd::shell::man(&args),
     }
 }
 

@@ -27,6 +27,7 @@ use piezo_io::source::Source;
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::COMPARE)]
 pub struct CompareArgs {
     /// Plant file with a discrete actuator model (as `piezoctl identify -o` writes).
     pub model: PathBuf,

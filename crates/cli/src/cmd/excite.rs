@@ -34,6 +34,7 @@ pub enum Shape {
 
 /// Arguments of `piezoctl excite`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::EXCITE)]
 pub struct ExciteArgs {
     /// Signal shape.
     #[arg(long, value_enum, default_value = "chirp")]

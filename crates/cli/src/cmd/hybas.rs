@@ -60,6 +60,7 @@ impl From<ConventionArg> for VoltageConvention {
 
 /// Arguments of `piezoctl hybas`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::HYBAS)]
 pub struct HybasArgs {
     /// Negative strain (ESC position) material: an id or full name from the materials
     /// database (`--materials`).

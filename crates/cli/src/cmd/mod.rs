@@ -7,5 +7,6 @@ pub mod hybas;
 pub mod identify;
 pub mod noise;
 pub mod reproduce;
+pub mod shell;
 pub mod simulate;
 pub mod tune;

@@ -15,6 +15,7 @@ use piezo_io::record::Record;
 
 /// Arguments of `piezoctl noise`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::NOISE)]
 pub struct NoiseArgs {
     /// Sine-driven records (.mcap or .csv).
     #[arg(required = true)]

@@ -16,6 +16,7 @@ use piezo_io::frf_file::read_frf;
 
 /// Arguments of `piezoctl analyze`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::ANALYZE)]
 pub struct AnalyzeArgs {
     /// Plant file (TOML, format in data/plant/thesis.toml), or `thesis` / `thesis-bj` for
     /// the embedded models. Default: the embedded thesis plant (Eq 5.3).

@@ -69,6 +69,7 @@ fn structure_parser() -> impl clap::builder::TypedValueParser<Value = Structures
 
 /// Arguments of `piezoctl identify`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::IDENTIFY)]
 pub struct IdentifyArgs {
     /// Recording (.mcap or .csv) with the input voltage and the measured output.
     pub file: PathBuf,

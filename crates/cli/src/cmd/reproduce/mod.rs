@@ -36,6 +36,7 @@ use piezo_io::controller_file;
 
 /// Arguments of `piezoctl reproduce`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::REPRODUCE)]
 pub struct ReproduceArgs {
     /// Seed of the innovation noise (the validation record uses seed + 1).
     #[arg(long, default_value_t = 1)]

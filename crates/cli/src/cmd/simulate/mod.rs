@@ -29,6 +29,7 @@ use output::{
 
 /// Arguments of `piezoctl simulate`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::SIMULATE)]
 #[command(group(ArgGroup::new("reference").args(["step", "staircase", "triangle", "sine", "doublet", "reference_file", "input"])))]
 pub struct SimulateArgs {
     /// Step reference with its unit, e.g. `1um`, `250nm` (the default is a 1 um step).

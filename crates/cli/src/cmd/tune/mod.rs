@@ -66,6 +66,7 @@ pub enum DerivArg {
 
 /// Arguments of `piezoctl tune`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::TUNE)]
 pub struct TuneArgs {
     /// Tuning method.
     #[arg(long, value_enum)]

@@ -1,0 +1,131 @@
+//! Examples for every command's `--help` (clap `after_help`), as ripgrep and hyperfine
+//! show them: real invocations, in the order of a workflow (each one runs after the ones
+//! before it, from a directory that holds `data/`; tests/e2e/help.rs runs them all and
+//! checks that the README gives the same ones).
+
+/// A command's examples with the exit status after them.
+macro_rules! examples {
+    ($text:literal) => {
+        concat!(
+            $text,
+            "\n\nExit status: 0 success, 2 bad input or usage, 3 the work ran but its result \
+             failed (piezoctl --help)"
+        )
+    };
+}
+
+/// Exit status, shown in the top-level `--help` (values from [`crate::outcome`]).
+pub const EXIT_STATUS: &str = "\
+Exit status:
+  0  success
+  2  bad input or usage: a file, a flag or a value is unusable (nothing is written)
+  3  the work ran but its result failed: an unstable or diverging loop, a fit that did not
+     converge when convergence was asked for (the outputs are written, the report says why)";
+
+pub const EXCITE: &str = examples!(
+    "\
+Examples:
+  The thesis's chirp (100 Hz - 10 kHz, 6 V, 2^19 samples at 50 kHz) as MCAP:
+    piezoctl excite --signal chirp -o chirp.mcap
+  A 210 Hz sine for the noise analysis, 2^17 samples:
+    piezoctl excite --signal sine --samples 131072 -o sine.mcap
+  A PRBS of a 12-bit register, each value held 4 samples, as CSV:
+    piezoctl excite --signal prbs --bits 12 --hold 4 -o prbs.csv"
+);
+
+pub const SIMULATE: &str = examples!(
+    "\
+Examples:
+  The thesis loop's 1 um step under its ZN-PI, metrics as text:
+    piezoctl simulate --step 1um
+  The staircase of thesis Fig 5.14, drawn:
+    piezoctl simulate --staircase 0.25um --plot staircase.png
+  A recorded voltage through the identified BJ actuator with its noise, as a record:
+    piezoctl simulate --input chirp.mcap --plant data/plant/actuator_bj.toml --noise -o rec.mcap"
+);
+
+pub const IDENTIFY: &str = examples!(
+    "\
+Examples:
+  The thesis's procedure on the shipped records (FRF, ARX scan, ARMAX/OE/BJ by fit %):
+    piezoctl identify data/records/ident.mcap --validate data/records/valid.mcap
+  A continuous transfer function fit, written as a plant file, with its Bode plot:
+    piezoctl identify rec.mcap --structure tf -o model.toml --plot bode.png"
+);
+
+pub const COMPARE: &str = examples!(
+    "\
+Examples:
+  Fit %, k-step predictions and residual tests of the BJ model on the validation record:
+    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap
+  The same as JSON:
+    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --json"
+);
+
+pub const TUNE: &str = examples!(
+    "\
+Examples:
+  Closed-loop Ziegler-Nichols as the thesis printed it, written and drawn:
+    piezoctl tune --method zn --thesis-variant -o zn.toml --plot zn.png
+  ISE-optimal PI on the embedded thesis plant, as JSON:
+    piezoctl tune --method ise --json
+  Manual gains, the loop report only:
+    piezoctl tune --method manual --kp 0.864 --ki 2894"
+);
+
+pub const ANALYZE: &str = examples!(
+    "\
+Examples:
+  Margins, poles and step of the thesis plant under the controller tuned above, drawn:
+    piezoctl analyze --controller zn.toml --plot loop.png
+  The identified model under the embedded ISE-PI, as JSON:
+    piezoctl analyze model.toml --controller ise-pi --json"
+);
+
+pub const NOISE: &str = examples!(
+    "\
+Examples:
+  SNAR and smallest displacement of a sine-driven record (thesis 2.7):
+    piezoctl simulate --input sine.mcap --plant data/plant/actuator_bj.toml --noise -o sine_rec.mcap
+    piezoctl noise sine_rec.mcap
+  Around another reference frequency, a wider band:
+    piezoctl noise sine_rec.mcap --freq 210Hz --band 5Hz"
+);
+
+pub const HYBAS: &str = examples!(
+    "\
+Examples:
+  The deflection profile with the EAP active at 200 V_RMS, drawn:
+    piezoctl hybas --active eap --voltage 200Vrms --plot beam.png
+  The whole trade study (thesis Figs A.3-A.7) as figures and CSV:
+    piezoctl hybas --trade-study --plot study.svg -o study.csv"
+);
+
+pub const REPRODUCE: &str = examples!(
+    "\
+Examples:
+  The thesis workflow end to end, every figure beside its reproduction:
+    piezoctl reproduce
+  With another noise seed, as JSON:
+    piezoctl reproduce --seed 7 --json"
+);
+
+pub const COMPLETIONS: &str = examples!(
+    "\
+Examples:
+  Bash (for the current user):
+    piezoctl completions bash > ~/.local/share/bash-completion/completions/piezoctl
+  Zsh (a directory on $fpath):
+    piezoctl completions zsh > ~/.zfunc/_piezoctl
+  Fish:
+    piezoctl completions fish > ~/.config/fish/completions/piezoctl.fish"
+);
+
+pub const MAN: &str = examples!(
+    "\
+Examples:
+  The page of piezoctl into a file (read it with `man ./piezoctl.1`):
+    piezoctl man > piezoctl.1
+  One page per command (piezoctl.1, piezoctl-tune.1, ...) into a man directory:
+    piezoctl man --dir ~/.local/share/man/man1"
+);
