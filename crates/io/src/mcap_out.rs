@@ -11,6 +11,10 @@
 //!   `log_time` at the sample's time, which Foxglove's plot panel draws directly.
 //!
 //! Channel metadata: `unit`, `sample_rate_hz`, `quantity`, `layout` ("block" or "sample").
+//!
+//! Times start at 0 (1 January 1970 for a viewer) unless a start time is given
+//! ([`encode_from`], [`utc_ns`]: `--start-time 2026-12-16T17:00:00Z`); then `log_time`
+//! and `t0_ns` are nanoseconds since the Unix epoch, so Foxglove shows the real date.
 
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
@@ -75,8 +79,88 @@ fn send(
         .map_err(encoding)
 }
 
-/// Encode `signals` (all of the same length and rate) as an MCAP file in memory.
+/// Encode `signals` (all of the same length and rate) as an MCAP file in memory, times
+/// from 0.
 pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<Vec<u8>> {
+    encode_from(signals, sample_rate_hz, layout, 0)
+}
+
+/// Nanoseconds since the Unix epoch of an RFC 3339 time in UTC,
+/// `YYYY-MM-DDTHH:MM:SS[.fraction](Z|+00:00)` (a space for the `T` too); `None` when it
+/// is not one, or before 1970.
+pub fn utc_ns(text: &str) -> Option<u64> {
+    let t = text.trim();
+    let body = t.strip_suffix('Z').or_else(|| t.strip_suffix("+00:00"))?;
+    let (date, time) = body.split_once(['T', 't', ' '])?;
+    let num = |s: &str| {
+        (!s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| s.parse::<i64>().ok())
+            .flatten()
+    };
+    let mut d = date.splitn(3, '-').map(num);
+    let (y, mo, day) = (d.next()??, d.next()??, d.next()??);
+    let (hms, frac) = time.split_once('.').unwrap_or((time, ""));
+    let mut h = hms.splitn(3, ':').map(num);
+    let (hh, mm, ss) = (h.next()??, h.next()??, h.next()??);
+    let days_in = [
+        31,
+        if y % 4 == 0 && (y % 100 != 0 || y % 400 == 0) {
+            29
+        } else {
+            28
+        },
+        31,
+        30,
+        31,
+        30,
+        31,
+        31,
+        30,
+        31,
+        30,
+        31,
+    ];
+    if !(1..=12).contains(&mo)
+        || day < 1
+        || day > days_in[mo as usize - 1]
+        || hh > 23
+        || mm > 59
+        || ss > 60
+    {
+        return None;
+    }
+    if !frac.is_empty() && (frac.len() > 9 || num(frac).is_none()) {
+        return None;
+    }
+    let frac_ns = if frac.is_empty() {
+        0
+    } else {
+        num(frac)? * 10i64.pow(9 - frac.len() as u32)
+    };
+    // Days from the civil date (H. Hinnant's algorithm).
+    let (yy, m) = if mo <= 2 {
+        (y - 1, mo + 9)
+    } else {
+        (y, mo - 3)
+    };
+    let era = yy.div_euclid(400);
+    let yoe = yy - era * 400;
+    let doy = (153 * m + 2) / 5 + day - 1;
+    let days = era * 146_097 + yoe * 365 + yoe / 4 - yoe / 100 + doy - 719_468;
+    let secs = days * 86_400 + hh * 3600 + mm * 60 + ss;
+    u64::try_from(secs)
+        .ok()?
+        .checked_mul(1_000_000_000)?
+        .checked_add(frac_ns as u64)
+}
+
+/// [`encode`] with the first sample at `start_ns` (nanoseconds since the Unix epoch).
+pub fn encode_from(
+    signals: &[Signal<'_>],
+    sample_rate_hz: f64,
+    layout: Layout,
+    start_ns: u64,
+) -> Result<Vec<u8>> {
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
@@ -115,7 +199,7 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
             let mut start = 0;
             while start < n {
                 let end = (start + size).min(n);
-                let t0 = (start as f64 * dt_ns).round() as u64;
+                let t0 = start_ns + (start as f64 * dt_ns).round() as u64;
                 for (i, s) in signals.iter().enumerate() {
                     let vals = &s.values[start.min(s.values.len())..end.min(s.values.len())];
                     buf.clear();
@@ -134,7 +218,7 @@ pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Re
         }
         Layout::PerSample => {
             for k in 0..n {
-                let t = (k as f64 * dt_ns).round() as u64;
+                let t = start_ns + (k as f64 * dt_ns).round() as u64;
                 for (i, s) in signals.iter().enumerate() {
                     if let Some(v) = s.values.get(k) {
                         buf.clear();
@@ -161,7 +245,18 @@ pub fn write(
     sample_rate_hz: f64,
     layout: Layout,
 ) -> Result<()> {
-    let bytes = encode(signals, sample_rate_hz, layout)?;
+    write_from(out, signals, sample_rate_hz, layout, 0)
+}
+
+/// [`write`] with the first sample at `start_ns` (nanoseconds since the Unix epoch).
+pub fn write_from(
+    out: &mut dyn Write,
+    signals: &[Signal<'_>],
+    sample_rate_hz: f64,
+    layout: Layout,
+    start_ns: u64,
+) -> Result<()> {
+    let bytes = encode_from(signals, sample_rate_hz, layout, start_ns)?;
     out.write_all(&bytes)?;
     Ok(())
 }
@@ -216,5 +311,40 @@ mod tests {
             .collect();
         assert_eq!(msgs.len(), 2500);
         assert_eq!(msgs[3].log_time, 60_000);
+        // From a start time: log_time and t0_ns since the epoch.
+        let t0 = utc_ns("2026-12-16T17:00:00Z").unwrap();
+        let late = encode_from(&sig[..1], 50_000.0, Layout::Block(1000), t0).unwrap();
+        let m: Vec<_> = mcap::MessageStream::new(&late)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .collect();
+        assert_eq!((m[0].log_time, m[1].log_time), (t0, t0 + 20_000_000));
+        let v: serde_json::Value = serde_json::from_slice(&m[1].data).unwrap();
+        assert_eq!(v["t0_ns"].as_u64(), Some(t0 + 20_000_000));
+    }
+
+    #[test]
+    fn utc_times_since_the_epoch() {
+        // `date -u -d 2026-12-16T17:00:00Z +%s` = 1797440400; 2000-02-29 = 951782400.
+        assert_eq!(
+            utc_ns("2026-12-16T17:00:00Z"),
+            Some(1_797_440_400_000_000_000)
+        );
+        assert_eq!(
+            utc_ns("2000-02-29 00:00:00.5+00:00"),
+            Some(951_782_400_500_000_000)
+        );
+        assert_eq!(utc_ns("1970-01-01T00:00:00Z"), Some(0));
+        for bad in [
+            "2026-12-16",
+            "2026-12-16T17:00:00",
+            "2026-02-30T00:00:00Z",
+            "1969-12-31T23:59:59Z",
+            "2026-12-16T17:00:00+01:00",
+            "2026-13-01T00:00:00Z",
+            "2026-12-16T17:00:00.1234567890Z",
+        ] {
+            assert_eq!(utc_ns(bad), None, "{bad}");
+        }
     }
 }

@@ -81,6 +81,16 @@ pub struct ExciteArgs {
     /// MCAP topic (CSV files always name the column `voltage_v`, as `simulate --input` reads).
     #[arg(long, default_value = "/u")]
     pub topic: String,
+    /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.
+    #[arg(long)]
+    pub mcap_per_sample: bool,
+    /// Time of the first sample in MCAP output, UTC (RFC 3339, e.g. 2026-12-16T17:00:00Z);
+    /// default: 1970-01-01, times from 0.
+    #[arg(long, value_name = "UTC", value_parser = units::start_time_ns)]
+    pub start_time: Option<u64>,
+    /// Print the summary as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Run `piezoctl excite`.
@@ -99,7 +109,7 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
         Shape::Step => signals::step(n, ts, a.t_step, a.amplitude),
         Shape::Doublet => signals::doublet(n, ts, a.t_step, a.width, a.amplitude),
     }
-    .map_err(|e| anyhow::anyhow!("--signal {:?}: {e}", a.signal))?;
+    .map_err(|e| anyhow::anyhow!("--signal {}: {e}", signal_name(a.signal)))?;
     let ext = a
         .output
         .extension()
@@ -121,13 +131,14 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
                 quantity: "excitation voltage",
                 values: &x,
             }];
+            let layout = if a.mcap_per_sample {
+                mcap_out::Layout::PerSample
+            } else {
+                mcap_out::Layout::Block(1000)
+            };
+            let t0 = a.start_time.unwrap_or(0);
             write_atomic(&a.output, &[], |w| {
-                Ok(mcap_out::write(
-                    w,
-                    &sig,
-                    a.sample_rate,
-                    mcap_out::Layout::Block(1000),
-                )?)
+                Ok(mcap_out::write_from(w, &sig, a.sample_rate, layout, t0)?)
             })?;
         }
         _ => bail!(
@@ -137,12 +148,30 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
     }
     let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let rms = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    if a.json {
+        let v = serde_json::json!({
+            "file": a.output.display().to_string(),
+            "signal": signal_name(a.signal),
+            "samples": n,
+            "sample_rate_hz": a.sample_rate,
+            "duration_s": n as f64 * ts,
+            "peak_v": peak,
+            "rms_v": rms,
+        });
+        return crate::render::emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
+    }
     println!(
-        "{}: {:?}, {n} samples at {} Hz ({:.4} s), peak {peak:.4} V, rms {rms:.4} V",
+        "{}: {}, {n} samples at {} Hz ({:.4} s), peak {peak:.4} V, rms {rms:.4} V",
         a.output.display(),
-        a.signal,
+        signal_name(a.signal),
         a.sample_rate,
         n as f64 * ts
     );
     Ok(())
+}
+
+/// The signal's name as the user types it (`log-chirp`, `prbs`), not its Rust name.
+fn signal_name(s: Shape) -> String {
+    s.to_possible_value()
+        .map_or_else(String::new, |v| v.get_name().to_string())
 }

@@ -36,6 +36,9 @@ pub struct NoiseArgs {
     /// Target SNAR for the smallest displacement (default 10).
     #[arg(long, default_value_t = 10.0)]
     pub target: f64,
+    /// Print the result as JSON instead of text (amplitudes in the channel's `unit`).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Run `piezoctl noise`.
@@ -43,6 +46,7 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     let mut refs = Vec::new();
     let mut noises = Vec::new();
     let mut unit = String::new();
+    let mut found: Vec<serde_json::Value> = Vec::new();
     for f in &a.files {
         let rec = Record::read(f, None, a.sample_rate)?;
         let ch = match &a.output {
@@ -66,19 +70,47 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         let r = analyze_sine_record(&ch.values, ch.sample_rate_hz, a.freq, a.band, Window::Hann)
             .map_err(|e| anyhow::anyhow!("{}: channel {}: {e}", f.display(), ch.name))?;
         unit = ch.unit.clone().unwrap_or_default();
-        println!(
-            "{}: reference {:.4} {unit} at {:.3} Hz; largest noise {:.4} {unit} at {:.3} Hz (resolution {:.3} Hz)",
-            f.display(),
-            r.reference.amplitude,
-            r.reference.f_hz,
-            r.noise.amplitude,
-            r.noise.f_hz,
-            r.df_hz
-        );
+        found.push(serde_json::json!({
+            "file": f.display().to_string(),
+            "channel": ch.name,
+            "unit": unit,
+            "reference_amplitude": r.reference.amplitude,
+            "reference_f_hz": r.reference.f_hz,
+            "noise_amplitude": r.noise.amplitude,
+            "noise_f_hz": r.noise.f_hz,
+            "resolution_hz": r.df_hz,
+        }));
+        if !a.json {
+            println!(
+                "{}: reference {:.4} {unit} at {:.3} Hz; largest noise {:.4} {unit} at {:.3} Hz (resolution {:.3} Hz)",
+                f.display(),
+                r.reference.amplitude,
+                r.reference.f_hz,
+                r.noise.amplitude,
+                r.noise.f_hz,
+                r.df_hz
+            );
+        }
         refs.push(r.reference.amplitude);
         noises.push(r.noise.amplitude);
     }
     let snar = Snar::new(Stats::of(&noises));
+    if a.json {
+        for (v, r) in found.iter_mut().zip(&refs) {
+            v["snar_mean_case"] = snar.mean_case(*r).into();
+            v["snar_worst_case"] = snar.worst_case(*r).into();
+        }
+        let v = serde_json::json!({
+            "records": found,
+            "unit": unit,
+            "noise_mean": snar.noise.mean,
+            "noise_sd": snar.noise.sd,
+            "worst_noise": snar.worst_noise,
+            "target_snar": a.target,
+            "min_displacement": snar.min_displacement(a.target),
+        });
+        return crate::render::emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
+    }
     println!(
         "noise over {} records: mean {:.4} {unit}, sd {:.4} {unit}; worst case (mean + 2 sd) {:.4} {unit}",
         noises.len(),
