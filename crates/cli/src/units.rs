@@ -179,6 +179,14 @@ pub fn voltage_rms_v(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// clap value parser for a start time in UTC (RFC 3339, `2026-12-16T17:00:00Z`), as
+/// nanoseconds since the Unix epoch.
+pub fn start_time_ns(s: &str) -> Result<u64, String> {
+    piezo_io::mcap_out::utc_ns(s).ok_or_else(|| {
+        format!("'{s}' is not a UTC time like 2026-12-16T17:00:00Z (RFC 3339, from 1970 on)")
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,12 +243,4 @@ mod tests {
         );
         assert!(voltage_rms_v("5Vpk").unwrap_err().contains("unknown unit"));
     }
-}
-
-/// clap value parser for a start time in UTC (RFC 3339, `2026-12-16T17:00:00Z`), as
-/// nanoseconds since the Unix epoch.
-pub fn start_time_ns(s: &str) -> Result<u64, String> {
-    piezo_io::mcap_out::utc_ns(s).ok_or_else(|| {
-        format!("'{s}' is not a UTC time like 2026-12-16T17:00:00Z (RFC 3339, from 1970 on)")
-    })
 }

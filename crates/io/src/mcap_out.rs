@@ -79,6 +79,22 @@ fn send(
         .map_err(encoding)
 }
 
+/// The JSON of one block message into `buf`.
+fn block_json(buf: &mut String, t0: u64, rate: f64, unit: &str, vals: &[f64]) {
+    buf.clear();
+    buf.push('{');
+    buf.push_str(&format!(
+        "\"t0_ns\":{t0},\"sample_rate_hz\":{rate},\"unit\":\"{unit}\",\"values\":["
+    ));
+    for (k, v) in vals.iter().enumerate() {
+        if k > 0 {
+            buf.push(',');
+        }
+        buf.push_str(&num(*v));
+    }
+    buf.push_str("]}");
+}
+
 /// Encode `signals` (all of the same length and rate) as an MCAP file in memory, times
 /// from 0.
 pub fn encode(signals: &[Signal<'_>], sample_rate_hz: f64, layout: Layout) -> Result<Vec<u8>> {
@@ -202,15 +218,7 @@ pub fn encode_from(
                 let t0 = start_ns + (start as f64 * dt_ns).round() as u64;
                 for (i, s) in signals.iter().enumerate() {
                     let vals = &s.values[start.min(s.values.len())..end.min(s.values.len())];
-                    buf.clear();
-                    buf.push_str(&format!("{{\"t0_ns\":{t0},\"sample_rate_hz\":{sample_rate_hz},\"unit\":\"{}\",\"values\":[", s.unit));
-                    for (k, v) in vals.iter().enumerate() {
-                        if k > 0 {
-                            buf.push(',');
-                        }
-                        buf.push_str(&num(*v));
-                    }
-                    buf.push_str("]}");
+                    block_json(&mut buf, t0, sample_rate_hz, s.unit, vals);
                     send(&mut w, ids[i], &mut seq[i], t0, &buf)?;
                 }
                 start = end;
