@@ -129,3 +129,31 @@ fn noise_speaks_json() {
     assert!(text.contains(&line), "{text}\n{line}");
     assert!(r["snar_worst_case"].as_f64().unwrap() > 1.0);
 }
+
+#[test]
+fn simulate_writes_mcap_from_a_start_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("run.mcap");
+    let s = p.to_str().unwrap();
+    ok(&[
+        "simulate",
+        "--step",
+        "1um",
+        "--duration",
+        "2ms",
+        "--start-time",
+        "2026-12-16T17:00:00.5Z",
+        "-o",
+        s,
+    ]);
+    let bytes = std::fs::read(&p).unwrap();
+    let first = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    // 1797440400 s (`date -u -d 2026-12-16T17:00:00Z +%s`) and half a second.
+    assert_eq!(first.log_time, 1_797_440_400_500_000_000);
+    let v: serde_json::Value = serde_json::from_slice(&first.data).unwrap();
+    assert_eq!(v["t0_ns"].as_u64(), Some(1_797_440_400_500_000_000));
+}

@@ -163,6 +163,11 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub mcap_per_sample: bool,
 
+    /// Time of the first sample in MCAP output, UTC (RFC 3339, e.g. 2026-12-16T17:00:00Z);
+    /// default: 1970-01-01, times from 0.
+    #[arg(long, value_name = "UTC", value_parser = crate::units::start_time_ns)]
+    pub start_time: Option<u64>,
+
     /// Draw position and voltage against time: `.svg` or `.png`.
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
@@ -396,6 +401,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &trace_columns(trace),
             args.rate * args.oversample as f64,
             args.mcap_per_sample,
+            args.start_time,
         )?;
     }
     if let (Some(p), Some(trace)) = (&args.plot, &trace) {

@@ -52,6 +52,7 @@ pub(super) fn write_columns(
     columns: &[Column<'_>],
     rate_hz: f64,
     per_sample: bool,
+    start_ns: Option<u64>,
 ) -> Result<()> {
     let ext = ext_of(path, &["csv", "mcap"], "-o")?;
     Ok(atomic::write_atomic(path, inputs, |w| {
@@ -69,7 +70,8 @@ pub(super) fn write_columns(
             } else {
                 mcap_out::Layout::Block(1000)
             };
-            Ok(mcap_out::write(w, &signals, rate_hz, layout)?)
+            let t0 = start_ns.unwrap_or(0);
+            Ok(mcap_out::write_from(w, &signals, rate_hz, layout, t0)?)
         }
     })?)
 }
