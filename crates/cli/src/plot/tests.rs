@@ -225,3 +225,28 @@ fn far_limits_do_not_flatten_the_signal() {
     let d = check_figure(&[p]);
     assert!(d[0].y.lo > -5.0 && d[0].y.hi < 25.0, "{:?}", d[0].y);
 }
+
+#[test]
+fn a_resonance_peak_is_never_under_the_legend() {
+    // The identify Bode of issue 12 item 3: a flat response with a peak at 8.3 kHz, near
+    // the upper right corner where the legend used to sit; log ticks 10 .. 10k.
+    let f: Vec<f64> = (0..2000)
+        .map(|k| 10.0 * 10f64.powf(3.4 * k as f64 / 1999.0))
+        .collect();
+    let mag: Vec<f64> = f
+        .iter()
+        .map(|f| {
+            let r = f / 8300.0;
+            -20.0 * (((1.0 - r * r).powi(2) + (0.02 * r).powi(2)).sqrt()).log10() - 26.0
+        })
+        .collect();
+    let model: Vec<f64> = mag.iter().map(|m| m - 1.0).collect();
+    let mut p = Panel::new("Bode", "frequency (Hz)", "magnitude (dB re 1 um/V)")
+        .line("H1 estimate", &f, &mag, 0)
+        .dashed("model", &f, &model, 1);
+    p.x_scale = Scale::Log;
+    let d = check_figure(&[p]);
+    let (l, x) = (d[0].legend.expect("a legend"), d[0].x);
+    assert!(l.x1 < x.px(3000.0), "legend {l:?} left of the peak");
+    assert_eq!(log_ticks(x.lo, x.hi).0.len(), 4, "10, 100, 1k, 10k");
+}
