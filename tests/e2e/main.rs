@@ -1,6 +1,9 @@
 // end-to-end tests
 mod common;
+mod excite_noise;
+mod figures;
 mod flags;
+mod help;
 mod hybas;
 mod identify;
 mod records;

@@ -69,6 +69,7 @@ fn structure_parser() -> impl clap::builder::TypedValueParser<Value = Structures
 
 /// Arguments of `piezoctl identify`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::IDENTIFY)]
 pub struct IdentifyArgs {
     /// Recording (.mcap or .csv) with the input voltage and the measured output.
     pub file: PathBuf,
@@ -379,7 +380,7 @@ fn write_outputs(
                     _ => Vec::new(),
                 })
             };
-            output::bode_plot(p, spectra, &model_h)?;
+            output::bode_plot(p, &a.file, found, &model_h)?;
             written.push(p);
         }
         Ok(())

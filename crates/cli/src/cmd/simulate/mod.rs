@@ -29,6 +29,7 @@ use output::{
 
 /// Arguments of `piezoctl simulate`.
 #[derive(Debug, Args)]
+#[command(after_help = crate::examples::SIMULATE)]
 #[command(group(ArgGroup::new("reference").args(["step", "staircase", "triangle", "sine", "doublet", "reference_file", "input"])))]
 pub struct SimulateArgs {
     /// Step reference with its unit, e.g. `1um`, `250nm` (the default is a 1 um step).
@@ -161,6 +162,11 @@ pub struct SimulateArgs {
     /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.
     #[arg(long)]
     pub mcap_per_sample: bool,
+
+    /// Time of the first sample in MCAP output, UTC (RFC 3339, e.g. 2026-12-16T17:00:00Z);
+    /// default: 1970-01-01, times from 0.
+    #[arg(long, value_name = "UTC", value_parser = crate::units::start_time_ns)]
+    pub start_time: Option<u64>,
 
     /// Draw position and voltage against time: `.svg` or `.png`.
     #[arg(long, value_name = "FILE")]
@@ -395,6 +401,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &trace_columns(trace),
             args.rate * args.oversample as f64,
             args.mcap_per_sample,
+            args.start_time,
         )?;
     }
     if let (Some(p), Some(trace)) = (&args.plot, &trace) {
