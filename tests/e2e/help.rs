@@ -17,6 +17,7 @@ const WORKFLOW: [&str; 11] = [
     "analyze",
     "noise",
     "hybas",
+    "budget",
     "reproduce",
     "completions",
     "man",

@@ -92,6 +92,15 @@ Examples:
     piezoctl noise sine_rec.mcap --freq 210Hz --band 5Hz"
 );
 
+pub const BUDGET: &str = examples!(
+    "\
+Examples:
+  Position noise of the thesis rig under its ZN-PI, source by source:
+    piezoctl budget
+  The same for the Ms design as JSON, with the cumulative RMS drawn:
+    piezoctl tune --method ms -o ms.toml && piezoctl budget --controller ms.toml --json --plot budget.png"
+);
+
 pub const HYBAS: &str = examples!(
     "\
 Examples:

@@ -48,6 +48,8 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
+    /// Noise budget of the sampled loop: each source through its path, nm RMS, 6-sigma resolution.
+    Budget(cmd::budget::BudgetArgs),
     /// The whole thesis workflow on the embedded defaults, every thesis figure (with its
     /// independent reproduction, docs/golden.md) beside piezoctl's own: chirp experiment,
     /// identification, ZN tuning, step test.
@@ -68,6 +70,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Excite(args) => cmd::excite::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Noise(args) => cmd::noise::run(&args),
+        Command::Budget(args) => cmd::budget::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Completions(args) => cmd::shell::completions(&args),
         Command::Man(args) => cmd::shell::man(&args),

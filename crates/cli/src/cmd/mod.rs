@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod analyze;
+pub mod budget;
 pub mod compare;
 pub mod excite;
 pub mod hybas;

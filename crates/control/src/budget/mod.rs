@@ -35,6 +35,7 @@ use plant::Ss;
 use crate::discrete::ZPoly;
 use crate::error::{ControlError, Result};
 use crate::sampled::margins::{SampledLoop, zpoly_ss};
+use crate::sampled::{Disturbance, Quantizer, SensorNoise};
 
 #[cfg(test)]
 mod tests;
@@ -237,6 +238,67 @@ fn check_source(s: &Source) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The sources a rig carries: converters `[DAC (V), decoder (um), ADC (um)]`, the
+/// sensor noise and the floor disturbance of the plant file, each on its path.
+pub fn rig_sources(
+    converters: [Option<Quantizer>; 3],
+    noise: Option<&SensorNoise>,
+    disturbance: Option<&Disturbance>,
+) -> Vec<Source> {
+    let mut out = Vec::new();
+    if let Some(n) = noise {
+        out.push(Source {
+            name: format!("sensor noise (C/D, innovation {:.3} nm)", n.sd_um * 1e3),
+            path: Path::Sensor,
+            spectrum: Spectrum::Shaped {
+                sd: n.sd_um,
+                c: n.c.clone(),
+                d: n.d.clone(),
+            },
+        });
+    }
+    let [dac, decoder, adc] = converters;
+    if let Some(q) = decoder {
+        out.push(Source {
+            name: format!("decoder steps ({:.3} nm)", q.lsb * 1e3),
+            path: Path::Sensor,
+            spectrum: Spectrum::Quantization { lsb: q.lsb },
+        });
+    }
+    if let Some(q) = adc {
+        out.push(Source {
+            name: format!("ADC steps ({:.3} nm)", q.lsb * 1e3),
+            path: Path::Sensor,
+            spectrum: Spectrum::Quantization { lsb: q.lsb },
+        });
+    }
+    if let Some(q) = dac {
+        out.push(Source {
+            name: format!("DAC steps ({:.3} mV)", q.lsb * 1e3),
+            path: Path::Actuator,
+            spectrum: Spectrum::Quantization { lsb: q.lsb },
+        });
+    }
+    if let Some(d) = disturbance {
+        out.push(Source {
+            name: format!(
+                "floor disturbance ({}-{} Hz, peak {:.1} +- {:.1} nm)",
+                d.freq_hz.0,
+                d.freq_hz.1,
+                d.amplitude_mean_um * 1e3,
+                d.amplitude_sd_um * 1e3
+            ),
+            path: Path::Stage,
+            spectrum: Spectrum::RandomSine {
+                band_hz: d.freq_hz,
+                amplitude_mean: d.amplitude_mean_um,
+                amplitude_sd: d.amplitude_sd_um,
+            },
+        });
+    }
+    out
 }
 
 /// `E[max(0, X)^2]` for `X ~ N(m, s^2)`: `(m^2 + s^2) Phi(m / s) + m s phi(m / s)`.

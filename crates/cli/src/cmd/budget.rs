@@ -1,0 +1,182 @@
+//! `piezoctl budget`: the noise budget of the sampled loop (Fleming 2014): each noise
+//! source of the plant file through its path to the position, in nm RMS, the total and
+//! the 6-sigma resolution, the cumulative RMS against frequency. The budget itself is
+//! the library's ([`control::budget`]); this module reads the files and renders it.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use control::Pid;
+use control::budget::{Budget, BudgetLoop, budget, rig_sources};
+use control::loops::Cut;
+use control::sampled::margins::SampledLoop;
+
+use crate::args::loops::load_loop_plant;
+use crate::plot::{self, Panel, Scale};
+use crate::render::emit;
+use crate::units;
+use piezo_io::controller_file;
+
+/// Arguments of `piezoctl budget`.
+#[derive(Debug, Args)]
+#[command(after_help = crate::examples::BUDGET)]
+pub struct BudgetArgs {
+    /// Plant file (TOML), or `thesis` / `thesis-bj`. Default: the embedded thesis plant;
+    /// its [noise], [disturbance], [dac], [decoder] and [adc] tables are the sources.
+    pub model: Option<PathBuf>,
+    /// Controller: a file or an embedded one (zn-pi, ise-pi, pi-d). Default: zn-pi.
+    #[arg(long, default_value = "zn-pi")]
+    pub controller: String,
+    /// Controller rate with unit (`50kHz`) or its period (`20us`).
+    #[arg(long, default_value = "50kHz", value_parser = units::loop_rate_hz)]
+    pub rate: f64,
+    /// Leave out the plant file's amplifier.
+    #[arg(long)]
+    pub no_amplifier: bool,
+    /// Print the budget as JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the cumulative RMS against frequency, per source and in total (.png/.svg).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Run `piezoctl budget`.
+pub fn run(a: &BudgetArgs) -> Result<()> {
+    let lp = load_loop_plant(a.model.as_deref(), a.no_amplifier)?;
+    let src = controller_file::controller_source(&a.controller)?;
+    let c = controller_file::load_controller(&src)?;
+    let ts = 1.0 / a.rate;
+    c.check_rate(ts, "--rate")?;
+    let sampled = SampledLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &c.pid, Cut::Error, ts)
+        .with_context(|| format!("{} under {}", lp.spec.source_name, c.source_name))?;
+    let sources = rig_sources(
+        lp.rig.converters,
+        lp.spec.noise.as_ref(),
+        lp.spec.disturbance.as_ref(),
+    );
+    if sources.is_empty() {
+        bail!(
+            "{}: the plant file has no noise source ([noise], [disturbance], [dac], [decoder] or [adc]): there is nothing to budget",
+            lp.spec.source_name
+        );
+    }
+    let b = budget(&BudgetLoop::of_sampled(&sampled)?, &sources)
+        .with_context(|| format!("{} under {}", lp.spec.source_name, c.name))?;
+    if a.json {
+        emit(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&json(&b, &c.pid, ts))?
+        ))?;
+    } else {
+        emit(&text(&b, &lp.spec.name, &c.name, ts))?;
+    }
+    if let Some(p) = &a.plot {
+        figure(p, &b, &c.name)?;
+        if !a.json {
+            emit(&format!("plot written to {}\n", p.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// The lowest frequency below which `share` of the total variance lies (Hz).
+fn below(b: &Budget, share: f64) -> Option<f64> {
+    let total = b.cumulative_um.last()?.powi(2);
+    b.freqs_hz
+        .iter()
+        .zip(&b.cumulative_um)
+        .find(|(_, c)| c.powi(2) >= share * total)
+        .map(|(f, _)| *f)
+}
+
+fn text(b: &Budget, plant: &str, controller: &str, ts: f64) -> String {
+    let mut s = format!(
+        "piezoctl budget: position noise of the sampled loop at {} kHz\n  plant:      {plant}\n  controller: {controller}\n\n",
+        1e-3 / ts
+    );
+    s += &format!(
+        "  {:<52} {:>5}  {:>9}  {:>6}\n",
+        "source", "path", "RMS (nm)", "share"
+    );
+    let var = b.total_rms_um.powi(2);
+    for src in &b.sources {
+        let share = if var > 0.0 {
+            100.0 * src.rms_um.powi(2) / var
+        } else {
+            0.0
+        };
+        s += &format!(
+            "  {:<52} {:>5}  {:>9.4}  {:>5.1} %\n",
+            src.name,
+            src.path.transfer(),
+            src.rms_um * 1e3,
+            share
+        );
+    }
+    s += &format!(
+        "  {:<52} {:>5}  {:>9.4}  {:>5.1} %\n",
+        "total (independent sources)",
+        "",
+        b.total_rms_um * 1e3,
+        100.0
+    );
+    s += &format!(
+        "\n  resolution (6 sigma, Fleming 2014): {:.4} nm\n",
+        b.resolution_6sigma_um() * 1e3
+    );
+    if let (Some(f50), Some(f90)) = (below(b, 0.5), below(b, 0.9)) {
+        s += &format!(
+            "  half of the variance lies below {}, 90 % below {}\n",
+            hz(f50),
+            hz(f90)
+        );
+    }
+    s += "  the floor disturbance is its expected power over the amplitude and frequency it is drawn with; quantisation is taken as white, lsb^2/12\n";
+    s
+}
+
+fn hz(f: f64) -> String {
+    if f >= 1e3 {
+        format!("{:.3} kHz", f / 1e3)
+    } else {
+        format!("{f:.3} Hz")
+    }
+}
+
+fn json(b: &Budget, pid: &Pid, ts: f64) -> serde_json::Value {
+    serde_json::json!({
+        "ts_s": ts,
+        "controller": { "kp": pid.kp, "ki": pid.ki, "kd": pid.kd },
+        "total_rms_nm": b.total_rms_um * 1e3,
+        "resolution_6sigma_nm": b.resolution_6sigma_um() * 1e3,
+        "half_variance_below_hz": below(b, 0.5),
+        "sources": b.sources.iter().map(|s| serde_json::json!({
+            "name": s.name,
+            "path": s.path.transfer(),
+            "rms_nm": s.rms_um * 1e3,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn figure(path: &std::path::Path, b: &Budget, controller: &str) -> Result<()> {
+    let nm = |v: &[f64]| v.iter().map(|x| x * 1e3).collect::<Vec<_>>();
+    let curves: Vec<Vec<f64>> = b.sources.iter().map(|s| nm(&s.cumulative_um)).collect();
+    let total = nm(&b.cumulative_um);
+    let mut p = Panel::new(
+        format!(
+            "noise budget under {controller}: {:.3} nm RMS, resolution {:.3} nm (6 sigma)",
+            b.total_rms_um * 1e3,
+            b.resolution_6sigma_um() * 1e3
+        ),
+        "frequency (Hz)",
+        "cumulative RMS position noise (nm)",
+    )
+    .line("total", &b.freqs_hz, &total, 0);
+    for (i, (s, c)) in b.sources.iter().zip(&curves).enumerate() {
+        p = p.dashed(s.name.clone(), &b.freqs_hz, c, 1 + i);
+    }
+    p.x_scale = Scale::Log;
+    plot::draw(path, &[p])
+}
