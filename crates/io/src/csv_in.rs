@@ -1,12 +1,27 @@
-//! The one CSV reader: every CSV input (records, `simulate --reference` and `--input`)
-//! is read by [`read_table`] with the same rules.
+//! The one CSV reader: every CSV input (records, `simulate --reference` and `--input`,
+//! frequency responses) is read by [`read_table`] with the same rules.
 //!
 //! - A header line of names, each with its unit where it has one: `position_um`,
-//!   `position [um]` or `position (um)` ([`name_unit`]).
-//! - Lines starting with `#` and lines of blanks are skipped; cells are trimmed.
+//!   `position [um]` or `position (um)` ([`name_unit`]); quoted or not. A file whose
+//!   first line is all numbers has no header (MATLAB `writematrix`, LabVIEW "Write To
+//!   Spreadsheet File"): its columns are called `col1`, `col2`, ...
+//! - Separators: `,`, `;` or a tab, whichever the header line uses most (`,` on a tie),
+//!   or the one an Excel `sep=;` first line names. With `;` or tab separators a comma
+//!   inside a number is a decimal comma (`0,5` is 0.5, as Excel writes CSV in locales
+//!   that use one); with `,` separators there are no decimal commas.
+//! - A UTF-8 byte-order mark is skipped; UTF-16 files are refused with a message.
+//! - Lines starting with `#` and lines of blanks are skipped; cells are trimmed; empty
+//!   cells after the last column (a separator ending every line) are dropped. A first
+//!   column with no name holding 0, 1, 2, ... is a row index (pandas `to_csv`) and is
+//!   dropped, with a note.
 //! - Every row has as many fields as the header, and every cell is a number.
-//! - A time column is `time_s`, `time` or `t`, in its header's unit (s, ms, us or ns;
-//!   seconds without one); it is returned in seconds.
+//! - A time column is `time`, `t` or `timestamp` (any case), in its header's unit
+//!   (`time_s`, `t_s`, `time_ms`, `t [s]`, `Time (us)`: s, ms, us or ns; seconds without
+//!   one), or with the unit in each cell (`0.001 sec`, as MATLAB `writetable` writes a
+//!   timetable's durations). It is returned in seconds and must be finite and strictly
+//!   increasing.
+//! - At most [`MAX_COLUMNS`] columns, checked on the header before anything per column
+//!   is allocated; messages list at most [`LIST_MAX`] column names.
 //!
 //! Errors name the file, the line (the file's own line number, comments counted) and
 //! the column. What a caller then asks of the table differs by use: a record needs
@@ -17,12 +32,38 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
 
+/// The most columns a CSV file may have (a record has a handful; a header of millions
+/// of cells is a damaged or wrong file).
+pub const MAX_COLUMNS: usize = 1024;
+
+/// The most names a message lists (the rest are counted).
+pub const LIST_MAX: usize = 8;
+
+/// The most samples a held signal ([`hold_resample`]) may have: 2^26, 22 minutes at
+/// 50 kHz, 512 MiB of f64.
+pub const MAX_HELD_SAMPLES: usize = 1 << 26;
+
+/// Names for a message: the first [`LIST_MAX`], then how many more.
+pub fn list_names<S: AsRef<str>>(names: &[S]) -> String {
+    let mut s = names
+        .iter()
+        .take(LIST_MAX)
+        .map(|n| n.as_ref())
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > LIST_MAX {
+        s.push_str(&format!(" and {} more", names.len() - LIST_MAX));
+    }
+    s
+}
+
 /// A CSV file, read: its header, and its columns as numbers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Table {
     /// The file.
     pub path: PathBuf,
-    /// The header's cells, as written (trimmed).
+    /// The header's cells, as written (trimmed, unquoted), or `col1`, `col2`, ... for a
+    /// file without a header.
     pub headers: Vec<String>,
     /// One vector per header cell; a time column is in seconds.
     pub columns: Vec<Vec<f64>>,
@@ -30,6 +71,9 @@ pub struct Table {
     pub lines: Vec<u64>,
     /// Index of the time column, if there is one.
     pub time: Option<usize>,
+    /// What was done to read the file that a report should say (a dropped index
+    /// column, decimal commas, no header).
+    pub notes: Vec<String>,
 }
 
 /// Split a header like `position_um`, `position [um]` or `position (um)` into name and
@@ -46,7 +90,9 @@ pub fn name_unit(h: &str) -> (String, Option<String>) {
     }
     if let Some((_, u)) = h.rsplit_once('_') {
         // A lower-case suffix (`voltage_v`) names the unit in its usual spelling.
-        const UNITS: [&str; 11] = ["s", "um", "nm", "mm", "m", "V", "mV", "kV", "Hz", "A", "mA"];
+        const UNITS: [&str; 14] = [
+            "s", "ms", "us", "ns", "um", "nm", "mm", "m", "V", "mV", "kV", "Hz", "A", "mA",
+        ];
         if let Some(unit) = UNITS.iter().find(|c| c.eq_ignore_ascii_case(u)) {
             return (h.to_string(), Some(unit.to_string()));
         }
@@ -58,18 +104,70 @@ pub fn name_unit(h: &str) -> (String, Option<String>) {
 /// a bare `time` or `t` is in seconds.
 pub fn time_scale_s(unit: Option<&str>) -> Option<f64> {
     match unit {
-        None | Some("s" | "sec") => Some(1.0),
-        Some("ms") => Some(1e-3),
-        Some("us" | "µs" | "μs") => Some(1e-6),
-        Some("ns") => Some(1e-9),
+        None | Some("s" | "sec" | "secs") => Some(1.0),
+        Some("ms" | "msec") => Some(1e-3),
+        Some("us" | "µs" | "μs" | "usec") => Some(1e-6),
+        Some("ns" | "nsec") => Some(1e-9),
         Some(_) => None,
     }
 }
 
-/// Whether header cell `h` is a time column.
+/// Whether header cell `h` is a time column: `time`, `t` or `timestamp`, any case, with
+/// a unit or not (`t_s`, `time_ms`, `Time [s]`).
 fn is_time(h: &str) -> bool {
-    let n = name_unit(h).0.to_ascii_lowercase();
-    n == "time_s" || n == "time" || n == "t"
+    let (name, unit) = name_unit(h);
+    let mut n = name.to_ascii_lowercase();
+    if let Some(u) = unit {
+        if let Some(base) = n.strip_suffix(&format!("_{}", u.to_ascii_lowercase())) {
+            n = base.to_string();
+        }
+    }
+    n == "time" || n == "t" || n == "timestamp"
+}
+
+/// A cell as a number: trimmed, with a decimal comma when `decimal_comma`.
+fn number(cell: &str, decimal_comma: bool) -> Option<f64> {
+    let c = cell.trim();
+    if decimal_comma && c.contains(',') {
+        c.replacen(',', ".", 1).parse().ok()
+    } else {
+        c.parse().ok()
+    }
+}
+
+/// A time cell with its unit (`0.001 sec`, `2 ms`), in seconds.
+fn time_with_unit(cell: &str, decimal_comma: bool) -> Option<f64> {
+    let c = cell.trim();
+    let split = c.find(|ch: char| ch.is_alphabetic() && ch != 'e' && ch != 'E')?;
+    let scale = time_scale_s(Some(c[split..].trim()))?;
+    Some(number(&c[..split], decimal_comma)? * scale)
+}
+
+/// The separator: an Excel `sep=X` first line names it; else the one of `,`, `;`, tab
+/// that the first line uses most, outside quotes (`,` on a tie).
+fn separator(first: &[u8]) -> (u8, bool) {
+    if let Some(rest) = first.strip_prefix(b"sep=") {
+        if let [d, ..] = rest {
+            return (*d, true);
+        }
+    }
+    let mut count = [0usize; 3];
+    let mut quoted = false;
+    for &b in first {
+        match b {
+            b'"' => quoted = !quoted,
+            b',' if !quoted => count[0] += 1,
+            b';' if !quoted => count[1] += 1,
+            b'\t' if !quoted => count[2] += 1,
+            _ => {}
+        }
+    }
+    let d = match count {
+        [c, s, t] if s > c && s >= t => b';',
+        [c, _, t] if t > c => b'\t',
+        _ => b',',
+    };
+    (d, false)
 }
 
 /// Read a CSV file by the rules above. It needs at least two rows.
@@ -83,6 +181,22 @@ pub fn read_table_rows(path: &Path, min_rows: usize) -> Result<Table> {
         path: path.to_path_buf(),
         source,
     })?;
+    parse_table(path, &bytes, min_rows)
+}
+
+/// [`read_table_rows`] on the file's bytes.
+fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
+    let file_err = |message: String| Error::Csv {
+        path: path.to_path_buf(),
+        row: None,
+        message,
+    };
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Err(file_err(
+            "UTF-16 text (Excel's \"Unicode text\"): save it as CSV UTF-8 or plain CSV".into(),
+        ));
+    }
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let syntax = |what: String| {
         move |source| Error::CsvSyntax {
             path: path.to_path_buf(),
@@ -90,99 +204,187 @@ pub fn read_table_rows(path: &Path, min_rows: usize) -> Result<Table> {
             source,
         }
     };
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(&bytes[..]);
-    let headers: Vec<String> = rdr
-        .headers()
-        .map_err(syntax("cannot read the header line".into()))?
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); headers.len()];
-    let mut lines = Vec::new();
-    // The file's own line numbers, comment and blank lines counted (the CSV parser's
-    // positions leave comments out); a number cannot span lines, so row k is the k-th
-    // line after the header that is neither.
+    // The file's own line numbers of the lines that are neither blank nor comments (the
+    // CSV parser's positions leave comments out); a number cannot span lines, so row k
+    // is the k-th such line.
     let mut file_lines = bytes
         .split(|&b| b == b'\n')
         .enumerate()
         .filter(|(_, l)| !l.trim_ascii().is_empty() && !l.starts_with(b"#"))
-        .map(|(i, _)| i as u64 + 1)
-        .skip(1);
-    for (i, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(syntax(format!("malformed line {}", i + 2)))?;
+        .map(|(i, l)| (i as u64 + 1, l));
+    let first = file_lines.clone().next().map_or(&b""[..], |(_, l)| l);
+    let (delim, sep_line) = separator(first.trim_ascii());
+    let body = if sep_line {
+        file_lines.next();
+        let at = first.as_ptr() as usize - bytes.as_ptr() as usize + first.len();
+        &bytes[(at + 1).min(bytes.len())..]
+    } else {
+        bytes
+    };
+    let decimal_comma = delim != b',';
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .delimiter(delim)
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(body);
+    let mut records = rdr.byte_records();
+    let mut notes = Vec::new();
+    let Some(first_rec) = records.next() else {
+        return Err(file_err(format!("needs at least {min_rows} rows, found 0")));
+    };
+    let first_rec = first_rec.map_err(syntax("cannot read the header line".into()))?;
+    let mut width = first_rec.len();
+    while width > 1 && first_rec[width - 1].is_empty() {
+        width -= 1; // a separator ending the line
+    }
+    if width > MAX_COLUMNS {
+        return Err(file_err(format!(
+            "the header has {} columns, more than the {MAX_COLUMNS} a record may have",
+            first_rec.len()
+        )));
+    }
+    let text = |b: &[u8]| String::from_utf8_lossy(b).trim().to_string();
+    let headerless = (0..width).all(|j| {
+        std::str::from_utf8(&first_rec[j]).is_ok_and(|c| number(c, decimal_comma).is_some())
+    });
+    let (headers, mut pending) = if headerless {
+        notes.push(format!(
+            "no header line: the columns are called col1 .. col{width}"
+        ));
+        ((1..=width).map(|j| format!("col{j}")).collect(), Some(first_rec))
+    } else {
+        file_lines.next();
+        ((0..width).map(|j| text(&first_rec[j])).collect::<Vec<String>>(), None)
+    };
+    let time = headers.iter().position(|h| is_time(h));
+    let scale = match time {
+        Some(tc) => {
+            let unit = name_unit(&headers[tc]).1;
+            Some(time_scale_s(unit.as_deref()).ok_or_else(|| {
+                file_err(format!(
+                    "time column {} is in `{}`: expected s, ms, us or ns (seconds when it \
+                     has no unit)",
+                    headers[tc],
+                    unit.unwrap_or_default()
+                ))
+            })?)
+        }
+        None => None,
+    };
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width];
+    let mut lines = Vec::new();
+    let mut comma_seen = false;
+    let mut i = 0usize;
+    loop {
+        let rec = match pending.take() {
+            Some(r) => r,
+            None => match records.next() {
+                Some(r) => r.map_err(syntax(format!("malformed line {}", i + 2)))?,
+                None => break,
+            },
+        };
+        i += 1;
         if rec.len() == 1 && rec[0].is_empty() {
             continue; // a line of blanks
         }
         let line = file_lines
             .next()
-            .unwrap_or_else(|| rec.position().map_or(i as u64 + 2, |p| p.line()));
+            .map_or_else(|| rec.position().map_or(i as u64 + 1, |p| p.line()), |l| l.0);
         let row_err = |message: String| Error::Csv {
             path: path.to_path_buf(),
             row: Some(line),
             message,
         };
-        if rec.len() != headers.len() {
-            return Err(row_err(format!(
-                "{} fields, the header has {}",
-                rec.len(),
-                headers.len()
-            )));
+        let mut n = rec.len();
+        while n > width && rec[n - 1].is_empty() {
+            n -= 1;
         }
-        for (j, cell) in rec.iter().enumerate() {
-            let v: f64 = cell.parse().map_err(|_| {
-                row_err(format!("`{cell}` in column {} is not a number", headers[j]))
-            })?;
-            columns[j].push(v);
+        if n != width {
+            return Err(row_err(format!("{n} fields, the header has {width}")));
+        }
+        for (j, column) in columns.iter_mut().enumerate() {
+            let cell = std::str::from_utf8(&rec[j]).unwrap_or("");
+            let v = match number(cell, decimal_comma) {
+                Some(v) => v * if Some(j) == time { scale.unwrap_or(1.0) } else { 1.0 },
+                None if Some(j) == time => time_with_unit(cell, decimal_comma)
+                    .ok_or_else(|| row_err(format!("`{cell}` in column {} is not a time", headers[j])))?,
+                None => {
+                    let cell = String::from_utf8_lossy(&rec[j]);
+                    let shown: String = cell.chars().take(40).collect();
+                    return Err(row_err(format!(
+                        "`{shown}` in column {} is not a number",
+                        headers[j]
+                    )));
+                }
+            };
+            comma_seen |= decimal_comma && cell.contains(',');
+            column.push(v);
         }
         lines.push(line);
     }
-    let n = lines.len();
-    if n < min_rows {
-        return Err(Error::Csv {
-            path: path.to_path_buf(),
-            row: None,
-            message: match min_rows {
-                2 => format!("needs at least two samples, found {n}"),
-                _ => format!("needs at least {min_rows} rows, found {n}"),
-            },
-        });
+    if comma_seen {
+        notes.push("read `,` in numbers as the decimal comma (`;`- or tab-separated file)".into());
     }
-    let time = headers.iter().position(|h| is_time(h));
-    if let Some(tc) = time {
-        let unit = name_unit(&headers[tc]).1;
-        let Some(scale) = time_scale_s(unit.as_deref()) else {
-            return Err(Error::Csv {
-                path: path.to_path_buf(),
-                row: None,
-                message: format!(
-                    "time column {} is in `{}`: expected s, ms, us or ns (seconds when it \
-                     has no unit)",
-                    headers[tc],
-                    unit.unwrap_or_default()
-                ),
-            });
-        };
-        if scale != 1.0 {
-            for v in columns[tc].iter_mut() {
-                *v *= scale;
-            }
-        }
-    }
-    Ok(Table {
+    let mut table = Table {
         path: path.to_path_buf(),
         headers,
         columns,
         lines,
         time,
-    })
+        notes,
+    };
+    table.drop_index_column()?;
+    let n = table.lines.len();
+    if n < min_rows {
+        return Err(file_err(match min_rows {
+            2 => format!("needs at least two samples, found {n}"),
+            _ => format!("needs at least {min_rows} rows, found {n}"),
+        }));
+    }
+    if let Some(tc) = table.time {
+        table.finite(tc)?;
+        let t = &table.columns[tc];
+        if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
+            return Err(table.err(
+                Some(k),
+                format!(
+                    "time {} s in column {} does not increase (previous {} s)",
+                    t[k],
+                    table.headers[tc],
+                    t[k - 1]
+                ),
+            ));
+        }
+    }
+    Ok(table)
 }
 
 impl Table {
+    /// A first column with no name holding 0, 1, 2, ...: the row index pandas writes.
+    fn drop_index_column(&mut self) -> Result<()> {
+        for (j, h) in self.headers.iter().enumerate() {
+            if !h.is_empty() {
+                continue;
+            }
+            let index = j == 0
+                && self.headers.len() > 1
+                && self.columns[0].iter().enumerate().all(|(k, &v)| v == k as f64);
+            if !index {
+                return Err(self.err(None, format!("column {} has no name in the header", j + 1)));
+            }
+        }
+        if self.headers.first().is_some_and(|h| h.is_empty()) {
+            self.headers.remove(0);
+            self.columns.remove(0);
+            self.time = self.time.map(|t| t - 1);
+            self.notes
+                .push("dropped the unnamed first column 0, 1, 2, ... (a row index)".into());
+        }
+        Ok(())
+    }
+
     fn err(&self, row: Option<usize>, message: String) -> Error {
         Error::Csv {
             path: self.path.clone(),
@@ -213,7 +415,7 @@ impl Table {
                     format!(
                         "no column named {} (found: {})",
                         wanted.join(" or "),
-                        self.headers.join(", ")
+                        list_names(&self.headers)
                     ),
                 )
             })
@@ -252,24 +454,12 @@ pub fn read_column(path: &Path, wanted: &[&str]) -> Result<Column> {
             None,
             format!(
                 "no time column (time_s) in the header (found: {})",
-                table.headers.join(", ")
+                list_names(&table.headers)
             ),
         )
     })?;
     let v_col = table.column(wanted)?;
-    table.finite(t_col)?;
     table.finite(v_col)?;
-    let t = &table.columns[t_col];
-    if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
-        return Err(table.err(
-            Some(k),
-            format!(
-                "time {} s does not increase (previous {} s)",
-                t[k],
-                t[k - 1]
-            ),
-        ));
-    }
     let mut table = table;
     Ok(Column {
         t_s: std::mem::take(&mut table.columns[t_col]),
@@ -277,9 +467,37 @@ pub fn read_column(path: &Path, wanted: &[&str]) -> Result<Column> {
     })
 }
 
-/// Resample a column at `n` instants `k * ts_s` by holding the last sample (ZOH), after
-/// checking the record covers them.
-pub fn hold_resample(col: &Column, ts_s: f64, n: usize) -> Vec<f64> {
+/// How many samples of period `ts_s` a held signal covering `col` has (its span over
+/// the period, plus one), checked against [`MAX_HELD_SAMPLES`] before anything is
+/// allocated; the error names `path`.
+pub fn held_samples(path: &Path, col: &Column, ts_s: f64) -> Result<usize> {
+    let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
+    // A span printed in decimal misses a whole number of periods by an ulp.
+    let q = span / ts_s;
+    let n = if (q - q.round()).abs() < 1e-6 { q.round() } else { q.floor() } + 1.0;
+    check_held(n, ts_s).map_err(|message| Error::Csv {
+        path: path.to_path_buf(),
+        row: None,
+        message: format!("its time span of {span:e} s: {message}"),
+    })
+}
+
+/// `n` samples of `ts_s` within [`MAX_HELD_SAMPLES`], or why not.
+fn check_held(n: f64, ts_s: f64) -> std::result::Result<usize, String> {
+    if n.is_finite() && n >= 0.0 && n <= MAX_HELD_SAMPLES as f64 {
+        Ok(n as usize)
+    } else {
+        Err(format!(
+            "{n:e} samples of {ts_s:e} s, more than the {MAX_HELD_SAMPLES} a held signal may \
+             have"
+        ))
+    }
+}
+
+/// Resample a column at `n` instants `k * ts_s` by holding the last sample (ZOH); `n`
+/// must be at most [`MAX_HELD_SAMPLES`] (checked before allocating).
+pub fn hold_resample(col: &Column, ts_s: f64, n: usize) -> Result<Vec<f64>> {
+    check_held(n as f64, ts_s).map_err(Error::TooManySamples)?;
     let mut out = Vec::with_capacity(n);
     let mut j = 0;
     for k in 0..n {
@@ -289,87 +507,8 @@ pub fn hold_resample(col: &Column, ts_s: f64, n: usize) -> Vec<f64> {
         }
         out.push(col.values[j]);
     }
-    out
+    Ok(out)
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn file(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
-        let p = dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-
-    #[test]
-    fn header_units_in_their_usual_spelling() {
-        let u = |h: &str| name_unit(h);
-        assert_eq!(u("voltage_v"), ("voltage_v".into(), Some("V".into())));
-        assert_eq!(u("output_um"), ("output_um".into(), Some("um".into())));
-        assert_eq!(u("f_HZ"), ("f_HZ".into(), Some("Hz".into())));
-        assert_eq!(u("position [um]"), ("position".into(), Some("um".into())));
-        assert_eq!(u("drive (mV)"), ("drive".into(), Some("mV".into())));
-        assert_eq!(u("sample_index"), ("sample_index".into(), None));
-    }
-
-    #[test]
-    fn time_column_units() {
-        assert_eq!(time_scale_s(None), Some(1.0));
-        assert_eq!(time_scale_s(Some("ms")), Some(1e-3));
-        assert_eq!(time_scale_s(Some("µs")), Some(1e-6));
-        assert_eq!(time_scale_s(Some("ns")), Some(1e-9));
-        assert_eq!(time_scale_s(Some("min")), None);
-    }
-
-    #[test]
-    fn signal_columns_hold_between_increasing_times_in_their_unit() {
-        let dir = tempfile::tempdir().unwrap();
-        // Breakpoints, not uniform; time in ms; the column with its unit in brackets;
-        // a comment line before the header.
-        let p = file(
-            &dir,
-            "r.csv",
-            "# a step profile\ntime [ms],reference [um]\n0,0\n1,0.5\n10,0.5\n",
-        );
-        let c = read_column(&p, &["reference_um"]).unwrap();
-        assert_eq!(c.t_s, [0.0, 1e-3, 1e-2]);
-        assert_eq!(c.values, [0.0, 0.5, 0.5]);
-        assert_eq!(
-            hold_resample(&c, 0.5e-3, 5),
-            [0.0, 0.0, 0.5, 0.5, 0.5],
-            "held from t = 1 ms"
-        );
-        let e = |text: &str| {
-            read_column(&file(&dir, "e.csv", text), &["voltage_v"])
-                .unwrap_err()
-                .to_string()
-        };
-        let msg = e("time_s,voltage_v\n0,0\n0.001,nan\n");
-        assert!(
-            msg.ends_with("e.csv, line 3: NaN in column voltage_v is not finite"),
-            "{msg}"
-        );
-        let msg = e("time_s,volts\n0,0\n0.001,1\n");
-        assert!(
-            msg.contains("no column named voltage_v (found: time_s, volts)"),
-            "{msg}"
-        );
-        let msg = e("time_s,voltage_v\n0,0\n0,1\n");
-        assert!(msg.contains("line 3: time 0 s does not increase"), "{msg}");
-        let msg = e("voltage_v\n0\n1\n");
-        assert!(msg.contains("no time column"), "{msg}");
-        let msg = e("time_s,voltage_v\n0,0\n# note\n0.001,1,2\n");
-        assert!(
-            msg.contains("e.csv, line 4: 3 fields, the header has 2"),
-            "{msg}"
-        );
-        let msg = e("time_s,voltage_v\n0,0\n   \n0.001,one\n");
-        assert!(
-            msg.contains("line 4: `one` in column voltage_v is not a number"),
-            "{msg}"
-        );
-        let msg = e("time_s,voltage_v\n0,0\n");
-        assert!(msg.contains("needs at least two samples, found 1"), "{msg}");
-    }
-}
+mod tests;

@@ -217,6 +217,10 @@ pub enum Error {
         source: csv::Error,
     },
 
+    /// A held signal longer than [`crate::csv_in::MAX_HELD_SAMPLES`].
+    #[error("a held signal of {0}")]
+    TooManySamples(String),
+
     /// A record of an unknown format.
     #[error("{}: unknown record format `.{ext}`: expected a .mcap or .csv file", path.display())]
     UnknownFormat {
@@ -344,6 +348,17 @@ pub enum Error {
         channels: (String, String),
         /// Their rates.
         rates_hz: (f64, f64),
+    },
+
+    /// A channel's stamps are too far from a uniform grid.
+    #[error("{}: channel {channel}: {message}", path.display())]
+    Stamps {
+        /// The record.
+        path: PathBuf,
+        /// The channel.
+        channel: String,
+        /// Which sample, how far, from which grid.
+        message: String,
     },
 
     /// The input and output channels start a fraction of a sample apart.

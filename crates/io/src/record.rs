@@ -5,13 +5,18 @@
 //! a `--sample-rate` within 1 mHz .. 1 GHz that agrees with the file's own rate when the
 //! file has one, finite samples, one sample rate for both channels, aligned starts (an offset of a
 //! whole number of samples is trimmed and reported), equal lengths (the common span is
-//! kept and reported). Messages about channels list what the file has, including the
+//! kept and reported). Channels stamped sample by sample (ROS 2 bags, CSV time columns
+//! with jitter) are put on one uniform grid by [`align`] (nearest sample, the jitter
+//! measured and reported; `--sample-rate` then states the nominal rate). Messages about
+//! channels list what the file has (at most [`csv_in::LIST_MAX`] of them), including the
 //! MCAP channels that were not read (not numeric, or not named).
 
 use std::path::{Path, PathBuf};
 
 use crate::csv_in;
 use crate::error::{ChannelProblem, Error, Result};
+
+pub mod align;
 
 /// One uniformly sampled channel.
 #[derive(Debug, Clone, PartialEq)]
@@ -29,6 +34,11 @@ pub struct Channel {
     pub t0_ns: Option<u64>,
     /// Samples.
     pub values: Vec<f64>,
+    /// The time of each sample in seconds after the first, when the file stamps every
+    /// sample on its own (per-sample MCAP messages, a CSV time column with jitter);
+    /// `None` when the samples are uniform by construction (the rate and start say it
+    /// all). Such stamps may jitter: [`align`] puts them on a grid.
+    pub stamps_s: Option<Vec<f64>>,
 }
 
 /// A channel of the file that was not read, and why (not numeric, not named, empty).
@@ -49,6 +59,14 @@ pub struct Record {
     pub channels: Vec<Channel>,
     /// The channels that were not read.
     pub skipped: Vec<Skipped>,
+    /// What reading it did that a report should say (e.g. a CSV's dropped index column).
+    pub notes: Vec<String>,
+    /// The rate `--sample-rate` gave, which stamped channels are put on.
+    pub nominal_rate_hz: Option<f64>,
+    /// Whether the rate is physical: `false` for a CSV with neither a time column nor a
+    /// `--sample-rate`, whose samples are taken one per unit time ("1 Hz"): frequencies
+    /// are then in cycles/sample.
+    pub physical_rate: bool,
 }
 
 /// Whether channel `name` is what the user's `wanted` names: the same, or the same
@@ -66,6 +84,9 @@ pub struct Selected {
     pub data: sysid::IoData,
     /// What was done to pair them (channel choice, alignment), for the report.
     pub notes: Vec<String>,
+    /// Whether the sample rate is physical (see [`Record::physical_rate`]); when not, the
+    /// timebase's period is one sample and frequencies are in cycles/sample.
+    pub physical_rate: bool,
 }
 
 /// The sample rates `--sample-rate` may give, in Hz: 1 mHz to 1 GHz.
@@ -139,10 +160,11 @@ impl Record {
             .and_then(|e| e.to_str())
             .unwrap_or("")
             .to_ascii_lowercase();
-        let (channels, skipped) = match ext.as_str() {
+        let mut notes = Vec::new();
+        let (mut channels, skipped) = match ext.as_str() {
             "mcap" => {
                 let (channels, skipped) = super::mcap_in::read(path, field, only)?;
-                for c in &channels {
+                for c in channels.iter().filter(|c| c.stamps_s.is_none()) {
                     agree_rate(
                         path,
                         sample_rate_hz,
@@ -152,7 +174,11 @@ impl Record {
                 }
                 (channels, skipped)
             }
-            "csv" => (read_csv(path, sample_rate_hz)?, Vec::new()),
+            "csv" => {
+                let (channels, csv_notes) = read_csv(path, sample_rate_hz)?;
+                notes = csv_notes;
+                (channels, Vec::new())
+            }
             _ => {
                 return Err(Error::UnknownFormat {
                     path: path.to_path_buf(),
@@ -160,10 +186,25 @@ impl Record {
                 });
             }
         };
+        // Stamped channels go on the nominal grid when there is one: each stamp must lie
+        // within align::MAX_JITTER of it.
+        if let Some(fs) = sample_rate_hz {
+            for c in channels.iter_mut().filter(|c| c.stamps_s.is_some()) {
+                let f = align::fit(c, 0.0, 1.0 / fs);
+                if f.max > align::MAX_JITTER {
+                    return Err(jitter_error(path, c, &f, fs, "--sample-rate"));
+                }
+                c.sample_rate_hz = fs;
+            }
+        }
+        let physical_rate = !notes.iter().any(|n| n.starts_with(NO_RATE));
         let rec = Record {
             path: path.to_path_buf(),
             channels,
             skipped,
+            notes,
+            nominal_rate_hz: sample_rate_hz,
+            physical_rate,
         };
         if rec.channels.is_empty() {
             return Err(Error::NoNumericChannel {
@@ -193,14 +234,20 @@ impl Record {
             .skipped
             .iter()
             .map(|s| format!("{} ({})", s.name, s.why));
-        self.channels
+        let all = self.channels.len() + self.skipped.len();
+        let mut s = self
+            .channels
             .iter()
             .map(|c| {
                 format!(
-                    "{} ({} samples at {} Hz{})",
+                    "{} ({} samples at {}{})",
                     c.name,
                     c.values.len(),
-                    c.sample_rate_hz,
+                    if self.physical_rate {
+                        format!("{} Hz", c.sample_rate_hz)
+                    } else {
+                        "no stated rate".into()
+                    },
                     c.unit
                         .as_deref()
                         .map(|u| format!(", {u}"))
@@ -208,8 +255,13 @@ impl Record {
                 )
             })
             .chain(skipped)
+            .take(csv_in::LIST_MAX)
             .collect::<Vec<_>>()
-            .join("; ")
+            .join("; ");
+        if all > csv_in::LIST_MAX {
+            s.push_str(&format!("; and {} more", all - csv_in::LIST_MAX));
+        }
+        s
     }
 
     /// The input and output must be named: `one` when one was (and the other is not
@@ -250,7 +302,7 @@ impl Record {
     /// Choose input and output. With neither named and exactly two channels, the first
     /// is the input (the report says so).
     pub fn select(&self, input: Option<&str>, output: Option<&str>) -> Result<Selected> {
-        let mut notes = Vec::new();
+        let mut notes = self.notes.clone();
         let (u, y) = match (input, output) {
             (Some(i), Some(o)) => (
                 self.find(i, "--input-channel")?,
@@ -305,21 +357,27 @@ impl Record {
                 channel: u.name.clone(),
             });
         }
+        let stamped = u.stamps_s.is_some() || y.stamps_s.is_some();
+        // Stamped channels' rates come from jittered stamps: they differ a little on a
+        // short record, and the grid's rate is fitted to both (align).
         let rel = (u.sample_rate_hz - y.sample_rate_hz).abs() / u.sample_rate_hz;
-        if rel > 1e-6 {
+        if rel > if stamped { 0.01 } else { 1e-6 } {
             return Err(Error::RatesDiffer {
                 path: self.path.clone(),
                 channels: (u.name.clone(), y.name.clone()),
                 rates_hz: (u.sample_rate_hz, y.sample_rate_hz),
             });
         }
-        let ts = 1.0 / u.sample_rate_hz;
-        let offset = match (u.t0_ns, y.t0_ns) {
-            (Some(a), Some(b)) => (i128::from(b) - i128::from(a)) as f64 * 1e-9 / ts,
-            _ => (y.t0_s - u.t0_s) / ts,
+        let (fs, offset) = if stamped {
+            self.grid(u, y, &mut notes)?
+        } else {
+            let ts = 1.0 / u.sample_rate_hz;
+            (u.sample_rate_hz, align::start_after(y, u) / ts)
         };
+        let ts = 1.0 / fs;
         let shift = offset.round();
-        if (offset - shift).abs() > 0.01 {
+        let tolerance = if stamped { align::MAX_FRACTION } else { 0.01 };
+        if (offset - shift).abs() > tolerance {
             return Err(Error::NotAligned {
                 path: self.path.clone(),
                 channels: (u.name.clone(), y.name.clone()),
@@ -362,7 +420,67 @@ impl Record {
             })?
             .with_input(&u.name, u.unit.as_deref())
             .with_output(&y.name, y.unit.as_deref());
-        Ok(Selected { data, notes })
+        Ok(Selected {
+            data,
+            notes,
+            physical_rate: self.physical_rate,
+        })
+    }
+
+    /// The grid of stamped channels `u` and `y` (see [`align`]): its rate and where the
+    /// output's grid starts after the input's, in samples; the jitter goes to `notes`.
+    fn grid(&self, u: &Channel, y: &Channel, notes: &mut Vec<String>) -> Result<(f64, f64)> {
+        let start = align::start_after(y, u);
+        let chans = [(u, 0.0), (y, start)];
+        let (fs, source) = align::grid_rate(&chans, self.nominal_rate_hz);
+        let ts = 1.0 / fs;
+        let fits = [align::fit(u, 0.0, ts), align::fit(y, start, ts)];
+        for (c, f) in chans.iter().zip(&fits) {
+            if f.max > align::MAX_JITTER {
+                return Err(jitter_error(&self.path, c.0, f, fs, &source));
+            }
+        }
+        let offset = (fits[1].a_s - fits[0].a_s) / ts;
+        if fits.iter().any(|f| f.max > 1e-6) || (offset - offset.round()).abs() > 1e-6 {
+            notes.push(format!(
+                "{} and {} stamped sample by sample: put on one uniform grid at {fs} Hz ({source}) \
+                 by nearest sample, values as recorded; stamp jitter in % of the {:.6} s period: \
+                 {} max {}, rms {}; {} max {}, rms {}; {}'s grid is {:.4} samples after {}'s",
+                u.name,
+                y.name,
+                ts,
+                u.name,
+                align::pct(fits[0].max),
+                align::pct(fits[0].rms),
+                y.name,
+                align::pct(fits[1].max),
+                align::pct(fits[1].rms),
+                y.name,
+                offset,
+                u.name
+            ));
+        }
+        Ok((fs, offset))
+    }
+}
+
+/// A note of [`read_csv`] for a file with no rate: its first words.
+const NO_RATE: &str = "no time column and no --sample-rate";
+
+/// Stamps of `c` further than [`align::MAX_JITTER`] from the grid at `fs` Hz (from
+/// `source`).
+fn jitter_error(path: &Path, c: &Channel, f: &align::Fit, fs: f64, source: &str) -> Error {
+    Error::Stamps {
+        path: path.to_path_buf(),
+        channel: c.name.clone(),
+        message: format!(
+            "sample {} is {} of a period from a uniform grid at {fs} Hz ({source}); at most {} \
+             is accepted (a stamp jitter of +-5 % passes, a dropped sample or a drift from the \
+             rate does not)",
+            f.at,
+            align::pct(f.max),
+            align::pct(align::MAX_JITTER)
+        ),
     }
 }
 
@@ -376,55 +494,71 @@ pub fn round_rate(fs: f64) -> f64 {
     }
 }
 
-/// Read every numeric column of a CSV file with a header ([`csv_in::read_table`]'s
-/// rules). The time column (`time_s`, or `time`, `t`, with a unit as in `time [ms]`)
-/// gives the sample rate and must be uniform; `sample_rate_hz`, when given too, must
-/// agree with it. Without a time column `sample_rate_hz` must be given.
-pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>> {
+/// Read every numeric column of a CSV file ([`csv_in::read_table`]'s rules), with the
+/// notes a report should carry. The time column (`time_s`, or `time`, `t`, with a unit
+/// as in `time [ms]`) gives the sample rate: uniform (every step within 1e-6 of the mean
+/// step; `sample_rate_hz`, when given too, must agree), or stamps with jitter that
+/// [`align`] puts on a grid. Without a time column `sample_rate_hz` gives the rate;
+/// without either, the samples are taken one per second and the record has no
+/// physical rate ([`Record::physical_rate`]).
+pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<(Vec<Channel>, Vec<String>)> {
     let mut table = csv_in::read_table(path)?;
+    let mut notes = std::mem::take(&mut table.notes);
     let n = table.lines.len();
-    let csv_err = |row: Option<u64>, message: String| Error::Csv {
-        path: path.to_path_buf(),
-        row,
-        message,
-    };
+    let mut stamps = None;
     let (fs, t0) = match (table.time, sample_rate_hz) {
         (Some(tc), flag) => {
             let t = &table.columns[tc];
             let name = &table.headers[tc];
+            // read_table checked the times are finite and increase.
             let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-            if !(dt > 0.0) {
-                return Err(csv_err(None, format!("column {name} does not increase")));
+            if (1..n).all(|k| ((t[k] - t[k - 1]) - dt).abs() <= 1e-6 * dt) {
+                // Time columns printed in decimal make 1/dt miss a round rate by an ulp.
+                let fs = round_rate(1.0 / dt);
+                let what = format!("time stamps in column {name}");
+                (agree_rate(path, flag, fs, &what)?, t[0])
+            } else {
+                let rel: Vec<f64> = t.iter().map(|v| v - t[0]).collect();
+                // The time column alone, as a channel of stamps (no values needed).
+                let probe = Channel {
+                    name: name.clone(),
+                    unit: None,
+                    sample_rate_hz: 1.0 / dt,
+                    t0_s: t[0],
+                    t0_ns: None,
+                    values: Vec::new(),
+                    stamps_s: Some(rel),
+                };
+                let (fs, _) = align::grid_rate(&[(&probe, 0.0)], flag);
+                let f = align::fit(&probe, 0.0, 1.0 / fs);
+                if f.max > align::MAX_JITTER {
+                    return Err(Error::Csv {
+                        path: path.to_path_buf(),
+                        row: Some(table.lines[f.at]),
+                        message: format!(
+                            "non-uniform time stamps in column {name}: this sample is {} of a \
+                             step from a uniform grid at {fs} Hz (the mean step is {dt} s); at \
+                             most {} is accepted",
+                            align::pct(f.max),
+                            align::pct(align::MAX_JITTER)
+                        ),
+                    });
+                }
+                stamps = probe.stamps_s;
+                (fs, t[0])
             }
-            if let Some(k) = (1..n).find(|&k| ((t[k] - t[k - 1]) - dt).abs() > 0.01 * dt) {
-                return Err(csv_err(
-                    None,
-                    format!(
-                        "non-uniform time stamps in column {name}: step {} s at line {}, the mean step is {dt} s",
-                        t[k] - t[k - 1],
-                        table.lines[k]
-                    ),
-                ));
-            }
-            // Time columns printed in decimal make 1/dt miss a round rate by an ulp.
-            let fs = round_rate(1.0 / dt);
-            let what = format!("time stamps in column {name}");
-            (agree_rate(path, flag, fs, &what)?, t[0])
         }
         (None, Some(fs)) => (fs, 0.0),
         (None, None) => {
-            return Err(csv_err(
-                None,
-                format!(
-                    "no time column (time_s) in the header ({}): give the rate with --sample-rate",
-                    table.headers.join(", ")
-                ),
+            notes.push(format!(
+                "{NO_RATE}: the samples are numbered, frequencies are in cycles/sample"
             ));
+            (1.0, 0.0)
         }
     };
     let t_col = table.time;
     let columns = std::mem::take(&mut table.columns);
-    Ok(table
+    let channels = table
         .headers
         .iter()
         .zip(columns)
@@ -439,9 +573,11 @@ pub fn read_csv(path: &Path, sample_rate_hz: Option<f64>) -> Result<Vec<Channel>
                 t0_s: t0,
                 t0_ns: None,
                 values,
+                stamps_s: stamps.clone(),
             }
         })
-        .collect())
+        .collect();
+    Ok((channels, notes))
 }
 
 #[cfg(test)]

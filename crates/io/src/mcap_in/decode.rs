@@ -11,8 +11,9 @@
 //!   first sample. The rate is the metadata's or comes from the log times and the
 //!   samples per message.
 //!
-//! Log times must increase and be uniform: every step, per sample, within 10 % of the
-//! median step (a dropped message or a stalled clock is an error, jitter is not). A
+//! Log times must increase and be uniform: every step, per sample, within 25 % of the
+//! median step (a dropped message or a stalled clock is an error, jitter is not: the
+//! stamps of per-sample messages are kept and `record::align` judges it). A
 //! metadata rate must agree with the log times to 1 %.
 
 use crate::error::DecodeError;
@@ -312,6 +313,9 @@ impl Acc {
         if !(rate.is_finite() && rate > 0.0) {
             bail!("sample rate {rate} Hz is not positive");
         }
+        // Per-sample messages are stamped one by one: record::align puts them on a grid.
+        let stamps_s = (self.layout == Layout::PerSample)
+            .then(|| self.times.iter().map(|&t| (t - t0_ns) as f64 * 1e-9).collect());
         Ok(Channel {
             name: self.topic,
             unit: self.unit,
@@ -319,6 +323,7 @@ impl Acc {
             t0_s: t0_ns as f64 * 1e-9,
             t0_ns: Some(t0_ns),
             values: self.values,
+            stamps_s,
         })
     }
 }
@@ -336,7 +341,7 @@ fn truncate(s: &str) -> String {
 }
 
 /// Sample rate from the log times `t` of the messages, which hold `counts[k]` samples
-/// each (one each when `counts` is empty). Steps per sample must be uniform to 10 % of
+/// each (one each when `counts` is empty). Steps per sample must be uniform to 25 % of
 /// their median; the rate is the samples before the last message over the time span,
 /// or `meta_hz` when given, which must then agree with the log times to 1 %.
 fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f64, String> {
@@ -366,7 +371,7 @@ fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f6
     sorted.sort_by(f64::total_cmp);
     let med = sorted[sorted.len() / 2];
     drop(sorted);
-    if let Some(k) = step.iter().position(|&x| (x - med).abs() > 0.1 * med) {
+    if let Some(k) = step.iter().position(|&x| (x - med).abs() > 0.25 * med) {
         let dt = t[k + 1] - t[k];
         return Err(if counts.is_empty() {
             format!(
@@ -400,7 +405,7 @@ mod tests {
     fn rate_from_uniform_times_and_blocks() {
         let t: Vec<u64> = (0..100).map(|k| 20_000 * k).collect();
         assert_eq!(rate_from_times(&t, &[], None).unwrap(), 50_000.0);
-        // Jitter under 10 % of a step is accepted; the rate is the span's.
+        // Jitter under 25 % of a step is accepted; the rate is the span's.
         let mut j = t.clone();
         j[50] += 1_500;
         assert!((rate_from_times(&j, &[], None).unwrap() - 50_000.0).abs() < 1e-6);

@@ -66,6 +66,7 @@ fn choosing_two_channels_says_which_were_left_out() {
         t0_s: 1.7e9,
         t0_ns: Some(1_700_000_000_000_000_000),
         values: vec![0.0, 1.0, 0.0, 1.0, 0.0, 1.0],
+        stamps_s: None,
     };
     let rec = Record {
         path: "r.mcap".into(),
@@ -74,6 +75,9 @@ fn choosing_two_channels_says_which_were_left_out() {
             name: "/rosout".into(),
             why: "not numeric: rcl_interfaces/msg/Log".into(),
         }],
+        notes: Vec::new(),
+        nominal_rate_hz: None,
+        physical_rate: true,
     };
     let p = rec.select(None, None).unwrap();
     assert_eq!(
@@ -129,16 +133,46 @@ fn csv_records_take_the_time_column_in_its_unit_and_name_the_line() {
     std::fs::write(&p, "# note\ntime_s,u\n\n0,1\n0.00002,2\n0.0001,3\n").unwrap();
     let e = Record::read(&p, None, None).unwrap_err().to_string();
     assert!(
-        e.contains("non-uniform time stamps in column time_s: step 0.00002 s at line 5"),
+        e.contains("r.csv, line 5: non-uniform time stamps in column time_s: this sample is")
+            && e.contains("at most 10.000 % is accepted"),
         "{e}"
     );
-    // Without a time column the rate must be given.
+    // Without a time column the rate is --sample-rate's; without either, none.
     std::fs::write(&p, "u,y\n1,0\n2,1\n").unwrap();
-    let e = Record::read(&p, None, None).unwrap_err().to_string();
-    assert!(
-        e.contains("no time column (time_s) in the header (u, y)"),
-        "{e}"
-    );
+    let rec = Record::read(&p, None, None).unwrap();
+    assert!(!rec.physical_rate);
+    assert!(rec.notes[0].starts_with(NO_RATE), "{:?}", rec.notes);
+    let e = rec.find("v", "--input-channel").unwrap_err().to_string();
+    assert!(e.contains("u (2 samples at no stated rate)"), "{e}");
     let rec = Record::read(&p, None, Some(1e3)).unwrap();
     assert_eq!(rec.channels.len(), 2);
+    assert!(rec.physical_rate && rec.notes.is_empty());
+}
+
+#[test]
+fn jittered_csv_stamps_go_on_a_grid_and_drift_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("j.csv");
+    // 1 kHz with +-3 % jitter (a fixed pattern); 200 samples.
+    let jit = |k: usize| [0.03, -0.03, 0.01, -0.02, 0.0][k % 5];
+    let mut text = String::from("t,u,y\n");
+    for k in 0..200 {
+        text.push_str(&format!("{},{},{}\n", (k as f64 + jit(k)) * 1e-3, k % 7, k % 3));
+    }
+    std::fs::write(&p, &text).unwrap();
+    let rec = Record::read(&p, None, None).unwrap();
+    assert_eq!(rec.channels[0].sample_rate_hz, 1e3);
+    let sel = rec.select(None, None).unwrap();
+    assert_eq!(sel.data.len(), 200);
+    let note = sel.notes.iter().find(|n| n.contains("uniform grid")).unwrap();
+    assert!(
+        note.contains("at 1000 Hz") && note.contains("u max 3.200 %"),
+        "{note}"
+    );
+    // A nominal rate 1 % off drifts 2 periods over the record: refused.
+    let e = Record::read(&p, None, Some(1010.0)).unwrap_err().to_string();
+    assert!(
+        e.contains("non-uniform time stamps in column t") && e.contains("uniform grid at 1010 Hz"),
+        "{e}"
+    );
 }

@@ -81,13 +81,13 @@ pub(super) fn run_bj(bj: &BjActuator, plant: &PlantSpec, args: &SimulateArgs) ->
     let col = read_input_voltage(path, args.input_channel.as_deref())?;
     let n = match args.duration {
         Some(d) => (d / ts).round() as usize,
-        None => ((col.t_s[col.t_s.len() - 1] - col.t_s[0]) / ts).round() as usize + 1,
+        None => csv_in::held_samples(path, &col, ts)?,
     };
     if n < 2 {
         bail!("{}: the input is too short to simulate", path.display());
     }
     let limits = u_limits(args, plant)?;
-    let mut u = csv_in::hold_resample(&col, ts, n);
+    let mut u = csv_in::hold_resample(&col, ts, n)?;
     for v in &mut u {
         if let Some((lo, hi)) = limits {
             *v = v.clamp(lo, hi);

@@ -255,11 +255,10 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     } else if let Some(path) = &args.reference_file {
         inputs.push(path.clone());
         let col = csv_in::read_column(path, &["reference_um"])?;
-        let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
-        let n = (span / ts_s).floor() as usize + 1;
+        let n = csv_in::held_samples(path, &col, ts_s)?;
         (
             Reference::Samples {
-                values_um: csv_in::hold_resample(&col, ts_s, n),
+                values_um: csv_in::hold_resample(&col, ts_s, n)?,
             },
             format!("reference from {}", path.display()),
         )
@@ -295,9 +294,10 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         if args.duration.is_none() {
             duration_s = span + ts_s;
         }
+        csv_in::held_samples(path, &col, ts_s)?;
         let n = (duration_s / ts_s).round() as usize;
         (
-            Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)),
+            Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)?),
             None,
         )
     } else if args.open_loop {
