@@ -18,8 +18,10 @@ This script runs those two commands itself when given the binary, then writes th
 fixtures; everything it writes is deterministic.
 
 Usage:
-    pip install mcap mcap-ros2-support zstandard
+    pip install mcap mcap-ros2-support zstandard lz4 pandas numpy
     python3 tests/crosscheck/make_ros2_fixtures.py target/release/piezoctl
+
+(it then runs make_csv_fixtures.py, the CSV dialects of other tools, too).
 
 `cargo test` does not need Python: the fixtures and the CSV are committed
 (tests/fixtures/README.md lists them; tests/e2e/records.rs uses them).
@@ -27,6 +29,7 @@ Usage:
 import csv
 import json
 import math
+import random
 import subprocess
 import sys
 import tempfile
@@ -225,6 +228,19 @@ def main():
     # (h) clocks half a sample apart: cannot be aligned.
     ros2_bag("ros2_misaligned.mcap",
              {"/u": per_sample(u4), "/y": per_sample(y4, t0=T0_NS + DT_NS // 2)}, f64)
+    # (h2) stamped as recorded: /u and /y published and logged independently, each log
+    # time off its 20 us grid point by a uniform draw of +-1 % (+-200 ns) or +-5 %
+    # (+-1000 ns) of a period, independent per topic (Python's random, seeded). The
+    # samples are the CSV's: put on one grid by nearest sample they are its first 1024.
+    for name, pct, seed in [("ros2_jitter1.mcap", 1, 11), ("ros2_jitter5.mcap", 5, 55)]:
+        rng = random.Random(seed)
+        span = DT_NS * pct // 100
+
+        def stamps():
+            return [T0_NS + k * DT_NS + round(rng.uniform(-span, span)) for k in range(n)]
+
+        ros2_bag(name, {"/u": per_sample(u4, times=stamps()),
+                        "/y": per_sample(y4, times=stamps())}, f64)
     # (i) a NaN output sample (a sensor dropout) at index 700.
     y_nan = list(y4)
     y_nan[700] = math.nan
@@ -237,3 +253,7 @@ def main():
 
 if __name__ == "__main__":
     main()
+    # The CSV fixtures (other tools' CSV dialects) from the same samples.
+    import make_csv_fixtures
+
+    make_csv_fixtures.main()

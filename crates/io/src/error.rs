@@ -222,7 +222,7 @@ pub enum Error {
     TooManySamples(String),
 
     /// A record of an unknown format.
-    #[error("{}: unknown record format `.{ext}`: expected a .mcap or .csv file", path.display())]
+    #[error("{}: unknown record format `.{ext}`: expected a .mcap or .csv (.txt, .tsv) file", path.display())]
     UnknownFormat {
         /// The file.
         path: PathBuf,

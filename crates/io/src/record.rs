@@ -120,8 +120,9 @@ fn agree_rate(path: &Path, flag: Option<f64>, from_file: f64, what: &str) -> Res
 }
 
 impl Record {
-    /// Read a record, by extension: `.mcap`, or `.csv` (`sample_rate_hz` is needed for
-    /// CSV files without a time column). Every numeric channel is read. A
+    /// Read a record, by extension: `.mcap`, or `.csv` (also `.txt`, `.tsv`, as LabVIEW
+    /// and spreadsheets name them; `sample_rate_hz` gives the rate of CSV files without
+    /// a time column). Every numeric channel is read. A
     /// `sample_rate_hz` given for a file that has its own rate (MCAP, or a CSV time
     /// column) must agree with it.
     pub fn read(path: &Path, field: Option<&str>, sample_rate_hz: Option<f64>) -> Result<Record> {
@@ -174,7 +175,7 @@ impl Record {
                 }
                 (channels, skipped)
             }
-            "csv" => {
+            "csv" | "txt" | "tsv" => {
                 let (channels, csv_notes) = read_csv(path, sample_rate_hz)?;
                 notes = csv_notes;
                 (channels, Vec::new())
@@ -192,7 +193,11 @@ impl Record {
             for c in channels.iter_mut().filter(|c| c.stamps_s.is_some()) {
                 let f = align::fit(c, 0.0, 1.0 / fs);
                 if f.max > align::MAX_JITTER {
-                    return Err(jitter_error(path, c, &f, fs, "--sample-rate"));
+                    let source = format!(
+                        "--sample-rate; the stamps give {:.4} Hz",
+                        c.sample_rate_hz
+                    );
+                    return Err(jitter_error(path, c, &f, fs, &source));
                 }
                 c.sample_rate_hz = fs;
             }
