@@ -17,6 +17,7 @@ use crate::csv_in;
 use crate::error::{ChannelProblem, Error, Result};
 
 pub mod align;
+pub mod input;
 
 /// One uniformly sampled channel.
 #[derive(Debug, Clone, PartialEq)]

@@ -22,8 +22,10 @@ pub struct ChannelArgs {
     /// JSON field path of the sample value in per-sample MCAP messages (default `value`).
     #[arg(long)]
     pub field: Option<String>,
-    /// Sample rate with unit (e.g. `50kHz`): needed for CSV files without a `time_s`
-    /// column; for any other file it must agree with the rate the file gives.
+    /// Sample rate with unit (e.g. `50kHz`): the rate of a CSV file without a time
+    /// column (without it such a record is in samples, its frequencies in cycles/sample);
+    /// for any other file it must agree with the rate the file gives, or, when the file
+    /// stamps each sample (ROS 2 bags), the nominal rate its stamps are put on.
     #[arg(long, value_parser = units::positive_frequency_hz)]
     pub sample_rate: Option<f64>,
 }
@@ -40,5 +42,23 @@ impl ChannelArgs {
             self.output.as_deref(),
         )?;
         Ok(rec.select(self.input.as_deref(), self.output.as_deref())?)
+    }
+
+    /// [`ChannelArgs::read`], taking a record with no rate of its own (a CSV with no
+    /// time column, no `--sample-rate`) at `rate_hz` (a model's), with a note saying so.
+    pub fn read_at(&self, path: &Path, rate_hz: f64) -> Result<Selected> {
+        let sel = self.read(path)?;
+        if sel.physical_rate {
+            return Ok(sel);
+        }
+        let at = ChannelArgs {
+            sample_rate: Some(rate_hz),
+            ..self.clone()
+        };
+        let mut sel = at.read(path)?;
+        sel.notes.push(format!(
+            "no time column and no --sample-rate: the samples are taken at the model's {rate_hz} Hz"
+        ));
+        Ok(sel)
     }
 }

@@ -198,7 +198,7 @@ struct CompareOut {
 pub fn run(a: &CompareArgs) -> Result<()> {
     let spec = load_plant(&Source::read(&a.model)?)?;
     let m = discrete_model(&spec, &a.model)?;
-    let rec = a.channels.read(&a.data)?;
+    let rec = a.channels.read_at(&a.data, 1.0 / m.ts_s)?;
     let d = &rec.data;
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(

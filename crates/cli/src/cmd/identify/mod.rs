@@ -292,6 +292,13 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         (read_record(&a.file, a), val.map(|h| h.join()))
     });
     let est = est?;
+    if !est.physical_rate && (a.output_model.is_some() || a.frf_out.is_some()) {
+        bail!(
+            "{}: no time column and no --sample-rate, so no sample period for a model or \
+             FRF file (-o, --frf-out): give the rate with --sample-rate",
+            a.file.display()
+        );
+    }
     let val = match (val, &a.validate) {
         (Some(Ok(v)), Some(p)) => {
             let v = v?;

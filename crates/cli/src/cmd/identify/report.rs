@@ -32,7 +32,11 @@ pub(super) struct Report {
     pub(super) input_unit: Option<String>,
     pub(super) output_unit: Option<String>,
     pub(super) samples: usize,
-    pub(super) sample_rate_hz: f64,
+    /// `None` for a record with no physical rate (a CSV with neither a time column nor
+    /// `--sample-rate`): its frequencies are in cycles/sample.
+    pub(super) sample_rate_hz: Option<f64>,
+    /// `Hz`, or `cycles/sample` for a record with no physical rate.
+    pub(super) frequency_unit: &'static str,
     pub(super) notes: Vec<String>,
     /// The chosen discrete model's input delay `nk` (samples).
     pub(super) input_delay_samples: Option<usize>,
@@ -70,9 +74,19 @@ pub(super) struct Report {
     pub(super) continuous_gain: Option<f64>,
 }
 
-/// The text of a note of the procedure.
-fn note_text(n: &Note) -> String {
+/// The text of a note of the procedure (`physical`: the record has a sample rate, else
+/// frequencies are in cycles/sample and times in samples).
+fn note_text(n: &Note, physical: bool) -> String {
     match n {
+        Note::ShorterSegments {
+            samples,
+            nperseg,
+            bin_hz,
+        } if !physical => format!(
+            "record of {samples} samples: Welch segments of {nperseg} samples ({bin_hz:.5} cycles/sample bins), so that about {MIN_SEGMENTS} segments are averaged (the default {DEFAULT_NPERSEG} needs {} samples)",
+            DEFAULT_NPERSEG * MIN_SEGMENTS / 2
+        ),
+        Note::HoldLagRemoved { .. } if !physical => "continuous fit to the FRF with the zero-order hold's half-sample lag taken out; validated behind a zero-order hold".into(),
         Note::ShorterSegments {
             samples,
             nperseg,
@@ -111,7 +125,7 @@ impl Report {
     ) -> Report {
         let d = &est.data;
         let mut notes = est.notes.clone();
-        notes.extend(r.notes.iter().map(note_text));
+        notes.extend(r.notes.iter().map(|n| note_text(n, est.physical_rate)));
         let arx = r.arx_scan.as_ref();
         let forms = &r.forms;
         let cont = forms.matched_continuous.as_ref();
@@ -122,7 +136,8 @@ impl Report {
             input_unit: d.input().unit.clone(),
             output_unit: d.output().unit.clone(),
             samples: d.len(),
-            sample_rate_hz: d.sample_rate_hz(),
+            sample_rate_hz: est.physical_rate.then(|| d.sample_rate_hz()),
+            frequency_unit: if est.physical_rate { "Hz" } else { "cycles/sample" },
             notes,
             input_delay_samples: r.model.as_ref().map(|m| m.nk),
             extra_delay_samples: forms.extra_delay_samples,
@@ -186,10 +201,15 @@ fn roots_out(z: &plant::Zpk, zeros: bool) -> Vec<RootOut> {
 
 /// The text report.
 pub(super) fn print_report(r: &Report) {
-    println!(
-        "{}: {} samples at {} Hz; input {}, output {}",
-        r.file, r.samples, r.sample_rate_hz, r.input, r.output
+    let rate = r.sample_rate_hz.map_or(
+        "no stated sample rate (frequencies in cycles/sample)".into(),
+        |fs| format!("{fs} Hz"),
     );
+    println!(
+        "{}: {} samples at {rate}; input {}, output {}",
+        r.file, r.samples, r.input, r.output
+    );
+    let (unit, digits) = (r.frequency_unit, if r.sample_rate_hz.is_some() { 1 } else { 5 });
     for n in &r.notes {
         println!("  note: {n}");
     }
@@ -199,10 +219,10 @@ pub(super) fn print_report(r: &Report) {
         }
         let s = v
             .iter()
-            .map(|f| format!("{f:.1}"))
+            .map(|f| format!("{f:.digits$}"))
             .collect::<Vec<_>>()
             .join(", ");
-        format!("{s} Hz")
+        format!("{s} {unit}")
     };
     println!(
         "FRF: resonances {}; anti-resonances {}; {} bins below coherence 0.6",
@@ -272,14 +292,13 @@ pub(super) fn print_report(r: &Report) {
         } else {
             String::new()
         };
-        println!(
-            "  input delay {} ({:.1} us){extra}",
-            samples(nk),
-            nk as f64 * 1e6 / r.sample_rate_hz
-        );
+        let us = r
+            .sample_rate_hz
+            .map_or(String::new(), |fs| format!(" ({:.1} us)", nk as f64 * 1e6 / fs));
+        println!("  input delay {}{us}{extra}", samples(nk));
     }
-    print_roots(&format!("poles ({domain})"), &r.poles);
-    print_roots(&format!("zeros ({domain})"), &r.zeros);
+    print_roots(&format!("poles ({domain})"), &r.poles, unit);
+    print_roots(&format!("zeros ({domain})"), &r.zeros, unit);
     if r.continuous_fit {
         println!("  (the fitted model is continuous: no matched d2c form below)");
     }
@@ -290,19 +309,19 @@ pub(super) fn print_report(r: &Report) {
     if let (Some(db), Some(g)) = (r.dc_gain_db, r.dc_gain) {
         println!("DC gain {db:.2} dB ({g:+.5} {units})");
     }
-    if !r.continuous_poles.is_empty() {
+    if !r.continuous_poles.is_empty() && r.sample_rate_hz.is_some() {
         println!(
             "continuous form (matched d2c, thesis Eq 3.14): gain {:.4e}",
             r.continuous_gain.unwrap_or(f64::NAN)
         );
-        print_roots("poles (s)", &r.continuous_poles);
-        print_roots("zeros (s)", &r.continuous_zeros);
+        print_roots("poles (s)", &r.continuous_poles, unit);
+        print_roots("zeros (s)", &r.continuous_zeros, unit);
     }
 }
 
 /// Roots sorted by frequency, a conjugate pair on one line as `re +- im i` (s-plane
 /// roots in rad/s to 0.1, z-plane roots to 1e-6).
-fn print_roots(what: &str, v: &[RootOut]) {
+fn print_roots(what: &str, v: &[RootOut], unit: &str) {
     let s_plane = what.ends_with("(s)");
     let mut v: Vec<&RootOut> = v.iter().filter(|p| p.im >= 0.0).collect();
     v.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
@@ -313,8 +332,10 @@ fn print_roots(what: &str, v: &[RootOut]) {
             root.push_str(&format!(" +- {:.*}i", digits, p.im));
         }
         println!(
-            "  {what:<10} {root:>28}   {:>9.1} Hz  damping {:.4}",
-            p.f_hz, p.damping
+            "  {what:<10} {root:>28}   {:>9.*} {unit}  damping {:.4}",
+            if unit == "Hz" { 1 } else { 5 },
+            p.f_hz,
+            p.damping
         );
     }
 }

@@ -4,53 +4,16 @@
 
 use super::*;
 
-/// The recorded voltage of `--input`: the `voltage_v` column of a CSV file, or a
-/// channel of an MCAP record (`channel`, else `/u`, `/voltage` or the only one).
-pub(super) fn read_input_voltage(path: &Path, channel: Option<&str>) -> Result<csv_in::Column> {
-    let is_mcap = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-    if !is_mcap {
-        if channel.is_some() {
-            bail!(
-                "--input-channel applies to MCAP input; {} is read as CSV (column voltage_v)",
-                path.display()
-            );
-        }
-        return Ok(csv_in::read_column(path, &["voltage_v"])?);
-    }
-    // A named channel is the only one decoded.
-    let rec = match channel {
-        Some(name) => Record::read_only(path, None, None, Some(&[name]))?,
-        None => Record::read(path, None, None)?,
-    };
-    let ch = match channel {
-        Some(name) => rec.find(name, "--input-channel")?,
-        None => match ["/u", "/voltage"].iter().find_map(|n| rec.find(n, "").ok()) {
-            Some(c) => c,
-            None if rec.channels.len() == 1 => &rec.channels[0],
-            None => rec.find("/u", "--input-channel (default /u)")?,
-        },
-    };
-    if let Some(u) = ch.unit.as_deref() {
-        if u != "V" {
-            bail!(
-                "{}: channel {} is in {u}, expected a voltage in V",
-                path.display(),
-                ch.name
-            );
-        }
-    }
-    if ch.values.is_empty() {
-        bail!("{}: channel {} has no samples", path.display(), ch.name);
-    }
-    let ts = 1.0 / ch.sample_rate_hz;
-    Ok(csv_in::Column {
-        t_s: (0..ch.values.len())
-            .map(|k| ch.t0_s + k as f64 * ts)
-            .collect(),
-        values: ch.values.clone(),
-    })
+/// The recorded voltage of `--input`, chosen as identify chooses its input
+/// ([`piezo_io::record::input`]: `--input-channel`, else `/u`, `u`, `voltage_v`, ...).
+pub(super) fn read_input_voltage(args: &SimulateArgs, path: &Path) -> Result<csv_in::Column> {
+    let sig = piezo_io::record::input::read_input(
+        path,
+        args.input_channel.as_deref(),
+        args.field.as_deref(),
+        args.sample_rate,
+    )?;
+    Ok(sig.column)
 }
 
 /// Whether `--input` drives the plant file's discrete Box-Jenkins actuator directly.
@@ -78,7 +41,7 @@ pub(super) fn run_bj(bj: &BjActuator, plant: &PlantSpec, args: &SimulateArgs) ->
         bail!("--oversample: the discrete Box-Jenkins actuator has no state between samples");
     }
     let ts = 1.0 / args.rate;
-    let col = read_input_voltage(path, args.input_channel.as_deref())?;
+    let col = read_input_voltage(args, path)?;
     let n = match args.duration {
         Some(d) => (d / ts).round() as usize,
         None => csv_in::held_samples(path, &col, ts)?,

@@ -16,7 +16,6 @@ use crate::plot::{self, Panel};
 use crate::units;
 use piezo_io::controller_file::{self, ControllerSpec};
 use piezo_io::plant_file::{self, BjActuator, PlantSpec};
-use piezo_io::record::Record;
 use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
 mod direct;
@@ -95,10 +94,21 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "FILE")]
     pub input: Option<PathBuf>,
 
-    /// Channel of an MCAP --input file (default: `/u`, else `/voltage`, else the only
-    /// channel).
-    #[arg(long, value_name = "TOPIC", requires = "input")]
+    /// Channel of the --input record (MCAP topic or CSV column), chosen as `identify`
+    /// chooses its input: default `/u`, `u`, `voltage_v`, `/voltage` or `voltage`, else
+    /// the only channel, else the first of two.
+    #[arg(long, value_name = "CHANNEL", requires = "input")]
     pub input_channel: Option<String>,
+
+    /// JSON field path of the sample value in per-sample MCAP --input messages
+    /// (default `value`).
+    #[arg(long, requires = "input")]
+    pub field: Option<String>,
+
+    /// Sample rate of the --input record, with unit (e.g. `50kHz`): needed for a CSV
+    /// file without a time column; for any other it must agree with the file's rate.
+    #[arg(long, value_parser = units::positive_frequency_hz, requires = "input")]
+    pub sample_rate: Option<f64>,
 
     /// Plant file (TOML, see data/plant/thesis.toml), or `thesis` (the default, Eq 5.3)
     /// or `thesis-bj` (actuator from the Box-Jenkins model Eq 3.12).
@@ -289,7 +299,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         .unwrap_or(0.1);
     let (drive, controller) = if let Some(path) = &args.input {
         inputs.push(path.clone());
-        let col = read_input_voltage(path, args.input_channel.as_deref())?;
+        let col = read_input_voltage(args, path)?;
         let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
         if args.duration.is_none() {
             duration_s = span + ts_s;
