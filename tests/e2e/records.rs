@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{fails, ok_json, ok_text, root};
+use crate::common::{fails, num, ok_json, ok_text, root};
 
 fn fixture(name: &str) -> PathBuf {
     root().join("tests/fixtures").join(name)
@@ -598,4 +598,317 @@ fn compare_says_when_coloured_residuals_void_the_cross_correlation_bound() {
     assert_eq!(v["prewhitened"]["residual_white"], true, "{v}");
     assert_eq!(v["prewhitened"]["residual_cross_outside"], 51, "{v}");
     assert_eq!(v["prewhitened"]["residual_cross_within_chance"], false);
+}
+
+// ---- issue 10 item 10: records as other tools write them (tests/fixtures/csv_*, made by
+// tests/crosscheck/make_csv_fixtures.py from the first 1024 samples of ident_4k.csv).
+
+/// The first 1024 rows of ident_4k.csv with each value mapped by `f`, identified.
+fn first_1024(dir: &Path, f: impl Fn(f64) -> f64) -> Vec<f64> {
+    let csv = dir.join("first_1024.csv");
+    csv_rows(&csv, 0..1024, f);
+    coefficients(&identify(&csv, "256", &[]))
+}
+
+/// The notes of a report, as strings.
+fn notes(r: &serde_json::Value) -> Vec<String> {
+    r["notes"]
+        .as_array()
+        .unwrap_or_else(|| panic!("notes in {r}"))
+        .iter()
+        .map(|n| n.as_str().expect("a note").to_string())
+        .collect()
+}
+
+#[test]
+fn csv_as_pandas_matlab_labview_and_excel_write_it_gives_the_model_of_the_samples() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let want = first_1024(dir.path(), |v| v);
+    // LabVIEW's file has the samples printed with %.6f.
+    let want_6 = first_1024(dir.path(), |v| format!("{v:.6}").parse().expect("a number"));
+    for (file, extra, want, note) in [
+        (
+            "csv_pandas_index.csv",
+            &[][..],
+            &want,
+            Some("dropped the unnamed first column"),
+        ),
+        ("csv_pandas_quoted_ms.csv", &[], &want, None),
+        ("csv_matlab_timetable.csv", &[], &want, None),
+        ("csv_excel_de.csv", &[], &want, Some("decimal comma")),
+        ("csv_trailing_commas.csv", &[], &want, None),
+        ("csv_labview.txt", &[], &want_6, None),
+        (
+            "csv_matlab_writematrix.csv",
+            &["--sample-rate", "50kHz"],
+            &want,
+            Some("no header line: the columns are called col1 .. col2"),
+        ),
+    ] {
+        let r = identify(&fixture(file), "256", extra);
+        assert_eq!(r["samples"], 1024, "{file}");
+        assert_eq!(r["sample_rate_hz"], 50_000.0, "{file}");
+        // 15 significant digits (MATLAB, Excel) move the model by about 1e-13.
+        let d = rel_diff(&coefficients(&r), want);
+        assert!(d <= 1e-9, "{file}: model differs from the CSV's by {d:e}");
+        if let Some(n) = note {
+            assert!(
+                notes(&r).iter().any(|x| x.contains(n)),
+                "{file}: {:?}",
+                notes(&r)
+            );
+        }
+    }
+    // Units from the headers, quoted or not.
+    let r = identify(&fixture("csv_pandas_quoted_ms.csv"), "256", &[]);
+    assert_eq!(
+        (r["input"].as_str(), r["output"].as_str()),
+        (Some("voltage_v [V]"), Some("output_um [um]"))
+    );
+}
+
+#[test]
+fn a_record_with_no_rate_is_reported_in_samples_and_cycles_per_sample() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let f = fixture("csv_matlab_writematrix.csv");
+    let r = identify(&f, "256", &[]);
+    assert!(r["sample_rate_hz"].is_null(), "{r}");
+    assert_eq!(r["frequency_unit"], "cycles/sample");
+    assert!(
+        notes(&r)
+            .iter()
+            .any(|n| n.contains("no time column and no --sample-rate")),
+        "{r}"
+    );
+    let t = ok_text(&[
+        "identify",
+        s(&f),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "--nperseg",
+        "256",
+    ]);
+    assert!(
+        t.contains("1024 samples at no stated sample rate (frequencies in cycles/sample)"),
+        "{t}"
+    );
+    assert!(t.contains("cycles/sample  damping"), "{t}");
+    assert!(!t.contains("Hz"), "a record with no rate printed Hz: {t}");
+    // No model or FRF file with a made-up period; nothing written.
+    let model = dir.path().join("m.toml");
+    let e = fails(&["identify", s(&f), "--nk", "1", "-o", s(&model)]);
+    assert!(
+        e.contains("csv_matlab_writematrix.csv") && e.contains("give the rate with --sample-rate"),
+        "{e}"
+    );
+    assert!(!model.exists());
+    // compare takes it at the model's rate and says so.
+    let bj = root().join("data/plant/actuator_bj.toml");
+    let v = ok_json(&["compare", s(&bj), s(&f), "--json"]);
+    assert!(
+        notes(&v).iter().any(|n| n.contains("taken at the model's")),
+        "{v}"
+    );
+}
+
+/// `simulate --input FILE EXTRA... --json`.
+fn simulate_input(file: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["simulate", "--input", s(file), "--json"];
+    args.extend_from_slice(extra);
+    ok_json(&args)
+}
+
+#[test]
+fn simulate_input_picks_its_channel_as_identify_does() {
+    // The same 1024 voltages, from five files with other channel names: the same run.
+    let want = simulate_input(&fixture("csv_pandas_index.csv"), &[]);
+    assert!((num(&want, "duration_s") - 0.02048).abs() < 1e-12, "{want}");
+    for (file, extra) in [
+        ("csv_pandas_quoted_ms.csv", &[][..]),
+        ("csv_trailing_commas.csv", &[]),
+        ("csv_matlab_writematrix.csv", &["--sample-rate", "50kHz"]),
+        ("ros2_extra_channels.mcap", &[]),
+        ("ros2_jitter5.mcap", &[]),
+        ("ros2_extra_channels.mcap", &["--input-channel", "u"]),
+    ] {
+        let v = simulate_input(&fixture(file), extra);
+        for k in [
+            "duration_s",
+            "u_max_v",
+            "u_min_v",
+            "max_abs_error_um",
+            "ise_um2_s",
+        ] {
+            let (a, b) = (v[k].as_f64().unwrap(), want[k].as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-9 * b.abs(),
+                "{file} {extra:?}: {k} {a} vs {b}"
+            );
+        }
+    }
+    // Named by the identify flags; a column in another unit is refused.
+    let f = fixture("csv_excel_de.csv");
+    let e = fails(&["simulate", "--input", s(&f), "--input-channel", "y"]);
+    assert!(
+        e.contains("csv_excel_de.csv: channel y is in um, expected a voltage in V"),
+        "{e}"
+    );
+    let e = fails(&[
+        "simulate",
+        "--input",
+        s(&fixture("csv_matlab_writematrix.csv")),
+    ]);
+    assert!(e.contains("give the rate with --sample-rate"), "{e}");
+    let e = fails(&[
+        "simulate",
+        "--input",
+        s(&fixture("ros2_extra_channels.mcap")),
+        "--input-channel",
+        "/w",
+    ]);
+    assert!(
+        e.contains("no numeric channel named /w") && e.contains("/y_ref"),
+        "{e}"
+    );
+}
+
+// ---- issue 10 item 12: ROS 2 bags as recorded (tests/fixtures/ros2_jitter*.mcap, made by
+// tests/crosscheck/make_ros2_fixtures.py: /u and /y logged independently, +-1 % and +-5 %).
+
+#[test]
+fn independently_stamped_bags_are_put_on_one_grid_with_the_jitter_reported() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let want = first_1024(dir.path(), |v| v);
+    for (file, max_u) in [("ros2_jitter1.mcap", "1.0"), ("ros2_jitter5.mcap", "5.0")] {
+        let f = fixture(file);
+        for extra in [&[][..], &["--sample-rate", "50kHz"]] {
+            let r = identify(&f, "256", extra);
+            assert_eq!(r["samples"], 1024, "{file}");
+            assert_eq!(r["sample_rate_hz"], 50_000.0, "{file} {extra:?}");
+            // Nearest sample: the recorded values, so the model of the CSV's samples.
+            let d = rel_diff(&coefficients(&r), &want);
+            assert!(d <= 1e-9, "{file}: model differs from the CSV's by {d:e}");
+            let n = notes(&r);
+            let grid = n
+                .iter()
+                .find(|x| x.contains("uniform grid"))
+                .expect("a note");
+            assert!(
+                grid.contains("by nearest sample") && grid.contains(&format!("/u max {max_u}")),
+                "{file}: {grid}"
+            );
+        }
+        // A nominal rate 1 % off drifts 10 periods over the bag: refused, naming both.
+        let e = fails(&["identify", s(&f), "--nk", "1", "--sample-rate", "50.5kHz"]);
+        assert!(
+            e.contains(file)
+                && e.contains("uniform grid at 50500 Hz (--sample-rate; the stamps give 50000")
+                && e.contains("at most 10.000 % is accepted"),
+            "{e}"
+        );
+    }
+    // compare validates on the aligned bag as on the CSV.
+    let model = dir.path().join("m.toml");
+    let csv = dir.path().join("first_1024.csv");
+    ok_text(&[
+        "identify",
+        s(&csv),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "--nperseg",
+        "256",
+        "-o",
+        s(&model),
+    ]);
+    let a = ok_json(&["compare", s(&model), s(&csv), "--json"]);
+    let b = ok_json(&[
+        "compare",
+        s(&model),
+        s(&fixture("ros2_jitter1.mcap")),
+        "--json",
+    ]);
+    assert_eq!(a["fit_percent"], b["fit_percent"], "{a} {b}");
+}
+
+// ---- issue 11 (CSV parts): NaN times, huge headers, huge time steps.
+
+#[test]
+fn csv_nan_times_huge_headers_and_huge_steps_exit_2_without_panic() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let bj = root().join("data/plant/actuator_bj.toml");
+    // A NaN time: NaN comparisons are false, so it used to pass identify and compare.
+    let nan = dir.path().join("nan_t.csv");
+    let mut text = String::from("time_s,voltage_v,output_um\n");
+    for k in 0..300 {
+        let t = if k == 100 {
+            "NaN".to_string()
+        } else {
+            format!("{}", k as f64 * 2e-5)
+        };
+        text.push_str(&format!("{t},{},{}\n", (k % 7) as f64, (k % 5) as f64));
+    }
+    std::fs::write(&nan, text).expect("write");
+    for args in [
+        vec!["identify", s(&nan), "--nk", "1"],
+        vec!["compare", s(&bj), s(&nan)],
+        vec!["simulate", "--input", s(&nan)],
+    ] {
+        let e = fails(&args);
+        assert!(
+            e.contains("nan_t.csv, line 102: NaN in column time_s is not finite"),
+            "{args:?}: {e}"
+        );
+    }
+    // 10^7 columns: refused on the header, with a short message.
+    let wide = dir.path().join("wide.csv");
+    let mut header = "c,".repeat(10_000_000);
+    header.push_str("c\n0\n");
+    std::fs::write(&wide, header).expect("write");
+    let e = fails(&["identify", s(&wide), "--nk", "1"]);
+    assert!(
+        e.contains(
+            "wide.csv: the header has 10000001 columns, more than the 1024 a record may have"
+        ),
+        "{}",
+        &e[..e.len().min(500)]
+    );
+    assert!(e.len() < 400, "a {} byte message", e.len());
+    // Time steps of 1e300 s: a held signal of 1e300 samples is refused, not allocated.
+    let big = dir.path().join("big.csv");
+    std::fs::write(&big, "time_s,voltage_v,reference_um\n0,0,0\n1e300,1,1\n").expect("write");
+    for args in [
+        vec!["simulate", "--input", s(&big)],
+        vec!["simulate", "--reference", s(&big)],
+        vec!["simulate", "--input", s(&big), "--plant", s(&bj)],
+    ] {
+        let e = fails(&args);
+        assert!(
+            e.contains("big.csv: its time span of 1e300 s") && e.contains("more than the 67108864"),
+            "{args:?}: {e}"
+        );
+    }
+    // A record listing many channels names a handful and counts the rest.
+    let many = dir.path().join("many.csv");
+    let names: Vec<String> = (0..200).map(|k| format!("ch{k}")).collect();
+    let row: Vec<&str> = vec!["1"; 200];
+    std::fs::write(
+        &many,
+        format!(
+            "t,{}\n0,{}\n1e-3,{}\n",
+            names.join(","),
+            row.join(","),
+            row.join(",")
+        ),
+    )
+    .expect("write");
+    let e = fails(&["identify", s(&many), "--nk", "1"]);
+    assert!(
+        e.contains("200 channels") && e.contains("and 192 more"),
+        "{e}"
+    );
+    assert!(e.len() < 600, "{e}");
 }

@@ -253,10 +253,18 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
         notes.push(format!(
             "no header line: the columns are called col1 .. col{width}"
         ));
-        ((1..=width).map(|j| format!("col{j}")).collect(), Some(first_rec))
+        (
+            (1..=width).map(|j| format!("col{j}")).collect(),
+            Some(first_rec),
+        )
     } else {
         file_lines.next();
-        ((0..width).map(|j| text(&first_rec[j])).collect::<Vec<String>>(), None)
+        (
+            (0..width)
+                .map(|j| text(&first_rec[j]))
+                .collect::<Vec<String>>(),
+            None,
+        )
     };
     let time = headers.iter().position(|h| is_time(h));
     let scale = match time {
@@ -289,9 +297,10 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
         if rec.len() == 1 && rec[0].is_empty() {
             continue; // a line of blanks
         }
-        let line = file_lines
-            .next()
-            .map_or_else(|| rec.position().map_or(i as u64 + 1, |p| p.line()), |l| l.0);
+        let line = file_lines.next().map_or_else(
+            || rec.position().map_or(i as u64 + 1, |p| p.line()),
+            |l| l.0,
+        );
         let row_err = |message: String| Error::Csv {
             path: path.to_path_buf(),
             row: Some(line),
@@ -307,9 +316,18 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
         for (j, column) in columns.iter_mut().enumerate() {
             let cell = std::str::from_utf8(&rec[j]).unwrap_or("");
             let v = match number(cell, decimal_comma) {
-                Some(v) => v * if Some(j) == time { scale.unwrap_or(1.0) } else { 1.0 },
-                None if Some(j) == time => time_with_unit(cell, decimal_comma)
-                    .ok_or_else(|| row_err(format!("`{cell}` in column {} is not a time", headers[j])))?,
+                Some(v) => {
+                    v * if Some(j) == time {
+                        scale.unwrap_or(1.0)
+                    } else {
+                        1.0
+                    }
+                }
+                None if Some(j) == time => {
+                    time_with_unit(cell, decimal_comma).ok_or_else(|| {
+                        row_err(format!("`{cell}` in column {} is not a time", headers[j]))
+                    })?
+                }
                 None => {
                     let cell = String::from_utf8_lossy(&rec[j]);
                     let shown: String = cell.chars().take(40).collect();
@@ -370,7 +388,10 @@ impl Table {
             }
             let index = j == 0
                 && self.headers.len() > 1
-                && self.columns[0].iter().enumerate().all(|(k, &v)| v == k as f64);
+                && self.columns[0]
+                    .iter()
+                    .enumerate()
+                    .all(|(k, &v)| v == k as f64);
             if !index {
                 return Err(self.err(None, format!("column {} has no name in the header", j + 1)));
             }
@@ -474,7 +495,11 @@ pub fn held_samples(path: &Path, col: &Column, ts_s: f64) -> Result<usize> {
     let span = col.t_s[col.t_s.len() - 1] - col.t_s[0];
     // A span printed in decimal misses a whole number of periods by an ulp.
     let q = span / ts_s;
-    let n = if (q - q.round()).abs() < 1e-6 { q.round() } else { q.floor() } + 1.0;
+    let n = if (q - q.round()).abs() < 1e-6 {
+        q.round()
+    } else {
+        q.floor()
+    } + 1.0;
     check_held(n, ts_s).map_err(|message| Error::Csv {
         path: path.to_path_buf(),
         row: None,

@@ -194,10 +194,8 @@ impl Record {
             for c in channels.iter_mut().filter(|c| c.stamps_s.is_some()) {
                 let f = align::fit(c, 0.0, 1.0 / fs);
                 if f.max > align::MAX_JITTER {
-                    let source = format!(
-                        "--sample-rate; the stamps give {:.4} Hz",
-                        c.sample_rate_hz
-                    );
+                    let source =
+                        format!("--sample-rate; the stamps give {:.4} Hz", c.sample_rate_hz);
                     return Err(jitter_error(path, c, &f, fs, &source));
                 }
                 c.sample_rate_hz = fs;

@@ -60,7 +60,10 @@ fn signal_columns_hold_between_increasing_times_in_their_unit() {
         "{msg}"
     );
     let msg = e("time_s,voltage_v\n0,0\n0,1\n");
-    assert!(msg.contains("line 3: time 0 s in column time_s does not increase"), "{msg}");
+    assert!(
+        msg.contains("line 3: time 0 s in column time_s does not increase"),
+        "{msg}"
+    );
     let msg = e("voltage_v\n0\n1\n");
     assert!(msg.contains("no time column"), "{msg}");
     let msg = e("time_s,voltage_v\n0,0\n# note\n0.001,1,2\n");

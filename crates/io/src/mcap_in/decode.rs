@@ -314,8 +314,12 @@ impl Acc {
             bail!("sample rate {rate} Hz is not positive");
         }
         // Per-sample messages are stamped one by one: record::align puts them on a grid.
-        let stamps_s = (self.layout == Layout::PerSample)
-            .then(|| self.times.iter().map(|&t| (t - t0_ns) as f64 * 1e-9).collect());
+        let stamps_s = (self.layout == Layout::PerSample).then(|| {
+            self.times
+                .iter()
+                .map(|&t| (t - t0_ns) as f64 * 1e-9)
+                .collect()
+        });
         Ok(Channel {
             name: self.topic,
             unit: self.unit,

@@ -116,12 +116,16 @@ pub fn grid_rate(chans: &[(&Channel, f64)], nominal_hz: Option<f64>) -> (f64, St
     if (whole - fs).abs() <= (3.0 * se_hz).max(1e-9 * fs) {
         (
             whole,
-            format!("the stamps give {fs:.4} +- {se_hz:.4} Hz: the whole number within 3 standard errors"),
+            format!(
+                "the stamps give {fs:.4} +- {se_hz:.4} Hz: the whole number within 3 standard errors"
+            ),
         )
     } else {
         (
             fs,
-            format!("the stamps' least-squares rate, +- {se_hz:.4} Hz (give the nominal rate with --sample-rate)"),
+            format!(
+                "the stamps' least-squares rate, +- {se_hz:.4} Hz (give the nominal rate with --sample-rate)"
+            ),
         )
     }
 }

@@ -110,7 +110,11 @@ fn csv_record(path: &Path, sample_rate_hz: Option<f64>) -> Result<Record> {
         (Some(tc), _) => {
             let t = &table.columns[tc];
             let fs = round_rate((n - 1) as f64 / (t[n - 1] - t[0]));
-            (fs, t[0], Some(t.iter().map(|v| v - t[0]).collect::<Vec<f64>>()))
+            (
+                fs,
+                t[0],
+                Some(t.iter().map(|v| v - t[0]).collect::<Vec<f64>>()),
+            )
         }
         (None, Some(fs)) => (fs, 0.0, None),
         (None, None) => {
@@ -171,7 +175,10 @@ impl Record {
         let (ch, why) = match (by_name, self.channels.len()) {
             (Some(c), _) => (c, "its name"),
             (None, 1) => (&self.channels[0], "the only channel"),
-            (None, 2) => (&self.channels[0], "the first of two, as identify takes them"),
+            (None, 2) => (
+                &self.channels[0],
+                "the first of two, as identify takes them",
+            ),
             (None, _) => {
                 return Err(Error::Channel {
                     path: self.path.clone(),

@@ -157,20 +157,31 @@ fn jittered_csv_stamps_go_on_a_grid_and_drift_is_refused() {
     let jit = |k: usize| [0.03, -0.03, 0.01, -0.02, 0.0][k % 5];
     let mut text = String::from("t,u,y\n");
     for k in 0..200 {
-        text.push_str(&format!("{},{},{}\n", (k as f64 + jit(k)) * 1e-3, k % 7, k % 3));
+        text.push_str(&format!(
+            "{},{},{}\n",
+            (k as f64 + jit(k)) * 1e-3,
+            k % 7,
+            k % 3
+        ));
     }
     std::fs::write(&p, &text).unwrap();
     let rec = Record::read(&p, None, None).unwrap();
     assert_eq!(rec.channels[0].sample_rate_hz, 1e3);
     let sel = rec.select(None, None).unwrap();
     assert_eq!(sel.data.len(), 200);
-    let note = sel.notes.iter().find(|n| n.contains("uniform grid")).unwrap();
+    let note = sel
+        .notes
+        .iter()
+        .find(|n| n.contains("uniform grid"))
+        .unwrap();
     assert!(
         note.contains("at 1000 Hz") && note.contains("u max 3.200 %"),
         "{note}"
     );
     // A nominal rate 1 % off drifts 2 periods over the record: refused.
-    let e = Record::read(&p, None, Some(1010.0)).unwrap_err().to_string();
+    let e = Record::read(&p, None, Some(1010.0))
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("non-uniform time stamps in column t") && e.contains("uniform grid at 1010 Hz"),
         "{e}"

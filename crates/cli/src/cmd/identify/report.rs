@@ -137,7 +137,11 @@ impl Report {
             output_unit: d.output().unit.clone(),
             samples: d.len(),
             sample_rate_hz: est.physical_rate.then(|| d.sample_rate_hz()),
-            frequency_unit: if est.physical_rate { "Hz" } else { "cycles/sample" },
+            frequency_unit: if est.physical_rate {
+                "Hz"
+            } else {
+                "cycles/sample"
+            },
             notes,
             input_delay_samples: r.model.as_ref().map(|m| m.nk),
             extra_delay_samples: forms.extra_delay_samples,
@@ -209,7 +213,10 @@ pub(super) fn print_report(r: &Report) {
         "{}: {} samples at {rate}; input {}, output {}",
         r.file, r.samples, r.input, r.output
     );
-    let (unit, digits) = (r.frequency_unit, if r.sample_rate_hz.is_some() { 1 } else { 5 });
+    let (unit, digits) = (
+        r.frequency_unit,
+        if r.sample_rate_hz.is_some() { 1 } else { 5 },
+    );
     for n in &r.notes {
         println!("  note: {n}");
     }
@@ -292,9 +299,9 @@ pub(super) fn print_report(r: &Report) {
         } else {
             String::new()
         };
-        let us = r
-            .sample_rate_hz
-            .map_or(String::new(), |fs| format!(" ({:.1} us)", nk as f64 * 1e6 / fs));
+        let us = r.sample_rate_hz.map_or(String::new(), |fs| {
+            format!(" ({:.1} us)", nk as f64 * 1e6 / fs)
+        });
         println!("  input delay {}{us}{extra}", samples(nk));
     }
     print_roots(&format!("poles ({domain})"), &r.poles, unit);
