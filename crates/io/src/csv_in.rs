@@ -112,6 +112,18 @@ pub fn time_scale_s(unit: Option<&str>) -> Option<f64> {
     }
 }
 
+/// Seconds per unit of time column `h`'s header unit, or the message saying it is none
+/// of s, ms, us or ns.
+fn header_time_scale(h: &str) -> std::result::Result<f64, String> {
+    let unit = name_unit(h).1;
+    time_scale_s(unit.as_deref()).ok_or_else(|| {
+        format!(
+            "time column {h} is in `{}`: expected s, ms, us or ns (seconds when it has no unit)",
+            unit.unwrap_or_default()
+        )
+    })
+}
+
 /// Whether header cell `h` is a time column: `time`, `t` or `timestamp`, any case, with
 /// a unit or not (`t_s`, `time_ms`, `Time [s]`).
 fn is_time(h: &str) -> bool {
@@ -135,6 +147,27 @@ fn number(cell: &str, decimal_comma: bool) -> Option<f64> {
     }
 }
 
+/// The value of a cell of a row (in seconds in the time column, whose header unit has
+/// `scale` seconds, or whose cells carry their unit), or what is wrong with it.
+fn cell_value(
+    raw: &[u8],
+    is_time: bool,
+    scale: Option<f64>,
+    decimal_comma: bool,
+) -> std::result::Result<f64, (String, &'static str)> {
+    let cell = std::str::from_utf8(raw).unwrap_or("");
+    match number(cell, decimal_comma) {
+        Some(v) if is_time => Ok(v * scale.unwrap_or(1.0)),
+        Some(v) => Ok(v),
+        None if is_time => time_with_unit(cell, decimal_comma)
+            .ok_or_else(|| (cell.chars().take(40).collect(), "time")),
+        None => {
+            let shown: String = String::from_utf8_lossy(raw).chars().take(40).collect();
+            Err((shown, "number"))
+        }
+    }
+}
+
 /// A time cell with its unit (`0.001 sec`, `2 ms`), in seconds.
 fn time_with_unit(cell: &str, decimal_comma: bool) -> Option<f64> {
     let c = cell.trim();
@@ -144,12 +177,11 @@ fn time_with_unit(cell: &str, decimal_comma: bool) -> Option<f64> {
 }
 
 /// The separator: an Excel `sep=X` first line names it; else the one of `,`, `;`, tab
-/// that the first line uses most, outside quotes (`,` on a tie).
-fn separator(first: &[u8]) -> (u8, bool) {
-    if let Some(rest) = first.strip_prefix(b"sep=") {
-        if let [d, ..] = rest {
-            return (*d, true);
-        }
+/// that the first line uses most, outside quotes (`,` on a tie). With whether the first
+/// line is that `sep=` line, and how many separators the first line has.
+fn separator(first: &[u8]) -> (u8, bool, usize) {
+    if let Some([d, ..]) = first.strip_prefix(b"sep=") {
+        return (*d, true, 0);
     }
     let mut count = [0usize; 3];
     let mut quoted = false;
@@ -162,12 +194,11 @@ fn separator(first: &[u8]) -> (u8, bool) {
             _ => {}
         }
     }
-    let d = match count {
-        [c, s, t] if s > c && s >= t => b';',
-        [c, _, t] if t > c => b'\t',
-        _ => b',',
-    };
-    (d, false)
+    match count {
+        [c, s, t] if s > c && s >= t => (b';', false, s),
+        [c, _, t] if t > c => (b'\t', false, t),
+        [c, _, _] => (b',', false, c),
+    }
 }
 
 /// Read a CSV file by the rules above. It needs at least two rows.
@@ -213,7 +244,15 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
         .filter(|(_, l)| !l.trim_ascii().is_empty() && !l.starts_with(b"#"))
         .map(|(i, l)| (i as u64 + 1, l));
     let first = file_lines.clone().next().map_or(&b""[..], |(_, l)| l);
-    let (delim, sep_line) = separator(first.trim_ascii());
+    let (delim, sep_line, seps) = separator(first.trim_ascii());
+    // Counted on the line's bytes, before the CSV parser allocates per field (a trailing
+    // separator may leave one more, empty, cell: allowed for).
+    if seps > MAX_COLUMNS {
+        return Err(file_err(format!(
+            "the header has {} columns, more than the {MAX_COLUMNS} a record may have",
+            seps + 1
+        )));
+    }
     let body = if sep_line {
         file_lines.next();
         let at = first.as_ptr() as usize - bytes.as_ptr() as usize + first.len();
@@ -268,17 +307,7 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
     };
     let time = headers.iter().position(|h| is_time(h));
     let scale = match time {
-        Some(tc) => {
-            let unit = name_unit(&headers[tc]).1;
-            Some(time_scale_s(unit.as_deref()).ok_or_else(|| {
-                file_err(format!(
-                    "time column {} is in `{}`: expected s, ms, us or ns (seconds when it \
-                     has no unit)",
-                    headers[tc],
-                    unit.unwrap_or_default()
-                ))
-            })?)
-        }
+        Some(tc) => Some(header_time_scale(&headers[tc]).map_err(file_err)?),
         None => None,
     };
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width];
@@ -314,30 +343,11 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
             return Err(row_err(format!("{n} fields, the header has {width}")));
         }
         for (j, column) in columns.iter_mut().enumerate() {
-            let cell = std::str::from_utf8(&rec[j]).unwrap_or("");
-            let v = match number(cell, decimal_comma) {
-                Some(v) => {
-                    v * if Some(j) == time {
-                        scale.unwrap_or(1.0)
-                    } else {
-                        1.0
-                    }
-                }
-                None if Some(j) == time => {
-                    time_with_unit(cell, decimal_comma).ok_or_else(|| {
-                        row_err(format!("`{cell}` in column {} is not a time", headers[j]))
-                    })?
-                }
-                None => {
-                    let cell = String::from_utf8_lossy(&rec[j]);
-                    let shown: String = cell.chars().take(40).collect();
-                    return Err(row_err(format!(
-                        "`{shown}` in column {} is not a number",
-                        headers[j]
-                    )));
-                }
-            };
-            comma_seen |= decimal_comma && cell.contains(',');
+            let is_time = Some(j) == time;
+            let v = cell_value(&rec[j], is_time, scale, decimal_comma).map_err(|(c, what)| {
+                row_err(format!("`{c}` in column {} is not a {what}", headers[j]))
+            })?;
+            comma_seen |= decimal_comma && rec[j].contains(&b',');
             column.push(v);
         }
         lines.push(line);
@@ -345,41 +355,50 @@ fn parse_table(path: &Path, bytes: &[u8], min_rows: usize) -> Result<Table> {
     if comma_seen {
         notes.push("read `,` in numbers as the decimal comma (`;`- or tab-separated file)".into());
     }
-    let mut table = Table {
+    Table {
         path: path.to_path_buf(),
         headers,
         columns,
         lines,
         time,
         notes,
-    };
-    table.drop_index_column()?;
-    let n = table.lines.len();
-    if n < min_rows {
-        return Err(file_err(match min_rows {
-            2 => format!("needs at least two samples, found {n}"),
-            _ => format!("needs at least {min_rows} rows, found {n}"),
-        }));
     }
-    if let Some(tc) = table.time {
-        table.finite(tc)?;
-        let t = &table.columns[tc];
-        if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
-            return Err(table.err(
-                Some(k),
-                format!(
-                    "time {} s in column {} does not increase (previous {} s)",
-                    t[k],
-                    table.headers[tc],
-                    t[k - 1]
-                ),
-            ));
-        }
-    }
-    Ok(table)
+    .checked(min_rows)
 }
 
 impl Table {
+    /// The checks on a table read: an unnamed row index dropped, at least `min_rows`
+    /// rows, times finite and increasing.
+    fn checked(mut self, min_rows: usize) -> Result<Table> {
+        self.drop_index_column()?;
+        let n = self.lines.len();
+        if n < min_rows {
+            return Err(self.err(
+                None,
+                match min_rows {
+                    2 => format!("needs at least two samples, found {n}"),
+                    _ => format!("needs at least {min_rows} rows, found {n}"),
+                },
+            ));
+        }
+        if let Some(tc) = self.time {
+            self.finite(tc)?;
+            let t = &self.columns[tc];
+            if let Some(k) = (1..t.len()).find(|&k| !(t[k] > t[k - 1])) {
+                return Err(self.err(
+                    Some(k),
+                    format!(
+                        "time {} s in column {} does not increase (previous {} s)",
+                        t[k],
+                        self.headers[tc],
+                        t[k - 1]
+                    ),
+                ));
+            }
+        }
+        Ok(self)
+    }
+
     /// A first column with no name holding 0, 1, 2, ...: the row index pandas writes.
     fn drop_index_column(&mut self) -> Result<()> {
         for (j, h) in self.headers.iter().enumerate() {
