@@ -5,8 +5,9 @@
 //!   `position [um]` or `position (um)` ([`name_unit`]); quoted or not. A file whose
 //!   first line is all numbers has no header (MATLAB `writematrix`, LabVIEW "Write To
 //!   Spreadsheet File"): its columns are called `col1`, `col2`, ...
-//! - Separators: `,`, `;` or a tab, whichever the header line uses most (`,` on a tie),
-//!   or the one an Excel `sep=;` first line names. With `;` or tab separators a comma
+//! - Separators: `;` or a tab when the first line has them (and no more commas than
+//!   one a field, as decimal commas), else `,`; or the one an Excel `sep=;` first line
+//!   names. With `;` or tab separators a comma
 //!   inside a number is a decimal comma (`0,5` is 0.5, as Excel writes CSV in locales
 //!   that use one); with `,` separators there are no decimal commas.
 //! - A UTF-8 byte-order mark is skipped; UTF-16 files are refused with a message.
@@ -176,8 +177,8 @@ fn time_with_unit(cell: &str, decimal_comma: bool) -> Option<f64> {
     Some(number(&c[..split], decimal_comma)? * scale)
 }
 
-/// The separator: an Excel `sep=X` first line names it; else the one of `,`, `;`, tab
-/// that the first line uses most, outside quotes (`,` on a tie). With whether the first
+/// The separator: an Excel `sep=X` first line names it; else `;` or tab when the first
+/// line has them outside quotes and at most one comma a field, else `,`. With whether the first
 /// line is that `sep=` line, and how many separators the first line has.
 fn separator(first: &[u8]) -> (u8, bool, usize) {
     if let Some([d, ..]) = first.strip_prefix(b"sep=") {
@@ -194,9 +195,10 @@ fn separator(first: &[u8]) -> (u8, bool, usize) {
             _ => {}
         }
     }
+    // With `;` or tab separators each number may hold one decimal comma.
     match count {
-        [c, s, t] if s > c && s >= t => (b';', false, s),
-        [c, _, t] if t > c => (b'\t', false, t),
+        [c, s, t] if s > 0 && s >= t && c <= s + 1 => (b';', false, s),
+        [c, _, t] if t > 0 && c <= t + 1 => (b'\t', false, t),
         [c, _, _] => (b',', false, c),
     }
 }

@@ -126,6 +126,14 @@ fn dialects_of_other_writers() {
         (vec!["col1".into(), "col2".into()], None)
     );
     assert_eq!(t.columns[0], [1.5, -2.0]);
+    // Excel in a decimal-comma locale, no header.
+    let t = table("e.csv", b"0,5;1,25\r\n-2;1\r\n").unwrap();
+    assert_eq!(
+        (t.columns[0].clone(), t.columns[1].clone()),
+        (vec![0.5, -2.0], vec![1.25, 1.0])
+    );
+    let t = table("e.txt", b"0,5\t1,25\n-2\t1\n").unwrap();
+    assert_eq!(t.columns[1], [1.25, 1.0]);
     // With `,` separators a comma is a separator, never a decimal comma.
     let e = table("c.csv", b"t,u\n0,1,5\n1,2\n")
         .unwrap_err()
