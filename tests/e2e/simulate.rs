@@ -212,7 +212,10 @@ fn reference_and_input_files() {
     // The only column is the input (as identify chooses channels); not in V: refused.
     std::fs::write(&u, "time_s,position_um\n0,0\n0.001,1\n").unwrap();
     let err = fails(&["--input", u.to_str().unwrap()]);
-    assert!(err.contains("position_um is in um, expected a voltage in V"), "{err}");
+    assert!(
+        err.contains("position_um is in um, expected a voltage in V"),
+        "{err}"
+    );
 }
 
 #[test]
