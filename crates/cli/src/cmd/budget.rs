@@ -133,6 +133,11 @@ fn text(b: &Budget, plant: &str, controller: &str, ts: f64) -> String {
             hz(f90)
         );
     }
+    for (name, steps) in &b.doubtful {
+        s += &format!(
+            "  warning: {name}: the signal it quantises moves by {steps:.3} steps RMS, too little for white quantisation error; the figure above is then not a prediction (the error may be a constant or a limit cycle: run simulate --noise --quantization)\n"
+        );
+    }
     s += "  the floor disturbance is its expected power over the amplitude and frequency it is drawn with; quantisation is taken as white, lsb^2/12\n";
     s
 }
@@ -152,6 +157,8 @@ fn json(b: &Budget, pid: &Pid, ts: f64) -> serde_json::Value {
         "total_rms_nm": b.total_rms_um * 1e3,
         "resolution_6sigma_nm": b.resolution_6sigma_um() * 1e3,
         "half_variance_below_hz": below(b, 0.5),
+        "command_rms_v": b.command_rms_v,
+        "doubtful_quantisers": b.doubtful.iter().map(|(n, steps)| serde_json::json!({"name": n, "rms_steps": steps})).collect::<Vec<_>>(),
         "sources": b.sources.iter().map(|s| serde_json::json!({
             "name": s.name,
             "path": s.path.transfer(),

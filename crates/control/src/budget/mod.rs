@@ -160,6 +160,13 @@ pub struct Budget {
     pub total_rms_um: f64,
     /// Cumulative total RMS (um) on `freqs_hz`.
     pub cumulative_um: Vec<f64>,
+    /// RMS of the controller's command `u` the stochastic sources cause (V).
+    pub command_rms_v: f64,
+    /// Quantisers whose white-noise model is doubtful: the signal they quantise moves
+    /// by less than two steps RMS, so the error is not white (it may be a constant or
+    /// a limit cycle; `simulate --quantization` shows which). Each entry names the
+    /// source and the signal's RMS in steps.
+    pub doubtful: Vec<(String, f64)>,
 }
 
 impl Budget {
@@ -177,8 +184,10 @@ pub fn budget(lp: &BudgetLoop, sources: &[Source]) -> Result<Budget> {
     let mut shares = Vec::with_capacity(sources.len());
     let mut total_var = 0.0;
     let mut total_cum = vec![0.0; freqs.len()];
+    let mut command_var = 0.0;
     for s in sources {
         check_source(s)?;
+        command_var += cl.command_variance(s)?;
         let var = cl.variance(s)?;
         let cum = cl.cumulative_variance(s, &freqs);
         for (t, c) in total_cum.iter_mut().zip(&cum) {
@@ -192,11 +201,28 @@ pub fn budget(lp: &BudgetLoop, sources: &[Source]) -> Result<Budget> {
             cumulative_um: cum.iter().map(|v| v.sqrt()).collect(),
         });
     }
+    // The signal each quantiser sees moves with the position (sensor side) or the
+    // command (actuator side).
+    let doubtful = sources
+        .iter()
+        .filter_map(|s| match s.spectrum {
+            Spectrum::Quantization { lsb } => {
+                let moves = match s.path {
+                    Path::Actuator => command_var.sqrt(),
+                    _ => total_var.sqrt(),
+                };
+                (moves < 2.0 * lsb).then(|| (s.name.clone(), moves / lsb))
+            }
+            _ => None,
+        })
+        .collect();
     Ok(Budget {
         freqs_hz: freqs,
         sources: shares,
         total_rms_um: total_var.sqrt(),
         cumulative_um: total_cum.iter().map(|v| v.sqrt()).collect(),
+        command_rms_v: command_var.sqrt(),
+        doubtful,
     })
 }
 
@@ -339,6 +365,7 @@ struct ClosedLoop {
     b_meas: DVector<f64>,
     b_volt: DVector<f64>,
     c_pos: DVector<f64>,
+    c_u: DVector<f64>,
     ts_s: f64,
     g: Ss,
     c: Ss,
@@ -372,6 +399,10 @@ impl ClosedLoop {
         b_volt.rows_mut(0, ng).copy_from(&g.b);
         let mut c_pos = DVector::<f64>::zeros(n);
         c_pos.rows_mut(0, ng).copy_from(&g.c);
+        // u = Cc x_c + Dc e, e = -(Cg x_g + d + n).
+        let mut c_u = DVector::<f64>::zeros(n);
+        c_u.rows_mut(0, ng).copy_from(&(-(&g.c * c.d)));
+        c_u.rows_mut(ng, nc).copy_from(&c.c);
         let eig = a.clone().complex_eigenvalues();
         if let Some(p) = eig.iter().find(|p| p.norm() >= 1.0) {
             return Err(ControlError::InvalidParameter {
@@ -387,6 +418,7 @@ impl ClosedLoop {
             b_meas,
             b_volt,
             c_pos,
+            c_u,
             ts_s: lp.ts_s,
             g: g.clone(),
             c: c.clone(),
@@ -402,12 +434,31 @@ impl ClosedLoop {
         }
     }
 
-    /// Exact variance of the source's contribution.
+    /// Exact variance of the source's contribution to the position.
     fn variance(&self, s: &Source) -> Result<f64> {
-        let (b, dd) = self.path(s.path);
+        let (_, dd) = self.path(s.path);
+        self.variance_of(s, &self.c_pos, dd)
+    }
+
+    /// Exact variance of the source's contribution to the controller's command `u`
+    /// (before the DAC), the stochastic sources only (the disturbance is slow).
+    fn command_variance(&self, s: &Source) -> Result<f64> {
+        if matches!(s.spectrum, Spectrum::RandomSine { .. }) {
+            return Ok(0.0);
+        }
+        let du = match s.path {
+            Path::Actuator => 0.0,
+            Path::Sensor | Path::Stage => -self.c.d,
+        };
+        self.variance_of(s, &self.c_u, du)
+    }
+
+    /// Variance of the output `c_out x + dd w` for the source's input `w`.
+    fn variance_of(&self, s: &Source, c_out: &DVector<f64>, dd: f64) -> Result<f64> {
+        let (b, _) = self.path(s.path);
         match &s.spectrum {
             Spectrum::Quantization { lsb } => {
-                Ok(lsb * lsb / 12.0 * white_variance(&self.a, b, &self.c_pos, dd))
+                Ok(lsb * lsb / 12.0 * white_variance(&self.a, b, c_out, dd))
             }
             Spectrum::Shaped { sd, c, d } => {
                 let f = zpoly_ss(
@@ -430,7 +481,7 @@ impl ClosedLoop {
                 bb.rows_mut(nf, n).copy_from(&(b * df));
                 let mut cc = DVector::<f64>::zeros(n + nf);
                 cc.rows_mut(0, nf).copy_from(&(&cf * dd));
-                cc.rows_mut(nf, n).copy_from(&self.c_pos);
+                cc.rows_mut(nf, n).copy_from(c_out);
                 Ok(sd * sd * white_variance(&a, &bb, &cc, dd * df))
             }
             Spectrum::RandomSine {

@@ -253,3 +253,38 @@ fn an_unstable_loop_has_no_budget() {
             .contains("quantisation step")
     );
 }
+
+#[test]
+fn a_quantiser_the_signal_barely_moves_is_flagged_as_not_white() {
+    let lp = resonant_loop();
+    let sensor = Source {
+        name: "sensor".into(),
+        path: Path::Sensor,
+        spectrum: Spectrum::Shaped {
+            sd: 0.002,
+            c: vec![1.0],
+            d: vec![1.0],
+        },
+    };
+    let coarse = Source {
+        name: "DAC".into(),
+        path: Path::Actuator,
+        spectrum: Spectrum::Quantization { lsb: 0.3 },
+    };
+    let b = budget(&lp, &[sensor.clone(), coarse]).unwrap();
+    assert_eq!(b.doubtful.len(), 1, "{:?}", b.doubtful);
+    assert_eq!(b.doubtful[0].0, "DAC");
+    // A fine DAC under a command that moves by many of its steps is taken as white.
+    let fine = Source {
+        name: "DAC".into(),
+        path: Path::Actuator,
+        spectrum: Spectrum::Quantization { lsb: 1e-7 },
+    };
+    let b = budget(&lp, &[sensor, fine]).unwrap();
+    assert!(
+        b.doubtful.is_empty(),
+        "{:?} (command {:.3e} V RMS)",
+        b.doubtful,
+        b.command_rms_v
+    );
+}
