@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
+use crate::plant_file::reader::{magnitude, sample_period};
+use crate::plant_file::schema::MAX_MODEL_ORDER;
 use crate::source::{Source, parse_toml};
 
 /// The embedded controllers: ZN-PI (Eq 5.6), ISE-PI (Eq 4.6), PI-D (Eqs 4.9, 4.10).
@@ -226,6 +228,24 @@ impl ControllerSpec {
     }
 }
 
+/// The gains and times a controller file may give, in magnitude (0 allowed): gains
+/// 1e-12 to 1e12, times 1e-12 s to 1e6 s. kp, ki or tf_s of 1e308 or 1e-308 broke the
+/// frequency grids of every command that reads a controller.
+pub const PID_GAIN_RANGE: (f64, f64) = (1e-12, 1e12);
+/// See [`PID_GAIN_RANGE`].
+pub const PID_TIME_RANGE_S: (f64, f64) = (1e-12, 1e6);
+
+fn pid_ranges(src: &Source, pid: &Pid) -> Result<()> {
+    for (key, v) in [("kp", pid.kp), ("ki", pid.ki), ("kd", pid.kd)] {
+        magnitude(src, "pid", key, v, PID_GAIN_RANGE, true)?;
+    }
+    magnitude(src, "pid", "tf_s", pid.tf_s, PID_TIME_RANGE_S, true)?;
+    if let AntiWindup::BackCalculation { tt_s } = pid.anti_windup {
+        magnitude(src, "pid", "anti_windup", tt_s, PID_TIME_RANGE_S, false)?;
+    }
+    Ok(())
+}
+
 /// Parse a controller file.
 pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
     let c: ControllerFile = parse_toml(&src.name, &src.text)?;
@@ -236,6 +256,7 @@ pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
             format!("expected version 1, found {}", c.version),
         ));
     }
+    pid_ranges(src, &c.pid)?;
     c.pid.validate().map_err(|e| src.err_at("pid", "kp", e))?;
     if let Some(d) = &c.discrete {
         if !(d.ts_s > 0.0 && d.ts_s.is_finite()) {
@@ -244,6 +265,34 @@ pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
                 "ts_s",
                 format!("expected a positive period in seconds, found {}", d.ts_s),
             ));
+        }
+        sample_period(src, "discrete", "ts_s", d.ts_s)?;
+        let polys = [
+            ("num_z", Some(&d.num_z)),
+            ("den_z", Some(&d.den_z)),
+            ("measurement_num_z", d.measurement_num_z.as_ref()),
+            ("measurement_den_z", d.measurement_den_z.as_ref()),
+        ];
+        for (key, v) in polys {
+            let Some(v) = v else { continue };
+            if v.len() > MAX_MODEL_ORDER + 1 {
+                return Err(src.err_at(
+                    "discrete",
+                    key,
+                    format!(
+                        "{} coefficients: at most {} are accepted",
+                        v.len(),
+                        MAX_MODEL_ORDER + 1
+                    ),
+                ));
+            }
+            if let Some(i) = v.iter().position(|x| !(x.is_finite() && x.abs() <= 1e300)) {
+                return Err(src.err_at(
+                    "discrete",
+                    key,
+                    format!("entry {i} is {}, expected a finite number", v[i]),
+                ));
+            }
         }
     }
     Ok(ControllerSpec {

@@ -28,6 +28,7 @@ pub fn read_frf(path: &Path) -> Result<Frf> {
     let cr = table.column(&["re"]).map_err(header)?;
     let ci = table.column(&["im"]).map_err(header)?;
     let cc = table.column(&["coherence"]).ok();
+    check_values(&table, path, [cf, cr, ci], cc)?;
     let col = |j: usize| table.columns[j].clone();
     let h = col(cr)
         .into_iter()
@@ -39,6 +40,51 @@ pub fn read_frf(path: &Path) -> Result<Frf> {
         row: None,
         message: e.to_string(),
     })
+}
+
+/// The largest response magnitude accepted, 1e12 (in the model's units).
+pub const MAX_FRF_MAGNITUDE: f64 = 1e12;
+
+/// Every number of the table where it is read: frequencies finite, positive and at most
+/// 1 GHz, responses finite and at most [`MAX_FRF_MAGNITUDE`], coherences in [0, 1];
+/// the message names the line and the column.
+fn check_values(
+    table: &crate::csv_in::Table,
+    path: &Path,
+    [cf, cr, ci]: [usize; 3],
+    cc: Option<usize>,
+) -> Result<()> {
+    let checks: [(usize, &str, fn(f64) -> bool); 3] = [
+        (cf, "a frequency above 0 and at most 1 GHz", |v| {
+            v > 0.0 && v <= 1e9
+        }),
+        (cr, "a finite number of magnitude at most 1e12", |v| {
+            v.abs() <= MAX_FRF_MAGNITUDE
+        }),
+        (ci, "a finite number of magnitude at most 1e12", |v| {
+            v.abs() <= MAX_FRF_MAGNITUDE
+        }),
+    ];
+    let coh = cc.map(|j| {
+        (
+            j,
+            "a coherence from 0 to 1",
+            (|v| (0.0..=1.0).contains(&v)) as fn(f64) -> bool,
+        )
+    });
+    for (j, want, ok) in checks.into_iter().chain(coh) {
+        if let Some(i) = table.columns[j].iter().position(|&v| !ok(v)) {
+            return Err(Error::Csv {
+                path: path.to_path_buf(),
+                row: table.lines.get(i).copied(),
+                message: format!(
+                    "column {}: {} is not {want}",
+                    table.headers[j], table.columns[j][i]
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Write `frf` as CSV to `w` (numbers in Rust's shortest round-trip form).
@@ -87,6 +133,31 @@ mod tests {
         assert!(
             text.starts_with("f_hz,re,im,coherence\n10,-0.1,0.2,0.9\n"),
             "{text}"
+        );
+    }
+
+    #[test]
+    fn numbers_out_of_range_are_refused_with_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("frf.csv");
+        for (row, want) in [
+            ("1e400,1,0", "line 3: column f_hz: inf is not a frequency"),
+            ("-5,1,0", "line 3: column f_hz: -5 is not a frequency"),
+            ("20,NaN,0", "line 3: column re: NaN is not a finite number"),
+            (
+                "20,1,1e13",
+                "line 3: column im: 10000000000000 is not a finite",
+            ),
+        ] {
+            std::fs::write(&p, format!("f_hz,re,im\n10,1,0\n{row}\n")).unwrap();
+            let e = read_frf(&p).unwrap_err().to_string();
+            assert!(e.contains(want), "{row}: {e}");
+        }
+        std::fs::write(&p, "f_hz,re,im,coherence\n10,1,0,1.5\n").unwrap();
+        let e = read_frf(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("line 2: column coherence: 1.5 is not a coherence"),
+            "{e}"
         );
     }
 

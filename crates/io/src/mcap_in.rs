@@ -13,9 +13,8 @@
 //!    decompressed record by record; chunks that hold none of the channels being
 //!    decoded (by their message indexes) are not read at all, and other channels'
 //!    messages are passed over.
-//! 3. Without a summary or chunk indexes (files written without them, or truncated
-//!    ones), or when the statistics count messages that the chunks do not hold, a
-//!    linear scan from the start, streaming one record at a time.
+//! 3. Without a summary, or without chunk indexes (files written so), a linear scan
+//!    from the start, streaming one record at a time.
 //!
 //! Memory is the decoded samples of the selected channels plus one record and the
 //! decompressor's window, whatever the chunk size. Message counts from the statistics
@@ -27,11 +26,26 @@
 //! index is checked before any chunk is read (its bytes must lie inside the file, and
 //! its declared uncompressed size must be at most 64 times the file size and 4 GiB),
 //! and the same bound limits every record length, in chunks and in the linear scan.
-//! Chunk CRCs are checked (when the writer stored one). Any record error reads
-//! "corrupt or truncated MCAP file" and names the file.
+//!
+//! Every CRC the file carries is checked (those the writer stored; a zero CRC means
+//! none): the Header record must lie inside the file and parse; the Footer's summary
+//! CRC and the DataEnd's data section CRC are checked before anything is decoded (a
+//! streamed pass over the file, `integrity`); each chunk's CRC is checked at the end of
+//! the chunk, and a message that does not decode in a chunk is reported only once the
+//! chunk's CRC has passed, so that damage reads "chunk CRC mismatch", not "not valid
+//! JSON". The message counts of the Statistics record must equal those read. Any of
+//! these failing reads "corrupt or truncated MCAP file: ..." and names the file and
+//! what failed.
+//!
+//! With [`set_recover`] (`--recover`), a damaged file is read instead by a linear scan
+//! that stops at the first damaged record and keeps what came before; a warning
+//! ([`take_warnings`]) says what failed, how many messages of each channel were read
+//! and, when the Statistics record was reached, how many were lost.
 
 mod cdr;
 mod decode;
+mod integrity;
+mod linear;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -39,12 +53,14 @@ use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use mcap::records::{ChunkIndex, Record, op};
+use mcap::records::{ChunkIndex, Record, Statistics, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
 use super::record::{Channel, Skipped, name_matches};
 use decode::Acc;
+use integrity::{damaged, mcap_error};
+pub use integrity::{set_recover, take_warnings};
 
 /// What to decode: `field` is the JSON field path of per-sample messages; with `only`,
 /// just the channels it names (by topic, a leading `/` optional).
@@ -63,6 +79,10 @@ struct Channels<'a> {
     sel: &'a Selection<'a>,
     path: &'a Path,
     by_id: BTreeMap<u16, Entry>,
+    /// The first message that did not decode: reported once the CRC that covers it has
+    /// passed (damage is a CRC mismatch, not a decoding error); no message is decoded
+    /// after it.
+    failed: Option<Error>,
 }
 
 impl<'a> Channels<'a> {
@@ -71,6 +91,7 @@ impl<'a> Channels<'a> {
             sel,
             path,
             by_id: BTreeMap::new(),
+            failed: None,
         }
     }
 
@@ -99,23 +120,50 @@ impl<'a> Channels<'a> {
             .collect()
     }
 
-    fn message(&mut self, id: u16, log_time: u64, data: &[u8]) -> Result<()> {
-        if let Some(Entry::Read(acc)) = self.by_id.get_mut(&id) {
-            let path = self.path;
-            acc.push(log_time, data).map_err(|source| Error::Decode {
-                path: path.to_path_buf(),
-                channel: acc.topic().to_string(),
-                source,
-            })?;
+    fn message(&mut self, id: u16, log_time: u64, data: &[u8]) {
+        if self.failed.is_some() {
+            return;
         }
-        Ok(())
+        if let Some(Entry::Read(acc)) = self.by_id.get_mut(&id) {
+            if let Err(source) = acc.push(log_time, data) {
+                self.failed = Some(Error::Decode {
+                    path: self.path.to_path_buf(),
+                    channel: acc.topic().to_string(),
+                    source,
+                });
+            }
+        }
     }
 
-    fn messages(&self, id: u16) -> u64 {
-        match self.by_id.get(&id) {
-            Some(Entry::Read(acc)) => acc.messages(),
-            _ => 0,
-        }
+    /// The deferred decoding error, if a message failed.
+    fn check(&mut self) -> Result<()> {
+        self.failed.take().map_or(Ok(()), Err)
+    }
+
+    /// Messages read of each channel being decoded: (id, topic, count).
+    fn counts(&self) -> Vec<(u16, String, u64)> {
+        self.by_id
+            .iter()
+            .filter_map(|(id, e)| match e {
+                Entry::Read(acc) => Some((*id, acc.topic().to_string(), acc.messages())),
+                Entry::Skip(_) => None,
+            })
+            .collect()
+    }
+
+    /// Where the Statistics record's message counts differ from those read:
+    /// `channel /u: 2048 in the statistics, 1523 read`, `; `-separated.
+    fn disagreements(&self, stats: &Statistics) -> Option<String> {
+        let off: Vec<String> = self
+            .counts()
+            .into_iter()
+            .filter_map(|(id, topic, n)| {
+                let want = *stats.channel_message_counts.get(&id)?;
+                (want != n).then(|| format!("channel {topic}: {want} in the statistics, {n} read"))
+            })
+            .take(4)
+            .collect();
+        (!off.is_empty()).then(|| off.join("; "))
     }
 
     fn finish(self, topics: impl Fn(u16) -> String) -> Result<(Vec<Channel>, Vec<Skipped>)> {
@@ -155,13 +203,6 @@ impl<'a> Channels<'a> {
     }
 }
 
-fn corrupt(path: &Path) -> impl Fn(mcap::McapError) -> Error + '_ {
-    move |source| Error::McapCorrupt {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 fn cannot_read(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
     move |source| Error::Read {
         path: path.to_path_buf(),
@@ -196,6 +237,8 @@ enum How {
     Indexed,
     /// From the start, record by record.
     Linear,
+    /// A damaged file, by a linear scan up to the damage (`--recover`).
+    Recovered,
 }
 
 fn read_how(
@@ -211,15 +254,47 @@ fn read_how(
         field: field.unwrap_or("value"),
         only,
     };
-    if let Ok(Some(summary)) = read_summary(&mut file, size, limit) {
-        if !summary.chunk_indexes.is_empty() {
-            if let Some((ch, sk)) = read_indexed(&mut file, size, limit, &summary, &sel, path)? {
-                return Ok((ch, sk, How::Indexed));
-            }
+    match read_checked(&mut file, size, limit, &sel, path) {
+        Err(e @ (Error::Mcap { .. } | Error::McapCorrupt { .. } | Error::Decode { .. }))
+            if integrity::recovering() =>
+        {
+            let (ch, sk) = linear::recover(file, limit, &sel, path, &e)?;
+            Ok((ch, sk, How::Recovered))
+        }
+        Err(Error::Mcap { path, message }) => Err(Error::Mcap {
+            path,
+            message: format!("{message} (--recover reads what precedes the damage)"),
+        }),
+        other => other,
+    }
+}
+
+/// Read a file whose integrity data (CRCs, Header, Footer, Statistics) all check out.
+fn read_checked(
+    file: &mut File,
+    size: u64,
+    limit: usize,
+    sel: &Selection<'_>,
+    path: &Path,
+) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
+    integrity::header(file, size, limit, path)?;
+    let footer = integrity::footer(file, size, path)?;
+    integrity::summary_crc(file, &footer, path)?;
+    integrity::data_crc(file, &footer, path)?;
+    let summary = read_summary(file, size, limit)
+        .map_err(|e| damaged(path, format!("the summary section is unreadable: {e}")))?;
+    match summary {
+        Some(s) if !s.chunk_indexes.is_empty() => {
+            let (ch, sk) = read_indexed(file, size, limit, &s, sel, path)?;
+            Ok((ch, sk, How::Indexed))
+        }
+        s => {
+            let f = file.try_clone().map_err(cannot_read(path))?;
+            let stats = s.and_then(|s| s.stats);
+            let (ch, sk) = linear::read(f, limit, sel, path, stats)?;
+            Ok((ch, sk, How::Linear))
         }
     }
-    let (ch, sk) = read_linear(file, limit, &sel, path)?;
-    Ok((ch, sk, How::Linear))
 }
 
 fn check_magic(file: &mut File, size: u64, path: &Path) -> Result<()> {
@@ -268,8 +343,8 @@ fn read_summary(
 }
 
 /// Read through the chunk indexes, one chunk at a time in file order, skipping the
-/// chunks that hold none of the selected channels; `None` when the statistics count
-/// messages of a selected channel that the chunks do not hold.
+/// chunks that hold none of the selected channels; the statistics' message counts of
+/// the selected channels must equal those read.
 fn read_indexed(
     file: &mut File,
     size: u64,
@@ -277,7 +352,7 @@ fn read_indexed(
     summary: &mcap::Summary,
     sel: &Selection<'_>,
     path: &Path,
-) -> Result<Option<(Vec<Channel>, Vec<Skipped>)>> {
+) -> Result<(Vec<Channel>, Vec<Skipped>)> {
     for ci in &summary.chunk_indexes {
         let end = ci
             .compressed_data_offset()
@@ -318,17 +393,13 @@ fn read_indexed(
     chunks.sort_by_key(|ci| ci.chunk_start_offset);
     for ci in chunks {
         read_chunk(file, ci, limit, path, &mut chans)?;
+        chans.check()?;
     }
-    if let Some(stats) = &summary.stats {
-        for id in &ids {
-            if stats
-                .channel_message_counts
-                .get(id)
-                .is_some_and(|&n| n != chans.messages(*id))
-            {
-                return Ok(None);
-            }
-        }
+    if let Some(off) = summary.stats.as_ref().and_then(|s| chans.disagreements(s)) {
+        return Err(damaged(
+            path,
+            format!("the Statistics record and the chunks disagree: {off}"),
+        ));
     }
     let topic_of = |id: u16| {
         summary
@@ -336,7 +407,7 @@ fn read_indexed(
             .get(&id)
             .map_or_else(|| format!("channel {id}"), |c| c.topic.clone())
     };
-    chans.finish(topic_of).map(Some)
+    chans.finish(topic_of)
 }
 
 /// Stream the records of the chunk `ci` from the file, decompressing as they are
@@ -348,15 +419,14 @@ fn read_chunk(
     path: &Path,
     chans: &mut Channels<'_>,
 ) -> Result<()> {
-    let io_err = |e: std::io::Error| corrupt(path)(e.into());
-    file.seek(SeekFrom::Start(ci.chunk_start_offset))
-        .map_err(io_err)?;
+    let at = ci.chunk_start_offset;
+    let io_err = |e: std::io::Error| mcap_error(path, e.into(), Some(at));
+    file.seek(SeekFrom::Start(at)).map_err(io_err)?;
     let mut region = BufReader::new(file.take(ci.chunk_length));
     if region.fill_buf().map_err(io_err)?.first() != Some(&op::CHUNK) {
         bail_mcap!(
             path,
-            "corrupt or truncated MCAP file: the chunk index points to byte {}, where no chunk starts",
-            ci.chunk_start_offset
+            "corrupt or truncated MCAP file: the chunk index points to byte {at}, where no chunk starts",
         );
     }
     let mut reader = LinearReader::new_with_options(
@@ -367,17 +437,17 @@ fn read_chunk(
             .with_record_length_limit(limit),
     );
     while let Some(event) = reader.next_event() {
-        match event.map_err(corrupt(path))? {
+        match event.map_err(|e| mcap_error(path, e, Some(at)))? {
             LinearReadEvent::ReadRequest(n) => {
                 let got = region.read(reader.insert(n)).map_err(io_err)?;
                 reader.notify_read(got);
             }
             LinearReadEvent::Record { opcode, data } => {
                 if opcode == op::MESSAGE {
-                    if let Record::Message { header, data } =
-                        mcap::parse_record(opcode, data).map_err(corrupt(path))?
+                    if let Record::Message { header, data } = mcap::parse_record(opcode, data)
+                        .map_err(|e| mcap_error(path, e, Some(at)))?
                     {
-                        chans.message(header.channel_id, header.log_time, &data)?;
+                        chans.message(header.channel_id, header.log_time, &data);
                     }
                 }
             }
@@ -386,160 +456,5 @@ fn read_chunk(
     Ok(())
 }
 
-/// Read every record from the start, one at a time.
-fn read_linear(
-    mut file: File,
-    limit: usize,
-    sel: &Selection<'_>,
-    path: &Path,
-) -> Result<(Vec<Channel>, Vec<Skipped>)> {
-    file.seek(SeekFrom::Start(0)).map_err(cannot_read(path))?;
-    let opts = LinearReaderOptions::default()
-        .with_record_length_limit(limit)
-        .with_validate_chunk_crcs(true);
-    let reader = mcap::io::MessageReader::new_with_options(BufReader::new(file), opts);
-    let mut chans = Channels::new(sel, path);
-    let mut topics = BTreeMap::new();
-    for msg in reader {
-        let msg = msg.map_err(corrupt(path))?;
-        if let std::collections::btree_map::Entry::Vacant(e) = topics.entry(msg.channel.id) {
-            e.insert(msg.channel.topic.clone());
-            chans.add(&msg.channel);
-        }
-        chans.message(msg.channel.id, msg.log_time, &msg.data)?;
-    }
-    chans.finish(|id| topics.get(&id).cloned().unwrap_or_default())
-}
-
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::mcap_out::{Layout, Signal, encode};
-
-    fn signals<'a>(u: &'a [f64], y: &'a [f64]) -> [Signal<'a>; 2] {
-        [
-            Signal {
-                topic: "/u",
-                unit: "V",
-                quantity: "u",
-                values: u,
-            },
-            Signal {
-                topic: "/y",
-                unit: "um",
-                quantity: "y",
-                values: y,
-            },
-        ]
-    }
-
-    fn uy() -> (Vec<f64>, Vec<f64>) {
-        let u: Vec<f64> = (0..3000).map(|k| (k as f64 * 0.01).sin()).collect();
-        let y: Vec<f64> = u.iter().map(|v| 2.0 * v).collect();
-        (u, y)
-    }
-
-    #[test]
-    fn block_layout_round_trip_with_the_writer_and_truncation() {
-        let (u, y) = uy();
-        let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("r.mcap");
-        std::fs::write(
-            &p,
-            encode(&signals(&u, &y), 50e3, Layout::Block(1000)).unwrap(),
-        )
-        .unwrap();
-        let (ch, skipped) = read(&p, None, None).unwrap();
-        assert_eq!(ch.len(), 2);
-        assert!(skipped.is_empty());
-        assert_eq!(ch[0].values, u);
-        assert_eq!(ch[1].unit.as_deref(), Some("um"));
-        assert_eq!(ch[1].sample_rate_hz, 50e3);
-        // Only the named channel is decoded; the other is listed as not read.
-        let (ch, skipped) = read(&p, None, Some(&["y"])).unwrap();
-        assert_eq!((ch.len(), ch[0].name.as_str()), (1, "/y"));
-        assert_eq!(skipped[0].name, "/u");
-        assert!(skipped[0].why.contains("not read"), "{}", skipped[0].why);
-        // Truncated anywhere: an error naming the file, no panic.
-        let bytes = std::fs::read(&p).unwrap();
-        for cut in [
-            0,
-            4,
-            8,
-            100,
-            bytes.len() / 2,
-            bytes.len() - 9,
-            bytes.len() - 1,
-        ] {
-            std::fs::write(&p, &bytes[..cut]).unwrap();
-            let e = format!("{:#}", read(&p, None, None).unwrap_err());
-            assert!(e.contains("r.mcap"), "{e}");
-            assert!(e.contains("corrupt or truncated"), "cut {cut}: {e}");
-        }
-        std::fs::write(&p, b"time_s,u\n0,1\n").unwrap();
-        let e = format!("{:#}", read(&p, None, None).unwrap_err());
-        assert!(e.contains("not an MCAP file"), "{e}");
-    }
-
-    #[test]
-    fn indexed_and_linear_reads_agree() {
-        let (u, y) = uy();
-        let dir = tempfile::tempdir().unwrap();
-        let mut got = Vec::new();
-        // Per-sample JSON with small chunks: many chunk indexes.
-        for (name, summary) in [("indexed.mcap", true), ("plain.mcap", false)] {
-            let mut w = mcap::WriteOptions::new()
-                .chunk_size(Some(4096))
-                .emit_summary_records(summary)
-                .emit_summary_offsets(summary)
-                .emit_message_indexes(summary)
-                .emit_chunk_indexes(summary)
-                .emit_statistics(summary)
-                .create(std::io::Cursor::new(Vec::new()))
-                .unwrap();
-            let sid = w.add_schema("s", "jsonschema", b"{}").unwrap();
-            let md = |unit: &str| [("unit".to_string(), unit.to_string())].into();
-            let ids = [
-                w.add_channel(sid, "/u", "json", &md("V")).unwrap(),
-                w.add_channel(sid, "/y", "json", &md("um")).unwrap(),
-                w.add_channel(sid, "/log", "json", &md("")).unwrap(),
-            ];
-            for k in 0..u.len() {
-                let t = 20_000 * k as u64;
-                for (i, v) in [(0, u[k]), (1, y[k])] {
-                    let h = mcap::records::MessageHeader {
-                        channel_id: ids[i],
-                        sequence: k as u32,
-                        log_time: t,
-                        publish_time: t,
-                    };
-                    w.write_to_known_channel(&h, format!("{{\"value\":{v}}}").as_bytes())
-                        .unwrap();
-                }
-                if k % 1000 == 0 {
-                    let h = mcap::records::MessageHeader {
-                        channel_id: ids[2],
-                        sequence: 0,
-                        log_time: t,
-                        publish_time: t,
-                    };
-                    w.write_to_known_channel(&h, br#"{"text":"hello"}"#)
-                        .unwrap();
-                }
-            }
-            w.finish().unwrap();
-            let p = dir.path().join(name);
-            std::fs::write(&p, w.into_inner().into_inner()).unwrap();
-            got.push(read_how(&p, None, None).unwrap());
-        }
-        assert_eq!(got[0].2, How::Indexed);
-        assert_eq!(got[1].2, How::Linear);
-        assert_eq!((&got[0].0, &got[0].1), (&got[1].0, &got[1].1));
-        let (ch, skipped, _) = &got[0];
-        assert_eq!(ch[0].values, u);
-        assert_eq!(ch[1].values, y);
-        assert_eq!(ch[0].sample_rate_hz, 50_000.0);
-        assert_eq!(skipped.len(), 1);
-        assert!(skipped[0].why.contains("no field `value`"), "{:?}", skipped);
-    }
-}
+mod tests;

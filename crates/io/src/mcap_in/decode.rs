@@ -168,6 +168,7 @@ impl Acc {
         samples: impl Iterator<Item = f64>,
     ) -> Result<()> {
         self.set_layout(Layout::JsonBlocks)?;
+        check_rate(rate, "the block's sample_rate_hz")?;
         match self.t0_ns {
             None => {
                 self.t0_ns = Some(t0);
@@ -309,9 +310,7 @@ impl Acc {
                 self.times[0],
             ),
         };
-        if !(rate.is_finite() && rate > 0.0) {
-            bail!("sample rate {rate} Hz is not positive");
-        }
+        check_rate(rate, "the sample rate")?;
         Ok(Channel {
             name: self.topic,
             unit: self.unit,
@@ -321,6 +320,16 @@ impl Acc {
             values: self.values,
         })
     }
+}
+
+/// A sample rate from the file, within [`crate::record::SAMPLE_RATE_RANGE_HZ`] (1 mHz to
+/// 1 GHz): `sample_rate_hz = 1e-300` would make a model with `ts_s = 1e300`.
+fn check_rate(rate: f64, what: &str) -> Result<()> {
+    let (lo, hi) = crate::record::SAMPLE_RATE_RANGE_HZ;
+    if !(lo..=hi).contains(&rate) {
+        bail!("{what} = {rate:e} Hz is outside the sample rates accepted, 1 mHz to 1 GHz");
+    }
+    Ok(())
 }
 
 /// At most 120 characters of `s`, for messages.

@@ -11,6 +11,7 @@ use super::schema::{
     ActuatorToml, AdcToml, AmplifierToml, DacToml, DisturbanceToml, LimitsToml, NoiseToml,
     PlantToml, SensorToml,
 };
+use super::schema::{MAX_AMPLITUDE_UM, MAX_MODEL_ORDER, MAX_ROOT, SENSOR_GAIN_RANGE};
 use super::{BjActuator, PlantSpec};
 use crate::error::{Error, Result};
 use crate::source::{Source, parse_toml};
@@ -33,11 +34,52 @@ fn finite_vec(src: &Source, table: &str, key: &str, v: &[f64]) -> Result<()> {
             "expected at least one coefficient, found an empty list",
         ));
     }
+    order_limit(src, table, key, v.len())?;
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
         return Err(src.err_at(
             table,
             key,
             format!("entry {i} is {}, expected a finite number", v[i]),
+        ));
+    }
+    Ok(())
+}
+
+/// At most [`MAX_MODEL_ORDER`]` + 1` coefficients or roots: a model's order is refused
+/// before the Schur decomposition that its conversions run (2001 coefficients hung
+/// every command that read them).
+fn order_limit(src: &Source, table: &str, key: &str, n: usize) -> Result<()> {
+    if n > MAX_MODEL_ORDER + 1 {
+        return Err(src.err_at(
+            table,
+            key,
+            format!(
+                "{n} entries: models of order up to {MAX_MODEL_ORDER} are accepted ({} entries)",
+                MAX_MODEL_ORDER + 1
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A finite number within `lo..=hi` in magnitude (0 allowed when `zero_ok`).
+pub(crate) fn magnitude(
+    src: &Source,
+    table: &str,
+    key: &str,
+    v: f64,
+    (lo, hi): (f64, f64),
+    zero_ok: bool,
+) -> Result<()> {
+    let ok = v.is_finite() && ((zero_ok && v == 0.0) || (lo..=hi).contains(&v.abs()));
+    if !ok {
+        return Err(src.err_at(
+            table,
+            key,
+            format!(
+                "{v:e} is outside the accepted range: {}magnitudes {lo:e} to {hi:e}",
+                if zero_ok { "0 or " } else { "" }
+            ),
         ));
     }
     Ok(())
@@ -92,8 +134,43 @@ fn to_continuous(src: &Source, d: &Tf, method: Option<Method>) -> Result<Zpk> {
     c.map_err(|e| src.err_at("actuator", "continuous", e))
 }
 
+/// A sample period `ts_s` within the sample rates accepted, 1 mHz to 1 GHz
+/// ([`crate::record::SAMPLE_RATE_RANGE_HZ`]).
+pub(crate) fn sample_period(src: &Source, table: &str, key: &str, ts: f64) -> Result<()> {
+    let (lo, hi) = crate::record::SAMPLE_RATE_RANGE_HZ;
+    if !(ts.is_finite() && ts >= 1.0 / hi && ts <= 1.0 / lo) {
+        return Err(src.err_at(
+            table,
+            key,
+            format!(
+                "sample period {ts:e} s is outside the accepted {:e} to {:e} s (1 GHz to 1 mHz)",
+                1.0 / hi,
+                1.0 / lo
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn roots(src: &Source, re_key: &str, re: &[f64], im: &Option<Vec<f64>>) -> Result<Vec<Complex64>> {
+    let im_key = re_key.replace("_re", "_im");
+    order_limit(src, "actuator", re_key, re.len())?;
     let im = im.clone().unwrap_or_else(|| vec![0.0; re.len()]);
+    for (key, v) in [(re_key, re), (im_key.as_str(), &im[..])] {
+        if let Some(i) = v
+            .iter()
+            .position(|x| !(x.is_finite() && x.abs() <= MAX_ROOT))
+        {
+            return Err(src.err_at(
+                "actuator",
+                key,
+                format!(
+                    "entry {i} is {:e}, expected a finite number of magnitude at most {MAX_ROOT:e}",
+                    v[i]
+                ),
+            ));
+        }
+    }
     if im.len() != re.len() {
         return Err(src.err_at(
             "actuator",
@@ -117,6 +194,9 @@ struct Actuator {
 }
 
 fn actuator(src: &Source, a: &ActuatorToml) -> Result<Actuator> {
+    if let Some(ts) = a.ts_s {
+        sample_period(src, "actuator", "ts_s", ts)?;
+    }
     let tb = match a.ts_s {
         None => Timebase::Continuous,
         Some(ts) => Timebase::discrete(ts).map_err(|e| src.err_at("actuator", "ts_s", e))?,
@@ -179,6 +259,7 @@ fn actuator_zpk(
     let zr = a.zeros_re.clone().unwrap_or_default();
     let pr = need(src, "actuator", "poles_re", &a.poles_re, "zpk")?;
     let k = need(src, "actuator", "gain", &a.gain, "zpk")?;
+    magnitude(src, "actuator", "gain", k, (1e-300, 1e300), false)?;
     let z = Zpk::new(
         roots(src, "zeros_re", &zr, &a.zeros_im)?,
         roots(src, "poles_re", &pr, &a.poles_im)?,
@@ -295,13 +376,7 @@ fn amplifier(src: &Source, am: &AmplifierToml) -> Result<Zpk> {
 
 /// The sensor's scale (um per ADC volt) and its decoder as a quantiser in um.
 fn sensor(src: &Source, s: &SensorToml) -> Result<(f64, Option<Quantizer>)> {
-    if !s.gain.is_finite() || s.gain == 0.0 {
-        return Err(src.err_at(
-            "sensor",
-            "gain",
-            format!("expected a finite nonzero gain, found {}", s.gain),
-        ));
-    }
+    magnitude(src, "sensor", "gain", s.gain, SENSOR_GAIN_RANGE, false)?;
     let scale = s.scale_um_per_v.unwrap_or(1.0);
     if !(scale > 0.0 && scale.is_finite()) {
         return Err(src.err_at(
@@ -378,12 +453,20 @@ fn disturbance(src: &Source, d: &DisturbanceToml) -> Result<Disturbance> {
     if f.0 < 0.0 {
         return Err(src.err_at("disturbance", "freq_hz", "frequencies must be non-negative"));
     }
-    if !(d.amplitude_mean_um >= 0.0 && d.amplitude_sd_um >= 0.0) {
-        return Err(src.err_at(
-            "disturbance",
-            "amplitude_mean_um",
-            "amplitudes must be non-negative",
-        ));
+    if f.1 > 1e9 {
+        return Err(src.err_at("disturbance", "freq_hz", "frequencies above 1 GHz"));
+    }
+    for (key, v) in [
+        ("amplitude_mean_um", d.amplitude_mean_um),
+        ("amplitude_sd_um", d.amplitude_sd_um),
+    ] {
+        if !(v >= 0.0 && v <= MAX_AMPLITUDE_UM) {
+            return Err(src.err_at(
+                "disturbance",
+                key,
+                format!("expected an amplitude from 0 to {MAX_AMPLITUDE_UM:e} um, found {v}"),
+            ));
+        }
     }
     Ok(Disturbance {
         freq_hz: f,

@@ -255,3 +255,18 @@ pub struct IdentificationToml {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuous_gain: Option<f64>,
 }
+
+/// The highest model order a plant or controller file may give (polynomials of at most
+/// `MAX_MODEL_ORDER + 1` coefficients, at most `MAX_MODEL_ORDER` zeros or poles): the
+/// thesis's models are of order 12 at most; 2001 coefficients hung the Schur
+/// decomposition of every command that read them.
+pub const MAX_MODEL_ORDER: usize = 100;
+
+/// The largest magnitude of a zero or pole (rad/s, or in the z-plane), 1e12.
+pub const MAX_ROOT: f64 = 1e12;
+
+/// The sensor gains accepted, in magnitude (a gain of 5e-324 broke `tune`).
+pub const SENSOR_GAIN_RANGE: (f64, f64) = (1e-9, 1e9);
+
+/// The largest disturbance amplitude (mean or sd) accepted, 1 m in um.
+pub const MAX_AMPLITUDE_UM: f64 = 1e6;
