@@ -4,6 +4,7 @@ mod excite_noise;
 mod figures;
 mod flags;
 mod help;
+mod hostile;
 mod hybas;
 mod identify;
 mod records;

@@ -373,8 +373,10 @@ fn truncated_and_damaged_copies_exit_2_and_never_panic() {
     let bad = dir.path().join("huge.mcap");
     std::fs::write(&bad, &huge).expect("write the copy");
     let e = fails(&["identify", s(&bad), "--nk", "1"]);
+    // The summary's CRC covers the chunk index, so it is what refuses it (issue 11).
     assert!(
-        e.contains("a chunk claims 4611686018427387904 uncompressed bytes, more than 64 times the file size"),
+        e.contains("summary CRC mismatch")
+            || e.contains("a chunk claims 4611686018427387904 uncompressed bytes, more than 64 times the file size"),
         "{e}"
     );
 

@@ -6,7 +6,10 @@
 //! printed with its chain of causes; the exit code says which kind it is ([`outcome`]):
 //! 2 for unusable input (a file, a flag, a value), 3 for work that ran but whose result
 //! failed ([`outcome::Failed`]: an unstable loop, a diverged run). Nothing is ever
-//! half-written: outputs go through [`piezo_io::atomic`].
+//! half-written: outputs go through [`piezo_io::atomic`], inside one
+//! [`piezo_io::atomic::Batch`] per run, so that a command's outputs are renamed into
+//! place together when it has finished (with exit 0 or 3), and none of them when it
+//! fails; SIGINT and SIGTERM remove the temporaries ([`signals`]).
 
 mod args;
 mod cmd;
@@ -15,6 +18,7 @@ mod outcome;
 
 mod plot;
 mod render;
+mod signals;
 mod units;
 
 use std::process::ExitCode;
@@ -28,6 +32,12 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// MCAP recordings whose CRCs, summary or statistics show damage are refused; with
+    /// --recover they are read instead by a linear scan up to the damage, with a
+    /// warning naming what failed and what was lost (identify, compare, noise,
+    /// simulate --input).
+    #[arg(long, global = true)]
+    recover: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -88,7 +98,21 @@ fn default_sigpipe() {
 fn main() -> ExitCode {
     default_sigpipe();
     let cli = Cli::parse();
-    match run(cli) {
+    piezo_io::mcap_in::set_recover(cli.recover);
+    signals::install();
+    let batch = piezo_io::atomic::Batch::begin();
+    let result = match run(cli) {
+        Ok(()) => batch.commit().map_err(anyhow::Error::from),
+        // A result that ran but failed keeps its outputs and report (exit 3).
+        Err(e) if outcome::exit_code(&e) == outcome::EXIT_FAILED => {
+            batch.commit().map_err(anyhow::Error::from).and(Err(e))
+        }
+        Err(e) => Err(e),
+    };
+    for w in piezo_io::mcap_in::take_warnings() {
+        eprintln!("warning: {w}");
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err}");

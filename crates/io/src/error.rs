@@ -460,6 +460,23 @@ pub enum Error {
         source: tempfile::PersistError,
     },
 
+    /// A finished output of a batch could not be moved into place.
+    #[error("cannot write {}", path.display())]
+    PersistPath {
+        /// The output.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// An output that names an existing directory.
+    #[error("{output} is a directory: name a file to write")]
+    OutputIsDirectory {
+        /// The output, e.g. `-o out` or `output file out`.
+        output: String,
+    },
+
     /// Nothing to write: the identification chose no model.
     #[error("no model to write")]
     NoModel,

@@ -49,8 +49,12 @@ fn scan<'a>(
         LinearReaderOptions::default()
             .with_record_length_limit(limit)
             .with_validate_chunk_crcs(true)
-            .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true),
+            // A recovering scan reads a file whose damage it was told of: the chunks'
+            // own CRCs still hold it to what they cover, but the data and summary CRCs
+            // (checked at their ends, after everything they cover) would only stop it
+            // there.
+            .with_validate_data_section_crc(!recover)
+            .with_validate_summary_section_crc(!recover),
     );
     let mut s = Scan {
         chans: Channels::new(sel, path),

@@ -367,9 +367,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     // Check output extensions before the work.
     if let Some(o) = &args.output {
         ext_of(o, &["csv", "mcap"], "-o")?;
+        piezo_io::atomic::check_output(o, "-o", &["csv", "mcap"], &[])?;
     }
     if let Some(p) = &args.plot {
         ext_of(p, &["svg", "png"], "--plot")?;
+        piezo_io::atomic::check_output(p, "--plot", &["svg", "png"], &[])?;
     }
     if args.input.is_some() {
         let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;

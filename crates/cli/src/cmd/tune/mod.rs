@@ -301,6 +301,12 @@ fn text_report(
 
 /// Run `piezoctl tune`.
 pub fn run(args: &TuneArgs) -> Result<()> {
+    if let Some(o) = &args.output {
+        piezo_io::atomic::check_output(o, "-o", &["toml"], &[])?;
+    }
+    if let Some(p) = &args.common.plot {
+        piezo_io::atomic::check_output(p, "--plot", &["svg", "png"], &[])?;
+    }
     let lp = load_loop_plant(args.plant.as_deref(), args.common.no_amplifier)?;
     let frf = match (&args.frf, args.method) {
         (Some(p), Method::Ms) => Some(read_frf(p)?),
