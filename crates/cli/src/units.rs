@@ -94,11 +94,20 @@ pub fn parse(text: &str, kind: Kind) -> Result<f64, String> {
             kind.canonical()
         ));
     }
-    kind.units()
+    let v = kind
+        .units()
         .iter()
         .find(|(u, _)| *u == unit)
         .map(|(_, scale)| value * scale)
-        .ok_or_else(|| format!("unknown unit '{unit}' in '{text}': expected one of {kind}"))
+        .ok_or_else(|| format!("unknown unit '{unit}' in '{text}': expected one of {kind}"))?;
+    // `1e308kHz` is finite as written but not in hertz (found by the fuzz target).
+    if !v.is_finite() {
+        return Err(format!(
+            "'{text}' is too large: it overflows in {}",
+            kind.canonical()
+        ));
+    }
+    Ok(v)
 }
 
 /// clap value parser for a length in micrometres.
@@ -244,3 +253,7 @@ mod tests {
         assert!(voltage_rms_v("5Vpk").unwrap_err().contains("unknown unit"));
     }
 }
+
+#[cfg(test)]
+#[path = "units_fuzz.rs"]
+mod fuzz;

@@ -227,7 +227,18 @@ pub fn read(
     field: Option<&str>,
     only: Option<&[&str]>,
 ) -> Result<(Vec<Channel>, Vec<Skipped>)> {
-    read_how(path, field, only).map(|(ch, sk, _)| (ch, sk))
+    read_with(path, field, only, integrity::recovering())
+}
+
+/// [`read`], recovering a damaged file (see [`set_recover`]) when `recover` is true,
+/// whatever the process-wide switch says.
+pub fn read_with(
+    path: &Path,
+    field: Option<&str>,
+    only: Option<&[&str]>,
+    recover: bool,
+) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+    read_how(path, field, only, recover).map(|(ch, sk, _)| (ch, sk))
 }
 
 /// How a file was read.
@@ -245,6 +256,7 @@ fn read_how(
     path: &Path,
     field: Option<&str>,
     only: Option<&[&str]>,
+    recover: bool,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
     let mut file = File::open(path).map_err(cannot_read(path))?;
     let size = file.metadata().map_err(cannot_read(path))?.len();
@@ -256,7 +268,7 @@ fn read_how(
     };
     match read_checked(&mut file, size, limit, &sel, path) {
         Err(e @ (Error::Mcap { .. } | Error::McapCorrupt { .. } | Error::Decode { .. }))
-            if integrity::recovering() =>
+            if recover =>
         {
             let (ch, sk) = linear::recover(file, limit, &sel, path, &e)?;
             Ok((ch, sk, How::Recovered))

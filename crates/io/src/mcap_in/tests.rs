@@ -115,7 +115,7 @@ fn indexed_and_linear_reads_agree() {
         w.finish().unwrap();
         let p = dir.path().join(name);
         std::fs::write(&p, w.into_inner().into_inner()).unwrap();
-        got.push(read_how(&p, None, None).unwrap());
+        got.push(read_how(&p, None, None, false).unwrap());
     }
     assert_eq!(got[0].2, How::Indexed);
     assert_eq!(got[1].2, How::Linear);
@@ -169,10 +169,14 @@ fn chunked() -> mcap::WriteOptions {
 
 /// Read `bytes` as a file; the error's full text, or `Ok` with what was read.
 fn try_read(bytes: &[u8]) -> std::result::Result<(Vec<Channel>, How), String> {
+    try_read_with(bytes, false)
+}
+
+fn try_read_with(bytes: &[u8], recover: bool) -> std::result::Result<(Vec<Channel>, How), String> {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("d.mcap");
     std::fs::write(&p, bytes).unwrap();
-    read_how(&p, None, None)
+    read_how(&p, None, None, recover)
         .map(|(ch, _, how)| (ch, how))
         .map_err(|e| {
             let mut s = e.to_string();
@@ -247,10 +251,7 @@ fn a_file_with_its_last_chunk_cut_out_is_refused_or_recovered_with_a_warning() {
     assert!(to <= data_end);
     let e = try_read(&cut).unwrap_err();
     assert!(e.contains("corrupt or truncated MCAP file"), "{e}");
-    set_recover(true);
-    let got = try_read(&cut);
-    set_recover(false);
-    let (ch, how) = got.unwrap();
+    let (ch, how) = try_read_with(&cut, true).unwrap();
     assert_eq!(how, How::Recovered);
     assert!(ch[0].values.len() < 4096);
     let w = take_warnings().join("\n");
