@@ -275,7 +275,7 @@ fn read_how(
         }
         Err(Error::Mcap { path, message }) => Err(Error::Mcap {
             path,
-            message: format!("{message} (--recover reads what precedes the damage)"),
+            message: format!("{message} (--recover reads what a linear scan of the records can)"),
         }),
         other => other,
     }
