@@ -38,6 +38,9 @@ const SEEDS: [&str; 24] = [
     "1e300um",
 ];
 
+/// One of the clap value parsers.
+type Parser = fn(&str) -> Result<f64, String>;
+
 #[test]
 fn fuzz_unit_parser() {
     let n = mutate::cases(2000);
@@ -49,7 +52,7 @@ fn fuzz_unit_parser() {
     };
     let mut runner =
         TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
-    let parsers: [fn(&str) -> Result<f64, String>; 7] = [
+    let parsers: [Parser; 7] = [
         length_um,
         time_s,
         positive_time_s,

@@ -48,13 +48,16 @@ pub const MAX_FRF_MAGNITUDE: f64 = 1e12;
 /// Every number of the table where it is read: frequencies finite, positive and at most
 /// 1 GHz, responses finite and at most [`MAX_FRF_MAGNITUDE`], coherences in [0, 1];
 /// the message names the line and the column.
+/// A column, what its numbers must be, and the test.
+type Check = (usize, &'static str, fn(f64) -> bool);
+
 fn check_values(
     table: &crate::csv_in::Table,
     path: &Path,
     [cf, cr, ci]: [usize; 3],
     cc: Option<usize>,
 ) -> Result<()> {
-    let checks: [(usize, &str, fn(f64) -> bool); 3] = [
+    let checks: [Check; 3] = [
         (cf, "a frequency above 0 and at most 1 GHz", |v| {
             v > 0.0 && v <= 1e9
         }),

@@ -85,13 +85,16 @@ pub(crate) fn magnitude(
     Ok(())
 }
 
+/// A `[min, max]` with min < max, both finite and at most 1e9 in magnitude (volts,
+/// micrometres or hertz: a range of 1e308 overflowed the quantisers).
 fn range(src: &Source, table: &str, key: &str, r: [f64; 2]) -> Result<(f64, f64)> {
-    if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+    let bounded = |v: f64| v.is_finite() && v.abs() <= 1e9;
+    if !(bounded(r[0]) && bounded(r[1]) && r[0] < r[1]) {
         return Err(src.err_at(
             table,
             key,
             format!(
-                "expected [min, max] with min < max, found [{}, {}]",
+                "expected [min, max] with min < max, each at most 1e9 in magnitude, found [{}, {}]",
                 r[0], r[1]
             ),
         ));
@@ -378,7 +381,7 @@ fn amplifier(src: &Source, am: &AmplifierToml) -> Result<Zpk> {
 fn sensor(src: &Source, s: &SensorToml) -> Result<(f64, Option<Quantizer>)> {
     magnitude(src, "sensor", "gain", s.gain, SENSOR_GAIN_RANGE, false)?;
     let scale = s.scale_um_per_v.unwrap_or(1.0);
-    if !(scale > 0.0 && scale.is_finite()) {
+    if !(scale > 0.0 && scale <= 1e9) {
         return Err(src.err_at(
             "sensor",
             "scale_um_per_v",
@@ -388,7 +391,7 @@ fn sensor(src: &Source, s: &SensorToml) -> Result<(f64, Option<Quantizer>)> {
     let Some(res) = s.resolution_um else {
         return Ok((scale, None));
     };
-    if !(res > 0.0 && res.is_finite()) {
+    if !(res > 0.0 && res <= 1e9) {
         return Err(src.err_at(
             "sensor",
             "resolution_um",
@@ -412,7 +415,15 @@ fn sensor(src: &Source, s: &SensorToml) -> Result<(f64, Option<Quantizer>)> {
 /// The DAC as a quantiser of the actuator voltage.
 fn dac(src: &Source, d: &DacToml) -> Result<Quantizer> {
     let (lo, hi) = range(src, "dac", "range_v", d.range_v)?;
-    if !(d.amplifier_gain_v_per_v > 0.0 && d.amplifier_gain_v_per_v.is_finite()) {
+    magnitude(
+        src,
+        "dac",
+        "amplifier_gain_v_per_v",
+        d.amplifier_gain_v_per_v,
+        (1e-6, 1e6),
+        false,
+    )?;
+    if d.amplifier_gain_v_per_v < 0.0 {
         return Err(src.err_at("dac", "amplifier_gain_v_per_v", "expected a positive gain"));
     }
     let g = d.amplifier_gain_v_per_v;
@@ -460,7 +471,7 @@ fn disturbance(src: &Source, d: &DisturbanceToml) -> Result<Disturbance> {
         ("amplitude_mean_um", d.amplitude_mean_um),
         ("amplitude_sd_um", d.amplitude_sd_um),
     ] {
-        if !(v >= 0.0 && v <= MAX_AMPLITUDE_UM) {
+        if !(0.0..=MAX_AMPLITUDE_UM).contains(&v) {
             return Err(src.err_at(
                 "disturbance",
                 key,

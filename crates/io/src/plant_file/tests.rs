@@ -225,3 +225,72 @@ fn shipped_plant_files_survive_the_schema_both_ways() {
         assert_eq!(a, b);
     }
 }
+
+// Issue 11, items 3 and 4: every number is range-checked where it is read, the message
+// naming the line and the key; model orders are limited.
+#[test]
+fn numbers_outside_their_physical_range_are_refused_at_the_key() {
+    let bj = include_str!("../../../../data/plant/actuator_bj.toml");
+    let base = DEFAULT_PLANT.1;
+    for (text, from, to, key, says) in [
+        (
+            bj,
+            "ts_s = 20e-6",
+            "ts_s = 1e300",
+            "actuator.ts_s",
+            "sample period 1e300 s",
+        ),
+        (
+            bj,
+            "ts_s = 20e-6",
+            "ts_s = 1e-300",
+            "actuator.ts_s",
+            "outside the accepted",
+        ),
+        (
+            base,
+            "gain = -1.0",
+            "gain = 5e-324",
+            "sensor.gain",
+            "outside the accepted range",
+        ),
+        (
+            base,
+            "gain = -1.0",
+            "gain = 1e300",
+            "sensor.gain",
+            "outside the accepted range",
+        ),
+        (
+            base,
+            "operating_v = [-50.0, 500.0]",
+            "operating_v = [-1e308, 1e308]",
+            "limits.operating_v",
+            "at most 1e9 in magnitude",
+        ),
+        (
+            base,
+            "amplitude_mean_um = 0.0348",
+            "amplitude_mean_um = inf",
+            "disturbance.amplitude_mean_um",
+            "found inf",
+        ),
+    ] {
+        assert!(text.contains(from), "{from}");
+        let e = err(&text.replacen(from, to, 1));
+        assert!(
+            e.contains("p.toml, line") && e.contains(key) && e.contains(says),
+            "{to}: {e}"
+        );
+    }
+    let den: Vec<String> = (0..2001).map(|k| format!("{}", 1.0 + k as f64)).collect();
+    let e = err(&base.replacen(
+        "den = [1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]",
+        &format!("den = [{}]", den.join(", ")),
+        1,
+    ));
+    assert!(
+        e.contains("actuator.den") && e.contains("models of order up to 100"),
+        "{e}"
+    );
+}
