@@ -32,10 +32,10 @@ use clap::{Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// MCAP recordings whose CRCs, summary or statistics show damage are refused; with
-    /// --recover they are read instead by a linear scan up to the damage, with a
-    /// warning naming what failed and what was lost (identify, compare, noise,
-    /// simulate --input).
+    /// Read damaged MCAP recordings (a CRC, the summary or the statistics do not check
+    /// out) by a linear scan up to the damage, with a warning naming what failed and
+    /// what was lost, instead of refusing them (identify, compare, noise, and simulate
+    /// on a recorded input).
     #[arg(long, global = true)]
     recover: bool,
 }
