@@ -8,7 +8,7 @@ use std::process::Command;
 use crate::common::{ok, root, run};
 
 /// The commands in the order their examples build on each other.
-const WORKFLOW: [&str; 11] = [
+const WORKFLOW: [&str; 12] = [
     "excite",
     "simulate",
     "identify",

@@ -78,8 +78,8 @@ pub const ANALYZE: &str = examples!(
 Examples:
   Margins, poles and step of the thesis plant under the controller tuned above, drawn:
     piezoctl analyze --controller zn.toml --plot loop.png
-  The identified model under the embedded ISE-PI, as JSON:
-    piezoctl analyze model.toml --controller ise-pi --json"
+  The identified model under the embedded ZN-PI, as JSON:
+    piezoctl analyze model.toml --controller zn-pi --json"
 );
 
 pub const NOISE: &str = examples!(

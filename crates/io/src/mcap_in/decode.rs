@@ -169,6 +169,7 @@ impl Acc {
         samples: impl Iterator<Item = f64>,
     ) -> Result<()> {
         self.set_layout(Layout::JsonBlocks)?;
+        check_rate(rate, "the block's sample_rate_hz")?;
         match self.t0_ns {
             None => {
                 self.t0_ns = Some(t0);
@@ -310,9 +311,7 @@ impl Acc {
                 self.times[0],
             ),
         };
-        if !(rate.is_finite() && rate > 0.0) {
-            bail!("sample rate {rate} Hz is not positive");
-        }
+        check_rate(rate, "the sample rate")?;
         // Per-sample messages are stamped one by one: record::align puts them on a grid.
         let stamps_s = (self.layout == Layout::PerSample).then(|| {
             self.times
@@ -330,6 +329,16 @@ impl Acc {
             stamps_s,
         })
     }
+}
+
+/// A sample rate from the file, within [`crate::record::SAMPLE_RATE_RANGE_HZ`] (1 mHz to
+/// 1 GHz): `sample_rate_hz = 1e-300` would make a model with `ts_s = 1e300`.
+fn check_rate(rate: f64, what: &str) -> Result<()> {
+    let (lo, hi) = crate::record::SAMPLE_RATE_RANGE_HZ;
+    if !(lo..=hi).contains(&rate) {
+        bail!("{what} = {rate:e} Hz is outside the sample rates accepted, 1 mHz to 1 GHz");
+    }
+    Ok(())
 }
 
 /// At most 120 characters of `s`, for messages.
