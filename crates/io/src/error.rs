@@ -218,7 +218,10 @@ pub enum Error {
     },
 
     /// A record of an unknown format.
-    #[error("{}: unknown record format `.{ext}`: expected a .mcap or .csv file", path.display())]
+    #[error(
+        "{}: unknown record format `.{ext}`: expected a .mcap, .csv, .mat, .npy, .npz or .tdms file",
+        path.display()
+    )]
     UnknownFormat {
         /// The file.
         path: PathBuf,
@@ -358,6 +361,18 @@ pub enum Error {
         channels: (String, String),
         /// The output's start after the input's, in samples.
         offset_samples: f64,
+    },
+
+    /// A MAT-file, NumPy or TDMS record whose content is unusable: where (the variable,
+    /// array, member or channel) and what is wrong.
+    #[error("{}{}: {message}", path.display(), place.as_ref().map(|p| format!(", {p}")).unwrap_or_default())]
+    LabFile {
+        /// The file.
+        path: PathBuf,
+        /// Where in it, e.g. `variable rec.voltage` or `channel 'g'/'u'`.
+        place: Option<String>,
+        /// What is wrong.
+        message: String,
     },
 
     /// An MCAP file that is not one, or whose structure is damaged.

@@ -1,7 +1,8 @@
 //! piezoctl's files, one home each, reading and writing together:
 //!
-//! - records (MCAP in piezoctl's layout or ROS 2 CDR, CSV) in [`record`], read through
-//!   [`mcap_in`] and the one CSV reader [`csv_in`] (which also reads `simulate`'s
+//! - records (MCAP in piezoctl's layout or ROS 2 CDR, CSV, and the lab formats MAT-file
+//!   v5, NumPy `.npy`/`.npz`, LabVIEW TDMS in [`lab`]) in [`record`], read through
+//!   [`mcap_in`], [`lab`] and the one CSV reader [`csv_in`] (which also reads `simulate`'s
 //!   reference and input signals);
 //! - traces out ([`csv_out`], [`mcap_out`]);
 //! - plant files ([`plant_file`]: schema, reader and writer) and controller files
@@ -32,6 +33,7 @@ pub mod error;
 pub mod frf_file;
 pub mod hybas_file;
 pub mod hysteresis_file;
+pub mod lab;
 pub mod mcap_in;
 pub mod mcap_out;
 pub mod plant_file;

@@ -153,6 +153,14 @@ impl Record {
                 (channels, skipped)
             }
             "csv" => (read_csv(path, sample_rate_hz)?, Vec::new()),
+            e if crate::lab::is_lab_ext(e) => {
+                let (channels, skipped) = crate::lab::read(path, e, sample_rate_hz)?;
+                for c in &channels {
+                    let what = format!("rate of channel {} in the file", c.name);
+                    agree_rate(path, sample_rate_hz, c.sample_rate_hz, &what)?;
+                }
+                (channels, skipped)
+            }
             _ => {
                 return Err(Error::UnknownFormat {
                     path: path.to_path_buf(),
