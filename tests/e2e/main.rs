@@ -6,6 +6,7 @@ mod flags;
 mod help;
 mod hybas;
 mod identify;
+mod lab;
 mod records;
 mod reproduce;
 mod simulate;

@@ -201,7 +201,8 @@ impl Record {
             .skipped
             .iter()
             .map(|s| format!("{} ({})", s.name, s.why));
-        self.channels
+        let all: Vec<String> = self
+            .channels
             .iter()
             .map(|c| {
                 format!(
@@ -216,8 +217,8 @@ impl Record {
                 )
             })
             .chain(skipped)
-            .collect::<Vec<_>>()
-            .join("; ")
+            .collect();
+        crate::lab::listed(&all, "; ")
     }
 
     /// The input and output must be named: `one` when one was (and the other is not

@@ -96,15 +96,16 @@ pub(crate) fn bad(path: &Path, place: impl Into<String>, message: impl Into<Stri
     }
 }
 
-/// Up to [`MAX_LISTED`] of `names`, `, `-separated, then how many more.
-pub(crate) fn listed<S: AsRef<str>>(names: &[S]) -> String {
+/// Up to [`MAX_LISTED`] of `names`, `sep`-separated, then how many more (what a message
+/// listing a file's channels or variables shows).
+pub fn listed<S: AsRef<str>>(names: &[S], sep: &str) -> String {
     let mut s: Vec<&str> = names.iter().take(MAX_LISTED).map(|n| n.as_ref()).collect();
     let more = names.len().saturating_sub(MAX_LISTED);
     let tail = format!("and {more} more");
     if more > 0 {
         s.push(&tail);
     }
-    s.join(", ")
+    s.join(sep)
 }
 
 /// Read the whole of `path` (a record is read whole by every reader).
@@ -258,9 +259,6 @@ impl<'a> Cur<'a> {
         Some(a)
     }
 
-    pub fn u8(&mut self) -> Option<u8> {
-        Some(self.take(1)?[0])
-    }
     pub fn u16(&mut self) -> Option<u16> {
         self.arr().map(u16::from_le_bytes)
     }
@@ -272,9 +270,6 @@ impl<'a> Cur<'a> {
     }
     pub fn i64(&mut self) -> Option<i64> {
         self.arr().map(i64::from_le_bytes)
-    }
-    pub fn f64(&mut self) -> Option<f64> {
-        self.arr().map(f64::from_le_bytes)
     }
 }
 

@@ -5,15 +5,16 @@
 use super::*;
 
 /// The recorded voltage of `--input`: the `voltage_v` column of a CSV file, or a
-/// channel of an MCAP record (`channel`, else `/u`, `/voltage` or the only one).
+/// channel of an MCAP, MAT-file, NumPy or TDMS record (`channel`, else `/u`,
+/// `/voltage` or the only one).
 pub(super) fn read_input_voltage(path: &Path, channel: Option<&str>) -> Result<csv_in::Column> {
-    let is_mcap = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let is_mcap = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+        e.eq_ignore_ascii_case("mcap") || piezo_io::lab::is_lab_ext(&e.to_ascii_lowercase())
+    });
     if !is_mcap {
         if channel.is_some() {
             bail!(
-                "--input-channel applies to MCAP input; {} is read as CSV (column voltage_v)",
+                "--input-channel applies to MCAP, MAT, NumPy and TDMS input; {} is read as CSV (column voltage_v)",
                 path.display()
             );
         }
