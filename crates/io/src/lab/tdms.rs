@@ -21,7 +21,7 @@ use super::{Cur, Group, Num, Signal, TIME_NAMES, Timebase, bad, read_all, to_f64
 use crate::error::Result;
 use crate::record::Skipped;
 
-const TOC_META: u32 = 1 << 1;
+pub(crate) const TOC_META: u32 = 1 << 1;
 const TOC_NEW_OBJ_LIST: u32 = 1 << 2;
 const TOC_RAW: u32 = 1 << 3;
 const TOC_INTERLEAVED: u32 = 1 << 5;
