@@ -158,11 +158,12 @@ def main():
         make_mcap(args[0])
     u, y, uu, yu = read_mcap(MCAP)
     write_all(OUT, u, y, uu, yu, "lab")
+    print(f"make_lab_fixtures.py: wrote the lab_* fixtures ({len(u)} samples)")
     if bench:
         bench.mkdir(parents=True, exist_ok=True)
         u, y, uu, yu = read_mcap(ROOT / "data" / "records" / "ident.mcap")
         write_all(bench, u, y, uu, yu, "ident", full=True)
-    print(f"make_lab_fixtures.py: wrote the lab_* fixtures ({len(u)} samples)")
+        print(f"make_lab_fixtures.py: wrote {bench}/ident.* ({len(u)} samples)")
 
 
 main()

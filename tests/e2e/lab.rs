@@ -20,7 +20,17 @@ fn s(p: &Path) -> &str {
 
 /// `identify FILE --structure oe --nk 1 --nperseg 1024 --json EXTRA...`.
 fn identify(file: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["identify", s(file), "--structure", "oe", "--nk", "1", "--nperseg", "1024", "--json"];
+    let mut args = vec![
+        "identify",
+        s(file),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "--nperseg",
+        "1024",
+        "--json",
+    ];
     args.extend_from_slice(extra);
     ok_json(&args)
 }
@@ -29,7 +39,11 @@ fn identify(file: &Path, extra: &[&str]) -> serde_json::Value {
 fn coefficients(r: &serde_json::Value) -> Vec<f64> {
     ["b", "f"]
         .iter()
-        .flat_map(|k| r["model"][k].as_array().unwrap_or_else(|| panic!("model.{k} in {r}")))
+        .flat_map(|k| {
+            r["model"][k]
+                .as_array()
+                .unwrap_or_else(|| panic!("model.{k} in {r}"))
+        })
         .map(|x| x.as_f64().expect("a number"))
         .collect()
 }
@@ -38,7 +52,9 @@ fn coefficients(r: &serde_json::Value) -> Vec<f64> {
 fn max_rel(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs() / scale))
 }
 
 /// A copy of fixture `name` in `dir` with `f` applied to its bytes.
@@ -51,7 +67,9 @@ fn patched(dir: &Path, name: &str, f: impl FnOnce(&mut Vec<u8>)) -> PathBuf {
 }
 
 fn find(hay: &[u8], needle: &[u8]) -> usize {
-    hay.windows(needle.len()).position(|w| w == needle).expect("pattern in the fixture")
+    hay.windows(needle.len())
+        .position(|w| w == needle)
+        .expect("pattern in the fixture")
 }
 
 #[test]
@@ -59,7 +77,11 @@ fn every_lab_format_gives_the_model_of_the_mcap_original() {
     let want = coefficients(&identify(&fixture("lab_ident.mcap"), &[]));
     for (file, extra, units) in [
         ("lab_ident.mat", &[][..], true),
-        ("lab_struct.mat", &["--input-channel", "voltage", "--output-channel", "position"][..], true),
+        (
+            "lab_struct.mat",
+            &["--input-channel", "voltage", "--output-channel", "position"][..],
+            true,
+        ),
         ("lab_controldesk.mat", &[][..], true),
         ("lab_iddata.mat", &[][..], true),
         ("lab_ident.npz", &[][..], true),
@@ -69,11 +91,18 @@ fn every_lab_format_gives_the_model_of_the_mcap_original() {
     ] {
         let r = identify(&fixture(file), extra);
         let d = max_rel(&coefficients(&r), &want);
-        assert!(d <= 1e-12, "{file}: coefficients differ by {d:e} from the MCAP original's");
+        assert!(
+            d <= 1e-12,
+            "{file}: coefficients differ by {d:e} from the MCAP original's"
+        );
         assert_eq!(r["samples"], 4096, "{file}");
         assert_eq!(r["sample_rate_hz"], 50000.0, "{file}");
         if units {
-            assert_eq!((r["input_unit"].as_str(), r["output_unit"].as_str()), (Some("V"), Some("um")), "{file}");
+            assert_eq!(
+                (r["input_unit"].as_str(), r["output_unit"].as_str()),
+                (Some("V"), Some("um")),
+                "{file}"
+            );
         }
     }
 }
@@ -106,7 +135,10 @@ fn float32_fortran_npy_gives_the_model_of_its_values_in_c_order_float64() {
     let want = coefficients(&identify(&c, &fs));
     let got = coefficients(&identify(&fixture("lab_f32_fortran.npy"), &fs));
     let d = max_rel(&got, &want);
-    assert!(d <= 1e-12, "Fortran float32 vs C float64 of the same values: {d:e}");
+    assert!(
+        d <= 1e-12,
+        "Fortran float32 vs C float64 of the same values: {d:e}"
+    );
 }
 
 #[test]
@@ -126,13 +158,23 @@ fn simulate_input_reads_a_mat_file_as_it_reads_the_mcap() {
         ]);
         outs.push(std::fs::read(&out).expect("the output"));
     }
-    assert!(outs[0] == outs[1] && outs[0] == outs[2], "simulate --input differs between formats");
+    assert!(
+        outs[0] == outs[1] && outs[0] == outs[2],
+        "simulate --input differs between formats"
+    );
 }
 
 #[test]
 fn truncated_files_exit_2_naming_the_file() {
     let dir = tempfile::tempdir().expect("temp dir");
-    for name in ["lab_ident.mat", "lab_struct.mat", "lab_ident.npz", "lab_deflated.npz", "lab_ident.npy", "lab_ident.tdms"] {
+    for name in [
+        "lab_ident.mat",
+        "lab_struct.mat",
+        "lab_ident.npz",
+        "lab_deflated.npz",
+        "lab_ident.npy",
+        "lab_ident.tdms",
+    ] {
         let len = std::fs::metadata(fixture(name)).expect("fixture").len() as usize;
         // (Not at len / 2: the TDMS fixture's two segments meet there, a valid file.)
         for cut in [0, 9, 100, len / 3, len / 2 + 7, len - 1] {
@@ -152,7 +194,10 @@ fn huge_size_claims_are_refused_before_allocation() {
         b[at..at + 8].copy_from_slice(&[0xff, 0xff, 0xff, 0x7f, 0xff, 0xff, 0xff, 0x7f]);
     });
     let err = fails(&["identify", s(&mat)]);
-    assert!(err.contains("lab_ident.mat") && err.contains("claim"), "{err}");
+    assert!(
+        err.contains("lab_ident.mat") && err.contains("claim"),
+        "{err}"
+    );
     // .npy: the shape claims 10^15 rows (the header keeps its length).
     let npy = patched(dir.path(), "lab_ident.npy", |b| {
         let at = find(b, b"(4096, 2)");
@@ -161,14 +206,20 @@ fn huge_size_claims_are_refused_before_allocation() {
         b.drain(nl - 12..nl);
     });
     let err = fails(&["identify", s(&npy), "--sample-rate", "50kHz"]);
-    assert!(err.contains("claims") && err.contains("1000000000000000"), "{err}");
+    assert!(
+        err.contains("claims") && err.contains("1000000000000000"),
+        "{err}"
+    );
     // TDMS: channel u's raw data index claims 2^60 values per chunk.
     let tdms = patched(dir.path(), "lab_ident.tdms", |b| {
         let at = find(b, &[10, 0, 0, 0, 1, 0, 0, 0, 0, 8, 0, 0, 0, 0, 0, 0]) + 8;
         b[at..at + 8].copy_from_slice(&(1u64 << 60).to_le_bytes());
     });
     let err = fails(&["identify", s(&tdms)]);
-    assert!(err.contains("lab_ident.tdms") && err.contains("claims more values"), "{err}");
+    assert!(
+        err.contains("lab_ident.tdms") && err.contains("claims more values"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -179,16 +230,39 @@ fn nan_wrong_dtype_and_text_are_named() {
         b[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
     });
     let err = fails(&["identify", s(&nan), "--sample-rate", "50kHz"]);
-    assert!(err.contains("channel 1") && err.contains("index 700"), "{err}");
+    assert!(
+        err.contains("channel 1") && err.contains("index 700"),
+        "{err}"
+    );
     let int = patched(dir.path(), "lab_ident.npy", |b| {
         let at = find(b, b"'<f8'");
         b[at + 2] = b'i';
     });
     let err = fails(&["identify", s(&int), "--sample-rate", "50kHz"]);
-    assert!(err.contains("dtype <i8") && err.contains("float64 expected"), "{err}");
-    let err = fails(&["identify", s(&fixture("lab_ident.mat")), "--input-channel", "note", "--output-channel", "y"]);
-    assert!(err.contains("`note`") && err.contains("not numeric (char)"), "{err}");
-    let err = fails(&["identify", s(&fixture("lab_deflated.npz")), "--input-channel", "label", "--output-channel", "y"]);
+    assert!(
+        err.contains("dtype <i8") && err.contains("float64 expected"),
+        "{err}"
+    );
+    let err = fails(&[
+        "identify",
+        s(&fixture("lab_ident.mat")),
+        "--input-channel",
+        "note",
+        "--output-channel",
+        "y",
+    ]);
+    assert!(
+        err.contains("`note`") && err.contains("not numeric (char)"),
+        "{err}"
+    );
+    let err = fails(&[
+        "identify",
+        s(&fixture("lab_deflated.npz")),
+        "--input-channel",
+        "label",
+        "--output-channel",
+        "y",
+    ]);
     assert!(err.contains("`label`") && err.contains("text"), "{err}");
 }
 
@@ -210,5 +284,8 @@ fn a_v73_mat_file_and_a_file_with_many_variables_get_clear_messages() {
         b.truncate(b.len() - (4096 * 2 - 682 * 12) * 8);
     });
     let err = fails(&["identify", s(&many), "--sample-rate", "50kHz"]);
-    assert!(err.contains("12 channels") && err.contains("and 4 more"), "{err}");
+    assert!(
+        err.contains("12 channels") && err.contains("and 4 more"),
+        "{err}"
+    );
 }

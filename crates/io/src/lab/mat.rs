@@ -85,7 +85,12 @@ impl Value {
 
     /// What it is, for messages: `1x4096 double`, `char`, `1x3 struct`.
     pub fn kind(&self) -> String {
-        let d = |dims: &[usize]| dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("x");
+        let d = |dims: &[usize]| {
+            dims.iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join("x")
+        };
         match self {
             Value::Numeric { dims, .. } => format!("{} numeric", d(dims)),
             Value::Char(_) => "char".to_string(),
@@ -136,16 +141,22 @@ struct Ctx<'p> {
 /// its type and data, or a message saying what is missing.
 fn element<'a>(c: &mut Cur<'a>, padded: bool) -> std::result::Result<(u32, &'a [u8]), String> {
     let at = c.pos;
-    let w = c.u32().ok_or_else(|| format!("truncated at byte {at}: no room for a tag"))?;
+    let w = c
+        .u32()
+        .ok_or_else(|| format!("truncated at byte {at}: no room for a tag"))?;
     if w >> 16 != 0 {
         let n = (w >> 16) as usize;
         let d = c.take(4).ok_or_else(|| format!("truncated at byte {at}"))?;
         if n > 4 {
-            return Err(format!("a small data element at byte {at} claims {n} bytes (at most 4)"));
+            return Err(format!(
+                "a small data element at byte {at} claims {n} bytes (at most 4)"
+            ));
         }
         return Ok((w & 0xffff, &d[..n]));
     }
-    let n = c.u32().ok_or_else(|| format!("truncated at byte {at}: no room for a tag"))? as usize;
+    let n = c
+        .u32()
+        .ok_or_else(|| format!("truncated at byte {at}: no room for a tag"))? as usize;
     let left = c.left();
     let data = c.take(n).ok_or_else(|| {
         format!("truncated: the data element at byte {at} claims {n} bytes, {left} are left")
@@ -194,16 +205,17 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<Vec<Var>> {
         let (name, value) = match ty {
             MI_MATRIX => ctx.matrix(data, 0)?,
             MI_COMPRESSED => {
-                let inner = miniz_oxide::inflate::decompress_to_vec_zlib_with_limit(
-                    data, ctx.limit,
-                )
-                .map_err(|e| {
-                    bad(
-                        path,
-                        "",
-                        format!("the compressed variable at byte {at} does not inflate: {e:?}"),
-                    )
-                })?;
+                let inner =
+                    miniz_oxide::inflate::decompress_to_vec_zlib_with_limit(data, ctx.limit)
+                        .map_err(|e| {
+                            bad(
+                                path,
+                                "",
+                                format!(
+                                    "the compressed variable at byte {at} does not inflate: {e:?}"
+                                ),
+                            )
+                        })?;
                 let mut ic = Cur::new(&inner, be);
                 let (ty, d) = element(&mut ic, true)
                     .map_err(|m| bad(path, "", format!("compressed variable at byte {at}: {m}")))?;
@@ -237,29 +249,54 @@ impl Ctx<'_> {
         let path = self.path;
         if data.is_empty() {
             // An empty miMATRIX (scipy writes one for an empty cell's contents).
-            return Ok((String::new(), Value::Numeric { dims: vec![0, 0], re: Vec::new() }));
+            return Ok((
+                String::new(),
+                Value::Numeric {
+                    dims: vec![0, 0],
+                    re: Vec::new(),
+                },
+            ));
         }
         if depth > MAX_DEPTH {
-            return Err(bad(path, "", format!("structs or cells nested more than {MAX_DEPTH} deep")));
+            return Err(bad(
+                path,
+                "",
+                format!("structs or cells nested more than {MAX_DEPTH} deep"),
+            ));
         }
         let mut c = Cur::new(data, self.be);
         let e = |m: String| bad(path, "", m);
         let (_, flags) = element(&mut c, true).map_err(e)?;
         let mut fc = Cur::new(flags, self.be);
-        let flags = fc.u32().ok_or_else(|| bad(path, "", "an array's flags are truncated"))?;
+        let flags = fc
+            .u32()
+            .ok_or_else(|| bad(path, "", "an array's flags are truncated"))?;
         let (class, complex, logical) = (flags & 0xff, flags & 0x800 != 0, flags & 0x200 != 0);
         let (_, dims_b) = element(&mut c, true).map_err(e)?;
         let mut dims = Vec::new();
         for d in dims_b.chunks_exact(4) {
             let d = Cur::new(d, self.be).u32().unwrap_or(0);
-            dims.push(usize::try_from(d as i32).map_err(|_| e(format!("negative dimension {}", d as i32)))?);
+            dims.push(
+                usize::try_from(d as i32)
+                    .map_err(|_| e(format!("negative dimension {}", d as i32)))?,
+            );
         }
         let (_, name_b) = element(&mut c, true).map_err(e)?;
-        let name = String::from_utf8_lossy(name_b).trim_end_matches('\0').to_string();
-        let place = if name.is_empty() { String::new() } else { format!("variable {name}") };
+        let name = String::from_utf8_lossy(name_b)
+            .trim_end_matches('\0')
+            .to_string();
+        let place = if name.is_empty() {
+            String::new()
+        } else {
+            format!("variable {name}")
+        };
         let eplace = |m: String| bad(path, &place, m);
         let count = dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
-        let dims_text = dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("x");
+        let dims_text = dims
+            .iter()
+            .map(|d| d.to_string())
+            .collect::<Vec<_>>()
+            .join("x");
         let left_now = c.left();
         let too_many = |per: usize| {
             format!(
@@ -272,7 +309,11 @@ impl Ctx<'_> {
                 let count = count
                     .filter(|&n| n <= c.left() / 8)
                     .ok_or_else(|| eplace(too_many(8)))?;
-                let fields = if class == 2 { self.field_names(&mut c, &place)? } else { Vec::new() };
+                let fields = if class == 2 {
+                    self.field_names(&mut c, &place)?
+                } else {
+                    Vec::new()
+                };
                 let per = if class == 2 { fields.len() } else { 1 };
                 if count.checked_mul(per).is_none_or(|n| n > c.left() / 8) {
                     return Err(eplace(too_many(8 * per)));
@@ -283,14 +324,20 @@ impl Ctx<'_> {
                     for _ in 0..per {
                         let (ty, d) = element(&mut c, true).map_err(&eplace)?;
                         if ty != MI_MATRIX {
-                            return Err(eplace(format!("a field or cell of type {ty}, not an array")));
+                            return Err(eplace(format!(
+                                "a field or cell of type {ty}, not an array"
+                            )));
                         }
                         one.push(self.matrix(d, depth + 1)?.1);
                     }
                     elems.push(one);
                 }
                 if class == 2 {
-                    Value::Struct { dims, fields, elems }
+                    Value::Struct {
+                        dims,
+                        fields,
+                        elems,
+                    }
                 } else {
                     Value::Cell(elems.into_iter().flatten().collect())
                 }
@@ -312,7 +359,10 @@ impl Ctx<'_> {
                         num.size()
                     )));
                 }
-                Value::Numeric { dims, re: to_f64(d, num, self.be) }
+                Value::Numeric {
+                    dims,
+                    re: to_f64(d, num, self.be),
+                }
             }
             3 => Value::Other("object".into()),
             5 => Value::Other("sparse".into()),
@@ -327,7 +377,9 @@ impl Ctx<'_> {
     fn field_names(&self, c: &mut Cur<'_>, place: &str) -> Result<Vec<String>> {
         let e = |m: String| bad(self.path, place, m);
         let (_, l) = element(c, true).map_err(e)?;
-        let len = Cur::new(l, self.be).u32().ok_or_else(|| e("no field name length".into()))? as usize;
+        let len = Cur::new(l, self.be)
+            .u32()
+            .ok_or_else(|| e("no field name length".into()))? as usize;
         let (_, names) = element(c, true).map_err(e)?;
         if len == 0 {
             return Ok(Vec::new());
@@ -349,15 +401,27 @@ fn chars(d: &[u8], ty: u32, be: bool, rows: usize) -> Vec<String> {
         4 | 17 => {
             let units: Vec<u16> = d
                 .chunks_exact(2)
-                .map(|c| if be { u16::from_be_bytes([c[0], c[1]]) } else { u16::from_le_bytes([c[0], c[1]]) })
+                .map(|c| {
+                    if be {
+                        u16::from_be_bytes([c[0], c[1]])
+                    } else {
+                        u16::from_le_bytes([c[0], c[1]])
+                    }
+                })
                 .collect();
-            char::decode_utf16(units).map(|r| r.unwrap_or('\u{fffd}')).collect()
+            char::decode_utf16(units)
+                .map(|r| r.unwrap_or('\u{fffd}'))
+                .collect()
         }
         18 | 5 | 6 => d
             .chunks_exact(4)
             .map(|c| {
                 let a = [c[0], c[1], c[2], c[3]];
-                let u = if be { u32::from_be_bytes(a) } else { u32::from_le_bytes(a) };
+                let u = if be {
+                    u32::from_be_bytes(a)
+                } else {
+                    u32::from_le_bytes(a)
+                };
                 char::from_u32(u).unwrap_or('\u{fffd}')
             })
             .collect(),

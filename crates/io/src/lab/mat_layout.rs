@@ -42,7 +42,9 @@ pub(super) fn read(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
             && !is_time(&v.name)
     };
     let alone = vars.iter().filter(|v| readable(v)).count() == 1
-        && vars.iter().any(|v| matches!(v.value, Value::Struct { .. }) && readable(v));
+        && vars
+            .iter()
+            .any(|v| matches!(v.value, Value::Struct { .. }) && readable(v));
     let items: Vec<(&str, &Value)> = vars.iter().map(|v| (v.name.as_str(), &v.value)).collect();
     out.container("the file's variables", "", &items, alone)?;
     if out.groups.iter().all(|g| g.signals.is_empty()) && out.skipped.is_empty() && vars.is_empty()
@@ -75,12 +77,21 @@ fn has_fields(v: &Value, names: &[&str]) -> bool {
 
 impl Out<'_> {
     fn skip(&mut self, name: String, why: impl Into<String>) {
-        self.skipped.push(Skipped { name, why: why.into() });
+        self.skipped.push(Skipped {
+            name,
+            why: why.into(),
+        });
     }
 
     /// The signals of one container (the top level or a 1x1 struct) as a group, and its
     /// structs as their own groups. `bare`: name a struct's fields without its name.
-    fn container(&mut self, place: &str, prefix: &str, items: &[(&str, &Value)], bare: bool) -> Result<()> {
+    fn container(
+        &mut self,
+        place: &str,
+        prefix: &str,
+        items: &[(&str, &Value)],
+        bare: bool,
+    ) -> Result<()> {
         let find = |names: &[&str]| {
             names
                 .iter()
@@ -89,21 +100,46 @@ impl Out<'_> {
         let mut time = Timebase::None;
         if let Some((k, v)) = find(&TIME_NAMES) {
             match v.vector() {
-                Some(t) => time = Timebase::Vector(format!("{place}: {}", join(prefix, k)), t.to_vec()),
-                None => return Err(bad(self.path, join(prefix, k), format!("the time vector is a {}", v.kind()))),
+                Some(t) => {
+                    time = Timebase::Vector(format!("{place}: {}", join(prefix, k)), t.to_vec())
+                }
+                None => {
+                    return Err(bad(
+                        self.path,
+                        join(prefix, k),
+                        format!("the time vector is a {}", v.kind()),
+                    ));
+                }
             }
         } else if let Some((k, v)) = find(&TS_NAMES) {
-            let ts = v.scalar().ok_or_else(|| bad(self.path, join(prefix, k), "the sample time is not a number"))?;
+            let ts = v.scalar().ok_or_else(|| {
+                bad(
+                    self.path,
+                    join(prefix, k),
+                    "the sample time is not a number",
+                )
+            })?;
             time = Timebase::Period(join(prefix, k), ts, 0.0);
         } else if let Some((k, v)) = find(&FS_NAMES) {
-            let fs = v.scalar().ok_or_else(|| bad(self.path, join(prefix, k), "the sample rate is not a number"))?;
+            let fs = v.scalar().ok_or_else(|| {
+                bad(
+                    self.path,
+                    join(prefix, k),
+                    "the sample rate is not a number",
+                )
+            })?;
             time = Timebase::Period(join(prefix, k), 1.0 / fs, 0.0);
         }
         let units = find(&["units", "unit", "Units"]).map(|(_, v)| v);
         let unit_of = |name: &str| {
             let own = [format!("{name}_unit"), format!("{name}_units")];
             own.iter()
-                .find_map(|u| items.iter().find(|(k, _)| *k == u.as_str()).and_then(|(_, v)| v.text()))
+                .find_map(|u| {
+                    items
+                        .iter()
+                        .find(|(k, _)| *k == u.as_str())
+                        .and_then(|(_, v)| v.text())
+                })
                 .or_else(|| units.and_then(|u| u.field(name)).and_then(|v| v.text()))
                 .filter(|u| !u.is_empty())
                 .map(String::from)
@@ -111,7 +147,9 @@ impl Out<'_> {
         let mut signals = Vec::new();
         for &(name, v) in items {
             let full = join(prefix, name);
-            let is_unit = name.ends_with("_unit") || name.ends_with("_units") || units.is_some_and(|u| std::ptr::eq(u, v));
+            let is_unit = name.ends_with("_unit")
+                || name.ends_with("_units")
+                || units.is_some_and(|u| std::ptr::eq(u, v));
             if is_time(name) || is_unit {
                 continue;
             }
@@ -142,15 +180,26 @@ impl Out<'_> {
                         self.skip(full, format!("a {} matrix, not a signal", dims_text(dims)));
                     }
                 }
-                Value::Struct { dims, fields, elems } => {
-                    let p = if bare && prefix.is_empty() { String::new() } else { format!("{full}.") };
+                Value::Struct {
+                    dims,
+                    fields,
+                    elems,
+                } => {
+                    let p = if bare && prefix.is_empty() {
+                        String::new()
+                    } else {
+                        format!("{full}.")
+                    };
                     if has_fields(v, &["InputData", "OutputData"]) {
                         self.iddata(&full, &p, v)?;
                     } else if has_fields(v, &["X", "Y"]) && is_controldesk(v) {
                         self.controldesk(&full, &p, v)?;
                     } else if elems.len() == 1 {
-                        let sub: Vec<(&str, &Value)> =
-                            fields.iter().map(String::as_str).zip(elems[0].iter()).collect();
+                        let sub: Vec<(&str, &Value)> = fields
+                            .iter()
+                            .map(String::as_str)
+                            .zip(elems[0].iter())
+                            .collect();
                         self.container(&format!("struct {full}"), &p, &sub, false)?;
                     } else {
                         self.skip(full, format!("a {} struct array", dims_text(dims)));
@@ -173,7 +222,11 @@ impl Out<'_> {
         let place = format!("iddata struct {full}");
         let ts_v = v.field("Ts").or_else(|| v.field("ts"));
         let ts = ts_v.and_then(Value::scalar).ok_or_else(|| {
-            bad(self.path, format!("{full}.Ts"), "an iddata struct needs a scalar Ts (one experiment)")
+            bad(
+                self.path,
+                format!("{full}.Ts"),
+                "an iddata struct needs a scalar Ts (one experiment)",
+            )
         })?;
         let t0 = v.field("Tstart").and_then(Value::scalar).unwrap_or(0.0);
         let mut signals = Vec::new();
@@ -183,20 +236,37 @@ impl Out<'_> {
         ] {
             let field = format!("{full}.{data}");
             let Some(Value::Numeric { dims, re }) = v.field(data) else {
-                return Err(bad(self.path, &field, format!("not a numeric matrix ({})", v.field(data).map(Value::kind).unwrap_or_default())));
+                return Err(bad(
+                    self.path,
+                    &field,
+                    format!(
+                        "not a numeric matrix ({})",
+                        v.field(data).map(Value::kind).unwrap_or_default()
+                    ),
+                ));
             };
             let names = v.field(names).and_then(Value::texts).unwrap_or_default();
             let units = v.field(units).and_then(Value::texts).unwrap_or_default();
             let rows = match dims.as_slice() {
                 [1, n] if names.len() <= 1 => *n,
                 [n, _] => *n,
-                _ => return Err(bad(self.path, &field, format!("a {} array, expected samples x channels", dims_text(dims)))),
+                _ => {
+                    return Err(bad(
+                        self.path,
+                        &field,
+                        format!("a {} array, expected samples x channels", dims_text(dims)),
+                    ));
+                }
             };
             if rows == 0 {
                 continue;
             }
             for (j, col) in re.chunks_exact(rows).enumerate() {
-                let name = names.get(j).filter(|n| !n.is_empty()).cloned().unwrap_or_else(|| format!("{dflt}{}", j + 1));
+                let name = names
+                    .get(j)
+                    .filter(|n| !n.is_empty())
+                    .cloned()
+                    .unwrap_or_else(|| format!("{dflt}{}", j + 1));
                 signals.push(Signal {
                     name: join(prefix, &name),
                     place: format!("{field}(:,{})", j + 1),
@@ -216,17 +286,35 @@ impl Out<'_> {
 
     /// dSPACE ControlDesk's recorder struct: `X` (time axes) and `Y` (signals).
     fn controldesk(&mut self, full: &str, prefix: &str, v: &Value) -> Result<()> {
-        let (Some(Value::Struct { fields: xf, elems: xs, .. }), Some(Value::Struct { fields: yf, elems: ys, .. })) =
-            (v.field("X"), v.field("Y"))
+        let (
+            Some(Value::Struct {
+                fields: xf,
+                elems: xs,
+                ..
+            }),
+            Some(Value::Struct {
+                fields: yf,
+                elems: ys,
+                ..
+            }),
+        ) = (v.field("X"), v.field("Y"))
         else {
             return Ok(());
         };
-        let get = |fields: &[String], e: &[Value], n: &str| fields.iter().position(|f| f == n).map(|i| e[i].clone());
+        let get = |fields: &[String], e: &[Value], n: &str| {
+            fields.iter().position(|f| f == n).map(|i| e[i].clone())
+        };
         for (k, x) in xs.iter().enumerate() {
             let xplace = format!("{full}.X({})", k + 1);
             let t = get(xf, x, "Data")
                 .and_then(|d| d.vector().map(<[f64]>::to_vec))
-                .ok_or_else(|| bad(self.path, format!("{xplace}.Data"), "the time axis is not a numeric vector"))?;
+                .ok_or_else(|| {
+                    bad(
+                        self.path,
+                        format!("{xplace}.Data"),
+                        "the time axis is not a numeric vector",
+                    )
+                })?;
             let mut signals = Vec::new();
             for (j, y) in ys.iter().enumerate() {
                 let xi = get(yf, y, "XIndex").and_then(|v| v.scalar()).unwrap_or(1.0);
@@ -234,16 +322,25 @@ impl Out<'_> {
                     continue;
                 }
                 let yplace = format!("{full}.Y({})", j + 1);
-                let name = get(yf, y, "Name").and_then(|v| v.text().map(String::from)).unwrap_or_else(|| format!("Y{}", j + 1));
-                let Some(data) = get(yf, y, "Data") else { continue };
+                let name = get(yf, y, "Name")
+                    .and_then(|v| v.text().map(String::from))
+                    .unwrap_or_else(|| format!("Y{}", j + 1));
+                let Some(data) = get(yf, y, "Data") else {
+                    continue;
+                };
                 let Some(vals) = data.vector() else {
-                    self.skip(join(prefix, &name), format!("{yplace}.Data is not a numeric vector ({})", data.kind()));
+                    self.skip(
+                        join(prefix, &name),
+                        format!("{yplace}.Data is not a numeric vector ({})", data.kind()),
+                    );
                     continue;
                 };
                 signals.push(Signal {
                     name: join(prefix, &name),
                     place: format!("{yplace}.Data ({name})"),
-                    unit: get(yf, y, "Unit").and_then(|u| u.text().map(String::from)).filter(|u| !u.is_empty()),
+                    unit: get(yf, y, "Unit")
+                        .and_then(|u| u.text().map(String::from))
+                        .filter(|u| !u.is_empty()),
                     values: vals.to_vec(),
                 });
             }
@@ -265,5 +362,8 @@ fn is_controldesk(v: &Value) -> bool {
 }
 
 fn dims_text(dims: &[usize]) -> String {
-    dims.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("x")
+    dims.iter()
+        .map(|d| d.to_string())
+        .collect::<Vec<_>>()
+        .join("x")
 }

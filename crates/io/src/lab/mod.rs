@@ -130,7 +130,11 @@ fn rate_of(path: &Path, g: &Group, flag: Option<f64>) -> Result<(f64, f64)> {
                 ));
             }
             if n < 2 {
-                return Err(bad(path, place, format!("{n} time stamps: at least 2 needed")));
+                return Err(bad(
+                    path,
+                    place,
+                    format!("{n} time stamps: at least 2 needed"),
+                ));
             }
             let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
             if !(dt > 0.0) {
@@ -150,14 +154,21 @@ fn rate_of(path: &Path, g: &Group, flag: Option<f64>) -> Result<(f64, f64)> {
                 return Err(bad(
                     path,
                     &s.place,
-                    format!("{} samples, but the time vector ({place}) has {n}", s.values.len()),
+                    format!(
+                        "{} samples, but the time vector ({place}) has {n}",
+                        s.values.len()
+                    ),
                 ));
             }
             Ok((round_rate(1.0 / dt), t[0]))
         }
         Timebase::Period(place, ts, t0) => {
             if !(ts.is_finite() && *ts > 0.0) {
-                return Err(bad(path, place, format!("sample time {ts} s is not positive")));
+                return Err(bad(
+                    path,
+                    place,
+                    format!("sample time {ts} s is not positive"),
+                ));
             }
             Ok((round_rate(1.0 / ts), *t0))
         }
@@ -307,7 +318,11 @@ pub(crate) fn to_f64(bytes: &[u8], ty: Num, be: bool) -> Vec<f64> {
                 .chunks_exact($n)
                 .map(|c| {
                     let a: [u8; $n] = c.try_into().expect("chunks_exact");
-                    (if be { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }) as f64
+                    (if be {
+                        <$t>::from_be_bytes(a)
+                    } else {
+                        <$t>::from_le_bytes(a)
+                    }) as f64
                 })
                 .collect()
         };

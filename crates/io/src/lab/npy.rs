@@ -12,7 +12,9 @@
 
 use std::path::Path;
 
-use super::{FS_NAMES, Group, Num, Signal, TIME_NAMES, TS_NAMES, Timebase, bad, read_all, to_f64, zip};
+use super::{
+    FS_NAMES, Group, Num, Signal, TIME_NAMES, TS_NAMES, Timebase, bad, read_all, to_f64, zip,
+};
 use crate::error::Result;
 use crate::record::Skipped;
 
@@ -50,7 +52,11 @@ pub fn parse<'a>(path: &Path, place: &str, b: &'a [u8]) -> Result<Array<'a>> {
     let (hlen, start) = match b[6] {
         1 => (usize::from(u16::from_le_bytes([b[8], b[9]])), 10usize),
         2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
-        v => return Err(e(format!(".npy format version {v} is not read (1 to 3 are)"))),
+        v => {
+            return Err(e(format!(
+                ".npy format version {v} is not read (1 to 3 are)"
+            )));
+        }
     };
     let header = b
         .get(start..start.saturating_add(hlen))
@@ -61,7 +67,12 @@ pub fn parse<'a>(path: &Path, place: &str, b: &'a [u8]) -> Result<Array<'a>> {
             let q = s.chars().next().filter(|&c| c == '\'' || c == '"')?;
             s[1..].split(q).next()
         })
-        .ok_or_else(|| e(format!("a structured or unreadable dtype in the header {}", header.trim())))?
+        .ok_or_else(|| {
+            e(format!(
+                "a structured or unreadable dtype in the header {}",
+                header.trim()
+            ))
+        })?
         .to_string();
     let fortran = after(header, "fortran_order")
         .map(|s| s.starts_with("True"))
@@ -72,12 +83,22 @@ pub fn parse<'a>(path: &Path, place: &str, b: &'a [u8]) -> Result<Array<'a>> {
         .ok_or_else(|| e("no shape in the header".into()))?;
     let mut shape = Vec::new();
     for d in shape_s.split(',').map(str::trim).filter(|d| !d.is_empty()) {
-        shape.push(d.parse::<usize>().map_err(|_| e(format!("shape ({shape_s}): {d} is not a size")))?);
+        shape.push(
+            d.parse::<usize>()
+                .map_err(|_| e(format!("shape ({shape_s}): {d} is not a size")))?,
+        );
     }
     let data = &b[start + hlen..];
     let size = match dtype(&descr) {
         Some((n, _)) => n.size(),
-        None => return Ok(Array { descr, fortran, shape, data }),
+        None => {
+            return Ok(Array {
+                descr,
+                fortran,
+                shape,
+                data,
+            });
+        }
     };
     let need = shape.iter().try_fold(size, |a, &d| a.checked_mul(d));
     if need != Some(data.len()) {
@@ -85,10 +106,19 @@ pub fn parse<'a>(path: &Path, place: &str, b: &'a [u8]) -> Result<Array<'a>> {
             "shape ({shape_s}) of {descr} claims {} bytes of data, the file has {}{}",
             need.map_or("more than 2^64".to_string(), |n| n.to_string()),
             data.len(),
-            if need.is_some_and(|n| n > data.len()) { " (truncated?)" } else { "" }
+            if need.is_some_and(|n| n > data.len()) {
+                " (truncated?)"
+            } else {
+                ""
+            }
         )));
     }
-    Ok(Array { descr, fortran, shape, data })
+    Ok(Array {
+        descr,
+        fortran,
+        shape,
+        data,
+    })
 }
 
 /// The element type and byte order of a float32/float64 dtype string.
@@ -129,7 +159,9 @@ impl Array<'_> {
                 if self.fortran {
                     all.chunks_exact(n.max(1)).map(<[f64]>::to_vec).collect()
                 } else {
-                    (0..k).map(|j| (0..n).map(|i| all[i * k + j]).collect()).collect()
+                    (0..k)
+                        .map(|j| (0..n).map(|i| all[i * k + j]).collect())
+                        .collect()
                 }
             }
             _ => vec![all],
@@ -140,14 +172,24 @@ impl Array<'_> {
     pub fn text(&self) -> Option<String> {
         let d = &self.descr;
         if let Some(n) = d.strip_prefix("<U").and_then(|n| n.parse::<usize>().ok()) {
-            let s: String = self.data.chunks_exact(4).take(n)
-                .map(|c| char::from_u32(u32::from_le_bytes([c[0], c[1], c[2], c[3]])).unwrap_or('\u{fffd}'))
+            let s: String = self
+                .data
+                .chunks_exact(4)
+                .take(n)
+                .map(|c| {
+                    char::from_u32(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                        .unwrap_or('\u{fffd}')
+                })
                 .collect();
             return Some(s.trim_end_matches('\0').to_string());
         }
         let n = d.strip_prefix("|S")?.parse::<usize>().ok()?;
         let s = &self.data[..n.min(self.data.len())];
-        Some(String::from_utf8_lossy(s).trim_end_matches('\0').to_string())
+        Some(
+            String::from_utf8_lossy(s)
+                .trim_end_matches('\0')
+                .to_string(),
+        )
     }
 }
 
@@ -159,12 +201,27 @@ pub fn read_npy(path: &Path, columns: Option<&[String]>) -> Result<Vec<Group>> {
         return Err(bad(path, "", format!("the array is {why}")));
     }
     if a.shape.len() > 2 || a.shape.len() == 2 && a.shape[1] > MAX_COLUMNS {
-        return Err(bad(path, "", format!("shape {:?}: a vector or samples x columns (at most {MAX_COLUMNS}) expected", a.shape)));
+        return Err(bad(
+            path,
+            "",
+            format!(
+                "shape {:?}: a vector or samples x columns (at most {MAX_COLUMNS}) expected",
+                a.shape
+            ),
+        ));
     }
     let cols = a.columns();
     if let Some(names) = columns {
         if names.len() != cols.len() {
-            return Err(bad(path, "", format!("--columns names {} columns, the array has {}", names.len(), cols.len())));
+            return Err(bad(
+                path,
+                "",
+                format!(
+                    "--columns names {} columns, the array has {}",
+                    names.len(),
+                    cols.len()
+                ),
+            ));
         }
     }
     let mut time = Timebase::None;
@@ -175,9 +232,19 @@ pub fn read_npy(path: &Path, columns: Option<&[String]>) -> Result<Vec<Group>> {
             time = Timebase::Vector(format!("column {j} ({name})"), values);
             continue;
         }
-        signals.push(Signal { place: format!("column {j} ({name})"), name, unit: None, values });
+        signals.push(Signal {
+            place: format!("column {j} ({name})"),
+            name,
+            unit: None,
+            values,
+        });
     }
-    Ok(vec![Group { place: "the array".into(), signals, time, t0_ns: None }])
+    Ok(vec![Group {
+        place: "the array".into(),
+        signals,
+        time,
+        t0_ns: None,
+    }])
 }
 
 /// Read an `.npz` archive: one group of its arrays, and those not read.
@@ -187,7 +254,10 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
     let mut skipped = Vec::new();
     for e in zip::entries(path, &bytes)? {
         let Some(name) = e.name.strip_suffix(".npy") else {
-            skipped.push(Skipped { name: e.name.clone(), why: "not a .npy member".into() });
+            skipped.push(Skipped {
+                name: e.name.clone(),
+                why: "not a .npy member".into(),
+            });
             continue;
         };
         let data = zip::extract(path, &bytes, &e)?;
@@ -195,32 +265,71 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
         let a = parse(path, &place, &data)?;
         let text = a.text();
         let why = a.unread();
-        let cols = if why.is_none() { Some(a.columns()) } else { None };
+        let cols = if why.is_none() {
+            Some(a.columns())
+        } else {
+            None
+        };
         let shape = a.shape.clone();
         arrays.push((name.to_string(), shape, cols, text, why));
     }
     let find = |names: &[&str]| arrays.iter().find(|a| names.contains(&a.0.as_str()));
-    let scalar = |a: &(String, Vec<usize>, Option<Vec<Vec<f64>>>, Option<String>, Option<String>)| {
-        a.2.as_ref().filter(|c| c.len() == 1 && c[0].len() == 1).map(|c| c[0][0])
+    let scalar = |a: &(
+        String,
+        Vec<usize>,
+        Option<Vec<Vec<f64>>>,
+        Option<String>,
+        Option<String>,
+    )| {
+        a.2.as_ref()
+            .filter(|c| c.len() == 1 && c[0].len() == 1)
+            .map(|c| c[0][0])
     };
     let mut time = Timebase::None;
     if let Some(a) = find(&TIME_NAMES) {
         match &a.2 {
-            Some(c) if c.len() == 1 => time = Timebase::Vector(format!("array {}", a.0), c[0].clone()),
-            _ => return Err(bad(path, format!("array {}", a.0), "the time vector is not a float vector")),
+            Some(c) if c.len() == 1 => {
+                time = Timebase::Vector(format!("array {}", a.0), c[0].clone())
+            }
+            _ => {
+                return Err(bad(
+                    path,
+                    format!("array {}", a.0),
+                    "the time vector is not a float vector",
+                ));
+            }
         }
     } else if let Some(a) = find(&TS_NAMES) {
-        let ts = scalar(a).ok_or_else(|| bad(path, format!("array {}", a.0), "the sample time is not a float scalar"))?;
+        let ts = scalar(a).ok_or_else(|| {
+            bad(
+                path,
+                format!("array {}", a.0),
+                "the sample time is not a float scalar",
+            )
+        })?;
         time = Timebase::Period(format!("array {}", a.0), ts, 0.0);
     } else if let Some(a) = find(&FS_NAMES) {
-        let fs = scalar(a).ok_or_else(|| bad(path, format!("array {}", a.0), "the sample rate is not a float scalar"))?;
+        let fs = scalar(a).ok_or_else(|| {
+            bad(
+                path,
+                format!("array {}", a.0),
+                "the sample rate is not a float scalar",
+            )
+        })?;
         time = Timebase::Period(format!("array {}", a.0), 1.0 / fs, 0.0);
     }
     let is_meta = |n: &str| {
-        TIME_NAMES.contains(&n) || TS_NAMES.contains(&n) || FS_NAMES.contains(&n) || n.ends_with("_unit")
+        TIME_NAMES.contains(&n)
+            || TS_NAMES.contains(&n)
+            || FS_NAMES.contains(&n)
+            || n.ends_with("_unit")
     };
     let unit_of = |n: &str| {
-        arrays.iter().find(|a| a.0 == format!("{n}_unit")).and_then(|a| a.3.clone()).filter(|u| !u.is_empty())
+        arrays
+            .iter()
+            .find(|a| a.0 == format!("{n}_unit"))
+            .and_then(|a| a.3.clone())
+            .filter(|u| !u.is_empty())
     };
     let mut signals = Vec::new();
     for (name, shape, cols, _, why) in &arrays {
@@ -228,14 +337,19 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
             continue;
         }
         match (cols, why) {
-            (_, Some(why)) => skipped.push(Skipped { name: name.clone(), why: why.clone() }),
+            (_, Some(why)) => skipped.push(Skipped {
+                name: name.clone(),
+                why: why.clone(),
+            }),
             (Some(c), None) if shape.len() == 1 && shape[0] >= 2 => signals.push(Signal {
                 name: name.clone(),
                 place: format!("array {name}"),
                 unit: unit_of(name),
                 values: c[0].clone(),
             }),
-            (Some(c), None) if shape.len() == 2 && shape[1] <= MAX_COLUMNS && shape[0] > shape[1] => {
+            (Some(c), None)
+                if shape.len() == 2 && shape[1] <= MAX_COLUMNS && shape[0] > shape[1] =>
+            {
                 for (j, col) in c.iter().enumerate() {
                     signals.push(Signal {
                         name: format!("{name}[{j}]"),
@@ -245,8 +359,19 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
                     });
                 }
             }
-            _ => skipped.push(Skipped { name: name.clone(), why: format!("shape {shape:?}, not a signal") }),
+            _ => skipped.push(Skipped {
+                name: name.clone(),
+                why: format!("shape {shape:?}, not a signal"),
+            }),
         }
     }
-    Ok((vec![Group { place: "the archive's arrays".into(), signals, time, t0_ns: None }], skipped))
+    Ok((
+        vec![Group {
+            place: "the archive's arrays".into(),
+            signals,
+            time,
+            t0_ns: None,
+        }],
+        skipped,
+    ))
 }

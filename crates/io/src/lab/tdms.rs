@@ -199,12 +199,18 @@ fn objects(path: &Path, b: &[u8]) -> Result<Vec<Obj>> {
             let trunc = || e("truncated metadata".into());
             let n = m.u32().ok_or_else(trunc)? as usize;
             if n > m.left() / 12 {
-                return Err(e(format!("{n} objects claimed in {} bytes of metadata", m.left())));
+                return Err(e(format!(
+                    "{n} objects claimed in {} bytes of metadata",
+                    m.left()
+                )));
             }
             for _ in 0..n {
                 let p = string(&mut m).ok_or_else(trunc)?;
                 let id = *index.entry(p.clone()).or_insert_with(|| {
-                    objs.push(Obj { path: p.clone(), ..Obj::default() });
+                    objs.push(Obj {
+                        path: p.clone(),
+                        ..Obj::default()
+                    });
                     objs.len() - 1
                 });
                 let o = &mut objs[id];
@@ -212,12 +218,18 @@ fn objects(path: &Path, b: &[u8]) -> Result<Vec<Obj>> {
                     0xffff_ffff => o.count = None,
                     0 => {
                         if o.last.is_none() {
-                            return Err(e(format!("object {p} repeats a raw data index it never had")));
+                            return Err(e(format!(
+                                "object {p} repeats a raw data index it never had"
+                            )));
                         }
                         o.count = o.last;
                     }
                     0x6912_0000 | 0x6913_0000 | 0x0000_1269 | 0x0000_1369 => {
-                        return Err(bad(path, format!("channel {p}"), "DAQmx raw data is not read"));
+                        return Err(bad(
+                            path,
+                            format!("channel {p}"),
+                            "DAQmx raw data is not read",
+                        ));
                     }
                     len => {
                         let info = m.take((len as usize).saturating_sub(4)).ok_or_else(trunc)?;
@@ -225,11 +237,19 @@ fn objects(path: &Path, b: &[u8]) -> Result<Vec<Obj>> {
                         o.ty = i.u32().ok_or_else(trunc)?;
                         let dim = i.u32().ok_or_else(trunc)?;
                         if dim != 1 {
-                            return Err(bad(path, format!("channel {p}"), format!("array dimension {dim} (1 expected)")));
+                            return Err(bad(
+                                path,
+                                format!("channel {p}"),
+                                format!("array dimension {dim} (1 expected)"),
+                            ));
                         }
                         o.count = Some(i.u64().ok_or_else(trunc)?);
                         o.last = o.count;
-                        o.string_bytes = if o.ty == 0x20 { i.u64().ok_or_else(trunc)? } else { 0 };
+                        o.string_bytes = if o.ty == 0x20 {
+                            i.u64().ok_or_else(trunc)?
+                        } else {
+                            0
+                        };
                     }
                 }
                 if o.count.is_some() && !active.contains(&id) {
@@ -242,7 +262,8 @@ fn objects(path: &Path, b: &[u8]) -> Result<Vec<Obj>> {
                 for _ in 0..np {
                     let name = string(&mut m).ok_or_else(trunc)?;
                     let ty = m.u32().ok_or_else(trunc)?;
-                    let v = prop(&mut m, ty).ok_or_else(|| e(format!("property {name} of {p}: unreadable value")))?;
+                    let v = prop(&mut m, ty)
+                        .ok_or_else(|| e(format!("property {name} of {p}: unreadable value")))?;
                     objs[id].props.insert(name, v);
                 }
             }
@@ -251,7 +272,16 @@ fn objects(path: &Path, b: &[u8]) -> Result<Vec<Obj>> {
             if toc & TOC_DAQMX != 0 {
                 return Err(e("DAQmx raw data is not read".into()));
             }
-            raw_data(path, pos, &mut objs, &active, raw_start, seg_end, toc & TOC_INTERLEAVED != 0, be)?;
+            raw_data(
+                path,
+                pos,
+                &mut objs,
+                &active,
+                raw_start,
+                seg_end,
+                toc & TOC_INTERLEAVED != 0,
+                be,
+            )?;
         }
         pos = seg_end;
         if next == u64::MAX {
@@ -286,18 +316,31 @@ fn raw_data(
                 n.checked_mul(s as u64)
             }
             None if o.ty == 0x20 => Some(o.string_bytes),
-            None => return Err(bad(path, format!("channel {}", o.path), format!("data type 0x{:x} is unknown", o.ty))),
+            None => {
+                return Err(bad(
+                    path,
+                    format!("channel {}", o.path),
+                    format!("data type 0x{:x} is unknown", o.ty),
+                ));
+            }
         };
         chunk = bytes
             .and_then(|x| chunk.checked_add(x))
             .filter(|&c| c <= len)
-            .ok_or_else(|| e(format!("object {} claims more values than the {len} bytes of raw data hold", o.path)))?;
+            .ok_or_else(|| {
+                e(format!(
+                    "object {} claims more values than the {len} bytes of raw data hold",
+                    o.path
+                ))
+            })?;
     }
     if chunk == 0 {
         return Ok(());
     }
     if len % chunk != 0 {
-        return Err(e(format!("{len} bytes of raw data are not a whole number of {chunk}-byte chunks (truncated?)")));
+        return Err(e(format!(
+            "{len} bytes of raw data are not a whole number of {chunk}-byte chunks (truncated?)"
+        )));
     }
     let mut at = start;
     for _ in 0..len / chunk {
@@ -308,11 +351,21 @@ fn raw_data(
             let n = n as usize;
             match fixed_size(o.ty) {
                 Some(s) if interleaved => {
-                    o.pieces.push(Piece { at: at + col, count: n, stride: row, be });
+                    o.pieces.push(Piece {
+                        at: at + col,
+                        count: n,
+                        stride: row,
+                        be,
+                    });
                     col += s;
                 }
                 Some(s) => {
-                    o.pieces.push(Piece { at, count: n, stride: s, be });
+                    o.pieces.push(Piece {
+                        at,
+                        count: n,
+                        stride: s,
+                        be,
+                    });
                     at += n * s;
                 }
                 None => at += o.string_bytes as usize,
@@ -365,7 +418,10 @@ pub fn read(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
     for (o, c) in &chans {
         let name = name_of(c);
         let Some(n) = num(o.ty) else {
-            skipped.push(Skipped { name, why: format!("not numeric ({})", type_name(o.ty)) });
+            skipped.push(Skipped {
+                name,
+                why: format!("not numeric ({})", type_name(o.ty)),
+            });
             continue;
         };
         if TIME_NAMES.contains(&c[1].as_str()) {
@@ -383,15 +439,28 @@ pub fn read(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
                     Some(Prop::Time(s, f)) if *s >= EPOCH_1904_TO_1970_S => {
                         let ns = (*s - EPOCH_1904_TO_1970_S) as u128 * 1_000_000_000
                             + ((u128::from(*f) * 1_000_000_000) >> 64);
-                        u64::try_from(ns).ok().map(|ns| ns.saturating_add((offset * 1e9).round() as u64))
+                        u64::try_from(ns)
+                            .ok()
+                            .map(|ns| ns.saturating_add((offset * 1e9).round() as u64))
                     }
                     _ => None,
                 };
                 let t0 = t0_ns.map_or(offset, |ns| ns as f64 * 1e-9);
-                (Timebase::Period(format!("{place}, property wf_increment"), dt, t0), t0_ns)
+                (
+                    Timebase::Period(format!("{place}, property wf_increment"), dt, t0),
+                    t0_ns,
+                )
             }
-            None => match chans.iter().find(|(t, d)| d[0] == c[0] && TIME_NAMES.contains(&d[1].as_str()) && num(t.ty).is_some()) {
-                Some((t, d)) => (Timebase::Vector(format!("channel '{}'/'{}'", d[0], d[1]), values(&b, t, num(t.ty).expect("numeric"))), None),
+            None => match chans.iter().find(|(t, d)| {
+                d[0] == c[0] && TIME_NAMES.contains(&d[1].as_str()) && num(t.ty).is_some()
+            }) {
+                Some((t, d)) => (
+                    Timebase::Vector(
+                        format!("channel '{}'/'{}'", d[0], d[1]),
+                        values(&b, t, num(t.ty).expect("numeric")),
+                    ),
+                    None,
+                ),
                 None => (Timebase::None, None),
             },
         };
@@ -401,7 +470,12 @@ pub fn read(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
         };
         groups.push(Group {
             place: place.clone(),
-            signals: vec![Signal { name, place, unit, values: values(&b, o, n) }],
+            signals: vec![Signal {
+                name,
+                place,
+                unit,
+                values: values(&b, o, n),
+            }],
             time,
             t0_ns,
         });

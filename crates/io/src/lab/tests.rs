@@ -22,14 +22,23 @@ fn elem(ty: u32, data: &[u8]) -> Vec<u8> {
 /// A miMATRIX of `class` with `dims`, `name` and the rest of its body.
 fn matrix(class: u32, dims: &[i32], name: &str, body: &[u8]) -> Vec<u8> {
     let mut m = elem(6, &[class.to_le_bytes(), 0u32.to_le_bytes()].concat());
-    m.extend(elem(5, &dims.iter().flat_map(|d| d.to_le_bytes()).collect::<Vec<_>>()));
+    m.extend(elem(
+        5,
+        &dims
+            .iter()
+            .flat_map(|d| d.to_le_bytes())
+            .collect::<Vec<_>>(),
+    ));
     m.extend(elem(1, name.as_bytes()));
     m.extend(body);
     elem(14, &m)
 }
 
 fn doubles(v: &[f64]) -> Vec<u8> {
-    elem(9, &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>())
+    elem(
+        9,
+        &v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>(),
+    )
 }
 
 fn header() -> Vec<u8> {
@@ -58,8 +67,20 @@ fn mat_plain_vectors_and_a_big_endian_file() {
     be[124..128].copy_from_slice(&[1, 0, b'M', b'I']);
     let word = |x: u32| x.to_be_bytes();
     let mut m: Vec<u8> = Vec::new();
-    m.extend(word(6).iter().chain(&word(8)).chain(&word(6)).chain(&word(0)));
-    m.extend(word(5).iter().chain(&word(8)).chain(&word(1)).chain(&word(2)));
+    m.extend(
+        word(6)
+            .iter()
+            .chain(&word(8))
+            .chain(&word(6))
+            .chain(&word(0)),
+    );
+    m.extend(
+        word(5)
+            .iter()
+            .chain(&word(8))
+            .chain(&word(1))
+            .chain(&word(2)),
+    );
     m.extend(word(1).iter().chain(&word(1)).chain(b"y\0\0\0\0\0\0\0"));
     m.extend(word(9).iter().chain(&word(16)));
     m.extend(0.5f64.to_be_bytes().iter().chain(&(-2.0f64).to_be_bytes()));
@@ -77,7 +98,12 @@ fn mat_size_claims_are_checked_against_the_data() {
     let e = mat::parse(p(), &b).unwrap_err().to_string();
     assert!(e.contains("variable c") && e.contains("claim"), "{e}");
     // Dimensions that overflow usize when multiplied.
-    let b = mat(&[matrix(6, &[i32::MAX, i32::MAX, i32::MAX], "u", &doubles(&[1.0]))]);
+    let b = mat(&[matrix(
+        6,
+        &[i32::MAX, i32::MAX, i32::MAX],
+        "u",
+        &doubles(&[1.0]),
+    )]);
     let e = mat::parse(p(), &b).unwrap_err().to_string();
     assert!(e.contains("variable u") && e.contains("claim"), "{e}");
     // An element claiming more bytes than the file has.
@@ -133,20 +159,44 @@ fn npy(header: &str, data: &[u8]) -> Vec<u8> {
 
 #[test]
 fn npy_orders_and_byte_orders() {
-    let data: Vec<u8> = [1.0f64, 2.0, 3.0, 10.0, 20.0, 30.0].iter().flat_map(|x| x.to_be_bytes()).collect();
-    let b = npy("{'descr': '>f8', 'fortran_order': True, 'shape': (3, 2), }", &data);
+    let data: Vec<u8> = [1.0f64, 2.0, 3.0, 10.0, 20.0, 30.0]
+        .iter()
+        .flat_map(|x| x.to_be_bytes())
+        .collect();
+    let b = npy(
+        "{'descr': '>f8', 'fortran_order': True, 'shape': (3, 2), }",
+        &data,
+    );
     let a = npy::parse(p(), "", &b).unwrap();
-    assert_eq!(a.columns(), vec![vec![1.0, 2.0, 3.0], vec![10.0, 20.0, 30.0]]);
-    let data: Vec<u8> = [1.0f32, 10.0, 2.0, 20.0].iter().flat_map(|x| x.to_le_bytes()).collect();
-    let b = npy("{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2), }", &data);
-    assert_eq!(npy::parse(p(), "", &b).unwrap().columns(), vec![vec![1.0, 2.0], vec![10.0, 20.0]]);
+    assert_eq!(
+        a.columns(),
+        vec![vec![1.0, 2.0, 3.0], vec![10.0, 20.0, 30.0]]
+    );
+    let data: Vec<u8> = [1.0f32, 10.0, 2.0, 20.0]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    let b = npy(
+        "{'descr': '<f4', 'fortran_order': False, 'shape': (2, 2), }",
+        &data,
+    );
+    assert_eq!(
+        npy::parse(p(), "", &b).unwrap().columns(),
+        vec![vec![1.0, 2.0], vec![10.0, 20.0]]
+    );
     // A header claiming more bytes than the file has.
-    let mut b = npy("{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }", &[0; 16]);
+    let mut b = npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }",
+        &[0; 16],
+    );
     b[8..10].copy_from_slice(&u16::MAX.to_le_bytes());
     let e = npy::parse(p(), "array u", &b).unwrap_err().to_string();
     assert!(e.contains("array u") && e.contains("truncated"), "{e}");
     // A shape whose size overflows.
-    let b = npy("{'descr': '<f8', 'fortran_order': False, 'shape': (18446744073709551615, 2), }", &[0; 16]);
+    let b = npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (18446744073709551615, 2), }",
+        &[0; 16],
+    );
     let e = npy::parse(p(), "", &b).unwrap_err().to_string();
     assert!(e.contains("more than 2^64"), "{e}");
 }
@@ -192,7 +242,10 @@ fn zip_of(members: &[(&str, &[u8])]) -> Vec<u8> {
 
 #[test]
 fn zip_members_are_checked() {
-    let a = npy("{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }", &[0; 16]);
+    let a = npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }",
+        &[0; 16],
+    );
     let b = zip_of(&[("u.npy", &a)]);
     let e = zip::entries(p(), &b).unwrap();
     assert_eq!(e[0].name, "u.npy");
@@ -218,7 +271,13 @@ fn zip_members_are_checked() {
 /// A TDMS segment: lead-in, metadata of `objs` (path, data type, values per chunk,
 /// properties as raw bytes) and `raw` data.
 fn tdms_segment(toc: u32, objs: &[(&str, Option<(u32, u64)>, &[u8])], raw: &[u8]) -> Vec<u8> {
-    let s = |x: &str| [(x.len() as u32).to_le_bytes().to_vec(), x.as_bytes().to_vec()].concat();
+    let s = |x: &str| {
+        [
+            (x.len() as u32).to_le_bytes().to_vec(),
+            x.as_bytes().to_vec(),
+        ]
+        .concat()
+    };
     let mut m = (objs.len() as u32).to_le_bytes().to_vec();
     for (path, index, props) in objs {
         m.extend(s(path));
@@ -245,7 +304,13 @@ fn tdms_segment(toc: u32, objs: &[(&str, Option<(u32, u64)>, &[u8])], raw: &[u8]
 
 /// Properties `wf_increment` (f64) and `unit_string`.
 fn props(dt: f64, unit: &str) -> Vec<u8> {
-    let s = |x: &str| [(x.len() as u32).to_le_bytes().to_vec(), x.as_bytes().to_vec()].concat();
+    let s = |x: &str| {
+        [
+            (x.len() as u32).to_le_bytes().to_vec(),
+            x.as_bytes().to_vec(),
+        ]
+        .concat()
+    };
     let mut v = 2u32.to_le_bytes().to_vec();
     v.extend(s("wf_increment"));
     v.extend(10u32.to_le_bytes());
@@ -267,15 +332,25 @@ fn tdms_file(b: &[u8]) -> (tempfile::TempDir, std::path::PathBuf) {
 fn tdms_interleaved_chunks_and_index_reuse() {
     let pu = props(1e-3, "V");
     let py = props(1e-3, "um");
-    let raw: Vec<u8> = [1.0f64, 10.0, 2.0, 20.0].iter().flat_map(|x| x.to_le_bytes()).collect();
+    let raw: Vec<u8> = [1.0f64, 10.0, 2.0, 20.0]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
     let toc = TOC_ALL | 1 << 5;
     let mut b = tdms_segment(
         toc,
-        &[("/'g'", None, &0u32.to_le_bytes()), ("/'g'/'u'", Some((10, 2)), &pu), ("/'g'/'y'", Some((10, 2)), &py)],
+        &[
+            ("/'g'", None, &0u32.to_le_bytes()),
+            ("/'g'/'u'", Some((10, 2)), &pu),
+            ("/'g'/'y'", Some((10, 2)), &py),
+        ],
         &raw,
     );
     // A second segment: raw data only, same objects (no metadata).
-    let raw2: Vec<u8> = [3.0f64, 30.0, 4.0, 40.0].iter().flat_map(|x| x.to_le_bytes()).collect();
+    let raw2: Vec<u8> = [3.0f64, 30.0, 4.0, 40.0]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
     let mut seg = b"TDSm".to_vec();
     seg.extend((1u32 << 3 | 1 << 5).to_le_bytes());
     seg.extend(4713u32.to_le_bytes());
@@ -290,7 +365,10 @@ fn tdms_interleaved_chunks_and_index_reuse() {
     assert_eq!(ch[0].name, "u");
     assert_eq!(ch[0].values, vec![1.0, 2.0, 3.0, 4.0]);
     assert_eq!(ch[1].values, vec![10.0, 20.0, 30.0, 40.0]);
-    assert_eq!((ch[0].unit.as_deref(), ch[0].sample_rate_hz), (Some("V"), 1000.0));
+    assert_eq!(
+        (ch[0].unit.as_deref(), ch[0].sample_rate_hz),
+        (Some("V"), 1000.0)
+    );
 }
 
 const TOC_ALL: u32 = 1 << 1 | 1 << 2 | 1 << 3;
@@ -299,7 +377,11 @@ const TOC_ALL: u32 = 1 << 1 | 1 << 2 | 1 << 3;
 fn tdms_hostile_claims_and_daqmx_are_refused() {
     let none = 0u32.to_le_bytes();
     // 2^62 values per chunk claimed in 16 bytes of raw data.
-    let b = tdms_segment(TOC_ALL, &[("/'g'/'u'", Some((10, 1 << 62)), &none)], &[0; 16]);
+    let b = tdms_segment(
+        TOC_ALL,
+        &[("/'g'/'u'", Some((10, 1 << 62)), &none)],
+        &[0; 16],
+    );
     let (_d, f) = tdms_file(&b);
     let e = tdms::read(&f).unwrap_err().to_string();
     assert!(e.contains("claims more values"), "{e}");
@@ -322,16 +404,30 @@ fn tdms_hostile_claims_and_daqmx_are_refused() {
 fn finish_checks_the_time_vector() {
     let g = |t: Vec<f64>| Group {
         place: "the file's variables".into(),
-        signals: vec![Signal { name: "u".into(), place: "variable u".into(), unit: None, values: vec![0.0; 4] }],
+        signals: vec![Signal {
+            name: "u".into(),
+            place: "variable u".into(),
+            unit: None,
+            values: vec![0.0; 4],
+        }],
         time: Timebase::Vector("variable t".into(), t),
         t0_ns: None,
     };
-    let e = finish(p(), vec![g(vec![0.0, 1.0, 2.0, 4.0])], None).unwrap_err().to_string();
+    let e = finish(p(), vec![g(vec![0.0, 1.0, 2.0, 4.0])], None)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("variable t") && e.contains("non-uniform"), "{e}");
-    let e = finish(p(), vec![g(vec![0.0, 1.0, f64::NAN, 3.0])], None).unwrap_err().to_string();
+    let e = finish(p(), vec![g(vec![0.0, 1.0, f64::NAN, 3.0])], None)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("not finite"), "{e}");
-    let e = finish(p(), vec![g(vec![0.0, 1.0, 2.0])], None).unwrap_err().to_string();
-    assert!(e.contains("variable u") && e.contains("4 samples") && e.contains("has 3"), "{e}");
+    let e = finish(p(), vec![g(vec![0.0, 1.0, 2.0])], None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("variable u") && e.contains("4 samples") && e.contains("has 3"),
+        "{e}"
+    );
     let ch = finish(p(), vec![g(vec![0.0, 0.5, 1.0, 1.5])], None).unwrap();
     assert_eq!(ch[0].sample_rate_hz, 2.0);
     let mut none = g(vec![]);

@@ -54,7 +54,11 @@ pub fn entries(path: &Path, b: &[u8]) -> Result<Vec<Entry>> {
         u64::from(c.u32().unwrap_or(0)),
     );
     if disk.unwrap_or(0) != 0 {
-        return Err(bad(path, "", "an archive split over several disks is not read"));
+        return Err(bad(
+            path,
+            "",
+            "an archive split over several disks is not read",
+        ));
     }
     if (count == 0xffff || size == 0xffff_ffff || start == 0xffff_ffff) && at >= 20 {
         let mut l = Cur::new(b, false);
@@ -81,7 +85,10 @@ pub fn entries(path: &Path, b: &[u8]) -> Result<Vec<Entry>> {
     let dir = &b[start as usize..end as usize];
     // Each entry takes at least 46 bytes: the count is bounded by the directory's size.
     if count > dir.len() as u64 / 46 {
-        return Err(trunc(&format!("{count} members claimed in a {} byte directory", dir.len())));
+        return Err(trunc(&format!(
+            "{count} members claimed in a {} byte directory",
+            dir.len()
+        )));
     }
     let mut c = Cur::new(dir, false);
     let mut out = Vec::new();
@@ -99,7 +106,11 @@ pub fn entries(path: &Path, b: &[u8]) -> Result<Vec<Entry>> {
         let crc = h.u32().ok_or_else(e)?;
         let mut csize = u64::from(h.u32().ok_or_else(e)?);
         let mut usize_ = u64::from(h.u32().ok_or_else(e)?);
-        let (nl, xl, cl) = (h.u16().ok_or_else(e)?, h.u16().ok_or_else(e)?, h.u16().ok_or_else(e)?);
+        let (nl, xl, cl) = (
+            h.u16().ok_or_else(e)?,
+            h.u16().ok_or_else(e)?,
+            h.u16().ok_or_else(e)?,
+        );
         h.take(8);
         let mut offset = u64::from(h.u32().ok_or_else(e)?);
         let name = String::from_utf8_lossy(c.take(nl.into()).ok_or_else(e)?).into_owned();
@@ -117,7 +128,15 @@ pub fn entries(path: &Path, b: &[u8]) -> Result<Vec<Entry>> {
                 }
             }
         }
-        out.push(Entry { name, method, flags, crc, csize, usize: usize_, offset });
+        out.push(Entry {
+            name,
+            method,
+            flags,
+            crc,
+            csize,
+            usize: usize_,
+            offset,
+        });
     }
     Ok(out)
 }
@@ -133,16 +152,27 @@ pub fn extract<'a>(path: &Path, b: &'a [u8], e: &Entry) -> Result<Cow<'a, [u8]>>
     let mut c = Cur::new(b, false);
     c.pos = usize::try_from(e.offset).unwrap_or(usize::MAX).min(b.len());
     if c.u32() != Some(LOCAL) {
-        return Err(err("no local header where the central directory points".into()));
+        return Err(err(
+            "no local header where the central directory points".into()
+        ));
     }
-    let h = c.take(26).ok_or_else(|| err("truncated local header".into()))?;
-    let skip = usize::from(u16::from_le_bytes([h[22], h[23]])) + usize::from(u16::from_le_bytes([h[24], h[25]]));
-    c.take(skip).ok_or_else(|| err("truncated local header".into()))?;
+    let h = c
+        .take(26)
+        .ok_or_else(|| err("truncated local header".into()))?;
+    let skip = usize::from(u16::from_le_bytes([h[22], h[23]]))
+        + usize::from(u16::from_le_bytes([h[24], h[25]]));
+    c.take(skip)
+        .ok_or_else(|| err("truncated local header".into()))?;
     let left = c.left();
     let data = usize::try_from(e.csize)
         .ok()
         .and_then(|n| c.take(n))
-        .ok_or_else(|| err(format!("truncated: {} compressed bytes claimed, {left} left", e.csize)))?;
+        .ok_or_else(|| {
+            err(format!(
+                "truncated: {} compressed bytes claimed, {left} left",
+                e.csize
+            ))
+        })?;
     let limit = decoded_limit(b.len());
     if e.usize > limit as u64 {
         return Err(err(format!(
@@ -155,13 +185,26 @@ pub fn extract<'a>(path: &Path, b: &'a [u8], e: &Entry) -> Result<Cow<'a, [u8]>>
         0 => return Err(err("a stored member whose sizes differ".into())),
         8 => {
             let v = miniz_oxide::inflate::decompress_to_vec_with_limit(data, e.usize as usize)
-                .map_err(|x| err(format!("does not inflate to its declared {} bytes: {:?}", e.usize, x.status)))?;
+                .map_err(|x| {
+                    err(format!(
+                        "does not inflate to its declared {} bytes: {:?}",
+                        e.usize, x.status
+                    ))
+                })?;
             if v.len() as u64 != e.usize {
-                return Err(err(format!("inflates to {} bytes, {} declared", v.len(), e.usize)));
+                return Err(err(format!(
+                    "inflates to {} bytes, {} declared",
+                    v.len(),
+                    e.usize
+                )));
             }
             Cow::Owned(v)
         }
-        m => return Err(err(format!("compression method {m} is not read (stored or deflated only)"))),
+        m => {
+            return Err(err(format!(
+                "compression method {m} is not read (stored or deflated only)"
+            )));
+        }
     };
     if crc32fast::hash(&out) != e.crc {
         return Err(err("CRC-32 mismatch: the data is damaged".into()));
