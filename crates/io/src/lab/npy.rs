@@ -247,6 +247,18 @@ pub fn read_npy(path: &Path, columns: Option<&[String]>) -> Result<Vec<Group>> {
     }])
 }
 
+/// An `.npz` member, parsed.
+struct Member {
+    name: String,
+    shape: Vec<usize>,
+    /// Its columns, when float32/float64.
+    cols: Option<Vec<Vec<f64>>>,
+    /// Its text, when a text array.
+    text: Option<String>,
+    /// Why it is not read, when it is not.
+    why: Option<String>,
+}
+
 /// Read an `.npz` archive: one group of its arrays, and those not read.
 pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
     let bytes = read_all(path)?;
@@ -270,31 +282,31 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
         } else {
             None
         };
-        let shape = a.shape.clone();
-        arrays.push((name.to_string(), shape, cols, text, why));
+        arrays.push(Member {
+            name: name.to_string(),
+            shape: a.shape.clone(),
+            cols,
+            text,
+            why,
+        });
     }
-    let find = |names: &[&str]| arrays.iter().find(|a| names.contains(&a.0.as_str()));
-    let scalar = |a: &(
-        String,
-        Vec<usize>,
-        Option<Vec<Vec<f64>>>,
-        Option<String>,
-        Option<String>,
-    )| {
-        a.2.as_ref()
+    let find = |names: &[&str]| arrays.iter().find(|a| names.contains(&a.name.as_str()));
+    let scalar = |a: &Member| {
+        a.cols
+            .as_ref()
             .filter(|c| c.len() == 1 && c[0].len() == 1)
             .map(|c| c[0][0])
     };
     let mut time = Timebase::None;
     if let Some(a) = find(&TIME_NAMES) {
-        match &a.2 {
+        match &a.cols {
             Some(c) if c.len() == 1 => {
-                time = Timebase::Vector(format!("array {}", a.0), c[0].clone())
+                time = Timebase::Vector(format!("array {}", a.name), c[0].clone())
             }
             _ => {
                 return Err(bad(
                     path,
-                    format!("array {}", a.0),
+                    format!("array {}", a.name),
                     "the time vector is not a float vector",
                 ));
             }
@@ -303,20 +315,20 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
         let ts = scalar(a).ok_or_else(|| {
             bad(
                 path,
-                format!("array {}", a.0),
+                format!("array {}", a.name),
                 "the sample time is not a float scalar",
             )
         })?;
-        time = Timebase::Period(format!("array {}", a.0), ts, 0.0);
+        time = Timebase::Period(format!("array {}", a.name), ts, 0.0);
     } else if let Some(a) = find(&FS_NAMES) {
         let fs = scalar(a).ok_or_else(|| {
             bad(
                 path,
-                format!("array {}", a.0),
+                format!("array {}", a.name),
                 "the sample rate is not a float scalar",
             )
         })?;
-        time = Timebase::Period(format!("array {}", a.0), 1.0 / fs, 0.0);
+        time = Timebase::Period(format!("array {}", a.name), 1.0 / fs, 0.0);
     }
     let is_meta = |n: &str| {
         TIME_NAMES.contains(&n)
@@ -327,16 +339,17 @@ pub fn read_npz(path: &Path) -> Result<(Vec<Group>, Vec<Skipped>)> {
     let unit_of = |n: &str| {
         arrays
             .iter()
-            .find(|a| a.0 == format!("{n}_unit"))
-            .and_then(|a| a.3.clone())
+            .find(|a| a.name == format!("{n}_unit"))
+            .and_then(|a| a.text.clone())
             .filter(|u| !u.is_empty())
     };
     let mut signals = Vec::new();
-    for (name, shape, cols, _, why) in &arrays {
+    for m in &arrays {
+        let (name, shape) = (&m.name, &m.shape);
         if is_meta(name) {
             continue;
         }
-        match (cols, why) {
+        match (&m.cols, &m.why) {
             (_, Some(why)) => skipped.push(Skipped {
                 name: name.clone(),
                 why: why.clone(),

@@ -268,9 +268,12 @@ fn zip_members_are_checked() {
     assert!(err.contains("claims 1099511627776 bytes"), "{err}");
 }
 
+/// A TDMS object for [`tdms_segment`]: path, (data type, values per chunk), properties.
+type TdmsObj<'a> = (&'a str, Option<(u32, u64)>, &'a [u8]);
+
 /// A TDMS segment: lead-in, metadata of `objs` (path, data type, values per chunk,
 /// properties as raw bytes) and `raw` data.
-fn tdms_segment(toc: u32, objs: &[(&str, Option<(u32, u64)>, &[u8])], raw: &[u8]) -> Vec<u8> {
+fn tdms_segment(toc: u32, objs: &[TdmsObj<'_>], raw: &[u8]) -> Vec<u8> {
     let s = |x: &str| {
         [
             (x.len() as u32).to_le_bytes().to_vec(),
