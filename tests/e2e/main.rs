@@ -7,6 +7,7 @@ mod help;
 mod hostile;
 mod hybas;
 mod identify;
+mod lab;
 mod records;
 mod reproduce;
 mod simulate;
