@@ -5,6 +5,7 @@ mod figures;
 mod flags;
 mod help;
 mod hybas;
+mod ident_data;
 mod identify;
 mod records;
 mod reproduce;

@@ -51,6 +51,80 @@ pub enum DataError {
     /// The timebase is continuous, or its period is not positive and finite.
     #[error("a record needs a discrete timebase with a positive, finite period; got {0}")]
     BadTimebase(Timebase),
+    /// A sample window that the record does not hold, or that holds fewer than two
+    /// samples.
+    #[error(
+        "window {start}..{end} (samples) of a record of {len} samples: expected 0 <= START < END <= {len}, at least 2 samples"
+    )]
+    BadWindow {
+        /// First sample asked for.
+        start: usize,
+        /// One past the last (exclusive end).
+        end: usize,
+        /// The record's length.
+        len: usize,
+    },
+}
+
+/// One end of a sample window: a sample index, or a time from the record's start.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bound {
+    /// Sample index (0 is the first sample).
+    Sample(usize),
+    /// Seconds from the first sample (sample `round(t / ts_s)`).
+    Seconds(f64),
+}
+
+/// A sample window `START:END`, END exclusive; a missing end is the record's.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Window {
+    /// First sample (default 0).
+    pub start: Option<Bound>,
+    /// One past the last sample (default the record's length).
+    pub end: Option<Bound>,
+}
+
+/// The trend taken out of each channel by [`IoData::detrended`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Detrend {
+    /// Nothing.
+    #[default]
+    None,
+    /// Each channel's mean.
+    Mean,
+    /// Each channel's least-squares straight line (MATLAB `detrend`).
+    Linear,
+}
+
+/// What [`IoData::detrended`] took out: `offset + slope * t` per channel (`t` in
+/// seconds from the first sample), in the channels' units.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Trend {
+    /// Input offset.
+    pub u_offset: f64,
+    /// Input slope (per second).
+    pub u_slope: f64,
+    /// Output offset.
+    pub y_offset: f64,
+    /// Output slope (per second).
+    pub y_slope: f64,
+}
+
+/// The least-squares line `a + b t` of `x` against `t = i ts_s`, or the mean (`b = 0`).
+fn line(x: &[f64], ts_s: f64, linear: bool) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    if !linear {
+        return (mean, 0.0);
+    }
+    // Centred sample index c = i - (n-1)/2: sum c = 0, sum c^2 = n (n^2 - 1) / 12.
+    let mid = (n - 1.0) / 2.0;
+    let scc = n * (n * n - 1.0) / 12.0;
+    let sxc: f64 = x.iter().enumerate().map(|(i, v)| (i as f64 - mid) * (v - mean)).sum();
+    let slope_per_sample = sxc / scc;
+    (mean - slope_per_sample * mid, slope_per_sample / ts_s)
 }
 
 /// A channel's name and unit (e.g. `/y`, `um`).
@@ -189,6 +263,67 @@ impl IoData {
         &self.output
     }
 
+    /// The sample index of a window bound (times rounded to the nearest sample).
+    fn index(&self, b: Bound) -> usize {
+        match b {
+            Bound::Sample(i) => i,
+            Bound::Seconds(t) => {
+                let k = (t / self.ts_s).round();
+                if k.is_finite() && k >= 0.0 {
+                    // Saturates at usize::MAX for a time beyond any record: refused.
+                    k as usize
+                } else {
+                    usize::MAX
+                }
+            }
+        }
+    }
+
+    /// The samples `START..END` of the window (END exclusive), with the same channels.
+    pub fn window(&self, w: &Window) -> Result<IoData, DataError> {
+        let len = self.len();
+        let start = w.start.map_or(0, |b| self.index(b));
+        let end = w.end.map_or(len, |b| self.index(b));
+        if start >= end || end > len || end - start < 2 {
+            return Err(DataError::BadWindow { start, end, len });
+        }
+        Ok(IoData {
+            u: self.u[start..end].to_vec(),
+            y: self.y[start..end].to_vec(),
+            ts_s: self.ts_s,
+            input: self.input.clone(),
+            output: self.output.clone(),
+        })
+    }
+
+    /// The record with each channel's mean or straight line taken out, and what was
+    /// taken out.
+    pub fn detrended(mut self, d: Detrend) -> (IoData, Trend) {
+        if d == Detrend::None {
+            return (self, Trend::default());
+        }
+        let linear = d == Detrend::Linear;
+        let ts = self.ts_s;
+        let remove = |x: &mut [f64]| {
+            let (a, b) = line(x, ts, linear);
+            for (i, v) in x.iter_mut().enumerate() {
+                *v -= a + b * ts * i as f64;
+            }
+            (a, b)
+        };
+        let (u_offset, u_slope) = remove(&mut self.u);
+        let (y_offset, y_slope) = remove(&mut self.y);
+        (
+            self,
+            Trend {
+                u_offset,
+                u_slope,
+                y_offset,
+                y_slope,
+            },
+        )
+    }
+
     /// The samples back: `(u, y)`.
     pub fn into_samples(self) -> (Vec<f64>, Vec<f64>) {
         (self.u, self.y)
@@ -260,6 +395,53 @@ mod tests {
         assert_eq!(d.input().label(), "/u [V]");
         assert_eq!(d.output().label(), "/y");
         assert_eq!(d.timebase(), tb());
+    }
+
+    #[test]
+    fn windows_in_samples_and_seconds_and_their_refusals() {
+        let d = IoData::new((0..10).map(f64::from).collect(), vec![1.0; 10], tb()).unwrap();
+        let w = d
+            .window(&Window {
+                start: Some(Bound::Sample(2)),
+                end: Some(Bound::Seconds(5e-3)),
+            })
+            .unwrap();
+        assert_eq!(w.u(), &[2.0, 3.0, 4.0]);
+        assert_eq!(d.window(&Window::default()).unwrap(), d);
+        for (start, end) in [(5, 5), (6, 5), (0, 11), (3, 4)] {
+            let e = d
+                .window(&Window {
+                    start: Some(Bound::Sample(start)),
+                    end: Some(Bound::Sample(end)),
+                })
+                .unwrap_err();
+            assert_eq!(e, DataError::BadWindow { start, end, len: 10 });
+        }
+        assert!(d
+            .window(&Window {
+                start: Some(Bound::Seconds(-1.0)),
+                end: None
+            })
+            .is_err());
+    }
+
+    #[test]
+    fn detrending_removes_the_mean_or_the_line_exactly() {
+        // y = 3 + 2 t (t in s at 1 ms) plus a zero-mean, zero-slope part.
+        let wig = [1.0, -1.0, -1.0, 1.0];
+        let y: Vec<f64> = (0..4).map(|i| 3.0 + 2.0 * 1e-3 * i as f64 + wig[i]).collect();
+        let d = IoData::new(vec![1.0, 2.0, 3.0, 4.0], y, tb()).unwrap();
+        let (m, t) = d.clone().detrended(Detrend::Mean);
+        assert!((t.u_offset - 2.5).abs() < 1e-12 && t.u_slope == 0.0);
+        assert!(m.u().iter().sum::<f64>().abs() < 1e-12);
+        let (l, t) = d.detrended(Detrend::Linear);
+        assert!((t.y_offset - 3.0).abs() < 1e-12, "{t:?}");
+        assert!((t.y_slope - 2.0).abs() < 1e-9, "{t:?}");
+        assert!((t.u_slope - 1000.0).abs() < 1e-9, "{t:?}");
+        for (a, b) in l.y().iter().zip(wig) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        assert!(l.u().iter().all(|v| v.abs() < 1e-12));
     }
 
     #[test]

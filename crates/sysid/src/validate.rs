@@ -5,9 +5,11 @@
 //! - Simulation starts either from rest ([`InitialState::Zero`]) or from an initial
 //!   state estimated by least squares on the record ([`InitialState::Estimate`], as
 //!   MATLAB's `compare` does by default). The free response of `B/(A F)` of order `n`
-//!   is spanned by the `n` sequences `q^-i / (A F) delta`, `i < n`; their weights are
-//!   fitted to `y - G u`. Lightly damped plants can make the two fits differ by tens
-//!   of points, so every result says which was used.
+//!   is spanned by the `n` sequences `q^-i / (A F) delta`, `i < n`, each over the whole
+//!   record; their weights are fitted to `y - G u`. Lightly damped plants can make the
+//!   two fits differ by tens of points, so every result says which was used.
+//! - [`CompareOptions::skip`] leaves samples at the start out of the score (and of the
+//!   initial-state estimate); [`Comparison::rms_error`] is the RMS error beside fit %.
 //! - k-step prediction: `yhat(t | t-k) = y(t) - Hbar_k(q) e(t)`, with `e` the one-step
 //!   prediction errors and `Hbar_k` the first `k` impulse-response terms of
 //!   `H = C/(A D)` (Ljung 1999, 3.2); `k = 1` is the one-step predictor.
@@ -23,6 +25,10 @@ use crate::iddata::IoData;
 use crate::lsq::QrAccumulator;
 use crate::model::PolyModel;
 
+mod quality;
+
+pub use quality::{DataWarning, assess, effective_frequencies};
+
 /// How the simulation is started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -34,30 +40,70 @@ pub enum InitialState {
     Estimate,
 }
 
-/// Fit % of thesis Eq 3.13. `None` when `y` is constant or the lengths differ.
+/// Fit % of thesis Eq 3.13. `None` when `y` is constant, the lengths differ, or the
+/// error is beyond `f64` (more than ~1e308 times the output's variation).
+///
+/// Each norm is taken of its deviations divided by their largest magnitude, and the
+/// two scales are divided apart, so that subnormal outputs (whose squares underflow
+/// to zero) are scored like any others.
 pub fn fit_percent(y: &[f64], yhat: &[f64]) -> Option<f64> {
     if y.len() != yhat.len() || y.is_empty() {
         return None;
     }
     let mean = y.iter().sum::<f64>() / y.len() as f64;
-    let num: f64 = y
-        .iter()
-        .zip(yhat)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let den: f64 = y.iter().map(|a| (a - mean).powi(2)).sum::<f64>().sqrt();
-    (den > 0.0).then(|| 100.0 * (1.0 - num / den))
+    let (num_scale, num) = scaled_norm(y.iter().zip(yhat).map(|(a, b)| a - b));
+    let (den_scale, den) = scaled_norm(y.iter().map(|a| a - mean));
+    if !(den_scale > 0.0 && den > 0.0) {
+        return None;
+    }
+    let ratio = (num_scale / den_scale) * (num / den);
+    let fit = 100.0 * (1.0 - ratio);
+    fit.is_finite().then_some(fit)
+}
+
+/// `(s, r)` with `s = max |x|` and `r = |x / s|_2`, so that `|x|_2 = s r` without
+/// underflow or overflow in the squares; `(0, 0)` for zeros.
+fn scaled_norm(x: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
+    let s = x.clone().fold(0.0f64, |m, v| m.max(v.abs()));
+    if s == 0.0 || !s.is_finite() {
+        return (s, if s == 0.0 { 0.0 } else { 1.0 });
+    }
+    (s, x.map(|v| (v / s).powi(2)).sum::<f64>().sqrt())
+}
+
+/// Root-mean-square of `y - yhat`, in the output's unit (0 for empty slices).
+pub fn rms_error(y: &[f64], yhat: &[f64]) -> f64 {
+    let n = y.len().min(yhat.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let (s, r) = scaled_norm(y.iter().zip(yhat).map(|(a, b)| a - b));
+    s * (r / (n as f64).sqrt())
+}
+
+/// How a simulation is scored against a record.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(default)]
+pub struct CompareOptions {
+    /// How the simulation is started.
+    pub initial_state: InitialState,
+    /// Samples at the start of the record left out of the score (and of the
+    /// initial-state estimate); the simulation still runs over them.
+    pub skip: usize,
 }
 
 /// A simulation compared with a record.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
-    /// Fit % (thesis Eq 3.13).
+    /// Fit % (thesis Eq 3.13) over the scored samples.
     pub fit_percent: f64,
+    /// RMS of `y - yhat` over the scored samples, in the output's unit.
+    pub rms_error: f64,
     /// How the simulation was started.
     pub initial_state: InitialState,
-    /// Simulated output.
+    /// Samples left out of the score at the start.
+    pub skip: usize,
+    /// Simulated output (every sample, the skipped ones too).
     pub yhat: Vec<f64>,
 }
 
@@ -72,61 +118,110 @@ fn check_y(y: &[f64]) -> Result<()> {
     Ok(())
 }
 
+/// The fit % of `yhat`, or the error that says why there is none.
+fn fit_or_err(y: &[f64], yhat: &[f64]) -> Result<f64> {
+    check_y(y)?;
+    fit_percent(y, yhat).ok_or_else(|| SysidError::BadOption {
+        name: "output record",
+        reason: "varies too little for fit %: the simulation's error is more than 1e308 \
+                 times the output's variation (are the output's units those of the model?)"
+            .into(),
+    })
+}
+
 /// Simulate `m` on the record's input and compare with its output (MATLAB
 /// `compare(data, m)` with `Inf` horizon).
 pub fn compare(m: &PolyModel, data: &IoData, init: InitialState) -> Result<Comparison> {
-    compare_slices(m, data.u(), data.y(), init)
+    compare_slices(
+        m,
+        data.u(),
+        data.y(),
+        &CompareOptions {
+            initial_state: init,
+            skip: 0,
+        },
+    )
 }
 
-/// [`compare`] on bare slices.
+/// [`compare`] with the samples to leave out of the score.
+pub fn compare_with(m: &PolyModel, data: &IoData, opts: &CompareOptions) -> Result<Comparison> {
+    compare_slices(m, data.u(), data.y(), opts)
+}
+
+/// [`compare_with`] on bare slices.
 pub(crate) fn compare_slices(
     m: &PolyModel,
     u: &[f64],
     y: &[f64],
-    init: InitialState,
+    opts: &CompareOptions,
 ) -> Result<Comparison> {
     check_io(u, y, 2, "a comparison")?;
-    check_y(y)?;
+    let skip = opts.skip;
+    if skip + 2 > y.len() {
+        return Err(SysidError::TooShort {
+            what: format!("a comparison that leaves out the first {skip} samples"),
+            needed: skip + 2,
+            got: y.len(),
+        });
+    }
+    check_y(&y[skip..])?;
     let mut yhat = m.simulate(u);
-    if init == InitialState::Estimate {
-        let af = m.af();
-        let n = (af.len() - 1).max(m.b_q().len().saturating_sub(1));
-        if n > 0 && y.len() > 2 * n {
-            // The basis sequences are one impulse response h of 1/(A F), delayed by
-            // 0..n samples. Where h has decayed below 1e-20 of its peak the basis is
-            // zero to working precision and those rows cannot move the weights, so
-            // the least squares runs over the rows before that (for the thesis's
-            // modes ~10^4 of 2^19), and h is never carried into subnormal numbers,
-            // whose arithmetic is a hundred times slower.
-            let h = decaying_impulse_response(&af, y.len() - n);
-            let rows = h.len() + n;
-            let mut padded = vec![0.0; n + rows];
-            padded[n..n + h.len()].copy_from_slice(&h);
-            let resid: Vec<f64> = y[..rows]
-                .iter()
-                .zip(&yhat[..rows])
-                .map(|(a, b)| a - b)
-                .collect();
-            // Column i is h delayed by i: padded[n - i .. n - i + rows].
-            let mut cols: Vec<&[f64]> = (0..n).map(|i| &padded[n - i..n - i + rows]).collect();
-            cols.push(&resid);
-            let mut acc = QrAccumulator::new(n + 1);
-            acc.push_columns(&cols);
-            if let Ok(sol) = acc.finish().solve_last() {
-                for (i, w) in sol.theta.iter().enumerate() {
-                    for (yh, bv) in yhat[..rows].iter_mut().zip(&padded[n - i..n - i + rows]) {
-                        *yh += w * bv;
-                    }
-                }
+    if opts.initial_state == InitialState::Estimate {
+        add_free_response(m, y, &mut yhat, skip);
+    }
+    let fit = fit_or_err(&y[skip..], &yhat[skip..])?;
+    Ok(Comparison {
+        fit_percent: fit,
+        rms_error: rms_error(&y[skip..], &yhat[skip..]),
+        initial_state: opts.initial_state,
+        skip,
+        yhat,
+    })
+}
+
+/// Add to `yhat` the free response of `B/(A F)` whose weights best fit `y - yhat` over
+/// the samples from `skip` on (least squares).
+///
+/// The free response of order `n` is spanned by the `n` sequences `q^-i / (A F)
+/// delta`, `i < n`: one impulse response `h` of `1/(A F)` delayed by `0..n` samples,
+/// each over the whole record (a basis cut short where the response has not died out
+/// would fit the record's end with a truncated mode). Where `h` has decayed below
+/// 1e-20 of its peak the basis is zero to working precision and those rows cannot
+/// move the weights, so the least squares runs over the rows before that (for the
+/// thesis's modes ~10^4 of 2^19), and `h` is never carried into subnormal numbers,
+/// whose arithmetic is a hundred times slower.
+fn add_free_response(m: &PolyModel, y: &[f64], yhat: &mut [f64], skip: usize) {
+    let af = m.af();
+    let n = (af.len() - 1).max(m.b_q().len().saturating_sub(1));
+    let len = y.len();
+    if n == 0 || len - skip <= 2 * n {
+        return;
+    }
+    let h = decaying_impulse_response(&af, len);
+    // Column i is h delayed by i, nonzero up to sample h.len() - 1 + i.
+    let rows = (h.len() + n - 1).min(len);
+    if rows <= skip + n {
+        return;
+    }
+    let mut padded = vec![0.0; n + rows];
+    padded[n..n + h.len()].copy_from_slice(&h);
+    let col = |i: usize| &padded[n - i..n - i + rows];
+    let resid: Vec<f64> = y[skip..rows]
+        .iter()
+        .zip(&yhat[skip..rows])
+        .map(|(a, b)| a - b)
+        .collect();
+    let mut cols: Vec<&[f64]> = (0..n).map(|i| &col(i)[skip..]).collect();
+    cols.push(&resid);
+    let mut acc = QrAccumulator::new(n + 1);
+    acc.push_columns(&cols);
+    if let Ok(sol) = acc.finish().solve_last() {
+        for (i, w) in sol.theta.iter().enumerate() {
+            for (yh, bv) in yhat[..rows].iter_mut().zip(col(i)) {
+                *yh += w * bv;
             }
         }
     }
-    let fit = fit_percent(y, &yhat).expect("checked non-constant");
-    Ok(Comparison {
-        fit_percent: fit,
-        initial_state: init,
-        yhat,
-    })
 }
 
 /// Impulse response of `1 / den` (`den[0] != 0`), at most `max_len` samples, stopped
@@ -185,10 +280,8 @@ fn predict_slices(m: &PolyModel, u: &[f64], y: &[f64], k: usize) -> Result<Vec<f
 
 /// Fit % of the k-step predictor.
 pub fn prediction_fit(m: &PolyModel, data: &IoData, k: usize) -> Result<f64> {
-    let y = data.y();
-    check_y(y)?;
     let p = predict(m, data, k)?;
-    Ok(fit_percent(y, &p).expect("checked non-constant"))
+    fit_or_err(data.y(), &p)
 }
 
 /// Residual whiteness and independence from the input.

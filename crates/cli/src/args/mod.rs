@@ -9,3 +9,5 @@
 
 pub mod channels;
 pub mod loops;
+pub mod prep;
+pub mod validation;

@@ -1,8 +1,13 @@
-//! `piezoctl compare MODEL DATA`: a discrete model in a plant file (what `identify -o`
-//! writes, or any plant file whose actuator is discrete: `form = "bj"`, or `tf`/`zpk`
-//! with `ts_s`) simulated on any record (chirp, step, doublet) and scored by fit %
-//! (thesis Eq 3.13), with the initial state estimated (MATLAB compare's default) and
-//! zero, plus k-step prediction fits and residual tests.
+//! `piezoctl compare MODEL DATA`: the actuator of a plant file (every model `identify
+//! -o` writes, any plant file, or the embedded `thesis` / `thesis-bj`) simulated on any
+//! record (chirp, step, doublet) and scored by fit % (thesis Eq 3.13) and RMS error in
+//! the output's unit, with the initial state estimated (MATLAB compare's default) and
+//! zero, plus k-step prediction fits and residual tests. A discrete actuator (`form =
+//! "bj"`, or `tf`/`zpk` with `ts_s`) is simulated as it is; a continuous one (the
+//! `tf` fit, the thesis's Eq 3.15) behind a zero-order hold at the record's rate. The
+//! record can be cut (`--range`), detrended (`--detrend`) and its first samples left
+//! out of the scores (`--skip`); the report says when the record is poor validation
+//! data for the model ([`sysid::validate::assess`]).
 //!
 //! The residual tests count lags outside the 99 % bound `2.58 / sqrt(N)`, which holds
 //! only for white residuals. When the autocorrelation has more lags outside than chance
@@ -19,22 +24,29 @@ use sysid::IoData;
 use sysid::filt::filter;
 use sysid::lsq::lagged_regression;
 use sysid::model::{PolyModel, Structure};
-use sysid::validate::{InitialState, ResidualTests, compare, prediction_fit, residual_tests};
+use sysid::validate::{
+    CompareOptions, InitialState, ResidualTests, assess, compare_with, fit_percent, predict,
+    residual_tests,
+};
 
 use crate::args::channels::ChannelArgs;
-use piezo_io::plant_file::{PlantSpec, load_plant};
-use piezo_io::source::Source;
+use crate::args::prep::{PrepArgs, prep_note};
+use piezo_io::plant_file::{PlantSpec, load_plant, plant_source};
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]
 #[command(after_help = crate::examples::COMPARE)]
 pub struct CompareArgs {
-    /// Plant file with a discrete actuator model (as `piezoctl identify -o` writes).
+    /// Plant file (as `piezoctl identify -o` writes, or any other), or `thesis` /
+    /// `thesis-bj` (the embedded thesis plants); its actuator is compared, a continuous
+    /// one behind a zero-order hold at the record's rate.
     pub model: PathBuf,
     /// Record (.mcap or .csv) with input and output.
     pub data: PathBuf,
     #[command(flatten)]
     pub channels: ChannelArgs,
+    #[command(flatten)]
+    pub prep: PrepArgs,
     /// Prediction horizons in samples for k-step fits (default 1, 5, 20).
     #[arg(long, value_delimiter = ',', default_value = "1,5,20")]
     pub horizons: Vec<usize>,
@@ -43,12 +55,13 @@ pub struct CompareArgs {
     pub json: bool,
 }
 
-/// The discrete actuator of a plant file as a polynomial model: the Box-Jenkins model
-/// itself (`form = "bj"`), or `B/F` with no noise model (discrete `tf`/`zpk`).
-fn discrete_model(spec: &PlantSpec, file: &std::path::Path) -> Result<PolyModel> {
+/// The actuator of a plant file as a polynomial model: the Box-Jenkins model itself
+/// (`form = "bj"`), `B/F` with no noise model (discrete `tf`/`zpk`), or a continuous
+/// actuator behind a zero-order hold at the record's period `record_ts_s`.
+fn actuator_model(spec: &PlantSpec, record_ts_s: f64) -> Result<(PolyModel, Option<String>)> {
     if let Some(bj) = &spec.actuator_bj {
         let nk = bj.b.iter().take_while(|v| **v == 0.0).count();
-        return Ok(PolyModel::new(
+        return Ok((PolyModel::new(
             Structure::Bj,
             &[],
             &bj.b[nk.min(bj.b.len())..],
@@ -57,14 +70,17 @@ fn discrete_model(spec: &PlantSpec, file: &std::path::Path) -> Result<PolyModel>
             &bj.f[1..],
             nk,
             bj.ts_s,
-        ));
+        ), None));
     }
-    let tf = spec.actuator_discrete.as_ref().with_context(|| {
-        format!(
-            "{}: the actuator is continuous (no ts_s); compare needs a discrete model (form = \"bj\", or tf/zpk with ts_s)",
-            file.display()
-        )
-    })?;
+    let Some(tf) = spec.actuator_discrete.as_ref() else {
+        let m = sysid::procedure::zoh_model(&spec.actuator, record_ts_s)
+            .context("the continuous actuator behind a zero-order hold")?;
+        let note = format!(
+            "the actuator is continuous: simulated behind a zero-order hold at the record's {} Hz",
+            1.0 / record_ts_s
+        );
+        return Ok((m, Some(note)));
+    };
     let ts = match tf.timebase {
         plant::Timebase::Discrete { ts_s } => ts_s,
         plant::Timebase::Continuous => unreachable!("actuator_discrete is discrete"),
@@ -76,15 +92,18 @@ fn discrete_model(spec: &PlantSpec, file: &std::path::Path) -> Result<PolyModel>
     bq.extend(tf.num.iter().map(|v| v / d0));
     let nk = bq.iter().take_while(|v| **v == 0.0).count();
     let f: Vec<f64> = tf.den[1..].iter().map(|v| v / d0).collect();
-    Ok(PolyModel::new(
-        Structure::Oe,
-        &[],
-        &bq[nk.min(bq.len())..],
-        &[],
-        &[],
-        &f,
-        nk,
-        ts,
+    Ok((
+        PolyModel::new(
+            Structure::Oe,
+            &[],
+            &bq[nk.min(bq.len())..],
+            &[],
+            &[],
+            &f,
+            nk,
+            ts,
+        ),
+        None,
     ))
 }
 
@@ -169,8 +188,19 @@ struct CompareOut {
     input: String,
     output: String,
     notes: Vec<String>,
+    /// Samples at the start left out of the fits and RMS errors (`--skip`).
+    skipped_samples: usize,
     fit_estimated_initial_state_pct: f64,
     fit_zero_initial_state_pct: f64,
+    /// RMS of the simulation's error with the initial state estimated, in the output's
+    /// unit.
+    rms_error_estimated_initial_state: f64,
+    /// The same from rest.
+    rms_error_zero_initial_state: f64,
+    /// The output's unit, when the record says.
+    output_unit: Option<String>,
+    /// Why the record is poor validation data for the model (empty: no reason found).
+    poor_validation_data: Vec<String>,
     predictions: Vec<Prediction>,
     residual_auto_outside: usize,
     residual_cross_outside: usize,
@@ -196,10 +226,20 @@ struct CompareOut {
 
 /// Run `piezoctl compare`.
 pub fn run(a: &CompareArgs) -> Result<()> {
-    let spec = load_plant(&Source::read(&a.model)?)?;
-    let m = discrete_model(&spec, &a.model)?;
-    let rec = a.channels.read(&a.data)?;
+    let spec = load_plant(&plant_source(Some(&a.model))?)?;
+    let mut rec = a.channels.read(&a.data)?;
+    let (data, trend) = a
+        .prep
+        .prepare(rec.data, a.prep.range.as_ref(), "--range")
+        .with_context(|| a.data.display().to_string())?;
+    rec.data = data;
+    if let Some(n) = prep_note(&rec.data, a.prep.range.as_ref(), trend.as_ref()) {
+        rec.notes.push(n);
+    }
     let d = &rec.data;
+    let (m, hold_note) = actuator_model(&spec, d.ts_s())
+        .with_context(|| format!("{}", a.model.display()))?;
+    rec.notes.extend(hold_note);
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(
             "{}: sample rate {} Hz differs from the model's {} Hz ({})",
@@ -210,16 +250,25 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         );
     }
     let ctx = || format!("{}", a.data.display());
-    let est = compare(&m, d, InitialState::Estimate).with_context(ctx)?;
-    let zero = compare(&m, d, InitialState::Zero).with_context(ctx)?;
+    let skip = a.prep.skip;
+    let score = |initial_state| CompareOptions {
+        initial_state,
+        skip,
+    };
+    let est = compare_with(&m, d, &score(InitialState::Estimate))
+        .with_context(|| format!("{} (--skip {skip})", a.data.display()))?;
+    let zero = compare_with(&m, d, &score(InitialState::Zero)).with_context(ctx)?;
     let mut predictions = Vec::new();
     for &k in &a.horizons {
-        let f = prediction_fit(&m, d, k).with_context(|| format!("--horizons {k}"))?;
+        let p = predict(&m, d, k).with_context(|| format!("--horizons {k}"))?;
+        let f = fit_percent(&d.y()[skip..], &p[skip..])
+            .with_context(|| format!("--horizons {k}: no fit % of the {k}-step predictor"))?;
         predictions.push(Prediction {
             horizon: k,
             fit_percent: f,
         });
     }
+    let poor: Vec<String> = assess(&m, d, &est).iter().map(|w| w.to_string()).collect();
     let r = residual_tests(&m, d, MAX_LAG).with_context(ctx)?;
     let (auto_lags, cross_lags) = (MAX_LAG, 2 * MAX_LAG + 1);
     let (auto_limit, cross_limit) = (chance_limit(auto_lags), chance_limit(cross_lags));
@@ -248,8 +297,13 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         input: d.input().name.clone(),
         output: d.output().name.clone(),
         notes: rec.notes.clone(),
+        skipped_samples: skip,
         fit_estimated_initial_state_pct: est.fit_percent,
         fit_zero_initial_state_pct: zero.fit_percent,
+        rms_error_estimated_initial_state: est.rms_error,
+        rms_error_zero_initial_state: zero.rms_error,
+        output_unit: d.output().unit.clone(),
+        poor_validation_data: poor,
         predictions,
         residual_auto_outside: r.auto_outside,
         residual_cross_outside: r.cross_outside,
@@ -274,10 +328,26 @@ pub fn run(a: &CompareArgs) -> Result<()> {
     for n in &out.notes {
         println!("  note: {n}");
     }
+    let unit = out.output_unit.as_deref().unwrap_or("output units");
+    let scored = if out.skipped_samples > 0 {
+        format!(" (samples from {} on, --skip)", out.skipped_samples)
+    } else {
+        String::new()
+    };
     println!(
-        "fit % (Eq 3.13), simulation: {:.2} % (initial state estimated), {:.2} % (zero)",
+        "fit % (Eq 3.13), simulation{scored}: {:.2} % (initial state estimated), {:.2} % (zero)",
         out.fit_estimated_initial_state_pct, out.fit_zero_initial_state_pct
     );
+    println!(
+        "RMS error: {:.4e} {unit} (initial state estimated), {:.4e} {unit} (zero)",
+        out.rms_error_estimated_initial_state, out.rms_error_zero_initial_state
+    );
+    if !out.poor_validation_data.is_empty() {
+        println!("  warning: poor validation data for this model:");
+        for w in &out.poor_validation_data {
+            println!("    - {w}");
+        }
+    }
     for p in &out.predictions {
         println!(
             "fit % of the {}-step predictor: {:.2} %",

@@ -31,7 +31,7 @@ use crate::error::Result;
 use crate::source::Source;
 
 pub use reader::load_plant;
-pub use writer::{Identified, IdentifiedChannel, plant_toml};
+pub use writer::{Identified, IdentifiedChannel, Rig, plant_toml};
 
 /// The embedded default plant: the thesis's complete loop (Eq 5.3).
 pub const DEFAULT_PLANT: (&str, &str) = (

@@ -254,4 +254,7 @@ pub struct IdentificationToml {
     /// Gain.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuous_gain: Option<f64>,
+    /// Where the rest of the loop (amplifier, sensor, converters, limits) came from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<String>,
 }

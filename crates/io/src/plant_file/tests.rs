@@ -141,6 +141,7 @@ fn identified() -> Identified {
         continuous_zeros: vec![],
         continuous_poles: vec![num_complex::Complex64::new(-3.0e4, 0.0)],
         continuous_gain: Some(6.0e3),
+        rig: None,
     }
 }
 
@@ -178,6 +179,45 @@ fn written_plant_files_load_back_as_written() {
     assert_eq!(p.sensor_gain, -1.0);
     let none = Identified { model: None, ..id };
     assert!(matches!(plant_toml(&none), Err(crate::Error::NoModel)));
+}
+
+#[test]
+fn written_files_carry_the_rig_with_the_feedback_sign() {
+    // The thesis rig (H = -1) around a model of positive DC gain: the sensor's sign is
+    // flipped, and said; amplifier, converters and limits are the thesis's.
+    let rig = super::Rig::from_source(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1))
+        .unwrap();
+    let id = Identified {
+        rig: Some(rig),
+        ..identified()
+    };
+    let text = plant_toml(&id).unwrap();
+    let p = load_plant(&Source::embedded("r.toml", &text)).unwrap();
+    let thesis = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+    assert_eq!(p.sensor_gain, 1.0);
+    assert!(text.contains("its sign set to + (the file says -1)"), "{text}");
+    assert_eq!(p.amplifier, thesis.amplifier);
+    assert_eq!(
+        (p.dac, p.adc, p.decoder),
+        (thesis.dac, thesis.adc, thesis.decoder)
+    );
+    assert_eq!((p.operating_v, p.absolute_v), (thesis.operating_v, thesis.absolute_v));
+    assert!(p.disturbance.is_none() && p.noise.is_none());
+    let back: schema::PlantToml = toml::from_str(&text).unwrap();
+    let note = back.identification.unwrap().rig.unwrap();
+    assert!(
+        note.starts_with("amplifier, sensor, DAC, ADC, limits from <embedded data/plant/thesis.toml>"),
+        "{note}"
+    );
+    // With a negative DC gain the thesis's H = -1 is kept as it is.
+    let neg = Identified {
+        dc_gain: Some(-0.2),
+        ..id
+    };
+    let text = plant_toml(&neg).unwrap();
+    assert!(!text.contains("its sign set"), "{text}");
+    let p = load_plant(&Source::embedded("n.toml", &text)).unwrap();
+    assert_eq!(p.sensor_gain, -1.0);
 }
 
 #[test]

@@ -6,6 +6,53 @@ use sysid::model::PolyModel;
 
 use super::schema::{ActuatorToml, FitToml, IdentificationToml, LimitsToml, PlantToml, SensorToml};
 use crate::error::{Error, Result};
+use crate::source::{Source, parse_toml};
+
+/// The rest of the rig that an identified actuator is put into: the amplifier, the
+/// sensor, the converters and the limits of a base plant file (the embedded thesis
+/// rig, `data/plant/thesis.toml`, by default), so that the written file is a whole
+/// loop that `tune`, `analyze` and `simulate` take as it is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    /// Where it came from (a path, or `<embedded data/plant/thesis.toml>`).
+    pub source_name: String,
+    /// Its tables (only `[amplifier]`, `[sensor]`, `[dac]`, `[adc]` and `[limits]` are
+    /// carried over; its actuator, disturbance and noise are not).
+    tables: PlantToml,
+}
+
+impl Rig {
+    /// The rig of a plant file, checked as every plant file is ([`super::load_plant`]).
+    pub fn from_source(src: &Source) -> Result<Rig> {
+        super::load_plant(src)?;
+        Ok(Rig {
+            source_name: src.name.clone(),
+            tables: parse_toml(&src.name, &src.text)?,
+        })
+    }
+
+    /// What `[identification] rig` says of it.
+    fn note(&self) -> String {
+        let t = &self.tables;
+        let mut parts = Vec::new();
+        if t.amplifier.is_some() {
+            parts.push("amplifier");
+        }
+        parts.push("sensor");
+        if t.dac.is_some() {
+            parts.push("DAC");
+        }
+        if t.adc.is_some() {
+            parts.push("ADC");
+        }
+        parts.push("limits");
+        format!(
+            "{} from {} (the record's input is taken as the actuator voltage, after the amplifier)",
+            parts.join(", "),
+            self.source_name
+        )
+    }
+}
 
 /// A channel of the record a model was identified from.
 #[derive(Debug, Clone, PartialEq)]
@@ -53,6 +100,9 @@ pub struct Identified {
     pub continuous_poles: Vec<Complex64>,
     /// Its gain.
     pub continuous_gain: Option<f64>,
+    /// The rest of the rig, or `None` for the actuator alone (a sensor sign and the
+    /// thesis's operating range, nothing else).
+    pub rig: Option<Rig>,
 }
 
 /// The sentence of `[identification] units`.
@@ -124,40 +174,90 @@ fn actuator(id: &Identified, scale: f64) -> Result<ActuatorToml> {
 /// models exactly rewritten with `F = A F`, `D = A D`), or the continuous fit as
 /// `form = "zpk"`; scaled to volts in and micrometres out when the channels' units
 /// say how; and an `[identification]` table with what it came from (data, channels,
-/// the model as estimated, parameter sd, fits, the matched-d2c continuous form). The
-/// voltage limits are not identified: the file carries the thesis's operating range
-/// and says so; the sensor gain is -1 when the model's DC gain is negative, so that the
-/// loop's feedback is negative as with the thesis's sensor reversal.
+/// the model as estimated, parameter sd, fits, the matched-d2c continuous form, the
+/// rig). The rest of the loop comes from [`Identified::rig`]: its amplifier, sensor,
+/// converters and limits, each `source` saying so, with the sensor gain's sign set so
+/// that the loop's feedback is negative with the model's DC gain (as the thesis's
+/// sensor reversal H = -1 does for Eq 3.15). Without a rig, the voltage limits are the
+/// thesis's operating range and the sensor gain is -1 for a negative DC gain, +1
+/// otherwise.
 pub fn plant_toml(id: &Identified) -> Result<String> {
     let scale = id.output.to_file_unit.unwrap_or(1.0) / id.input.to_file_unit.unwrap_or(1.0);
     let negative = id.dc_gain.is_some_and(|g| g < 0.0);
     let re = |v: &[Complex64]| v.iter().map(|z| z.re).collect::<Vec<_>>();
     let im = |v: &[Complex64]| v.iter().map(|z| z.im).collect::<Vec<_>>();
+    let (sensor, limits, amplifier, dac, adc) = match &id.rig {
+        Some(rig) => {
+            let t = &rig.tables;
+            let g = t.sensor.gain.abs();
+            let gain = if negative { -g } else { g };
+            let sign = if gain == t.sensor.gain {
+                String::new()
+            } else {
+                format!(
+                    "; its sign set to {} (the file says {}) so that the loop's feedback is negative with this model's {} DC gain",
+                    if negative { "-" } else { "+" },
+                    t.sensor.gain,
+                    if negative { "negative" } else { "positive" }
+                )
+            };
+            (
+                SensorToml {
+                    source: format!("from {}: {}{sign}", rig.source_name, t.sensor.source),
+                    gain,
+                    ..t.sensor.clone()
+                },
+                LimitsToml {
+                    source: format!("from {}: {}", rig.source_name, t.limits.source),
+                    ..t.limits.clone()
+                },
+                t.amplifier.clone().map(|mut a| {
+                    a.source = format!("from {}: {}", rig.source_name, a.source);
+                    a
+                }),
+                t.dac.clone().map(|mut a| {
+                    a.source = format!("from {}: {}", rig.source_name, a.source);
+                    a
+                }),
+                t.adc.clone().map(|mut a| {
+                    a.source = format!("from {}: {}", rig.source_name, a.source);
+                    a
+                }),
+            )
+        }
+        None => (
+            SensorToml {
+                source: if negative {
+                    "the model maps the recorded input to the recorded output, whose DC gain is negative: -1 makes the loop's feedback negative, as the thesis's sensor reversal does for its Eq 3.15; set your sensor's sign"
+                } else {
+                    "the model maps the recorded input to the recorded output: no further sensor gain"
+                }
+                .into(),
+                gain: if negative { -1.0 } else { 1.0 },
+                scale_um_per_v: None,
+                resolution_um: None,
+                range_um: None,
+            },
+            LimitsToml {
+                source: "not identified: the thesis's operating range (2.1); set your actuator's"
+                    .into(),
+                operating_v: [-50.0, 500.0],
+                absolute_v: None,
+            },
+            None,
+            None,
+            None,
+        ),
+    };
     let file = PlantToml {
         version: 1,
         name: format!("{} identified from {}", id.chosen, id.data),
         actuator: actuator(id, scale)?,
-        amplifier: None,
-        sensor: SensorToml {
-            source: if negative {
-                "the model maps the recorded input to the recorded output, whose DC gain is negative: -1 makes the loop's feedback negative, as the thesis's sensor reversal does for its Eq 3.15; set your sensor's sign"
-            } else {
-                "the model maps the recorded input to the recorded output: no further sensor gain"
-            }
-            .into(),
-            gain: if negative { -1.0 } else { 1.0 },
-            scale_um_per_v: None,
-            resolution_um: None,
-            range_um: None,
-        },
-        dac: None,
-        adc: None,
-        limits: LimitsToml {
-            source: "not identified: the thesis's operating range (2.1); set your actuator's"
-                .into(),
-            operating_v: [-50.0, 500.0],
-            absolute_v: None,
-        },
+        amplifier,
+        sensor,
+        dac,
+        adc,
+        limits,
         disturbance: None,
         noise: None,
         identification: Some(IdentificationToml {
@@ -176,6 +276,10 @@ pub fn plant_toml(id: &Identified) -> Result<String> {
             continuous_poles_re: re(&id.continuous_poles),
             continuous_poles_im: im(&id.continuous_poles),
             continuous_gain: id.continuous_gain,
+            rig: Some(id.rig.as_ref().map_or_else(
+                || "none: the actuator alone (--rig none), with a sensor sign and the thesis's operating range".to_string(),
+                Rig::note,
+            )),
         }),
     };
     let body = toml::to_string(&file).map_err(|e| Error::Serialize {

@@ -14,9 +14,13 @@
 //!    estimate ([`crate::iv`], consistent under coloured noise, and cheap) is made at
 //!    the scan's delay and its neighbours, and the validation fit decides
 //!    ([`rules::delay_check_choice`]: the scan's delay wins ties);
-//! 4. the candidates ARX [na nb nk], OE [nb nf nk] and BJ [nb nc nd nf nk] (OE and BJ
-//!    on threads of their own), each validated by fit % (thesis Eq 3.13) on the
-//!    validation record (else the estimation record);
+//! 4. the candidates ARX [na nb nk], OE [nb nf nk] and BJ [nb nc nd nf nk] at the
+//!    orders the ARX order scan chose (`na nb`, with `nf = na`) and at the thesis's
+//!    ([`Options::na`], [`Options::nb`], [`Options::nf`]) when they differ, each
+//!    validated by fit % (thesis Eq 3.13) on the validation record (else the
+//!    estimation record); OE and BJ are minimised from several initial models (IV, ARX,
+//!    the FRF's tf fit: [`starts`]) and the best validated minimum is kept, the others
+//!    reported ([`Candidate::local_minima`]);
 //! 5. the choice ([`rules::choose`]): the best fit, ties within
 //!    [`rules::FIT_TIE_POINTS`] going to the structure with the fuller noise model;
 //! 6. the chosen model's forms ([`ModelForms`]): the discrete poles and zeros with a
@@ -37,18 +41,20 @@ use crate::model::{PolyModel, Structure};
 use crate::pem::{FitReport, FitStatus, PemOptions, armax, bj, oe};
 use crate::spectra::{Spectra, WelchOptions, welch};
 use crate::tffit::{TfFit, TfFitOptions, tffit};
-use crate::validate::compare;
+use crate::validate::compare_with;
 
 mod error;
 mod options;
 mod report;
 pub mod rules;
+pub mod starts;
 #[cfg(test)]
 mod tests;
 
 pub use error::{Error, Step};
 pub use options::{Options, Structures};
 pub use report::{Candidate, IdentifyReport, ModelForms, Note, Progress, Stage};
+pub use starts::LocalMinimum;
 /// A fitted candidate before its validation.
 struct Fitted {
     name: String,
@@ -56,6 +62,8 @@ struct Fitted {
     sd: Option<Vec<f64>>,
     status: Option<FitStatus>,
     iterations: Option<usize>,
+    start: Option<String>,
+    minima: Vec<LocalMinimum>,
 }
 
 impl Fitted {
@@ -66,6 +74,8 @@ impl Fitted {
             sd: Some(f.sd),
             status: None,
             iterations: None,
+            start: None,
+            minima: Vec::new(),
         }
     }
 
@@ -76,6 +86,8 @@ impl Fitted {
             sd: r.sd,
             status: Some(r.status),
             iterations: Some(r.iterations),
+            start: None,
+            minima: Vec::new(),
         }
     }
 }
@@ -144,7 +156,11 @@ pub fn identify(
                 delay_check = run.delay_check(nk);
                 nk = rules::delay_check_choice(nk, &delay_check);
             }
-            run.auto_candidates(nk)?;
+            let scan = arx_scan.as_ref().map(|r| {
+                let o = r.chosen.model.orders();
+                (o.na, o.nb)
+            });
+            run.auto_candidates(nk, scan, &spectra)?;
         }
         Structures::Tf => tf_fit = Some(run.tf_candidate(&spectra)?),
         one => run.one_candidate(one, nk)?,
@@ -280,7 +296,7 @@ impl Run<'_, '_> {
                 .map(|&k| {
                     scope.spawn(move || {
                         let m = crate::iv::iv(est, o.nf, o.nb, k).ok()?;
-                        compare(&m, valid, o.initial_state)
+                        compare_with(&m, valid, &o.compare_options())
                             .ok()
                             .map(|c| c.fit_percent)
                     })
@@ -297,50 +313,133 @@ impl Run<'_, '_> {
 
     /// Validate a fitted candidate and keep it.
     fn consider(&mut self, f: Fitted) -> Result<(), Error> {
-        (self.progress)(Progress::Finished(Stage::Candidate));
-        let fit = compare(&f.model, self.valid, self.opts.initial_state)
+        let fit = compare_with(&f.model, self.valid, &self.opts.compare_options())
             .map_err(sysid_at(Step::Validation))?
             .fit_percent;
+        self.keep(f, fit);
+        Ok(())
+    }
+
+    /// Keep a validated candidate.
+    fn keep(&mut self, f: Fitted, fit: f64) {
+        (self.progress)(Progress::Finished(Stage::Candidate));
         self.candidates.push(Candidate {
             name: f.name.clone(),
             fit_percent: fit,
             status: f.status,
             iterations: f.iterations,
+            start: f.start.clone(),
+            local_minima: f.minima.clone(),
         });
         self.fitted.push((fit, f));
+    }
+
+    /// Stage 4 of the procedure: ARX, OE and BJ at delay `nk`, at the scan's orders
+    /// `scan = (na, nb)` and at the options' orders when they differ; OE and BJ from
+    /// each of their starts.
+    fn auto_candidates(
+        &mut self,
+        nk: usize,
+        scan: Option<(usize, usize)>,
+        spectra: &Spectra,
+    ) -> Result<(), Error> {
+        (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
+        let o = self.opts;
+        let mut sets = Vec::new();
+        if let Some((na, nb)) = scan {
+            sets.push((na, nb, na));
+        }
+        if !sets.contains(&(o.na, o.nb, o.nf)) {
+            sets.push((o.na, o.nb, o.nf));
+        }
+        let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
+        for (na, nb, nf) in sets {
+            if !held_tfs.iter().any(|(n, _)| *n == nf) {
+                held_tfs.push((nf, self.held_tf_start(spectra, nf)));
+            }
+            let held = held_tfs.iter().find(|(n, _)| *n == nf).and_then(|h| h.1.as_ref());
+            self.candidates_at(nk, (na, nb, nf), held)?;
+        }
         Ok(())
     }
 
-    /// Stage 4 of the procedure: ARX, OE and BJ at delay `nk` (OE and BJ on threads of
-    /// their own).
-    fn auto_candidates(&mut self, nk: usize) -> Result<(), Error> {
-        (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
-        let (est, o) = (self.est, self.opts);
-        let pem = PemOptions {
+    /// The tf fit with `nf` poles to the FRF behind a zero-order hold, as a start for
+    /// OE/BJ (`None` when the fit or the hold fails: that start is then left out).
+    fn held_tf_start(&self, spectra: &Spectra, nf: usize) -> Option<PolyModel> {
+        if !self.opts.multi_start {
+            return None;
+        }
+        let ts = self.est.ts_s();
+        let t = tffit(
+            &spectra.frf,
+            &TfFitOptions {
+                n_poles: nf,
+                n_zeros: nf.saturating_sub(1),
+                delay_s: 0.5 * ts,
+                ..Default::default()
+            },
+        )
+        .ok()?;
+        zoh_model(&t.zpk, ts).ok()
+    }
+
+    /// ARX [na nb nk], OE [nb nf nk] and BJ [nb nc nd nf nk], OE and BJ from each start
+    /// (on threads of their own).
+    fn candidates_at(
+        &mut self,
+        nk: usize,
+        (na, nb, nf): (usize, usize, usize),
+        held: Option<&PolyModel>,
+    ) -> Result<(), Error> {
+        let (est, valid, o) = (self.est, self.valid, self.opts);
+        let pem_opts = PemOptions {
             max_iter: o.max_iter,
             ..Default::default()
         };
-        let (m, oe_fit, bj_fit) = std::thread::scope(|scope| {
-            let oe_h = scope.spawn(|| oe(est, o.nb, o.nf, nk, &pem));
-            let bj_h = scope.spawn(|| bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem));
-            let m = arx(est, o.na, o.nb, nk);
-            let join = |h: std::thread::ScopedJoinHandle<'_, _>, s| {
-                h.join().map_err(|_| Error::Panicked(s))
-            };
-            (m, join(oe_h, Structure::Oe), join(bj_h, Structure::Bj))
-        });
+        let cmp = o.compare_options();
         let at = |structure| {
             sysid_at(Step::Fit {
                 structure,
                 procedure: true,
             })
         };
-        let m = m.map_err(at(Structure::Arx))?;
+        let m = arx(est, na, nb, nk).map_err(at(Structure::Arx))?;
+        let mut starts = starts::bf_starts(est, nb, nf, nk, held);
+        if !o.multi_start {
+            starts.truncate(1);
+        }
+        if starts.is_empty() {
+            // No start could be made: the IV estimate's error says why.
+            crate::iv::iv(est, nf, nb, nk).map_err(at(Structure::Oe))?;
+        }
+        let (oe_fit, bj_fit) = std::thread::scope(|scope| {
+            let oe_h = scope.spawn(|| {
+                starts::fit_from_starts(est, valid, Structure::Oe, (0, 0), &starts, &pem_opts, &cmp)
+            });
+            let bj = starts::fit_from_starts(
+                est,
+                valid,
+                Structure::Bj,
+                (o.nc, o.nd),
+                &starts,
+                &pem_opts,
+                &cmp,
+            );
+            (oe_h.join().map_err(|_| Error::Panicked(Structure::Oe)), bj)
+        });
         let oe_fit = oe_fit?.map_err(at(Structure::Oe))?;
-        let bj_fit = bj_fit?.map_err(at(Structure::Bj))?;
-        self.consider(Fitted::arx(name(Structure::Arx, o, nk), m))?;
-        self.consider(Fitted::pem(name(Structure::Oe, o, nk), oe_fit))?;
-        self.consider(Fitted::pem(name(Structure::Bj, o, nk), bj_fit))
+        let bj_fit = bj_fit.map_err(at(Structure::Bj))?;
+        self.consider(Fitted::arx(format!("ARX [{na} {nb} {nk}]"), m))?;
+        for (name, ms) in [
+            (format!("OE [{nb} {nf} {nk}]"), oe_fit),
+            (format!("BJ [{nb} {} {} {nf} {nk}]", o.nc, o.nd), bj_fit),
+        ] {
+            let mut f = Fitted::pem(name, ms.best);
+            f.start = Some(ms.start.to_string());
+            f.minima = ms.minima;
+            self.keep(f, ms.fit_percent);
+        }
+        Ok(())
     }
 
     /// One structure asked for alone, at delay `nk`.
@@ -389,13 +488,8 @@ impl Run<'_, '_> {
             },
         )
         .map_err(sysid_at(Step::TfFit))?;
-        let held = plant::Ss::from_zpk(&t.zpk)
-            .and_then(|ss| plant::discretize::c2d(&ss, ts, plant::discretize::Method::Zoh))
-            .and_then(|d| d.to_zpk())
-            .map(|z| z.to_tf())
-            .map_err(plant_at(Step::Hold))?;
-        let m = PolyModel::from_discrete_tf(&held).map_err(sysid_at(Step::HeldModel))?;
-        let fit = compare(&m, self.valid, self.opts.initial_state)
+        let m = zoh_model(&t.zpk, ts)?;
+        let fit = compare_with(&m, self.valid, &self.opts.compare_options())
             .map_err(sysid_at(Step::Validation))?
             .fit_percent;
         self.candidates.push(Candidate {
@@ -407,11 +501,25 @@ impl Run<'_, '_> {
             fit_percent: fit,
             status: Some(t.status),
             iterations: Some(t.iterations),
+            start: None,
+            local_minima: Vec::new(),
         });
         self.notes.push(Note::HoldLagRemoved { lag_s: 0.5 * ts });
         (self.progress)(Progress::Finished(Stage::Candidate));
         Ok(t)
     }
+}
+
+/// A continuous model `z` behind a zero-order hold at period `ts_s`, as the
+/// output-error model `y = B/F u + e` that a record at that period validates (how the
+/// tf fit is validated, and how `compare` takes a continuous plant file).
+pub fn zoh_model(z: &plant::Zpk, ts_s: f64) -> Result<PolyModel, Error> {
+    let held = plant::Ss::from_zpk(z)
+        .and_then(|ss| plant::discretize::c2d(&ss, ts_s, plant::discretize::Method::Zoh))
+        .and_then(|d| d.to_zpk())
+        .map(|z| z.to_tf())
+        .map_err(plant_at(Step::Hold))?;
+    PolyModel::from_discrete_tf(&held).map_err(sysid_at(Step::HeldModel))
 }
 
 /// A candidate's name with its orders, as MATLAB writes them.

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::arx::ArxProcedure;
 use crate::error::SysidError;
-use crate::validate::InitialState;
+use crate::validate::{CompareOptions, InitialState};
 
 /// Which models [`identify`] fits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -53,6 +53,12 @@ pub struct Options {
     pub nperseg: Option<usize>,
     /// Initial state of the validation simulations.
     pub initial_state: InitialState,
+    /// Samples at the start of the validation record left out of every fit %.
+    pub skip: usize,
+    /// Minimise the automatic procedure's OE and BJ from several initial models (IV,
+    /// ARX, the FRF's tf fit) and keep the best validated one; `false`: the IV start
+    /// alone.
+    pub multi_start: bool,
     /// The ARX procedure's scans (delay scan order, delays, largest order, criterion).
     pub arx: ArxProcedure,
 }
@@ -70,6 +76,8 @@ impl Default for Options {
             max_iter: 50,
             nperseg: None,
             initial_state: InitialState::Estimate,
+            skip: 0,
+            multi_start: true,
             arx: ArxProcedure {
                 max_order: 6,
                 ..ArxProcedure::default()
@@ -91,6 +99,14 @@ impl Options {
         self.arx.validate()
     }
 
+    /// How the validation simulations are scored.
+    pub fn compare_options(&self) -> CompareOptions {
+        CompareOptions {
+            initial_state: self.initial_state,
+            skip: self.skip,
+        }
+    }
+
     /// Whether the delay comes from the ARX scan (no delay given, not a tf fit).
     pub fn scans_delay(&self) -> bool {
         self.nk.is_none() && self.structures != Structures::Tf
@@ -100,7 +116,10 @@ impl Options {
     /// work (the frequency response, the scan, each candidate): the length of a
     /// progress bar.
     pub fn work_units(&self) -> u64 {
+        // Auto: ARX, OE and BJ at the scan's orders and at the options' (the bar may
+        // end early when they are the same).
         let fits = match self.structures {
+            Structures::Auto if self.scans_delay() => 6,
             Structures::Auto => 3,
             _ => 1,
         };

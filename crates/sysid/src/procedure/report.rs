@@ -85,6 +85,13 @@ pub struct Candidate {
     pub status: Option<FitStatus>,
     /// Its accepted iterations (`None` for least squares).
     pub iterations: Option<usize>,
+    /// The initial model its minimisation started from, when it was chosen among
+    /// several (`IV`, `ARX`, `tf fit`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<String>,
+    /// Every start's minimum, best validated first (empty for a single start).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub local_minima: Vec<super::LocalMinimum>,
 }
 
 /// The chosen model's forms, as reported.

@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 
 use sysid::model::Structure;
@@ -23,7 +23,10 @@ use sysid::validate::InitialState;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::args::channels::ChannelArgs;
+use crate::args::prep::{PrepArgs, prep_note};
+use crate::args::validation::ValidationArgs;
 use piezo_io::atomic::{check_output, write_atomic};
+use piezo_io::plant_file::{Rig, plant_source};
 use piezo_io::record::Selected;
 
 mod output;
@@ -75,9 +78,10 @@ pub struct IdentifyArgs {
     pub file: PathBuf,
     #[command(flatten)]
     pub channels: ChannelArgs,
-    /// Independent validation record (same channels); fit % is computed on it.
-    #[arg(long)]
-    pub validate: Option<PathBuf>,
+    #[command(flatten)]
+    pub val: ValidationArgs,
+    #[command(flatten)]
+    pub prep: PrepArgs,
     /// Model structure.
     #[arg(long, default_value = "auto", value_parser = structure_parser())]
     pub structure: Structures,
@@ -120,6 +124,14 @@ pub struct IdentifyArgs {
         value_name = "FILE.toml"
     )]
     pub output_model: Option<PathBuf>,
+    /// The rest of the loop that the -o plant file carries around the identified
+    /// actuator (amplifier, sensor, converters, limits): `thesis` (the embedded thesis
+    /// rig, data/plant/thesis.toml; the default), a plant file of your rig, or `none`
+    /// (the actuator alone, with a sensor sign and the thesis's operating range). The
+    /// sensor gain's sign is set so that the loop's feedback is negative with the
+    /// model's DC gain.
+    #[arg(long, value_name = "FILE|thesis|none")]
+    pub rig: Option<PathBuf>,
     /// Write a Bode plot (magnitude, phase) of estimate and model with the coherence
     /// beneath (.svg or .png).
     #[arg(long)]
@@ -159,6 +171,7 @@ impl IdentifyArgs {
             } else {
                 InitialState::Estimate
             },
+            skip: self.prep.skip,
             ..Options::default()
         }
     }
@@ -243,8 +256,24 @@ fn procedure_error(e: procedure::Error, file: &Path) -> anyhow::Error {
     }
 }
 
-fn read_record(path: &Path, a: &IdentifyArgs) -> Result<Selected> {
-    let p = a.channels.read(path)?;
+/// A record read with `channels`, cut to `window` (`flag`) and detrended as asked; its
+/// input must not be constant.
+fn read_record(
+    path: &Path,
+    channels: &ChannelArgs,
+    a: &IdentifyArgs,
+    window: Option<&sysid::iddata::Window>,
+    flag: &str,
+) -> Result<Selected> {
+    let mut p = channels.read(path)?;
+    let (data, trend) = a
+        .prep
+        .prepare(p.data, window, flag)
+        .with_context(|| path.display().to_string())?;
+    p.data = data;
+    if let Some(n) = prep_note(&p.data, window, trend.as_ref()) {
+        p.notes.push(n);
+    }
     let u = p.data.u();
     let mean = u.iter().sum::<f64>() / u.len().max(1) as f64;
     if u.iter()
@@ -259,6 +288,19 @@ fn read_record(path: &Path, a: &IdentifyArgs) -> Result<Selected> {
     Ok(p)
 }
 
+/// The rig of `--rig` (default: the embedded thesis rig); `None` for `none`.
+fn rig(a: &IdentifyArgs) -> Result<Option<Rig>> {
+    match a.rig.as_deref() {
+        Some(p) if p == Path::new("none") => Ok(None),
+        p => {
+            let src = plant_source(p)?;
+            Ok(Some(Rig::from_source(&src).with_context(|| {
+                format!("--rig {}", p.map_or("thesis".into(), |p| p.display().to_string()))
+            })?))
+        }
+    }
+}
+
 /// Run `piezoctl identify`.
 pub fn run(a: &IdentifyArgs) -> Result<()> {
     if !(0.0..=1.0).contains(&a.frf_min_coherence) {
@@ -270,7 +312,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     // Every output is checked before any work: a bad path fails now, not after the
     // fit and after other outputs were written.
     let mut inputs = vec![a.file.as_path()];
-    if let Some(v) = &a.validate {
+    if let Some(v) = &a.val.validate {
         inputs.push(v.as_path());
     }
     if let Some(p) = &a.output_model {
@@ -282,17 +324,26 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     if let Some(p) = &a.frf_out {
         check_output(p, "--frf-out", &["csv"], &inputs)?;
     }
+    let rig = if a.output_model.is_some() || a.rig.is_some() {
+        rig(a)?
+    } else {
+        None
+    };
     // The estimation and validation records are read at the same time (decoding JSON
     // blocks is most of the reading).
+    let val_channels = a.val.channels(&a.channels);
     let (est, val) = std::thread::scope(|scope| {
-        let val = a
-            .validate
-            .as_ref()
-            .map(|p| scope.spawn(move || read_record(p, a)));
-        (read_record(&a.file, a), val.map(|h| h.join()))
+        let val = a.val.validate.as_ref().map(|p| {
+            let vc = &val_channels;
+            scope.spawn(move || read_record(p, vc, a, a.val.validate_range.as_ref(), "--validate-range"))
+        });
+        (
+            read_record(&a.file, &a.channels, a, a.prep.range.as_ref(), "--range"),
+            val.map(|h| h.join()),
+        )
     });
     let est = est?;
-    let val = match (val, &a.validate) {
+    let val = match (val, &a.val.validate) {
         (Some(Ok(v)), Some(p)) => {
             let v = v?;
             let (vts, ets) = (v.data.ts_s(), est.data.ts_s());
@@ -330,8 +381,17 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         )
         .map_err(|e| procedure_error(e, &a.file))?;
     pb.finish_and_clear();
-    let report = Report::new(a, &est, &opts, &found);
-    write_outputs(a, &inputs, &report, &found)?;
+    let mut report = Report::new(a, &est, &opts, &found);
+    if let Some(v) = &val {
+        report.notes.extend(v.notes.iter().map(|n| format!("validation record: {n}")));
+    }
+    if a.output_model.is_some() {
+        report.rig = Some(rig.as_ref().map_or_else(
+            || "none (--rig none): the actuator alone, a sensor sign and the thesis's operating range".to_string(),
+            |r| format!("amplifier, sensor, converters and limits from {} (--rig)", r.source_name),
+        ));
+    }
+    write_outputs(a, &inputs, &report, &found, rig)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -349,6 +409,7 @@ fn write_outputs(
     inputs: &[&Path],
     report: &Report,
     found: &procedure::IdentifyReport,
+    rig: Option<Rig>,
 ) -> Result<()> {
     let frf_sign = if report.dc_gain.is_some_and(|g| g < 0.0) {
         -1.0
@@ -365,7 +426,7 @@ fn write_outputs(
         }
         let tf_zpk = found.tf_fit.as_ref().map(|t| &t.zpk);
         if let Some(p) = &a.output_model {
-            let text = output::plant_file(report, tf_zpk)?;
+            let text = output::plant_file(report, tf_zpk, rig)?;
             write_atomic(p, inputs, |w| {
                 w.write_all(text.as_bytes())?;
                 Ok(())

@@ -13,7 +13,7 @@ use super::report::{Report, RootOut};
 use crate::plot::{self, Panel, Scale};
 use crate::units;
 use piezo_io::plant_file::schema::FitToml;
-use piezo_io::plant_file::{Identified, IdentifiedChannel, plant_toml};
+use piezo_io::plant_file::{Identified, IdentifiedChannel, Rig, plant_toml};
 
 /// Write `sensor_sign * frf` (the response of H P, with the sensor gain the `-o` plant
 /// file carries) as `f_hz,re,im,coherence`, skipping the DC bin and the bins with
@@ -63,9 +63,9 @@ fn to_unit(unit: Option<&str>, output: bool) -> Option<f64> {
 }
 
 /// The chosen model as a piezoctl plant file ([`piezo_io::plant_file::plant_toml`]
-/// says what it holds), with the channels' units converted to volts in and micrometres
-/// out where they say how.
-pub(super) fn plant_file(r: &Report, tf: Option<&plant::Zpk>) -> Result<String> {
+/// says what it holds) in the rest of the rig `rig`, with the channels' units
+/// converted to volts in and micrometres out where they say how.
+pub(super) fn plant_file(r: &Report, tf: Option<&plant::Zpk>, rig: Option<Rig>) -> Result<String> {
     let channel = |name: &str, unit: &Option<String>, output: bool| IdentifiedChannel {
         name: name.to_string(),
         unit: unit.clone(),
@@ -95,6 +95,7 @@ pub(super) fn plant_file(r: &Report, tf: Option<&plant::Zpk>) -> Result<String> 
         continuous_zeros: roots(&r.continuous_zeros),
         continuous_poles: roots(&r.continuous_poles),
         continuous_gain: r.continuous_gain,
+        rig,
     };
     Ok(plant_toml(&id)?)
 }

@@ -68,6 +68,9 @@ pub(super) struct Report {
     pub(super) continuous_zeros: Vec<RootOut>,
     pub(super) continuous_poles: Vec<RootOut>,
     pub(super) continuous_gain: Option<f64>,
+    /// Where the -o plant file's rest of the loop came from (`--rig`), when written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) rig: Option<String>,
 }
 
 /// The text of a note of the procedure.
@@ -127,7 +130,7 @@ impl Report {
             input_delay_samples: r.model.as_ref().map(|m| m.nk),
             extra_delay_samples: forms.extra_delay_samples,
             continuous_fit: r.tf_fit.is_some(),
-            validation: match &a.validate {
+            validation: match &a.val.validate {
                 Some(p) => p.display().to_string(),
                 None => "estimation record (no --validate given)".into(),
             },
@@ -154,6 +157,7 @@ impl Report {
             continuous_zeros: cont.map(|c| roots_out(c, true)).unwrap_or_default(),
             continuous_poles: cont.map(|c| roots_out(c, false)).unwrap_or_default(),
             continuous_gain: cont.map(|c| c.gain),
+            rig: None,
         }
     }
 }
@@ -253,7 +257,20 @@ pub(super) fn print_report(r: &Report) {
                 format!("  ({what}, {} iterations)", c.iterations.unwrap_or(0))
             })
             .unwrap_or_default();
-        println!("  {:<24} {:>7.2} %{st}", c.name, c.fit_percent);
+        let from = c
+            .start
+            .as_ref()
+            .map(|s| format!(", from the {s} start"))
+            .unwrap_or_default();
+        println!("  {:<24} {:>7.2} %{st}{from}", c.name, c.fit_percent);
+        if c.local_minima.len() > 1 {
+            let m: Vec<String> = c
+                .local_minima
+                .iter()
+                .map(|m| format!("{} {:.2} % (loss {:.4e})", m.start, m.fit_percent, m.loss))
+                .collect();
+            println!("  {:<24} minima from each start: {}", "", m.join(", "));
+        }
         if c.status.is_some_and(|s| !s.converged()) {
             println!(
                 "  {:<24} note: did not converge: the best iterate is reported",
@@ -262,6 +279,9 @@ pub(super) fn print_report(r: &Report) {
         }
     }
     println!("chosen: {}", r.chosen);
+    if let Some(rig) = &r.rig {
+        println!("plant file (-o): {rig}");
+    }
     let domain = if r.continuous_fit { "s" } else { "z" };
     if let Some(nk) = r.input_delay_samples {
         let extra = if r.extra_delay_samples > 0 {

@@ -1,0 +1,183 @@
+//! OE and BJ fitted from more than one initial model (stage 4 of the automatic
+//! procedure): the prediction-error cost of a lightly damped model has local minima,
+//! and the instrumental-variable start alone can land in one. Each start is
+//! minimised, each result validated, and the best validated one kept; the others are
+//! reported as the local minima found ([`LocalMinimum`]).
+//!
+//! The starts for `B/F` of orders `[nb nf nk]`:
+//! - `IV`: the instrumental-variable estimate ([`crate::iv`]), as `oe`/`bj` start;
+//! - `ARX`: the least-squares ARX [nf nb nk] model's `B/A`;
+//! - `tf fit`: the continuous fit to the FRF ([`crate::tffit`], `nf` poles) behind a
+//!   zero-order hold, when its held form has the orders (`nk = 1`, `nb >= nf`).
+//!
+//! BJ's `C/D` start is the Hannan-Rissanen ARMA model of the start's output error, as
+//! in [`crate::pem::bj`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::arx::arx;
+use crate::error::{Result, SysidError};
+use crate::iddata::IoData;
+use crate::model::{PolyModel, Structure};
+use crate::pem::{FitReport, FitStatus, PemOptions, arma_start, pem};
+use crate::validate::{CompareOptions, compare_with};
+
+/// One start's minimum: where it came from and how it validated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LocalMinimum {
+    /// The initial model (`IV`, `ARX`, `tf fit`).
+    pub start: String,
+    /// Fit % (thesis Eq 3.13) of the minimised model on the validation record.
+    pub fit_percent: f64,
+    /// Its prediction-error loss `V = (1/N) sum e^2` on the estimation record.
+    pub loss: f64,
+    /// How its minimisation ended.
+    pub status: FitStatus,
+    /// Its accepted iterations.
+    pub iterations: usize,
+}
+
+/// The initial `B/F` models of OE/BJ `[nb nf nk]` (those that can be made).
+pub(super) fn bf_starts(
+    est: &IoData,
+    nb: usize,
+    nf: usize,
+    nk: usize,
+    held_tf: Option<&PolyModel>,
+) -> Vec<(&'static str, PolyModel)> {
+    let ts = est.ts_s();
+    let mut v = Vec::new();
+    if let Ok(m) = crate::iv::iv(est, nf, nb, nk) {
+        v.push(("IV", m));
+    }
+    if let Ok(a) = arx(est, nf, nb, nk) {
+        let m = a.model;
+        v.push((
+            "ARX",
+            PolyModel::new(Structure::Oe, &[], &m.b, &[], &[], &m.a[1..], nk, ts),
+        ));
+    }
+    if let Some(h) = held_tf
+        && h.nk == nk
+        && h.f.len() == nf + 1
+        && h.b.len() <= nb
+    {
+        let mut b = h.b.clone();
+        b.resize(nb, 0.0);
+        v.push((
+            "tf fit",
+            PolyModel::new(Structure::Oe, &[], &b, &[], &[], &h.f[1..], nk, ts),
+        ));
+    }
+    v
+}
+
+/// The BJ start `[nb nc nd nf nk]` from a `B/F` start: its `C/D` from the output error.
+fn bj_start(
+    est: &IoData,
+    bf: &PolyModel,
+    nc: usize,
+    nd: usize,
+    pem_opts: &PemOptions,
+) -> Result<PolyModel> {
+    let (u, y) = (est.u(), est.y());
+    let yw = bf.simulate(u);
+    let v: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
+    let head = &v[..v.len().min(1 << 16)];
+    let (c, d) = arma_start(head, est.ts_s(), nd, nc, pem_opts.long_order)?;
+    Ok(PolyModel::new(
+        Structure::Bj,
+        &[],
+        &bf.b,
+        &c[1..],
+        &d[1..],
+        &bf.f[1..],
+        bf.nk,
+        est.ts_s(),
+    ))
+}
+
+/// What [`fit_from_starts`] found: the best validated fit, its fit %, and every
+/// start's minimum (the best one included, first).
+pub(super) struct MultiStart {
+    pub(super) best: FitReport,
+    pub(super) fit_percent: f64,
+    pub(super) start: &'static str,
+    pub(super) minima: Vec<LocalMinimum>,
+}
+
+/// `structure` (OE or BJ with `nc`, `nd`) minimised from each of `starts` (on threads
+/// of their own), each validated on `valid`; the best validated one. Err when no
+/// start gave a validated fit (the first error).
+pub(super) fn fit_from_starts(
+    est: &IoData,
+    valid: &IoData,
+    structure: Structure,
+    (nc, nd): (usize, usize),
+    starts: &[(&'static str, PolyModel)],
+    pem_opts: &PemOptions,
+    cmp: &CompareOptions,
+) -> Result<MultiStart> {
+    let results: Vec<(&'static str, Result<(FitReport, f64)>)> = std::thread::scope(|scope| {
+        let hs: Vec<_> = starts
+            .iter()
+            .map(|(name, bf)| {
+                let h = scope.spawn(move || -> Result<(FitReport, f64)> {
+                    let init = match structure {
+                        Structure::Bj => bj_start(est, bf, nc, nd, pem_opts)?,
+                        _ => bf.clone(),
+                    };
+                    let r = pem(est, &init, pem_opts)?;
+                    let fit = compare_with(&r.model, valid, cmp)?.fit_percent;
+                    Ok((r, fit))
+                });
+                (*name, h)
+            })
+            .collect();
+        hs.into_iter()
+            .map(|(name, h)| {
+                let r = h.join().unwrap_or_else(|_| {
+                    Err(SysidError::BadOption {
+                        name: "initial model",
+                        reason: format!("the fit from the {name} start panicked"),
+                    })
+                });
+                (name, r)
+            })
+            .collect()
+    });
+    let mut first_err = None;
+    let mut ok: Vec<(&'static str, FitReport, f64)> = Vec::new();
+    for (name, r) in results {
+        match r {
+            Ok((rep, fit)) => ok.push((name, rep, fit)),
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    // Best validated first; equal fits keep the order of the starts (IV first).
+    ok.sort_by(|a, b| b.2.total_cmp(&a.2));
+    let minima = ok
+        .iter()
+        .map(|(name, r, fit)| LocalMinimum {
+            start: (*name).to_string(),
+            fit_percent: *fit,
+            loss: r.loss,
+            status: r.status,
+            iterations: r.iterations,
+        })
+        .collect();
+    match ok.into_iter().next() {
+        Some((start, best, fit_percent)) => Ok(MultiStart {
+            best,
+            fit_percent,
+            start,
+            minima,
+        }),
+        None => Err(first_err.unwrap_or(SysidError::BadOption {
+            name: "initial model",
+            reason: "no initial model could be made".into(),
+        })),
+    }
+}
