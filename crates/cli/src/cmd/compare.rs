@@ -58,7 +58,8 @@ pub struct CompareArgs {
 /// The actuator of a plant file as a polynomial model: the Box-Jenkins model itself
 /// (`form = "bj"`), `B/F` with no noise model (discrete `tf`/`zpk`), or a continuous
 /// actuator behind a zero-order hold at the record's period `record_ts_s`.
-fn actuator_model(spec: &PlantSpec, record_ts_s: f64) -> Result<(PolyModel, Option<String>)> {
+fn actuator_model(spec: &PlantSpec, record: &IoData) -> Result<(PolyModel, Option<String>)> {
+    let record_ts_s = record.ts_s();
     if let Some(bj) = &spec.actuator_bj {
         let nk = bj.b.iter().take_while(|v| **v == 0.0).count();
         return Ok((PolyModel::new(
@@ -77,7 +78,7 @@ fn actuator_model(spec: &PlantSpec, record_ts_s: f64) -> Result<(PolyModel, Opti
             .context("the continuous actuator behind a zero-order hold")?;
         let note = format!(
             "the actuator is continuous: simulated behind a zero-order hold at the record's {} Hz",
-            1.0 / record_ts_s
+            record.sample_rate_hz()
         );
         return Ok((m, Some(note)));
     };
@@ -237,7 +238,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         rec.notes.push(n);
     }
     let d = &rec.data;
-    let (m, hold_note) = actuator_model(&spec, d.ts_s())
+    let (m, hold_note) = actuator_model(&spec, d)
         .with_context(|| format!("{}", a.model.display()))?;
     rec.notes.extend(hold_note);
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {

@@ -165,10 +165,10 @@ pub fn identify(
         Structures::Tf => tf_fit = Some(run.tf_candidate(&spectra)?),
         one => run.one_candidate(one, nk)?,
     }
-    let choice = rules::choose(
+    let choice = rules::choose_parsimonious(
         &run.fitted
             .iter()
-            .map(|(f, c)| (*f, c.model.structure))
+            .map(|(f, c)| (*f, c.model.structure, c.model.orders().n_params()))
             .collect::<Vec<_>>(),
     );
     if let Some(c) = choice

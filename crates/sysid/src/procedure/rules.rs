@@ -78,13 +78,27 @@ fn noise_rank(s: Structure) -> u8 {
 /// preferred (BJ, then ARMAX, then OE, then ARX; the earlier of equal structures): it
 /// predicts as well and also describes the disturbance. `None` for no candidates.
 pub fn choose(fits: &[(f64, Structure)]) -> Option<Choice> {
+    let with: Vec<(f64, Structure, usize)> = fits.iter().map(|&(f, s)| (f, s, 0)).collect();
+    choose_parsimonious(&with)
+}
+
+/// [`choose`] among `(fit %, structure, parameters)`, where among the tied fits of the
+/// fullest noise model the fewest parameters win (the same fit at the scan's order 6
+/// and the thesis's order 4 goes to order 4: the extra pole-zero pair cancels).
+pub fn choose_parsimonious(fits: &[(f64, Structure, usize)]) -> Option<Choice> {
     let top = fits.iter().map(|f| f.0).reduce(f64::max)?;
     let best_fit = fits.iter().position(|f| f.0 == top)?;
     let pick = fits
         .iter()
         .enumerate()
         .filter(|(_, f)| f.0 >= top - FIT_TIE_POINTS)
-        .max_by_key(|(i, f)| (noise_rank(f.1), std::cmp::Reverse(*i)))
+        .max_by_key(|(i, f)| {
+            (
+                noise_rank(f.1),
+                std::cmp::Reverse(f.2),
+                std::cmp::Reverse(*i),
+            )
+        })
         .map(|(i, _)| i)?;
     Some(Choice { pick, best_fit })
 }
@@ -186,5 +200,10 @@ mod tests {
     #[test]
     fn no_candidates_no_choice() {
         assert_eq!(choose(&[]), None);
+        // Equal fits of one structure: the fewer parameters.
+        let c = choose_parsimonious(&[(82.21, Bj, 14), (82.2101, Oe, 12), (82.205, Bj, 10)]);
+        assert_eq!(c.unwrap().pick, 2);
+        let c = choose_parsimonious(&[(95.0, Oe, 12), (78.0, Oe, 8)]);
+        assert_eq!(c.unwrap().pick, 0);
     }
 }

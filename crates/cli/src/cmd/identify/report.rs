@@ -95,7 +95,7 @@ fn note_text(n: &Note) -> String {
             best,
             best_fit,
         } => format!(
-            "{chosen} fits within {FIT_TIE_POINTS} points of {best} ({chosen_fit:.4} vs {best_fit:.4} %): the structure with a noise model is preferred"
+            "{chosen} fits within {FIT_TIE_POINTS} points of {best} ({chosen_fit:.4} vs {best_fit:.4} %): the structure with the fuller noise model, then the fewer parameters, is preferred"
         ),
         Note::ZerosWithoutContinuousMatch(dropped) => format!(
             "{dropped} discrete zero(s) at the origin or on the negative real axis have no matched continuous equivalent (z = e^(s Ts) never reaches them): the continuous form leaves them out"
@@ -264,12 +264,29 @@ pub(super) fn print_report(r: &Report) {
             .unwrap_or_default();
         println!("  {:<24} {:>7.2} %{st}{from}", c.name, c.fit_percent);
         if c.local_minima.len() > 1 {
-            let m: Vec<String> = c
-                .local_minima
+            // Starts that reached the same minimum (loss equal to 1e-6) on one line.
+            let mut groups: Vec<(Vec<&str>, f64, f64)> = Vec::new();
+            for m in &c.local_minima {
+                match groups
+                    .iter_mut()
+                    .find(|g| (g.2 - m.loss).abs() <= 1e-6 * m.loss.abs())
+                {
+                    Some(g) => g.0.push(&m.start),
+                    None => groups.push((vec![&m.start], m.fit_percent, m.loss)),
+                }
+            }
+            let m: Vec<String> = groups
                 .iter()
-                .map(|m| format!("{} {:.2} % (loss {:.4e})", m.start, m.fit_percent, m.loss))
+                .map(|(starts, fit, loss)| {
+                    format!("{fit:.2} % (loss {loss:.4e}) from {}", starts.join(", "))
+                })
                 .collect();
-            println!("  {:<24} minima from each start: {}", "", m.join(", "));
+            let what = if groups.len() == 1 {
+                "every start reached one minimum:"
+            } else {
+                "local minima:"
+            };
+            println!("  {:<24} {what} {}", "", m.join("; "));
         }
         if c.status.is_some_and(|s| !s.converged()) {
             println!(
