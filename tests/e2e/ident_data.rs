@@ -75,7 +75,10 @@ fn subnormal_output_data_is_compared_without_a_panic() {
     let text = std::fs::read_to_string(fixture("lightly_damped_400.csv")).expect("fixture");
     let mut out = String::from("time_s,u_V,y_um\n");
     for line in text.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse().expect("number")).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse().expect("number"))
+            .collect();
         out.push_str(&format!("{:?},{:?},{:?}\n", v[0], v[1], v[2] * 1e-310));
     }
     let rec = dir.path().join("tiny.csv");
@@ -99,7 +102,15 @@ fn identified_file_carries_the_rig_so_tune_and_simulate_take_it_as_it_is() {
     let at = |p: &str| root().join(p).to_str().expect("UTF-8").to_string();
     let (ident, valid) = (at("data/records/ident.mcap"), at("data/records/valid.mcap"));
     let r = ok_json(&[
-        "identify", &ident, "--validate", &valid, "--structure", "bj", "-o", s(&m), "--json",
+        "identify",
+        &ident,
+        "--validate",
+        &valid,
+        "--structure",
+        "bj",
+        "-o",
+        s(&m),
+        "--json",
     ]);
     let rig = r["rig"].as_str().expect("the report names the rig");
     assert!(rig.contains("<embedded data/plant/thesis.toml>"), "{rig}");
@@ -113,7 +124,16 @@ fn identified_file_carries_the_rig_so_tune_and_simulate_take_it_as_it_is() {
     ] {
         assert!(text.contains(part), "missing {part} in {text}");
     }
-    let t = ok_json(&["tune", "--method", "zn", "--plant", s(&m), "-o", s(&c), "--json"]);
+    let t = ok_json(&[
+        "tune",
+        "--method",
+        "zn",
+        "--plant",
+        s(&m),
+        "-o",
+        s(&c),
+        "--json",
+    ]);
     assert!(c.exists(), "{t}");
     let v = ok_json(&[
         "simulate",
@@ -134,7 +154,16 @@ fn identified_file_carries_the_rig_so_tune_and_simulate_take_it_as_it_is() {
     // --rig none: the actuator alone, as before (tune's ZN needs an amplifier).
     let bare = dir.path().join("bare.toml");
     let r = ok_json(&[
-        "identify", &ident, "--nk", "1", "--structure", "arx", "--rig", "none", "-o", s(&bare),
+        "identify",
+        &ident,
+        "--nk",
+        "1",
+        "--structure",
+        "arx",
+        "--rig",
+        "none",
+        "-o",
+        s(&bare),
         "--json",
     ]);
     assert!(r["rig"].as_str().expect("rig").starts_with("none"), "{r}");
@@ -144,7 +173,16 @@ fn identified_file_carries_the_rig_so_tune_and_simulate_take_it_as_it_is() {
     std::fs::write(&bad, "version = 1\n").expect("write");
     let out = dir.path().join("never.toml");
     let err = fails(&[
-        "identify", &ident, "--nk", "1", "--structure", "arx", "--rig", s(&bad), "-o", s(&out),
+        "identify",
+        &ident,
+        "--nk",
+        "1",
+        "--structure",
+        "arx",
+        "--rig",
+        s(&bad),
+        "-o",
+        s(&out),
     ]);
     assert!(err.contains("--rig") && err.contains("bad.toml"), "{err}");
     assert!(!out.exists());
@@ -158,13 +196,26 @@ fn compare_takes_every_model_identify_writes_and_the_thesis_name() {
     let dir = tempfile::tempdir().expect("temporary directory");
     let rec = fixture("ident_4k.csv");
     let tf = dir.path().join("tf.toml");
-    let r = ok_json(&["identify", s(&rec), "--structure", "tf", "-o", s(&tf), "--json"]);
+    let r = ok_json(&[
+        "identify",
+        s(&rec),
+        "--structure",
+        "tf",
+        "-o",
+        s(&tf),
+        "--json",
+    ]);
     let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
     let c = ok_json(&["compare", s(&tf), s(&rec), "--json"]);
     let back = num(&c, "fit_estimated_initial_state_pct");
     eprintln!("tf fit: identify {fit:.6} %, compare {back:.6} %");
     assert!((fit - back).abs() < 1e-6, "{fit} vs {back}");
-    assert!(c["notes"].to_string().contains("zero-order hold at the record's 50000 Hz"), "{c}");
+    assert!(
+        c["notes"]
+            .to_string()
+            .contains("zero-order hold at the record's 50000 Hz"),
+        "{c}"
+    );
     // The record is of Eq 3.12 with noise (true fit about 82 %); Eq 3.15 as printed
     // is its matched d2c, whose zeros and gain differ from the hold's: lower.
     for (name, lo, hi) in [("thesis-bj", 81.5, 83.0), ("thesis", 65.0, 80.0)] {
@@ -205,7 +256,12 @@ fn procedure_fits_at_the_scans_orders_from_several_starts() {
     for seed in [3u64, 4] {
         let u = plant::signal::white_noise(1500, 1.0, seed);
         let e = plant::signal::white_noise(1500, 0.02, seed + 100);
-        let y: Vec<f64> = truth.simulate(&u).iter().zip(&e).map(|(a, b)| a + b).collect();
+        let y: Vec<f64> = truth
+            .simulate(&u)
+            .iter()
+            .zip(&e)
+            .map(|(a, b)| a + b)
+            .collect();
         let p = dir.path().join(format!("r{seed}.csv"));
         write_record(&p, &u, &y);
         recs.push(p);
@@ -224,14 +280,23 @@ fn procedure_fits_at_the_scans_orders_from_several_starts() {
     assert_eq!(r["arx_order_chosen"], serde_json::json!([6, 5]));
     assert!(best > 95.0, "chosen {chosen} at {best} %");
     // Both order sets were fitted, OE and BJ from more than one start.
-    assert!(fit_of("OE [5 6 1]").is_some() && fit_of("OE [4 4 1]").is_some(), "{cands:?}");
-    for c in cands.iter().filter(|c| c["name"].as_str().is_some_and(|n| !n.starts_with("ARX"))) {
+    assert!(
+        fit_of("OE [5 6 1]").is_some() && fit_of("OE [4 4 1]").is_some(),
+        "{cands:?}"
+    );
+    for c in cands
+        .iter()
+        .filter(|c| c["name"].as_str().is_some_and(|n| !n.starts_with("ARX")))
+    {
         let minima = c["local_minima"].as_array().expect("local minima");
         assert!(minima.len() >= 2, "{c}");
         assert_eq!(c["start"], minima[0]["start"], "{c}");
     }
     let text = ok_text(&["identify", s(&recs[0]), "--validate", s(&recs[1])]);
-    assert!(text.contains("local minima:") || text.contains("every start reached"), "{text}");
+    assert!(
+        text.contains("local minima:") || text.contains("every start reached"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -347,7 +412,15 @@ fn a_drift_is_said_and_detrending_takes_it_out() {
     let rec = fixture("ident_4k.csv");
     let model = dir.path().join("m.toml");
     ok_json(&[
-        "identify", s(&rec), "--structure", "oe", "--nk", "1", "-o", s(&model), "--json",
+        "identify",
+        s(&rec),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "-o",
+        s(&model),
+        "--json",
     ]);
     let text = text_of(&rec);
     let mut out = String::from("time_s,voltage_v,output_um\n");
@@ -363,20 +436,44 @@ fn a_drift_is_said_and_detrending_takes_it_out() {
     );
     let c = ok_json(&["compare", s(&model), s(&drift), "--json"]);
     let poor = c["poor_validation_data"].to_string();
-    eprintln!("clean {clean:.3} %, drifting {} %: {poor}", c["fit_estimated_initial_state_pct"]);
-    assert!(num(&c, "fit_estimated_initial_state_pct") < clean - 20.0, "{c}");
+    eprintln!(
+        "clean {clean:.3} %, drifting {} %: {poor}",
+        c["fit_estimated_initial_state_pct"]
+    );
+    assert!(
+        num(&c, "fit_estimated_initial_state_pct") < clean - 20.0,
+        "{c}"
+    );
     assert!(poor.contains("a straight line explains"), "{poor}");
-    let c = ok_json(&["compare", s(&model), s(&drift), "--detrend", "linear", "--json"]);
+    let c = ok_json(&[
+        "compare",
+        s(&model),
+        s(&drift),
+        "--detrend",
+        "linear",
+        "--json",
+    ]);
     let f = num(&c, "fit_estimated_initial_state_pct");
     eprintln!("detrended {f:.3} %");
     assert!((f - clean).abs() < 1.0, "{f} vs {clean}");
     assert_eq!(c["poor_validation_data"], serde_json::json!([]), "{c}");
-    assert!(c["notes"].to_string().contains("taken out (--detrend)"), "{c}");
+    assert!(
+        c["notes"].to_string().contains("taken out (--detrend)"),
+        "{c}"
+    );
     // identify --detrend and --range: the model of the cut, detrended record is that
     // of the same cut of the record without the drift.
     let fit_of = |file: &Path, extra: &[&str]| {
         let mut a = vec![
-            "identify", s(file), "--structure", "oe", "--nk", "1", "--range", "0:3000", "--json",
+            "identify",
+            s(file),
+            "--structure",
+            "oe",
+            "--nk",
+            "1",
+            "--range",
+            "0:3000",
+            "--json",
         ];
         a.extend_from_slice(extra);
         let r = ok_json(&a);
@@ -396,9 +493,16 @@ fn a_step_record_is_poor_validation_data() {
     let c = ok_json(&["compare", "thesis-bj", s(&step), "--json"]);
     let poor = c["poor_validation_data"].as_array().expect("list");
     assert!(
-        poor.iter().any(|w| w.as_str().is_some_and(|w| w.contains("excites about"))),
+        poor.iter().any(|w| w
+            .as_str()
+            .is_some_and(|w| w.contains("persistently exciting of order"))),
         "{c}"
     );
-    let c = ok_json(&["compare", "thesis-bj", s(&fixture("ident_4k.csv")), "--json"]);
+    let c = ok_json(&[
+        "compare",
+        "thesis-bj",
+        s(&fixture("ident_4k.csv")),
+        "--json",
+    ]);
     assert_eq!(c["poor_validation_data"], serde_json::json!([]), "{c}");
 }

@@ -355,6 +355,8 @@ fn identified_model_file_is_a_plant_file_for_the_other_commands() {
             structure,
             "--nk",
             "1",
+            "--rig",
+            "none",
             "-o",
             s(&model),
         ]);
@@ -409,7 +411,7 @@ fn identified_model_file_is_a_plant_file_for_the_other_commands() {
     eprintln!("settling: identified {settle:.6} s, true {settle_true:.6} s");
     assert!((settle - settle_true).abs() < 0.05 * settle_true);
     // A continuous tf fit is written as form = "zpk": simulate loads it, compare
-    // needs a discrete model and says so.
+    // holds it behind a zero-order hold at the record's rate.
     let tf = dir.path().join("tf.toml");
     piezoctl(&["identify", s(&rec), "--structure", "tf", "-o", s(&tf)]);
     assert!(
@@ -418,13 +420,11 @@ fn identified_model_file_is_a_plant_file_for_the_other_commands() {
             .contains("form = \"zpk\"")
     );
     piezoctl(&["simulate", "--step", "1um", "--plant", s(&tf)]);
-    let out = Command::new(env!("CARGO_BIN_EXE_piezoctl"))
-        .args(["compare", s(&tf), s(&rec)])
-        .output()
-        .expect("run piezoctl");
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("continuous"), "{err}");
+    let c = json(&["compare", s(&tf), s(&rec)]);
+    assert!(
+        c["fit_estimated_initial_state_pct"].as_f64().is_some(),
+        "{c}"
+    );
 }
 
 /// Write a CSV record `time_s,u_V,y_um` with `n` samples at 50 kHz.

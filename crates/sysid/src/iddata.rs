@@ -122,7 +122,11 @@ fn line(x: &[f64], ts_s: f64, linear: bool) -> (f64, f64) {
     // Centred sample index c = i - (n-1)/2: sum c = 0, sum c^2 = n (n^2 - 1) / 12.
     let mid = (n - 1.0) / 2.0;
     let scc = n * (n * n - 1.0) / 12.0;
-    let sxc: f64 = x.iter().enumerate().map(|(i, v)| (i as f64 - mid) * (v - mean)).sum();
+    let sxc: f64 = x
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i as f64 - mid) * (v - mean))
+        .sum();
     let slope_per_sample = sxc / scc;
     (mean - slope_per_sample * mid, slope_per_sample / ts_s)
 }
@@ -415,21 +419,31 @@ mod tests {
                     end: Some(Bound::Sample(end)),
                 })
                 .unwrap_err();
-            assert_eq!(e, DataError::BadWindow { start, end, len: 10 });
+            assert_eq!(
+                e,
+                DataError::BadWindow {
+                    start,
+                    end,
+                    len: 10
+                }
+            );
         }
-        assert!(d
-            .window(&Window {
+        assert!(
+            d.window(&Window {
                 start: Some(Bound::Seconds(-1.0)),
                 end: None
             })
-            .is_err());
+            .is_err()
+        );
     }
 
     #[test]
     fn detrending_removes_the_mean_or_the_line_exactly() {
         // y = 3 + 2 t (t in s at 1 ms) plus a zero-mean, zero-slope part.
         let wig = [1.0, -1.0, -1.0, 1.0];
-        let y: Vec<f64> = (0..4).map(|i| 3.0 + 2.0 * 1e-3 * i as f64 + wig[i]).collect();
+        let y: Vec<f64> = (0..4)
+            .map(|i| 3.0 + 2.0 * 1e-3 * i as f64 + wig[i])
+            .collect();
         let d = IoData::new(vec![1.0, 2.0, 3.0, 4.0], y, tb()).unwrap();
         let (m, t) = d.clone().detrended(Detrend::Mean);
         assert!((t.u_offset - 2.5).abs() < 1e-12 && t.u_slope == 0.0);

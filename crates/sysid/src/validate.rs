@@ -27,7 +27,7 @@ use crate::model::PolyModel;
 
 mod quality;
 
-pub use quality::{DataWarning, assess, effective_frequencies};
+pub use quality::{DataWarning, EXCITATION_RATIO, assess, excitation_order};
 
 /// How the simulation is started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

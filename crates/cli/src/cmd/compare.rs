@@ -62,16 +62,19 @@ fn actuator_model(spec: &PlantSpec, record: &IoData) -> Result<(PolyModel, Optio
     let record_ts_s = record.ts_s();
     if let Some(bj) = &spec.actuator_bj {
         let nk = bj.b.iter().take_while(|v| **v == 0.0).count();
-        return Ok((PolyModel::new(
-            Structure::Bj,
-            &[],
-            &bj.b[nk.min(bj.b.len())..],
-            &bj.c[1..],
-            &bj.d[1..],
-            &bj.f[1..],
-            nk,
-            bj.ts_s,
-        ), None));
+        return Ok((
+            PolyModel::new(
+                Structure::Bj,
+                &[],
+                &bj.b[nk.min(bj.b.len())..],
+                &bj.c[1..],
+                &bj.d[1..],
+                &bj.f[1..],
+                nk,
+                bj.ts_s,
+            ),
+            None,
+        ));
     }
     let Some(tf) = spec.actuator_discrete.as_ref() else {
         let m = sysid::procedure::zoh_model(&spec.actuator, record_ts_s)
@@ -238,8 +241,8 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         rec.notes.push(n);
     }
     let d = &rec.data;
-    let (m, hold_note) = actuator_model(&spec, d)
-        .with_context(|| format!("{}", a.model.display()))?;
+    let (m, hold_note) =
+        actuator_model(&spec, d).with_context(|| format!("{}", a.model.display()))?;
     rec.notes.extend(hold_note);
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(
@@ -322,6 +325,12 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
     }
+    print_text(&out);
+    Ok(())
+}
+
+/// The text report.
+fn print_text(out: &CompareOut) {
     println!(
         "{} on {}: {} samples; input {}, output {}",
         out.model, out.data, out.samples, out.input, out.output
@@ -386,7 +395,6 @@ pub fn run(a: &CompareArgs) -> Result<()> {
             ),
         }
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -185,8 +185,7 @@ fn written_plant_files_load_back_as_written() {
 fn written_files_carry_the_rig_with_the_feedback_sign() {
     // The thesis rig (H = -1) around a model of positive DC gain: the sensor's sign is
     // flipped, and said; amplifier, converters and limits are the thesis's.
-    let rig = super::Rig::from_source(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1))
-        .unwrap();
+    let rig = super::Rig::from_source(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
     let id = Identified {
         rig: Some(rig),
         ..identified()
@@ -195,18 +194,26 @@ fn written_files_carry_the_rig_with_the_feedback_sign() {
     let p = load_plant(&Source::embedded("r.toml", &text)).unwrap();
     let thesis = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
     assert_eq!(p.sensor_gain, 1.0);
-    assert!(text.contains("its sign set to + (the file says -1)"), "{text}");
+    assert!(
+        text.contains("its sign set to + (the file says -1)"),
+        "{text}"
+    );
     assert_eq!(p.amplifier, thesis.amplifier);
     assert_eq!(
         (p.dac, p.adc, p.decoder),
         (thesis.dac, thesis.adc, thesis.decoder)
     );
-    assert_eq!((p.operating_v, p.absolute_v), (thesis.operating_v, thesis.absolute_v));
+    assert_eq!(
+        (p.operating_v, p.absolute_v),
+        (thesis.operating_v, thesis.absolute_v)
+    );
     assert!(p.disturbance.is_none() && p.noise.is_none());
     let back: schema::PlantToml = toml::from_str(&text).unwrap();
     let note = back.identification.unwrap().rig.unwrap();
     assert!(
-        note.starts_with("amplifier, sensor, DAC, ADC, limits from <embedded data/plant/thesis.toml>"),
+        note.starts_with(
+            "amplifier, sensor, DAC, ADC, limits from <embedded data/plant/thesis.toml>"
+        ),
         "{note}"
     );
     // With a negative DC gain the thesis's H = -1 is kept as it is.

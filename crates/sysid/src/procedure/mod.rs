@@ -357,7 +357,10 @@ impl Run<'_, '_> {
             if !held_tfs.iter().any(|(n, _)| *n == nf) {
                 held_tfs.push((nf, self.held_tf_start(spectra, nf)));
             }
-            let held = held_tfs.iter().find(|(n, _)| *n == nf).and_then(|h| h.1.as_ref());
+            let held = held_tfs
+                .iter()
+                .find(|(n, _)| *n == nf)
+                .and_then(|h| h.1.as_ref());
             self.candidates_at(nk, (na, nb, nf), held)?;
         }
         Ok(())

@@ -112,9 +112,10 @@ impl Options {
         self.nk.is_none() && self.structures != Structures::Tf
     }
 
-    /// How many [`Progress::Finished`] events [`identify`] reports that end a unit of
-    /// work (the frequency response, the scan, each candidate): the length of a
-    /// progress bar.
+    /// How many [`Progress::Finished`] events [`identify`] reports at most that end a
+    /// unit of work (the frequency response, the scan, each candidate): the length of
+    /// a progress bar (the automatic procedure reports 3 fewer when the scan's orders
+    /// are the options').
     pub fn work_units(&self) -> u64 {
         // Auto: ARX, OE and BJ at the scan's orders and at the options' (the bar may
         // end early when they are the same).

@@ -59,13 +59,23 @@ fn the_procedure_finds_the_delay_and_reports_three_candidates() {
     };
     let (r, units) = run(&est, Some(&valid), &opts);
     let r = r.unwrap();
-    assert_eq!(units, opts.work_units());
-    assert_eq!(units, 5);
     let scan = r.arx_scan.as_ref().unwrap().nk;
     let ks: Vec<usize> = r.delay_check.iter().map(|d| d.0).collect();
     assert_eq!(ks, [scan - 1, scan, scan + 1]);
-    let names: Vec<&str> = r.candidates.iter().map(|c| c.name.as_str()).collect();
-    assert_eq!(names, ["ARX [2 2 2]", "OE [2 2 2]", "BJ [2 1 1 2 2]"]);
+    // The scan's orders first, then the options' (when they differ).
+    let o = r.arx_scan.as_ref().unwrap().chosen.model.orders();
+    let mut expect = vec![
+        format!("ARX [{} {} 2]", o.na, o.nb),
+        format!("OE [{} {} 2]", o.nb, o.na),
+        format!("BJ [{} 1 1 {} 2]", o.nb, o.na),
+    ];
+    if (o.na, o.nb) != (2, 2) {
+        expect.extend(["ARX [2 2 2]", "OE [2 2 2]", "BJ [2 1 1 2 2]"].map(String::from));
+    }
+    let names: Vec<String> = r.candidates.iter().map(|c| c.name.clone()).collect();
+    assert_eq!(names, expect);
+    assert_eq!(units, 2 + names.len() as u64);
+    assert!(units <= opts.work_units());
     // The true delay's IV estimate validates best.
     let best = r
         .delay_check
@@ -217,5 +227,6 @@ fn default_options_are_the_thesis_procedure() {
     assert_eq!((o.arx.order, o.arx.max_order, o.arx.nk_max), (4, 6, 5));
     assert_eq!(o.max_iter, 50);
     assert!(o.validate().is_ok());
-    assert_eq!(o.work_units(), 5);
+    // The spectra, the scan, and ARX/OE/BJ at two order sets at most.
+    assert_eq!(o.work_units(), 8);
 }

@@ -1,14 +1,12 @@
 //! Whether a record can tell a good model from a bad one ([`assess`]).
 //!
 //! Fit % (thesis Eq 3.13) measures how much of the output's variation the simulation
-//! reproduces; it says little about the model's dynamics when the input excites few
-//! frequencies (a step has about 2.5: its periodogram falls as `1/f^2`), when most of
+//! reproduces; it says little about the model's dynamics when the input is not
+//! persistently exciting of the model's order (a step excites one direction), when most of
 //! the error is an offset or a drift the model does not have (a floor disturbance),
 //! or when the model drifts over the record (a pole near `z = 1` turns a step into a
 //! ramp). Each is a [`DataWarning`].
 
-use rustfft::FftPlanner;
-use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 
 use super::Comparison;
@@ -20,11 +18,11 @@ use crate::model::PolyModel;
 #[serde(rename_all = "snake_case", tag = "kind")]
 #[non_exhaustive]
 pub enum DataWarning {
-    /// The input's power is in fewer frequencies than the model has poles.
+    /// The input is persistently exciting of a lower order than the model has poles.
     NarrowInput {
-        /// Effective number of excited frequencies: `(sum P)^2 / sum P^2` over the
-        /// periodogram `P` of the scored input (mean removed).
-        frequencies: f64,
+        /// Its order of excitation ([`excitation_order`] over twice the model's order
+        /// of lags).
+        excitation_order: usize,
         /// The model's number of poles.
         model_order: usize,
     },
@@ -48,13 +46,14 @@ impl std::fmt::Display for DataWarning {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             DataWarning::NarrowInput {
-                frequencies,
+                excitation_order,
                 model_order,
             } => write!(
                 f,
-                "the input excites about {frequencies:.1} frequencies, fewer than the model's \
-                 {model_order} poles: fit % measures mostly the DC gain and the initial state, \
-                 not the dynamics (validate on a chirp or noise record)"
+                "the input is persistently exciting of order {excitation_order} only, less than \
+                 the model's {model_order} poles (a step or a slow sine): fit % measures mostly \
+                 the DC gain and the initial state, not the dynamics (validate on a chirp or \
+                 noise record)"
             ),
             DataWarning::Drift { share_percent } => write!(
                 f,
@@ -90,10 +89,10 @@ pub fn assess(m: &PolyModel, data: &IoData, c: &Comparison) -> Vec<DataWarning> 
     let mut out = Vec::new();
     let af = m.af();
     let order = af.len() - 1;
-    let nf = effective_frequencies(u);
-    if (nf as usize) < order {
+    let pe = excitation_order(u, 2 * order);
+    if pe < order {
         out.push(DataWarning::NarrowInput {
-            frequencies: nf,
+            excitation_order: pe,
             model_order: order,
         });
     }
@@ -132,27 +131,35 @@ pub fn assess(m: &PolyModel, data: &IoData, c: &Comparison) -> Vec<DataWarning> 
     out
 }
 
-/// `(sum P)^2 / sum P^2` over the periodogram bins `1..=N/2` of `x` (mean removed):
-/// about the number of bins in a flat band, 1 for a sine on a bin, 2.5 for a step.
-pub fn effective_frequencies(x: &[f64]) -> f64 {
+/// Eigenvalues of the `lags x lags` Toeplitz matrix of `x`'s autocovariance (mean
+/// removed) above this fraction of the largest count as excited directions.
+pub const EXCITATION_RATIO: f64 = 1e-2;
+
+/// The order of persistent excitation of `x` as far as `lags` can tell (Ljung 1999,
+/// 13.2): how many eigenvalues of the `lags x lags` Toeplitz matrix of its
+/// autocovariance `r(0..lags)` exceed [`EXCITATION_RATIO`] of the largest. A step and
+/// a slow sine excite 1 or 2 directions, a broadband chirp or white noise all `lags`.
+pub fn excitation_order(x: &[f64], lags: usize) -> usize {
     let n = x.len();
-    if n < 4 {
-        return 0.0;
+    if n < 2 * lags.max(1) {
+        return 0;
     }
     let mean = x.iter().sum::<f64>() / n as f64;
     let scale = x.iter().fold(0.0f64, |m, v| m.max((v - mean).abs()));
     if scale == 0.0 {
-        return 0.0;
+        return 0;
     }
-    let mut buf: Vec<Complex<f64>> = x
-        .iter()
-        .map(|v| Complex::new((v - mean) / scale, 0.0))
+    let d: Vec<f64> = x.iter().map(|v| (v - mean) / scale).collect();
+    let r: Vec<f64> = (0..lags)
+        .map(|k| d[k..].iter().zip(&d).map(|(a, b)| a * b).sum::<f64>() / n as f64)
         .collect();
-    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
-    let p: Vec<f64> = buf[1..=n / 2].iter().map(|z| z.norm_sqr()).collect();
-    let s1: f64 = p.iter().sum();
-    let s2: f64 = p.iter().map(|v| v * v).sum();
-    if s2 > 0.0 { s1 * s1 / s2 } else { 0.0 }
+    let m = nalgebra::DMatrix::from_fn(lags, lags, |i, j| r[i.abs_diff(j)]);
+    let ev = nalgebra::SymmetricEigen::new(m).eigenvalues;
+    let top = ev.iter().cloned().fold(0.0f64, f64::max);
+    if top <= 0.0 {
+        return 0;
+    }
+    ev.iter().filter(|&&v| v > EXCITATION_RATIO * top).count()
 }
 
 /// Share of `e`'s energy `sum e^2` in its least-squares line `a + b t`.
@@ -165,7 +172,11 @@ fn line_share(e: &[f64]) -> f64 {
     let mean = e.iter().sum::<f64>() / n;
     let mid = (n - 1.0) / 2.0;
     let scc = n * (n * n - 1.0) / 12.0;
-    let sec: f64 = e.iter().enumerate().map(|(i, v)| (i as f64 - mid) * v).sum();
+    let sec: f64 = e
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i as f64 - mid) * v)
+        .sum();
     // Energy of the line: n mean^2 + slope^2 sum c^2 (mean and centred slope are
     // orthogonal).
     (n * mean * mean + sec * sec / scc) / energy
@@ -180,16 +191,28 @@ mod tests {
     use crate::validate::{InitialState, compare};
 
     #[test]
-    fn a_step_excites_few_frequencies_and_noise_many() {
-        let step: Vec<f64> = (0..4096).map(|i| if i < 512 { 0.0 } else { 5.0 }).collect();
-        let f = effective_frequencies(&step);
-        assert!(f > 1.0 && f < 4.0, "{f}");
-        let w = effective_frequencies(&white_noise(4096, 1.0, 3));
-        assert!(w > 500.0, "{w}");
+    fn a_step_excites_one_direction_and_noise_all() {
+        // Lags 8 (twice a 4th-order model's poles). Python/numpy gives the same ratios
+        // (eigvalsh of scipy.linalg.toeplitz of the biased autocovariance).
+        for pos in [512, 2048, 3500] {
+            let step: Vec<f64> = (0..4096).map(|i| if i < pos { 0.0 } else { 5.0 }).collect();
+            assert_eq!(excitation_order(&step, 8), 1, "step at {pos}");
+        }
+        assert_eq!(excitation_order(&white_noise(4096, 1.0, 3), 8), 8);
         let sine: Vec<f64> = (0..4096)
-            .map(|i| (2.0 * std::f64::consts::PI * 64.0 * i as f64 / 4096.0).sin())
+            .map(|i| (2.0 * std::f64::consts::PI * 500.0 * 20e-6 * i as f64).sin())
             .collect();
-        assert!((effective_frequencies(&sine) - 1.0).abs() < 1e-6);
+        assert_eq!(excitation_order(&sine, 8), 2);
+        let chirp = crate::signals::chirp(
+            4096,
+            20e-6,
+            100.0,
+            10_000.0,
+            1.0,
+            crate::signals::Sweep::Linear,
+        )
+        .unwrap();
+        assert!(excitation_order(&chirp, 8) >= 4);
     }
 
     #[test]
@@ -198,11 +221,19 @@ mod tests {
         let m = PolyModel::new(Structure::Oe, &[], &[1e-3], &[], &[], &[-0.99999], 1, 1.0);
         let u: Vec<f64> = (0..2000).map(|i| if i < 100 { 0.0 } else { 1.0 }).collect();
         let drift: Vec<f64> = (0..2000).map(|i| 1e-4 * i as f64).collect();
-        let y: Vec<f64> = m.simulate(&u).iter().zip(&drift).map(|(a, b)| a + 0.5 * b).collect();
+        let y: Vec<f64> = m
+            .simulate(&u)
+            .iter()
+            .zip(&drift)
+            .map(|(a, b)| a + 0.5 * b)
+            .collect();
         let d = io(&u, &y, 1.0);
         let c = compare(&m, &d, InitialState::Zero).unwrap();
         let w = assess(&m, &d, &c);
-        assert!(w.iter().any(|w| matches!(w, DataWarning::SlowPole { .. })), "{w:?}");
+        assert!(
+            w.iter().any(|w| matches!(w, DataWarning::SlowPole { .. })),
+            "{w:?}"
+        );
         // A well-damped model on white noise: nothing to say.
         let g = PolyModel::new(Structure::Oe, &[], &[0.5], &[], &[], &[-0.5], 1, 1.0);
         let u = white_noise(2000, 1.0, 1);

@@ -295,7 +295,10 @@ fn rig(a: &IdentifyArgs) -> Result<Option<Rig>> {
         p => {
             let src = plant_source(p)?;
             Ok(Some(Rig::from_source(&src).with_context(|| {
-                format!("--rig {}", p.map_or("thesis".into(), |p| p.display().to_string()))
+                format!(
+                    "--rig {}",
+                    p.map_or("thesis".into(), |p| p.display().to_string())
+                )
             })?))
         }
     }
@@ -335,7 +338,9 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     let (est, val) = std::thread::scope(|scope| {
         let val = a.val.validate.as_ref().map(|p| {
             let vc = &val_channels;
-            scope.spawn(move || read_record(p, vc, a, a.val.validate_range.as_ref(), "--validate-range"))
+            scope.spawn(move || {
+                read_record(p, vc, a, a.val.validate_range.as_ref(), "--validate-range")
+            })
         });
         (
             read_record(&a.file, &a.channels, a, a.prep.range.as_ref(), "--range"),
@@ -383,7 +388,9 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
     pb.finish_and_clear();
     let mut report = Report::new(a, &est, &opts, &found);
     if let Some(v) = &val {
-        report.notes.extend(v.notes.iter().map(|n| format!("validation record: {n}")));
+        report
+            .notes
+            .extend(v.notes.iter().map(|n| format!("validation record: {n}")));
     }
     if a.output_model.is_some() {
         report.rig = Some(rig.as_ref().map_or_else(
