@@ -87,7 +87,7 @@ impl PrepArgs {
         flag: &str,
     ) -> Result<(IoData, Option<Trend>)> {
         let data = match window {
-            Some(w) => data.window(w).with_context(|| format!("{flag}"))?,
+            Some(w) => data.window(w).with_context(|| flag.to_string())?,
             None => data,
         };
         Ok(match self.detrend {
