@@ -506,3 +506,34 @@ fn a_step_record_is_poor_validation_data() {
     ]);
     assert_eq!(c["poor_validation_data"], serde_json::json!([]), "{c}");
 }
+
+#[test]
+fn identify_skip_scores_as_compare_skip_does() {
+    // Issue 10 item 11: --skip leaves the first samples out of the validation score
+    // in identify as in compare (the same model, the same record, the same fit).
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let rec = fixture("ident_4k.csv");
+    let model = dir.path().join("m.toml");
+    let r = ok_json(&[
+        "identify",
+        s(&rec),
+        "--structure",
+        "oe",
+        "--nk",
+        "1",
+        "--skip",
+        "500",
+        "-o",
+        s(&model),
+        "--json",
+    ]);
+    let fit = r["candidates"][0]["fit_percent"].as_f64().expect("fit");
+    let c = ok_json(&["compare", s(&model), s(&rec), "--skip", "500", "--json"]);
+    let back = num(&c, "fit_estimated_initial_state_pct");
+    let all = num(
+        &ok_json(&["compare", s(&model), s(&rec), "--json"]),
+        "fit_estimated_initial_state_pct",
+    );
+    eprintln!("skip 500: identify {fit:.6} %, compare {back:.6} %; no skip {all:.6} %");
+    assert!((fit - back).abs() < 1e-6 && (fit - all).abs() > 1e-3);
+}

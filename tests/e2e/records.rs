@@ -580,7 +580,11 @@ fn compare_says_when_coloured_residuals_void_the_cross_correlation_bound() {
     assert!(v["residual_warning"].is_null(), "{v}");
     assert_eq!(v["prewhitened"]["residual_cross_outside"], 0, "{v}");
     let t = ok_text(&["compare", s(&bj), s(&step)]);
-    assert!(!t.contains("warning") && !t.contains("prewhitened"), "{t}");
+    // (The step is poor validation data for any model, which compare also says.)
+    assert!(
+        !t.contains("warning: the residuals") && !t.contains("prewhitened"),
+        "{t}"
+    );
     // The prewhitened test still sees a wrong plant: the true B/F with 5 % less gain.
     let text = std::fs::read_to_string(&bj).expect("the BJ plant file");
     let low = text
