@@ -55,10 +55,11 @@
 //! let c = compare(&fit.model, &data, InitialState::Zero).unwrap();
 //! assert!(c.fit_percent > 80.0);
 //!
-//! // The whole thesis procedure (Welch, ARX scans, IV delay check, ARX/OE/BJ, choice).
+//! // The whole thesis procedure (Welch, ARX scans, IV delay check, ARX/OE/BJ at the
+//! // scan's orders and at these when they differ, choice).
 //! let opts = sysid::procedure::Options { na: 2, nb: 2, nf: 2, ..Default::default() };
 //! let found = sysid::procedure::identify(&data, None, &opts, &mut |_| {}).unwrap();
-//! assert_eq!(found.candidates.len(), 3);
+//! assert!(found.candidates.len() == 3 || found.candidates.len() == 6);
 //! assert_eq!(found.model.unwrap().nk, 1);
 //! ```
 
