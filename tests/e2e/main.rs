@@ -6,6 +6,7 @@ mod flags;
 mod help;
 mod hostile;
 mod hybas;
+mod ident_data;
 mod identify;
 mod lab;
 mod records;

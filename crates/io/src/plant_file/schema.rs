@@ -254,6 +254,9 @@ pub struct IdentificationToml {
     /// Gain.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub continuous_gain: Option<f64>,
+    /// Where the rest of the loop (amplifier, sensor, converters, limits) came from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<String>,
 }
 
 /// The highest model order a plant or controller file may give (polynomials of at most

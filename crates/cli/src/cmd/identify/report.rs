@@ -72,6 +72,9 @@ pub(super) struct Report {
     pub(super) continuous_zeros: Vec<RootOut>,
     pub(super) continuous_poles: Vec<RootOut>,
     pub(super) continuous_gain: Option<f64>,
+    /// Where the -o plant file's rest of the loop came from (`--rig`), when written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(super) rig: Option<String>,
 }
 
 /// The text of a note of the procedure (`physical`: the record has a sample rate, else
@@ -106,7 +109,7 @@ fn note_text(n: &Note, physical: bool) -> String {
             best,
             best_fit,
         } => format!(
-            "{chosen} fits within {FIT_TIE_POINTS} points of {best} ({chosen_fit:.4} vs {best_fit:.4} %): the structure with a noise model is preferred"
+            "{chosen} fits within {FIT_TIE_POINTS} points of {best} ({chosen_fit:.4} vs {best_fit:.4} %): the structure with the fuller noise model, then the fewer parameters, is preferred"
         ),
         Note::ZerosWithoutContinuousMatch(dropped) => format!(
             "{dropped} discrete zero(s) at the origin or on the negative real axis have no matched continuous equivalent (z = e^(s Ts) never reaches them): the continuous form leaves them out"
@@ -146,7 +149,7 @@ impl Report {
             input_delay_samples: r.model.as_ref().map(|m| m.nk),
             extra_delay_samples: forms.extra_delay_samples,
             continuous_fit: r.tf_fit.is_some(),
-            validation: match &a.validate {
+            validation: match &a.val.validate {
                 Some(p) => p.display().to_string(),
                 None => "estimation record (no --validate given)".into(),
             },
@@ -173,6 +176,7 @@ impl Report {
             continuous_zeros: cont.map(|c| roots_out(c, true)).unwrap_or_default(),
             continuous_poles: cont.map(|c| roots_out(c, false)).unwrap_or_default(),
             continuous_gain: cont.map(|c| c.gain),
+            rig: None,
         }
     }
 }
@@ -280,7 +284,37 @@ pub(super) fn print_report(r: &Report) {
                 format!("  ({what}, {} iterations)", c.iterations.unwrap_or(0))
             })
             .unwrap_or_default();
-        println!("  {:<24} {:>7.2} %{st}", c.name, c.fit_percent);
+        let from = c
+            .start
+            .as_ref()
+            .map(|s| format!(", from the {s} start"))
+            .unwrap_or_default();
+        println!("  {:<24} {:>7.2} %{st}{from}", c.name, c.fit_percent);
+        if c.local_minima.len() > 1 {
+            // Starts that reached the same minimum (loss equal to 1e-6) on one line.
+            let mut groups: Vec<(Vec<&str>, f64, f64)> = Vec::new();
+            for m in &c.local_minima {
+                match groups
+                    .iter_mut()
+                    .find(|g| (g.2 - m.loss).abs() <= 1e-6 * m.loss.abs())
+                {
+                    Some(g) => g.0.push(&m.start),
+                    None => groups.push((vec![&m.start], m.fit_percent, m.loss)),
+                }
+            }
+            let m: Vec<String> = groups
+                .iter()
+                .map(|(starts, fit, loss)| {
+                    format!("{fit:.2} % (loss {loss:.4e}) from {}", starts.join(", "))
+                })
+                .collect();
+            let what = if groups.len() == 1 {
+                "every start reached one minimum:"
+            } else {
+                "local minima:"
+            };
+            println!("  {:<24} {what} {}", "", m.join("; "));
+        }
         if c.status.is_some_and(|s| !s.converged()) {
             println!(
                 "  {:<24} note: did not converge: the best iterate is reported",
@@ -289,6 +323,9 @@ pub(super) fn print_report(r: &Report) {
         }
     }
     println!("chosen: {}", r.chosen);
+    if let Some(rig) = &r.rig {
+        println!("plant file (-o): {rig}");
+    }
     let domain = if r.continuous_fit { "s" } else { "z" };
     if let Some(nk) = r.input_delay_samples {
         let extra = if r.extra_delay_samples > 0 {
