@@ -369,7 +369,7 @@ impl Run<'_, '_> {
     /// The tf fit with `nf` poles to the FRF behind a zero-order hold, as a start for
     /// OE/BJ (`None` when the fit or the hold fails: that start is then left out).
     fn held_tf_start(&self, spectra: &Spectra, nf: usize) -> Option<PolyModel> {
-        if !self.opts.multi_start {
+        if !rules::multi_start(self.opts.multi_start, self.est.len()) {
             return None;
         }
         let ts = self.est.ts_s();
@@ -408,7 +408,7 @@ impl Run<'_, '_> {
         };
         let m = arx(est, na, nb, nk).map_err(at(Structure::Arx))?;
         let mut starts = starts::bf_starts(est, nb, nf, nk, held);
-        if !o.multi_start {
+        if !rules::multi_start(o.multi_start, est.len()) {
             starts.truncate(1);
         }
         if starts.is_empty() {

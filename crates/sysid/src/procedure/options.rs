@@ -56,8 +56,9 @@ pub struct Options {
     /// Samples at the start of the validation record left out of every fit %.
     pub skip: usize,
     /// Minimise the automatic procedure's OE and BJ from several initial models (IV,
-    /// ARX, the FRF's tf fit) and keep the best validated one; `false`: the IV start
-    /// alone.
+    /// ARX, the FRF's tf fit) and keep the best validated one, on records of at most
+    /// [`super::rules::MULTI_START_MAX_SAMPLES`]; `false` (or a longer record): the IV
+    /// start alone.
     pub multi_start: bool,
     /// The ARX procedure's scans (delay scan order, delays, largest order, criterion).
     pub arx: ArxProcedure,
