@@ -4,6 +4,21 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{ControlError, Result};
 
+/// The largest reference magnitude accepted (um): 1 m, far beyond the stroke of any
+/// piezo actuator (the thesis's: a few um), well below where squared errors overflow.
+pub const MAX_REFERENCE_UM: f64 = 1e6;
+
+/// The most samples a sampled reference or a recorded voltage may hold once resampled
+/// to the controller rate (400 s at 50 kHz, 160 MB): the limit is checked before the
+/// samples are allocated.
+pub const MAX_HELD_SAMPLES: usize = 20_000_000;
+
+/// Whether `v` um is a reference value the loop accepts: finite, at most
+/// [`MAX_REFERENCE_UM`] in magnitude.
+pub fn reference_in_range(v: f64) -> bool {
+    v.is_finite() && v.abs() <= MAX_REFERENCE_UM
+}
+
 /// A reference signal `r(t)` in micrometres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -66,7 +81,7 @@ impl Reference {
         let bad = |name: &'static str, reason: String| {
             Err(ControlError::InvalidParameter { name, reason })
         };
-        let finite = |v: f64| v.is_finite();
+        let finite = |v: f64| reference_in_range(v);
         match self {
             Reference::Step { amplitude_um, t0_s } => {
                 if !finite(*amplitude_um) || !finite(*t0_s) || *t0_s < 0.0 {
@@ -79,7 +94,10 @@ impl Reference {
                 dwell_s,
                 ..
             } => {
-                if !finite(*step_um) || *steps == 0 || !(*dwell_s > 0.0 && dwell_s.is_finite()) {
+                if !finite(*step_um * *steps as f64)
+                    || *steps == 0
+                    || !(*dwell_s > 0.0 && dwell_s.is_finite())
+                {
                     return bad(
                         "staircase",
                         format!("{steps} steps of {step_um} um held {dwell_s} s"),
@@ -102,8 +120,7 @@ impl Reference {
                 freq_hz,
                 offset_um,
             } => {
-                if !(finite(*amplitude_um)
-                    && finite(*offset_um)
+                if !(finite(amplitude_um.abs() + offset_um.abs())
                     && *freq_hz > 0.0
                     && freq_hz.is_finite())
                 {
@@ -130,7 +147,13 @@ impl Reference {
                 if values_um.is_empty() {
                     return bad("reference samples", "no samples".into());
                 }
-                if let Some(i) = values_um.iter().position(|v| !v.is_finite()) {
+                if values_um.len() > MAX_HELD_SAMPLES {
+                    return bad(
+                        "reference samples",
+                        format!("{} samples, more than {MAX_HELD_SAMPLES}", values_um.len()),
+                    );
+                }
+                if let Some(i) = values_um.iter().position(|v| !reference_in_range(*v)) {
                     return bad(
                         "reference samples",
                         format!("sample {i} is {}", values_um[i]),
@@ -150,8 +173,10 @@ impl Reference {
                 back,
                 ..
             } => {
-                let levels = if *back { 2 * steps + 1 } else { steps + 1 };
-                Some(levels as f64 * dwell_s)
+                // In floating point: a huge step count must not overflow.
+                let n = *steps as f64;
+                let levels = if *back { 2.0 * n + 1.0 } else { n + 1.0 };
+                Some(levels * dwell_s)
             }
             Reference::Doublet { t0_s, width_s, .. } => Some(t0_s + 4.0 * width_s),
             Reference::Samples { values_um } => Some(values_um.len() as f64 * ts_s),

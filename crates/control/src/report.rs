@@ -173,6 +173,13 @@ pub struct StepReport {
     pub duration_s: f64,
     /// Voltage limits (V).
     pub u_limits_v: (f64, f64),
+    /// The converters the sampled-data loop modelled: DAC (V), displacement decoder
+    /// and ADC (um); `None` where ideal.
+    pub dac: Option<Quantizer>,
+    /// See `dac`.
+    pub decoder: Option<Quantizer>,
+    /// See `dac`.
+    pub adc: Option<Quantizer>,
     /// Metrics of the sampled-data loop (its `status` says whether it diverged).
     pub metrics: RunMetrics,
     /// Step metrics of the continuous loop with no limits or converters (the thesis's
@@ -315,8 +322,14 @@ pub fn continuous_step(
     let dt = duration_s / n as f64;
     let (ry, ru) = (y.step(step_um, dt, n + 1)?, u.step(step_um, dt, n + 1)?);
     let t: Vec<f64> = (0..=n).map(|k| k as f64 * dt).collect();
+    // Measured against the loop's final value, its DC gain, as `step_info` / `stepinfo`
+    // take it for a system (a P-only loop settles short of the reference).
+    let final_value = y
+        .dcgain()
+        .filter(|g| g.is_finite() && *g != 0.0)
+        .map_or(ry[n], |g| g * step_um);
     let opts = StepInfoOptions {
-        final_value: Some(step_um),
+        final_value: Some(final_value),
         ..Default::default()
     };
     let info = step_info(&t, &ry, 0.0, 0.0, &opts)?;
@@ -399,6 +412,9 @@ pub fn analyze_loop(
                 ts_s: opts.ts_s,
                 duration_s: duration,
                 u_limits_v: lp.u_limits_v,
+                dac: cfg.dac,
+                decoder: cfg.decoder,
+                adc: cfg.adc,
                 metrics: m,
                 continuous: stable_continuous_step(lp, &pid, opts.step_um, duration),
             };

@@ -67,6 +67,11 @@ pub struct LoopArgs {
     /// A crossing above it is not found: the report then warns.
     #[arg(long, value_parser = units::positive_frequency_hz)]
     pub f_max: Option<f64>,
+    /// Quantise the sampled-data step as the plant file's converters do (DAC,
+    /// displacement decoder, ADC). Off by default in every command, as in the thesis's
+    /// model simulations (Table 5.3); a plant file without converters has none to model.
+    #[arg(long)]
+    pub quantization: bool,
     /// Print the figures as JSON on stdout instead of the text report.
     #[arg(long)]
     pub json: bool,
@@ -107,6 +112,7 @@ impl LoopArgs {
             duration: None,
             points_per_decade: 200,
             f_max: None,
+            quantization: false,
             json: false,
             plot: None,
         }
@@ -142,7 +148,8 @@ impl LoopPlant {
             p_ss,
             sensor_gain: spec.sensor_gain,
             u_limits_v: spec.operating_v,
-            converters: [spec.dac, spec.decoder, spec.adc],
+            // Ideal unless `--quantization` asks for the file's ([`analyze`]).
+            converters: [None; 3],
         };
         Ok(LoopPlant { spec, rig })
     }
@@ -182,9 +189,20 @@ pub fn analyze(
              need the loop cut at the plant input (--cut plant-input)"
         );
     }
+    let mut rig = lp.rig.clone();
+    if args.quantization {
+        rig.converters = [lp.spec.dac, lp.spec.decoder, lp.spec.adc];
+        if rig.converters.iter().all(Option::is_none) {
+            eprintln!(
+                "warning: --quantization: {} declares no converters ([dac], [adc], decoder): \
+                 the step is not quantised",
+                lp.spec.source_name
+            );
+        }
+    }
     // A diverged step is part of the report (its verdict exits 3 after it), not an error.
     Ok(report::analyze_loop(
-        &lp.rig,
+        &rig,
         controller,
         frf,
         &args.report_options(),

@@ -289,21 +289,44 @@ pub fn margins_text(m: &Margins) -> String {
 /// Overshoot, rise times and settling of a step, in the report's words.
 fn step_figures(i: &StepInfo) -> String {
     format!(
-        "overshoot {:.3} %, rise {} (10-90 %) / {} (0-90 %), settling {} (2 %)",
+        "overshoot {:.3} %, rise {} (10-90 %) / {} (0-90 %), settling {} ({} %), against \
+         the final value {:.4} um",
         i.overshoot_pct,
         opt_s(i.rise_time_s, 1e3, "ms"),
         opt_s(i.rise_time_0_s, 1e3, "ms"),
         opt_s(i.settling_time_s, 1e3, "ms"),
+        i.settling_pct,
+        i.final_value,
     )
+}
+
+/// The converters the sampled step modelled, in words.
+fn converters_text(st: &StepReport) -> String {
+    let mut parts = Vec::new();
+    if let Some(q) = st.dac {
+        parts.push(format!("DAC step {:.3} V", q.lsb));
+    }
+    if let Some(q) = st.decoder {
+        parts.push(format!("decoder step {:.1} nm", q.lsb * 1e3));
+    }
+    if let Some(q) = st.adc {
+        parts.push(format!("ADC step {:.2} nm", q.lsb * 1e3));
+    }
+    if parts.is_empty() {
+        "ideal converters".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 pub fn step_text(st: &StepReport) -> String {
     let mut s = format!(
-        "step of {} um, sampled-data loop (Ts {} us, limits {}..{} V, DAC/ADC/decoder quantised), {:.1} ms simulated:\n",
+        "step of {} um, sampled-data loop (Ts {} us, limits {}..{} V, {}), {:.1} ms simulated:\n",
         st.step_um,
         st.ts_s * 1e6,
         st.u_limits_v.0,
         st.u_limits_v.1,
+        converters_text(st),
         st.duration_s * 1e3
     );
     let m = &st.metrics;
@@ -312,7 +335,7 @@ pub fn step_text(st: &StepReport) -> String {
         None => s.push_str("  no step metrics (the response does not move)\n"),
     }
     s.push_str(&format!(
-        "  steady-state error {:.3e} um, u in [{:.2}, {:.2}] V, saturated {:.1} % of samples\n",
+        "  tracking error against the reference: steady-state error {:.3e} um, u in [{:.2}, {:.2}] V, saturated {:.1} % of samples\n",
         m.steady_state_error_um,
         m.u_min_v,
         m.u_max_v,

@@ -75,10 +75,12 @@ fn fast_closed_loop_n<const NB: usize>(
     let (mut iae, mut ise, mut tail_sum, mut max_err) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let (mut u_max, mut u_min) = (f64::NEG_INFINITY, f64::INFINITY);
     let mut saturated = 0usize;
+    let mut last_pos = 0.0f64;
     for k in 0..n {
         let t = k as f64 * ts;
         let r = reference_at(t, k);
         let pos = hgain * y;
+        last_pos = pos;
         let e = r - pos;
         let (command, usat) = law.step(&mut st, k == 0, e, pos, lo, hi);
         if usat != command {
@@ -123,6 +125,7 @@ fn fast_closed_loop_n<const NB: usize>(
     acc.max_err = max_err;
     acc.u_max = u_max;
     acc.u_min = u_min;
+    acc.last_y = last_pos;
     acc.last_r = reference.at((n - 1) as f64 * ts, n - 1);
     acc.step = step_acc;
     Some(acc.finish(saturated, n))

@@ -1,8 +1,13 @@
 //! Run and step metrics accumulated sample by sample.
+//!
+//! The step metrics are measured against the run's final value (its last sample), as
+//! python-control's `step_info` and MATLAB's `stepinfo` take it for a sampled response,
+//! unless the options give one ([`with_final_value`]).
 
-use super::{RunMetrics, RunStatus};
+use super::{RunMetrics, RunStatus, Trace};
+use crate::error::Result;
 use crate::reference::Reference;
-use crate::stepinfo::{StepInfo, StepInfoOptions};
+use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
 
 /// Step metrics computed on the fly, with exactly the definitions of
 /// [`crate::stepinfo::step_info`] (checked by a test). Internal "not yet" markers are
@@ -177,6 +182,7 @@ pub(super) struct Acc {
     pub(super) u_min: f64,
     pub(super) step: Option<StepAcc>,
     pub(super) diverged: bool,
+    pub(super) last_y: f64,
 }
 
 impl Acc {
@@ -205,6 +211,7 @@ impl Acc {
             u_min: f64::INFINITY,
             step,
             diverged: false,
+            last_y: 0.0,
         }
     }
 
@@ -229,6 +236,7 @@ impl Acc {
             self.u_min = u;
         }
         self.last_r = r;
+        self.last_y = y;
         if let Some(s) = self.step.as_mut() {
             s.push(t, y);
         }
@@ -247,8 +255,56 @@ impl Acc {
             iae_um_s: self.iae * self.h,
             ise_um2_s: self.ise * self.h,
             max_abs_error_um: self.max_err,
+            final_position_um: self.last_y,
             status: RunStatus::Finished,
         }
+    }
+}
+
+/// A run with the step metrics measured against the final value: `run(opts)` runs the
+/// loop once with these step-metric options. With a final value in `opts`, or a
+/// reference that is not a step, one run. Otherwise the loop runs with the reference as
+/// a provisional final value; a kept trace then gives the metrics against its last
+/// sample directly ([`step_info`], the same definitions), and a metrics-only run is run
+/// again (deterministic: same seed, same samples) with the final value it ended at.
+/// A run that diverged or ended where it started has no step metrics.
+pub(super) fn with_final_value(
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    mut run: impl FnMut(&StepInfoOptions) -> Result<(Option<Trace>, RunMetrics)>,
+) -> Result<(Option<Trace>, RunMetrics)> {
+    let t0_s = match reference {
+        Reference::Step { amplitude_um, t0_s } if opts.final_value.is_none() => {
+            if *amplitude_um == 0.0 {
+                return run(opts);
+            }
+            *t0_s
+        }
+        _ => return run(opts),
+    };
+    let provisional = StepInfoOptions {
+        final_value: Some(match reference {
+            Reference::Step { amplitude_um, .. } => *amplitude_um,
+            _ => unreachable!("matched a step above"),
+        }),
+        ..*opts
+    };
+    let (trace, mut m) = run(&provisional)?;
+    let yf = m.final_position_um;
+    if !m.status.is_finished() || !yf.is_finite() || yf == 0.0 {
+        m.step = None;
+        return Ok((trace, m));
+    }
+    let measured = StepInfoOptions {
+        final_value: Some(yf),
+        ..*opts
+    };
+    match trace {
+        Some(tr) => {
+            m.step = step_info(&tr.t_s, &tr.position_um, t0_s, 0.0, &measured).ok();
+            Ok((Some(tr), m))
+        }
+        None => run(&measured),
     }
 }
 

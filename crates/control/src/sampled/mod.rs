@@ -66,6 +66,27 @@ impl Quantizer {
     pub fn apply(&self, x: f64) -> f64 {
         ((x / self.lsb).round() * self.lsb).clamp(self.min, self.max)
     }
+
+    /// The lowest and highest of this converter's levels inside `[lo, hi]` and its own
+    /// range. Limits applied as these, before the rounding, still hold after it (a
+    /// -50 V limit with 0.305 V steps is -49.74 V, not -50.05 V). Limits narrower than
+    /// one step give the level nearest their middle.
+    pub fn levels_within(&self, lo: f64, hi: f64) -> (f64, f64) {
+        let (lo, hi) = (lo.max(self.min), hi.min(self.max));
+        let mut a = (lo / self.lsb).ceil() * self.lsb;
+        if a < lo {
+            a += self.lsb;
+        }
+        let mut b = (hi / self.lsb).floor() * self.lsb;
+        if b > hi {
+            b -= self.lsb;
+        }
+        if a > b {
+            let m = self.apply(0.5 * (lo + hi));
+            return (m, m);
+        }
+        (a, b)
+    }
 }
 
 /// The low-frequency disturbance of thesis 2.7: a sinusoid added to the displacement,
@@ -388,7 +409,23 @@ fn draw_disturbance(cfg: &LoopConfig, rng: &mut Rng) -> Option<(f64, f64, f64)> 
     })
 }
 
+/// One run, its step metrics against the run's final value unless `opts` gives one
+/// (see [`metrics::with_final_value`]).
 fn run(
+    cfg: &LoopConfig,
+    drive: &Drive,
+    reference: &Reference,
+    duration_s: f64,
+    opts: &StepInfoOptions,
+    keep: bool,
+    allow_fast: bool,
+) -> Result<(Option<Trace>, RunMetrics)> {
+    metrics::with_final_value(reference, opts, |o| {
+        run_once(cfg, drive, reference, duration_s, o, keep, allow_fast)
+    })
+}
+
+fn run_once(
     cfg: &LoopConfig,
     drive: &Drive,
     reference: &Reference,
@@ -459,6 +496,8 @@ fn general_loop(
     let mut saturated = 0usize;
     let mut diverged = None;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    // With a DAC the limits are its levels inside them, so that they hold after it.
+    let (lo, hi) = cfg.dac.map_or((lo, hi), |q| q.levels_within(lo, hi));
     for k in 0..n_ctrl {
         let t = k as f64 * cfg.ts_s;
         let r = reference.at(t, k);
@@ -484,7 +523,7 @@ fn general_loop(
             saturated += 1;
         }
         if let Some(q) = &cfg.dac {
-            u = q.apply(u);
+            u = clamp(q.apply(u), lo, hi);
         }
         for j in 0..m {
             let tj = t + j as f64 * h;

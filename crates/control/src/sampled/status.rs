@@ -24,6 +24,10 @@ pub struct RunMetrics {
     pub ise_um2_s: f64,
     /// Largest |error| after the first 10 % of the run (um).
     pub max_abs_error_um: f64,
+    /// Position at the end of the run (um): the final value the step metrics are
+    /// measured against unless one is given, as `step_info` / `stepinfo` take the last
+    /// sample of a response.
+    pub final_position_um: f64,
     /// Whether the run stayed finite (left out of the JSON when it did).
     #[serde(default, skip_serializing_if = "RunStatus::is_finished")]
     pub status: RunStatus,

@@ -42,21 +42,30 @@ pub(super) fn run_bj(bj: &BjActuator, plant: &PlantSpec, args: &SimulateArgs) ->
     }
     let ts = 1.0 / args.rate;
     let col = read_input_voltage(args, path)?;
+    // Checked against the limit before anything of that size is allocated.
     let n = match args.duration {
-        Some(d) => (d / ts).round() as usize,
+        Some(d) => held_samples(d - ts, ts, "--duration")?,
         None => csv_in::held_samples(path, &col, ts)?,
     };
     if n < 2 {
         bail!("{}: the input is too short to simulate", path.display());
     }
-    let limits = u_limits(args, plant)?;
+    if args.quantization && !has_converters(plant) {
+        eprintln!("warning: {}", no_converters(plant));
+    }
+    let dac = plant.dac.filter(|_| args.quantization);
+    // With a DAC the limits are its levels inside them, so that they hold after it.
+    let limits = u_limits(args, plant)?.map(|(lo, hi)| match dac {
+        Some(q) => q.levels_within(lo, hi),
+        None => (lo, hi),
+    });
     let mut u = csv_in::hold_resample(&col, ts, n)?;
     for v in &mut u {
+        if let Some(q) = dac {
+            *v = q.apply(*v);
+        }
         if let Some((lo, hi)) = limits {
             *v = v.clamp(lo, hi);
-        }
-        if let (true, Some(q)) = (args.quantization, plant.dac) {
-            *v = q.apply(*v);
         }
     }
     let nk = bj.b.iter().take_while(|x| **x == 0.0).count();

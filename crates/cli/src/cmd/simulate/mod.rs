@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{ArgGroup, Args};
-use control::reference::Reference;
+use control::reference::{Reference, reference_in_range};
 use control::sampled::{self, Drive, LoopConfig, RunMetrics, Trace};
 use serde_json::json;
 
@@ -147,9 +147,11 @@ pub struct SimulateArgs {
     #[arg(long, conflicts_with = "limits")]
     pub no_limits: bool,
 
-    /// Quantise as the hardware does: the DAC (16 bit, 0.305 V at the actuator), the
-    /// displacement decoder (8 nm steps) and the ADC (16 bit, 0.61 nm). Off by default,
-    /// as in the thesis's model simulations (Table 5.3).
+    /// Quantise as the plant file's converters do (the thesis rig's: DAC 16 bit, 0.305 V
+    /// at the actuator; displacement decoder 8 nm; ADC 16 bit, 0.61 nm), with the
+    /// voltage limits taken as the DAC levels inside them. Off by default in every
+    /// command (`simulate`, `analyze`, `tune`), as in the thesis's model simulations
+    /// (Table 5.3); a plant file without converters has none to model.
     #[arg(long)]
     pub quantization: bool,
 
@@ -211,6 +213,33 @@ fn parse_limits(text: &str) -> Result<(f64, f64)> {
     Ok((lo, hi))
 }
 
+/// A length flag's value checked where it is read: finite, within the loop's range.
+fn length_flag(flag: &str, v: f64) -> Result<f64> {
+    if !control::reference::reference_in_range(v) {
+        bail!(
+            "{flag} {v}um: a reference must be finite and at most {} um (1 m) in magnitude",
+            control::reference::MAX_REFERENCE_UM
+        );
+    }
+    Ok(v)
+}
+
+/// The number of controller periods `span_s` covers, checked against the limit of held
+/// samples before anything is allocated; `what` names the file or flag it comes from.
+pub(super) fn held_samples(span_s: f64, ts_s: f64, what: &str) -> Result<usize> {
+    let max = control::reference::MAX_HELD_SAMPLES;
+    let n = (span_s / ts_s).round() + 1.0;
+    if !(n <= max as f64) {
+        bail!(
+            "{what}: {span_s} s at the controller period {} us is {n:.4e} samples, more than the \
+             limit of {max} ({} s at this rate): shorten it (--duration) or lower --rate",
+            ts_s * 1e6,
+            max as f64 * ts_s
+        );
+    }
+    Ok(n as usize)
+}
+
 struct Setup {
     plant: PlantSpec,
     controller: Option<ControllerSpec>,
@@ -226,6 +255,21 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     let ts_s = 1.0 / args.rate;
     let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
+    for (flag, v) in [
+        ("--step", args.step),
+        ("--staircase", args.staircase),
+        ("--triangle", args.triangle),
+        ("--sine", args.sine),
+        ("--offset", Some(args.offset)),
+        ("--doublet", args.doublet),
+    ] {
+        if let Some(v) = v {
+            length_flag(flag, v)?;
+        }
+    }
+    if let Some(a) = args.staircase {
+        length_flag("--staircase x --steps", a * args.steps as f64)?;
+    }
     let (reference, label) = if let Some(a) = args.staircase {
         (
             Reference::Staircase {
@@ -265,6 +309,16 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     } else if let Some(path) = &args.reference_file {
         inputs.push(path.clone());
         let col = csv_in::read_column(path, &["reference_um"])?;
+        if let Some(k) = col.values.iter().position(|v| !reference_in_range(*v)) {
+            bail!(
+                "{}: reference_um in data row {} is {} um: a reference must be finite and at \
+                 most {} um (1 m) in magnitude",
+                path.display(),
+                k + 1,
+                col.values[k],
+                control::reference::MAX_REFERENCE_UM
+            );
+        }
         let n = csv_in::held_samples(path, &col, ts_s)?;
         (
             Reference::Samples {
@@ -305,7 +359,11 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             duration_s = span + ts_s;
         }
         csv_in::held_samples(path, &col, ts_s)?;
-        let n = (duration_s / ts_s).round() as usize;
+        let what = match args.duration {
+            Some(_) => "--duration".to_string(),
+            None => format!("--input {}: its time span", path.display()),
+        };
+        let n = held_samples(duration_s - ts_s, ts_s, &what)?;
         (
             Drive::OpenVoltage(csv_in::hold_resample(&col, ts_s, n)?),
             None,
@@ -337,6 +395,9 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         }
     }
     let q = args.quantization;
+    if q && !has_converters(&plant) {
+        eprintln!("warning: {}", no_converters(&plant));
+    }
     let cfg = LoopConfig {
         plant: plant.loop_ss.clone(),
         sensor_gain: plant.sensor_gain,
@@ -364,6 +425,20 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         cfg,
         inputs,
     })
+}
+
+/// Whether the plant file declares any converter to quantise with.
+pub(super) fn has_converters(plant: &PlantSpec) -> bool {
+    plant.dac.is_some() || plant.decoder.is_some() || plant.adc.is_some()
+}
+
+/// What `--quantization` does on a plant file without converters.
+pub(super) fn no_converters(plant: &PlantSpec) -> String {
+    format!(
+        "--quantization: {} declares no converters ([dac], [adc], [sensor] resolution_um): \
+         nothing is quantised",
+        plant.source_name
+    )
 }
 
 /// Run `piezoctl simulate`.

@@ -234,6 +234,8 @@ pub(super) fn describe_loop(s: &Setup, args: &SimulateArgs) -> String {
     }
     if !args.quantization {
         parts.push("ideal converters".into());
+    } else if !has_converters(&s.plant) {
+        parts.push("no converters in the plant file (nothing quantised)".into());
     }
     parts.push(if args.noise {
         format!("noise on (seed {})", args.seed)
@@ -258,6 +260,8 @@ pub(super) fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
     println!();
     let row = |k: &str, v: String| println!("  {k:<28} {v}");
     if let Some(i) = &m.step {
+        // As step_info / stepinfo: against the run's final value, not the reference.
+        row("final value (metrics)", format!("{:.4} um", i.final_value));
         row("rise time (10-90 %)", ms(i.rise_time_s));
         row("rise time (0-90 %)", ms(i.rise_time_0_s));
         row(
@@ -273,7 +277,10 @@ pub(super) fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
     }
     row(
         "steady-state error",
-        format!("{:.4} um", m.steady_state_error_um),
+        format!(
+            "{:.4} um (reference minus the mean position over the last 5 %)",
+            m.steady_state_error_um
+        ),
     );
     row(
         "voltage range",
@@ -304,8 +311,11 @@ pub(super) fn json_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) -> ser
         "duration_s": s.duration_s,
         "limits_v": s.cfg.u_limits_v.map(|(a, b)| [a, b]),
         "quantization": args.quantization,
+        "converters": converters_json(&s.cfg),
         "noise": args.noise,
         "seed": args.seed,
+        "final_value_um": st.map(|i| i.final_value),
+        "final_position_um": m.final_position_um,
         "rise_time_s": st.and_then(|i| i.rise_time_s),
         "rise_time_0_90_s": st.and_then(|i| i.rise_time_0_s),
         "settling_time_s": st.and_then(|i| i.settling_time_s),
@@ -321,5 +331,14 @@ pub(super) fn json_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) -> ser
         "iae_um_s": m.iae_um_s,
         "ise_um2_s": m.ise_um2_s,
         "max_abs_error_um": m.max_abs_error_um,
+    })
+}
+
+/// The converters the loop modelled (`null` where ideal).
+fn converters_json(cfg: &LoopConfig) -> serde_json::Value {
+    json!({
+        "dac_step_v": cfg.dac.map(|q| q.lsb),
+        "decoder_step_um": cfg.decoder.map(|q| q.lsb),
+        "adc_step_um": cfg.adc.map(|q| q.lsb),
     })
 }
