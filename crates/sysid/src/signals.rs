@@ -5,6 +5,7 @@
 
 use std::f64::consts::PI;
 
+use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SysidError};
@@ -23,17 +24,57 @@ pub enum Sweep {
     Logarithmic,
 }
 
+/// The most samples a signal may have (2^24 = 16 777 216: 335 s at 50 kHz, 32 times
+/// the thesis's 2^19-sample record), checked before anything is allocated.
+pub const MAX_SAMPLES: usize = 1 << 24;
+
 fn check(n: usize, ts_s: f64) -> Result<()> {
+    check_count(n)?;
+    if !(ts_s.is_finite() && ts_s > 0.0) {
+        return Err(SysidError::BadOption {
+            name: "sample period",
+            reason: format!("must be positive and finite, got {ts_s} s"),
+        });
+    }
+    Ok(())
+}
+
+fn check_count(n: usize) -> Result<()> {
     if n == 0 {
         return Err(SysidError::BadOption {
             name: "samples",
             reason: "need at least one sample".into(),
         });
     }
-    if !(ts_s.is_finite() && ts_s > 0.0) {
+    if n > MAX_SAMPLES {
         return Err(SysidError::BadOption {
-            name: "sample period",
-            reason: format!("must be positive and finite, got {ts_s} s"),
+            name: "samples",
+            reason: format!("{n} is more than the limit of {MAX_SAMPLES} (2^24)"),
+        });
+    }
+    Ok(())
+}
+
+/// `f_hz` must lie in `(0, Nyquist]` (`strict`: below Nyquist, where a sine is not zero
+/// at every sample): a tone above it would alias onto another frequency.
+fn check_frequency(name: &'static str, f_hz: f64, ts_s: f64, strict: bool) -> Result<()> {
+    let nyq = 0.5 / ts_s;
+    // Within rounding of the period (1 / 50 kHz is not exact in binary).
+    let ok = f_hz > 0.0
+        && f_hz.is_finite()
+        && if strict {
+            f_hz < nyq * (1.0 - 1e-12)
+        } else {
+            f_hz <= nyq * (1.0 + 1e-12)
+        };
+    if !ok {
+        return Err(SysidError::BadOption {
+            name,
+            reason: format!(
+                "{f_hz} Hz must be above 0 and {} the Nyquist frequency {nyq} Hz (half the \
+                 sample rate): a tone above it aliases",
+                if strict { "below" } else { "at most" }
+            ),
         });
     }
     Ok(())
@@ -50,13 +91,8 @@ pub fn chirp(
     sweep: Sweep,
 ) -> Result<Vec<f64>> {
     check(n, ts_s)?;
-    let nyq = 0.5 / ts_s;
-    if !(f0_hz > 0.0 && f1_hz > 0.0 && f0_hz <= nyq && f1_hz <= nyq) {
-        return Err(SysidError::BadOption {
-            name: "chirp frequencies",
-            reason: format!("need 0 < f0, f1 <= Nyquist ({nyq} Hz), got {f0_hz} and {f1_hz} Hz"),
-        });
-    }
+    check_frequency("chirp start frequency", f0_hz, ts_s, false)?;
+    check_frequency("chirp end frequency", f1_hz, ts_s, false)?;
     let t_end = (n - 1).max(1) as f64 * ts_s;
     Ok((0..n)
         .map(|k| {
@@ -91,7 +127,8 @@ pub fn prbs(
         0xB400, 0x12000, 0x20400, 0x72000, 0x90000, 0x140000, 0x300000, 0x420000, 0xE10000,
         0x1200000, 0x2000023, 0x4000013, 0x9000000, 0x14000000, 0x20000029, 0x48000000,
     ];
-    if !(2..=31).contains(&register_bits) || hold == 0 || n == 0 {
+    check_count(n)?;
+    if !(2..=31).contains(&register_bits) || hold == 0 {
         return Err(SysidError::BadOption {
             name: "prbs",
             reason: format!(
@@ -129,31 +166,47 @@ pub fn multisine(
     amplitude: f64,
 ) -> Result<Vec<f64>> {
     check(n, ts_s)?;
+    check_frequency("multisine start frequency", f0_hz, ts_s, false)?;
+    check_frequency("multisine end frequency", f1_hz, ts_s, false)?;
     let df = 1.0 / (n as f64 * ts_s);
     let k0 = (f0_hz / df).ceil().max(1.0) as usize;
     let k1 = ((f1_hz / df).floor() as usize).min((n - 1) / 2);
-    if n_tones == 0 || k1 < k0 {
+    if k1 < k0 {
         return Err(SysidError::BadOption {
             name: "multisine",
             reason: format!(
-                "no DFT line of a {n}-sample record lies in {f0_hz}..{f1_hz} Hz (resolution {df} Hz), or no tones asked"
+                "no DFT line of a {n}-sample record lies in {f0_hz}..{f1_hz} Hz (resolution {df} Hz)"
             ),
         });
     }
     let span = k1 - k0;
-    // Equally spaced lines (Schroeder's phases assume a harmonic grid).
-    let count = n_tones.min(span + 1);
-    let stride = if count > 1 { span / (count - 1) } else { 1 };
-    let lines: Vec<usize> = (0..count).map(|i| k0 + i * stride).collect();
-    let kk = count as f64;
-    let mut x = vec![0.0; n];
-    for (i, &k) in lines.iter().enumerate() {
-        let phi = -PI * (i as f64) * (i as f64 + 1.0) / kk;
-        let w = 2.0 * PI * k as f64 / n as f64;
-        for (t, xt) in x.iter_mut().enumerate() {
-            *xt += (w * t as f64 + phi).cos();
-        }
+    // The stated limit on tones: the DFT lines of the band, checked before the work.
+    if n_tones == 0 || n_tones > span + 1 {
+        return Err(SysidError::BadOption {
+            name: "multisine tones",
+            reason: format!(
+                "{n_tones} tones: need 1 up to the {} DFT lines of a {n}-sample record in \
+                 {f0_hz}..{f1_hz} Hz (resolution {df} Hz)",
+                span + 1
+            ),
+        });
     }
+    // Equally spaced lines (Schroeder's phases assume a harmonic grid).
+    let count = n_tones;
+    let stride = if count > 1 { span / (count - 1) } else { 1 };
+    let kk = count as f64;
+    // sum_i cos(2 pi k_i t / n + phi_i) as the real part of one inverse DFT: O(n log n)
+    // whatever the number of tones.
+    let mut spec = vec![Complex64::new(0.0, 0.0); n];
+    for i in 0..count {
+        let phi = -PI * (i as f64) * (i as f64 + 1.0) / kk;
+        spec[k0 + i * stride] = Complex64::from_polar(1.0, phi);
+    }
+    rustfft::FftPlanner::new()
+        .plan_fft_inverse(n)
+        .process(&mut spec);
+    let mut x: Vec<f64> = spec.iter().map(|c| c.re).collect();
+    drop(spec);
     let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if peak > 0.0 {
         for v in x.iter_mut() {
@@ -166,6 +219,7 @@ pub fn multisine(
 /// `amplitude sin(2 pi f t)` (the thesis's 210 Hz noise test).
 pub fn sine(n: usize, ts_s: f64, f_hz: f64, amplitude: f64) -> Result<Vec<f64>> {
     check(n, ts_s)?;
+    check_frequency("sine frequency", f_hz, ts_s, true)?;
     Ok((0..n)
         .map(|k| amplitude * (2.0 * PI * f_hz * k as f64 * ts_s).sin())
         .collect())
@@ -241,6 +295,47 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn multisine_by_inverse_dft_is_the_sum_of_its_cosines() {
+        // 7 tones on lines 3, 5, .., 15 of a 64-sample record (df = 1 Hz at 64 Hz).
+        let (n, tones) = (64usize, 7usize);
+        let x = multisine(n, 1.0 / 64.0, 3.0, 15.0, tones, 1.0).unwrap();
+        let mut y: Vec<f64> = (0..n)
+            .map(|t| {
+                (0..tones)
+                    .map(|i| {
+                        let phi = -PI * (i * (i + 1)) as f64 / tones as f64;
+                        (2.0 * PI * (3 + 2 * i) as f64 * t as f64 / n as f64 + phi).cos()
+                    })
+                    .sum()
+            })
+            .collect();
+        let peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        y.iter_mut().for_each(|v| *v /= peak);
+        for (a, b) in x.iter().zip(&y) {
+            assert!((a - b).abs() < 1e-12, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn sizes_and_frequencies_beyond_their_limits_are_refused() {
+        let ts = 20e-6; // 50 kHz: Nyquist 25 kHz
+        assert!(sine(100, ts, 24e3, 1.0).is_ok());
+        assert!(sine(100, ts, 25e3, 1.0).is_err());
+        assert!(sine(100, ts, 30e3, 1.0).is_err());
+        assert!(chirp(100, ts, 100.0, 30e3, 1.0, Sweep::Linear).is_err());
+        assert!(multisine(1000, ts, 100.0, 30e3, 10, 1.0).is_err());
+        // 1000 samples: df = 50 Hz, lines 2..=499 in 100 Hz..24.95 kHz.
+        assert!(multisine(1000, ts, 100.0, 25e3, 498, 1.0).is_ok());
+        assert!(multisine(1000, ts, 100.0, 25e3, 499, 1.0).is_err());
+        assert!(multisine(1000, ts, 100.0, 25e3, usize::MAX, 1.0).is_err());
+        for n in [MAX_SAMPLES + 1, usize::MAX] {
+            assert!(sine(n, ts, 210.0, 1.0).is_err());
+            assert!(prbs(n, 15, 1, 1.0, 1).is_err());
+            assert!(step(n, ts, 0.0, 1.0).is_err());
         }
     }
 

@@ -42,7 +42,8 @@ pub struct ExciteArgs {
     /// Output file, .csv or .mcap.
     #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE")]
     pub output: PathBuf,
-    /// Number of samples (default 2^19 = 524288, the thesis's record).
+    /// Number of samples (default 2^19 = 524288, the thesis's record; at most 2^24 =
+    /// 16777216).
     #[arg(long, default_value_t = 1 << 19)]
     pub samples: usize,
     /// Sample rate with unit (default 50kHz, the thesis's).
@@ -51,7 +52,9 @@ pub struct ExciteArgs {
     /// Peak amplitude with unit (default 6V).
     #[arg(long, default_value = "6V", value_parser = units::voltage_v)]
     pub amplitude: f64,
-    /// Start frequency of chirps and multisines (default 100Hz).
+    /// Start frequency of chirps and multisines (default 100Hz). Every frequency must be
+    /// at most the Nyquist frequency, half the sample rate (a sine's below it): a tone
+    /// above it would alias, and is refused.
     #[arg(long, default_value = "100Hz", value_parser = units::positive_frequency_hz)]
     pub f0: f64,
     /// End frequency of chirps and multisines (default 10kHz).
@@ -75,7 +78,8 @@ pub struct ExciteArgs {
     /// PRBS seed (nonzero register start, default 1).
     #[arg(long, default_value_t = 1)]
     pub seed: u32,
-    /// Multisine tone count (default 100).
+    /// Multisine tone count (default 100; at most the DFT lines of the record between
+    /// --f0 and --f1).
     #[arg(long, default_value_t = 100)]
     pub tones: usize,
     /// MCAP topic (CSV files always name the column `voltage_v`, as `simulate --input` reads).
@@ -100,6 +104,27 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
     if n == 0 {
         bail!("--samples must be at least 1");
     }
+    if n > signals::MAX_SAMPLES {
+        bail!(
+            "--samples {n}: more than the limit of {} (2^24, {:.1} s at this rate)",
+            signals::MAX_SAMPLES,
+            signals::MAX_SAMPLES as f64 * ts
+        );
+    }
+    // The output's format before the work.
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if ext != "csv" && ext != "mcap" {
+        bail!(
+            "-o {}: unknown format `.{ext}`: expected .csv or .mcap",
+            a.output.display()
+        );
+    }
+    let shape = signal_name(a.signal);
     let x = match a.signal {
         Shape::Chirp => signals::chirp(n, ts, a.f0, a.f1, a.amplitude, Sweep::Linear),
         Shape::LogChirp => signals::chirp(n, ts, a.f0, a.f1, a.amplitude, Sweep::Logarithmic),
@@ -109,13 +134,7 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
         Shape::Step => signals::step(n, ts, a.t_step, a.amplitude),
         Shape::Doublet => signals::doublet(n, ts, a.t_step, a.width, a.amplitude),
     }
-    .map_err(|e| anyhow::anyhow!("--signal {}: {e}", signal_name(a.signal)))?;
-    let ext = a
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    .map_err(|e| flag_error(&shape, e))?;
     match ext.as_str() {
         "csv" => {
             let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
@@ -161,9 +180,8 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
         return crate::render::emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
     }
     println!(
-        "{}: {}, {n} samples at {} Hz ({:.4} s), peak {peak:.4} V, rms {rms:.4} V",
+        "{}: {shape}, {n} samples at {} Hz ({:.4} s), peak {peak:.4} V, rms {rms:.4} V",
         a.output.display(),
-        signal_name(a.signal),
         a.sample_rate,
         n as f64 * ts
     );
@@ -174,4 +192,23 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
 fn signal_name(s: Shape) -> String {
     s.to_possible_value()
         .map_or_else(String::new, |v| v.get_name().to_string())
+}
+
+/// A signal's error with the flag that set the value it names.
+fn flag_error(shape: &str, e: sysid::SysidError) -> anyhow::Error {
+    let flag = match &e {
+        sysid::SysidError::BadOption { name, .. } => match *name {
+            "samples" => "--samples",
+            "sample period" => "--sample-rate",
+            "chirp start frequency" | "multisine start frequency" => "--f0",
+            "chirp end frequency" | "multisine end frequency" => "--f1",
+            "sine frequency" => "--freq",
+            "multisine tones" => "--tones",
+            "multisine" => "--f0/--f1",
+            "prbs" => "--bits/--hold",
+            _ => "--signal",
+        },
+        _ => "--signal",
+    };
+    anyhow::anyhow!("{flag} (--signal {shape}): {e}")
 }

@@ -20,7 +20,9 @@ pub struct NoiseArgs {
     /// Sine-driven records (.mcap or .csv).
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
-    /// Output (displacement) channel; needed when a file has more than one channel.
+    /// Output (displacement) channel. Without it: the only channel of a file, or the
+    /// second of two (the output, as `identify` takes it, said on stdout); a file with
+    /// more channels needs it.
     #[arg(long = "output-channel", alias = "output", value_name = "CHANNEL")]
     pub output: Option<String>,
     /// Reference frequency with unit (default 210Hz, the thesis's).
@@ -50,22 +52,39 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
     for f in &a.files {
         let rec = Record::read(f, None, a.sample_rate)?;
         let ch = match &a.output {
-            Some(name) => rec.channels.iter().find(|c| {
-                c.name == *name || c.name.trim_start_matches('/') == name.trim_start_matches('/')
-            }),
-            None if rec.channels.len() == 1 => rec.channels.first(),
-            None => rec
-                .channels
-                .iter()
-                .find(|c| c.name.contains('y') || c.name.contains("pos")),
-        };
-        let Some(ch) = ch else {
-            let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
-            bail!(
-                "{}: name the displacement channel with --output-channel; the file has {}",
-                f.display(),
-                names.join(", ")
-            );
+            Some(name) => rec.find(name, "--output-channel")?,
+            None if rec.channels.len() == 1 => &rec.channels[0],
+            None if rec.channels.len() == 2 => {
+                // On stderr under --json, where stdout is the JSON alone (which names it too).
+                let note = format!(
+                    "{}: took {} as the displacement channel (the second of two, the output as \
+                     identify takes it; override with --output-channel)",
+                    f.display(),
+                    rec.channels[1].name
+                );
+                if a.json {
+                    eprintln!("{note}");
+                } else {
+                    println!("{note}");
+                }
+                &rec.channels[1]
+            }
+            None => {
+                let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
+                let more = names.len().saturating_sub(8);
+                bail!(
+                    "{}: name the displacement channel with --output-channel; the file has {} \
+                     channels: {}{}",
+                    f.display(),
+                    names.len(),
+                    names[..names.len().min(8)].join(", "),
+                    if more > 0 {
+                        format!(" and {more} more")
+                    } else {
+                        String::new()
+                    }
+                );
+            }
         };
         let r = analyze_sine_record(&ch.values, ch.sample_rate_hz, a.freq, a.band, Window::Hann)
             .map_err(|e| anyhow::anyhow!("{}: channel {}: {e}", f.display(), ch.name))?;
@@ -82,8 +101,9 @@ pub fn run(a: &NoiseArgs) -> Result<()> {
         }));
         if !a.json {
             println!(
-                "{}: reference {:.4} {unit} at {:.3} Hz; largest noise {:.4} {unit} at {:.3} Hz (resolution {:.3} Hz)",
+                "{} ({}): reference {:.4} {unit} at {:.3} Hz; largest noise {:.4} {unit} at {:.3} Hz (resolution {:.3} Hz)",
                 f.display(),
+                ch.name,
                 r.reference.amplitude,
                 r.reference.f_hz,
                 r.noise.amplitude,
