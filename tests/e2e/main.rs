@@ -13,4 +13,5 @@ mod records;
 mod reproduce;
 mod simulate;
 mod stability;
+mod step;
 mod tune;

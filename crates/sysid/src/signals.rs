@@ -59,6 +59,7 @@ fn check_count(n: usize) -> Result<()> {
 /// at every sample): a tone above it would alias onto another frequency.
 fn check_frequency(name: &'static str, f_hz: f64, ts_s: f64, strict: bool) -> Result<()> {
     let nyq = 0.5 / ts_s;
+    let shown = (nyq * 1e6).round() / 1e6;
     // Within rounding of the period (1 / 50 kHz is not exact in binary).
     let ok = f_hz > 0.0
         && f_hz.is_finite()
@@ -71,7 +72,7 @@ fn check_frequency(name: &'static str, f_hz: f64, ts_s: f64, strict: bool) -> Re
         return Err(SysidError::BadOption {
             name,
             reason: format!(
-                "{f_hz} Hz must be above 0 and {} the Nyquist frequency {nyq} Hz (half the \
+                "{f_hz} Hz must be above 0 and {} the Nyquist frequency {shown} Hz (half the \
                  sample rate): a tone above it aliases",
                 if strict { "below" } else { "at most" }
             ),
@@ -186,8 +187,9 @@ pub fn multisine(
             name: "multisine tones",
             reason: format!(
                 "{n_tones} tones: need 1 up to the {} DFT lines of a {n}-sample record in \
-                 {f0_hz}..{f1_hz} Hz (resolution {df} Hz)",
-                span + 1
+                 {f0_hz}..{f1_hz} Hz (resolution {:.6} Hz)",
+                span + 1,
+                df
             ),
         });
     }

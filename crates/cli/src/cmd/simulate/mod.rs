@@ -213,11 +213,21 @@ fn parse_limits(text: &str) -> Result<(f64, f64)> {
     Ok((lo, hi))
 }
 
+/// A number as a person reads it: plain when moderate, else in exponent form.
+fn human(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e7).contains(&v.abs()) {
+        format!("{}", (v * 1e9).round() / 1e9)
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
 /// A length flag's value checked where it is read: finite, within the loop's range.
 fn length_flag(flag: &str, v: f64) -> Result<f64> {
     if !control::reference::reference_in_range(v) {
         bail!(
-            "{flag} {v}um: a reference must be finite and at most {} um (1 m) in magnitude",
+            "{flag} {}um: a reference must be finite and at most {} um (1 m) in magnitude",
+            human(v),
             control::reference::MAX_REFERENCE_UM
         );
     }
@@ -231,10 +241,12 @@ pub(super) fn held_samples(span_s: f64, ts_s: f64, what: &str) -> Result<usize> 
     let n = (span_s / ts_s).round() + 1.0;
     if !(n <= max as f64) {
         bail!(
-            "{what}: {span_s} s at the controller period {} us is {n:.4e} samples, more than the \
-             limit of {max} ({} s at this rate): shorten it (--duration) or lower --rate",
-            ts_s * 1e6,
-            max as f64 * ts_s
+            "{what}: {} s at the controller period {} us is {} samples, more than the limit \
+             of {max} ({} s at this rate): shorten it (--duration) or lower --rate",
+            human(span_s),
+            human(ts_s * 1e6),
+            human(n),
+            human(max as f64 * ts_s)
         );
     }
     Ok(n as usize)
@@ -268,7 +280,17 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         }
     }
     if let Some(a) = args.staircase {
-        length_flag("--staircase x --steps", a * args.steps as f64)?;
+        let top = a * args.steps as f64;
+        if !reference_in_range(top) {
+            bail!(
+                "--staircase {}um x --steps {}: the top level {}um is beyond the {} um (1 m) a \
+                 reference may reach",
+                human(a),
+                args.steps,
+                human(top),
+                control::reference::MAX_REFERENCE_UM
+            );
+        }
     }
     let (reference, label) = if let Some(a) = args.staircase {
         (
@@ -315,7 +337,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
                  most {} um (1 m) in magnitude",
                 path.display(),
                 k + 1,
-                col.values[k],
+                human(col.values[k]),
                 control::reference::MAX_REFERENCE_UM
             );
         }
