@@ -72,7 +72,12 @@ fn ise_pi_oscillates_in_saturation_as_on_hardware() {
     assert_eq!(out.status.code(), Some(3));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(num(&v, "saturation_fraction") > 0.95);
-    assert!(v["settling_time_s"].is_null(), "never settles: {v}");
+    // It never settles: against its final value (the last sample, as step_info takes
+    // it) it enters the band only at the end of the run.
+    assert!(
+        v["settling_time_s"].as_f64().is_none_or(|t| t > 0.049),
+        "never settles: {v}"
+    );
     assert!((num(&v, "u_min_v") + 50.0).abs() < 1e-9 && (num(&v, "u_max_v") - 500.0).abs() < 1e-9);
     // Without the amplifier's poles and without limits the same controller gives the
     // continuous analysis's ~10 % overshoot only on the 4th-order actuator: not here.

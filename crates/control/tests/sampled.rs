@@ -279,7 +279,13 @@ fn ise_pi_needs_a_far_faster_loop_than_50_khz() {
         ..Pid::pi(3030.85, 0.10)
     });
     let fast = LoopConfig::ideal(g.clone(), -1.0, 1e-7, None);
-    let (_, m) = simulate(&fast, &pi, &step, 1e-3).unwrap();
+    // Against the loop's DC gain, 1 (integral action), as step_info(sys) measures: over
+    // 1 ms the output still sits 0.67 % low (Ki = 0.1), its last sample is no final value.
+    let to_dc = StepInfoOptions {
+        final_value: Some(1.0),
+        ..Default::default()
+    };
+    let (_, m) = control::sampled::simulate_with(&fast, &pi, &step, 1e-3, &to_dc).unwrap();
     let os = m.step.unwrap().overshoot_pct;
     assert!((os - 10.25).abs() < 0.5, "overshoot {os} %");
     let slow = LoopConfig::ideal(g, -1.0, 20e-6, None);

@@ -148,8 +148,8 @@ impl LoopPlant {
             p_ss,
             sensor_gain: spec.sensor_gain,
             u_limits_v: spec.operating_v,
-            // Ideal unless `--quantization` asks for the file's ([`analyze`]).
-            converters: [None; 3],
+            // The file's; the reported step drops them unless `--quantization` ([`analyze`]).
+            converters: [spec.dac, spec.decoder, spec.adc],
         };
         Ok(LoopPlant { spec, rig })
     }
@@ -190,15 +190,14 @@ pub fn analyze(
         );
     }
     let mut rig = lp.rig.clone();
-    if args.quantization {
-        rig.converters = [lp.spec.dac, lp.spec.decoder, lp.spec.adc];
-        if rig.converters.iter().all(Option::is_none) {
-            eprintln!(
-                "warning: --quantization: {} declares no converters ([dac], [adc], decoder): \
-                 the step is not quantised",
-                lp.spec.source_name
-            );
-        }
+    if !args.quantization {
+        rig.converters = [None; 3];
+    } else if rig.converters.iter().all(Option::is_none) {
+        eprintln!(
+            "warning: --quantization: {} declares no converters ([dac], [adc], [sensor] \
+             resolution_um): nothing is quantised",
+            lp.spec.source_name
+        );
     }
     // A diverged step is part of the report (its verdict exits 3 after it), not an error.
     Ok(report::analyze_loop(
