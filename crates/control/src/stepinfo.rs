@@ -1,8 +1,16 @@
 //! Step-response metrics, defined as python-control's `step_info` and MATLAB's
 //! `stepinfo`, with crossing times interpolated linearly between samples.
 //!
-//! For a response `y(t)` with final value `y_f` (the value at the end of the record,
-//! or a given one) from an initial value `y_0`:
+//! For a response `y(t)` with final value `y_f` from an initial value `y_0`. The final
+//! value is the loop's, not the reference: the last sample of the record unless one is
+//! given, as both tools take it for sampled data (for a system they take its DC gain:
+//! give that as [`StepInfoOptions::final_value`]). A P-only loop that settles short of
+//! the reference thus has its overshoot and rise measured against where it settles; its
+//! tracking error against the reference is a separate figure (the sampled loop's
+//! `steady_state_error_um`). Unlike python-control, which takes crossing times at the
+//! samples, crossings are interpolated, so times may differ by up to one sample period
+//! (tests/crosscheck/step_info.py).
+//!
 //! - rise time: from the first time `y` reaches 10 % of the change to the first time it
 //!   reaches 90 % (also reported from 0 %, i.e. from the step instant, to 90 %);
 //! - settling time: the last time `|y - y_f|` leaves the band of `settling_pct` % of
@@ -98,6 +106,11 @@ fn crossing(t: &[f64], y: &[f64], level: f64, sign: f64, start: usize) -> Option
     None
 }
 
+/// `v`, or 0 when it is not positive (never -0).
+pub(crate) fn non_negative(v: f64) -> f64 {
+    if v > 0.0 { v } else { 0.0 }
+}
+
 /// Step metrics of the response `y` sampled at times `t` (step applied at `t_step_s`,
 /// starting from `y0`, the value before the step).
 pub fn step_info(
@@ -176,8 +189,8 @@ pub fn step_info(
         .iter()
         .map(|v| sign * (v - y0))
         .fold(f64::INFINITY, f64::min);
-    let overshoot_pct = ((max_along - change.abs()) / change.abs() * 100.0).max(0.0);
-    let undershoot_pct = (-min_along / change.abs() * 100.0).max(0.0);
+    let overshoot_pct = non_negative((max_along - change.abs()) / change.abs() * 100.0);
+    let undershoot_pct = non_negative(-min_along / change.abs() * 100.0);
     Ok(StepInfo {
         rise_time_s,
         rise_time_0_s,

@@ -7,7 +7,7 @@
 use super::{RunMetrics, RunStatus, Trace};
 use crate::error::Result;
 use crate::reference::Reference;
-use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
+use crate::stepinfo::{StepInfo, StepInfoOptions, non_negative, step_info};
 
 /// Step metrics computed on the fly, with exactly the definitions of
 /// [`crate::stepinfo::step_info`] (checked by a test). Internal "not yet" markers are
@@ -157,8 +157,8 @@ impl StepAcc {
             rise_time_0_s: opt(self.t_hi).map(|b| b - self.t_step),
             settling_time_s,
             settling_pct: self.settling_pct,
-            overshoot_pct: ((self.max_along - c) / c * 100.0).max(0.0),
-            undershoot_pct: (-self.min_along / c * 100.0).max(0.0),
+            overshoot_pct: non_negative((self.max_along - c) / c * 100.0),
+            undershoot_pct: non_negative(-self.min_along / c * 100.0),
             peak: self.peak,
             peak_time_s: self.peak_t - self.t_step,
             final_value: self.yf,
@@ -311,7 +311,36 @@ pub(super) fn with_final_value(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stepinfo::step_info;
+
+    #[test]
+    fn final_value_from_the_trace_and_from_a_second_run_agree() {
+        // The P-only loop kp = 0.96 on A G H (Eq 5.3) settles far short of the reference:
+        // its metrics are against where it ends, the same whether a kept trace gives the
+        // last sample or the metrics-only run is run again with it.
+        use crate::sampled::{Drive, LoopConfig, simulate, simulate_metrics};
+        let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
+        let cfg = LoopConfig::ideal(p, -1.0, 20e-6, Some((-50.0, 500.0)));
+        let d = Drive::Closed(crate::Pid::pi(0.96, 0.0));
+        let r = Reference::Step {
+            amplitude_um: 1.0,
+            t0_s: 0.0,
+        };
+        let (tr, a) = simulate(&cfg, &d, &r, 5e-3).unwrap();
+        let b = simulate_metrics(&cfg, &d, &r, 5e-3, &StepInfoOptions::default()).unwrap();
+        assert_eq!(a.step, b.step);
+        let s = a.step.unwrap();
+        assert_eq!(s.final_value, *tr.position_um.last().unwrap());
+        assert_eq!(s.final_value, b.final_position_um);
+        assert!(s.final_value < 0.1 && s.overshoot_pct > 100.0, "{s:?}");
+        // A final value given is used as it is.
+        let given = StepInfoOptions {
+            final_value: Some(1.0),
+            ..Default::default()
+        };
+        let c = simulate_metrics(&cfg, &d, &r, 5e-3, &given).unwrap();
+        assert_eq!(c.step.unwrap().final_value, 1.0);
+        assert_eq!(c.step.unwrap().overshoot_pct, 0.0);
+    }
 
     #[test]
     fn online_step_metrics_equal_step_info() {

@@ -263,10 +263,13 @@ struct Setup {
     inputs: Vec<PathBuf>,
 }
 
-fn setup(args: &SimulateArgs) -> Result<Setup> {
-    let ts_s = 1.0 / args.rate;
-    let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
-    let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
+/// The reference the flags ask for, with its label; a `--reference` file is added to
+/// `inputs`. Every length is checked where it is read.
+fn reference_of(
+    args: &SimulateArgs,
+    ts_s: f64,
+    inputs: &mut Vec<PathBuf>,
+) -> Result<(Reference, String)> {
     for (flag, v) in [
         ("--step", args.step),
         ("--staircase", args.staircase),
@@ -292,7 +295,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             );
         }
     }
-    let (reference, label) = if let Some(a) = args.staircase {
+    Ok(if let Some(a) = args.staircase {
         (
             Reference::Staircase {
                 step_um: a,
@@ -368,7 +371,14 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             },
             format!("{a} um step"),
         )
-    };
+    })
+}
+
+fn setup(args: &SimulateArgs) -> Result<Setup> {
+    let ts_s = 1.0 / args.rate;
+    let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
+    let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
+    let (reference, label) = reference_of(args, ts_s, &mut inputs)?;
     let mut duration_s = args
         .duration
         .or(reference.natural_duration_s(ts_s))
