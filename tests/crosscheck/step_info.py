@@ -33,3 +33,20 @@ c = ct.step_info(yc, tc, yfinal=cl.dcgain())
 keys = ("RiseTime", "SettlingTime", "Overshoot", "Peak", "PeakTime", "SteadyStateValue")
 print(json.dumps({"sampled": {k: float(s[k]) for k in keys},
                   "continuous": {k: float(c[k]) for k in keys}}, indent=1))
+
+# With the piezoctl binary as argument (CI: `python3 tests/crosscheck/step_info.py
+# target/debug/piezoctl`): check piezoctl's figures against these. Overshoot, peak and
+# final value to 2e-5 relative; times to one sample period (python-control takes
+# crossings at samples, piezoctl interpolates between them).
+import subprocess, sys
+if len(sys.argv) > 1:
+    out = subprocess.run([sys.argv[1], "tune", "--method", "manual", "--kp", "0.96", "--ki", "0",
+                          "--json"], check=True, capture_output=True, text=True).stdout
+    st = json.loads(out)["report"]["step"]
+    pairs = [(st["metrics"]["step"], s, Ts), (st["continuous"], c, dur / 40000)]
+    for got, want, dt in pairs:
+        for a, b in (("overshoot_pct", "Overshoot"), ("peak", "Peak"), ("final_value", "SteadyStateValue")):
+            assert abs(got[a] - want[b]) <= 2e-5 * abs(want[b]), (a, got[a], want[b])
+        for a, b in (("rise_time_s", "RiseTime"), ("settling_time_s", "SettlingTime"), ("peak_time_s", "PeakTime")):
+            assert abs(got[a] - want[b]) <= dt * (1 + 1e-9), (a, got[a], want[b])
+    print("piezoctl agrees with python-control step_info")
