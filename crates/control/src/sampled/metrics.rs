@@ -1,8 +1,13 @@
 //! Run and step metrics accumulated sample by sample.
+//!
+//! The step metrics are measured against the run's final value (its last sample), as
+//! python-control's `step_info` and MATLAB's `stepinfo` take it for a sampled response,
+//! unless the options give one ([`with_final_value`]).
 
-use super::{RunMetrics, RunStatus};
+use super::{RunMetrics, RunStatus, Trace};
+use crate::error::Result;
 use crate::reference::Reference;
-use crate::stepinfo::{StepInfo, StepInfoOptions};
+use crate::stepinfo::{StepInfo, StepInfoOptions, non_negative, step_info};
 
 /// Step metrics computed on the fly, with exactly the definitions of
 /// [`crate::stepinfo::step_info`] (checked by a test). Internal "not yet" markers are
@@ -152,8 +157,8 @@ impl StepAcc {
             rise_time_0_s: opt(self.t_hi).map(|b| b - self.t_step),
             settling_time_s,
             settling_pct: self.settling_pct,
-            overshoot_pct: ((self.max_along - c) / c * 100.0).max(0.0),
-            undershoot_pct: (-self.min_along / c * 100.0).max(0.0),
+            overshoot_pct: non_negative((self.max_along - c) / c * 100.0),
+            undershoot_pct: non_negative(-self.min_along / c * 100.0),
             peak: self.peak,
             peak_time_s: self.peak_t - self.t_step,
             final_value: self.yf,
@@ -177,6 +182,7 @@ pub(super) struct Acc {
     pub(super) u_min: f64,
     pub(super) step: Option<StepAcc>,
     pub(super) diverged: bool,
+    pub(super) last_y: f64,
 }
 
 impl Acc {
@@ -205,6 +211,7 @@ impl Acc {
             u_min: f64::INFINITY,
             step,
             diverged: false,
+            last_y: 0.0,
         }
     }
 
@@ -229,6 +236,7 @@ impl Acc {
             self.u_min = u;
         }
         self.last_r = r;
+        self.last_y = y;
         if let Some(s) = self.step.as_mut() {
             s.push(t, y);
         }
@@ -247,15 +255,92 @@ impl Acc {
             iae_um_s: self.iae * self.h,
             ise_um2_s: self.ise * self.h,
             max_abs_error_um: self.max_err,
+            final_position_um: self.last_y,
             status: RunStatus::Finished,
         }
+    }
+}
+
+/// A run with the step metrics measured against the final value: `run(opts)` runs the
+/// loop once with these step-metric options. With a final value in `opts`, or a
+/// reference that is not a step, one run. Otherwise the loop runs with the reference as
+/// a provisional final value; a kept trace then gives the metrics against its last
+/// sample directly ([`step_info`], the same definitions), and a metrics-only run is run
+/// again (deterministic: same seed, same samples) with the final value it ended at.
+/// A run that diverged or ended where it started has no step metrics.
+pub(super) fn with_final_value(
+    reference: &Reference,
+    opts: &StepInfoOptions,
+    mut run: impl FnMut(&StepInfoOptions) -> Result<(Option<Trace>, RunMetrics)>,
+) -> Result<(Option<Trace>, RunMetrics)> {
+    let t0_s = match reference {
+        Reference::Step { amplitude_um, t0_s } if opts.final_value.is_none() => {
+            if *amplitude_um == 0.0 {
+                return run(opts);
+            }
+            *t0_s
+        }
+        _ => return run(opts),
+    };
+    let provisional = StepInfoOptions {
+        final_value: Some(match reference {
+            Reference::Step { amplitude_um, .. } => *amplitude_um,
+            _ => unreachable!("matched a step above"),
+        }),
+        ..*opts
+    };
+    let (trace, mut m) = run(&provisional)?;
+    let yf = m.final_position_um;
+    if !m.status.is_finished() || !yf.is_finite() || yf == 0.0 {
+        m.step = None;
+        return Ok((trace, m));
+    }
+    let measured = StepInfoOptions {
+        final_value: Some(yf),
+        ..*opts
+    };
+    match trace {
+        Some(tr) => {
+            m.step = step_info(&tr.t_s, &tr.position_um, t0_s, 0.0, &measured).ok();
+            Ok((Some(tr), m))
+        }
+        None => run(&measured),
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stepinfo::step_info;
+
+    #[test]
+    fn final_value_from_the_trace_and_from_a_second_run_agree() {
+        // The P-only loop kp = 0.96 on A G H (Eq 5.3) settles far short of the reference:
+        // its metrics are against where it ends, the same whether a kept trace gives the
+        // last sample or the metrics-only run is run again with it.
+        use crate::sampled::{Drive, LoopConfig, simulate, simulate_metrics};
+        let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
+        let cfg = LoopConfig::ideal(p, -1.0, 20e-6, Some((-50.0, 500.0)));
+        let d = Drive::Closed(crate::Pid::pi(0.96, 0.0));
+        let r = Reference::Step {
+            amplitude_um: 1.0,
+            t0_s: 0.0,
+        };
+        let (tr, a) = simulate(&cfg, &d, &r, 5e-3).unwrap();
+        let b = simulate_metrics(&cfg, &d, &r, 5e-3, &StepInfoOptions::default()).unwrap();
+        assert_eq!(a.step, b.step);
+        let s = a.step.unwrap();
+        assert_eq!(s.final_value, *tr.position_um.last().unwrap());
+        assert_eq!(s.final_value, b.final_position_um);
+        assert!(s.final_value < 0.1 && s.overshoot_pct > 100.0, "{s:?}");
+        // A final value given is used as it is.
+        let given = StepInfoOptions {
+            final_value: Some(1.0),
+            ..Default::default()
+        };
+        let c = simulate_metrics(&cfg, &d, &r, 5e-3, &given).unwrap();
+        assert_eq!(c.step.unwrap().final_value, 1.0);
+        assert_eq!(c.step.unwrap().overshoot_pct, 0.0);
+    }
 
     #[test]
     fn online_step_metrics_equal_step_info() {
