@@ -330,23 +330,14 @@ fn simulate_checks_sizes_from_files_before_allocating() {
         let r = dir.path().join("r.csv");
         std::fs::write(&r, format!("time_s,reference_um\n0,0\n{span},1\n")).unwrap();
         let err = fails(&["simulate", "--reference", &s(&r)]);
-        assert!(
-            err.contains("r.csv") && err.contains("more than"),
-            "{err}"
-        );
+        assert!(err.contains("r.csv") && err.contains("more than"), "{err}");
         let u = dir.path().join("u.csv");
         std::fs::write(&u, format!("time_s,voltage_v\n0,0\n{span},1\n")).unwrap();
         let err = fails(&["simulate", "--input", &s(&u)]);
-        assert!(
-            err.contains("u.csv") && err.contains("more than"),
-            "{err}"
-        );
+        assert!(err.contains("u.csv") && err.contains("more than"), "{err}");
         // The discrete Box-Jenkins path had no limit at all.
         let err = fails(&["simulate", "--input", &s(&u), "--plant", &s(&plant)]);
-        assert!(
-            err.contains("u.csv") && err.contains("more than"),
-            "{err}"
-        );
+        assert!(err.contains("u.csv") && err.contains("more than"), "{err}");
     }
     let u = dir.path().join("u.csv");
     let err = fails(&[

@@ -7,7 +7,6 @@
 //! a caller printing the chain (`anyhow`'s `{:#}` or a loop over `source()`) prints each
 //! once.
 
-use std::fmt;
 use std::path::PathBuf;
 
 /// `Result` with this crate's [`Error`].
@@ -553,52 +552,8 @@ fn hybas_place(key: &Option<String>, table: &Option<String>) -> String {
     }
 }
 
-/// Why a message of an MCAP channel cannot be decoded, with what it came from (e.g.
-/// `message 12 (log time .. ns)` caused by `truncated: needs 8 bytes ..`).
-#[derive(Debug)]
-pub struct DecodeError {
-    what: String,
-    cause: Option<Box<DecodeError>>,
-}
-
-impl DecodeError {
-    /// An error saying `what`.
-    pub fn new(what: impl Into<String>) -> DecodeError {
-        DecodeError {
-            what: what.into(),
-            cause: None,
-        }
-    }
-
-    /// `cause`, in the context `what` (which message, which block).
-    pub fn context(what: impl Into<String>, cause: DecodeError) -> DecodeError {
-        DecodeError {
-            what: what.into(),
-            cause: Some(Box::new(cause)),
-        }
-    }
-}
-
-/// `{}` is this error's own message; `{:#}` adds its causes, `: `-separated.
-impl fmt::Display for DecodeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.what)?;
-        if f.alternate() {
-            if let Some(c) = &self.cause {
-                write!(f, ": {c:#}")?;
-            }
-        }
-        Ok(())
-    }
-}
-
-impl std::error::Error for DecodeError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.cause
-            .as_deref()
-            .map(|c| c as &(dyn std::error::Error + 'static))
-    }
-}
-
+mod decode;
 #[cfg(test)]
 mod tests;
+
+pub use decode::DecodeError;

@@ -103,6 +103,21 @@ pub fn choose_parsimonious(fits: &[(f64, Structure, usize)]) -> Option<Choice> {
     Some(Choice { pick, best_fit })
 }
 
+/// Longest estimation record (samples) on which OE and BJ are minimised from several
+/// initial models. Local minima are a short record's problem: on a lightly damped
+/// record of a few thousand samples the IV start can end in one (75.8 % where the true
+/// model reaches 95.9 %, `procedure::tests`), while on the thesis's 2^19 samples every
+/// start reaches the same minimum (the report lists them) and each extra start costs a
+/// whole prediction-error fit (identify of the shipped records: 0.55 s with one start,
+/// 4.7 s with three).
+pub const MULTI_START_MAX_SAMPLES: usize = 1 << 16;
+
+/// Whether the procedure starts OE/BJ from several models: asked for, and the
+/// estimation record is at most [`MULTI_START_MAX_SAMPLES`] long.
+pub fn multi_start(asked: bool, samples: usize) -> bool {
+    asked && samples <= MULTI_START_MAX_SAMPLES
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,19 +221,4 @@ mod tests {
         let c = choose_parsimonious(&[(95.0, Oe, 12), (78.0, Oe, 8)]);
         assert_eq!(c.unwrap().pick, 0);
     }
-}
-
-/// Longest estimation record (samples) on which OE and BJ are minimised from several
-/// initial models. Local minima are a short record's problem: on a lightly damped
-/// record of a few thousand samples the IV start can end in one (75.8 % where the true
-/// model reaches 95.9 %, `procedure::tests`), while on the thesis's 2^19 samples every
-/// start reaches the same minimum (the report lists them) and each extra start costs a
-/// whole prediction-error fit (identify of the shipped records: 0.55 s with one start,
-/// 4.7 s with three).
-pub const MULTI_START_MAX_SAMPLES: usize = 1 << 16;
-
-/// Whether the procedure starts OE/BJ from several models: asked for, and the
-/// estimation record is at most [`MULTI_START_MAX_SAMPLES`] long.
-pub fn multi_start(asked: bool, samples: usize) -> bool {
-    asked && samples <= MULTI_START_MAX_SAMPLES
 }

@@ -290,31 +290,7 @@ pub(super) fn print_report(r: &Report) {
             .map(|s| format!(", from the {s} start"))
             .unwrap_or_default();
         println!("  {:<24} {:>7.2} %{st}{from}", c.name, c.fit_percent);
-        if c.local_minima.len() > 1 {
-            // Starts that reached the same minimum (loss equal to 1e-6) on one line.
-            let mut groups: Vec<(Vec<&str>, f64, f64)> = Vec::new();
-            for m in &c.local_minima {
-                match groups
-                    .iter_mut()
-                    .find(|g| (g.2 - m.loss).abs() <= 1e-6 * m.loss.abs())
-                {
-                    Some(g) => g.0.push(&m.start),
-                    None => groups.push((vec![&m.start], m.fit_percent, m.loss)),
-                }
-            }
-            let m: Vec<String> = groups
-                .iter()
-                .map(|(starts, fit, loss)| {
-                    format!("{fit:.2} % (loss {loss:.4e}) from {}", starts.join(", "))
-                })
-                .collect();
-            let what = if groups.len() == 1 {
-                "every start reached one minimum:"
-            } else {
-                "local minima:"
-            };
-            println!("  {:<24} {what} {}", "", m.join("; "));
-        }
+        print_minima(c);
         if c.status.is_some_and(|s| !s.converged()) {
             println!(
                 "  {:<24} note: did not converge: the best iterate is reported",
@@ -361,6 +337,37 @@ pub(super) fn print_report(r: &Report) {
         print_roots("poles (s)", &r.continuous_poles, unit);
         print_roots("zeros (s)", &r.continuous_zeros, unit);
     }
+}
+
+/// The minima the starts of one candidate reached, starts that reached the same
+/// minimum (loss equal to 1e-6) on one line.
+fn print_minima(c: &Candidate) {
+    if c.local_minima.len() <= 1 {
+        return;
+    }
+    // Starts that reached the same minimum (loss equal to 1e-6) on one line.
+    let mut groups: Vec<(Vec<&str>, f64, f64)> = Vec::new();
+    for m in &c.local_minima {
+        match groups
+            .iter_mut()
+            .find(|g| (g.2 - m.loss).abs() <= 1e-6 * m.loss.abs())
+        {
+            Some(g) => g.0.push(&m.start),
+            None => groups.push((vec![&m.start], m.fit_percent, m.loss)),
+        }
+    }
+    let m: Vec<String> = groups
+        .iter()
+        .map(|(starts, fit, loss)| {
+            format!("{fit:.2} % (loss {loss:.4e}) from {}", starts.join(", "))
+        })
+        .collect();
+    let what = if groups.len() == 1 {
+        "every start reached one minimum:"
+    } else {
+        "local minima:"
+    };
+    println!("  {:<24} {what} {}", "", m.join("; "));
 }
 
 /// Roots sorted by frequency, a conjugate pair on one line as `re +- im i` (s-plane
