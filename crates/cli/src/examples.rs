@@ -97,8 +97,8 @@ pub const BUDGET: &str = examples!(
 Examples:
   Position noise of the thesis rig under its ZN-PI, source by source:
     piezoctl budget
-  The same for the Ms design as JSON, with the cumulative RMS drawn:
-    piezoctl tune --method ms -o ms.toml && piezoctl budget --controller ms.toml --json --plot budget.png"
+  The same under the tuned controller file, as JSON, with the cumulative RMS drawn:
+    piezoctl budget --controller zn.toml --json --plot budget.png"
 );
 
 pub const HYBAS: &str = examples!(

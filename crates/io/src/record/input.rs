@@ -82,8 +82,9 @@ pub fn read_input(
             }
             (0..ch.values.len()).map(|k| k as f64 / fs).collect()
         }
-        // From the first sample: log times since 1970 are 0.24 us apart as f64 seconds.
-        None if ext == "mcap" => (0..ch.values.len())
+        // From the first sample: log times since 1970 (MCAP, TDMS wf_start_time) are
+        // 0.24 us apart as f64 seconds. A CSV's own time column is kept as written.
+        None if !matches!(ext.as_str(), "csv" | "txt" | "tsv") => (0..ch.values.len())
             .map(|k| k as f64 / ch.sample_rate_hz)
             .collect(),
         None => (0..ch.values.len())
