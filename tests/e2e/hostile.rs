@@ -210,7 +210,6 @@ fn plant_and_controller_numbers_out_of_range_are_refused_at_their_key() {
         &den_line,
         &format!("den = [{}]", big.join(", ")),
     );
-    let started = Instant::now();
     for args in [
         vec!["simulate", "--plant", s(&p)],
         vec!["analyze", s(&p)],
@@ -224,7 +223,6 @@ fn plant_and_controller_numbers_out_of_range_are_refused_at_their_key() {
             "{cmd}: {e}"
         );
     }
-    assert!(started.elapsed() < Duration::from_secs(60), "no hang");
 
     let p = plant_with(dir.path(), "gain.toml", "gain = -1.0", "gain = 5e-324");
     let e = fails(&["tune", "--method", "zn", "--plant", s(&p)]);

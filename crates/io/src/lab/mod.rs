@@ -31,9 +31,6 @@ mod tests;
 /// Containers (structs, cells) nested deeper than this are refused.
 pub const MAX_DEPTH: usize = 16;
 
-/// At most this many names are listed when a message lists what a file has.
-pub const MAX_LISTED: usize = 8;
-
 /// The most bytes that compressed data in a file of `file_len` bytes may inflate to:
 /// 64 times the file, at most 4 GiB (the MCAP reader's bound).
 pub fn decoded_limit(file_len: usize) -> usize {
@@ -94,18 +91,6 @@ pub(crate) fn bad(path: &Path, place: impl Into<String>, message: impl Into<Stri
         place: (!place.is_empty()).then_some(place),
         message: message.into(),
     }
-}
-
-/// Up to [`MAX_LISTED`] of `names`, `sep`-separated, then how many more (what a message
-/// listing a file's channels or variables shows).
-pub fn listed<S: AsRef<str>>(names: &[S], sep: &str) -> String {
-    let mut s: Vec<&str> = names.iter().take(MAX_LISTED).map(|n| n.as_ref()).collect();
-    let more = names.len().saturating_sub(MAX_LISTED);
-    let tail = format!("and {more} more");
-    if more > 0 {
-        s.push(&tail);
-    }
-    s.join(sep)
 }
 
 /// Read the whole of `path` (a record is read whole by every reader).

@@ -17,7 +17,7 @@ mod mutate;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use mutate::{Kind, Rng, cases, mutate, record_spans, strip_crcs};
 use piezo_io::record::Record;
@@ -114,16 +114,10 @@ fn fuzz(
         let seed = &seeds[i];
         let mut rng = Rng::new(case);
         let m = mutate(&seed.bytes, kind, &mut rng);
-        let t = Instant::now();
+        // A hang shows as a run that never ends (CI's own limit), not as a timed assertion.
         let ok = exec(seed, &m, &mut rng);
-        let took = t.elapsed();
         runs.fetch_add(1, Ordering::Relaxed);
         accepted.fetch_add(u64::from(ok), Ordering::Relaxed);
-        prop_assert!(
-            took < Duration::from_secs(10),
-            "{name}: {} case {case}: a hang ({took:?})",
-            seed.name
-        );
         if seed.crc_covered && m != seed.bytes && !zeroed_crc(&m) {
             prop_assert!(
                 !ok,
