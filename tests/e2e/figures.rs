@@ -280,3 +280,9 @@ fn hybas_figures() {
     figure(&dir, "hybas_beam", &args, 1);
     figure(&dir, "hybas_study", &["hybas", "--trade-study"], 5);
 }
+
+#[test]
+fn budget_figure() {
+    let (_t, dir) = figure_dir();
+    figure(&dir, "budget", &["budget", "--controller", "zn-pi"], 1);
+}

@@ -171,9 +171,18 @@ fn figure(path: &std::path::Path, b: &Budget, controller: &str) -> Result<()> {
     let nm = |v: &[f64]| v.iter().map(|x| x * 1e3).collect::<Vec<_>>();
     let curves: Vec<Vec<f64>> = b.sources.iter().map(|s| nm(&s.cumulative_um)).collect();
     let total = nm(&b.cumulative_um);
+    // A quantiser too coarse for the white model makes the total no prediction: say so.
+    let caveat = if b.doubtful.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; not a prediction ({} quantiser(s) not white)",
+            b.doubtful.len()
+        )
+    };
     let mut p = Panel::new(
         format!(
-            "noise budget under {controller}: {:.3} nm RMS, resolution {:.3} nm (6 sigma)",
+            "{controller}: {:.3} nm RMS, 6 sigma {:.3} nm{caveat}",
             b.total_rms_um * 1e3,
             b.resolution_6sigma_um() * 1e3
         ),
