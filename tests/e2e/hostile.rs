@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use crate::common::{fails, root, run};
 
@@ -343,9 +343,9 @@ fn a_signal_during_a_long_write_leaves_no_temporary() {
             .stdout(std::process::Stdio::null())
             .spawn()
             .expect("spawn");
-        let t = Instant::now();
+        // Until the temporary is open or the run has ended (it always ends).
         let mut seen = false;
-        while t.elapsed() < Duration::from_secs(120) {
+        loop {
             if temporaries(dir.path())
                 .iter()
                 .any(|n| n.ends_with(".tmp") && !n.contains("4194305"))
