@@ -316,3 +316,88 @@ fn a_kept_trace_is_bounded_in_memory() {
     let e = simulate(&cfg, &d, &step, 1000.0).unwrap_err().to_string();
     assert!(e.contains("kept trace"), "{e}");
 }
+
+#[test]
+fn feedforward_is_added_to_the_command_before_the_limits() {
+    // Open loop at r = 0: the feedforward alone drives the plant, as a recorded voltage.
+    let v: Vec<f64> = (0..400)
+        .map(|k| 30.0 * (k as f64 * 0.05).sin() + 60.0)
+        .collect();
+    let zero = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let with_ff = LoopConfig {
+        feedforward_v: Some(v.clone()),
+        u_limits_v: Some((-50.0, 80.0)),
+        ..ideal(thesis_plant())
+    };
+    let (a, ma) = simulate(&with_ff, &Drive::OpenFeedforward, &zero, 400.0 * 20e-6).unwrap();
+    let plain = LoopConfig {
+        u_limits_v: Some((-50.0, 80.0)),
+        ..ideal(thesis_plant())
+    };
+    let (b, mb) = simulate(&plain, &Drive::OpenVoltage(v.clone()), &zero, 400.0 * 20e-6).unwrap();
+    assert_eq!(a.position_um, b.position_um);
+    assert_eq!(a.voltage_v, b.voltage_v);
+    // 30 sin + 60 passes 80 V: the limit holds on the sum and the samples are counted.
+    assert!(a.voltage_v.iter().all(|u| *u <= 80.0));
+    assert!(ma.saturation_fraction > 0.0);
+    assert_eq!(ma.saturation_fraction, mb.saturation_fraction);
+    // Closed loop: a feedforward changes the run (and the fast path is not taken).
+    let step = Reference::Step {
+        amplitude_um: 1.0,
+        t0_s: 0.0,
+    };
+    let pi = Drive::Closed(Pid::pi(0.864, 2894.0));
+    let m0 = simulate_metrics(&plain, &pi, &step, 0.02, &StepInfoOptions::default()).unwrap();
+    let m1 = simulate_metrics(&with_ff, &pi, &step, 0.02, &StepInfoOptions::default()).unwrap();
+    assert_ne!(m0.iae_um_s, m1.iae_um_s);
+}
+
+#[test]
+fn hysteresis_sits_between_the_voltage_and_the_linear_plant() {
+    use plant::hysteresis::{Hysteresis, PrandtlIshlinskii};
+    let pi = PrandtlIshlinskii::new(vec![0.0, 20.0, 60.0], vec![0.7, 0.2, 0.1]).unwrap();
+    let h = Hysteresis::classical(pi);
+    let v: Vec<f64> = (0..600)
+        .map(|k| 200.0 * (1.0 - (k as f64 * 0.02).cos()))
+        .collect();
+    let zero = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let cfg = LoopConfig {
+        hysteresis: Some(h.clone()),
+        ..ideal(thesis_plant())
+    };
+    let (a, _) = simulate(&cfg, &Drive::OpenVoltage(v.clone()), &zero, 600.0 * 20e-6).unwrap();
+    // The same as driving the linear plant with the chain's output, computed apart.
+    let w = h.apply(&v);
+    let (b, _) = simulate(
+        &ideal(thesis_plant()),
+        &Drive::OpenVoltage(w),
+        &zero,
+        600.0 * 20e-6,
+    )
+    .unwrap();
+    for (x, y) in a.position_um.iter().zip(&b.position_um) {
+        assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{x} vs {y}");
+    }
+    // The trace's voltage is what the amplifier applied, not the chain's output.
+    assert_eq!(a.voltage_v, v);
+    // And it is not the identity: the plays change the motion.
+    let (c, _) = simulate(
+        &ideal(thesis_plant()),
+        &Drive::OpenVoltage(v),
+        &zero,
+        600.0 * 20e-6,
+    )
+    .unwrap();
+    assert!(
+        c.position_um
+            .iter()
+            .zip(&a.position_um)
+            .any(|(x, y)| (x - y).abs() > 1e-3)
+    );
+}

@@ -13,6 +13,7 @@
 //! of the thesis's plots. The measurement taken at sample `k` sees the state before the
 //! controller's new output is applied.
 
+use plant::hysteresis::Hysteresis;
 use plant::signal::{Iir, Rng};
 use plant::{Ss, Timebase};
 use serde::{Deserialize, Serialize};
@@ -151,6 +152,16 @@ pub struct LoopConfig {
     pub noise: Option<SensorNoise>,
     /// Seed of the disturbance and noise.
     pub seed: u64,
+    /// Feedforward voltage added to the controller's command before the saturation, one
+    /// sample per controller period (the last held after its end): a model inverse or a
+    /// learned input previewed from a known reference.
+    pub feedforward_v: Option<Vec<f64>>,
+    /// Rate-independent hysteresis (and creep) between the applied voltage and the
+    /// linear plant, stepped once per controller period (the voltage is held over it):
+    /// the Hammerstein chain of `plant::hysteresis`. Its creep lags must be discretised
+    /// at `ts_s`.
+    #[serde(skip)]
+    pub hysteresis: Option<Hysteresis>,
 }
 
 /// Time series of one run; all on the output grid (`ts_s / oversample`). Signals
@@ -195,6 +206,8 @@ impl LoopConfig {
             disturbance: None,
             noise: None,
             seed: 1,
+            feedforward_v: None,
+            hysteresis: None,
         }
     }
 
@@ -226,6 +239,35 @@ impl LoopConfig {
                 name: "sensor_gain",
                 reason: format!("{} must be finite and nonzero", self.sensor_gain),
             });
+        }
+        if let Some(ff) = &self.feedforward_v {
+            if ff.is_empty() {
+                return Err(ControlError::BadSignal(
+                    "the feedforward has no samples".into(),
+                ));
+            }
+            if let Some(i) = ff.iter().position(|x| !x.is_finite()) {
+                return Err(ControlError::BadSignal(format!(
+                    "feedforward sample {i} is {}",
+                    ff[i]
+                )));
+            }
+        }
+        if let Some(h) = &self.hysteresis {
+            h.validate()
+                .map_err(|e| ControlError::BadModel(format!("hysteresis: {e}")))?;
+            if let Some(c) = &h.creep {
+                if (c.ts_s() - self.ts_s).abs() > 1e-9 * self.ts_s {
+                    return Err(ControlError::InvalidParameter {
+                        name: "hysteresis",
+                        reason: format!(
+                            "creep discretised at {} s, the loop runs at {} s",
+                            c.ts_s(),
+                            self.ts_s
+                        ),
+                    });
+                }
+            }
         }
         if let Some(n) = &self.noise {
             if !(n.sd_um >= 0.0) || n.c.first() != Some(&1.0) || n.d.first() != Some(&1.0) {
@@ -444,10 +486,12 @@ fn run_once(
     // metrics only) goes through a tight loop with the same arithmetic; a test checks
     // that both paths give identical metrics. A run that diverged there is run again
     // through the general loop, which finds where.
-    if let (Law::Closed(c), false, 1, None, None, None, None, None, None) = (
+    let plain = cfg.feedforward_v.is_none() && cfg.hysteresis.is_none();
+    if let (Law::Closed(c), false, 1, true, None, None, None, None, None, None) = (
         &law,
         keep,
         m,
+        plain,
         &cfg.dac,
         &cfg.decoder,
         &cfg.adc,
@@ -492,7 +536,10 @@ fn general_loop(
     let mut tr = Trace::with_capacity(if keep { total } else { 0 });
     let mut acc = Acc::new(reference, opts, total, h);
     let mut st = PidState::default();
-    let mut u_prev = 0.0;
+    // The hysteresis chain's state; `w_prev` is what the linear plant was last driven by.
+    let mut hyst = cfg.hysteresis.as_ref().map(|h| (h, h.rest()));
+    let mut w_prev = 0.0;
+    let ff = cfg.feedforward_v.as_deref();
     let mut saturated = 0usize;
     let mut diverged = None;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -502,7 +549,7 @@ fn general_loop(
         let t = k as f64 * cfg.ts_s;
         let r = reference.at(t, k);
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
-        let pos = hgain * (fast.output(u_prev) + d_um);
+        let pos = hgain * (fast.output(w_prev) + d_um);
         let mut meas = pos;
         if let Some((sd_um, iir)) = &mut noise {
             meas += iir.step(*sd_um * rng.normal());
@@ -513,11 +560,16 @@ fn general_loop(
         if let Some(q) = &cfg.adc {
             meas = q.apply(meas);
         }
-        let command = match law {
-            Law::Closed(c) => c.step(&mut st, k == 0, r - meas, meas, lo, hi).0,
-            Law::Feedforward(g) => r * g,
-            Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
-        };
+        let uff = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
+        let command = uff
+            + match law {
+                Law::Closed(c) => {
+                    c.step(&mut st, k == 0, r - meas, meas, lo - uff, hi - uff)
+                        .0
+                }
+                Law::Feedforward(g) => r * g,
+                Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
+            };
         let mut u = clamp(command, lo, hi);
         if u != command {
             saturated += 1;
@@ -525,13 +577,14 @@ fn general_loop(
         if let Some(q) = &cfg.dac {
             u = clamp(q.apply(u), lo, hi);
         }
+        let w = hyst.as_mut().map_or(u, |(h, s)| h.step(s, u));
         for j in 0..m {
             let tj = t + j as f64 * h;
             let pj = if j == 0 {
                 pos
             } else {
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
-                hgain * (fast.output(u) + dj)
+                hgain * (fast.output(w) + dj)
             };
             if !pj.is_finite() && diverged.is_none() {
                 diverged = Some(Divergence {
@@ -544,9 +597,9 @@ fn general_loop(
             if keep {
                 tr.push(tj, r, pj, meas, u, command);
             }
-            fast.advance(u);
+            fast.advance(w);
         }
-        u_prev = u;
+        w_prev = w;
     }
     (tr, acc, saturated, diverged)
 }

@@ -446,6 +446,8 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             None
         },
         seed: args.seed,
+        feedforward_v: None,
+        hysteresis: None,
     };
     Ok(Setup {
         plant,
