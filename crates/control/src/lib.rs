@@ -41,6 +41,7 @@
 //! ```
 
 pub mod budget;
+pub mod compensation;
 pub mod discrete;
 pub mod error;
 pub mod freqgrid;

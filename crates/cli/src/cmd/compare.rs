@@ -23,7 +23,7 @@ use serde::Serialize;
 use sysid::IoData;
 use sysid::filt::filter;
 use sysid::lsq::lagged_regression;
-use sysid::model::{PolyModel, Structure};
+use sysid::model::PolyModel;
 use sysid::validate::{
     CompareOptions, InitialState, ResidualTests, assess, compare_with, fit_percent, predict,
     residual_tests,
@@ -31,7 +31,7 @@ use sysid::validate::{
 
 use crate::args::channels::ChannelArgs;
 use crate::args::prep::{PrepArgs, prep_note};
-use piezo_io::plant_file::{PlantSpec, load_plant, plant_source};
+use piezo_io::plant_file::{load_plant, plant_source};
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]
@@ -53,62 +53,6 @@ pub struct CompareArgs {
     /// Print the result as JSON instead of text.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The actuator of a plant file as a polynomial model: the Box-Jenkins model itself
-/// (`form = "bj"`), `B/F` with no noise model (discrete `tf`/`zpk`), or a continuous
-/// actuator behind a zero-order hold at the record's period `record_ts_s`.
-fn actuator_model(spec: &PlantSpec, record: &IoData) -> Result<(PolyModel, Option<String>)> {
-    let record_ts_s = record.ts_s();
-    if let Some(bj) = &spec.actuator_bj {
-        let nk = bj.b.iter().take_while(|v| **v == 0.0).count();
-        return Ok((
-            PolyModel::new(
-                Structure::Bj,
-                &[],
-                &bj.b[nk.min(bj.b.len())..],
-                &bj.c[1..],
-                &bj.d[1..],
-                &bj.f[1..],
-                nk,
-                bj.ts_s,
-            ),
-            None,
-        ));
-    }
-    let Some(tf) = spec.actuator_discrete.as_ref() else {
-        let m = sysid::procedure::zoh_model(&spec.actuator, record_ts_s)
-            .context("the continuous actuator behind a zero-order hold")?;
-        let note = format!(
-            "the actuator is continuous: simulated behind a zero-order hold at the record's {} Hz",
-            record.sample_rate_hz()
-        );
-        return Ok((m, Some(note)));
-    };
-    let ts = match tf.timebase {
-        plant::Timebase::Discrete { ts_s } => ts_s,
-        plant::Timebase::Continuous => unreachable!("actuator_discrete is discrete"),
-    };
-    // z-domain coefficients (descending powers) to q^-1: divide by z^deg(den).
-    let (m, n) = tf.degrees();
-    let d0 = tf.den[0];
-    let mut bq = vec![0.0; n - m];
-    bq.extend(tf.num.iter().map(|v| v / d0));
-    let nk = bq.iter().take_while(|v| **v == 0.0).count();
-    let f: Vec<f64> = tf.den[1..].iter().map(|v| v / d0).collect();
-    Ok((
-        PolyModel::new(
-            Structure::Oe,
-            &[],
-            &bq[nk.min(bq.len())..],
-            &[],
-            &[],
-            &f,
-            nk,
-            ts,
-        ),
-        None,
-    ))
 }
 
 /// Lags of the residual autocorrelation (1..=25, MATLAB `resid`'s default); the input
@@ -250,8 +194,8 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         rec.notes.push(n);
     }
     let d = &rec.data;
-    let (m, hold_note) =
-        actuator_model(&spec, d).with_context(|| format!("{}", a.model.display()))?;
+    let (m, hold_note) = piezo_io::plant_file::actuator_model(&spec, d.ts_s(), d.sample_rate_hz())
+        .with_context(|| format!("{}", a.model.display()))?;
     rec.notes.extend(hold_note);
     if (d.ts_s() - m.ts_s).abs() > 1e-9 * m.ts_s {
         bail!(

@@ -18,6 +18,8 @@
 //! # Ok::<(), piezo_io::Error>(())
 //! ```
 
+mod discrete;
+pub mod hysteresis;
 pub mod reader;
 pub mod schema;
 pub mod writer;
@@ -30,6 +32,8 @@ use plant::{Ss, Tf, Zpk};
 use crate::error::Result;
 use crate::source::Source;
 
+pub use discrete::actuator_model;
+pub use hysteresis::{PlantHysteresis, with_hysteresis};
 pub use reader::load_plant;
 pub use writer::{Identified, IdentifiedChannel, Rig, plant_toml};
 
@@ -79,6 +83,8 @@ pub struct PlantSpec {
     pub noise: Option<SensorNoise>,
     /// The Box-Jenkins model itself, when the actuator was given in form "bj".
     pub actuator_bj: Option<BjActuator>,
+    /// Hysteresis and creep in front of the actuator (`[hysteresis]`, `[creep]`).
+    pub hysteresis: Option<PlantHysteresis>,
 }
 
 /// A Box-Jenkins actuator `y = B/F u + C/D e` in `q^-1` (form = "bj"), as given.

@@ -548,6 +548,8 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         .map(|d| disturbance(src, d))
         .transpose()?;
     let noise = p.noise.as_ref().map(|n| noise(src, n)).transpose()?;
+    let hysteresis =
+        super::hysteresis::read(src, p.hysteresis.as_ref(), p.creep.as_ref(), operating_v)?;
     Ok(PlantSpec {
         source_name: src.name.clone(),
         name: p.name,
@@ -565,5 +567,6 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         disturbance,
         noise,
         actuator_bj: act.bj,
+        hysteresis,
     })
 }

@@ -42,6 +42,12 @@ pub struct PlantToml {
     /// -o`), for the reader; not used by the loader.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub identification: Option<IdentificationToml>,
+    /// `[hysteresis]`: plays in front of the actuator (`super::hysteresis`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hysteresis: Option<super::hysteresis::HysteresisToml>,
+    /// `[creep]`: creep lags in front of the actuator (`super::hysteresis`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub creep: Option<super::hysteresis::CreepToml>,
 }
 
 /// `[actuator]`: `form = "tf"` (`num`, `den`), `"zpk"` (`zeros_re`, .., `gain`) or

@@ -281,6 +281,8 @@ pub fn plant_toml(id: &Identified) -> Result<String> {
                 Rig::note,
             )),
         }),
+        hysteresis: None,
+        creep: None,
     };
     let body = toml::to_string(&file).map_err(|e| Error::Serialize {
         what: "the plant file",

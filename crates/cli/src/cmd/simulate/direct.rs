@@ -20,7 +20,11 @@ pub(super) fn read_input_voltage(args: &SimulateArgs, path: &Path) -> Result<csv
 pub(super) fn direct_bj(plant: &PlantSpec, args: &SimulateArgs) -> Option<BjActuator> {
     let bj = plant.actuator_bj.as_ref()?;
     let ts = 1.0 / args.rate;
-    (args.input.is_some() && plant.amplifier.is_none() && (bj.ts_s - ts).abs() <= 1e-9 * ts)
+    // A chain of [hysteresis]/[creep] runs in the sampled loop, not in the BJ model.
+    (args.input.is_some()
+        && plant.amplifier.is_none()
+        && plant.hysteresis.is_none()
+        && (bj.ts_s - ts).abs() <= 1e-9 * ts)
         .then(|| bj.clone())
 }
 

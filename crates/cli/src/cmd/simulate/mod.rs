@@ -447,7 +447,13 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         },
         seed: args.seed,
         feedforward_v: None,
-        hysteresis: None,
+        // The plant file's [hysteresis]/[creep] chain, its lags discretised at the rate.
+        hysteresis: plant
+            .hysteresis
+            .as_ref()
+            .map(|h| h.at_period(ts_s))
+            .transpose()
+            .with_context(|| format!("{}: [creep] at --rate", plant.source_name))?,
     };
     Ok(Setup {
         plant,
