@@ -138,3 +138,22 @@ Examples:
   One page per command (piezoctl.1, piezoctl-tune.1, ...) into a man directory:
     piezoctl man --dir ~/.local/share/man/man1"
 );
+
+pub const HYSTERESIS: &str = examples!(
+    "\
+Examples:
+  Hysteresis and creep of the synthetic actuator's triangle record, through the thesis
+  dynamics, drawn, written into a plant file:
+    piezoctl hysteresis tri_rec.csv --input-channel voltage_v --output-channel measured_um --plant thesis --creep 50ms,500ms --plot loop.png -o hyst_plant.toml
+  The same with an output polynomial for asymmetric loops, as JSON:
+    piezoctl hysteresis tri_rec.csv --input-channel voltage_v --output-channel measured_um --plant thesis --poly-degree 3 --json"
+);
+
+pub const COMPENSATE: &str = examples!(
+    "\
+Examples:
+  The voltage that scans scan.csv's reference through the identified inverse:
+    piezoctl compensate --reference scan.csv --plant hyst_plant.toml -o voltage.csv
+  The same for the synthetic actuator's own model, as JSON:
+    piezoctl compensate --reference scan.csv --plant data/plant/thesis_hysteresis.toml -o voltage_true.csv --json"
+);

@@ -56,6 +56,10 @@ enum Command {
     Excite(cmd::excite::ExciteArgs),
     /// Compare an identified model with a record: fit %, k-step prediction, residual tests.
     Compare(cmd::compare::CompareArgs),
+    /// Identify hysteresis and creep in front of a plant's linear dynamics from a record.
+    Hysteresis(cmd::hysteresis::HysteresisArgs),
+    /// The voltage that drives a desired position through a hysteresis model's inverse.
+    Compensate(cmd::compensate::CompensateArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
     /// Noise budget of the sampled loop: each source through its path, nm RMS, 6-sigma resolution.
@@ -80,6 +84,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Excite(args) => cmd::excite::run(&args),
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Noise(args) => cmd::noise::run(&args),
+        Command::Hysteresis(args) => cmd::hysteresis::run(&args),
+        Command::Compensate(args) => cmd::compensate::run(&args),
         Command::Budget(args) => cmd::budget::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Completions(args) => cmd::shell::completions(&args),

@@ -203,6 +203,41 @@ pub fn load_hysteresis(src: &Source) -> Result<HysteresisSpec> {
     })
 }
 
+/// The hysteresis model of a file that is either a hysteresis file or a plant file
+/// with a `[hysteresis]` (or `[creep]`) table, its creep discretised at `ts_s`, and the
+/// range it is invertible over (V).
+pub fn load_model(src: &Source, ts_s: f64) -> Result<(Hysteresis, (f64, f64))> {
+    let is_plant = src
+        .text
+        .parse::<toml::Table>()
+        .is_ok_and(|t| t.contains_key("actuator"));
+    if !is_plant {
+        let spec = load_hysteresis(src)?;
+        let model = match &spec.model.creep {
+            Some(c) => Hysteresis {
+                creep: Some(
+                    Creep::new(c.taus_s().to_vec(), c.gains().to_vec(), ts_s)
+                        .map_err(|e| src.err_at("creep", "ts_s", e))?,
+                ),
+                ..spec.model.clone()
+            },
+            None => spec.model,
+        };
+        return Ok((model, spec.range_v));
+    }
+    let plant = crate::plant_file::load_plant(src)?;
+    let Some(h) = plant.hysteresis else {
+        return Err(crate::Error::Model {
+            file: src.name.clone(),
+            message: "the plant file has no [hysteresis] or [creep] table to compensate".into(),
+        });
+    };
+    let model = h
+        .at_period(ts_s)
+        .map_err(|e| src.err_at("creep", "taus_s", e))?;
+    Ok((model, h.range_v))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

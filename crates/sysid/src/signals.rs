@@ -227,6 +227,67 @@ pub fn sine(n: usize, ts_s: f64, f_hz: f64, amplitude: f64) -> Result<Vec<f64>> 
         .collect())
 }
 
+/// The wave of [`stepped`]: a triangle or a sine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wave {
+    /// Triangle, `0 -> +1 -> -1 -> 0` over a period.
+    Triangle,
+    /// Sine.
+    Sine,
+}
+
+/// Hysteresis excitation (docs/hysteresis.md): a triangle or sine of `f_hz` centred on
+/// the middle of `[lo_v, hi_v]`, in `levels` equal parts of the record whose amplitudes
+/// step down from half the range to `1 / levels` of it (`a_i = (hi - lo) / 2 (levels -
+/// i) / levels`), so the record holds the major loop and nested minor loops. Each part
+/// starts at the middle, so the signal is continuous when a part is a whole number of
+/// periods; the first quarter period is a ramp from 0 V (or the range's nearest end)
+/// to the first peak instead, so the record starts at rest without a jump.
+pub fn stepped(
+    n: usize,
+    ts_s: f64,
+    f_hz: f64,
+    range_v: (f64, f64),
+    levels: usize,
+    wave: Wave,
+) -> Result<Vec<f64>> {
+    check(n, ts_s)?;
+    check_frequency("wave frequency", f_hz, ts_s, true)?;
+    let (lo, hi) = range_v;
+    if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+        return Err(SysidError::BadOption {
+            name: "range",
+            reason: format!("{lo} .. {hi} V: expected a finite range with low < high"),
+        });
+    }
+    if !(1..=n).contains(&levels) {
+        return Err(SysidError::BadOption {
+            name: "levels",
+            reason: format!("{levels} amplitude levels in {n} samples (1 to the samples)"),
+        });
+    }
+    let (mid, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+    let per = n.div_ceil(levels);
+    Ok((0..n)
+        .map(|k| {
+            let i = k / per;
+            let a = half * (levels - i) as f64 / levels as f64;
+            let phase = (f_hz * (k - i * per) as f64 * ts_s).fract();
+            if i == 0 && (k as f64 * ts_s * f_hz) < 0.25 {
+                let v0 = 0.0_f64.clamp(lo, hi);
+                return v0 + (hi - v0) * 4.0 * k as f64 * ts_s * f_hz;
+            }
+            let w = match wave {
+                Wave::Sine => (2.0 * PI * phase).sin(),
+                Wave::Triangle if phase < 0.25 => 4.0 * phase,
+                Wave::Triangle if phase < 0.75 => 2.0 - 4.0 * phase,
+                Wave::Triangle => 4.0 * phase - 4.0,
+            };
+            (mid + a * w).clamp(lo, hi)
+        })
+        .collect())
+}
+
 /// A step of `amplitude` at `t_step_s` (zero before).
 pub fn step(n: usize, ts_s: f64, t_step_s: f64, amplitude: f64) -> Result<Vec<f64>> {
     check(n, ts_s)?;
@@ -353,5 +414,40 @@ mod tests {
         let d = doublet(10, 1.0, 2.0, 3.0, 5.0).unwrap();
         assert_eq!(d, vec![0.0, 0.0, 5.0, 5.0, 5.0, -5.0, -5.0, -5.0, 0.0, 0.0]);
         assert_eq!(step(4, 0.5, 1.0, 2.0).unwrap(), vec![0.0, 0.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn stepped_waves_hold_their_levels_within_the_range() {
+        // 5 levels of 2 periods of 5 Hz, 2 s at 50 kHz, over -50..500 V.
+        for wave in [Wave::Triangle, Wave::Sine] {
+            let x = stepped(100_000, 20e-6, 5.0, (-50.0, 500.0), 5, wave).unwrap();
+            assert_eq!(x[0], 0.0);
+            for i in 0..5 {
+                let part = &x[i * 20_000..(i + 1) * 20_000];
+                let top = part.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let bottom = part.iter().cloned().fold(f64::INFINITY, f64::min);
+                let a = 275.0 * (5 - i) as f64 / 5.0;
+                assert!(
+                    (top - (225.0 + a)).abs() < 1e-9 * 500.0,
+                    "{wave:?} {i}: {top}"
+                );
+                assert!(
+                    (bottom - (225.0 - a)).abs() < 1e-9 * 500.0,
+                    "{wave:?} {i}: {bottom}"
+                );
+            }
+            // Whole periods per level: no jump anywhere (largest step of a 5 Hz wave).
+            // the ramp in rises 500 V in a quarter period.
+            let jump = x
+                .windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                jump < 500.0 * 4.0 * 5.0 * 20e-6 * 1.0001,
+                "{wave:?}: {jump}"
+            );
+        }
+        assert!(stepped(1000, 20e-6, 5.0, (500.0, -50.0), 5, Wave::Sine).is_err());
+        assert!(stepped(1000, 20e-6, 5.0, (-50.0, 500.0), 0, Wave::Sine).is_err());
     }
 }

@@ -30,6 +30,12 @@ pub enum Shape {
     Step,
     /// Doublet: +amplitude for --width from --t-step, then -amplitude for --width.
     Doublet,
+    /// Triangle at --freq over --range, in --levels amplitude steps down from the whole
+    /// range (hysteresis identification).
+    Triangle,
+    /// Sine at --freq over --range, in --levels amplitude steps down from the whole
+    /// range (hysteresis identification).
+    DecayingSine,
 }
 
 /// Arguments of `piezoctl excite`.
@@ -60,7 +66,7 @@ pub struct ExciteArgs {
     /// End frequency of chirps and multisines (default 10kHz).
     #[arg(long, default_value = "10kHz", value_parser = units::positive_frequency_hz)]
     pub f1: f64,
-    /// Sine frequency (default 210Hz).
+    /// Sine frequency (default 210Hz; also the triangle's and decaying sine's).
     #[arg(long, default_value = "210Hz", value_parser = units::positive_frequency_hz)]
     pub freq: f64,
     /// Step or doublet start time with unit (default 0.1s).
@@ -92,9 +98,35 @@ pub struct ExciteArgs {
     /// default: 1970-01-01, times from 0.
     #[arg(long, value_name = "UTC", value_parser = units::start_time_ns)]
     pub start_time: Option<u64>,
+    /// Voltage range of the triangle and decaying-sine signals, `LOW,HIGH` with units
+    /// (default the thesis's operating range -50V,500V); their first level spans it.
+    #[arg(
+        long,
+        value_name = "LOW,HIGH",
+        allow_hyphen_values = true,
+        default_value = "-50V,500V"
+    )]
+    pub range: String,
+    /// Amplitude levels of the triangle and decaying-sine signals, each 1/levels of
+    /// --samples (give each a whole number of periods of --freq).
+    #[arg(long, default_value_t = 5)]
+    pub levels: usize,
     /// Print the summary as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--range LOW,HIGH` in volts.
+fn volt_range(text: &str) -> Result<(f64, f64)> {
+    let (a, b) = text.split_once(',').ok_or_else(|| {
+        anyhow::anyhow!("--range '{text}': expected LOW,HIGH with units, e.g. -50V,500V")
+    })?;
+    let lo = units::voltage_v(a).map_err(|e| anyhow::anyhow!("--range: {e}"))?;
+    let hi = units::voltage_v(b).map_err(|e| anyhow::anyhow!("--range: {e}"))?;
+    if !(lo < hi) {
+        bail!("--range {text}: the lower end {lo} V must be below the upper end {hi} V");
+    }
+    Ok((lo, hi))
 }
 
 /// Run `piezoctl excite`.
@@ -133,6 +165,14 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
         Shape::Sine => signals::sine(n, ts, a.freq, a.amplitude),
         Shape::Step => signals::step(n, ts, a.t_step, a.amplitude),
         Shape::Doublet => signals::doublet(n, ts, a.t_step, a.width, a.amplitude),
+        Shape::Triangle | Shape::DecayingSine => {
+            let wave = if a.signal == Shape::Triangle {
+                signals::Wave::Triangle
+            } else {
+                signals::Wave::Sine
+            };
+            signals::stepped(n, ts, a.freq, volt_range(&a.range)?, a.levels, wave)
+        }
     }
     .map_err(|e| flag_error(&shape, e))?;
     match ext.as_str() {
@@ -204,6 +244,9 @@ fn flag_error(shape: &str, e: sysid::SysidError) -> anyhow::Error {
             "chirp end frequency" | "multisine end frequency" => "--f1",
             "sine frequency" => "--freq",
             "multisine tones" => "--tones",
+            "wave frequency" => "--freq",
+            "range" => "--range",
+            "levels" => "--levels",
             "multisine" => "--f0/--f1",
             "prbs" => "--bits/--hold",
             _ => "--signal",

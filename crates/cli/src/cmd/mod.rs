@@ -3,8 +3,10 @@
 pub mod analyze;
 pub mod budget;
 pub mod compare;
+pub mod compensate;
 pub mod excite;
 pub mod hybas;
+pub mod hysteresis;
 pub mod identify;
 pub mod noise;
 pub mod reproduce;

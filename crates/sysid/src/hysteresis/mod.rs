@@ -27,8 +27,11 @@ use crate::error::{Result, SysidError};
 use crate::iddata::IoData;
 use crate::model::PolyModel;
 
+mod frame;
 #[cfg(test)]
 mod tests;
+
+pub use frame::orient;
 
 /// Most samples an identification takes (2^24: five and a half minutes at 50 kHz).
 pub const MAX_SAMPLES: usize = 1 << 24;
@@ -296,7 +299,12 @@ fn solve(
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
             let x = polish(&gram, &rhs, &solver.solution.x, layout, &scale, range, eps);
             let theta = x.iter().zip(&scale).map(|(x, s)| x * s).collect();
-            Ok((theta, format!("{status:?}")))
+            let how = if status == SolverStatus::Solved {
+                "solved"
+            } else {
+                "almost solved (reduced accuracy)"
+            };
+            Ok((theta, how.to_string()))
         }
         other => Err(solver_error(format!(
             "the constrained least-squares problem ended {other:?}"

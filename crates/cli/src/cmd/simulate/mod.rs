@@ -18,6 +18,7 @@ use piezo_io::controller_file::{self, ControllerSpec};
 use piezo_io::plant_file::{self, BjActuator, PlantSpec};
 use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
+mod compensation;
 mod direct;
 mod output;
 
@@ -187,6 +188,13 @@ pub struct SimulateArgs {
     /// Print the metrics as one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+
+    /// Run the loop without and with the exact inverse of a hysteresis model as
+    /// feedforward (open loop: the inverse's voltage alone; closed loop: added to the
+    /// controller's command) and compare the tracking errors; FILE is a hysteresis file
+    /// or a plant file with [hysteresis] (default: the --plant file's own).
+    #[arg(long, value_name = "FILE", num_args = 0..=1)]
+    pub compensate_hysteresis: Option<Option<PathBuf>>,
 }
 
 /// The voltage limits: none (`--no-limits`), `--limits`, or the plant file's operating
@@ -503,6 +511,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         if let Some(bj) = direct_bj(&plant, args) {
             return run_direct(args, &plant, &bj);
         }
+    }
+    if let Some(model) = &args.compensate_hysteresis {
+        return compensation::run_compensated(args, model.as_deref());
     }
     let s = setup(args)?;
     let opts = control::StepInfoOptions {
