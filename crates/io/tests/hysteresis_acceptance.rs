@@ -1,0 +1,205 @@
+//! Issue 14's acceptance on the synthetic actuator of data/plant/thesis_hysteresis.toml:
+//! Prandtl-Ishlinskii hysteresis of 15.0 % of the -50..500 V range plus creep, in front
+//! of the thesis loop (Eq 5.3), seeded noise (the file's disturbance and sensor noise).
+//! Identification from 2 s of 50 kHz data recovers the loop width within 1 % of range;
+//! the inverse composed with the model is the identity to 1e-9 of range; a 10 Hz
+//! triangle over 80 % of the range tracked open loop with the inverse has a peak error
+//! under 1 % of the range; under the ZN-PI (thesis Eq 5.6) the compensated error is at
+//! least 3 times smaller than without at 10 Hz and 100 Hz. The figures are printed
+//! (`cargo test -p piezo-io --test hysteresis_acceptance -- --nocapture`) for the note.
+
+use control::compensation::compare;
+use control::sampled::{self, Drive, LoopConfig};
+use control::{Pid, Reference, StepInfoOptions};
+use piezo_io::plant_file::{PlantSpec, actuator_model, load_plant};
+use piezo_io::source::Source;
+use plant::Timebase;
+use plant::hysteresis::{Hysteresis, PrandtlIshlinskii, loop_width};
+use plant::signal::Rng;
+use sysid::IoData;
+use sysid::hysteresis::{HysteresisFit, HysteresisOptions, identify, orient};
+use sysid::signals::{Wave, stepped};
+
+const TS: f64 = 20e-6;
+const RANGE: (f64, f64) = (-50.0, 500.0);
+
+fn actuator() -> PlantSpec {
+    let text = include_str!("../../../data/plant/thesis_hysteresis.toml");
+    load_plant(&Source::embedded("thesis_hysteresis.toml", text)).unwrap()
+}
+
+fn truth(spec: &PlantSpec) -> Hysteresis {
+    spec.hysteresis.as_ref().unwrap().at_period(TS).unwrap()
+}
+
+fn loop_of(spec: &PlantSpec, noise: bool) -> LoopConfig {
+    let mut cfg = LoopConfig::ideal(
+        spec.loop_ss.clone(),
+        spec.sensor_gain,
+        TS,
+        Some(spec.operating_v),
+    );
+    cfg.hysteresis = Some(truth(spec));
+    if noise {
+        cfg.disturbance = spec.disturbance;
+        cfg.noise = spec.noise.clone();
+        cfg.seed = 14;
+    }
+    cfg
+}
+
+/// 2 s at 50 kHz of a 5 Hz triangle in five levels over the range (`excite --signal
+/// triangle --freq 5Hz --samples 100000`), run open loop through the actuator with
+/// noise, identified with 12 plays and two creep lags through the file's actuator.
+fn identified(spec: &PlantSpec) -> HysteresisFit {
+    let v = stepped(100_000, TS, 5.0, RANGE, 5, Wave::Triangle).unwrap();
+    let cfg = loop_of(spec, true);
+    let drive = Drive::OpenVoltage(v.clone());
+    let zero = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let (tr, _) = sampled::simulate(&cfg, &drive, &zero, 2.0).unwrap();
+    assert_eq!(tr.measured_um.len(), v.len());
+    let data = IoData::new(v, tr.measured_um, Timebase::discrete(TS).unwrap()).unwrap();
+    let (g, _) = actuator_model(spec, TS, 1.0 / TS).unwrap();
+    let (g, reversed) = orient(&g, &data, spec.sensor_gain);
+    assert!(reversed, "simulate's positions are in the sensor frame");
+    let opts = HysteresisOptions {
+        creep_taus_s: vec![0.05, 0.5],
+        range_v: Some(RANGE),
+        ..Default::default()
+    };
+    identify(&data, Some(&g), &opts).unwrap()
+}
+
+/// The output range of the actuator over -50..500 V (um): |h G(1)| times the static
+/// span (slope 1: 550 V).
+fn range_um(spec: &PlantSpec) -> f64 {
+    (spec.loop_ss.dcgain().unwrap() * spec.sensor_gain).abs() * (RANGE.1 - RANGE.0)
+}
+
+/// Peak errors (um) without and with the identified inverse, a triangle from 0 over 80
+/// % of the range at `freq_hz`, three periods, scored after the first.
+fn triangle(spec: &PlantSpec, fit: &HysteresisFit, drive: &Drive, freq_hz: f64) -> (f64, f64) {
+    let cfg = loop_of(spec, false);
+    let reference = Reference::Triangle {
+        amplitude_um: 0.8 * range_um(spec),
+        period_s: 1.0 / freq_hz,
+    };
+    let c = compare(
+        &cfg,
+        drive,
+        &fit.model,
+        fit.range_v,
+        &reference,
+        3.0 / freq_hz,
+        1.0 / freq_hz,
+    )
+    .unwrap();
+    assert_eq!(c.feedforward.saturated, 0);
+    (c.without.peak_error_um, c.with.peak_error_um)
+}
+
+#[test]
+fn the_synthetic_actuator_is_identified_inverted_and_compensated() {
+    let spec = actuator();
+    let (w, span) = loop_width(&truth(&spec), RANGE.0, RANGE.1, 4096);
+    let true_pct = 100.0 * w / span;
+    let fit = identified(&spec);
+    eprintln!(
+        "identified loop width {:.3} % of range (true {true_pct:.3} %), fit {:.3} %, RMS {:.2} nm",
+        fit.loop_width_percent,
+        fit.fit_percent,
+        1e3 * fit.rms_error
+    );
+    assert!((fit.loop_width_percent - true_pct).abs() < 1.0);
+
+    // The inverse composed with the identified model: the identity to 1e-9 of the
+    // range, on a random walk through the range (the closed-form and sample-by-sample
+    // inverses are checked both ways in plant::hysteresis's tests).
+    let mut rng = Rng::new(3);
+    let mut x = 225.0;
+    let walk: Vec<f64> = (0..20_000)
+        .map(|_| {
+            x = (x + 8.0 * rng.normal()).clamp(RANGE.0, RANGE.1);
+            x
+        })
+        .collect();
+    let w = fit.model.apply(&walk);
+    let back = fit.model.inverse(RANGE.0, RANGE.1).unwrap().apply(&w);
+    let worst = walk
+        .iter()
+        .zip(&back)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9 * 550.0, "inverse o model: {worst:e} V");
+
+    // Open loop, 10 Hz triangle over 80 % of the range.
+    let range = range_um(&spec);
+    let (without, with) = triangle(&spec, &fit, &Drive::OpenFeedforward, 10.0);
+    let (without_pct, with_pct) = (100.0 * without / range, 100.0 * with / range);
+    eprintln!(
+        "open loop, 10 Hz triangle over 80 % of {range:.2} um: peak error {without_pct:.2} % without, {with_pct:.3} % with the inverse"
+    );
+    assert!(with_pct < 1.0);
+    assert!(without_pct >= 10.0);
+
+    // Under the thesis's ZN-PI (Eq 5.6 as printed), at 10 Hz and 100 Hz.
+    let zn = Drive::Closed(Pid::pi(0.864, 2894.0));
+    for f in [10.0, 100.0] {
+        let (without, with) = triangle(&spec, &fit, &zn, f);
+        eprintln!(
+            "ZN-PI, {f} Hz triangle: peak error {:.3} % without, {:.3} % with the inverse ({:.1} x)",
+            100.0 * without / range,
+            100.0 * with / range,
+            without / with
+        );
+        assert!(
+            without >= 3.0 * with,
+            "{f} Hz: {without} um without, {with} um with"
+        );
+        // The share of the hysteresis: a linear feedforward (r / (h G(1)), the identity
+        // in place of the inverse) with the same controller.
+        let identity = HysteresisFit {
+            model: Hysteresis::classical(PrandtlIshlinskii::new(vec![0.0], vec![1.0]).unwrap()),
+            ..fit.clone()
+        };
+        let (_, linear) = triangle(&spec, &identity, &zn, f);
+        eprintln!(
+            "  with a linear feedforward instead: {:.3} % ({:.1} x the inverse's)",
+            100.0 * linear / range,
+            linear / with
+        );
+        assert!(
+            linear >= 3.0 * with,
+            "{f} Hz: {linear} um linear, {with} um inverse"
+        );
+    }
+}
+
+#[test]
+fn the_synthetic_loop_runs_the_chain_and_is_not_the_linear_loop() {
+    // The chain changes the open-loop response: the same voltage through the linear
+    // plant alone gives another position (the test fails if the chain were skipped).
+    let spec = actuator();
+    let v = stepped(25_000, TS, 10.0, RANGE, 1, Wave::Triangle).unwrap();
+    let zero = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let opts = StepInfoOptions::default();
+    let drive = Drive::OpenVoltage(v);
+    let with = sampled::simulate_with(&loop_of(&spec, false), &drive, &zero, 0.5, &opts).unwrap();
+    let mut linear = loop_of(&spec, false);
+    linear.hysteresis = None;
+    let without = sampled::simulate_with(&linear, &drive, &zero, 0.5, &opts).unwrap();
+    let gap = with
+        .0
+        .position_um
+        .iter()
+        .zip(&without.0.position_um)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(gap > 0.05 * range_um(&spec), "{gap}");
+}
