@@ -8,11 +8,13 @@ use std::process::Command;
 use crate::common::{ok, root, run};
 
 /// The commands in the order their examples build on each other.
-const WORKFLOW: [&str; 12] = [
+const WORKFLOW: [&str; 14] = [
     "excite",
     "simulate",
     "identify",
     "compare",
+    "hysteresis",
+    "compensate",
     "tune",
     "analyze",
     "noise",

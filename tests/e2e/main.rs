@@ -6,6 +6,7 @@ mod flags;
 mod help;
 mod hostile;
 mod hybas;
+mod hysteresis;
 mod ident_data;
 mod identify;
 mod lab;

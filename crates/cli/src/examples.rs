@@ -30,7 +30,9 @@ Examples:
   A 210 Hz sine for the noise analysis, 2^17 samples:
     piezoctl excite --signal sine --samples 131072 -o sine.mcap
   A PRBS of a 12-bit register, each value held 4 samples, as CSV:
-    piezoctl excite --signal prbs --bits 12 --hold 4 -o prbs.csv"
+    piezoctl excite --signal prbs --bits 12 --hold 4 -o prbs.csv
+  A 5 Hz triangle in five amplitude steps down from -50..500 V, 2 s (for hysteresis):
+    piezoctl excite --signal triangle --freq 5Hz --samples 100000 -o tri.csv"
 );
 
 pub const SIMULATE: &str = examples!(
@@ -41,7 +43,13 @@ Examples:
   The staircase of thesis Fig 5.14, drawn:
     piezoctl simulate --staircase 0.25um --plot staircase.png
   A recorded voltage through the identified BJ actuator with its noise, as a record:
-    piezoctl simulate --input chirp.mcap --plant data/plant/actuator_bj.toml --noise -o rec.mcap"
+    piezoctl simulate --input chirp.mcap --plant data/plant/actuator_bj.toml --noise -o rec.mcap
+  That triangle through the synthetic hysteretic actuator with its noise, as a record:
+    piezoctl simulate --plant thesis-hysteresis --input tri.csv --noise -o hr.csv
+  A 10 Hz scan of 0..20 um (its reference_um column is compensate's --reference):
+    piezoctl simulate --triangle 20um --period 100ms --duration 300ms -o scan.csv
+  The scan under the ZN-PI on the hysteretic actuator, without and with its inverse:
+    piezoctl simulate --plant thesis-hysteresis --triangle 20um --compensate-hysteresis --plot c.png"
 );
 
 pub const IDENTIFY: &str = examples!(
@@ -142,18 +150,17 @@ Examples:
 pub const HYSTERESIS: &str = examples!(
     "\
 Examples:
-  Hysteresis and creep of the synthetic actuator's triangle record, through the thesis
-  dynamics, drawn, written into a plant file:
-    piezoctl hysteresis tri_rec.csv --input-channel voltage_v --output-channel measured_um --plant thesis --creep 50ms,500ms --plot loop.png -o hyst_plant.toml
-  The same with an output polynomial for asymmetric loops, as JSON:
-    piezoctl hysteresis tri_rec.csv --input-channel voltage_v --output-channel measured_um --plant thesis --poly-degree 3 --json"
+  Hysteresis and creep of that record through the thesis dynamics, drawn, as a plant file:
+    piezoctl hysteresis hr.csv --plant thesis --creep 50ms,500ms --plot loop.png -o hp.toml
+  With an output polynomial for asymmetric loops, as JSON:
+    piezoctl hysteresis hr.csv --plant thesis --poly-degree 3 --json"
 );
 
 pub const COMPENSATE: &str = examples!(
     "\
 Examples:
   The voltage that scans scan.csv's reference through the identified inverse:
-    piezoctl compensate --reference scan.csv --plant hyst_plant.toml -o voltage.csv
-  The same for the synthetic actuator's own model, as JSON:
-    piezoctl compensate --reference scan.csv --plant data/plant/thesis_hysteresis.toml -o voltage_true.csv --json"
+    piezoctl compensate --reference scan.csv --plant hp.toml -o voltage.csv
+  The same through the synthetic actuator's own model, as JSON:
+    piezoctl compensate --reference scan.csv --plant thesis-hysteresis -o v_true.csv --json"
 );

@@ -51,41 +51,28 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-/// Issue 14: hysteresis (20 plays on another grid, creep) in front of the thesis
-/// dynamics, 2 s at 50 kHz of a decaying 5 Hz triangle; identified with 12 plays and
+/// Issue 14: the synthetic actuator of data/plant/thesis_hysteresis.toml (20 plays,
+/// loop width 15.0 % of the -50..500 V range, creep lags of 50 ms and 500 ms) in front
+/// of the thesis dynamics (Eq 3.12), 2 s at 50 kHz of `excite --signal triangle --freq
+/// 5Hz --samples 100000` (five levels), output noise 25 nm; identified with 12 plays and
 /// two creep lags.
 fn hysteresis(c: &mut Criterion) {
     use plant::hysteresis::{Creep, Hysteresis, PrandtlIshlinskii};
     use sysid::hysteresis::{HysteresisOptions, identify};
+    use sysid::signals::{Wave, stepped};
     let r = PrandtlIshlinskii::uniform_thresholds(550.0, 20);
-    let a: Vec<f64> = (0..20)
-        .map(|i| {
-            if i == 0 {
-                0.6
-            } else {
-                0.08 * (-(i as f64) / 6.0).exp()
-            }
-        })
-        .collect();
+    // The weights of data/plant/thesis_hysteresis.toml.
+    let a = vec![
+        0.49385, 0.10209, 0.086419, 0.073152, 0.061922, 0.052416, 0.044369, 0.037557, 0.031792,
+        0.026911, 0.02278, 0.019283, 0.016322, 0.013817, 0.011695, 0.0099, 0.0083802, 0.0070937,
+        0.0060047, 0.0050828,
+    ];
     let truth = Hysteresis {
         creep: Some(Creep::new(vec![0.05, 0.5], vec![0.02, 0.03], 20e-6).unwrap()),
         ..Hysteresis::classical(PrandtlIshlinskii::new(r, a).unwrap())
     };
     let n = 100_000;
-    let v: Vec<f64> = (0..n)
-        .map(|k| {
-            let t = k as f64 * 20e-6;
-            let p = (5.0 * t).fract();
-            let tri = if p < 0.25 {
-                4.0 * p
-            } else if p < 0.75 {
-                2.0 - 4.0 * p
-            } else {
-                4.0 * p - 4.0
-            };
-            225.0 + 275.0 * (1.0 - 0.4 * t) * tri
-        })
-        .collect();
+    let v = stepped(n, 20e-6, 5.0, (-50.0, 500.0), 5, Wave::Triangle).unwrap();
     let g = PolyModel::thesis_eq_3_12();
     let y: Vec<f64> = g
         .simulate(&truth.apply(&v))

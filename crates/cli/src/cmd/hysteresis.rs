@@ -26,12 +26,15 @@ use piezo_io::plant_file::{
 #[command(after_help = crate::examples::HYSTERESIS)]
 #[command(group(ArgGroup::new("linear").args(["plant", "quasi_static"]).required(true)))]
 pub struct HysteresisArgs {
-    /// Record (.csv, .mcap, ...) of the excitation voltage and the position (um).
+    /// Record (.csv, .mcap, ...) of the excitation voltage and the position (um); its
+    /// channels by --input-channel/--output-channel, else a `simulate -o` trace's
+    /// `voltage_v` and `measured_um`, else as `identify` chooses.
     pub data: PathBuf,
     #[command(flatten)]
     pub channels: ChannelArgs,
     /// The linear dynamics the hysteresis drives: a plant file (as `identify -o` writes
-    /// from a small-signal chirp, or any other), `thesis` or `thesis-bj`; its actuator
+    /// from a small-signal chirp, or any other), `thesis`, `thesis-bj` or
+    /// `thesis-hysteresis`; its actuator
     /// is simulated at the record's rate (behind a zero-order hold when continuous). A
     /// record in the sensor's frame (as `simulate -o` writes) is recognised by its sign
     /// and the sensor gain applied.
@@ -124,7 +127,17 @@ pub fn run(a: &HysteresisArgs) -> Result<()> {
         }
         None => None,
     };
-    let rec = a.channels.read(&a.data)?;
+    // A simulate trace's columns unless the channels are named; else identify's choice.
+    let rec = if a.channels.input.is_none() && a.channels.output.is_none() {
+        let trace = ChannelArgs {
+            input: Some("voltage_v".into()),
+            output: Some("measured_um".into()),
+            ..a.channels.clone()
+        };
+        trace.read(&a.data).or_else(|_| a.channels.read(&a.data))?
+    } else {
+        a.channels.read(&a.data)?
+    };
     let data = rec.data;
     let mut notes = rec.notes;
     if let Some(u) = data.output().unit.as_deref().filter(|u| *u != "um") {

@@ -48,6 +48,12 @@ pub const BJ_PLANT: (&str, &str) = (
     include_str!("../../../../data/plant/thesis_bj.toml"),
 );
 
+/// The thesis loop behind a synthetic hysteresis of 15 % of range and creep (issue 14).
+pub const HYSTERESIS_PLANT: (&str, &str) = (
+    "<embedded data/plant/thesis_hysteresis.toml>",
+    include_str!("../../../../data/plant/thesis_hysteresis.toml"),
+);
+
 /// A plant file, checked and assembled.
 #[derive(Debug, Clone)]
 pub struct PlantSpec {
@@ -104,7 +110,7 @@ pub struct BjActuator {
     pub noise_sd_um: Option<f64>,
 }
 
-/// Resolve a plant argument: `thesis` / `thesis-bj` (embedded) or a file; `None` is the default.
+/// Resolve a plant argument: `thesis` / `thesis-bj` / `thesis-hysteresis` (embedded) or a file; `None` is the default.
 pub fn plant_source(arg: Option<&Path>) -> Result<Source> {
     match arg {
         None => Ok(Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)),
@@ -112,6 +118,9 @@ pub fn plant_source(arg: Option<&Path>) -> Result<Source> {
             Ok(Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1))
         }
         Some(p) if p == Path::new("thesis-bj") => Ok(Source::embedded(BJ_PLANT.0, BJ_PLANT.1)),
+        Some(p) if p == Path::new("thesis-hysteresis") => {
+            Ok(Source::embedded(HYSTERESIS_PLANT.0, HYSTERESIS_PLANT.1))
+        }
         Some(p) => Source::read(p),
     }
 }
