@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use crate::common::{fails, num, ok, ok_json, root};
+use crate::common::{fails, num, ok, ok_json, ok_text, root};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
@@ -162,6 +162,83 @@ fn excite_simulate_identify_compensate_end_to_end() {
             assert!(with < 0.01 * 26.8, "{j}");
         }
     }
+}
+
+#[test]
+fn simulate_runs_a_plant_files_chain_and_says_so() {
+    let text = ok_text(&[
+        "simulate",
+        "--plant",
+        "thesis-hysteresis",
+        "--open-loop",
+        "--triangle",
+        "20um",
+        "--json",
+    ]);
+    let with: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let linear = ok_json(&["simulate", "--open-loop", "--triangle", "20um", "--json"]);
+    // The same open-loop drive: the linear plant follows, the hysteretic one does not.
+    let (e_h, e_l) = (
+        num(&with, "max_abs_error_um"),
+        num(&linear, "max_abs_error_um"),
+    );
+    assert!(
+        e_h > 2.0 && e_l < 0.1,
+        "{e_h} um with the chain, {e_l} um without"
+    );
+    let report = ok_text(&["simulate", "--plant", "thesis-hysteresis", "--step", "1um"]);
+    assert!(
+        report.contains("hysteresis: 20 plays, 2 creep lags"),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_quasi_static_fit_writes_a_hysteresis_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |f: &str| dir.path().join(f);
+    let (tri, rec, model) = (d("tri.csv"), d("rec.csv"), d("h.toml"));
+    ok(&[
+        "excite",
+        "--signal",
+        "decaying-sine",
+        "--freq",
+        "2Hz",
+        "--samples",
+        "50000",
+        "-o",
+        s(&tri),
+    ]);
+    ok(&[
+        "simulate",
+        "--plant",
+        "thesis-hysteresis",
+        "--input",
+        s(&tri),
+        "-o",
+        s(&rec),
+    ]);
+    let j = ok_json(&[
+        "hysteresis",
+        s(&rec),
+        "--quasi-static",
+        "--limits=-50V,500V",
+        "--creep",
+        "50ms,500ms",
+        "-o",
+        s(&model),
+        "--json",
+    ]);
+    // A 2 Hz sine through the loop is nearly quasi-static: the loop is still 15 %.
+    assert!(
+        (num(&j, "loop_width_pct_of_range") - 15.0).abs() < 1.0,
+        "{j}"
+    );
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(
+        text.contains("[hysteresis]") && text.contains("[fit]") && !text.contains("[actuator]"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -178,3 +178,115 @@ pub fn compare(
         feedforward: ff,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Pid;
+    use plant::hysteresis::PrandtlIshlinskii;
+    use plant::{Ss, Tf, Timebase};
+
+    fn first_order() -> LoopConfig {
+        // 2 um/V, 1 kHz pole.
+        let w = 2.0 * std::f64::consts::PI * 1e3;
+        let tf = Tf::new(vec![2.0 * w], vec![1.0, w], Timebase::Continuous).unwrap();
+        let mut cfg = LoopConfig::ideal(
+            Ss::from_zpk(&tf.to_zpk().unwrap()).unwrap(),
+            1.0,
+            20e-6,
+            Some((-50.0, 500.0)),
+        );
+        cfg.hysteresis = Some(model());
+        cfg
+    }
+
+    fn model() -> Hysteresis {
+        Hysteresis::classical(
+            PrandtlIshlinskii::new(vec![0.0, 30.0, 60.0], vec![0.6, 0.25, 0.15]).unwrap(),
+        )
+    }
+
+    #[test]
+    fn the_feedforward_is_the_inverse_of_the_reference_over_the_dc_gain() {
+        let cfg = first_order();
+        let r = Reference::Sine {
+            amplitude_um: 100.0,
+            freq_hz: 10.0,
+            offset_um: 300.0,
+        };
+        let ff = feedforward(&cfg, &model(), (-50.0, 500.0), &r, 5000).unwrap();
+        assert!((ff.dc_gain_um_per_v - 2.0).abs() < 1e-9);
+        // Through the model, the voltage gives r / 2 one period ahead.
+        let w = model().apply(&ff.voltage_v);
+        for (k, wk) in w.iter().enumerate() {
+            let want = r.at((k + 1) as f64 * 20e-6, k + 1) / 2.0;
+            assert!((wk - want).abs() < 1e-9 * 550.0, "{k}: {wk} against {want}");
+        }
+        assert_eq!(ff.saturated, 0);
+    }
+
+    #[test]
+    fn the_exact_inverse_tracks_and_the_uncompensated_loop_does_not() {
+        let cfg = first_order();
+        let r = Reference::Triangle {
+            amplitude_um: 600.0,
+            period_s: 0.1,
+        };
+        let c = compare(
+            &cfg,
+            &Drive::OpenFeedforward,
+            &model(),
+            (-50.0, 500.0),
+            &r,
+            0.3,
+            0.1,
+        )
+        .unwrap();
+        assert!(
+            c.without.peak_error_um > 20.0,
+            "{}",
+            c.without.peak_error_um
+        );
+        // What is left is the 1 kHz pole's lag, 600 um / 50 ms x 0.16 ms = 1.9 um.
+        assert!(c.with.peak_error_um < 2.0, "{}", c.with.peak_error_um);
+        assert!(c.with.peak_error_um < 0.1 * c.without.peak_error_um);
+        let pi = Drive::Closed(Pid::pi(0.05, 500.0));
+        let c = compare(&cfg, &pi, &model(), (-50.0, 500.0), &r, 0.3, 0.1).unwrap();
+        assert!(c.with.peak_error_um < 0.2 * c.without.peak_error_um);
+    }
+
+    #[test]
+    fn a_recorded_voltage_or_a_second_feedforward_is_refused() {
+        let cfg = first_order();
+        let r = Reference::Triangle {
+            amplitude_um: 1.0,
+            period_s: 0.1,
+        };
+        let e = compare(
+            &cfg,
+            &Drive::OpenVoltage(vec![0.0; 10]),
+            &model(),
+            (-50.0, 500.0),
+            &r,
+            0.1,
+            0.0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("recorded voltage"), "{e}");
+        let mut twice = cfg.clone();
+        twice.feedforward_v = Some(vec![0.0; 10]);
+        let e = compare(
+            &twice,
+            &Drive::OpenFeedforward,
+            &model(),
+            (-50.0, 500.0),
+            &r,
+            0.1,
+            0.0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("feedforward already"), "{e}");
+    }
+}

@@ -104,6 +104,9 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
             s.duration_s * 1e3
         );
         println!("  plant:        {} ({})", s.plant.name, s.plant.source_name);
+        if let Some(h) = &s.cfg.hysteresis {
+            println!("  hysteresis:   {}", describe(h));
+        }
         println!("  compensator:  inverse of {model_name}, {drive}");
         println!(
             "  scored from   {:.1} ms (the first 10 % left out)",
@@ -136,6 +139,21 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
         }
     }
     Ok(())
+}
+
+/// The chain in front of the plant, as the report's `hysteresis:` line gives it.
+pub(super) fn describe(h: &plant::hysteresis::Hysteresis) -> String {
+    let mut parts = vec![format!("{} plays", h.pi.len())];
+    if !h.poly.is_empty() {
+        parts.push(format!("output polynomial of degree {}", h.poly.len()));
+    }
+    if let Some(c) = &h.creep {
+        parts.push(format!("{} creep lags", c.len()));
+    }
+    format!(
+        "{} between the voltage and the plant ([hysteresis])",
+        parts.join(", ")
+    )
 }
 
 fn draw_comparison(path: &Path, c: &Comparison, s: &Setup) -> Result<()> {

@@ -257,6 +257,9 @@ pub(super) fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
     println!("  plant:      {} ({})", s.plant.name, s.plant.source_name);
     println!("  controller: {ctrl}");
     println!("  loop:       {}", describe_loop(s, args));
+    if let Some(h) = &s.cfg.hysteresis {
+        println!("  hysteresis: {}", compensation::describe(h));
+    }
     println!();
     let row = |k: &str, v: String| println!("  {k:<28} {v}");
     if let Some(i) = &m.step {
