@@ -161,7 +161,7 @@ pub fn run(a: &HysteresisArgs) -> Result<()> {
             let (m, reversed) = orient(&m, &data, spec.sensor_gain);
             if reversed {
                 notes.push(format!(
-                    "the record's output falls as its input rises: it is in the sensor's frame, the actuator taken times the sensor gain {}",
+                    "the record's output moves against the actuator model's DC gain: it is in the sensor's frame, the actuator taken times the sensor gain {}",
                     spec.sensor_gain
                 ));
             }
