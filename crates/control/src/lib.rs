@@ -20,6 +20,8 @@
 //! - [`lyap::step_ise`]: the exact ISE of a step; [`tuning`]: Ziegler-Nichols (thesis
 //!   Table 5.2), ISE-optimal PI/PID/PI-D, and the Ms/Mt-constrained PID solved as a
 //!   sequence of linear programs with clarabel.
+//! - [`scan`]: scan references and metrics, ZPETC inverse feedforward and iterative
+//!   learning control with its convergence check, run through the sampled loop.
 //!
 //! ```
 //! use control::{Pid, stepinfo::{step_info, StepInfoOptions}};
@@ -52,6 +54,7 @@ pub mod reference;
 pub mod report;
 pub mod rootlocus;
 pub mod sampled;
+pub mod scan;
 pub mod stepinfo;
 pub mod tuning;
 

@@ -73,6 +73,41 @@ pub enum Reference {
         /// Values (um), one per controller period.
         values_um: Vec<f64>,
     },
+    /// A triangle scan between 0 and `amplitude_um` whose turn-arounds are rounded:
+    /// `rounding` is the fraction of each half period spent turning around, with a
+    /// raised-cosine velocity (see [`crate::scan::profile::rounded_triangle`]).
+    ScanTriangle {
+        /// Peak of the scan (um).
+        amplitude_um: f64,
+        /// Period of one up-and-down scan (s).
+        period_s: f64,
+        /// Fraction of each half period spent turning around, in [0, 1).
+        rounding: f64,
+    },
+    /// One axis of a raster frame of `lines` lines, each line a rounded triangle (trace
+    /// and retrace) of `line_um` over `line_period_s`: the fast axis, or (`slow`) the
+    /// slow axis, which steps over by `step_um` at the start of each line and returns
+    /// at the start of the next frame.
+    Raster {
+        /// Fast-axis amplitude (um).
+        line_um: f64,
+        /// Period of one line, trace and retrace (s).
+        line_period_s: f64,
+        /// Lines per frame.
+        lines: usize,
+        /// Slow-axis step between lines (um).
+        step_um: f64,
+        /// Turn-around fraction (of each half line for the fast axis, of each line for
+        /// the slow axis's step).
+        rounding: f64,
+        /// The slow axis instead of the fast one.
+        slow: bool,
+    },
+    /// One period of a user profile at the controller rate, repeated.
+    Periodic {
+        /// Values (um) of one period, one per controller period.
+        values_um: Vec<f64>,
+    },
 }
 
 impl Reference {
@@ -143,7 +178,48 @@ impl Reference {
                     );
                 }
             }
-            Reference::Samples { values_um } => {
+            Reference::ScanTriangle {
+                amplitude_um,
+                period_s,
+                rounding,
+            } => {
+                if !(finite(*amplitude_um)
+                    && *period_s > 0.0
+                    && period_s.is_finite()
+                    && (0.0..1.0).contains(rounding))
+                {
+                    return bad(
+                        "triangle",
+                        format!(
+                            "amplitude {amplitude_um} um, period {period_s} s, rounding {rounding} (in [0, 1))"
+                        ),
+                    );
+                }
+            }
+            Reference::Raster {
+                line_um,
+                line_period_s,
+                lines,
+                step_um,
+                rounding,
+                ..
+            } => {
+                if !(finite(*line_um)
+                    && finite(*step_um * *lines as f64)
+                    && *lines >= 1
+                    && *line_period_s > 0.0
+                    && line_period_s.is_finite()
+                    && (0.0..1.0).contains(rounding))
+                {
+                    return bad(
+                        "raster",
+                        format!(
+                            "{lines} lines of {line_um} um over {line_period_s} s, step {step_um} um, rounding {rounding}"
+                        ),
+                    );
+                }
+            }
+            Reference::Samples { values_um } | Reference::Periodic { values_um } => {
                 if values_um.is_empty() {
                     return bad("reference samples", "no samples".into());
                 }
@@ -181,6 +257,13 @@ impl Reference {
             Reference::Doublet { t0_s, width_s, .. } => Some(t0_s + 4.0 * width_s),
             Reference::Samples { values_um } => Some(values_um.len() as f64 * ts_s),
             Reference::Triangle { period_s, .. } => Some(2.0 * period_s),
+            Reference::ScanTriangle { period_s, .. } => Some(2.0 * period_s),
+            Reference::Raster {
+                line_period_s,
+                lines,
+                ..
+            } => Some(*lines as f64 * line_period_s),
+            Reference::Periodic { values_um } => Some(values_um.len() as f64 * ts_s),
             _ => None,
         }
     }
@@ -244,6 +327,37 @@ impl Reference {
             }
             Reference::Samples { values_um } => {
                 *values_um.get(k).or(values_um.last()).unwrap_or(&0.0)
+            }
+            Reference::ScanTriangle {
+                amplitude_um,
+                period_s,
+                rounding,
+            } => amplitude_um * crate::scan::profile::rounded_triangle(t / period_s, *rounding),
+            Reference::Raster {
+                line_um,
+                line_period_s,
+                lines,
+                step_um,
+                rounding,
+                slow,
+            } => {
+                if *slow {
+                    step_um
+                        * crate::scan::profile::raster_slow(
+                            t / (line_period_s * *lines as f64),
+                            *lines,
+                            *rounding,
+                        )
+                } else {
+                    line_um * crate::scan::profile::rounded_triangle(t / line_period_s, *rounding)
+                }
+            }
+            Reference::Periodic { values_um } => {
+                if values_um.is_empty() {
+                    0.0
+                } else {
+                    values_um[k % values_um.len()]
+                }
             }
         }
     }

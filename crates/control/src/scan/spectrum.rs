@@ -1,0 +1,103 @@
+//! The DFT of one period (rustfft), planned once per period length.
+
+use std::sync::Arc;
+
+use num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+
+/// Forward and inverse DFTs of one length, with their scratch space.
+pub struct Spectrum {
+    n: usize,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+    scratch: Vec<Complex64>,
+}
+
+impl Spectrum {
+    /// DFTs of `n` points.
+    pub fn new(n: usize) -> Spectrum {
+        let mut p = FftPlanner::new();
+        let fwd = p.plan_fft_forward(n);
+        let inv = p.plan_fft_inverse(n);
+        let len = fwd
+            .get_inplace_scratch_len()
+            .max(inv.get_inplace_scratch_len());
+        Spectrum {
+            n,
+            fwd,
+            inv,
+            scratch: vec![Complex64::new(0.0, 0.0); len],
+        }
+    }
+
+    /// The DFT of a real signal (all `n` bins).
+    pub fn forward(&mut self, x: &[f64]) -> Vec<Complex64> {
+        let mut b: Vec<Complex64> = x.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+        self.fwd.process_with_scratch(&mut b, &mut self.scratch);
+        b
+    }
+
+    /// The DFTs of two real signals at once (`a + j b` in one transform).
+    pub fn forward_pair(&mut self, a: &[f64], b: &[f64]) -> (Vec<Complex64>, Vec<Complex64>) {
+        let n = self.n;
+        let mut z: Vec<Complex64> = a
+            .iter()
+            .zip(b)
+            .map(|(&x, &y)| Complex64::new(x, y))
+            .collect();
+        self.fwd.process_with_scratch(&mut z, &mut self.scratch);
+        let mut fa = Vec::with_capacity(n);
+        let mut fb = Vec::with_capacity(n);
+        for k in 0..n {
+            let zk = z[k];
+            let zc = z[(n - k) % n].conj();
+            fa.push(0.5 * (zk + zc));
+            fb.push(Complex64::new(0.0, -0.5) * (zk - zc));
+        }
+        (fa, fb)
+    }
+
+    /// The real signal of a Hermitian spectrum (the imaginary rounding dropped).
+    pub fn inverse(&mut self, x: &mut [Complex64]) -> Vec<f64> {
+        self.inv.process_with_scratch(x, &mut self.scratch);
+        let s = 1.0 / self.n as f64;
+        x.iter().map(|v| v.re * s).collect()
+    }
+}
+
+/// The frequency of DFT bin `k` of `n` at period `ts_s`, negative above `n / 2`.
+pub fn bin_hz(k: usize, n: usize, ts_s: f64) -> f64 {
+    let k = k as f64;
+    let n_f = n as f64;
+    if k <= n_f / 2.0 {
+        k / (n_f * ts_s)
+    } else {
+        (k - n_f) / (n_f * ts_s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pair_transform_splits_two_real_signals() {
+        let n = 12;
+        let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| (i as f64 * 0.3).cos() + 0.1 * i as f64)
+            .collect();
+        let mut sp = Spectrum::new(n);
+        let (fa, fb) = sp.forward_pair(&a, &b);
+        let (ga, gb) = (sp.forward(&a), sp.forward(&b));
+        for k in 0..n {
+            assert!((fa[k] - ga[k]).norm() < 1e-12 && (fb[k] - gb[k]).norm() < 1e-12);
+        }
+        let back = sp.inverse(&mut ga.clone());
+        for i in 0..n {
+            assert!((back[i] - a[i]).abs() < 1e-12);
+        }
+        assert_eq!(bin_hz(3, 12, 0.5), 0.5);
+        assert_eq!(bin_hz(9, 12, 0.5), -0.5);
+    }
+}
