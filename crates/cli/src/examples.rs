@@ -138,3 +138,14 @@ Examples:
   One page per command (piezoctl.1, piezoctl-tune.1, ...) into a man directory:
     piezoctl man --dir ~/.local/share/man/man1"
 );
+
+pub const SCAN: &str = examples!(
+    "\
+Examples:
+  A 1 um triangle at 100 Hz on the thesis rig (converters, noise), ZN-PI and 10 ILC iterations:
+    piezoctl scan --triangle 1um --freq 100Hz --ilc 10 --quantization --noise
+  The model-inverse feedforward alone, its feedforward written for simulate to replay:
+    piezoctl scan --triangle 1um --freq 100Hz --inverse --feedforward-out ff.csv
+  Learning with the plant gain 20 % low, traces per iteration and the error drawn:
+    piezoctl scan --triangle 1um --ilc 10 --plant-gain-error=-20% -o scan.mcap --plot scan.png --json"
+);

@@ -58,6 +58,9 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
+    /// Periodic scans: feedback alone, model-inverse feedforward (ZPETC) and iterative
+    /// learning control with its convergence check, on the sampled loop.
+    Scan(cmd::scan::ScanArgs),
     /// Noise budget of the sampled loop: each source through its path, nm RMS, 6-sigma resolution.
     Budget(cmd::budget::BudgetArgs),
     /// The whole thesis workflow on the embedded defaults, every thesis figure (with its
@@ -81,6 +84,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(args) => cmd::compare::run(&args),
         Command::Noise(args) => cmd::noise::run(&args),
         Command::Budget(args) => cmd::budget::run(&args),
+        Command::Scan(args) => cmd::scan::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Completions(args) => cmd::shell::completions(&args),
         Command::Man(args) => cmd::shell::man(&args),

@@ -30,6 +30,7 @@ pub mod controller_file;
 pub mod csv_in;
 pub mod csv_out;
 pub mod error;
+pub mod feedforward_file;
 pub mod frf_file;
 pub mod hybas_file;
 pub mod hysteresis_file;

@@ -8,6 +8,7 @@ pub mod hybas;
 pub mod identify;
 pub mod noise;
 pub mod reproduce;
+pub mod scan;
 pub mod shell;
 pub mod simulate;
 pub mod tune;
