@@ -11,6 +11,7 @@ mod identify;
 mod lab;
 mod records;
 mod reproduce;
+mod scan;
 mod simulate;
 mod stability;
 mod step;

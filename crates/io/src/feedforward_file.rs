@@ -79,7 +79,11 @@ pub fn read_feedforward(path: &Path) -> Result<Feedforward> {
                 match k.trim() {
                     "rate_hz" => {
                         let r: f64 = val.trim().parse().map_err(|_| {
-                            bad(path, ln, format!("rate_hz '{}' is not a number", val.trim()))
+                            bad(
+                                path,
+                                ln,
+                                format!("rate_hz '{}' is not a number", val.trim()),
+                            )
                         })?;
                         if !(r > 0.0 && r <= 1e9) {
                             return Err(bad(path, ln, format!("rate_hz {r} must be in (0, 1e9]")));
@@ -119,7 +123,11 @@ pub fn read_feedforward(path: &Path) -> Result<Feedforward> {
             continue;
         };
         let r = rate.ok_or_else(|| {
-            bad(path, ln, "no '# rate_hz = ...' line before the samples".into())
+            bad(
+                path,
+                ln,
+                "no '# rate_hz = ...' line before the samples".into(),
+            )
         })?;
         if v.len() >= MAX_HELD_SAMPLES {
             return Err(bad(
@@ -139,7 +147,11 @@ pub fn read_feedforward(path: &Path) -> Result<Feedforward> {
         let (t, u) = (cols[0], cols[1]);
         if with_ref {
             let r: f64 = cols[2].trim().parse().map_err(|_| {
-                bad(path, ln, format!("reference_um '{}' is not a number", cols[2].trim()))
+                bad(
+                    path,
+                    ln,
+                    format!("reference_um '{}' is not a number", cols[2].trim()),
+                )
             })?;
             if !control::reference::reference_in_range(r) {
                 return Err(bad(
@@ -155,7 +167,11 @@ pub fn read_feedforward(path: &Path) -> Result<Feedforward> {
             .parse()
             .map_err(|_| bad(path, ln, format!("time_s '{}' is not a number", t.trim())))?;
         let u: f64 = u.trim().parse().map_err(|_| {
-            bad(path, ln, format!("feedforward_v '{}' is not a number", u.trim()))
+            bad(
+                path,
+                ln,
+                format!("feedforward_v '{}' is not a number", u.trim()),
+            )
         })?;
         if !u.is_finite() || u.abs() > 1e6 {
             return Err(bad(
@@ -187,7 +203,11 @@ pub fn read_feedforward(path: &Path) -> Result<Feedforward> {
 }
 
 /// Write `ff` to `w`, with `note` as a comment line.
-pub fn write_feedforward_to(w: &mut dyn Write, ff: &Feedforward, note: &str) -> std::io::Result<()> {
+pub fn write_feedforward_to(
+    w: &mut dyn Write,
+    ff: &Feedforward,
+    note: &str,
+) -> std::io::Result<()> {
     writeln!(w, "# piezoctl feedforward")?;
     for l in note.lines() {
         writeln!(w, "# {l}")?;
@@ -212,7 +232,12 @@ pub fn write_feedforward_to(w: &mut dyn Write, ff: &Feedforward, note: &str) -> 
 }
 
 /// Write `ff` to `path` atomically, refusing to overwrite any of `inputs`.
-pub fn write_feedforward(path: &Path, inputs: &[&Path], ff: &Feedforward, note: &str) -> Result<()> {
+pub fn write_feedforward(
+    path: &Path,
+    inputs: &[&Path],
+    ff: &Feedforward,
+    note: &str,
+) -> Result<()> {
     write_atomic(path, inputs, |w| Ok(write_feedforward_to(w, ff, note)?))
 }
 
@@ -238,7 +263,10 @@ mod tests {
         };
         write_feedforward(&p, &[], &with, "").unwrap();
         assert_eq!(read_feedforward(&p).unwrap(), with);
-        assert_eq!(ff.over(6), vec![0.0, 1.0 / 3.0, -2.5e-7, 499.9, 0.0, 1.0 / 3.0]);
+        assert_eq!(
+            ff.over(6),
+            vec![0.0, 1.0 / 3.0, -2.5e-7, 499.9, 0.0, 1.0 / 3.0]
+        );
     }
 
     #[test]
@@ -248,12 +276,21 @@ mod tests {
         for (text, want) in [
             ("time_s,feedforward_v\n0,1\n", "rate_hz"),
             ("# rate_hz = 50000\ntime_s,volts\n0,1\n", "line 2: header"),
-            ("# rate_hz = 50000\ntime_s,feedforward_v\n0,1\n1,2\n", "line 4: time_s 1 is not sample 1"),
-            ("# rate_hz = 50000\ntime_s,feedforward_v\n0,nan\n", "line 3: feedforward_v NaN"),
+            (
+                "# rate_hz = 50000\ntime_s,feedforward_v\n0,1\n1,2\n",
+                "line 4: time_s 1 is not sample 1",
+            ),
+            (
+                "# rate_hz = 50000\ntime_s,feedforward_v\n0,nan\n",
+                "line 3: feedforward_v NaN",
+            ),
             ("# rate_hz = -1\n", "line 1: rate_hz -1"),
             ("# rate_hz = 5\n# periodic = yes\n", "periodic 'yes'"),
             ("# rate_hz = 5\ntime_s,feedforward_v\n", "no samples"),
-            ("# rate_hz = 5\ntime_s,feedforward_v,reference_um\n0,1\n", "line 3: '0,1': expected 3 columns"),
+            (
+                "# rate_hz = 5\ntime_s,feedforward_v,reference_um\n0,1\n",
+                "line 3: '0,1': expected 3 columns",
+            ),
         ] {
             std::fs::write(&p, text).unwrap();
             let e = read_feedforward(&p).unwrap_err().to_string();

@@ -54,7 +54,7 @@ impl Default for IlcOptions {
     fn default() -> IlcOptions {
         IlcOptions {
             learning_gain: 0.5,
-            q_cutoff_hz: 2000.0,
+            q_cutoff_hz: 1000.0,
             q_order: 2,
             gain_band: 0.2,
             phase_band_deg: 20.0,

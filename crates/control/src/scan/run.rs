@@ -151,9 +151,10 @@ pub struct IterationFigures {
 #[serde(tag = "kind", rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum LearningStatus {
-    /// Every iteration ran; the last error is below the first.
+    /// Every iteration ran and the error did not grow.
     Finished,
-    /// The error of the last iteration is above that of the first.
+    /// The error of the last iteration is more than 1.5 times that of the first (and
+    /// above 0.1 % of the range).
     ErrorGrew {
         /// RMS error before learning (um).
         first_um: f64,
@@ -196,8 +197,16 @@ impl IterationFigures {
     }
 }
 
+/// Whether the error grew over the learning: by more than half its first value, and to
+/// more than 0.1 % of the range (learning from an inverse already at the converters'
+/// floor moves the error about that floor without failing).
+fn grew(first: f64, last: f64, range: f64) -> bool {
+    !(last <= 1.5 * first || last <= 1e-3 * range)
+}
+
 /// Learn over `iterations` runs from the feedforward `u0` (zeros, or a model inverse):
-/// run, learn, run ... ; `progress` sees each iteration as it ends.
+/// run, learn, run ... ; the law acts on the correction, `u_k = u0 + d_k`,
+/// `d_{k+1} = Q (d_k + L e_k)`, `d_0 = 0`. `progress` sees each iteration as it ends.
 pub fn learn(
     plan: &ScanPlan,
     design: &IlcDesign,
@@ -214,7 +223,11 @@ pub fn learn(
         )));
     }
     let mut sp = Spectrum::new(n);
-    let mut u = u0;
+    // The learning acts on the correction to the starting feedforward, so that `Q` does
+    // not filter a model inverse's own high frequencies away.
+    let base = u0;
+    let mut delta = vec![0.0; n];
+    let mut u = base.clone();
     let mut figs = Vec::with_capacity(iterations + 1);
     let mut traces = Vec::new();
     let mut k = 0;
@@ -231,7 +244,7 @@ pub fn learn(
         if diverged || k == iterations {
             let status = if diverged {
                 LearningStatus::Diverged { iteration: k }
-            } else if f.rms_error_um > figs[0].rms_error_um {
+            } else if grew(figs[0].rms_error_um, f.rms_error_um, t.metrics.range_um) {
                 LearningStatus::ErrorGrew {
                     first_um: figs[0].rms_error_um,
                     last_um: f.rms_error_um,
@@ -247,7 +260,10 @@ pub fn learn(
                 traces,
             });
         }
-        update(design, &mut sp, &mut u, &t.measured_error_um);
+        update(design, &mut sp, &mut delta, &t.measured_error_um);
+        for i in 0..n {
+            u[i] = base[i] + delta[i];
+        }
         k += 1;
     }
 }

@@ -89,7 +89,7 @@ pub struct ScanArgs {
     #[arg(long, default_value_t = 0.5)]
     pub learning_gain: f64,
     /// Cut-off of the zero-phase low-pass Q, with unit.
-    #[arg(long, value_parser = units::positive_frequency_hz, default_value = "2kHz")]
+    #[arg(long, value_parser = units::positive_frequency_hz, default_value = "1kHz")]
     pub q_cutoff: f64,
     /// Order of Q.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=8))]
@@ -203,7 +203,10 @@ fn profile(args: &ScanArgs, ts_s: f64, inputs: &mut Vec<PathBuf>) -> Result<(Ref
     } else if let Some(a) = args.raster {
         let lines = args.lines as usize;
         let label = if args.slow_axis {
-            format!("raster slow axis, {lines} lines, step {} um", args.step_over)
+            format!(
+                "raster slow axis, {lines} lines, step {} um",
+                args.step_over
+            )
         } else {
             format!("raster fast axis, {lines} lines of 0..{a} um")
         };
@@ -272,10 +275,14 @@ pub fn run(args: &ScanArgs) -> Result<()> {
         bail!("--central {}%: expected (0%, 100%]", args.central * 100.0);
     }
     if !(args.plant_gain_error > -1.0) {
-        bail!("--plant-gain-error {}%: must be above -100%", args.plant_gain_error * 100.0);
+        bail!(
+            "--plant-gain-error {}%: must be above -100%",
+            args.plant_gain_error * 100.0
+        );
     }
     let opts = options(args);
-    opts.validate().map_err(|e| anyhow::anyhow!("--learning-gain/--gain-band/--phase-band: {e}"))?;
+    opts.validate()
+        .map_err(|e| anyhow::anyhow!("--learning-gain/--gain-band/--phase-band: {e}"))?;
     let ts_s = 1.0 / args.rate;
     let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();

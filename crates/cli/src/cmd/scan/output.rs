@@ -76,7 +76,11 @@ pub(super) fn print_head(s: &Scan, args: &ScanArgs) {
         args.rate / 1e3,
         s.limits_v
             .map_or("none".into(), |(a, b)| format!("{a}..{b} V")),
-        if args.quantization { "the plant file's" } else { "ideal" },
+        if args.quantization {
+            "the plant file's"
+        } else {
+            "ideal"
+        },
         if args.noise { "on" } else { "off" },
         if args.plant_gain_error != 0.0 {
             format!(
@@ -96,9 +100,17 @@ pub(super) fn print_head(s: &Scan, args: &ScanArgs) {
         p.central * 100.0
     );
     println!();
-    line("feedback only", &s.feedback.metrics, s.feedback.saturation_fraction);
+    line(
+        "feedback only",
+        &s.feedback.metrics,
+        s.feedback.saturation_fraction,
+    );
     if let Some(i) = &s.inverse {
-        line("inverse feedforward", &i.trial.metrics, i.trial.saturation_fraction);
+        line(
+            "inverse feedforward",
+            &i.trial.metrics,
+            i.trial.saturation_fraction,
+        );
         print_inverse(s, i);
     }
 }
@@ -141,7 +153,9 @@ fn print_inverse(s: &Scan, i: &super::InverseRun) {
 
 fn range(v: &[f64]) -> (f64, f64) {
     v.iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
 }
 
 pub(super) fn print_check(c: &ConvergenceCheck, args: &ScanArgs) {
@@ -157,8 +171,9 @@ pub(super) fn print_check(c: &ConvergenceCheck, args: &ScanArgs) {
         } else {
             ""
         },
-        c.learnt_up_to_hz
-            .map_or(String::new(), |f| format!(", nothing learnt above the FRF's {f} Hz"))
+        c.learnt_up_to_hz.map_or(String::new(), |f| format!(
+            ", nothing learnt above the FRF's {f} Hz"
+        ))
     );
     println!(
         "  worst {:.4} at {:.1} Hz (nominal plant {:.4}): {}",
@@ -211,7 +226,10 @@ fn finite(x: f64) -> Value {
 
 /// Why the run failed, if it did.
 fn verdict(s: &Scan, args: &ScanArgs) -> Option<String> {
-    for (what, t) in [("feedback-only", Some(&s.feedback)), ("inverse", s.inverse.as_ref().map(|i| &i.trial))] {
+    for (what, t) in [
+        ("feedback-only", Some(&s.feedback)),
+        ("inverse", s.inverse.as_ref().map(|i| &i.trial)),
+    ] {
         if let Some(t) = t {
             if !t.status.is_finished() {
                 return Some(format!("the {what} run diverged"));
@@ -231,9 +249,9 @@ fn verdict(s: &Scan, args: &ScanArgs) -> Option<String> {
         }
     }
     match s.learning.as_ref().map(|l| l.status) {
-        Some(LearningStatus::Diverged { iteration }) => {
-            Some(format!("the learning diverged: iteration {iteration}'s run became infinite"))
-        }
+        Some(LearningStatus::Diverged { iteration }) => Some(format!(
+            "the learning diverged: iteration {iteration}'s run became infinite"
+        )),
         Some(LearningStatus::ErrorGrew { first_um, last_um }) => Some(format!(
             "the learning did not converge: the RMS error grew from {} to {}",
             nm(first_um),
@@ -290,7 +308,10 @@ fn report_json(s: &Scan, args: &ScanArgs, why: &Option<String>) -> Value {
 pub(super) fn finish(s: &Scan, args: &ScanArgs) -> Result<()> {
     let why = verdict(s, args);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report_json(s, args, &why))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report_json(s, args, &why))?
+        );
     } else if let Some(l) = &s.learning {
         let last = l.iterations.last().expect("iteration 0 always runs");
         println!();
@@ -357,9 +378,7 @@ fn write_traces(p: &Path, inputs: &[&Path], s: &Scan, rate_hz: f64) -> Result<()
     let runs = runs(s);
     let topics: Vec<[String; 4]> = runs
         .iter()
-        .map(|(n, _)| {
-            ["reference", "position", "error", "voltage"].map(|q| format!("/{n}/{q}"))
-        })
+        .map(|(n, _)| ["reference", "position", "error", "voltage"].map(|q| format!("/{n}/{q}")))
         .collect();
     let mut signals = Vec::new();
     for ((_, t), tp) in runs.iter().zip(&topics) {
@@ -381,7 +400,13 @@ fn write_traces(p: &Path, inputs: &[&Path], s: &Scan, rate_hz: f64) -> Result<()
         }
     }
     Ok(atomic::write_atomic(p, inputs, |w| {
-        Ok(mcap_out::write_from(w, &signals, rate_hz, mcap_out::Layout::Block(1000), 0)?)
+        Ok(mcap_out::write_from(
+            w,
+            &signals,
+            rate_hz,
+            mcap_out::Layout::Block(1000),
+            0,
+        )?)
     })?)
 }
 
@@ -401,7 +426,10 @@ fn draw(p: &Path, s: &Scan) -> Result<()> {
     let span = [0.0, its.last().copied().unwrap_or(1.0)];
     if !its.is_empty() {
         let mut pan = Panel::new(
-            format!("RMS error over the central {} % of each line", s.plan.central * 100.0),
+            format!(
+                "RMS error over the central {} % of each line",
+                s.plan.central * 100.0
+            ),
             "iteration",
             "RMS error (% of range)",
         )
@@ -421,9 +449,13 @@ fn draw(p: &Path, s: &Scan) -> Result<()> {
     if let Some((_, tr)) = runs.first() {
         pos = pos.dashed("reference", &t, &tr.reference_um[start(tr)..], 5);
     }
-    let mut shown: Vec<&(String, &control::Trace)> = runs.iter().take(2).collect();
-    if runs.len() > 2 {
-        shown.push(runs.last().expect("non-empty"));
+    // Feedback, the inverse, and the last iteration (iteration 0 is one of the first two).
+    let mut shown: Vec<&(String, &control::Trace)> = runs
+        .iter()
+        .filter(|(n, _)| !n.starts_with("iteration"))
+        .collect();
+    if let Some(last) = runs.last().filter(|(n, _)| n.starts_with("iteration")) {
+        shown.push(last);
     }
     for (i, (name, tr)) in shown.into_iter().enumerate() {
         pos = pos.line(name.replace('_', " "), &t, &tr.position_um[start(tr)..], i);

@@ -120,6 +120,12 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "zn-pi")]
     pub controller: String,
 
+    /// Add a feedforward voltage to the command before the limits: a file written by
+    /// `scan --feedforward-out` (its rate must be --rate; a periodic one is repeated).
+    /// Without another reference, the file's own reference is run.
+    #[arg(long, value_name = "FILE", conflicts_with = "input")]
+    pub feedforward: Option<PathBuf>,
+
     /// Open loop: the reference scaled by the inverse DC gain of the plant drives it.
     #[arg(long, conflicts_with = "input")]
     pub open_loop: bool,
@@ -378,7 +384,40 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     let ts_s = 1.0 / args.rate;
     let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
-    let (reference, label) = reference_of(args, ts_s, &mut inputs)?;
+    let (mut reference, mut label) = reference_of(args, ts_s, &mut inputs)?;
+    let ff = match &args.feedforward {
+        Some(p) => {
+            inputs.push(p.clone());
+            let ff = piezo_io::feedforward_file::read_feedforward(p)?;
+            if (ff.rate_hz - args.rate).abs() > 1e-9 * args.rate {
+                bail!(
+                    "--feedforward {}: computed at {} Hz, the loop runs at --rate {} Hz",
+                    p.display(),
+                    ff.rate_hz,
+                    args.rate
+                );
+            }
+            let own = [
+                args.step,
+                args.staircase,
+                args.triangle,
+                args.sine,
+                args.doublet,
+            ];
+            if let (true, None, Some(r)) = (
+                own.iter().all(Option::is_none),
+                &args.reference_file,
+                &ff.reference_um,
+            ) {
+                reference = Reference::Periodic {
+                    values_um: r.clone(),
+                };
+                label = format!("reference of {} (periodic: {})", p.display(), ff.periodic);
+            }
+            Some(ff)
+        }
+        None => None,
+    };
     let mut duration_s = args
         .duration
         .or(reference.natural_duration_s(ts_s))
@@ -446,7 +485,10 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             None
         },
         seed: args.seed,
-        feedforward_v: None,
+        feedforward_v: match ff {
+            Some(f) => Some(f.over(held_samples(duration_s, ts_s, "--duration")?)),
+            None => None,
+        },
         hysteresis: None,
     };
     Ok(Setup {
