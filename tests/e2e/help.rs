@@ -8,7 +8,7 @@ use std::process::Command;
 use crate::common::{ok, root, run};
 
 /// The commands in the order their examples build on each other.
-const WORKFLOW: [&str; 12] = [
+const WORKFLOW: [&str; 13] = [
     "excite",
     "simulate",
     "identify",
@@ -18,6 +18,7 @@ const WORKFLOW: [&str; 12] = [
     "noise",
     "hybas",
     "budget",
+    "scan",
     "reproduce",
     "completions",
     "man",

@@ -285,10 +285,6 @@ pub fn design(
 }
 
 /// The learning step `u <- Q (u + L e)` on one period, in place.
-pub fn update(d: &IlcDesign, sp: &mut Spectrum, u: &mut Vec<f64>, e: &[f64]) {
-    let (mut fu, fe) = sp.forward_pair(u, e);
-    for k in 0..d.n {
-        fu[k] = d.q[k] * (fu[k] + d.l[k] * fe[k]);
-    }
-    *u = sp.inverse(&mut fu);
+pub fn update(d: &IlcDesign, sp: &mut Spectrum, u: &mut [f64], e: &[f64]) {
+    sp.map_pair(u, e, |k, fu, fe| d.q[k] * (fu + d.l[k] * fe));
 }

@@ -226,7 +226,7 @@ mod tests {
 
     #[test]
     fn lag_counts_as_error_not_as_nonlinearity() {
-        let n = 1000;
+        let n: usize = 1000;
         let r: Vec<f64> = (0..2 * n)
             .map(|i| rounded_triangle(i as f64 / n as f64, 0.0))
             .collect();

@@ -11,6 +11,8 @@ pub struct Spectrum {
     fwd: Arc<dyn Fft<f64>>,
     inv: Arc<dyn Fft<f64>>,
     scratch: Vec<Complex64>,
+    buf: Vec<Complex64>,
+    out: Vec<Complex64>,
 }
 
 impl Spectrum {
@@ -27,6 +29,8 @@ impl Spectrum {
             fwd,
             inv,
             scratch: vec![Complex64::new(0.0, 0.0); len],
+            buf: Vec::new(),
+            out: Vec::new(),
         }
     }
 
@@ -55,6 +59,35 @@ impl Spectrum {
             fb.push(Complex64::new(0.0, -0.5) * (zk - zc));
         }
         (fa, fb)
+    }
+
+    /// `y = IDFT(g(k, A_k, B_k))` for the DFTs `A`, `B` of two real signals, in place in
+    /// `a`: one forward transform of `a + j b`, one inverse, no allocation after the first
+    /// call. `g` must keep the spectrum Hermitian (a real-coefficient filter does).
+    pub fn map_pair(
+        &mut self,
+        a: &mut [f64],
+        b: &[f64],
+        g: impl Fn(usize, Complex64, Complex64) -> Complex64,
+    ) {
+        let n = self.n;
+        self.buf.clear();
+        self.buf
+            .extend(a.iter().zip(b).map(|(&x, &y)| Complex64::new(x, y)));
+        self.fwd
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        self.out.clear();
+        self.out.extend((0..n).map(|k| {
+            let zk = self.buf[k];
+            let zc = self.buf[(n - k) % n].conj();
+            g(k, 0.5 * (zk + zc), Complex64::new(0.0, -0.5) * (zk - zc))
+        }));
+        self.inv
+            .process_with_scratch(&mut self.out, &mut self.scratch);
+        let s = 1.0 / n as f64;
+        for (x, v) in a.iter_mut().zip(&self.out) {
+            *x = v.re * s;
+        }
     }
 
     /// The real signal of a Hermitian spectrum (the imaginary rounding dropped).
@@ -92,6 +125,11 @@ mod tests {
         let (ga, gb) = (sp.forward(&a), sp.forward(&b));
         for k in 0..n {
             assert!((fa[k] - ga[k]).norm() < 1e-12 && (fb[k] - gb[k]).norm() < 1e-12);
+        }
+        let mut c = a.clone();
+        sp.map_pair(&mut c, &b, |_, x, y| x + 2.0 * y);
+        for i in 0..n {
+            assert!((c[i] - a[i] - 2.0 * b[i]).abs() < 1e-12);
         }
         let back = sp.inverse(&mut ga.clone());
         for i in 0..n {

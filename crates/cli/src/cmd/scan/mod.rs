@@ -268,6 +268,90 @@ fn options(args: &ScanArgs) -> IlcOptions {
     }
 }
 
+/// The loop the scan runs on (the plant off by --plant-gain-error), refused when the
+/// nominal sampled loop is unstable.
+fn loop_config(
+    args: &ScanArgs,
+    plant: &plant_file::PlantSpec,
+    c: &controller_file::ControllerSpec,
+    ts_s: f64,
+) -> Result<control::LoopConfig> {
+    let q = args.quantization;
+    let mut cfg = control::LoopConfig::ideal(
+        scan::scaled_plant(&plant.loop_ss, 1.0 + args.plant_gain_error),
+        plant.sensor_gain,
+        ts_s,
+        Some(plant.operating_v),
+    );
+    cfg.dac = if q { plant.dac } else { None };
+    cfg.decoder = if q { plant.decoder } else { None };
+    cfg.adc = if q { plant.adc } else { None };
+    if args.noise {
+        cfg.disturbance = plant.disturbance;
+        cfg.noise = plant.noise.clone();
+    }
+    cfg.seed = args.seed;
+    let closed = control::sampled::margins::SampledLoop::new(
+        &plant.loop_ss,
+        plant.sensor_gain,
+        &c.pid,
+        control::Cut::Error,
+        ts_s,
+    )?
+    .closed_loop()?;
+    if !closed.stable {
+        return Err(crate::outcome::Failed::new(format!(
+            "the sampled loop of {} under {} is unstable (largest |z| = {:.6}): no scan can run on it",
+            plant.source_name, c.name, closed.max_abs
+        ))
+        .into());
+    }
+    Ok(cfg)
+}
+
+/// Design the learning, print its check, and learn unless the check fails (and
+/// --force is not given): `s.learning` stays `None` then.
+fn learn(s: &mut Scan, args: &ScanArgs, opts: &IlcOptions, n: usize) -> Result<()> {
+    let keep = args.output.is_some() || args.plot.is_some();
+    let src = match &args.frf {
+        Some(p) => {
+            s.inputs.push(p.clone());
+            LearningSource::Frf(frf_file::read_frf(p)?)
+        }
+        None => LearningSource::Model,
+    };
+    let d = scan::ilc::design(&s.model, &src, n, opts)?;
+    if !args.json {
+        output::print_head(s, args);
+        output::print_check(&d.check, args);
+    }
+    let holds = d.check.holds;
+    s.design = Some(d);
+    if !holds && !args.force {
+        return Ok(());
+    }
+    let u0 = s
+        .inverse
+        .as_ref()
+        .map_or_else(|| vec![0.0; n], |i| i.feedforward_v.clone());
+    let json = args.json;
+    let iters = args.ilc as usize;
+    let l = scan::learn(
+        &s.plan,
+        s.design.as_ref().expect("designed above"),
+        iters,
+        u0,
+        keep,
+        &mut |f| {
+            if !json {
+                output::print_iteration(f, iters);
+            }
+        },
+    )?;
+    s.learning = Some(l);
+    Ok(())
+}
+
 /// Run `piezoctl scan`.
 pub fn run(args: &ScanArgs) -> Result<()> {
     output::check_outputs(args)?;
@@ -303,36 +387,7 @@ pub fn run(args: &ScanArgs) -> Result<()> {
             control::reference::MAX_HELD_SAMPLES
         );
     }
-    let q = args.quantization;
-    let mut cfg = control::LoopConfig::ideal(
-        scan::scaled_plant(&plant.loop_ss, 1.0 + args.plant_gain_error),
-        plant.sensor_gain,
-        ts_s,
-        Some(plant.operating_v),
-    );
-    cfg.dac = if q { plant.dac } else { None };
-    cfg.decoder = if q { plant.decoder } else { None };
-    cfg.adc = if q { plant.adc } else { None };
-    if args.noise {
-        cfg.disturbance = plant.disturbance;
-        cfg.noise = plant.noise.clone();
-    }
-    cfg.seed = args.seed;
-    let closed = control::sampled::margins::SampledLoop::new(
-        &plant.loop_ss,
-        plant.sensor_gain,
-        &c.pid,
-        control::Cut::Error,
-        ts_s,
-    )?
-    .closed_loop()?;
-    if !closed.stable {
-        return Err(crate::outcome::Failed::new(format!(
-            "the sampled loop of {} under {} is unstable (largest |z| = {:.6}): no scan can run on it",
-            plant.source_name, c.name, closed.max_abs
-        ))
-        .into());
-    }
+    let cfg = loop_config(args, &plant, &c, ts_s)?;
     let model = LoopModel::new(&plant.loop_ss, plant.sensor_gain, &c.pid, ts_s)?;
     let plan = ScanPlan {
         cfg,
@@ -387,42 +442,10 @@ pub fn run(args: &ScanArgs) -> Result<()> {
         inputs,
     };
     if args.ilc > 0 {
-        let src = match &args.frf {
-            Some(p) => {
-                s.inputs.push(p.clone());
-                LearningSource::Frf(frf_file::read_frf(p)?)
-            }
-            None => LearningSource::Model,
-        };
-        let d = scan::ilc::design(&s.model, &src, n, &opts)?;
-        if !args.json {
-            output::print_head(&s, args);
-            output::print_check(&d.check, args);
-        }
-        let holds = d.check.holds;
-        s.design = Some(d);
-        if !holds && !args.force {
+        learn(&mut s, args, &opts, n)?;
+        if s.learning.is_none() {
             return output::finish(&s, args);
         }
-        let u0 = s
-            .inverse
-            .as_ref()
-            .map_or_else(|| vec![0.0; n], |i| i.feedforward_v.clone());
-        let json = args.json;
-        let iters = args.ilc as usize;
-        let l = scan::learn(
-            &s.plan,
-            s.design.as_ref().expect("designed above"),
-            iters,
-            u0,
-            keep,
-            &mut |f| {
-                if !json {
-                    output::print_iteration(f, iters);
-                }
-            },
-        )?;
-        s.learning = Some(l);
     } else if !args.json {
         output::print_head(&s, args);
     }

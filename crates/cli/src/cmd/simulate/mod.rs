@@ -19,6 +19,7 @@ use piezo_io::plant_file::{self, BjActuator, PlantSpec};
 use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
 mod direct;
+mod feedforward;
 mod output;
 
 use direct::{direct_bj, read_input_voltage, run_direct};
@@ -385,39 +386,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
     let (mut reference, mut label) = reference_of(args, ts_s, &mut inputs)?;
-    let ff = match &args.feedforward {
-        Some(p) => {
-            inputs.push(p.clone());
-            let ff = piezo_io::feedforward_file::read_feedforward(p)?;
-            if (ff.rate_hz - args.rate).abs() > 1e-9 * args.rate {
-                bail!(
-                    "--feedforward {}: computed at {} Hz, the loop runs at --rate {} Hz",
-                    p.display(),
-                    ff.rate_hz,
-                    args.rate
-                );
-            }
-            let own = [
-                args.step,
-                args.staircase,
-                args.triangle,
-                args.sine,
-                args.doublet,
-            ];
-            if let (true, None, Some(r)) = (
-                own.iter().all(Option::is_none),
-                &args.reference_file,
-                &ff.reference_um,
-            ) {
-                reference = Reference::Periodic {
-                    values_um: r.clone(),
-                };
-                label = format!("reference of {} (periodic: {})", p.display(), ff.periodic);
-            }
-            Some(ff)
-        }
-        None => None,
-    };
+    let ff = feedforward::of(args, &mut reference, &mut label, &mut inputs)?;
     let mut duration_s = args
         .duration
         .or(reference.natural_duration_s(ts_s))
