@@ -8,7 +8,7 @@ use std::process::Command;
 use crate::common::{ok, root, run};
 
 /// The commands in the order their examples build on each other.
-const WORKFLOW: [&str; 14] = [
+const WORKFLOW: [&str; 15] = [
     "excite",
     "simulate",
     "identify",
@@ -20,6 +20,7 @@ const WORKFLOW: [&str; 14] = [
     "noise",
     "hybas",
     "budget",
+    "scan",
     "reproduce",
     "completions",
     "man",

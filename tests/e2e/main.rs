@@ -12,6 +12,7 @@ mod identify;
 mod lab;
 mod records;
 mod reproduce;
+mod scan;
 mod simulate;
 mod stability;
 mod step;

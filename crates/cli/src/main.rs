@@ -62,6 +62,9 @@ enum Command {
     Compensate(cmd::compensate::CompensateArgs),
     /// Noise analysis of sine-driven records (thesis 2.7): SNAR and smallest displacement.
     Noise(cmd::noise::NoiseArgs),
+    /// Periodic scans: feedback alone, model-inverse feedforward (ZPETC) and iterative
+    /// learning control with its convergence check, on the sampled loop.
+    Scan(cmd::scan::ScanArgs),
     /// Noise budget of the sampled loop: each source through its path, nm RMS, 6-sigma resolution.
     Budget(cmd::budget::BudgetArgs),
     /// The whole thesis workflow on the embedded defaults, every thesis figure (with its
@@ -87,6 +90,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Hysteresis(args) => cmd::hysteresis::run(&args),
         Command::Compensate(args) => cmd::compensate::run(&args),
         Command::Budget(args) => cmd::budget::run(&args),
+        Command::Scan(args) => cmd::scan::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Completions(args) => cmd::shell::completions(&args),
         Command::Man(args) => cmd::shell::man(&args),

@@ -10,6 +10,7 @@ pub mod hysteresis;
 pub mod identify;
 pub mod noise;
 pub mod reproduce;
+pub mod scan;
 pub mod shell;
 pub mod simulate;
 pub mod tune;

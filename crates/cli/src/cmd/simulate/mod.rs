@@ -20,6 +20,7 @@ use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
 mod compensation;
 mod direct;
+mod feedforward;
 mod output;
 
 use direct::{direct_bj, read_input_voltage, run_direct};
@@ -120,6 +121,12 @@ pub struct SimulateArgs {
     /// (Eqs 4.9-4.10) or a controller file (TOML, as written by `piezoctl tune`).
     #[arg(long, default_value = "zn-pi")]
     pub controller: String,
+
+    /// Add a feedforward voltage to the command before the limits: a file written by
+    /// `scan --feedforward-out` (its rate must be --rate; a periodic one is repeated).
+    /// Without another reference, the file's own reference is run.
+    #[arg(long, value_name = "FILE", conflicts_with = "input")]
+    pub feedforward: Option<PathBuf>,
 
     /// Open loop: the reference scaled by the inverse DC gain of the plant drives it.
     #[arg(long, conflicts_with = "input")]
@@ -386,7 +393,8 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
     let ts_s = 1.0 / args.rate;
     let plant = plant_file::load_plant(&plant_file::plant_source(args.plant.as_deref())?)?;
     let mut inputs: Vec<PathBuf> = args.plant.iter().filter(|p| p.exists()).cloned().collect();
-    let (reference, label) = reference_of(args, ts_s, &mut inputs)?;
+    let (mut reference, mut label) = reference_of(args, ts_s, &mut inputs)?;
+    let ff = feedforward::of(args, &mut reference, &mut label, &mut inputs)?;
     let mut duration_s = args
         .duration
         .or(reference.natural_duration_s(ts_s))
@@ -454,7 +462,10 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             None
         },
         seed: args.seed,
-        feedforward_v: None,
+        feedforward_v: match ff {
+            Some(f) => Some(f.over(held_samples(duration_s, ts_s, "--duration")?)),
+            None => None,
+        },
         // The plant file's [hysteresis]/[creep] chain, its lags discretised at the rate.
         hysteresis: plant
             .hysteresis
