@@ -12,12 +12,18 @@
 //!
 //! Channel metadata: `unit`, `sample_rate_hz`, `quantity`, `layout` ("block" or "sample").
 //!
+//! The file is written as it is made: each chunk (zstd, about 768 KiB of messages before
+//! compression) goes to the output when it is full, so the memory a write takes is one
+//! chunk and the indexes (a few dozen bytes per chunk and per channel), not the file.
+//!
 //! Times start at 0 (1 January 1970 for a viewer) unless a start time is given
 //! ([`encode_from`], [`utc_ns`]: `--start-time 2026-12-16T17:00:00Z`); then `log_time`
 //! and `t0_ns` are nanoseconds since the Unix epoch, so Foxglove shows the real date.
 
 use std::collections::BTreeMap;
-use std::io::{Cursor, Write};
+use std::io::Write;
+
+use mcap::write::NoSeek;
 
 use crate::error::{Error, Result};
 
@@ -61,8 +67,8 @@ fn encoding(source: mcap::McapError) -> Error {
 }
 
 /// Write one message of channel `id` at log time `t` ns, numbering it with `seq`.
-fn send(
-    w: &mut mcap::Writer<Cursor<Vec<u8>>>,
+fn send<W: Write>(
+    w: &mut mcap::Writer<NoSeek<W>>,
     id: u16,
     seq: &mut u32,
     t: u64,
@@ -177,11 +183,26 @@ pub fn encode_from(
     layout: Layout,
     start_ns: u64,
 ) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    stream(&mut bytes, signals, sample_rate_hz, layout, start_ns)?;
+    Ok(bytes)
+}
+
+/// Write the MCAP file of `signals` into `out` chunk by chunk (no seeking: a full chunk
+/// is compressed in memory, then written, with its length known).
+fn stream<W: Write>(
+    out: W,
+    signals: &[Signal<'_>],
+    sample_rate_hz: f64,
+    layout: Layout,
+    start_ns: u64,
+) -> Result<()> {
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .profile("")
         .library(concat!("piezoctl ", env!("CARGO_PKG_VERSION")))
-        .create(Cursor::new(Vec::new()))
+        .disable_seeking(true)
+        .create(NoSeek::new(out))
         .map_err(|source| Error::McapWrite {
             what: "cannot start the MCAP writer",
             source,
@@ -243,7 +264,7 @@ pub fn encode_from(
         what: "cannot finish the MCAP file",
         source,
     })?;
-    Ok(w.into_inner().into_inner())
+    Ok(())
 }
 
 /// Write `signals` as MCAP into `out`.
@@ -264,9 +285,7 @@ pub fn write_from(
     layout: Layout,
     start_ns: u64,
 ) -> Result<()> {
-    let bytes = encode_from(signals, sample_rate_hz, layout, start_ns)?;
-    out.write_all(&bytes)?;
-    Ok(())
+    stream(out, signals, sample_rate_hz, layout, start_ns)
 }
 
 #[cfg(test)]
@@ -329,6 +348,44 @@ mod tests {
         assert_eq!((m[0].log_time, m[1].log_time), (t0, t0 + 20_000_000));
         let v: serde_json::Value = serde_json::from_slice(&m[1].data).unwrap();
         assert_eq!(v["t0_ns"].as_u64(), Some(t0 + 20_000_000));
+    }
+
+    /// A sink that keeps only the size of the largest single write.
+    struct Largest(usize, usize);
+
+    impl Write for Largest {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0 = self.0.max(b.len());
+            self.1 += b.len();
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_file_goes_out_chunk_by_chunk() {
+        // Noise does not compress: 2^19 samples make a file of several MB, and no
+        // write may be more than about one chunk (the whole file in one write is what
+        // an encoder that builds the file in memory does).
+        let mut g = plant::signal::Rng::new(7);
+        let x: Vec<f64> = (0..1 << 19).map(|_| g.normal()).collect();
+        let sig = [Signal {
+            topic: "/x",
+            unit: "V",
+            quantity: "noise",
+            values: &x,
+        }];
+        let mut sink = Largest(0, 0);
+        write(&mut sink, &sig, 50_000.0, Layout::Block(1000)).unwrap();
+        assert!(sink.1 > 4 << 20, "a file of {} bytes", sink.1);
+        assert!(sink.0 < 2 << 20, "a write of {} bytes", sink.0);
+        // The same bytes as the encoder into memory.
+        assert_eq!(
+            encode(&sig, 50_000.0, Layout::Block(1000)).unwrap().len(),
+            sink.1
+        );
     }
 
     #[test]
