@@ -27,11 +27,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::arx::arx_slices;
 use crate::error::{Result, SysidError, check_io};
-use crate::filt::{conv, filter, filter_into, filter2, reflect_unstable, spectral_radius};
+use crate::filt::{reflect_unstable, spectral_radius};
 use crate::iddata::IoData;
 use crate::iv::iv_slices;
-use crate::lsq::{lagged_regression, qr_columns, solve_dense};
+use crate::lsq::{lagged_regression, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
+
+mod pieces;
+use pieces::{Work, cost_of, linearise};
 
 /// Options of the minimisation (plain data; see [`PemOptions::validate`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -143,110 +146,8 @@ pub struct FitReport {
     pub aic: f64,
 }
 
-/// Buffers reused across cost evaluations (fresh 4 MB vectors cost page faults).
-struct Work {
-    w: Vec<f64>,
-    e: Vec<f64>,
-}
-
-fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
-    let n = y.len();
-    ws.w.resize(n, 0.0);
-    ws.e.resize(n, 0.0);
-    filter_into(&m.b_q(), &m.f, u, &mut ws.w);
-    if m.a.len() > 1 {
-        let ay = filter(&m.a, &[1.0], y);
-        for (wi, ai) in ws.w.iter_mut().zip(&ay) {
-            *wi = ai - *wi;
-        }
-    } else {
-        for (wi, yi) in ws.w.iter_mut().zip(y) {
-            *wi = yi - *wi;
-        }
-    }
-    filter_into(&m.d, &m.c, &ws.w, &mut ws.e);
-    ws.e.iter().map(|v| v * v).sum::<f64>() / n as f64
-}
-
 fn admissible(m: &PolyModel) -> bool {
     spectral_radius(&m.f) < 1.0 && spectral_radius(&m.d) < 1.0 && spectral_radius(&m.c) < 1.0
-}
-
-/// Triangular factor of `[J e]` at `m`, with the residuals' sum of squares.
-fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> crate::lsq::Triangular {
-    let n = y.len();
-    let o = m.orders();
-    let p = o.n_params();
-    let maxlag = [o.na, o.nc, o.nd, o.nf, o.nk + o.nb]
-        .into_iter()
-        .max()
-        .unwrap_or(0)
-        .max(1);
-    // Each filtered signal is stored after `maxlag` zeros, so that a regressor
-    // column with lag k is the slice starting at maxlag - k.
-    let padded = |x: &[f64], neg: bool| {
-        let mut v = Vec::with_capacity(maxlag + n);
-        v.resize(maxlag, 0.0);
-        if neg {
-            v.extend(x.iter().map(|s| -s));
-        } else {
-            v.extend_from_slice(x);
-        }
-        v
-    };
-    let w = filter(&m.b_q(), &m.f, u);
-    let v: Vec<f64> = if o.na > 0 {
-        let ay = filter(&m.a, &[1.0], y);
-        ay.iter().zip(&w).map(|(a, b)| a - b).collect()
-    } else {
-        y.iter().zip(&w).map(|(a, b)| a - b).collect()
-    };
-    let e = filter(&m.d, &m.c, &v);
-    let cf = conv(&m.c, &m.f);
-    let empty = Vec::new;
-    // sb and sf share the filter D/(C F): one interleaved pass.
-    let (sb, sf) = match (o.nb > 0, o.nf > 0) {
-        (true, true) => {
-            let (b1, f1) = filter2(&m.d, &cf, u, &w);
-            (padded(&b1, true), padded(&f1, false))
-        }
-        (true, false) => (padded(&filter(&m.d, &cf, u), true), empty()),
-        (false, true) => (empty(), padded(&filter(&m.d, &cf, &w), false)),
-        (false, false) => (empty(), empty()),
-    };
-    let sa = if o.na > 0 {
-        padded(&filter(&m.d, &m.c, y), false)
-    } else {
-        empty()
-    };
-    let (sc, sd) = match (o.nc > 0, o.nd > 0) {
-        (true, true) => {
-            let (c1, d1) = filter2(&[1.0], &m.c, &e, &v);
-            (padded(&c1, true), padded(&d1, false))
-        }
-        (true, false) => (padded(&filter(&[1.0], &m.c, &e), true), empty()),
-        (false, true) => (empty(), padded(&filter(&[1.0], &m.c, &v), false)),
-        (false, false) => (empty(), empty()),
-    };
-    let col = |lag: usize| maxlag - lag..maxlag - lag + n;
-    let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
-    for k in 1..=o.na {
-        cols.push(&sa[col(k)]);
-    }
-    for j in 0..o.nb {
-        cols.push(&sb[col(o.nk + j)]);
-    }
-    for k in 1..=o.nc {
-        cols.push(&sc[col(k)]);
-    }
-    for k in 1..=o.nd {
-        cols.push(&sd[col(k)]);
-    }
-    for k in 1..=o.nf {
-        cols.push(&sf[col(k)]);
-    }
-    cols.push(&e);
-    qr_columns(&cols)
 }
 
 /// Minimise the prediction error from the start `init` (its structure and orders fix
@@ -268,10 +169,7 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         m.f = reflect_unstable(&m.f);
         m.d = reflect_unstable(&m.d);
     }
-    let mut ws = Work {
-        w: Vec::new(),
-        e: Vec::new(),
-    };
+    let mut ws = Work::default();
     let mut cost = cost_of(&m, u, y, &mut ws);
     if !cost.is_finite() {
         return Err(SysidError::BadOption {

@@ -24,6 +24,7 @@ const G: usize = 4;
 
 #[cfg(target_arch = "x86_64")]
 mod avx;
+pub(crate) mod stream;
 
 /// Accumulates the triangular factor of a tall matrix pushed in row blocks.
 #[derive(Debug, Clone)]

@@ -1,0 +1,304 @@
+//! Filters and the tall-skinny QR run piece by piece, so that a long record costs
+//! memory in proportion to one piece, not to the record.
+//!
+//! [`Filter`] is `plant::signal::filter_into` with its state kept between pieces: the
+//! same recursion (direct form II transposed) and the same arithmetic, so the output of
+//! the pieces is, bit for bit, that of the whole signal at once. [`PieceQr`] takes the
+//! rows of a matrix in the pieces of [`PIECE_ROWS`] that [`qr_columns`] cuts them into
+//! and combines the factors as it does, so its result is [`qr_columns`]'s, bit for bit.
+//!
+//! [`qr_columns`]: super::qr_columns
+
+use super::{PIECE_ROWS, QrAccumulator, Triangular};
+
+/// `y = (b / a) x` over consecutive pieces of `x`, from rest.
+#[derive(Debug, Clone)]
+pub(crate) struct Filter {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    z: Vec<f64>,
+    /// The input delay run before the filter (a numerator with `k >= 2` leading zeros
+    /// is `q^-(k-1)` followed by the filter with one, as in `filter_into`): its last
+    /// `shift` inputs, oldest first.
+    delay: Vec<f64>,
+    shift: usize,
+    /// Samples of the delay's initial zeros still to come out (they are zeros, not
+    /// run through the recursion, as in `filter_into`).
+    idle: usize,
+    scratch: Vec<f64>,
+}
+
+impl Filter {
+    /// The filter `b / a` at rest (`a[0]` nonzero).
+    pub(crate) fn new(b: &[f64], a: &[f64]) -> Filter {
+        let lead = b.iter().take_while(|v| **v == 0.0).count();
+        let shift = if lead >= 2 && lead < b.len() {
+            lead - 1
+        } else {
+            0
+        };
+        let (b, a) = plant::signal::normalized(&b[shift..], a);
+        Filter {
+            z: vec![0.0; b.len() - 1],
+            b,
+            a,
+            delay: vec![0.0; shift],
+            shift,
+            idle: shift,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Filter the next piece `x` into `y` (same length).
+    pub(crate) fn run(&mut self, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), y.len(), "Filter::run: output length");
+        if self.shift == 0 {
+            self.recur(x, y);
+            return;
+        }
+        // The delayed input: the held samples, then x; the last `shift` are held.
+        let mut d = std::mem::take(&mut self.scratch);
+        d.clear();
+        d.extend_from_slice(&self.delay);
+        d.extend_from_slice(x);
+        let l = x.len();
+        let idle = self.idle.min(l);
+        y[..idle].fill(0.0);
+        self.idle -= idle;
+        self.recur(&d[idle..l], &mut y[idle..]);
+        self.delay.copy_from_slice(&d[l..]);
+        self.scratch = d;
+    }
+
+    fn recur(&mut self, x: &[f64], y: &mut [f64]) {
+        match self.z.len() {
+            0 => {
+                let b0 = self.b[0];
+                for (yo, &xi) in y.iter_mut().zip(x) {
+                    *yo = b0 * xi;
+                }
+            }
+            1 => self.run_m::<1>(x, y),
+            2 => self.run_m::<2>(x, y),
+            3 => self.run_m::<3>(x, y),
+            4 => self.run_m::<4>(x, y),
+            5 => self.run_m::<5>(x, y),
+            6 => self.run_m::<6>(x, y),
+            7 => self.run_m::<7>(x, y),
+            8 => self.run_m::<8>(x, y),
+            _ => self.run_dyn(x, y),
+        }
+    }
+
+    fn run_m<const M: usize>(&mut self, x: &[f64], y: &mut [f64]) {
+        let mut z = [0.0f64; M];
+        let mut bb = [0.0f64; M];
+        let mut aa = [0.0f64; M];
+        z.copy_from_slice(&self.z);
+        bb.copy_from_slice(&self.b[1..=M]);
+        aa.copy_from_slice(&self.a[1..=M]);
+        let b0 = self.b[0];
+        for (yo, &xi) in y.iter_mut().zip(x) {
+            let yi = b0 * xi + z[0];
+            for k in 0..M - 1 {
+                z[k] = bb[k] * xi - aa[k] * yi + z[k + 1];
+            }
+            z[M - 1] = bb[M - 1] * xi - aa[M - 1] * yi;
+            *yo = yi;
+        }
+        self.z.copy_from_slice(&z);
+    }
+
+    fn run_dyn(&mut self, x: &[f64], y: &mut [f64]) {
+        let (b, a, z) = (&self.b, &self.a, &mut self.z);
+        let m = z.len();
+        for (yo, &xi) in y.iter_mut().zip(x) {
+            let yi = b[0] * xi + z[0];
+            for k in 0..m - 1 {
+                z[k] = b[k + 1] * xi - a[k + 1] * yi + z[k + 1];
+            }
+            z[m - 1] = b[m] * xi - a[m] * yi;
+            *yo = yi;
+        }
+    }
+}
+
+/// A signal kept with the `lags` samples before the current piece, so that its value
+/// `k <= lags` samples back is a slice (zeros before the first sample).
+#[derive(Debug, Clone)]
+pub(crate) struct Lagged {
+    lags: usize,
+    buf: Vec<f64>,
+}
+
+impl Lagged {
+    pub(crate) fn new(lags: usize) -> Lagged {
+        Lagged {
+            lags,
+            buf: vec![0.0; lags],
+        }
+    }
+
+    /// The next piece, `len` samples, to be written (after [`Lagged::advance`]).
+    pub(crate) fn piece(&mut self, len: usize) -> &mut [f64] {
+        self.buf.resize(self.lags + len, 0.0);
+        &mut self.buf[self.lags..]
+    }
+
+    /// The current piece `k` samples back.
+    pub(crate) fn lag(&self, k: usize) -> &[f64] {
+        let len = self.buf.len() - self.lags;
+        &self.buf[self.lags - k..self.lags - k + len]
+    }
+
+    /// Keep the last `lags` samples for the next piece.
+    pub(crate) fn advance(&mut self) {
+        let l = self.buf.len();
+        self.buf.copy_within(l - self.lags.., 0);
+        self.buf.truncate(self.lags);
+    }
+}
+
+/// The triangular factor of a tall matrix whose rows come in pieces of
+/// [`PIECE_ROWS`] (the last one shorter), as [`super::qr_columns`] computes it.
+pub(crate) struct PieceQr {
+    p: usize,
+    first: Option<Triangular>,
+    all: Option<QrAccumulator>,
+    rows: usize,
+}
+
+impl PieceQr {
+    pub(crate) fn new(p: usize) -> PieceQr {
+        PieceQr {
+            p,
+            first: None,
+            all: None,
+            rows: 0,
+        }
+    }
+
+    /// Factor the next piece, given by its columns.
+    pub(crate) fn push(&mut self, cols: &[&[f64]]) {
+        debug_assert!(cols.iter().all(|c| c.len() == cols[0].len()));
+        let mut acc = QrAccumulator::new(self.p);
+        acc.push_columns(cols);
+        self.rows += cols.first().map_or(0, |c| c.len());
+        let r = acc.finish();
+        // One piece is returned as it is; from the second on, the factors are stacked
+        // and factored again, in order.
+        match (self.first.take(), &mut self.all) {
+            (None, None) => self.first = Some(r),
+            (Some(f), None) => {
+                let mut all = QrAccumulator::new(self.p);
+                stack(&mut all, &f);
+                stack(&mut all, &r);
+                self.all = Some(all);
+            }
+            (_, Some(all)) => stack(all, &r),
+        }
+    }
+
+    pub(crate) fn finish(self) -> Triangular {
+        match (self.first, self.all) {
+            (_, Some(all)) => {
+                let mut t = all.finish();
+                t.rows = self.rows;
+                t
+            }
+            (Some(f), None) => f,
+            (None, None) => QrAccumulator::new(self.p).finish(),
+        }
+    }
+}
+
+fn stack(acc: &mut QrAccumulator, r: &Triangular) {
+    let p = r.n;
+    for i in 0..p {
+        acc.push_row(&r.r[i * p..(i + 1) * p]);
+    }
+}
+
+/// The rows per piece, for callers that cut their signals.
+pub(crate) const PIECE: usize = PIECE_ROWS;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn signal(n: usize, seed: u64) -> Vec<f64> {
+        let mut g = plant::signal::Rng::new(seed);
+        (0..n).map(|_| g.normal()).collect()
+    }
+
+    #[test]
+    fn pieces_filter_as_the_whole_signal_bit_for_bit() {
+        let x = signal(10_007, 3);
+        let cases: [(&[f64], &[f64]); 6] = [
+            (&[0.5], &[2.0]),
+            (&[0.0, 0.3, -0.1], &[1.0, -1.2, 0.5]),
+            (&[0.0, 0.0, 0.0, 0.2, 0.1], &[1.0, -0.9]),
+            (&[1.0, 0.4], &[1.0, -1.5, 0.7, -0.1, 0.02]),
+            (
+                &[1.0; 11],
+                &[1.0, -0.5, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01],
+            ),
+            (&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], &[1.0]),
+        ];
+        for (b, a) in cases {
+            let whole = plant::signal::filter(b, a, &x);
+            for piece in [1, 7, 4096, 20_000] {
+                let mut f = Filter::new(b, a);
+                let mut got = vec![0.0; x.len()];
+                for (xs, ys) in x.chunks(piece).zip(got.chunks_mut(piece)) {
+                    f.run(xs, ys);
+                }
+                assert!(
+                    got.iter()
+                        .zip(&whole)
+                        .all(|(g, w)| g.to_bits() == w.to_bits()),
+                    "b {b:?} a {a:?} pieces of {piece}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pieces_factor_as_qr_columns_bit_for_bit() {
+        for m in [1000, PIECE, PIECE + 1, 2 * PIECE + 333] {
+            let cols: Vec<Vec<f64>> = (0..4).map(|s| signal(m, s)).collect();
+            let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+            let want = super::super::qr_columns(&refs);
+            let mut q = PieceQr::new(4);
+            let mut a = 0;
+            while a < m {
+                let b = (a + PIECE).min(m);
+                let sub: Vec<&[f64]> = refs.iter().map(|c| &c[a..b]).collect();
+                q.push(&sub);
+                a = b;
+            }
+            let got = q.finish();
+            assert_eq!(got.rows, want.rows, "{m} rows");
+            assert!(
+                got.r
+                    .iter()
+                    .zip(&want.r)
+                    .all(|(g, w)| g.to_bits() == w.to_bits()),
+                "{m} rows"
+            );
+        }
+    }
+
+    #[test]
+    fn lags_reach_into_the_previous_piece() {
+        let x: Vec<f64> = (1..=10).map(f64::from).collect();
+        let mut l = Lagged::new(2);
+        let mut seen = Vec::new();
+        for xs in x.chunks(3) {
+            l.piece(xs.len()).copy_from_slice(xs);
+            seen.extend_from_slice(l.lag(2));
+            l.advance();
+        }
+        assert_eq!(seen, [0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+    }
+}

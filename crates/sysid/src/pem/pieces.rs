@@ -1,0 +1,291 @@
+//! The cost and the linearisation of a prediction-error fit, run over the record piece
+//! by piece ([`crate::lsq::stream`]): the memory is a few pieces per fit, not a few
+//! copies of the record (at 2^24 samples, each copy is 134 MB), and the results are
+//! bit for bit those of the whole-signal filters and [`crate::lsq::qr_columns`].
+
+use crate::filt::conv;
+use crate::lsq::Triangular;
+use crate::lsq::stream::{Filter, Lagged, PIECE, PieceQr};
+use crate::model::PolyModel;
+
+/// Rows per piece of the cost (small enough for the cache; any size gives the same
+/// sum, which is taken in sample order).
+const COST_PIECE: usize = 8192;
+
+/// Buffers reused across cost evaluations.
+#[derive(Default)]
+pub(super) struct Work {
+    w: Vec<f64>,
+    ay: Vec<f64>,
+    e: Vec<f64>,
+}
+
+/// `V = (1/N) sum e^2`, with `e = D/C (A y - B/F u)`.
+pub(super) fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
+    let n = y.len();
+    assert_eq!(u.len(), n, "cost_of: lengths");
+    let mut fw = Filter::new(&m.b_q(), &m.f);
+    let mut fa = (m.a.len() > 1).then(|| Filter::new(&m.a, &[1.0]));
+    let mut fe = Filter::new(&m.d, &m.c);
+    let mut s = 0.0f64;
+    for (us, ys) in u.chunks(COST_PIECE).zip(y.chunks(COST_PIECE)) {
+        let l = us.len();
+        ws.w.resize(l, 0.0);
+        ws.e.resize(l, 0.0);
+        let w = &mut ws.w[..l];
+        fw.run(us, w);
+        match fa.as_mut() {
+            Some(fa) => {
+                ws.ay.resize(l, 0.0);
+                fa.run(ys, &mut ws.ay[..l]);
+                for (wi, ai) in w.iter_mut().zip(&ws.ay) {
+                    *wi = ai - *wi;
+                }
+            }
+            None => {
+                for (wi, yi) in w.iter_mut().zip(ys) {
+                    *wi = yi - *wi;
+                }
+            }
+        }
+        fe.run(w, &mut ws.e[..l]);
+        s = ws.e[..l].iter().fold(s, |acc, v| acc + v * v);
+    }
+    s / n as f64
+}
+
+/// The filter `b/a` on a signal into a lagged regressor, negated when `neg`.
+fn regressor(f: &mut Option<Filter>, lagged: &mut Lagged, x: &[f64], neg: bool) {
+    if let Some(f) = f {
+        let out = lagged.piece(x.len());
+        f.run(x, out);
+        if neg {
+            for s in out.iter_mut() {
+                *s = -*s;
+            }
+        }
+    }
+}
+
+/// Triangular factor of `[J e]` at `m`, with the residuals' sum of squares.
+pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
+    let n = y.len();
+    assert_eq!(u.len(), n, "linearise: lengths");
+    let o = m.orders();
+    let p = o.n_params();
+    let maxlag = [o.na, o.nc, o.nd, o.nf, o.nk + o.nb]
+        .into_iter()
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let cf = conv(&m.c, &m.f);
+    let when = |on: bool, b: &[f64], a: &[f64]| on.then(|| Filter::new(b, a));
+    let mut fw = Filter::new(&m.b_q(), &m.f);
+    let mut fa = when(o.na > 0, &m.a, &[1.0]);
+    let mut fe = Filter::new(&m.d, &m.c);
+    // The regressors: sb and sf through D/(C F) (of u and w), sa through D/C (of y),
+    // sc and sd through 1/C (of e and v).
+    let mut fsb = when(o.nb > 0, &m.d, &cf);
+    let mut fsf = when(o.nf > 0, &m.d, &cf);
+    let mut fsa = when(o.na > 0, &m.d, &m.c);
+    let mut fsc = when(o.nc > 0, &[1.0], &m.c);
+    let mut fsd = when(o.nd > 0, &[1.0], &m.c);
+    let [mut sa, mut sb, mut sc, mut sd, mut sf] = std::array::from_fn(|_| Lagged::new(maxlag));
+    let (mut w, mut v, mut e) = (Vec::new(), Vec::new(), Vec::new());
+    let mut q = PieceQr::new(p + 1);
+    for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
+        let l = us.len();
+        w.resize(l, 0.0);
+        v.resize(l, 0.0);
+        e.resize(l, 0.0);
+        fw.run(us, &mut w);
+        match fa.as_mut() {
+            Some(fa) => {
+                fa.run(ys, &mut v);
+                for (vi, wi) in v.iter_mut().zip(&w) {
+                    *vi -= wi;
+                }
+            }
+            None => {
+                for ((vi, yi), wi) in v.iter_mut().zip(ys).zip(&w) {
+                    *vi = yi - wi;
+                }
+            }
+        }
+        fe.run(&v, &mut e);
+        regressor(&mut fsb, &mut sb, us, true);
+        regressor(&mut fsf, &mut sf, &w, false);
+        regressor(&mut fsa, &mut sa, ys, false);
+        regressor(&mut fsc, &mut sc, &e, true);
+        regressor(&mut fsd, &mut sd, &v, false);
+        let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
+        cols.extend((1..=o.na).map(|k| sa.lag(k)));
+        cols.extend((0..o.nb).map(|j| sb.lag(o.nk + j)));
+        cols.extend((1..=o.nc).map(|k| sc.lag(k)));
+        cols.extend((1..=o.nd).map(|k| sd.lag(k)));
+        cols.extend((1..=o.nf).map(|k| sf.lag(k)));
+        cols.push(&e);
+        q.push(&cols);
+        for s in [&mut sa, &mut sb, &mut sc, &mut sd, &mut sf] {
+            s.advance();
+        }
+    }
+    q.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filt::{filter, filter_into, filter2};
+    use crate::lsq::qr_columns;
+    use crate::model::Structure;
+
+    // The whole-signal cost and linearisation these replace (as they were in pem.rs),
+    // the reference the pieces must equal bit for bit.
+    fn whole_cost(m: &PolyModel, u: &[f64], y: &[f64]) -> f64 {
+        let mut ws = (Vec::new(), Vec::new());
+        let n = y.len();
+        ws.0.resize(n, 0.0);
+        ws.1.resize(n, 0.0);
+        filter_into(&m.b_q(), &m.f, u, &mut ws.0);
+        if m.a.len() > 1 {
+            let ay = filter(&m.a, &[1.0], y);
+            for (wi, ai) in ws.0.iter_mut().zip(&ay) {
+                *wi = ai - *wi;
+            }
+        } else {
+            for (wi, yi) in ws.0.iter_mut().zip(y) {
+                *wi = yi - *wi;
+            }
+        }
+        filter_into(&m.d, &m.c, &ws.0, &mut ws.1);
+        ws.1.iter().map(|v| v * v).sum::<f64>() / n as f64
+    }
+
+    fn whole_linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
+        let n = y.len();
+        let o = m.orders();
+        let p = o.n_params();
+        let maxlag = [o.na, o.nc, o.nd, o.nf, o.nk + o.nb]
+            .into_iter()
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        // Each filtered signal is stored after `maxlag` zeros, so that a regressor
+        // column with lag k is the slice starting at maxlag - k.
+        let padded = |x: &[f64], neg: bool| {
+            let mut v = Vec::with_capacity(maxlag + n);
+            v.resize(maxlag, 0.0);
+            if neg {
+                v.extend(x.iter().map(|s| -s));
+            } else {
+                v.extend_from_slice(x);
+            }
+            v
+        };
+        let w = filter(&m.b_q(), &m.f, u);
+        let v: Vec<f64> = if o.na > 0 {
+            let ay = filter(&m.a, &[1.0], y);
+            ay.iter().zip(&w).map(|(a, b)| a - b).collect()
+        } else {
+            y.iter().zip(&w).map(|(a, b)| a - b).collect()
+        };
+        let e = filter(&m.d, &m.c, &v);
+        let cf = conv(&m.c, &m.f);
+        let empty = Vec::new;
+        // sb and sf share the filter D/(C F): one interleaved pass.
+        let (sb, sf) = match (o.nb > 0, o.nf > 0) {
+            (true, true) => {
+                let (b1, f1) = filter2(&m.d, &cf, u, &w);
+                (padded(&b1, true), padded(&f1, false))
+            }
+            (true, false) => (padded(&filter(&m.d, &cf, u), true), empty()),
+            (false, true) => (empty(), padded(&filter(&m.d, &cf, &w), false)),
+            (false, false) => (empty(), empty()),
+        };
+        let sa = if o.na > 0 {
+            padded(&filter(&m.d, &m.c, y), false)
+        } else {
+            empty()
+        };
+        let (sc, sd) = match (o.nc > 0, o.nd > 0) {
+            (true, true) => {
+                let (c1, d1) = filter2(&[1.0], &m.c, &e, &v);
+                (padded(&c1, true), padded(&d1, false))
+            }
+            (true, false) => (padded(&filter(&[1.0], &m.c, &e), true), empty()),
+            (false, true) => (empty(), padded(&filter(&[1.0], &m.c, &v), false)),
+            (false, false) => (empty(), empty()),
+        };
+        let col = |lag: usize| maxlag - lag..maxlag - lag + n;
+        let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
+        for k in 1..=o.na {
+            cols.push(&sa[col(k)]);
+        }
+        for j in 0..o.nb {
+            cols.push(&sb[col(o.nk + j)]);
+        }
+        for k in 1..=o.nc {
+            cols.push(&sc[col(k)]);
+        }
+        for k in 1..=o.nd {
+            cols.push(&sd[col(k)]);
+        }
+        for k in 1..=o.nf {
+            cols.push(&sf[col(k)]);
+        }
+        cols.push(&e);
+        qr_columns(&cols)
+    }
+
+    #[test]
+    fn pieces_equal_the_whole_signal_bit_for_bit() {
+        let mut g = plant::signal::Rng::new(11);
+        let models = [
+            PolyModel::new(
+                Structure::Bj,
+                &[],
+                &[0.02, -0.01, 0.005, 0.001],
+                &[-0.3],
+                &[-0.5],
+                &[-1.6, 1.3, -0.6, 0.2],
+                1,
+                2e-5,
+            ),
+            PolyModel::new(Structure::Oe, &[], &[0.1, 0.05], &[], &[], &[-0.9], 3, 2e-5),
+            PolyModel::new(
+                Structure::Armax,
+                &[-0.7, 0.1],
+                &[0.3],
+                &[0.2],
+                &[],
+                &[],
+                0,
+                2e-5,
+            ),
+        ];
+        for n in [1000, PIECE + 17, 2 * PIECE + 4001] {
+            let u: Vec<f64> = (0..n).map(|_| g.normal()).collect();
+            let y: Vec<f64> = u
+                .iter()
+                .enumerate()
+                .map(|(k, x)| 0.3 * x + (k as f64 * 0.01).sin() + 0.1 * g.normal())
+                .collect();
+            for m in &models {
+                let mut ws = Work::default();
+                let c = cost_of(m, &u, &y, &mut ws);
+                assert_eq!(c.to_bits(), whole_cost(m, &u, &y).to_bits(), "{n}");
+                let (got, want) = (linearise(m, &u, &y), whole_linearise(m, &u, &y));
+                assert_eq!((got.n, got.rows), (want.n, want.rows), "{n}");
+                assert!(
+                    got.r
+                        .iter()
+                        .zip(&want.r)
+                        .all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "{:?} at {n} samples",
+                    m.structure
+                );
+            }
+        }
+    }
+}
