@@ -33,7 +33,7 @@ use crate::iv::iv_slices;
 use crate::lsq::{lagged_regression, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
-mod pieces;
+pub(crate) mod pieces;
 use pieces::{Work, cost_of, linearise};
 
 /// Options of the minimisation (plain data; see [`PemOptions::validate`]).

@@ -14,14 +14,14 @@ const COST_PIECE: usize = 8192;
 
 /// Buffers reused across cost evaluations.
 #[derive(Default)]
-pub(super) struct Work {
+pub(crate) struct Work {
     w: Vec<f64>,
     ay: Vec<f64>,
     e: Vec<f64>,
 }
 
 /// `V = (1/N) sum e^2`, with `e = D/C (A y - B/F u)`.
-pub(super) fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
+pub(crate) fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
     let n = y.len();
     assert_eq!(u.len(), n, "cost_of: lengths");
     let mut fw = Filter::new(&m.b_q(), &m.f);
@@ -275,6 +275,10 @@ mod tests {
                 let mut ws = Work::default();
                 let c = cost_of(m, &u, &y, &mut ws);
                 assert_eq!(c.to_bits(), whole_cost(m, &u, &y).to_bits(), "{n}");
+                // The procedure's innovation SD takes it for the residuals' mean square.
+                let e = m.residuals(&u, &y);
+                let ms = e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64;
+                assert_eq!(c.to_bits(), ms.to_bits(), "{n}");
                 let (got, want) = (linearise(m, &u, &y), whole_linearise(m, &u, &y));
                 assert_eq!((got.n, got.rows), (want.n, want.rows), "{n}");
                 assert!(

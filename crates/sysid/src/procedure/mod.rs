@@ -201,9 +201,11 @@ pub fn identify(
         },
         (None, None) => unreachable!("every structure gives a model or a tf fit"),
     };
+    // The mean square of the residuals `m.residuals(u, y)`, taken piece by piece (the
+    // same numbers, without a copy of the record for each filter).
     let innovation_sd = model.as_ref().map(|m| {
-        let e = m.residuals(est.u(), est.y());
-        (e.iter().map(|v| v * v).sum::<f64>() / e.len().max(1) as f64).sqrt()
+        let mut ws = crate::pem::pieces::Work::default();
+        crate::pem::pieces::cost_of(m, est.u(), est.y(), &mut ws).sqrt()
     });
     Ok(IdentifyReport {
         nperseg,
