@@ -696,3 +696,19 @@ fn delay_check_corrects_the_arx_scan_on_a_multisine_record() {
     assert_eq!(check.iter().map(|c| c.0).collect::<Vec<_>>(), [1, 2, 3]);
     assert!(check[0].1 > check[1].1 + 10.0, "{check:?}");
 }
+
+/// The progress bar: hidden when stderr is not a terminal (here, a pipe), written as
+/// plain lines with `--progress`; stdout (the report) is the same either way.
+#[test]
+fn progress_bar_only_on_a_terminal_or_when_asked() {
+    let args = ["identify", "data/records/ident.mcap", "--structure", "arx"];
+    let quiet = piezoctl(&args);
+    let quiet_err = String::from_utf8_lossy(&quiet.stderr);
+    assert!(!quiet_err.contains("identify ["), "stderr: {quiet_err}");
+    let mut with = args.to_vec();
+    with.push("--progress");
+    let shown = piezoctl(&with);
+    let err = String::from_utf8_lossy(&shown.stderr);
+    assert!(err.contains("identify ["), "stderr: {err}");
+    assert_eq!(shown.stdout, quiet.stdout);
+}

@@ -6,6 +6,7 @@ use anyhow::{Result, anyhow};
 
 pub mod loop_figure;
 pub mod loop_text;
+pub mod progress;
 
 /// Write to stdout; a closed pipe (`piezoctl ... | head`) ends the output quietly instead
 /// of panicking.

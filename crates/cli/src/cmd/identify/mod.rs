@@ -20,7 +20,7 @@ use sysid::model::Structure;
 use sysid::procedure::{self, Options, Progress, Stage, Step, Structures};
 use sysid::validate::InitialState;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::args::channels::ChannelArgs;
 use crate::args::prep::{PrepArgs, prep_note};
@@ -151,6 +151,11 @@ pub struct IdentifyArgs {
     /// Print the report as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Show the progress bar on stderr even when stderr is not a terminal (then as
+    /// plain lines, at most one a second) or the record is short; by default it is
+    /// drawn only on a terminal, for records of at least 65536 samples.
+    #[arg(long)]
+    pub progress: bool,
 }
 
 impl IdentifyArgs {
@@ -180,14 +185,15 @@ impl IdentifyArgs {
 /// Records at least this long get a progress bar (on a terminal).
 const PROGRESS_MIN_SAMPLES: usize = 1 << 16;
 
-/// A bar over the stages of the fit, on stderr; hidden when stderr is not a terminal
-/// or the record is short.
-fn progress(stages: u64, samples: usize) -> ProgressBar {
-    use std::io::IsTerminal;
-    if samples < PROGRESS_MIN_SAMPLES || !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::with_draw_target(Some(stages), ProgressDrawTarget::stderr());
+/// A bar over the stages of the fit, on stderr: on a terminal for a record of at least
+/// [`PROGRESS_MIN_SAMPLES`], always with `--progress` (as plain lines when stderr is not
+/// a terminal).
+fn progress(stages: u64, samples: usize, forced: bool) -> ProgressBar {
+    let target = match crate::render::progress::target(forced) {
+        Some(t) if forced || samples >= PROGRESS_MIN_SAMPLES => t,
+        _ => return ProgressBar::hidden(),
+    };
+    let pb = ProgressBar::with_draw_target(Some(stages), target);
     if let Ok(style) =
         ProgressStyle::with_template("{spinner} identify [{bar:24}] {pos}/{len} {msg} ({elapsed})")
     {
@@ -373,7 +379,7 @@ pub fn run(a: &IdentifyArgs) -> Result<()> {
         _ => None,
     };
     let opts = a.options();
-    let pb = progress(opts.work_units(), est.data.len());
+    let pb = progress(opts.work_units(), est.data.len(), a.progress);
     let found =
         procedure::identify(
             &est.data,
