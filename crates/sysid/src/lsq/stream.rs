@@ -70,6 +70,41 @@ impl Filter {
         self.scratch = d;
     }
 
+    /// Two filters with the same coefficients on two signals, their recursions
+    /// interleaved (as `plant::signal::filter2`: the loop is not bound by the latency
+    /// of one); each output is that of its own [`Filter::run`].
+    pub(crate) fn run_pair(
+        f1: &mut Filter,
+        f2: &mut Filter,
+        (x1, y1): (&[f64], &mut [f64]),
+        (x2, y2): (&[f64], &mut [f64]),
+    ) {
+        let same = f1.shift == 0 && f2.shift == 0 && f1.b == f2.b && f1.a == f2.a;
+        if !same || x1.len() != x2.len() {
+            f1.run(x1, y1);
+            f2.run(x2, y2);
+            return;
+        }
+        assert!(
+            y1.len() == x1.len() && y2.len() == x2.len(),
+            "run_pair: lengths"
+        );
+        match f1.z.len() {
+            1 => pair_m::<1>(f1, f2, x1, x2, y1, y2),
+            2 => pair_m::<2>(f1, f2, x1, x2, y1, y2),
+            3 => pair_m::<3>(f1, f2, x1, x2, y1, y2),
+            4 => pair_m::<4>(f1, f2, x1, x2, y1, y2),
+            5 => pair_m::<5>(f1, f2, x1, x2, y1, y2),
+            6 => pair_m::<6>(f1, f2, x1, x2, y1, y2),
+            7 => pair_m::<7>(f1, f2, x1, x2, y1, y2),
+            8 => pair_m::<8>(f1, f2, x1, x2, y1, y2),
+            _ => {
+                f1.run(x1, y1);
+                f2.run(x2, y2);
+            }
+        }
+    }
+
     fn recur(&mut self, x: &[f64], y: &mut [f64]) {
         match self.z.len() {
             0 => {
@@ -121,6 +156,39 @@ impl Filter {
             *yo = yi;
         }
     }
+}
+
+fn pair_m<const M: usize>(
+    f1: &mut Filter,
+    f2: &mut Filter,
+    x1: &[f64],
+    x2: &[f64],
+    y1: &mut [f64],
+    y2: &mut [f64],
+) {
+    let mut z1 = [0.0f64; M];
+    let mut z2 = [0.0f64; M];
+    let mut bb = [0.0f64; M];
+    let mut aa = [0.0f64; M];
+    z1.copy_from_slice(&f1.z);
+    z2.copy_from_slice(&f2.z);
+    bb.copy_from_slice(&f1.b[1..=M]);
+    aa.copy_from_slice(&f1.a[1..=M]);
+    let b0 = f1.b[0];
+    for (((o1, o2), &u1), &u2) in y1.iter_mut().zip(y2.iter_mut()).zip(x1).zip(x2) {
+        let v1 = b0 * u1 + z1[0];
+        let v2 = b0 * u2 + z2[0];
+        for k in 0..M - 1 {
+            z1[k] = bb[k] * u1 - aa[k] * v1 + z1[k + 1];
+            z2[k] = bb[k] * u2 - aa[k] * v2 + z2[k + 1];
+        }
+        z1[M - 1] = bb[M - 1] * u1 - aa[M - 1] * v1;
+        z2[M - 1] = bb[M - 1] * u2 - aa[M - 1] * v2;
+        *o1 = v1;
+        *o2 = v2;
+    }
+    f1.z.copy_from_slice(&z1);
+    f2.z.copy_from_slice(&z2);
 }
 
 /// A signal kept with the `lags` samples before the current piece, so that its value
@@ -261,6 +329,28 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_pair_filters_as_two_single_filters_bit_for_bit() {
+        let (x1, x2) = (signal(9001, 5), signal(9001, 6));
+        let (b, a): (&[f64], &[f64]) = (&[1.0, -0.4, 0.1], &[1.0, -1.5, 0.7, -0.1]);
+        let (w1, w2) = (
+            plant::signal::filter(b, a, &x1),
+            plant::signal::filter(b, a, &x2),
+        );
+        let (mut f1, mut f2) = (Filter::new(b, a), Filter::new(b, a));
+        let (mut y1, mut y2) = (vec![0.0; x1.len()], vec![0.0; x2.len()]);
+        for (((a1, a2), o1), o2) in x1
+            .chunks(1000)
+            .zip(x2.chunks(1000))
+            .zip(y1.chunks_mut(1000))
+            .zip(y2.chunks_mut(1000))
+        {
+            Filter::run_pair(&mut f1, &mut f2, (a1, o1), (a2, o2));
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&y1), bits(&y2)), (bits(&w1), bits(&w2)));
     }
 
     #[test]

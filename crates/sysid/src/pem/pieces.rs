@@ -67,6 +67,29 @@ fn regressor(f: &mut Option<Filter>, lagged: &mut Lagged, x: &[f64], neg: bool) 
     }
 }
 
+type Reg<'a> = (&'a mut Option<Filter>, &'a mut Lagged, &'a [f64], bool);
+
+/// Two regressors whose filters are the same, run as a pair when both are there.
+fn pair((f1, l1, x1, n1): Reg<'_>, (f2, l2, x2, n2): Reg<'_>) {
+    match (f1.as_mut(), f2.as_mut()) {
+        (Some(a), Some(b)) => {
+            let (o1, o2) = (l1.piece(x1.len()), l2.piece(x2.len()));
+            Filter::run_pair(a, b, (x1, &mut *o1), (x2, &mut *o2));
+            for (o, neg) in [(o1, n1), (o2, n2)] {
+                if neg {
+                    for s in o.iter_mut() {
+                        *s = -*s;
+                    }
+                }
+            }
+        }
+        _ => {
+            regressor(f1, l1, x1, n1);
+            regressor(f2, l2, x2, n2);
+        }
+    }
+}
+
 /// Triangular factor of `[J e]` at `m`, with the residuals' sum of squares.
 pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
     let n = y.len();
@@ -113,11 +136,16 @@ pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
             }
         }
         fe.run(&v, &mut e);
-        regressor(&mut fsb, &mut sb, us, true);
-        regressor(&mut fsf, &mut sf, &w, false);
+        // sb/sf and sc/sd share their filters: each pair in one interleaved pass.
+        pair(
+            (&mut fsb, &mut sb, us, true),
+            (&mut fsf, &mut sf, &w, false),
+        );
         regressor(&mut fsa, &mut sa, ys, false);
-        regressor(&mut fsc, &mut sc, &e, true);
-        regressor(&mut fsd, &mut sd, &v, false);
+        pair(
+            (&mut fsc, &mut sc, &e, true),
+            (&mut fsd, &mut sd, &v, false),
+        );
         let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
         cols.extend((1..=o.na).map(|k| sa.lag(k)));
         cols.extend((0..o.nb).map(|j| sb.lag(o.nk + j)));
