@@ -13,6 +13,7 @@
 //! `PIEZO_FUZZ_CASES=1000000 cargo test --release -p piezo-io --test fuzz -- --nocapture`
 //! (each target prints its counts).
 
+mod formats;
 mod mutate;
 
 use std::path::{Path, PathBuf};

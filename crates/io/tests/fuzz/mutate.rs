@@ -41,6 +41,9 @@ pub enum Kind {
     Mcap,
     /// Text (TOML, CSV, a unit): numbers may become absurd, lines duplicated or dropped.
     Text,
+    /// A binary file without MCAP's records (MAT, NumPy, TDMS): besides the byte-level
+    /// damage, absurd f64 values (NaN, inf, 1e308, subnormal) at 8-byte boundaries.
+    Binary,
 }
 
 const HUGE: [u64; 7] = [
@@ -74,7 +77,11 @@ const ABSURD: [&str; 14] = [
 pub fn mutate(seed: &[u8], kind: Kind, rng: &mut Rng) -> Vec<u8> {
     let mut b = seed.to_vec();
     for _ in 0..1 + rng.below(4) {
-        let ops = if kind == Kind::Mcap { 9 } else { 10 };
+        let ops = match kind {
+            Kind::Mcap => 9,
+            Kind::Text => 10,
+            Kind::Binary => 8,
+        };
         match rng.below(ops) {
             0 | 1 => flip_bits(&mut b, rng),
             2 => {
@@ -92,6 +99,7 @@ pub fn mutate(seed: &[u8], kind: Kind, rng: &mut Rng) -> Vec<u8> {
             5 => huge_field(&mut b, rng),
             6 => splice(&mut b, rng),
             7 | 8 if kind == Kind::Mcap => records(&mut b, rng),
+            7 if kind == Kind::Binary => absurd_f64(&mut b, rng),
             7 => absurd_number(&mut b, rng),
             8 => lines(&mut b, rng),
             _ => absurd_number(&mut b, rng),
@@ -205,6 +213,32 @@ fn records(b: &mut Vec<u8>, rng: &mut Rng) {
             b[s + 1..s + 9].copy_from_slice(&v.to_le_bytes());
         }
     }
+}
+
+/// An absurd f64 (little- or big-endian) over 8 bytes at an 8-byte boundary, where
+/// binary formats keep their samples.
+fn absurd_f64(b: &mut [u8], rng: &mut Rng) {
+    const V: [f64; 8] = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        1e308,
+        -1e308,
+        5e-324,
+        0.0,
+        1e300,
+    ];
+    if b.len() < 8 {
+        return flip_bits(b, rng);
+    }
+    let at = rng.below(b.len() / 8) * 8;
+    let v = *rng.pick(&V);
+    let bytes = if rng.below(2) == 0 {
+        v.to_le_bytes()
+    } else {
+        v.to_be_bytes()
+    };
+    b[at..at + 8].copy_from_slice(&bytes);
 }
 
 /// A run of digits (with sign, point and exponent) replaced by an absurd number.
