@@ -286,3 +286,16 @@ fn budget_figure() {
     let (_t, dir) = figure_dir();
     figure(&dir, "budget", &["budget", "--controller", "zn-pi"], 1);
 }
+
+#[test]
+fn compare_figure() {
+    // Measured and simulated output, the residual, and the residual tests with their
+    // bounds (issue 12 item 4), on the shipped validation record (2^19 samples).
+    let (_t, dir) = figure_dir();
+    let args = [
+        "compare",
+        "data/plant/actuator_bj.toml",
+        "data/records/valid.mcap",
+    ];
+    figure(&dir, "compare", &args, 4);
+}

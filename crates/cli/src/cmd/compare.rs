@@ -31,7 +31,11 @@ use sysid::validate::{
 
 use crate::args::channels::ChannelArgs;
 use crate::args::prep::{PrepArgs, prep_note};
+use piezo_io::atomic::check_output;
 use piezo_io::plant_file::{load_plant, plant_source};
+
+mod figure;
+mod output;
 
 /// Arguments of `piezoctl compare`.
 #[derive(Debug, Args)]
@@ -53,6 +57,16 @@ pub struct CompareArgs {
     /// Print the result as JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Draw measured and simulated output, the residual, its autocorrelation and its
+    /// cross-correlation with the input, with their 99 % bounds (.svg or .png), as
+    /// MATLAB's `compare` and `resid` do.
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// Write the simulated output (initial state estimated) beside the record's input and
+    /// output: .csv (`time_s`, `input_v`, `measured_um`, `simulated_um`, the units the
+    /// record's) or .mcap (`/input`, `/measured`, `/simulated`).
+    #[arg(short = 'o', long = "out", value_name = "FILE")]
+    pub out: Option<PathBuf>,
 }
 
 /// Lags of the residual autocorrelation (1..=25, MATLAB `resid`'s default); the input
@@ -174,6 +188,14 @@ struct CompareOut {
 
 /// Run `piezoctl compare`.
 pub fn run(a: &CompareArgs) -> Result<()> {
+    // Every output is checked before any work.
+    let inputs = [a.model.as_path(), a.data.as_path()];
+    if let Some(p) = &a.plot {
+        check_output(p, "--plot", &["svg", "png"], &inputs)?;
+    }
+    if let Some(p) = &a.out {
+        check_output(p, "-o", &["csv", "mcap"], &inputs)?;
+    }
     let spec = load_plant(&plant_source(Some(&a.model))?)?;
     // A record without a time column is taken at a discrete model's own rate.
     let model_ts = spec.actuator_bj.as_ref().map(|b| b.ts_s).or_else(|| {
@@ -274,6 +296,40 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         residual_warning: warning,
         prewhitened,
     };
+    if let Some(p) = &a.out {
+        output::write(p, &inputs, d, &est.yhat)?;
+    }
+    if let Some(p) = &a.plot {
+        let t = output::times(d.len(), d.sample_rate_hz());
+        let unit = d.output().unit.as_deref().unwrap_or("");
+        let name = |p: &std::path::Path| {
+            p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            )
+        };
+        let (data_name, model_name) = (name(&a.data), name(&a.model));
+        let f = figure::CompareFigure {
+            data: &data_name,
+            model: &model_name,
+            output: match &d.output().unit {
+                Some(u) => format!("{} ({u})", d.output().name),
+                None => d.output().name.clone(),
+            },
+            t_s: &t,
+            y: d.y(),
+            yhat: &est.yhat,
+            fit_pct: est.fit_percent,
+            rms: est.rms_error,
+            unit,
+            auto: &r.autocorrelation,
+            cross: &r.cross_correlation,
+            bound: r.bound_99,
+            chance: (auto_limit, cross_limit),
+            white,
+        };
+        figure::with_panels(&f, |panels| crate::plot::draw(p, panels))?;
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());
