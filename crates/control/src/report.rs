@@ -20,7 +20,7 @@ use crate::margins::{Margins, margins_frf, margins_with};
 use crate::pid::{DerivativeOn, Pid, StandardForm};
 use crate::reference::Reference;
 use crate::rootlocus::{AxisCrossing, axis_crossings};
-use crate::sampled::margins::{SampledMargins, instability, sampled_margins};
+use crate::sampled::margins::{SampledLoop, SampledMargins, instability, sampled_margins};
 use crate::sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace, simulate};
 use crate::stepinfo::{StepInfo, StepInfoOptions, step_info};
 
@@ -250,6 +250,8 @@ pub struct LoopAnalysis {
     pub l_frf: Option<Frf>,
     /// The sampled step's trace (with a controller).
     pub trace: Option<Trace>,
+    /// The sampled loop the `sampled` margins are of (models only), for its response.
+    pub sampled_loop: Option<SampledLoop>,
 }
 
 impl LoopReport {
@@ -441,6 +443,16 @@ pub fn analyze_loop(
         l: frf.is_none().then_some(ol.l),
         l_frf,
         trace,
+        sampled_loop: match frf {
+            None => Some(SampledLoop::new(
+                &lp.p_ss,
+                lp.sensor_gain,
+                &pid,
+                opts.cut,
+                opts.ts_s,
+            )?),
+            Some(_) => None,
+        },
     })
 }
 

@@ -28,6 +28,9 @@ fn loop_figure_as_a_person_sees_it() {
     let titles = with_panels(&b, |panels| {
         let drawn = check_figure(panels);
         assert_eq!(drawn.len(), 5);
+        // Both loops drawn, labelled: the sampled one (solid) and the continuous one.
+        let labels: Vec<&str> = panels[0].series.iter().map(|s| s.label.as_str()).collect();
+        assert!(labels.contains(&"sampled L(e^jwTs)") && labels.contains(&"continuous L(jw)"));
         // Bode: the frequency axis ends at the Nyquist frequency of the 50 kHz loop.
         let fx = drawn[0].x;
         assert!((fx.hi - 25e3).abs() < 1e-6 * 25e3, "{fx:?}");
@@ -41,14 +44,26 @@ fn loop_figure_as_a_person_sees_it() {
         Ok(panels.iter().map(|p| p.title.clone()).collect::<Vec<_>>())
     })
     .unwrap();
-    // GM and PM with their frequencies on the Bode plot (the thesis's ZN loop:
-    // GM 4.13 dB, PM 92.1 deg, tests/e2e/tune.rs).
+    // GM and PM with their frequencies on the Bode plot: those of the sampled loop, which
+    // the report gives (the thesis's ZN loop at 50 kHz: GM 3.08 dB), the continuous
+    // loop's GM beside them (4.13 dB, tests/e2e/tune.rs).
+    let sm = b.report.sampled.as_ref().expect("sampled margins");
+    let gm = format!(
+        "GM {:.2} dB at {}",
+        sm.gain_margin_db.unwrap(),
+        hz(sm.gain_margin_f_hz.unwrap())
+    );
+    assert!(gm.starts_with("GM 3.08 dB"), "{gm}");
     assert!(
-        titles[0].contains("GM 4.13 dB at 2.48 kHz"),
+        titles[0].starts_with(&format!("Sampled loop |L|: {gm}, PM ")),
         "{}",
         titles[0]
     );
-    assert!(titles[0].contains("PM 92.1 deg at"), "{}", titles[0]);
+    assert!(
+        titles[0].contains("(continuous L: GM 4.13 dB)"),
+        "{}",
+        titles[0]
+    );
     assert!(titles[4].contains("limits -50 .. 500 V"), "{}", titles[4]);
 }
 
