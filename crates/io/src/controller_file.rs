@@ -164,7 +164,7 @@ fn toml_list(v: &[f64]) -> String {
 
 fn discrete_text(d: &DiscreteTable) -> String {
     let mut s = String::from("\n[discrete]\n");
-    s.push_str(&format!("ts_s = {:?}\n", d.ts_s));
+    s.push_str(&format!("ts_s = {:?}\n", crate::numfmt::tidy(d.ts_s)));
     s.push_str(&format!(
         "integrator = \"{}\"  # Ki Ts z^-1 / (1 - z^-1)\n",
         d.integrator

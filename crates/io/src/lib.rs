@@ -37,6 +37,7 @@ pub mod hysteresis_file;
 pub mod lab;
 pub mod mcap_in;
 pub mod mcap_out;
+pub mod numfmt;
 pub mod plant_file;
 pub mod record;
 pub mod source;

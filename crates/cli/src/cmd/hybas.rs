@@ -296,8 +296,10 @@ fn single(args: &HybasArgs, inputs: &Inputs) -> Result<()> {
         writeln!(out, "  w_max                  {:.4} um", sol.w_max_m * 1e6)?;
         writeln!(
             out,
-            "  Eq 5 residual          {:.1e} ({:?}, {} evaluations)",
-            sol.residual, sol.status, sol.iterations
+            "  Eq 5 residual          {:.1e} ({}, {} evaluations)",
+            sol.residual,
+            crate::render::words(&sol.status),
+            sol.iterations
         )?;
         writeln!(out, "  profile:   x (mm)     w (um)")?;
         for (x, w) in &profile {

@@ -142,7 +142,7 @@ fn actuator(id: &Identified, scale: f64) -> Result<ActuatorToml> {
             Ok(ActuatorToml {
                 source,
                 form: "bj".into(),
-                ts_s: Some(m.ts_s),
+                ts_s: Some(crate::numfmt::tidy(m.ts_s)),
                 b: Some(bj.b_q().iter().map(|v| v * scale).collect()),
                 f: Some(bj.f.clone()),
                 c: Some(bj.c.clone()),

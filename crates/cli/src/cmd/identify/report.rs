@@ -153,7 +153,7 @@ impl Report {
                 Some(p) => p.display().to_string(),
                 None => "estimation record (no --validate given)".into(),
             },
-            initial_state: format!("{:?}", opts.initial_state).to_lowercase(),
+            initial_state: crate::render::json_name(&opts.initial_state),
             resonances_hz: ascending(r.spectra.resonances.iter().map(|p| p.f_hz).collect()),
             antiresonances_hz: ascending(r.spectra.antiresonances.iter().map(|p| p.f_hz).collect()),
             low_coherence_bins: r.spectra.low_coherence.iter().filter(|&&b| b).count(),

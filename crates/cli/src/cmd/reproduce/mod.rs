@@ -502,7 +502,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
         antiresonances_hz: sp.antiresonances.iter().map(|p| p.f_hz).collect(),
         arx_delay: arx.nk,
         arx_suggested_order: arx.suggested_order,
-        bj_status: format!("{:?}", fit.status),
+        bj_status: crate::render::json_name(&fit.status),
         bj_iterations: fit.iterations,
         bj_b: fit.model.b.clone(),
         bj_c: fit.model.c.clone(),
@@ -545,7 +545,7 @@ fn text(o: &Output) -> String {
     ));
     s.push_str(&format!(
         "  BJ [4 1 1 4 1]: {} after {} iterations; B = [{}], F = [{}], C = [{}], D = [{}]\n\n",
-        e.bj_status,
+        e.bj_status.replace('_', " "),
         e.bj_iterations,
         list(&e.bj_b),
         list(&e.bj_f),

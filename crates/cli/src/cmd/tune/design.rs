@@ -275,7 +275,10 @@ fn run_ms(
         Structure::Pid => MsStructure::Pid {
             tf_s: tf_for(args, false),
         },
-        other => bail!("--method ms designs pi or pid, not {other:?}"),
+        other => bail!(
+            "--method ms designs pi or pid, not {}",
+            structure_name(other).to_lowercase()
+        ),
     };
     let opts = MsOptions {
         ms: args.ms,
@@ -291,15 +294,15 @@ fn run_ms(
     };
     if let MsStatus::Infeasible(why) = &r.status {
         bail!(
-            "the bounds Ms <= {} and Mt <= {} cannot be met by a {:?} controller with \
+            "the bounds Ms <= {} and Mt <= {} cannot be met by a {} controller with \
              integral action on this plant: {why}",
             args.ms,
             args.mt,
-            args.structure
+            structure_name(args.structure)
         );
     }
     text.push_str(&format!(
-        "Ms/Mt design ({}): Ms <= {}, Mt <= {}; {:?} after {} linear programs on {} frequencies; \
+        "Ms/Mt design ({}): Ms <= {}, Mt <= {}; {} after {} linear programs on {} frequencies; \
          achieved Ms {:.4}, Mt {:.4}{}\n",
         if args.frf.is_some() {
             "from the measured frequency response"
@@ -308,7 +311,7 @@ fn run_ms(
         },
         args.ms,
         args.mt,
-        r.status,
+        crate::render::words(&r.status),
         r.iterations,
         r.grid_points,
         r.ms_achieved,

@@ -5,8 +5,13 @@ use control::tuning::zn;
 
 pub(super) fn ise_text(label: &str, r: &IseReport) -> String {
     let mut s = format!(
-        "{label}: kp {:.6}, ki {:.6}, kd {:.6e}; exact ISE {:.5e} um^2 s ({:?}, {} iterations)\n",
-        r.pid.kp, r.pid.ki, r.pid.kd, r.ise_um2_s, r.status, r.iterations
+        "{label}: kp {:.6}, ki {:.6}, kd {:.6e}; exact ISE {:.5e} um^2 s ({}, {} iterations)\n",
+        r.pid.kp,
+        r.pid.ki,
+        r.pid.kd,
+        r.ise_um2_s,
+        crate::render::words(&r.status),
+        r.iterations
     );
     if !r.wrong_sign.is_empty() {
         s.push_str(&format!(
