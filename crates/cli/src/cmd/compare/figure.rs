@@ -139,7 +139,7 @@ pub fn with_panels<R>(
     let caveat = if f.white {
         ""
     } else {
-        "; residuals not white, the bound overstates it"
+        "; not valid, residuals not white"
     };
     let cross = band(
         f.bound,
