@@ -67,7 +67,9 @@ Examples:
   Fit %, k-step predictions and residual tests of the BJ model on the validation record:
     piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap
   The same as JSON:
-    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --json"
+    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --json
+  Drawn as MATLAB's compare and resid, the simulated output written as CSV:
+    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --plot compare.png -o sim.csv"
 );
 
 pub const TUNE: &str = examples!(
