@@ -1,17 +1,19 @@
 //! Numbers as files write them: the value the user meant, not the rounding noise of the
 //! arithmetic that produced it. `1 / (1 / 33e-6)` is `3.2999999999999996e-5` and
 //! `3 * 2e-5` is `6.000000000000001e-5`; both are within two units in the last place of
-//! a decimal of at most 15 significant digits (`3.3e-5`, `6e-5`), and [`tidy`] gives
-//! that decimal's `f64`, which Rust then prints in its shortest round-trip form. A value
+//! a decimal of at most 12 significant digits (`3.3e-5`, `6e-5`), and [`tidy`] gives
+//! that decimal's `f64`, which Rust then prints in its shortest round-trip form. Twelve
+//! digits, so that a value with real digits is hardly ever within two ulps of one (about
+//! once in a thousand), while that of one product or reciprocal of short decimals is. A value
 //! no short decimal is that close to (`1 / 30000 = 3.3333333333333335e-5`) is kept.
 
-/// `v`, or the nearest `f64` of the decimal of at most 15 significant digits within two
+/// `v`, or the nearest `f64` of the decimal of at most 12 significant digits within two
 /// units in the last place of `v` (see the module's doc). Not finite or zero: `v`.
 pub fn tidy(v: f64) -> f64 {
     if !v.is_finite() || v == 0.0 {
         return v;
     }
-    let Ok(p) = format!("{v:.14e}").parse::<f64>() else {
+    let Ok(p) = format!("{v:.11e}").parse::<f64>() else {
         return v;
     };
     let a = v.abs();
