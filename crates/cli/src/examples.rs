@@ -69,7 +69,7 @@ Examples:
   The same as JSON:
     piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --json
   Drawn as MATLAB's compare and resid, the simulated output written as CSV:
-    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --plot compare.png -o sim.csv"
+    piezoctl compare data/plant/actuator_bj.toml data/records/valid.mcap --plot c.png -o c.csv"
 );
 
 pub const TUNE: &str = examples!(
