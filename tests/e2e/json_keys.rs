@@ -11,6 +11,8 @@ use serde_json::Value;
 /// loop report.
 struct Section {
     name: String,
+    /// Invocations that make the runs' input files (their output is not looked at).
+    setup: Vec<String>,
     runs: Vec<String>,
     keys: BTreeSet<String>,
     reports: Vec<String>,
@@ -22,6 +24,7 @@ fn sections(text: &str) -> Vec<Section> {
         if let Some(h) = line.strip_prefix("## `") {
             out.push(Section {
                 name: h.trim_end_matches('`').to_string(),
+                setup: Vec::new(),
                 runs: Vec::new(),
                 keys: BTreeSet::new(),
                 reports: Vec::new(),
@@ -29,7 +32,9 @@ fn sections(text: &str) -> Vec<Section> {
             continue;
         }
         let Some(s) = out.last_mut() else { continue };
-        if let Some(r) = line.strip_prefix("Runs: `piezoctl ") {
+        if let Some(r) = line.strip_prefix("Setup: `piezoctl ") {
+            s.setup.push(r.trim_end_matches('`').to_string());
+        } else if let Some(r) = line.strip_prefix("Runs: `piezoctl ") {
             s.runs.push(r.trim_end_matches('`').to_string());
         } else if let Some(row) = line.strip_prefix("| `") {
             let (key, rest) = row.split_once('`').expect("a key in backticks");
@@ -133,6 +138,10 @@ fn every_command_prints_the_keys_docs_json_md_lists() {
             documented.extend(report.iter().map(|k| format!("{r}.{k}")));
         }
         let (mut printed, mut empty) = (BTreeSet::new(), BTreeSet::new());
+        for run in &s.setup {
+            let run = run.replace("{dir}", dir.path().to_str().unwrap());
+            ok_at_root(&run.split_whitespace().collect::<Vec<_>>());
+        }
         for run in &s.runs {
             let run = run.replace("{dir}", dir.path().to_str().unwrap());
             let args: Vec<&str> = run.split_whitespace().collect();
