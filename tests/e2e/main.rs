@@ -2,6 +2,7 @@
 mod common;
 mod controllers;
 mod excite_noise;
+mod export;
 mod figures;
 mod flags;
 mod help;

@@ -56,6 +56,7 @@ use crate::error::{ControlError, Result};
 use crate::pid::Pid;
 
 mod build;
+pub mod fixed;
 mod law;
 mod sos;
 
