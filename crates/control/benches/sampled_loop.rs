@@ -31,6 +31,24 @@ fn bench(c: &mut Criterion) {
     g.bench_function("zn_pi_saturation_metrics_only", |b| {
         b.iter(|| simulate_metrics(black_box(&base), &zn, &step, duration, &opts).unwrap())
     });
+    // A general law (issue 13): a notch in series with a PI, through the general loop.
+    let notch_pi = Drive::General(Box::new(control::controller::Controller::series(vec![
+        control::controller::Part::new(
+            "notch 1",
+            control::controller::PartKind::Notch {
+                f_hz: 2440.0,
+                zeta_zero: 0.015,
+                zeta_pole: 1.0,
+            },
+        ),
+        control::controller::Part::new(
+            "PI",
+            control::controller::PartKind::Pid(Pid::pi(2.0, 3.0e4)),
+        ),
+    ])));
+    g.bench_function("notch_pi_general_metrics_only", |b| {
+        b.iter(|| simulate_metrics(black_box(&base), &notch_pi, &step, duration, &opts).unwrap())
+    });
     let ise = Drive::Closed(Pid::pi(3030.85, 0.10));
     g.bench_function("ise_pi_saturated_oscillation", |b| {
         b.iter(|| simulate(black_box(&base), &ise, &step, duration).unwrap())
