@@ -111,6 +111,16 @@ impl GeneralLoop {
     }
 }
 
+/// The closed-loop poles of the sampled loop of `p`, `H` and the controller `c` at `ts_s`.
+pub fn closed_loop(
+    p: &Ss,
+    sensor_gain: f64,
+    c: &Controller,
+    ts_s: f64,
+) -> Result<SampledClosedLoop> {
+    GeneralLoop::new(p, sensor_gain, &c.realise(ts_s)?)?.closed_loop()
+}
+
 /// The grid of the sampled loop (rad/s, in `(0, pi / Ts)`): the plant's mode-resolving
 /// grid, the law's (its poles and zeros mapped by `ln(z) / Ts`), a linear grid of 2000
 /// points and a logarithmic one of 1200 from `1e-6` of Nyquist.

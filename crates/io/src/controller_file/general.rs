@@ -201,6 +201,14 @@ impl AnyController {
         }
     }
 
+    /// What drives the sampled loop: a PID with its anti-windup, or the general law.
+    pub fn drive(&self) -> control::sampled::Drive {
+        match &self.law {
+            ControllerLaw::Pid(p) => control::sampled::Drive::Closed(*p),
+            ControllerLaw::General(c) => control::sampled::Drive::General(Box::new(c.clone())),
+        }
+    }
+
     /// Refuse a file whose `[discrete]` table was written for another rate than the
     /// loop's `ts_s` (set by `flag`), as [`ControllerSpec::check_rate`].
     pub fn check_rate(&self, ts_s: f64, flag: &str) -> Result<()> {

@@ -14,7 +14,7 @@ use sysid::validate::InitialState;
 
 use crate::plot::{self, Panel};
 use crate::units;
-use piezo_io::controller_file::{self, AnyController, ControllerLaw};
+use piezo_io::controller_file::{self, AnyController};
 use piezo_io::plant_file::{self, BjActuator, PlantSpec};
 use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
@@ -434,11 +434,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         for w in &c.unstable_sections {
             eprintln!("note: {}: {w}", c.source_name);
         }
-        let d = match &c.law {
-            ControllerLaw::Pid(p) => Drive::Closed(*p),
-            ControllerLaw::General(g) => Drive::General(Box::new(g.clone())),
-        };
-        (d, Some(c))
+        (c.drive(), Some(c))
     };
     let u_limits_v = u_limits(args, &plant)?;
     if let (Some((lo, hi)), Some((alo, ahi))) = (u_limits_v, plant.absolute_v) {
@@ -589,14 +585,12 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             )?
             .closed_loop()?
         }),
-        Drive::General(g) => Some(
-            sampled::general::GeneralLoop::new(
-                &s.cfg.plant,
-                s.cfg.sensor_gain,
-                &g.realise(s.cfg.ts_s)?,
-            )?
-            .closed_loop()?,
-        ),
+        Drive::General(g) => Some(sampled::general::closed_loop(
+            &s.cfg.plant,
+            s.cfg.sensor_gain,
+            g,
+            s.cfg.ts_s,
+        )?),
         _ => None,
     };
     match sampled::margins::instability(closed.as_ref(), Some(&metrics.status)) {
