@@ -1,6 +1,8 @@
 // end-to-end tests
 mod common;
+mod controllers;
 mod excite_noise;
+mod export;
 mod figures;
 mod flags;
 mod help;
