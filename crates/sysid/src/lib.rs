@@ -31,6 +31,8 @@
 //!   k-step prediction, residual tests.
 //! - [`hysteresis`]: Prandtl-Ishlinskii hysteresis and creep identified in front of a
 //!   linear model, non-negative weights by constrained least squares (clarabel).
+//! - [`modal`]: modes from a measured response (peaks with coherence, a fitted modal
+//!   model: frequency, damping, residue).
 //! - [`noise`]: amplitude spectra of sine-driven records, SNAR (thesis 2.7).
 //!
 //! Errors ([`SysidError`]) are for unusable input; a fit that runs but does not
@@ -74,6 +76,7 @@ pub mod iddata;
 pub mod iv;
 pub mod lsq;
 pub mod model;
+pub mod modal;
 pub mod noise;
 pub mod pem;
 pub mod procedure;
