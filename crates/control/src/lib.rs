@@ -44,6 +44,7 @@
 
 pub mod budget;
 pub mod compensation;
+pub mod controller;
 pub mod discrete;
 pub mod error;
 pub mod freqgrid;
