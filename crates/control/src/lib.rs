@@ -45,6 +45,7 @@
 pub mod budget;
 pub mod compensation;
 pub mod controller;
+pub mod design;
 pub mod discrete;
 pub mod error;
 pub mod freqgrid;

@@ -169,7 +169,7 @@ fn quad(zeta: f64, t: f64) -> [f64; 3] {
 
 /// One part at the loop period, as a SISO discrete system (a PID's measurement path
 /// apart).
-fn part_ss(part: &Part, ts_s: f64) -> Result<(Ss, Option<Ss>)> {
+pub(crate) fn part_ss(part: &Part, ts_s: f64) -> Result<(Ss, Option<Ss>)> {
     let tb = Timebase::discrete(ts_s)?;
     Ok(match &part.kind {
         PartKind::Gain { k } => (Ss::gain(finite("gain", part, *k)?, tb), None),
@@ -303,7 +303,7 @@ fn chain(parts: &[Part], mut sig: Miso, y_index: usize, ts_s: f64) -> Result<Mis
 }
 
 /// The realisation of `c` with inputs `(r, y)`.
-pub(super) fn realise(c: &Controller, ts_s: f64) -> Result<StateSpace2> {
+pub(crate) fn realise(c: &Controller, ts_s: f64) -> Result<StateSpace2> {
     // Prefilter on r, then the error F r - y.
     let f = chain(&c.reference, Miso::gain(&[1.0, 0.0]), 1, ts_s)?;
     let e = f.plus(&Miso::gain(&[0.0, -1.0]));

@@ -56,6 +56,7 @@ use crate::error::{ControlError, Result};
 use crate::pid::Pid;
 
 mod build;
+pub(crate) use build::{part_ss, realise};
 mod law;
 mod sos;
 

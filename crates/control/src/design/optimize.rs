@@ -1,0 +1,219 @@
+//! The largest nominal bandwidth subject to every response's bounds.
+//!
+//! `min_x  -min_nominal(bw(x)) / f1 + W sum_responses shortfall(x)^2`, Nelder-Mead in the
+//! logarithms of the structure's parameters ([`super::structures`]) from the textbook
+//! start, restarted from the best point. The objective runs on the coarse grids (each
+//! response's own); a point that would become the best is checked for closed-loop
+//! stability on every response with a model first (an unstable point is never the
+//! best). The best point is then verified on the dense grids with the exact closed-loop
+//! poles; if a bound fails there (a peak between coarse grid points), the design is
+//! rerun with the bounds pulled in (cutting the margin the grid lost), at most three
+//! times.
+
+use serde::{Deserialize, Serialize};
+
+use super::evaluate::{FastLaw, Figures, figures, figures_of, shortfall};
+use super::responses::{Response, ResponseKind};
+use super::structures::{self, Method, Scales};
+use super::{Bounds, DesignOptions};
+use crate::controller::Controller;
+use crate::error::{ControlError, Result};
+use crate::tuning::neldermead;
+
+/// Weight of the bounds' shortfall against the bandwidth (in units of `f1`).
+const W: f64 = 200.0;
+
+/// How the design ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", content = "detail", rename_all = "snake_case")]
+pub enum DesignStatus {
+    /// Every bound holds on every response (dense grids, exact poles).
+    Met,
+    /// Some bound fails on some response: the best point found is reported.
+    BoundsNotMet(String),
+}
+
+/// A design and its figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DesignReport {
+    /// The designer.
+    pub method: Method,
+    /// The controller.
+    pub controller: Controller,
+    /// Its parameters, named with units.
+    pub parameters: Vec<(String, f64)>,
+    /// The textbook start it was optimised from.
+    pub start: Controller,
+    /// The start's parameters.
+    pub start_parameters: Vec<(String, f64)>,
+    /// Objective evaluations.
+    pub evaluations: usize,
+    /// Design rounds (1 unless the dense check pulled the bounds in).
+    pub rounds: usize,
+    /// Figures on every verification response (dense grids, exact poles).
+    pub figures: Vec<Figures>,
+    /// How it ended.
+    pub status: DesignStatus,
+}
+
+fn is_nominal(r: &Response) -> bool {
+    matches!(r.kind, ResponseKind::Model | ResponseKind::Measured)
+}
+
+struct Objective<'a> {
+    m: Method,
+    sc: &'a Scales,
+    coarse: &'a [Response],
+    f1: f64,
+    best: f64,
+    evals: usize,
+}
+
+impl Objective<'_> {
+    fn value(&mut self, x: &[f64]) -> f64 {
+        self.evals += 1;
+        if x.iter().any(|v| !v.is_finite() || v.abs() > 30.0) {
+            return f64::INFINITY;
+        }
+        let c = structures::controller(self.m, self.sc, x);
+        let Ok(law) = FastLaw::new(&c, self.coarse[0].ts_s) else {
+            return f64::INFINITY;
+        };
+        let mut bw = f64::INFINITY;
+        let mut pen = 0.0;
+        for r in self.coarse {
+            let fg = figures_of(r, &law, None);
+            if is_nominal(r) {
+                let top = r.f_hz[r.f_hz.len() - 1];
+                bw = bw.min(fg.bandwidth_hz.unwrap_or(top));
+            }
+            pen += shortfall(&fg, &r.bounds);
+        }
+        let v = -bw / self.f1 + W * pen;
+        if !v.is_finite() {
+            return f64::INFINITY;
+        }
+        if v < self.best {
+            if !self.stable(&c) {
+                return v + 1e3;
+            }
+            self.best = v;
+        }
+        v
+    }
+
+    fn stable(&self, c: &Controller) -> bool {
+        let Ok(d) = crate::controller::realise(c, self.coarse[0].ts_s) else {
+            return false;
+        };
+        self.coarse
+            .iter()
+            .filter_map(|r| r.model.as_ref())
+            .all(|m| super::evaluate::closed_loop_max_abs(m, &d).is_ok_and(|p| p < 1.0 - 1e-9))
+    }
+}
+
+fn tightened(r: &[Response], k: usize) -> Vec<Response> {
+    let f = k as f64;
+    r.iter()
+        .map(|x| Response {
+            bounds: Bounds {
+                gm_db: x.bounds.gm_db + 0.3 * f,
+                pm_deg: x.bounds.pm_deg + 1.0 * f,
+                ms: x.bounds.ms.map(|m| 1.0 + (m - 1.0) * (1.0 - 0.03 * f)),
+            },
+            ..x.clone()
+        })
+        .collect()
+}
+
+/// Design by `m` with scales `sc` on the coarse responses, verified on `verify`.
+pub fn design(
+    m: Method,
+    sc: &Scales,
+    coarse: &[Response],
+    verify: &[Response],
+    opts: &DesignOptions,
+) -> Result<DesignReport> {
+    opts.validate()?;
+    if coarse.is_empty() || !coarse.iter().any(is_nominal) || sc.modes.is_empty() {
+        return Err(ControlError::BadModel(
+            "a design needs a nominal response (a model or a measurement) and a mode to treat"
+                .into(),
+        ));
+    }
+    if !(sc.g0 > 0.0 && sc.g0.is_finite()) {
+        return Err(ControlError::BadModel(format!(
+            "the loop's static gain |H P(0)| = {} must be finite and nonzero",
+            sc.g0
+        )));
+    }
+    let x0 = structures::start(m, sc);
+    let start = structures::controller(m, sc, &x0);
+    let mut x = x0.clone();
+    let mut evals = 0;
+    let mut rounds = 0;
+    // Nelder-Mead evaluates about twice per iteration.
+    let per_run = (opts.max_evaluations / (2 * (opts.restarts + 1))).max(5);
+    let mut figs: Vec<Figures> = Vec::new();
+    for round in 0..4 {
+        rounds = round + 1;
+        let grid = tightened(coarse, round);
+        let mut obj = Objective {
+            m,
+            sc,
+            coarse: &grid,
+            f1: sc.modes[0].f_hz,
+            best: f64::INFINITY,
+            evals: 0,
+        };
+        let mut best = (x.clone(), obj.value(&x));
+        for _ in 0..=opts.restarts {
+            let r = neldermead::minimize(
+                |p| obj.value(p),
+                &best.0,
+                &structures::steps(&best.0),
+                per_run,
+                1e-6,
+            );
+            if r.f < best.1 && obj.stable(&structures::controller(m, sc, &r.x)) {
+                best = (r.x, r.f);
+            }
+        }
+        evals += obj.evals;
+        x = best.0;
+        let c = structures::controller(m, sc, &x);
+        figs = verify
+            .iter()
+            .map(|r| figures(r, &c))
+            .collect::<Result<Vec<_>>>()?;
+        if figs.iter().all(|f| f.meets_bounds) {
+            break;
+        }
+    }
+    let controller = structures::controller(m, sc, &x);
+    let failed: Vec<String> = figs
+        .iter()
+        .filter(|f| !f.meets_bounds)
+        .map(|f| f.response.clone())
+        .collect();
+    let status = if failed.is_empty() {
+        DesignStatus::Met
+    } else {
+        DesignStatus::BoundsNotMet(format!(
+            "the bounds fail on {} after {rounds} rounds",
+            failed.join(", ")
+        ))
+    };
+    Ok(DesignReport {
+        method: m,
+        parameters: structures::describe(m, sc, &x),
+        start_parameters: structures::describe(m, sc, &x0),
+        controller,
+        start,
+        evaluations: evals,
+        rounds,
+        figures: figs,
+        status,
+    })
+}

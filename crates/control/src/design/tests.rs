@@ -1,0 +1,91 @@
+use num_complex::Complex64;
+use plant::{Tf, Timebase, Zpk};
+
+use super::evaluate::FastLaw;
+use super::responses::from_model;
+use super::structures::{Scales, controller, start};
+use super::*;
+
+fn tf(num: &[f64], den: &[f64]) -> Zpk {
+    Tf::new(num.to_vec(), den.to_vec(), Timebase::Continuous)
+        .unwrap()
+        .to_zpk()
+        .unwrap()
+}
+
+/// Thesis Eq 3.15 and Eq 5.2.
+fn thesis() -> (Zpk, Zpk) {
+    (
+        tf(
+            &[-307.4, -5.294e7, -1.867e11, -3.105e16],
+            &[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17],
+        ),
+        tf(&[1.374e9], &[1.0, 51900.0, 1.374e9]),
+    )
+}
+
+fn scales() -> Scales {
+    Scales {
+        g0: 0.048744,
+        s0: 1.0,
+        modes: vec![ModeTarget {
+            f_hz: 2436.4,
+            damping: 0.0148,
+        }],
+    }
+}
+
+#[test]
+fn fast_law_matches_the_realisation() {
+    let sc = scales();
+    for m in [Method::NotchPi, Method::IrcPi, Method::PpfPi] {
+        let x = start(m, &sc);
+        let c = controller(m, &sc, &x);
+        let fast = FastLaw::new(&c, 20e-6).unwrap();
+        let d = c.discretize(20e-6).unwrap();
+        for f in [3.0, 400.0, 2436.0, 9000.0, 24000.0] {
+            let z = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * 20e-6);
+            let (a, b) = fast.eval(z);
+            let (p, q) = d.ss.eval(z);
+            assert!(
+                (a - p).norm() <= 1e-9 * p.norm().max(1e-3),
+                "{m:?} {f} Cr {a} {p}"
+            );
+            assert!(
+                (b - q).norm() <= 1e-9 * q.norm().max(1e-3),
+                "{m:?} {f} Cy {b} {q}"
+            );
+        }
+    }
+}
+
+#[test]
+fn notch_pi_beats_the_hand_search_on_the_thesis_rig() {
+    let (g, a) = thesis();
+    let ts = 20e-6;
+    let mk = |alpha: f64, b: Bounds, dense: bool| {
+        from_model(&g, Some(&a), -1.0, ts, alpha, b, dense).unwrap()
+    };
+    let coarse = vec![
+        mk(1.0, Bounds::NOMINAL, false),
+        mk(0.85, Bounds::PERTURBED, false),
+        mk(1.15, Bounds::PERTURBED, false),
+    ];
+    let dense = vec![
+        mk(1.0, Bounds::NOMINAL, true),
+        mk(0.85, Bounds::PERTURBED, true),
+        mk(1.15, Bounds::PERTURBED, true),
+    ];
+    let r = design(
+        Method::NotchPi,
+        &scales(),
+        &coarse,
+        &dense,
+        &DesignOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(r.status, DesignStatus::Met, "{r:#?}");
+    let bw = r.figures[0].bandwidth_hz.unwrap();
+    // The hand search of issue 13 reaches 1.06 kHz.
+    assert!(bw > 1100.0, "{bw} {r:#?}");
+}
