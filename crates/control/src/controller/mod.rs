@@ -251,8 +251,18 @@ impl Controller {
                 reason: format!("controller period {ts_s} s must be positive"),
             });
         }
-        let ss = build::realise(self, ts_s)?;
-        DiscreteController::new(ss)
+        DiscreteController::new(self.realise(ts_s)?)
+    }
+
+    /// The realisation alone (what the loop steps), without the sections.
+    pub fn realise(&self, ts_s: f64) -> Result<StateSpace2> {
+        if !(ts_s > 0.0 && ts_s.is_finite()) {
+            return Err(ControlError::InvalidParameter {
+                name: "ts_s",
+                reason: format!("controller period {ts_s} s must be positive"),
+            });
+        }
+        build::realise(self, ts_s)
     }
 }
 

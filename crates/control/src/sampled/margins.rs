@@ -411,18 +411,37 @@ pub fn sampled_margins(
 ) -> Result<SampledMargins> {
     let sl = SampledLoop::new(p, sensor_gain, pid, cut, ts_s)?;
     let g = grid(p, sensor_gain, pid, cut, ts_s, opts);
+    let lu = SampledLoop {
+        cut: Cut::PlantInput,
+        ..sl.clone()
+    }
+    .l_ss()?;
+    figures(ts_s, &sl.hp, &|z| sl.eval(z), &sl.l_ss()?, &lu, &g)
+}
+
+/// The z-domain figures of a loop given by its response `eval` on the z-plane, its
+/// realisation `l_ss` at the cut, the realisation `lu_ss` at the plant input (for the
+/// closed-loop poles) and the ZOH plant `hp`, on the grid `g` (rad/s, below Nyquist).
+pub(crate) fn figures(
+    ts_s: f64,
+    hp: &Ss,
+    eval: &dyn Fn(Complex64) -> Complex64,
+    l_ss: &Ss,
+    lu_ss: &Ss,
+    g: &[f64],
+) -> Result<SampledMargins> {
     let wn = std::f64::consts::PI / ts_s;
-    let ev = |w: f64| sl.eval_w(w);
-    let l1 = sl.eval(Complex64::new(1.0, 0.0));
+    let ev = |w: f64| eval(Complex64::from_polar(1.0, w * ts_s));
+    let l1 = eval(Complex64::new(1.0, 0.0));
     let t0 = if l1.norm().is_finite() {
         (l1 / (1.0 + l1)).norm()
     } else {
         1.0
     };
-    let mut m = on_grid(&g, &ev, t0);
+    let mut m = on_grid(g, &ev, t0);
     // Nyquist: L(-1) is real; a phase crossover when it is negative, and a candidate for
     // the extrema of |1 + L| and |T|.
-    let ln = sl.eval(Complex64::new(-1.0, 0.0));
+    let ln = eval(Complex64::new(-1.0, 0.0));
     if ln.re < 0.0 && ln.norm().is_finite() {
         m.phase_crossovers
             .push(margins::phase_crossover(wn, Complex64::new(ln.re, 0.0)));
@@ -435,10 +454,9 @@ pub fn sampled_margins(
         m.mt = Peak::new(wn, (ln / (1.0 + ln)).norm());
     }
     margins::pick(&mut m);
-    let closed_loop = sl.closed_loop()?;
-    let l_ss = sl.l_ss()?;
-    let root_locus = unit_circle_crossings(&g, &ev, &l_ss, ts_s);
-    let critical = digital_critical(&sl, &g)?;
+    let closed_loop = closed_loop_of(&closed_poles(lu_ss, 1.0)?, ts_s);
+    let root_locus = unit_circle_crossings(g, &ev, l_ss, ts_s);
+    let critical = digital_critical(hp, ts_s, g)?;
     let delay_margin_s = if closed_loop.stable {
         m.gain_crossovers
             .iter()
@@ -476,13 +494,12 @@ pub fn sampled_margins(
 
 /// The digital critical point of proportional control on `H P_d`: the smallest `K > 0`
 /// that puts a pole on the unit circle, for a stable `P_d`.
-fn digital_critical(sl: &SampledLoop, g: &[f64]) -> Result<Option<UnitCircleCrossing>> {
-    let hp = &sl.hp;
+fn digital_critical(hp: &Ss, ts_s: f64, g: &[f64]) -> Result<Option<UnitCircleCrossing>> {
     if !hp.poles()?.iter().all(|p| p.norm() < 1.0) {
         return Ok(None);
     }
-    let ev = |w: f64| hp.eval(Complex64::from_polar(1.0, w * sl.ts_s));
-    Ok(unit_circle_crossings(g, &ev, hp, sl.ts_s)
+    let ev = |w: f64| hp.eval(Complex64::from_polar(1.0, w * ts_s));
+    Ok(unit_circle_crossings(g, &ev, hp, ts_s)
         .into_iter()
         .find(|c| c.gain > 0.0))
 }

@@ -26,69 +26,17 @@ use crate::stepinfo::StepInfoOptions;
 
 mod discrete_plant;
 mod fast;
+pub mod general;
 pub mod margins;
 mod metrics;
+mod quantizer;
 mod status;
 
 use discrete_plant::FastPlant;
 use fast::fast_closed_loop;
 use metrics::Acc;
+pub use quantizer::Quantizer;
 pub use status::{Divergence, RunMetrics, RunStatus};
-
-/// Uniform quantiser with clipping: `clamp(round(x / lsb) lsb, min, max)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Quantizer {
-    /// Step between levels (in the unit of the signal it acts on).
-    pub lsb: f64,
-    /// Lowest representable value.
-    pub min: f64,
-    /// Highest representable value.
-    pub max: f64,
-}
-
-impl Quantizer {
-    /// An `bits`-bit converter spanning `[min, max]` of the signal it acts on.
-    pub fn bits(bits: u32, min: f64, max: f64) -> Result<Quantizer> {
-        if !(1..=32).contains(&bits) || !(max > min) || !min.is_finite() || !max.is_finite() {
-            return Err(ControlError::InvalidParameter {
-                name: "quantizer",
-                reason: format!("{bits} bits over [{min}, {max}]"),
-            });
-        }
-        Ok(Quantizer {
-            lsb: (max - min) / f64::powi(2.0, bits as i32),
-            min,
-            max,
-        })
-    }
-
-    /// Quantise one value.
-    #[inline]
-    pub fn apply(&self, x: f64) -> f64 {
-        ((x / self.lsb).round() * self.lsb).clamp(self.min, self.max)
-    }
-
-    /// The lowest and highest of this converter's levels inside `[lo, hi]` and its own
-    /// range. Limits applied as these, before the rounding, still hold after it (a
-    /// -50 V limit with 0.305 V steps is -49.74 V, not -50.05 V). Limits narrower than
-    /// one step give the level nearest their middle.
-    pub fn levels_within(&self, lo: f64, hi: f64) -> (f64, f64) {
-        let (lo, hi) = (lo.max(self.min), hi.min(self.max));
-        let mut a = (lo / self.lsb).ceil() * self.lsb;
-        if a < lo {
-            a += self.lsb;
-        }
-        let mut b = (hi / self.lsb).floor() * self.lsb;
-        if b > hi {
-            b -= self.lsb;
-        }
-        if a > b {
-            let m = self.apply(0.5 * (lo + hi));
-            return (m, m);
-        }
-        (a, b)
-    }
-}
 
 /// The low-frequency disturbance of thesis 2.7: a sinusoid added to the displacement,
 /// its frequency uniform in a band and its peak amplitude normal (truncated at zero),
@@ -121,6 +69,10 @@ pub struct SensorNoise {
 pub enum Drive {
     /// Closed loop with a PID-family controller.
     Closed(Pid),
+    /// Closed loop with a general linear controller, the law `u = Cr r - Cy y` of
+    /// [`crate::controller`] at the loop period; no anti-windup (the command is clamped,
+    /// the law's states run on). A lone PID part is better run as `Closed`.
+    General(Box<crate::controller::Controller>),
     /// Open loop: `u = r / K_dc`, the reference scaled by the inverse DC gain of `H P`.
     OpenFeedforward,
     /// Open loop with a recorded voltage, one sample per controller period.
@@ -401,6 +353,7 @@ fn check_run(
 /// recorded voltage.
 enum Law<'a> {
     Closed(DiscretePid),
+    General(Box<crate::controller::StateSpace2>),
     Feedforward(f64),
     Voltage(&'a [f64]),
 }
@@ -409,6 +362,7 @@ impl<'a> Law<'a> {
     fn new(cfg: &LoopConfig, drive: &'a Drive) -> Result<Law<'a>> {
         match drive {
             Drive::Closed(c) => Ok(Law::Closed(DiscretePid::new(c, cfg.ts_s)?)),
+            Drive::General(c) => Ok(Law::General(Box::new(general::realise(c, cfg.ts_s)?))),
             Drive::OpenFeedforward => {
                 let k = cfg
                     .plant
@@ -536,6 +490,10 @@ fn general_loop(
     let mut tr = Trace::with_capacity(if keep { total } else { 0 });
     let mut acc = Acc::new(reference, opts, total, h);
     let mut st = PidState::default();
+    let mut gst = match law {
+        Law::General(g) => g.rest(),
+        _ => Default::default(),
+    };
     // The hysteresis chain's state; `w_prev` is what the linear plant was last driven by.
     let mut hyst = cfg.hysteresis.as_ref().map(|h| (h, h.rest()));
     let mut w_prev = 0.0;
@@ -567,6 +525,7 @@ fn general_loop(
                     c.step(&mut st, k == 0, r - meas, meas, lo - uff, hi - uff)
                         .0
                 }
+                Law::General(g) => g.step(&mut gst, r, meas),
                 Law::Feedforward(g) => r * g,
                 Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
             };
