@@ -82,7 +82,8 @@ pub struct Controller {
 pub struct Part {
     /// A name a person reads ("notch 1", "PI", "PPF mode 1").
     pub name: String,
-    /// What it is.
+    /// What it is (flattened: a file writes `kind = "notch"` beside the name).
+    #[serde(flatten)]
     pub kind: PartKind,
 }
 

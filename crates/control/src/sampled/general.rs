@@ -14,7 +14,9 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use plant::Ss;
 
-use super::margins::{SampledMargins, figures, zoh_plant};
+use super::margins::{
+    SampledClosedLoop, SampledMargins, closed_loop_of, closed_poles, figures, zoh_plant,
+};
 use crate::controller::{Controller, StateSpace2};
 use crate::error::{ControlError, Result};
 use crate::freqgrid::{self, GridOptions, bisect};
@@ -64,6 +66,12 @@ impl GeneralLoop {
         let hp = self.hp.eval(z);
         let (cr, cy) = self.law.eval(z);
         hp * cr / (1.0 + hp * cy)
+    }
+
+    /// The closed-loop poles and the verdict.
+    pub fn closed_loop(&self) -> Result<SampledClosedLoop> {
+        let lu = self.l_ss(Cut::PlantInput)?;
+        Ok(closed_loop_of(&closed_poles(&lu, 1.0)?, self.law.ts_s))
     }
 
     /// A realisation of `L` cut at `cut` (plant states first, then the law's).

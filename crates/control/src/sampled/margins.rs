@@ -281,7 +281,7 @@ impl SampledLoop {
 }
 
 /// Eigenvalues of `A - K B C / (1 + K D)` of the realisation `l`.
-fn closed_poles(l: &Ss, k: f64) -> Result<Vec<Complex64>> {
+pub(crate) fn closed_poles(l: &Ss, k: f64) -> Result<Vec<Complex64>> {
     let den = 1.0 + k * l.d;
     if den.abs() <= 1e-14 {
         return Err(ControlError::BadModel(
@@ -294,7 +294,7 @@ fn closed_poles(l: &Ss, k: f64) -> Result<Vec<Complex64>> {
     )?))
 }
 
-fn closed_loop_of(poles: &[Complex64], ts_s: f64) -> SampledClosedLoop {
+pub(crate) fn closed_loop_of(poles: &[Complex64], ts_s: f64) -> SampledClosedLoop {
     let mut rows: Vec<ZPole> = poles
         .iter()
         .map(|&z| {

@@ -14,7 +14,9 @@ use clap::Args;
 use crate::args::loops::{self, LoopArgs, load_loop_plant};
 use crate::outcome::Failed;
 use crate::render::{emit, loop_figure, loop_text};
-use piezo_io::controller_file;
+use piezo_io::controller_file::{self, ControllerLaw};
+
+mod general;
 use piezo_io::frf_file::read_frf;
 
 /// Arguments of `piezoctl analyze`.
@@ -45,9 +47,12 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         None => None,
         Some(c) => {
             let src = controller_file::controller_source(c)?;
-            let spec = controller_file::load_controller(&src)?;
-            spec.check_rate(args.common.ts_s(), "--rate")?;
-            Some(spec)
+            let any = controller_file::load_any_controller(&src)?;
+            any.check_rate(args.common.ts_s(), "--rate")?;
+            match (&any.law, any.pid.clone()) {
+                (ControllerLaw::General(g), _) => return general::run(&lp, &any, g, args),
+                (_, spec) => spec,
+            }
         }
     };
     let frf = args.frf.as_deref().map(read_frf).transpose()?;

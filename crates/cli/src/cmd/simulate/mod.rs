@@ -14,7 +14,7 @@ use sysid::validate::InitialState;
 
 use crate::plot::{self, Panel};
 use crate::units;
-use piezo_io::controller_file::{self, ControllerSpec};
+use piezo_io::controller_file::{self, AnyController, ControllerLaw};
 use piezo_io::plant_file::{self, BjActuator, PlantSpec};
 use piezo_io::{atomic, csv_in, csv_out, mcap_out};
 
@@ -269,7 +269,7 @@ pub(super) fn held_samples(span_s: f64, ts_s: f64, what: &str) -> Result<usize> 
 
 struct Setup {
     plant: PlantSpec,
-    controller: Option<ControllerSpec>,
+    controller: Option<AnyController>,
     reference: Reference,
     reference_label: String,
     drive: Drive,
@@ -429,9 +429,16 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         if let Some(p) = &src.path {
             inputs.push(p.clone());
         }
-        let c = controller_file::load_controller(&src)?;
+        let c = controller_file::load_any_controller(&src)?;
         c.check_rate(ts_s, "--rate")?;
-        (Drive::Closed(c.pid), Some(c))
+        for w in &c.unstable_sections {
+            eprintln!("note: {}: {w}", c.source_name);
+        }
+        let d = match &c.law {
+            ControllerLaw::Pid(p) => Drive::Closed(*p),
+            ControllerLaw::General(g) => Drive::General(Box::new(g.clone())),
+        };
+        (d, Some(c))
     };
     let u_limits_v = u_limits(args, &plant)?;
     if let (Some((lo, hi)), Some((alo, ahi))) = (u_limits_v, plant.absolute_v) {
@@ -582,6 +589,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             )?
             .closed_loop()?
         }),
+        Drive::General(g) => Some(
+            sampled::general::GeneralLoop::new(
+                &s.cfg.plant,
+                s.cfg.sensor_gain,
+                &g.realise(s.cfg.ts_s)?,
+            )?
+            .closed_loop()?,
+        ),
         _ => None,
     };
     match sampled::margins::instability(closed.as_ref(), Some(&metrics.status)) {
