@@ -56,6 +56,52 @@ fn main() {
         for (n, v) in &r.parameters {
             println!("   {n} = {v:.5}");
         }
+        let rig = control::design::judge::Rig {
+            actuator: g.clone(),
+            amplifier: Some(a.clone()),
+            sensor_gain: -1.0,
+            ts_s: ts,
+            u_limits_v: (-50.0, 500.0),
+            converters: if std::env::var("IDEAL").is_ok() {
+                [None; 3]
+            } else {
+                [
+                    Some(control::Quantizer::bits(16, -10000.0, 10000.0).unwrap()),
+                    Some(control::Quantizer {
+                        lsb: 0.008,
+                        min: -16.0,
+                        max: 16.0,
+                    }),
+                    Some(control::Quantizer::bits(16, -20.0, 20.0).unwrap()),
+                ]
+            },
+        };
+        let (j, _) = control::design::judge::judge(
+            m.name(),
+            &r.controller,
+            &rig,
+            &[1.0, 0.85, 1.15],
+            1.0,
+            0.01,
+            false,
+        )
+        .unwrap();
+        for c in &j.cases {
+            let st = c.step.step.as_ref();
+            println!(
+                "   judged {:12} bw {:8.1} GM {:6.2} PM {:6.1} Ms {:.3} stable {} settle {:?} ms os {:.1} % u {:.1}..{:.1} V",
+                c.name,
+                c.bandwidth_hz.unwrap_or(f64::NAN),
+                c.margins.gain_margin_db.unwrap_or(f64::INFINITY),
+                c.margins.phase_margin_deg.unwrap_or(f64::INFINITY),
+                c.margins.ms.value,
+                c.margins.closed_loop.stable,
+                st.and_then(|s| s.settling_time_s).map(|t| t * 1e3),
+                st.map_or(f64::NAN, |s| s.overshoot_pct),
+                c.step.u_min_v,
+                c.step.u_max_v
+            );
+        }
         for f in &r.figures {
             println!(
                 "   {:24} bw {:8.1} Hz  GM {:6.2} dB  PM {:6.1} deg  Ms {:.3}  Mt {:.3}  |z| {:.6} ok {}",

@@ -123,10 +123,12 @@ impl ModalReport {
     pub fn eval(&self, f_hz: f64) -> Complex64 {
         let w = TAU * f_hz;
         let jw = Complex64::new(0.0, w);
-        self.modes.iter().fold(Complex64::new(self.feedthrough, 0.0), |acc, m| {
-            let wi = TAU * m.f_hz;
-            acc + (m.residue + m.residue_velocity * jw) / den(wi, m.damping, w)
-        })
+        self.modes
+            .iter()
+            .fold(Complex64::new(self.feedthrough, 0.0), |acc, m| {
+                let wi = TAU * m.f_hz;
+                acc + (m.residue + m.residue_velocity * jw) / den(wi, m.damping, w)
+            })
     }
 }
 

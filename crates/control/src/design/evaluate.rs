@@ -177,6 +177,40 @@ impl FastLaw {
     }
 }
 
+impl FastLaw {
+    /// The plant the tracking parts see (for the Bode figure): `N H P_d` for notches
+    /// (every tracking part but a PID), `K' H P_d / (1 + K' H P_d)` for a series inner
+    /// loop (IRC, `K' = K / (1 - s K Df)`), `H P_d / (1 - s K H P_d)` for a parallel one
+    /// (PPF, `s` the feedback's sign).
+    pub fn damped(&self, c: &Controller, z: Complex64, hp: Complex64) -> Complex64 {
+        let prod = |v: &[PartTf]| {
+            v.iter()
+                .fold(Complex64::new(1.0, 0.0), |acc, p| acc * p.eval(z))
+        };
+        match &self.inner {
+            None => {
+                let n = self
+                    .tracking
+                    .iter()
+                    .zip(&c.tracking)
+                    .filter(|(_, p)| !matches!(p.kind, crate::controller::PartKind::Pid(_)))
+                    .fold(Complex64::new(1.0, 0.0), |acc, (t, _)| acc * t.eval(z));
+                n * hp
+            }
+            Some((k, s, df, placement)) => {
+                let k = prod(k);
+                match placement {
+                    Placement::Series => {
+                        let kk = k / (1.0 - s * k * df);
+                        kk * hp / (1.0 + kk * hp)
+                    }
+                    Placement::Parallel => hp / (1.0 - s * k * (hp + df)),
+                }
+            }
+        }
+    }
+}
+
 /// Wrap a phase (deg) to `(-180, 180]`.
 fn wrap(p: f64) -> f64 {
     let mut x = (p + 180.0).rem_euclid(360.0) - 180.0;

@@ -22,8 +22,10 @@
 use serde::{Deserialize, Serialize};
 
 pub mod evaluate;
+pub mod judge;
 pub mod optimize;
 pub mod perturb;
+pub mod plan;
 pub mod responses;
 pub mod structures;
 

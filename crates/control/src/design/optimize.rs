@@ -217,3 +217,68 @@ pub fn design(
         status,
     })
 }
+
+/// A bound that holds the design where it is: its value within 3 % of the bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Binding {
+    /// The response.
+    pub response: String,
+    /// "GM (dB)", "PM (deg)", "Ms".
+    pub bound: String,
+    /// The design's value.
+    pub value: f64,
+    /// The bound.
+    pub limit: f64,
+    /// Where (Hz).
+    pub f_hz: f64,
+}
+
+/// The bounds that are active at the design (within 3 %), on the verification figures.
+pub fn binding(r: &DesignReport, verify: &[Response]) -> Vec<Binding> {
+    let mut out = Vec::new();
+    for (fg, resp) in r.figures.iter().zip(verify) {
+        let b = resp.bounds;
+        if let Some(m) = b.ms {
+            if fg.ms >= 1.0 + (m - 1.0) * 0.97 {
+                out.push(Binding {
+                    response: fg.response.clone(),
+                    bound: "Ms".into(),
+                    value: fg.ms,
+                    limit: m,
+                    f_hz: fg.ms_f_hz,
+                });
+            }
+        }
+        if let Some(c) = fg
+            .phase_crossovers
+            .iter()
+            .min_by(|x, y| x.margin.abs().total_cmp(&y.margin.abs()))
+        {
+            if c.margin.abs() <= b.gm_db * 1.03 + 0.05 {
+                out.push(Binding {
+                    response: fg.response.clone(),
+                    bound: "GM (dB)".into(),
+                    value: c.margin,
+                    limit: b.gm_db,
+                    f_hz: c.f_hz,
+                });
+            }
+        }
+        if let Some(c) = fg
+            .gain_crossovers
+            .iter()
+            .min_by(|x, y| x.margin.abs().total_cmp(&y.margin.abs()))
+        {
+            if c.margin.abs() <= b.pm_deg * 1.03 + 0.5 {
+                out.push(Binding {
+                    response: fg.response.clone(),
+                    bound: "PM (deg)".into(),
+                    value: c.margin,
+                    limit: b.pm_deg,
+                    f_hz: c.f_hz,
+                });
+            }
+        }
+    }
+    out
+}

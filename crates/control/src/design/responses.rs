@@ -254,7 +254,8 @@ pub fn from_frf(
 }
 
 /// The discrete `H P_d` of a modal model (times the amplifier) behind the loop's ZOH,
-/// its modes times `alpha`.
+/// its modes times `alpha` (residues scaled so that each mode's static gain is kept);
+/// `sensor_gain` 1 for a fit to a measured `H P`, which has the sensor's sign in it.
 pub fn modal_plant(
     m: &ModalModel,
     amplifier: Option<&Zpk>,
@@ -275,6 +276,5 @@ pub fn modal_plant(
         Some(a) => plant::interconnect::series(&a.to_ss()?, &g)?,
         None => g,
     };
-    // The measured response is H P already: the sensor gain is in it.
     zoh_plant(&p, sensor_gain, ts_s)
 }

@@ -86,7 +86,7 @@ pub(super) fn design(args: &TuneArgs, lp: &LoopPlant, frf: Option<&Frf>) -> Resu
                     "piezoctl tune --method ms on {}: max ki s.t. |S| <= {}, |T| <= {} \
                      (Hast, Astrom, Bernhardsson, Boyd, ECC 2013)",
                     args.frf
-                        .as_ref()
+                        .first()
                         .map_or(lp.spec.source_name.clone(), |p| p.display().to_string()),
                     args.ms,
                     args.mt
@@ -102,6 +102,12 @@ pub(super) fn design(args: &TuneArgs, lp: &LoopPlant, frf: Option<&Frf>) -> Resu
             "piezoctl tune --method manual".to_string(),
             text,
         ),
+        Method::NotchPi | Method::IrcPi | Method::PpfPi => {
+            bail!(
+                "--method {:?}: a damping design, run by tune's damping module",
+                args.method
+            )
+        }
     })
 }
 
@@ -301,7 +307,7 @@ fn run_ms(
     text.push_str(&format!(
         "Ms/Mt design ({}): Ms <= {}, Mt <= {}; {:?} after {} linear programs on {} frequencies; \
          achieved Ms {:.4}, Mt {:.4}{}\n",
-        if args.frf.is_some() {
+        if !args.frf.is_empty() {
             "from the measured frequency response"
         } else {
             "from the model"

@@ -24,6 +24,7 @@ use crate::units;
 use piezo_io::controller_file::{ControllerFile, write_controller};
 use piezo_io::frf_file::read_frf;
 
+mod damping;
 mod design;
 mod text;
 
@@ -41,6 +42,13 @@ pub enum Method {
     Ms,
     /// Gains given on the command line (or a controller file): analyse and simulate.
     Manual,
+    /// A notch per treated mode in series with a PI, optimised on the sampled loop.
+    NotchPi,
+    /// Integral resonant control (feed-through from the model, Aphale, Fleming &
+    /// Moheimani 2007) inside an outer integral tracking loop, optimised likewise.
+    IrcPi,
+    /// A positive-position-feedback compensator per treated mode and an outer PI.
+    PpfPi,
 }
 
 /// Controller structure (`--structure`).
@@ -100,11 +108,21 @@ pub struct TuneArgs {
     /// ms: keep kp (and kd) right-signed too (ki always is).
     #[arg(long)]
     pub sign_constraint: bool,
-    /// ms: design from this measured frequency response of H P (CSV `f_hz,re,im`,
-    /// volts to measured micrometres) instead of the model; the step test still runs on
-    /// the plant model.
+    /// ms, notch-pi, irc-pi, ppf-pi: design from this measured frequency response of H
+    /// P (CSV `f_hz,re,im[,coherence]` as `identify --frf-out` writes it, volts to
+    /// measured micrometres) instead of the model; the step test still runs on the
+    /// plant model. notch-pi, irc-pi, ppf-pi take it repeated (`--frf A.csv --frf
+    /// B.csv`): one controller meeting the bounds on every response.
     #[arg(long)]
-    pub frf: Option<PathBuf>,
+    pub frf: Vec<PathBuf>,
+    /// notch-pi, irc-pi, ppf-pi: how many modes to treat, the lowest first (default 1).
+    #[arg(long, default_value_t = 1)]
+    pub modes: usize,
+    /// notch-pi, irc-pi, ppf-pi: the --frf records were taken with the amplifier in the
+    /// loop (default: without it, as thesis chapter 3 did, so the plant file's amplifier
+    /// is multiplied in).
+    #[arg(long)]
+    pub frf_with_amplifier: bool,
     /// manual: proportional gain (V/um).
     #[arg(long, allow_negative_numbers = true)]
     pub kp: Option<f64>,
@@ -308,7 +326,16 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         piezo_io::atomic::check_output(p, "--plot", &["svg", "png"], &[])?;
     }
     let lp = load_loop_plant(args.plant.as_deref(), args.common.no_amplifier)?;
-    let frf = match (&args.frf, args.method) {
+    if matches!(args.method, Method::NotchPi | Method::IrcPi | Method::PpfPi) {
+        return damping::run(args, &lp);
+    }
+    if args.frf.len() > 1 {
+        anyhow::bail!(
+            "--frf: --method ms takes one measured response, got {}",
+            args.frf.len()
+        );
+    }
+    let frf = match (args.frf.first(), args.method) {
         (Some(p), Method::Ms) => Some(read_frf(p)?),
         _ => None,
     };
@@ -326,7 +353,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     };
     let mut written = None;
     if let Some(out) = &args.output {
-        let inputs: Vec<&Path> = [args.plant.as_deref(), args.frf.as_deref()]
+        let inputs: Vec<&Path> = [args.plant.as_deref(), args.frf.first().map(|p| p.as_path())]
             .into_iter()
             .flatten()
             .collect();
@@ -337,7 +364,7 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     let wrong_sign = dc_sign(&lp.rig.hp())
         .map(|sg| ms::wrong_sign(&pid, sg))
         .unwrap_or_default();
-    let frf_path = frf.as_ref().zip(args.frf.as_deref());
+    let frf_path = frf.as_ref().zip(args.frf.first().map(|p| p.as_path()));
     let warnings = warnings(&lp, name, &built.report, frf_path, &wrong_sign);
     if args.common.json {
         let j = TuneJson {
