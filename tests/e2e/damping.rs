@@ -22,7 +22,11 @@ fn notch_pi_on_the_thesis_rig_meets_issue_13() {
     ]);
     assert_eq!(j["design"]["status"]["status"], "met", "{j}");
     let table = j["table"].as_array().unwrap();
-    assert_eq!(table.len(), 4, "the design beside ZN-PI, ISE-PI and the Ms design");
+    assert_eq!(
+        table.len(),
+        4,
+        "the design beside ZN-PI, ISE-PI and the Ms design"
+    );
     let cases = table[0]["cases"].as_array().unwrap();
     let model = &cases[0];
     // Issue 13: bandwidth >= 1.1 kHz (the hand search: 1.06 kHz), GM >= 6 dB,
@@ -34,7 +38,10 @@ fn notch_pi_on_the_thesis_rig_meets_issue_13() {
     assert!(f(&m["ms"]["value"]) <= 1.6, "{m}");
     let st = &model["step"];
     assert!(f(&st["step"]["settling_time_s"]) < 1e-3, "{st}");
-    assert!(f(&st["u_min_v"]) >= -50.0 && f(&st["u_max_v"]) <= 500.0, "{st}");
+    assert!(
+        f(&st["u_min_v"]) >= -50.0 && f(&st["u_max_v"]) <= 500.0,
+        "{st}"
+    );
     for c in &cases[1..] {
         let m = &c["margins"];
         assert_eq!(m["closed_loop"]["stable"], true, "{c}");
