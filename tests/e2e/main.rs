@@ -1,5 +1,6 @@
 // end-to-end tests
 mod common;
+mod controllers;
 mod damping;
 mod excite_noise;
 mod figures;

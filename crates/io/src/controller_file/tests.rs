@@ -119,3 +119,69 @@ fn recorded_coefficients_are_what_the_loop_runs() {
         })
         .unwrap();
 }
+
+fn notch_pi() -> control::controller::Controller {
+    use control::controller::{Controller, Part, PartKind};
+    Controller::series(vec![
+        Part::new(
+            "notch 1",
+            PartKind::Notch {
+                f_hz: 2440.0,
+                zeta_zero: 0.015,
+                zeta_pole: 1.0,
+            },
+        ),
+        Part::new("PI", PartKind::Pid(Pid::pi(2.0, 3.0e4))),
+    ])
+}
+
+#[test]
+fn general_file_reads_back() {
+    let f = GeneralFile::new(&notch_pi(), "notch-PI", "test", 2e-5).unwrap();
+    let text = f.to_toml().unwrap();
+    let c = load_any_controller(&Source::embedded("n.toml", &text)).unwrap();
+    assert_eq!(c.law, ControllerLaw::General(notch_pi()));
+    assert_eq!(c.ts_s, Some(2e-5));
+    // The PI's integrator: its section has a pole on the unit circle, reported.
+    assert!(
+        c.unstable_sections.iter().any(|w| w.contains("|z| = 1.0")),
+        "{:?}",
+        c.unstable_sections
+    );
+    c.check_rate(2e-5, "--rate").unwrap();
+    assert!(c.check_rate(1e-5, "--rate").is_err());
+}
+
+#[test]
+fn pid_files_of_either_age_load_through_the_general_reader() {
+    for (_, name, text) in CONTROLLERS {
+        let c = load_any_controller(&Source::embedded(name, text)).unwrap();
+        assert!(matches!(c.law, ControllerLaw::Pid(_)));
+    }
+    let f = ControllerFile::new(&pi_d(), "p", "", 2e-5).unwrap();
+    let d = f.discrete.as_ref().unwrap();
+    assert!(d.cr.is_some() && d.cy.is_some());
+    let c = load_controller(&Source::embedded("p.toml", &f.to_toml())).unwrap();
+    assert_eq!(c.discrete, f.discrete);
+}
+
+#[test]
+fn sections_that_are_not_the_parts_are_refused_with_their_key() {
+    let f = GeneralFile::new(&notch_pi(), "notch-PI", "test", 2e-5).unwrap();
+    let text = f.to_toml().unwrap();
+    let g = f.discrete.as_ref().unwrap().cr.gain;
+    let bad = text.replacen(&format!("{g:?}"), &format!("{:?}", g * 1.01), 1);
+    assert_ne!(bad, text);
+    let e = load_any_controller(&Source::embedded("n.toml", &bad))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("n.toml") && e.contains("cr") && e.contains("not the law"),
+        "{e}"
+    );
+    let nan = text.replacen(&format!("{g:?}"), "nan", 1);
+    let e = load_any_controller(&Source::embedded("n.toml", &nan))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("n.toml") && e.contains("cr"), "{e}");
+}
