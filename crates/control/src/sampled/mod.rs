@@ -69,9 +69,8 @@ pub struct SensorNoise {
 pub enum Drive {
     /// Closed loop with a PID-family controller.
     Closed(Pid),
-    /// Closed loop with a general linear controller, the law `u = Cr r - Cy y` of
-    /// [`crate::controller`] at the loop period; no anti-windup (the command is clamped,
-    /// the law's states run on). A lone PID part is better run as `Closed`.
+    /// Closed loop with a general controller's law `u = Cr r - Cy y` ([`crate::controller`]);
+    /// no anti-windup (the command is clamped, the states run on).
     General(Box<crate::controller::Controller>),
     /// Open loop: `u = r / K_dc`, the reference scaled by the inverse DC gain of `H P`.
     OpenFeedforward,
