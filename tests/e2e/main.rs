@@ -3,6 +3,7 @@ mod common;
 mod controllers;
 mod damping;
 mod excite_noise;
+mod export;
 mod figures;
 mod flags;
 mod help;

@@ -100,6 +100,15 @@ Examples:
     piezoctl noise sine_rec.mcap --freq 210Hz --band 5Hz"
 );
 
+pub const EXPORT: &str = examples!(
+    "\
+Examples:
+  The ZN-PI's law at 50 kHz as a C header (double and Q2.29 sections):
+    piezoctl export zn-pi -o zn_pi.h
+  A controller file rewritten with its [discrete] sections at 50 kHz:
+    piezoctl export zn-pi -o zn_pi_50k.toml"
+);
+
 pub const BUDGET: &str = examples!(
     "\
 Examples:

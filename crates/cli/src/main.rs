@@ -67,6 +67,9 @@ enum Command {
     Scan(cmd::scan::ScanArgs),
     /// Noise budget of the sampled loop: each source through its path, nm RMS, 6-sigma resolution.
     Budget(cmd::budget::BudgetArgs),
+    /// A controller's law at the loop rate as a C header (double and Q2.29 sections) or a
+    /// controller file with its [discrete] sections.
+    Export(cmd::export::ExportArgs),
     /// The whole thesis workflow on the embedded defaults, every thesis figure (with its
     /// independent reproduction, docs/golden.md) beside piezoctl's own: chirp experiment,
     /// identification, ZN tuning, step test.
@@ -91,6 +94,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compensate(args) => cmd::compensate::run(&args),
         Command::Budget(args) => cmd::budget::run(&args),
         Command::Scan(args) => cmd::scan::run(&args),
+        Command::Export(args) => cmd::export::run(&args),
         Command::Reproduce(args) => cmd::reproduce::run(&args),
         Command::Completions(args) => cmd::shell::completions(&args),
         Command::Man(args) => cmd::shell::man(&args),

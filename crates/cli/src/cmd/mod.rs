@@ -5,6 +5,7 @@ pub mod budget;
 pub mod compare;
 pub mod compensate;
 pub mod excite;
+pub mod export;
 pub mod hybas;
 pub mod hysteresis;
 pub mod identify;

@@ -57,6 +57,7 @@ use crate::pid::Pid;
 
 mod build;
 pub(crate) use build::{part_ss, realise};
+pub mod fixed;
 mod law;
 mod sos;
 

@@ -14,7 +14,9 @@ use crate::plant_file::reader::{magnitude, sample_period};
 use crate::plant_file::schema::MAX_MODEL_ORDER;
 use crate::source::{Source, parse_toml};
 
+mod c_header;
 mod general;
+pub use c_header::{FixedLaw, c_header, fixed_law};
 pub use general::{
     AnyController, ControllerLaw, GeneralDiscrete, GeneralFile, SosTable, load_any_controller,
     write_general,
