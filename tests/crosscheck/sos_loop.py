@@ -18,8 +18,8 @@ Run:
     python3 tests/crosscheck/sos_loop.py FILE.toml [--duration 0.02]
         prints the 1 um step (every 100th sample) and the -3 dB bandwidth of r -> y;
     python3 tests/crosscheck/sos_loop.py --piezoctl target/debug/piezoctl [FILE.toml]
-        takes FILE (default: a notch-PI made here) with its sections as `piezoctl export`
-        writes them,
+        takes FILE (default: a notch-PI and a PPF-PI made here, and the embedded ZN-PI)
+        with its sections as `piezoctl export` writes them,
         runs `piezoctl simulate --controller ... -o trace.csv` and `analyze --json`, and
         compares the step to 1e-9 um and the bandwidth to 1e-6 relative; exits 1 on a
         disagreement.
@@ -57,6 +57,26 @@ name = "PI"
 kind = "pid"
 kp = 2.0
 ki = 30000.0
+"""
+
+
+PPF_PI = """version = 1
+name = "PPF-PI (sos_loop.py)"
+[[tracking]]
+name = "PI"
+kind = "pid"
+kp = 0.5
+ki = 8000.0
+[inner]
+name = "PPF"
+feedback = "positive"
+placement = "parallel"
+[[inner.parts]]
+name = "PPF mode 1"
+kind = "second_order"
+f_hz = 2440.0
+zeta = 0.3
+gain = 0.3
 """
 
 
@@ -114,11 +134,19 @@ def load(path):
 
 
 def with_piezoctl(binary, path, duration):
-    tmp = tempfile.mkdtemp()
     if path is None:
-        path = os.path.join(tmp, "notch_pi_parts.toml")
-        with open(path, "w") as f:
-            f.write(NOTCH_PI)
+        # The two shapes of law: parts in series (notch-PI) and an inner loop (PPF-PI),
+        # and a PID file (the embedded ZN-PI).
+        tmp = tempfile.mkdtemp()
+        codes = []
+        for name, text in [("notch_pi", NOTCH_PI), ("ppf_pi", PPF_PI)]:
+            p = os.path.join(tmp, name + ".toml")
+            with open(p, "w") as f:
+                f.write(text)
+            codes.append(with_piezoctl(binary, p, duration))
+        codes.append(with_piezoctl(binary, "zn-pi", duration))
+        return max(codes)
+    tmp = tempfile.mkdtemp()
     # The sections as piezoctl writes them (a file without [discrete] gets its table).
     src, path = path, os.path.join(tmp, "with_sections.toml")
     subprocess.run([binary, "export", src, "-o", path], check=True, capture_output=True)

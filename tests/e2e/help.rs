@@ -8,7 +8,7 @@ use std::process::Command;
 use crate::common::{ok, root, run};
 
 /// The commands in the order their examples build on each other.
-const WORKFLOW: [&str; 15] = [
+const WORKFLOW: [&str; 16] = [
     "excite",
     "simulate",
     "identify",
@@ -21,6 +21,7 @@ const WORKFLOW: [&str; 15] = [
     "hybas",
     "budget",
     "scan",
+    "export",
     "reproduce",
     "completions",
     "man",
