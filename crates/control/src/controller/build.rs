@@ -303,7 +303,7 @@ fn chain(parts: &[Part], mut sig: Miso, y_index: usize, ts_s: f64) -> Result<Mis
 }
 
 /// The realisation of `c` with inputs `(r, y)`.
-pub(crate) fn realise(c: &Controller, ts_s: f64) -> Result<StateSpace2> {
+pub(super) fn realise(c: &Controller, ts_s: f64) -> Result<StateSpace2> {
     // Prefilter on r, then the error F r - y.
     let f = chain(&c.reference, Miso::gain(&[1.0, 0.0]), 1, ts_s)?;
     let e = f.plus(&Miso::gain(&[0.0, -1.0]));

@@ -56,7 +56,7 @@ use crate::error::{ControlError, Result};
 use crate::pid::Pid;
 
 mod build;
-pub(crate) use build::{part_ss, realise};
+pub(crate) use build::part_ss;
 pub mod fixed;
 mod law;
 mod sos;

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Bounds;
 use super::responses::Response;
-use crate::controller::{Controller, Feedback, Part, Placement, StateSpace2, part_ss, realise};
+use crate::controller::{Controller, Feedback, Part, Placement, StateSpace2, part_ss};
 use crate::error::Result;
 
 /// A gain or phase crossover on a response.
@@ -355,7 +355,7 @@ pub fn closed_loop_max_abs(hp: &Ss, k: &StateSpace2) -> Result<f64> {
 pub fn figures(resp: &Response, c: &Controller) -> Result<Figures> {
     let law = FastLaw::new(c, resp.ts_s)?;
     let poles = match &resp.model {
-        Some(m) => Some(closed_loop_max_abs(m, &realise(c, resp.ts_s)?)?),
+        Some(m) => Some(closed_loop_max_abs(m, &c.realise(resp.ts_s)?)?),
         None => None,
     };
     Ok(figures_of(resp, &law, poles))

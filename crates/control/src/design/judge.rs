@@ -10,7 +10,7 @@ use plant::{Ss, Zpk};
 use serde::{Deserialize, Serialize};
 
 use super::perturb::frequency_scaled;
-use crate::controller::{Controller, realise};
+use crate::controller::Controller;
 use crate::error::Result;
 use crate::freqgrid::GridOptions;
 use crate::loops::Cut;
@@ -92,7 +92,7 @@ pub fn judge(
     duration_s: f64,
     trace: bool,
 ) -> Result<(Judgement, Option<Trace>)> {
-    let law = realise(c, rig.ts_s)?;
+    let law = c.realise(rig.ts_s)?;
     let mut cases = Vec::new();
     let mut model_trace = None;
     for &alpha in alphas {

@@ -103,7 +103,7 @@ impl Objective<'_> {
     }
 
     fn stable(&self, c: &Controller) -> bool {
-        let Ok(d) = crate::controller::realise(c, self.coarse[0].ts_s) else {
+        let Ok(d) = c.realise(self.coarse[0].ts_s) else {
             return false;
         };
         self.coarse
