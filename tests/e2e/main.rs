@@ -1,6 +1,7 @@
 // end-to-end tests
 mod common;
 mod controllers;
+mod damping;
 mod excite_noise;
 mod export;
 mod figures;

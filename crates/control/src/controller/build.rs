@@ -169,7 +169,7 @@ fn quad(zeta: f64, t: f64) -> [f64; 3] {
 
 /// One part at the loop period, as a SISO discrete system (a PID's measurement path
 /// apart).
-fn part_ss(part: &Part, ts_s: f64) -> Result<(Ss, Option<Ss>)> {
+pub(crate) fn part_ss(part: &Part, ts_s: f64) -> Result<(Ss, Option<Ss>)> {
     let tb = Timebase::discrete(ts_s)?;
     Ok(match &part.kind {
         PartKind::Gain { k } => (Ss::gain(finite("gain", part, *k)?, tb), None),
