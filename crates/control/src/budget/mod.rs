@@ -179,23 +179,55 @@ impl Budget {
     }
 }
 
+/// The predicted RMS alone, without the curves against frequency (what a tuner
+/// evaluates many times).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// RMS of the position noise (um).
+    pub total_rms_um: f64,
+    /// RMS of the command the stochastic sources cause (V).
+    pub command_rms_v: f64,
+    /// Quantisers too coarse for the white model, as [`Budget::doubtful`].
+    pub doubtful: Vec<(String, f64)>,
+}
+
+/// The predicted RMS position noise of `sources` on `lp`, exact, without the cumulative
+/// curves of [`budget`].
+pub fn predict(lp: &BudgetLoop, sources: &[Source]) -> Result<Prediction> {
+    let cl = ClosedLoop::new(lp)?;
+    let (vars, command_var, measured_var) = variances(&cl, sources)?;
+    let total_var: f64 = vars.iter().sum();
+    Ok(Prediction {
+        total_rms_um: total_var.sqrt(),
+        command_rms_v: command_var.sqrt(),
+        doubtful: doubtful(sources, command_var, measured_var),
+    })
+}
+
+/// Each source's position variance, and the command's and measurement's variances.
+fn variances(cl: &ClosedLoop, sources: &[Source]) -> Result<(Vec<f64>, f64, f64)> {
+    let (mut vars, mut command_var, mut measured_var) = (Vec::new(), 0.0, 0.0);
+    for s in sources {
+        check_source(s)?;
+        command_var += cl.command_variance(s)?;
+        measured_var += cl.measured_variance(s)?;
+        vars.push(cl.variance(s)?);
+    }
+    Ok((vars, command_var, measured_var))
+}
+
 /// The budget of `sources` on `lp`.
 pub fn budget(lp: &BudgetLoop, sources: &[Source]) -> Result<Budget> {
     let cl = ClosedLoop::new(lp)?;
     let freqs = grid(lp, &cl, sources);
+    let (vars, command_var, measured_var) = variances(&cl, sources)?;
     let mut shares = Vec::with_capacity(sources.len());
-    let mut total_var = 0.0;
     let mut total_cum = vec![0.0; freqs.len()];
-    let mut command_var = 0.0;
-    for s in sources {
-        check_source(s)?;
-        command_var += cl.command_variance(s)?;
-        let var = cl.variance(s)?;
+    for (s, var) in sources.iter().zip(&vars) {
         let cum = cl.cumulative_variance(s, &freqs);
         for (t, c) in total_cum.iter_mut().zip(&cum) {
             *t += c;
         }
-        total_var += var;
         shares.push(SourceShare {
             name: s.name.clone(),
             path: s.path,
@@ -203,29 +235,34 @@ pub fn budget(lp: &BudgetLoop, sources: &[Source]) -> Result<Budget> {
             cumulative_um: cum.iter().map(|v| v.sqrt()).collect(),
         });
     }
-    // The signal each quantiser sees moves with the position (sensor side) or the
-    // command (actuator side).
-    let doubtful = sources
-        .iter()
-        .filter_map(|s| match s.spectrum {
-            Spectrum::Quantization { lsb } => {
-                let moves = match s.path {
-                    Path::Actuator => command_var.sqrt(),
-                    _ => total_var.sqrt(),
-                };
-                (moves < 2.0 * lsb).then(|| (s.name.clone(), moves / lsb))
-            }
-            _ => None,
-        })
-        .collect();
+    let total_var: f64 = vars.iter().sum();
     Ok(Budget {
         freqs_hz: freqs,
         sources: shares,
         total_rms_um: total_var.sqrt(),
         cumulative_um: total_cum.iter().map(|v| v.sqrt()).collect(),
         command_rms_v: command_var.sqrt(),
-        doubtful,
+        doubtful: doubtful(sources, command_var, measured_var),
     })
+}
+
+/// Quantisers whose signal moves by less than two steps RMS.
+fn doubtful(sources: &[Source], command_var: f64, measured_var: f64) -> Vec<(String, f64)> {
+    // The signal each quantiser sees moves with the measurement (position and sensor
+    // noise, sensor side) or the command (actuator side).
+    sources
+        .iter()
+        .filter_map(|s| match s.spectrum {
+            Spectrum::Quantization { lsb } => {
+                let moves = match s.path {
+                    Path::Actuator => command_var.sqrt(),
+                    _ => measured_var.sqrt(),
+                };
+                (moves < 2.0 * lsb).then(|| (s.name.clone(), moves / lsb))
+            }
+            _ => None,
+        })
+        .collect()
 }
 
 fn check_source(s: &Source) -> Result<()> {
@@ -362,6 +399,19 @@ impl ClosedLoop {
         self.variance_of(s, &self.c_u, du)
     }
 
+    /// Exact variance of the source's contribution to the measurement `p + n` (before
+    /// the sensor-side quantisers), the stochastic sources only.
+    fn measured_variance(&self, s: &Source) -> Result<f64> {
+        if matches!(s.spectrum, Spectrum::RandomSine { .. }) {
+            return Ok(0.0);
+        }
+        let dd = match s.path {
+            Path::Actuator => 0.0,
+            Path::Sensor | Path::Stage => 1.0,
+        };
+        self.variance_of(s, &self.c_pos, dd)
+    }
+
     /// Variance of the output `c_out x + dd w` for the source's input `w`.
     fn variance_of(&self, s: &Source, c_out: &DVector<f64>, dd: f64) -> Result<f64> {
         let (b, _) = self.path(s.path);
@@ -399,8 +449,9 @@ impl ClosedLoop {
                 amplitude_sd,
             } => {
                 let power = 0.5 * clipped_normal_second_moment(*amplitude_mean, *amplitude_sd);
-                // The mean of |S|^2 over the band (Simpson on 401 points).
-                let m = 400;
+                // The mean of |S|^2 over the band (Simpson on 81 points: |S|^2 is smooth
+                // over a band far below the loop's dynamics).
+                let m = 80;
                 let h = (band_hz.1 - band_hz.0) / m as f64;
                 let mut acc = 0.0;
                 for i in 0..=m {
@@ -472,6 +523,23 @@ impl ClosedLoop {
                 }
             }
         };
+        // A sine of one frequency (a band of zero width) is a line: a step at it.
+        if let Spectrum::RandomSine {
+            band_hz: (f0, f1),
+            amplitude_mean,
+            amplitude_sd,
+        } = &s.spectrum
+        {
+            if f1 <= f0 {
+                let v = 0.5
+                    * clipped_normal_second_moment(*amplitude_mean, *amplitude_sd)
+                    * self.gain2(s.path, *f0);
+                return freqs
+                    .iter()
+                    .map(|f| if f >= f0 { v } else { 0.0 })
+                    .collect();
+            }
+        }
         let mut out = Vec::with_capacity(freqs.len());
         let mut acc = 0.0;
         // From 0 to the first grid point at the first point's density (an integrator in

@@ -8,6 +8,7 @@
 pub mod ise;
 pub mod ms;
 pub mod neldermead;
+pub mod noise;
 pub mod zn;
 
 /// The sign a gain must have for a right-signed controller on `H P`: the sign of its DC

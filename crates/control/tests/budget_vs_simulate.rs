@@ -1,0 +1,262 @@
+//! Issue 16, acceptance 1: the budget's predicted RMS position noise against the RMS of
+//! 10 seeded runs of the sampled loop (`simulate --noise [--quantization]`), on the
+//! thesis rig (Eq 5.3, H = -1, 50 kHz) under the thesis's printed ZN-PI (Eq 5.6) and the
+//! Ms/Mt design (Ms = Mt = 1.4, the default of `tune --method ms`).
+//!
+//! The floor disturbance is one random sine per run (thesis 2.7): its amplitude's spread
+//! (sd 18.5 nm on a 34.8 nm mean) makes ten draws a poor estimate of its expected power,
+//! so each run is compared with the budget *given its draw* (the sine it drew, as a
+//! source of zero spread; [`control::sampled::draw_disturbance`]) and measured over a
+//! whole number of the sine's half periods. The runs are long enough that the standard
+//! error of the pooled RMS, from the spread of the ten runs, is below 1 %; the test
+//! asserts that too.
+//!
+//! Where a quantiser breaks the white model (the thesis's 0.305 V DAC step and 8 nm
+//! decoder step are far coarser than the signals they quantise), the budget flags it and
+//! the run shows why: the test asserts both.
+
+use control::budget::{Budget, BudgetLoop, Path, Source, Spectrum, budget, rig_sources};
+use control::loops::Cut;
+use control::sampled::margins::SampledLoop;
+use control::sampled::{
+    Disturbance, Drive, LoopConfig, Quantizer, SensorNoise, draw_disturbance, simulate,
+};
+use control::tuning::ms::{MsOptions, ms_design};
+use control::{Pid, Reference};
+use plant::signal::Rng;
+use plant::{Ss, thesis};
+
+const TS: f64 = 20e-6;
+const SETTLE_S: f64 = 0.2;
+/// Long enough for a whole half period of the slowest drawn sine (0.1 Hz) after the
+/// settling, and for a standard error below 1 % (0.42 % under the ZN-PI).
+const RUN_S: f64 = 6.0;
+
+fn plant() -> Ss {
+    thesis::plant_eq_5_3().to_ss().unwrap()
+}
+
+fn zn_pi() -> Pid {
+    Pid::pi(0.864, 2894.0)
+}
+
+fn ms_pi() -> Pid {
+    let hp = thesis::plant_eq_5_3().scaled(thesis::SENSOR_GAIN);
+    ms_design(&hp, &MsOptions::default()).unwrap().pid
+}
+
+fn noise() -> SensorNoise {
+    SensorNoise {
+        sd_um: 0.002,
+        c: vec![1.0, thesis::BJ_C[0]],
+        d: vec![1.0, thesis::BJ_D[0]],
+    }
+}
+
+fn disturbance() -> Disturbance {
+    Disturbance {
+        freq_hz: (0.1, 0.5),
+        amplitude_mean_um: 0.0348,
+        amplitude_sd_um: 0.0185,
+    }
+}
+
+/// The thesis rig's converters as the plant file gives them: DAC 16 bit over +-10 V
+/// times 1000 V/V, OVD-20 decoder 8 nm, ADC 16 bit over +-10 V at 2 um/V.
+fn thesis_converters() -> [Option<Quantizer>; 3] {
+    [
+        Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap()),
+        Some(Quantizer {
+            lsb: 0.008,
+            min: -16.0,
+            max: 16.0,
+        }),
+        Some(Quantizer::bits(16, -20.0, 20.0).unwrap()),
+    ]
+}
+
+fn config(pid_seed: u64, converters: [Option<Quantizer>; 3]) -> LoopConfig {
+    let [dac, decoder, adc] = converters;
+    LoopConfig {
+        dac,
+        decoder,
+        adc,
+        disturbance: Some(disturbance()),
+        noise: Some(noise()),
+        seed: pid_seed,
+        ..LoopConfig::ideal(plant(), thesis::SENSOR_GAIN, TS, Some((-50.0, 500.0)))
+    }
+}
+
+fn budget_loop(pid: &Pid) -> BudgetLoop {
+    let sl = SampledLoop::new(&plant(), thesis::SENSOR_GAIN, pid, Cut::Error, TS).unwrap();
+    BudgetLoop::of_sampled(&sl).unwrap()
+}
+
+/// The budget of the stochastic sources plus the disturbance as drawn for `seed`, and
+/// the drawn frequency (Hz).
+fn conditional_budget(
+    lp: &BudgetLoop,
+    converters: [Option<Quantizer>; 3],
+    seed: u64,
+) -> (Budget, f64) {
+    let mut sources = rig_sources(converters, Some(&noise()), None);
+    let cfg = config(seed, converters);
+    let (w, amp, _) = draw_disturbance(&cfg, &mut Rng::new(seed)).unwrap();
+    let f = w / (2.0 * std::f64::consts::PI);
+    sources.push(Source {
+        name: "the drawn sine".into(),
+        path: Path::Stage,
+        spectrum: Spectrum::RandomSine {
+            band_hz: (f, f),
+            amplitude_mean: amp,
+            amplitude_sd: 0.0,
+        },
+    });
+    (budget(lp, &sources).unwrap(), f)
+}
+
+/// Mean square of a run's position after `SETTLE_S`, over a whole number of half
+/// periods of the drawn sine (at least one second of data).
+fn run_mean_square(
+    pid: &Pid,
+    converters: [Option<Quantizer>; 3],
+    seed: u64,
+    f_hz: f64,
+    duration_s: f64,
+) -> f64 {
+    let cfg = config(seed, converters);
+    let r = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let (tr, m) = simulate(&cfg, &Drive::Closed(*pid), &r, duration_s).unwrap();
+    m.status.check().unwrap();
+    let half = 0.5 / f_hz;
+    let window = ((duration_s - SETTLE_S) / half).floor() * half;
+    assert!(window >= 1.0, "window {window} s");
+    let (k0, n) = ((SETTLE_S / TS) as usize, (window / TS).round() as usize);
+    tr.position_um[k0..k0 + n]
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        / n as f64
+}
+
+struct Comparison {
+    predicted_nm: f64,
+    measured_nm: f64,
+    standard_error: f64,
+}
+
+/// Ten seeded runs against their conditional budgets: pooled RMS (nm) of both and the
+/// relative standard error of the measured RMS.
+fn compare(pid: &Pid, converters: [Option<Quantizer>; 3], duration_s: f64) -> Comparison {
+    let lp = budget_loop(pid);
+    let (mut pred, mut meas) = (Vec::new(), Vec::new());
+    for seed in 1..=10 {
+        let (b, f) = conditional_budget(&lp, converters, seed);
+        assert!(b.doubtful.is_empty(), "{:?}", b.doubtful);
+        pred.push(b.total_rms_um.powi(2));
+        meas.push(run_mean_square(pid, converters, seed, f, duration_s));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // The ratio of each run to its own prediction removes the draw's spread from the
+    // spread of the runs, which is then the estimate's.
+    let ratios: Vec<f64> = meas.iter().zip(&pred).map(|(m, p)| m / p).collect();
+    let rm = mean(&ratios);
+    let sd = (ratios.iter().map(|r| (r - rm).powi(2)).sum::<f64>() / 9.0).sqrt();
+    Comparison {
+        predicted_nm: mean(&pred).sqrt() * 1e3,
+        measured_nm: mean(&meas).sqrt() * 1e3,
+        // Of the RMS: half the variance's relative error.
+        standard_error: 0.5 * sd / rm / 10f64.sqrt(),
+    }
+}
+
+fn check(name: &str, c: &Comparison) {
+    eprintln!(
+        "{name}: predicted {:.4} nm, 10 runs {:.4} nm (standard error {:.2} %)",
+        c.predicted_nm,
+        c.measured_nm,
+        100.0 * c.standard_error
+    );
+    assert!(
+        c.standard_error < 0.01,
+        "{name}: standard error {}",
+        c.standard_error
+    );
+    assert!(
+        (c.measured_nm / c.predicted_nm - 1.0).abs() < 0.05,
+        "{name}: predicted {} nm, measured {} nm",
+        c.predicted_nm,
+        c.measured_nm
+    );
+}
+
+/// The coarsest converters on the thesis rig for which the white model holds (the
+/// budget flags none): a 15-bit ADC over +-10 V at 2 um/V (1.22 nm; the measurement
+/// moves by about 2.5 of its steps) and a 24-bit DAC over +-10 V times 1000 V/V (1.19
+/// mV); no decoder (its 8 nm step is not white under 3 nm of noise).
+fn white_converters() -> [Option<Quantizer>; 3] {
+    [
+        Some(Quantizer::bits(24, -10_000.0, 10_000.0).unwrap()),
+        None,
+        Some(Quantizer::bits(15, -20.0, 20.0).unwrap()),
+    ]
+}
+
+#[test]
+fn zn_pi_noise_agrees_with_ten_seeded_runs() {
+    check("ZN-PI, --noise", &compare(&zn_pi(), [None; 3], RUN_S));
+}
+
+#[test]
+fn ms_design_noise_agrees_with_ten_seeded_runs() {
+    check("Ms PI, --noise", &compare(&ms_pi(), [None; 3], RUN_S));
+}
+
+#[test]
+fn zn_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
+    check(
+        "ZN-PI, --noise --quantization (ADC, fine DAC)",
+        &compare(&zn_pi(), white_converters(), RUN_S),
+    );
+}
+
+#[test]
+fn ms_design_noise_and_white_converters_agree_with_ten_seeded_runs() {
+    check(
+        "Ms PI, --noise --quantization (ADC, fine DAC)",
+        &compare(&ms_pi(), white_converters(), RUN_S),
+    );
+}
+
+#[test]
+fn the_thesis_converters_are_flagged_and_the_run_shows_why() {
+    for (name, pid) in [("ZN-PI", zn_pi()), ("Ms PI", ms_pi())] {
+        let lp = budget_loop(&pid);
+        let (b, f) = conditional_budget(&lp, thesis_converters(), 1);
+        let names: Vec<&str> = b.doubtful.iter().map(|(n, _)| n.as_str()).collect();
+        assert!(
+            names.iter().any(|n| n.starts_with("DAC")),
+            "{name}: {names:?}"
+        );
+        assert!(
+            names.iter().any(|n| n.starts_with("decoder")),
+            "{name}: {names:?}"
+        );
+        let measured = run_mean_square(&pid, thesis_converters(), 1, f, 2.0).sqrt();
+        eprintln!(
+            "{name}, thesis converters: white model {:.3} nm, run {:.3} nm",
+            b.total_rms_um * 1e3,
+            measured * 1e3
+        );
+        // The white figure is no prediction: the run is far from it.
+        assert!(
+            (measured / b.total_rms_um - 1.0).abs() > 0.5,
+            "{name}: white {} um, run {measured} um",
+            b.total_rms_um
+        );
+    }
+}
