@@ -10,6 +10,7 @@ mod hysteresis;
 mod ident_data;
 mod identify;
 mod lab;
+mod noise_tune;
 mod records;
 mod reproduce;
 mod scan;

@@ -78,7 +78,9 @@ Examples:
   ISE-optimal PI on the embedded thesis plant, as JSON:
     piezoctl tune --method ise --json
   Manual gains, the loop report only:
-    piezoctl tune --method manual --kp 0.864 --ki 2894"
+    piezoctl tune --method manual --kp 0.864 --ki 2894
+  The PI of least predicted position noise at 30 Hz, with the trade-off curve drawn:
+    piezoctl tune --objective noise --min-bandwidth 30Hz --plot tradeoff.png"
 );
 
 pub const ANALYZE: &str = examples!(

@@ -155,6 +155,9 @@ fn json(b: &Budget, pid: &Pid, ts: f64) -> serde_json::Value {
         "ts_s": ts,
         "controller": { "kp": pid.kp, "ki": pid.ki, "kd": pid.kd },
         "total_rms_nm": b.total_rms_um * 1e3,
+        // False when a quantiser is too coarse for the white model: the figures are then
+        // the white model's, not a prediction of the loop.
+        "prediction": b.doubtful.is_empty(),
         "resolution_6sigma_nm": b.resolution_6sigma_um() * 1e3,
         "half_variance_below_hz": below(b, 0.5),
         "command_rms_v": b.command_rms_v,

@@ -301,11 +301,23 @@ impl NoiseTuner {
                 (x, e)
             })
             .collect();
-        Ok(self.refine(opts, &grid, starts))
+        Ok(self.refine(opts, None, &grid, starts))
     }
 
-    /// The trade-off curve: the smallest predicted noise at each bandwidth of
-    /// `bandwidths_hz` (one search grid for all), with `starts` as candidates.
+    /// The largest bandwidth that meets the Ms/Mt bounds of `opts`, whatever the noise.
+    pub fn max_bandwidth(&self, opts: &NoiseTuneOptions) -> Option<NoisePoint> {
+        let o = NoiseTuneOptions {
+            objective: NoiseObjective::MaxBandwidth {
+                max_rms_um: f64::MAX,
+            },
+            ..*opts
+        };
+        self.design(&o, &[]).ok()?.best
+    }
+
+    /// The trade-off curve: the smallest predicted noise at each bandwidth `b` of
+    /// `bandwidths_hz`, the bandwidth held within `[b, 1.02 b]` (one search grid for
+    /// all), with `starts` as candidates.
     pub fn tradeoff(
         &self,
         opts: &NoiseTuneOptions,
@@ -330,14 +342,15 @@ impl NoiseTuner {
                 ..*opts
             };
             o.validate()?;
-            out.push((b, self.refine(&o, &grid, starts)));
+            out.push((b, self.refine(&o, Some(1.02 * b), &grid, starts)));
         }
         Ok(out)
     }
 
-    /// The cost of a point under `opts`: `+inf` when infeasible.
-    fn cost(opts: &NoiseTuneOptions, e: &NoisePoint) -> f64 {
-        if e.ms > opts.ms || e.mt > opts.mt {
+    /// The cost of a point under `opts` (and a bandwidth of at most `bw_hi`): `+inf`
+    /// when infeasible.
+    fn cost(opts: &NoiseTuneOptions, bw_hi: Option<f64>, e: &NoisePoint) -> f64 {
+        if e.ms > opts.ms || e.mt > opts.mt || bw_hi.is_some_and(|h| e.bandwidth_hz > h) {
             return f64::INFINITY;
         }
         match opts.objective {
@@ -367,7 +380,7 @@ impl NoiseTuner {
         let n0 = self.evaluations.get();
         let mut best: Option<(f64, Vec<f64>, NoisePoint)> = None;
         let mut consider = |x: Vec<f64>, e: &NoisePoint| {
-            let c = Self::cost(opts, e);
+            let c = Self::cost(opts, bw_hi, e);
             if c.is_finite() && best.as_ref().is_none_or(|b| c < b.0) {
                 best = Some((c, x, e.clone()));
             }
@@ -406,7 +419,7 @@ impl NoiseTuner {
         let nm = minimize(
             |x| {
                 self.evaluate(&self.pid_of(x, opts.pid_tf_s))
-                    .map_or(f64::INFINITY, |e| Self::cost(opts, &e))
+                    .map_or(f64::INFINITY, |e| Self::cost(opts, bw_hi, &e))
             },
             &x0,
             &step,
@@ -415,7 +428,7 @@ impl NoiseTuner {
         );
         let refined = self.evaluate(&self.pid_of(&nm.x, opts.pid_tf_s));
         let pick = match refined {
-            Some(e) if Self::cost(opts, &e) <= Self::cost(opts, &e0) => e,
+            Some(e) if Self::cost(opts, bw_hi, &e) <= Self::cost(opts, bw_hi, &e0) => e,
             _ => e0,
         };
         NoiseDesign {

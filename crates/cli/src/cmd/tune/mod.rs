@@ -25,6 +25,7 @@ use piezo_io::controller_file::{ControllerFile, write_controller};
 use piezo_io::frf_file::read_frf;
 
 mod design;
+mod noise;
 mod text;
 
 /// Tuning method (`--method`).
@@ -69,8 +70,13 @@ pub enum DerivArg {
 #[derive(Debug, Args)]
 #[command(after_help = crate::examples::TUNE)]
 pub struct TuneArgs {
-    /// Tuning method.
-    #[arg(long, value_enum)]
+    /// Tuning method (with --objective noise: ms, the default there).
+    #[arg(
+        long,
+        value_enum,
+        required_unless_present = "objective",
+        default_value_if("objective", clap::builder::ArgPredicate::IsPresent, "ms")
+    )]
     pub method: Method,
     /// Plant file (TOML, format in data/plant/thesis.toml), or `thesis` / `thesis-bj`.
     /// Default: the embedded thesis plant (amplifier x actuator, Eq 5.3).
@@ -128,6 +134,9 @@ pub struct TuneArgs {
     /// Plant, loop and step-test options.
     #[command(flatten)]
     pub common: LoopArgs,
+    /// The noise objective (issue 16).
+    #[command(flatten)]
+    pub noise: noise::NoiseTuneArgs,
 }
 
 /// The JSON of `tune`.
@@ -308,6 +317,14 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         piezo_io::atomic::check_output(p, "--plot", &["svg", "png"], &[])?;
     }
     let lp = load_loop_plant(args.plant.as_deref(), args.common.no_amplifier)?;
+    if args.noise.objective.is_some() {
+        if args.method != Method::Ms || args.frf.is_some() {
+            anyhow::bail!(
+                "--objective noise designs under the Ms/Mt bounds on the model: give no --method but ms, and no --frf"
+            );
+        }
+        return noise::run(args, &lp);
+    }
     let frf = match (&args.frf, args.method) {
         (Some(p), Method::Ms) => Some(read_frf(p)?),
         _ => None,

@@ -68,21 +68,30 @@ fn at_the_ms_designs_bandwidth_the_noise_design_is_no_worse() {
 }
 
 #[test]
-fn more_bandwidth_costs_noise_and_the_bound_gives_the_bandwidth_back() {
+fn the_curve_holds_its_bandwidths_and_the_bound_gives_the_bandwidth_back() {
     let t = tuner();
     let o = opts(NoiseObjective::MinNoise {
         min_bandwidth_hz: 10.0,
     });
-    let curve = t.tradeoff(&o, &[50.0, 100.0, 200.0], &[]).unwrap();
+    // A PI meets Ms = Mt = 1.4 up to about 38 Hz on this plant (the Ms design's ki).
+    let top = t.max_bandwidth(&o).unwrap();
+    assert!(
+        top.bandwidth_hz > 30.0 && top.bandwidth_hz < 60.0,
+        "{top:?}"
+    );
+    let curve = t.tradeoff(&o, &[10.0, 20.0, 30.0], &[]).unwrap();
     let rms: Vec<f64> = curve
         .iter()
         .map(|(_, d)| d.best.as_ref().unwrap().rms_um)
         .collect();
-    assert!(rms.windows(2).all(|w| w[1] > w[0]), "{rms:?}");
     for (b, d) in &curve {
-        assert!(d.best.as_ref().unwrap().bandwidth_hz >= *b);
+        let got = d.best.as_ref().unwrap().bandwidth_hz;
+        assert!(got >= *b && got <= 1.02 * b, "{b} Hz: {got} Hz");
     }
-    // The largest bandwidth under the 100 Hz design's noise is at least 100 Hz.
+    // On this rig the floor disturbance (through S) and the resonance of T dominate:
+    // below the Ms bound's bandwidth, more bandwidth costs no noise.
+    assert!(rms[2] <= rms[0], "{rms:?}");
+    // The largest bandwidth under the 20 Hz design's noise is at least 20 Hz.
     let bound = rms[1] * (1.0 + 1e-9);
     let d = t
         .design(
@@ -91,7 +100,7 @@ fn more_bandwidth_costs_noise_and_the_bound_gives_the_bandwidth_back() {
         )
         .unwrap();
     let b = d.best.unwrap();
-    assert!(b.rms_um <= bound && b.bandwidth_hz >= 100.0 * 0.99, "{b:?}");
+    assert!(b.rms_um <= bound && b.bandwidth_hz >= 20.0 * 0.99, "{b:?}");
 }
 
 #[test]

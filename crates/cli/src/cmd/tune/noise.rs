@@ -1,0 +1,329 @@
+//! `piezoctl tune --objective noise`: the PI/PID with the smallest predicted RMS position
+//! noise at a bandwidth (`--min-bandwidth`), or the largest bandwidth under a noise bound
+//! (`--max-noise`), both under the Ms/Mt bounds of `--ms`/`--mt`, and the bandwidth /
+//! resolution trade-off curve. The design is the library's
+//! ([`control::tuning::noise`]); this module reads the flags and renders it.
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
+use control::budget::rig_sources;
+use control::tuning::ms::{self, MsOptions, MsStructure};
+use control::tuning::noise::{
+    NoiseDesign, NoiseObjective, NoisePoint, NoiseTuneOptions, NoiseTuneStatus, NoiseTuner,
+};
+
+use super::{Structure, TuneArgs};
+use crate::args::loops::LoopPlant;
+use crate::outcome::Failed;
+use crate::plot::{self, Panel, Scale};
+use crate::render::emit;
+use crate::units;
+use piezo_io::controller_file::{ControllerFile, write_controller};
+
+/// What `tune` optimises (`--objective`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Objective {
+    /// The predicted RMS position noise of the plant file's noise sources (the budget
+    /// of `piezoctl budget`), under the Ms/Mt bounds.
+    Noise,
+}
+
+/// The flags of the noise objective.
+#[derive(Debug, Args)]
+pub struct NoiseTuneArgs {
+    /// Tune for this instead of by --method (noise: the smallest predicted RMS position
+    /// noise, with --min-bandwidth, or the largest bandwidth, with --max-noise).
+    #[arg(long, value_enum)]
+    pub objective: Option<Objective>,
+    /// noise: the smallest closed-loop bandwidth of the sampled loop (-3 dB of r -> y),
+    /// with unit (`30Hz`).
+    #[arg(long, value_parser = units::positive_frequency_hz, requires = "objective")]
+    pub min_bandwidth: Option<f64>,
+    /// noise: the largest predicted RMS position noise, with unit (`0.5nm`); the
+    /// bandwidth is maximised.
+    #[arg(long, value_parser = units::length_um, requires = "objective", conflicts_with = "min_bandwidth")]
+    pub max_noise: Option<f64>,
+}
+
+/// Run `tune --objective noise`.
+pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
+    let n = &args.noise;
+    let objective = match (n.min_bandwidth, n.max_noise) {
+        (Some(b), None) => NoiseObjective::MinNoise {
+            min_bandwidth_hz: b,
+        },
+        (None, Some(r)) if r > 0.0 => NoiseObjective::MaxBandwidth { max_rms_um: r },
+        (None, Some(r)) => bail!("--max-noise: {} nm must be positive", r * 1e3),
+        _ => {
+            bail!("--objective noise needs --min-bandwidth (e.g. 30Hz) or --max-noise (e.g. 0.5nm)")
+        }
+    };
+    let (pid_tf_s, structure) = match args.structure {
+        Structure::Pi => (None, MsStructure::Pi),
+        Structure::Pid => {
+            let tf = args.tf.unwrap_or(args.common.ts_s());
+            (Some(tf), MsStructure::Pid { tf_s: tf })
+        }
+        s => bail!("--objective noise designs a PI or a PID (--structure pi|pid), not {s:?}"),
+    };
+    let ts = args.common.ts_s();
+    let converters = if args.common.quantization {
+        lp.rig.converters
+    } else {
+        [None; 3]
+    };
+    let sources = rig_sources(
+        converters,
+        lp.spec.noise.as_ref(),
+        lp.spec.disturbance.as_ref(),
+    );
+    if sources.is_empty() {
+        bail!(
+            "{}: the plant file has no noise source ([noise] or [disturbance]; converters with --quantization): there is no noise to tune for",
+            lp.spec.source_name
+        );
+    }
+    let opts = NoiseTuneOptions {
+        objective,
+        ms: args.ms,
+        mt: args.mt,
+        pid_tf_s,
+    };
+    opts.validate()?;
+    let tuner = NoiseTuner::new(&lp.rig.p_ss, lp.rig.sensor_gain, ts, sources)?;
+    // The Ms design of the same bounds: a start, and the design compared against.
+    let ms_opts = MsOptions {
+        ms: args.ms,
+        mt: args.mt,
+        structure,
+        ..MsOptions::default()
+    };
+    let ms_point = ms::ms_design(&lp.rig.hp(), &ms_opts)
+        .ok()
+        .and_then(|r| tuner.evaluate(&r.pid));
+    let starts: Vec<_> = ms_point.iter().map(|p| p.pid).collect();
+    let d = tuner.design(&opts, &starts)?;
+    let top = tuner.max_bandwidth(&opts);
+    let curve = match &top {
+        Some(t) => {
+            let hi = t.bandwidth_hz;
+            let bws: Vec<f64> = (0..12)
+                .map(|i| hi * 0.05f64.powf(1.0 - i as f64 / 11.0))
+                .collect();
+            tuner.tradeoff(&opts, &bws, &starts)?
+        }
+        None => Vec::new(),
+    };
+    let name = "noise-optimal PI/PID (issue 16)";
+    let mut written = None;
+    if let (Some(out), Some(b)) = (&args.output, &d.best) {
+        let inputs: Vec<&std::path::Path> = args.plant.as_deref().into_iter().collect();
+        let source = format!(
+            "piezoctl tune --objective noise: predicted {:.4} nm RMS at {:.2} Hz, Ms <= {}, Mt <= {}",
+            b.rms_um * 1e3,
+            b.bandwidth_hz,
+            args.ms,
+            args.mt
+        );
+        write_controller(
+            out,
+            &inputs,
+            &ControllerFile::new(&b.pid, name, &source, ts)?,
+        )?;
+        written = Some(out.display().to_string());
+    }
+    if args.common.json {
+        emit(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&json(&d, ms_point.as_ref(), &curve, written.as_deref()))?
+        ))?;
+    } else {
+        emit(&text(
+            &opts,
+            &d,
+            ms_point.as_ref(),
+            &curve,
+            written.as_deref(),
+            args.common.quantization,
+        ))?;
+    }
+    if let Some(p) = &args.common.plot {
+        figure(p, &d, ms_point.as_ref(), &curve)?;
+        if !args.common.json {
+            emit(&format!("plot written to {}\n", p.display()))?;
+        }
+    }
+    match &d.best {
+        None => Err(Failed::new(format!("{name}: {}", status_text(&d.status))).into()),
+        Some(b) if !b.doubtful.is_empty() => Err(Failed::new(format!(
+            "{name}: {} quantiser(s) too coarse for the white model: the predicted noise is no prediction (run simulate --noise --quantization)",
+            b.doubtful.len()
+        ))
+        .into()),
+        Some(_) => Ok(()),
+    }
+}
+
+fn status_text(s: &NoiseTuneStatus) -> String {
+    match s {
+        NoiseTuneStatus::Converged => "converged".into(),
+        NoiseTuneStatus::MaxIterations => {
+            "stopped at the iteration limit (best feasible point kept)".into()
+        }
+        NoiseTuneStatus::Infeasible(why) => format!("infeasible: {why}"),
+    }
+}
+
+fn point_line(p: &NoisePoint) -> String {
+    format!(
+        "kp {:+.6} V/um, ki {:+.3} V/(um s){}: {:.4} nm RMS (6 sigma {:.4} nm) at {:.2} Hz, Ms {:.3}, Mt {:.3}",
+        p.pid.kp,
+        p.pid.ki,
+        if p.pid.kd != 0.0 {
+            format!(", kd {:+.4e} V s/um", p.pid.kd)
+        } else {
+            String::new()
+        },
+        p.rms_um * 1e3,
+        6e3 * p.rms_um,
+        p.bandwidth_hz,
+        p.ms,
+        p.mt
+    )
+}
+
+fn text(
+    opts: &NoiseTuneOptions,
+    d: &NoiseDesign,
+    ms: Option<&NoisePoint>,
+    curve: &[(f64, NoiseDesign)],
+    written: Option<&str>,
+    quantization: bool,
+) -> String {
+    let goal = match opts.objective {
+        NoiseObjective::MinNoise { min_bandwidth_hz } => {
+            format!("smallest predicted noise with bandwidth >= {min_bandwidth_hz:.2} Hz")
+        }
+        NoiseObjective::MaxBandwidth { max_rms_um } => format!(
+            "largest bandwidth with predicted noise <= {:.4} nm RMS",
+            max_rms_um * 1e3
+        ),
+    };
+    let mut s = format!(
+        "tune --objective noise: {goal}, Ms <= {}, Mt <= {} (sampled loop; sources: the plant file's noise and disturbance{})\n",
+        opts.ms,
+        opts.mt,
+        if quantization {
+            " and converters"
+        } else {
+            ", converters off (give --quantization)"
+        }
+    );
+    s += &format!(
+        "  status: {} ({} controllers evaluated)\n",
+        status_text(&d.status),
+        d.evaluations
+    );
+    if let Some(b) = &d.best {
+        s += &format!("  design:    {}\n", point_line(b));
+    }
+    if let Some(m) = ms {
+        s += &format!("  Ms design: {}\n", point_line(m));
+    }
+    for (name, steps) in d.best.iter().flat_map(|b| &b.doubtful) {
+        s += &format!(
+            "  warning: {name}: its signal moves by {steps:.3} steps RMS, too little for white quantisation error: the noise figures are no prediction\n"
+        );
+    }
+    if !curve.is_empty() {
+        s += "  trade-off (smallest predicted noise at each bandwidth):\n    bandwidth (Hz)   RMS (nm)   6 sigma (nm)   kp (V/um)   ki (V/(um s))\n";
+        for (bw, c) in curve {
+            match &c.best {
+                Some(p) => {
+                    s += &format!(
+                        "    {:>14.3}   {:>8.4}   {:>12.4}   {:>+9.5}   {:>13.3}\n",
+                        bw,
+                        p.rms_um * 1e3,
+                        6e3 * p.rms_um,
+                        p.pid.kp,
+                        p.pid.ki
+                    )
+                }
+                None => s += &format!("    {:>14.3}   infeasible\n", bw),
+            }
+        }
+    }
+    match written {
+        Some(p) => s += &format!("controller written to {p}\n"),
+        None => s += "(controller not written: give -o FILE.toml)\n",
+    }
+    s
+}
+
+fn json(
+    d: &NoiseDesign,
+    ms: Option<&NoisePoint>,
+    curve: &[(f64, NoiseDesign)],
+    written: Option<&str>,
+) -> serde_json::Value {
+    let point = |p: &NoisePoint| {
+        serde_json::json!({
+            "kp": p.pid.kp, "ki": p.pid.ki, "kd": p.pid.kd, "tf_s": p.pid.tf_s,
+            "rms_nm": p.rms_um * 1e3,
+            "resolution_6sigma_nm": 6e3 * p.rms_um,
+            "bandwidth_hz": p.bandwidth_hz,
+            "ms": p.ms, "mt": p.mt,
+            "prediction": p.doubtful.is_empty(),
+            "doubtful_quantisers": p.doubtful.iter().map(|(n, s)| serde_json::json!({"name": n, "rms_steps": s})).collect::<Vec<_>>(),
+        })
+    };
+    serde_json::json!({
+        "status": status_text(&d.status),
+        "design": d.best.as_ref().map(point),
+        "ms_design": ms.map(point),
+        "tradeoff": curve.iter().map(|(bw, c)| serde_json::json!({
+            "min_bandwidth_hz": bw,
+            "design": c.best.as_ref().map(point),
+        })).collect::<Vec<_>>(),
+        "evaluations": d.evaluations,
+        "output": written,
+    })
+}
+
+fn figure(
+    path: &std::path::Path,
+    d: &NoiseDesign,
+    ms: Option<&NoisePoint>,
+    curve: &[(f64, NoiseDesign)],
+) -> Result<()> {
+    let pts: Vec<&NoisePoint> = curve.iter().filter_map(|(_, c)| c.best.as_ref()).collect();
+    if pts.is_empty() {
+        bail!("--plot: no feasible design to draw");
+    }
+    let bw: Vec<f64> = pts.iter().map(|p| p.bandwidth_hz).collect();
+    let rms: Vec<f64> = pts.iter().map(|p| p.rms_um * 1e3).collect();
+    let six: Vec<f64> = pts.iter().map(|p| p.rms_um * 6e3).collect();
+    let mut panel = Panel::new(
+        "bandwidth / resolution trade-off (smallest predicted noise at each bandwidth)",
+        "closed-loop bandwidth (Hz)",
+        "position noise (nm)",
+    )
+    .line("RMS", &bw, &rms, 0)
+    .dashed("6 sigma resolution", &bw, &six, 1);
+    panel.x_scale = Scale::Log;
+    if let Some(m) = ms {
+        panel.marks.push(plot::Mark {
+            label: "Ms design".into(),
+            at: (m.bandwidth_hz, m.rms_um * 1e3),
+            color: 2,
+        });
+    }
+    if let Some(b) = &d.best {
+        panel.marks.push(plot::Mark {
+            label: "design".into(),
+            at: (b.bandwidth_hz, b.rms_um * 1e3),
+            color: 3,
+        });
+    }
+    plot::draw(path, &[panel])
+}
