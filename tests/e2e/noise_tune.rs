@@ -8,28 +8,24 @@ fn f(v: &serde_json::Value) -> f64 {
 }
 
 #[test]
-fn the_noise_design_is_no_worse_than_the_ms_design_at_its_bandwidth() {
-    // The Ms design's bandwidth first, then the noise design at it.
+fn the_noise_design_is_no_worse_than_the_ms_design_and_gives_its_curve() {
+    // The Ms design (Ms = Mt = 1.4) reaches about 38 Hz: at 30 Hz it is a candidate,
+    // so the noise design can be no worse (the library's test holds them at the Ms
+    // design's own bandwidth).
     let j = ok_json(&[
         "tune",
         "--objective",
         "noise",
         "--min-bandwidth",
-        "10Hz",
+        "30Hz",
         "--json",
     ]);
-    let ms = &j["ms_design"];
-    let bw = f(&ms["bandwidth_hz"]);
-    assert!(bw > 30.0 && bw < 45.0, "{ms}");
-    let arg = format!("{}Hz", bw);
-    let j = ok_json(&[
-        "tune",
-        "--objective",
-        "noise",
-        "--min-bandwidth",
-        &arg,
-        "--json",
-    ]);
+    let bw = 30.0;
+    assert!(
+        f(&j["ms_design"]["bandwidth_hz"]) > bw,
+        "{}",
+        j["ms_design"]
+    );
     let d = &j["design"];
     assert!(f(&d["bandwidth_hz"]) >= bw, "{d}");
     assert!(f(&d["rms_nm"]) <= f(&j["ms_design"]["rms_nm"]), "{j}");

@@ -288,3 +288,43 @@ fn a_quantiser_the_signal_barely_moves_is_flagged_as_not_white() {
         b.command_rms_v
     );
 }
+
+#[test]
+fn a_sine_of_one_frequency_is_a_line_and_predict_gives_the_budgets_total() {
+    let lp = resonant_loop();
+    let sources = [
+        Source {
+            name: "sensor".into(),
+            path: Path::Sensor,
+            spectrum: Spectrum::Shaped {
+                sd: 0.002,
+                c: vec![1.0, 0.5793],
+                d: vec![1.0, -0.4078],
+            },
+        },
+        Source {
+            name: "drawn sine".into(),
+            path: Path::Stage,
+            spectrum: Spectrum::RandomSine {
+                band_hz: (0.3, 0.3),
+                amplitude_mean: 0.04,
+                amplitude_sd: 0.0,
+            },
+        },
+    ];
+    let b = budget(&lp, &sources).unwrap();
+    let line = &b.sources[1];
+    // All of its power at 0.3 Hz: the cumulative curve steps there to its RMS.
+    let end = *line.cumulative_um.last().unwrap();
+    assert!(
+        (end / line.rms_um - 1.0).abs() < 1e-12,
+        "{end} vs {}",
+        line.rms_um
+    );
+    let below = b.freqs_hz.iter().position(|f| *f >= 0.3).unwrap();
+    assert_eq!(line.cumulative_um[below - 1], 0.0);
+    let p = predict(&lp, &sources).unwrap();
+    assert!((p.total_rms_um - b.total_rms_um).abs() < 1e-15);
+    assert!((p.command_rms_v - b.command_rms_v).abs() < 1e-15);
+    assert_eq!(p.doubtful, b.doubtful);
+}

@@ -441,8 +441,7 @@ impl<'a> Law<'a> {
     }
 }
 
-/// The disturbance's angular frequency (rad/s), peak (um) and phase, drawn once per run
-/// as the first draws of `Rng::new(cfg.seed)` (public for the noise budget's checks).
+/// The disturbance's angular frequency, peak and phase: the first draws of `Rng::new(cfg.seed)`.
 pub fn draw_disturbance(cfg: &LoopConfig, rng: &mut Rng) -> Option<(f64, f64, f64)> {
     cfg.disturbance.map(|d| {
         let f = d.freq_hz.0 + (d.freq_hz.1 - d.freq_hz.0) * rng.uniform();

@@ -157,8 +157,8 @@ impl NoiseTuner {
     pub fn new(p: &Ss, sensor_gain: f64, ts_s: f64, sources: Vec<Source>) -> Result<NoiseTuner> {
         let hp = zoh_plant(p, sensor_gain, ts_s)?;
         let nyq = 0.5 / ts_s;
-        let mut f: Vec<f64> = (0..=3000)
-            .map(|i| 0.1 * (nyq / 0.1f64).powf(i as f64 / 3000.0))
+        let mut f: Vec<f64> = (0..=800)
+            .map(|i| 0.1 * (nyq / 0.1f64).powf(i as f64 / 800.0))
             .collect();
         for z in hp.a.clone().complex_eigenvalues().iter() {
             let (r, th) = (z.norm(), z.arg().abs());
@@ -167,7 +167,7 @@ impl NoiseTuner {
             }
             let fc = th / (2.0 * std::f64::consts::PI * ts_s);
             let hw = ((1.0 - r) / (2.0 * std::f64::consts::PI * ts_s)).max(1e-6 * nyq);
-            f.extend((-200..=200).map(|i| fc + hw * 0.05 * i as f64));
+            f.extend((-60..=60).map(|i| fc + hw * 0.15 * i as f64));
         }
         f.retain(|x| *x > 0.0 && *x <= nyq);
         f.sort_by(|a, b| a.total_cmp(b));
@@ -347,6 +347,37 @@ impl NoiseTuner {
         Ok(out)
     }
 
+    /// The best grid point with at least the bandwidth of `opts`, its `ln ki` bisected
+    /// until the bandwidth is at most `hi` too.
+    fn into_band(
+        &self,
+        opts: &NoiseTuneOptions,
+        hi: f64,
+        grid: &[(Vec<f64>, Option<NoisePoint>)],
+    ) -> Option<(f64, Vec<f64>, NoisePoint)> {
+        let (x, _) = grid
+            .iter()
+            .filter_map(|(x, e)| e.as_ref().map(|e| (x, Self::cost(opts, None, e))))
+            .filter(|(_, c)| c.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
+        let lo_bw = hi / 1.02;
+        let (mut lo, mut up) = (x[1] - 3.0 * std::f64::consts::LN_10, x[1]);
+        for _ in 0..40 {
+            let mut xm = x.clone();
+            xm[1] = 0.5 * (lo + up);
+            let e = self.evaluate(&self.pid_of(&xm, opts.pid_tf_s))?;
+            if e.bandwidth_hz < lo_bw {
+                lo = xm[1];
+            } else if e.bandwidth_hz > hi {
+                up = xm[1];
+            } else {
+                let c = Self::cost(opts, Some(hi), &e);
+                return c.is_finite().then_some((c, xm, e));
+            }
+        }
+        None
+    }
+
     /// The cost of a point under `opts` (and a bandwidth of at most `bw_hi`): `+inf`
     /// when infeasible.
     fn cost(opts: &NoiseTuneOptions, bw_hi: Option<f64>, e: &NoisePoint) -> f64 {
@@ -374,6 +405,7 @@ impl NoiseTuner {
     fn refine(
         &self,
         opts: &NoiseTuneOptions,
+        bw_hi: Option<f64>,
         grid: &[(Vec<f64>, Option<NoisePoint>)],
         starts: &[Pid],
     ) -> NoiseDesign {
@@ -403,6 +435,11 @@ impl NoiseTuner {
                 consider(x, &e);
             }
         }
+        // A band of bandwidths no grid point falls in: from the best point above it,
+        // the integral gain bisected down into the band.
+        if let (None, Some(hi)) = (&best, bw_hi) {
+            best = self.into_band(opts, hi, grid);
+        }
         let Some((_, x0, e0)) = best else {
             return NoiseDesign {
                 best: None,
@@ -423,7 +460,7 @@ impl NoiseTuner {
             },
             &x0,
             &step,
-            300,
+            150,
             1e-7,
         );
         let refined = self.evaluate(&self.pid_of(&nm.x, opts.pid_tf_s));

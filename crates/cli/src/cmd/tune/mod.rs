@@ -74,6 +74,7 @@ pub struct TuneArgs {
     #[arg(
         long,
         value_enum,
+        required = false,
         required_unless_present = "objective",
         default_value_if("objective", clap::builder::ArgPredicate::IsPresent, "ms")
     )]
