@@ -349,7 +349,7 @@ impl NoiseTuner {
 
     /// The best grid point with at least the bandwidth of `opts`, its `ln ki` bisected
     /// until the bandwidth is at most `hi` too.
-    fn into_band(
+    fn band_start(
         &self,
         opts: &NoiseTuneOptions,
         hi: f64,
@@ -438,7 +438,7 @@ impl NoiseTuner {
         // A band of bandwidths no grid point falls in: from the best point above it,
         // the integral gain bisected down into the band.
         if let (None, Some(hi)) = (&best, bw_hi) {
-            best = self.into_band(opts, hi, grid);
+            best = self.band_start(opts, hi, grid);
         }
         let Some((_, x0, e0)) = best else {
             return NoiseDesign {

@@ -110,7 +110,17 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             let bws: Vec<f64> = (0..12)
                 .map(|i| hi * 0.05f64.powf(1.0 - i as f64 / 11.0))
                 .collect();
-            tuner.tradeoff(&opts, &bws, &starts)?
+            let mut c = tuner.tradeoff(&opts, &bws[..11], &starts)?;
+            // The last point: the largest bandwidth the bounds allow, as found.
+            c.push((
+                hi,
+                NoiseDesign {
+                    best: Some(t.clone()),
+                    status: NoiseTuneStatus::Converged,
+                    evaluations: 0,
+                },
+            ));
+            c
         }
         None => Vec::new(),
     };
