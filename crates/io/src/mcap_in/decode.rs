@@ -203,6 +203,15 @@ impl Acc {
     }
 
     fn push_json(&mut self, log_time: u64, data: &[u8]) -> Result<()> {
+        // Fast path for the one-key per-sample message once the channel is known to be
+        // per-sample: what the general path would read, without a JSON tree.
+        if self.layout == Layout::PerSample {
+            if let Some(x) = super::fast_json::sample(data, &self.field) {
+                self.times.push(log_time);
+                self.values.push(x);
+                return Ok(());
+            }
+        }
         // Fast path for piezoctl's blocks: straight into typed fields, no JSON tree
         // (no tree of values per block); anything else, or anything
         // wrong, goes the general way below, which names the problem.
@@ -380,9 +389,10 @@ fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f6
         }
         step.push((t[k + 1] - t[k]) as f64 / n_of(k));
     }
+    // The median: the element a full sort would put at len / 2 (the same value).
     let mut sorted = step.clone();
-    sorted.sort_by(f64::total_cmp);
-    let med = sorted[sorted.len() / 2];
+    let mid = sorted.len() / 2;
+    let med = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
     drop(sorted);
     if let Some(k) = step.iter().position(|&x| (x - med).abs() > 0.25 * med) {
         let dt = t[k + 1] - t[k];
