@@ -75,10 +75,8 @@ impl Cursor<'_> {
             n if n > 1 && self.b[int_start] == b'0' => return None,
             _ => {}
         }
-        if self.eat(b'.').is_some() {
-            if self.digits() == 0 {
-                return None;
-            }
+        if self.eat(b'.').is_some() && self.digits() == 0 {
+            return None;
         }
         if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
             self.i += 1;
