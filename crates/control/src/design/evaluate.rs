@@ -311,17 +311,89 @@ pub fn figures_of(resp: &Response, law: &FastLaw, poles: Option<f64>) -> Figures
 /// How far the figures are from the bounds (0 when they hold): the sum of the squared
 /// relative shortfalls.
 pub fn shortfall(fg: &Figures, b: &Bounds) -> f64 {
+    shortfall_of(fg.pm_deg, fg.gm_db, fg.ms, b)
+}
+
+fn shortfall_of(pm: Option<f64>, gm: Option<f64>, ms: f64, b: &Bounds) -> f64 {
     let mut s = 0.0;
-    if let Some(p) = fg.pm_deg {
+    if let Some(p) = pm {
         s += ((b.pm_deg - p.abs()).max(0.0) / b.pm_deg.max(1.0)).powi(2);
     }
-    if let Some(g) = fg.gm_db {
+    if let Some(g) = gm {
         s += ((b.gm_db - g.abs()).max(0.0) / b.gm_db.max(1.0)).powi(2);
     }
     if let Some(m) = b.ms {
-        s += ((fg.ms - m).max(0.0) / (m - 1.0)).powi(2);
+        s += ((ms - m).max(0.0) / (m - 1.0)).powi(2);
     }
     s
+}
+
+/// `|z|` as `sqrt(re^2 + im^2)`: the loop's values are far from overflow, and `hypot`
+/// was a third of a design's instructions.
+#[inline]
+fn abs(z: Complex64) -> f64 {
+    z.norm_sqr().sqrt()
+}
+
+/// What the optimiser needs of [`figures_of`] and [`shortfall`], in one pass without
+/// allocation: `(bandwidth, shortfall)`, the bandwidth `None` when `|r -> y|` never
+/// falls below -3 dB on the grid. The same crossings, interpolations and margins as
+/// [`figures_of`] (a test checks them against it).
+pub fn objective_of(resp: &Response, law: &FastLaw) -> (Option<f64>, f64) {
+    let n = resp.f_hz.len();
+    let mut bw = None;
+    let mut ms = 0.0f64;
+    let mut prev_try = f64::NAN;
+    let (mut pm, mut gm): (Option<f64>, Option<f64>) = (None, None);
+    let mut prev: Option<(Complex64, f64)> = None;
+    for i in 0..n {
+        let (cr, cy) = law.eval(resp.z[i]);
+        let li = cy * resp.hp[i];
+        let d = abs(1.0 + li);
+        let sm = 1.0 / d;
+        if sm > ms || !sm.is_finite() {
+            ms = sm;
+        }
+        let tr = abs(cr * resp.hp[i]) / d;
+        if bw.is_none() && tr < std::f64::consts::FRAC_1_SQRT_2 {
+            bw = Some(if i == 0 || !prev_try.is_finite() {
+                resp.f_hz[0]
+            } else {
+                let (a, b) = (prev_try, tr);
+                let t = (a - std::f64::consts::FRAC_1_SQRT_2) / (a - b);
+                (resp.f_hz[i - 1].ln() + t * (resp.f_hz[i].ln() - resp.f_hz[i - 1].ln())).exp()
+            });
+        }
+        prev_try = tr;
+        let mb = abs(li);
+        if let Some((a, ma)) = prev {
+            let b = li;
+            if (ma - 1.0) * (mb - 1.0) < 0.0 {
+                let t = (1.0 - ma) / (mb - ma);
+                let v = a + (b - a) * t;
+                let m = wrap(v.arg().to_degrees() + 180.0);
+                if pm.is_none_or(|p| m.abs() < p.abs()) {
+                    pm = Some(m);
+                }
+            }
+            if a.im * b.im < 0.0 || (b.im == 0.0 && b.re < 0.0) {
+                let t = if b.im == 0.0 {
+                    1.0
+                } else {
+                    a.im / (a.im - b.im)
+                };
+                let v = a + (b - a) * t;
+                if v.re < 0.0 {
+                    let m = -20.0 * (-v.re).log10();
+                    if gm.is_none_or(|g| m.abs() < g.abs()) {
+                        gm = Some(m);
+                    }
+                }
+            }
+        }
+        prev = Some((li, mb));
+    }
+    (bw, shortfall_of(pm, gm, ms, &resp.bounds))
 }
 
 /// The largest closed-loop `|z|` of the discrete law `k` on the discrete plant `hp`

@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluate::{FastLaw, Figures, figures, figures_of, shortfall};
+use super::evaluate::{FastLaw, Figures, figures, objective_of};
 use super::responses::{Response, ResponseKind};
 use super::structures::{self, Method, Scales};
 use super::{Bounds, DesignOptions};
@@ -82,12 +82,12 @@ impl Objective<'_> {
         let mut bw = f64::INFINITY;
         let mut pen = 0.0;
         for r in self.coarse {
-            let fg = figures_of(r, &law, None);
+            let (b, short) = objective_of(r, &law);
             if is_nominal(r) {
                 let top = r.f_hz[r.f_hz.len() - 1];
-                bw = bw.min(fg.bandwidth_hz.unwrap_or(top));
+                bw = bw.min(b.unwrap_or(top));
             }
-            pen += shortfall(&fg, &r.bounds);
+            pen += short;
         }
         let v = -bw / self.f1 + W * pen;
         if !v.is_finite() {

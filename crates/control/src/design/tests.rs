@@ -89,3 +89,36 @@ fn notch_pi_beats_the_hand_search_on_the_thesis_rig() {
     // The hand search of issue 13 reaches 1.06 kHz.
     assert!(bw > 1100.0, "{bw} {r:#?}");
 }
+
+/// The optimiser's one-pass objective agrees with the reported figures and their
+/// shortfall on every structure's start and on every response.
+#[test]
+fn objective_matches_the_figures() {
+    let (g, a) = thesis();
+    let sc = scales();
+    for (alpha, b) in [
+        (1.0, Bounds::NOMINAL),
+        (0.85, Bounds::PERTURBED),
+        (1.15, Bounds::PERTURBED),
+    ] {
+        let r = from_model(&g, Some(&a), -1.0, 20e-6, alpha, b, false).unwrap();
+        for m in [Method::NotchPi, Method::IrcPi, Method::PpfPi] {
+            for gain in [0.5, 1.0, 3.0] {
+                let mut x = start(m, &sc);
+                x[0] += f64::ln(gain);
+                let law = FastLaw::new(&controller(m, &sc, &x), 20e-6).unwrap();
+                let fg = evaluate::figures_of(&r, &law, None);
+                let (bw, short) = evaluate::objective_of(&r, &law);
+                let want = evaluate::shortfall(&fg, &r.bounds);
+                match (bw, fg.bandwidth_hz) {
+                    (Some(p), Some(q)) => assert!((p - q).abs() <= 1e-9 * q, "{m:?} {p} {q}"),
+                    (p, q) => assert_eq!(p, q, "{m:?}"),
+                }
+                assert!(
+                    (short - want).abs() <= 1e-9 * want.max(1e-6),
+                    "{m:?} {alpha} {gain}: {short} {want}"
+                );
+            }
+        }
+    }
+}
