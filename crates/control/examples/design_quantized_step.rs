@@ -30,7 +30,10 @@ fn main() {
     let dur = std::env::var("DUR").map_or(0.01, |v| v.parse().unwrap());
     let (j, tr) = judge("notch-PI", &r.controller, &rig, &[1.0], 1.0, dur, true).unwrap();
     let s = j.cases[0].step.step.as_ref().unwrap();
-    println!("settle {:?} final {:?}", s.settling_time_s, j.cases[0].step.final_position_um);
+    println!(
+        "settle {:?} final {:?}",
+        s.settling_time_s, j.cases[0].step.final_position_um
+    );
     let tr = tr.unwrap();
     let n = tr.t_s.len();
     let every = std::env::var("EVERY").map_or(25, |v| v.parse().unwrap());
