@@ -18,7 +18,6 @@ mod mutate;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
 
 use mutate::{Kind, Rng, cases, mutate, record_spans, strip_crcs};
 use piezo_io::record::Record;
@@ -110,7 +109,6 @@ fn fuzz(
     };
     let mut runner =
         TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
-    let started = Instant::now();
     let result = runner.run(&(0..seeds.len(), any::<u64>()), |(i, case)| {
         let seed = &seeds[i];
         let mut rng = Rng::new(case);
@@ -128,11 +126,9 @@ fn fuzz(
         }
         Ok(())
     });
-    let secs = started.elapsed().as_secs_f64();
     println!(
-        "fuzz {name}: {} executions in {secs:.1} s ({:.0}/s), {} accepted, {} refused, 0 panics",
+        "fuzz {name}: {} executions, {} accepted, {} refused, 0 panics",
         runs.load(Ordering::Relaxed),
-        runs.load(Ordering::Relaxed) as f64 / secs,
         accepted.load(Ordering::Relaxed),
         runs.load(Ordering::Relaxed) - accepted.load(Ordering::Relaxed),
     );
