@@ -10,7 +10,7 @@ samples so that the fixtures stay small (about 100 kB each):
 
     piezoctl excite --signal chirp --f0 100Hz --f1 10kHz --amplitude 6V --samples 4096 -o $T/chirp.mcap
     piezoctl simulate --input $T/chirp.mcap --plant data/plant/actuator_bj.toml --noise --seed 1 \
-        -o tests/fixtures/lab_ident.mcap
+        --mcap-layout block -o tests/fixtures/lab_ident.mcap
 
 This script runs those two commands when given the binary (else it reuses the committed
 MCAP), reads the MCAP with the Python mcap package and writes every lab_* fixture. The
@@ -54,7 +54,7 @@ def make_mcap(piezoctl):
             [piezoctl, "excite", "--signal", "chirp", "--f0", "100Hz", "--f1", "10kHz",
              "--amplitude", "6V", "--samples", "4096", "-o", str(chirp)],
             [piezoctl, "simulate", "--input", str(chirp), "--plant", "data/plant/actuator_bj.toml",
-             "--noise", "--seed", "1", "-o", str(MCAP)],
+             "--noise", "--seed", "1", "--mcap-layout", "block", "-o", str(MCAP)],
         ]
         for c in cmds:
             print("$", " ".join(c[1:]))

@@ -100,6 +100,8 @@ fn shipped_records_meet_the_acceptance() {
             "--noise",
             "--seed",
             "2",
+            "--mcap-layout",
+            "block",
             "-o",
             s(out),
         ]);

@@ -32,7 +32,10 @@ Examples:
   A PRBS of a 12-bit register, each value held 4 samples, as CSV:
     piezoctl excite --signal prbs --bits 12 --hold 4 -o prbs.csv
   A 5 Hz triangle in five amplitude steps down from -50..500 V, 2 s (for hysteresis):
-    piezoctl excite --signal triangle --freq 5Hz --samples 100000 -o tri.csv"
+    piezoctl excite --signal triangle --freq 5Hz --samples 100000 -o tri.csv
+  The chirp in blocks of 1000 samples (a quarter of the size; Foxglove plots the default
+  per-sample layout), stamped from a real start time:
+    piezoctl excite -o chirp_blocks.mcap --mcap-layout block --start-time 2026-12-16T17:00:00Z"
 );
 
 pub const SIMULATE: &str = examples!(

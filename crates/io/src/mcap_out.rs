@@ -4,10 +4,10 @@
 //! jsonschema schema, zstd-compressed chunks with chunk and message indexes, `log_time`
 //! in nanoseconds from the start of the run, messages in time order.
 //!
-//! - Block layout (default): each message carries a block of consecutive samples:
+//! - Block layout (`--mcap-layout block`): each message carries a block of consecutive samples:
 //!   `{"t0_ns": 0, "sample_rate_hz": 50000.0, "unit": "um", "values": [..]}`; its
 //!   `log_time` is `t0_ns`.
-//! - Sample layout (`--mcap-per-sample`): one message per sample, `{"value": ..}`, with
+//! - Sample layout (the commands' default): one message per sample, `{"value": ..}`, with
 //!   `log_time` at the sample's time, which Foxglove's plot panel draws directly.
 //!
 //! Channel metadata: `unit`, `sample_rate_hz`, `quantity`, `layout` ("block" or "sample").

@@ -9,5 +9,6 @@
 
 pub mod channels;
 pub mod loops;
+pub mod mcap;
 pub mod prep;
 pub mod validation;

@@ -67,6 +67,8 @@ pub struct CompareArgs {
     /// record's) or .mcap (`/input`, `/measured`, `/simulated`).
     #[arg(short = 'o', long = "out", value_name = "FILE")]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub mcap: crate::args::mcap::McapOutArgs,
 }
 
 /// Lags of the residual autocorrelation (1..=25, MATLAB `resid`'s default); the input
@@ -297,7 +299,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         prewhitened,
     };
     if let Some(p) = &a.out {
-        output::write(p, &inputs, d, &est.yhat)?;
+        output::write(p, &inputs, d, &est.yhat, &a.mcap)?;
     }
     if let Some(p) = &a.plot {
         let t = output::times(d.len(), d.sample_rate_hz());

@@ -1,6 +1,6 @@
 //! `piezoctl excite`: excitation signals for identification experiments (thesis 3.1),
 //! written to CSV (`time_s,voltage_v`, the input of `simulate --input`) or MCAP
-//! (piezoctl's block layout).
+//! (one message per sample by default, or blocks: `--mcap-layout`).
 
 use std::path::PathBuf;
 
@@ -91,13 +91,8 @@ pub struct ExciteArgs {
     /// MCAP topic (CSV files always name the column `voltage_v`, as `simulate --input` reads).
     #[arg(long, default_value = "/u")]
     pub topic: String,
-    /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.
-    #[arg(long)]
-    pub mcap_per_sample: bool,
-    /// Time of the first sample in MCAP output, UTC (RFC 3339, e.g. 2026-12-16T17:00:00Z);
-    /// default: 1970-01-01, times from 0.
-    #[arg(long, value_name = "UTC", value_parser = units::start_time_ns)]
-    pub start_time: Option<u64>,
+    #[command(flatten)]
+    pub mcap: crate::args::mcap::McapOutArgs,
     /// Voltage range of the triangle and decaying-sine signals, `LOW,HIGH` with units
     /// (default the thesis's operating range -50V,500V); their first level spans it.
     #[arg(
@@ -190,12 +185,7 @@ pub fn run(a: &ExciteArgs) -> Result<()> {
                 quantity: "excitation voltage",
                 values: &x,
             }];
-            let layout = if a.mcap_per_sample {
-                mcap_out::Layout::PerSample
-            } else {
-                mcap_out::Layout::Block(1000)
-            };
-            let t0 = a.start_time.unwrap_or(0);
+            let (layout, t0) = (a.mcap.layout(), a.mcap.start_ns());
             write_atomic(&a.output, &[], |w| {
                 Ok(mcap_out::write_from(w, &sig, a.sample_rate, layout, t0)?)
             })?;

@@ -36,7 +36,13 @@ pub fn times(n: usize, rate_hz: f64) -> Vec<f64> {
 }
 
 /// Write the record `d` and the simulated output `yhat` to `path` (.csv or .mcap).
-pub fn write(path: &Path, inputs: &[&Path], d: &IoData, yhat: &[f64]) -> Result<()> {
+pub fn write(
+    path: &Path,
+    inputs: &[&Path],
+    d: &IoData,
+    yhat: &[f64],
+    mcap: &crate::args::mcap::McapOutArgs,
+) -> Result<()> {
     let (ui, yo) = (d.input(), d.output());
     let (su, sy) = (suffix(ui.unit.as_deref()), suffix(yo.unit.as_deref()));
     let names = [
@@ -81,11 +87,12 @@ pub fn write(path: &Path, inputs: &[&Path], d: &IoData, yhat: &[f64]) -> Result<
                     values: yhat,
                 },
             ];
-            Ok(mcap_out::write(
+            Ok(mcap_out::write_from(
                 w,
                 &signals,
                 rate,
-                mcap_out::Layout::Block(1000),
+                mcap.layout(),
+                mcap.start_ns(),
             )?)
         }
     })?;

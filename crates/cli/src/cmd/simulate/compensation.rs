@@ -62,8 +62,7 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
             &tr.t_s,
             &trace_columns(tr),
             args.rate * args.oversample as f64,
-            args.mcap_per_sample,
-            args.start_time,
+            &args.mcap,
         )?;
     }
     if let Some(p) = &args.plot {

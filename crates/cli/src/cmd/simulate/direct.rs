@@ -148,15 +148,7 @@ pub(super) fn run_direct(args: &SimulateArgs, plant: &PlantSpec, bj: &BjActuator
                 &r.y_um,
             ),
         ];
-        write_columns(
-            o,
-            &inputs,
-            &t,
-            &columns,
-            args.rate,
-            args.mcap_per_sample,
-            args.start_time,
-        )?;
+        write_columns(o, &inputs, &t, &columns, args.rate, &args.mcap)?;
     }
     if let Some(p) = &args.plot {
         ext_of(p, &["svg", "png"], "--plot")?;

@@ -179,14 +179,8 @@ pub struct SimulateArgs {
     #[arg(short = 'o', long = "out", alias = "output", value_name = "FILE")]
     pub output: Option<PathBuf>,
 
-    /// In MCAP output, one message per sample (for Foxglove's plot panel) instead of blocks.
-    #[arg(long)]
-    pub mcap_per_sample: bool,
-
-    /// Time of the first sample in MCAP output, UTC (RFC 3339, e.g. 2026-12-16T17:00:00Z);
-    /// default: 1970-01-01, times from 0.
-    #[arg(long, value_name = "UTC", value_parser = crate::units::start_time_ns)]
-    pub start_time: Option<u64>,
+    #[command(flatten)]
+    pub mcap: crate::args::mcap::McapOutArgs,
 
     /// Draw position and voltage against time: `.svg` or `.png`.
     #[arg(long, value_name = "FILE")]
@@ -552,8 +546,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &trace.t_s,
             &trace_columns(trace),
             args.rate * args.oversample as f64,
-            args.mcap_per_sample,
-            args.start_time,
+            &args.mcap,
         )?;
     }
     if let (Some(p), Some(trace)) = (&args.plot, &trace) {

@@ -51,8 +51,7 @@ pub(super) fn write_columns(
     t_s: &[f64],
     columns: &[Column<'_>],
     rate_hz: f64,
-    per_sample: bool,
-    start_ns: Option<u64>,
+    mcap: &crate::args::mcap::McapOutArgs,
 ) -> Result<()> {
     let ext = ext_of(path, &["csv", "mcap"], "-o")?;
     Ok(atomic::write_atomic(path, inputs, |w| {
@@ -65,13 +64,13 @@ pub(super) fn write_columns(
                 .iter()
                 .map(|c| mcap_out::Signal { ..c.signal })
                 .collect();
-            let layout = if per_sample {
-                mcap_out::Layout::PerSample
-            } else {
-                mcap_out::Layout::Block(1000)
-            };
-            let t0 = start_ns.unwrap_or(0);
-            Ok(mcap_out::write_from(w, &signals, rate_hz, layout, t0)?)
+            Ok(mcap_out::write_from(
+                w,
+                &signals,
+                rate_hz,
+                mcap.layout(),
+                mcap.start_ns(),
+            )?)
         }
     })?)
 }
