@@ -172,7 +172,7 @@ fn every_command_prints_the_keys_docs_json_md_lists() {
             s.name
         );
     }
-    // Every command that computes has its section (completions and man print scripts).
+    // Every command has its section (completions and man too: their text in JSON).
     let help = String::from_utf8(ok_at_root(&["--help"]).stdout).unwrap();
     let listed: Vec<&str> = help
         .lines()
@@ -181,7 +181,7 @@ fn every_command_prints_the_keys_docs_json_md_lists() {
         .take_while(|l| l.is_empty() || l.starts_with("  "))
         .filter(|l| l.len() > 2 && !l[2..].starts_with(' '))
         .filter_map(|l| l.split_whitespace().next())
-        .filter(|c| !["completions", "man", "help"].contains(c))
+        .filter(|c| *c != "help")
         .collect();
     for c in listed {
         assert!(

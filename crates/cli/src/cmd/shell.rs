@@ -18,6 +18,9 @@ pub struct CompletionsArgs {
     /// The shell to complete for.
     #[arg(value_enum)]
     pub shell: Shell,
+    /// Print `{"shell", "script"}` as JSON instead of the script.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `piezoctl man`.
@@ -28,13 +31,22 @@ pub struct ManArgs {
     /// directory instead of the page of piezoctl on stdout.
     #[arg(long, value_name = "DIR")]
     pub dir: Option<PathBuf>,
+    /// Print the pages as JSON (name, size, where written; piezoctl's page's text when
+    /// no --dir is given) instead of the page.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Print the completion script of `a.shell` on stdout.
 pub fn completions(a: &CompletionsArgs) -> Result<()> {
     let mut out = Vec::new();
     clap_complete::generate(a.shell, &mut crate::Cli::command(), "piezoctl", &mut out);
-    emit(&String::from_utf8_lossy(&out))
+    let script = String::from_utf8_lossy(&out);
+    if a.json {
+        let v = serde_json::json!({ "shell": a.shell.to_string(), "script": script });
+        return emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
+    }
+    emit(&script)
 }
 
 /// The man pages: piezoctl's, then one per subcommand (name, roff text).
@@ -63,15 +75,35 @@ fn pages() -> Result<Vec<(String, Vec<u8>)>> {
 /// Print piezoctl's man page, or write every page into `--dir`.
 pub fn man(a: &ManArgs) -> Result<()> {
     let pages = pages()?;
-    let Some(dir) = &a.dir else {
+    if let Some(dir) = &a.dir {
+        if !dir.is_dir() {
+            anyhow::bail!("--dir {}: not an existing directory", dir.display());
+        }
+        for (name, text) in &pages {
+            write_atomic(&dir.join(name), &[], |w| Ok(w.write_all(text)?))?;
+        }
+        eprintln!("{} man pages written to {}", pages.len(), dir.display());
+    }
+    if a.json {
+        let list: Vec<_> = pages
+            .iter()
+            .map(|(name, text)| {
+                serde_json::json!({
+                    "name": name,
+                    "bytes": text.len(),
+                    "path": a.dir.as_ref().map(|d| d.join(name).display().to_string()),
+                })
+            })
+            .collect();
+        let text = a
+            .dir
+            .is_none()
+            .then(|| String::from_utf8_lossy(&pages[0].1).into_owned());
+        let v = serde_json::json!({ "pages": list, "text": text });
+        return emit(&format!("{}\n", serde_json::to_string_pretty(&v)?));
+    }
+    if a.dir.is_none() {
         return emit(&String::from_utf8_lossy(&pages[0].1));
-    };
-    if !dir.is_dir() {
-        anyhow::bail!("--dir {}: not an existing directory", dir.display());
     }
-    for (name, text) in &pages {
-        write_atomic(&dir.join(name), &[], |w| Ok(w.write_all(text)?))?;
-    }
-    eprintln!("{} man pages written to {}", pages.len(), dir.display());
     Ok(())
 }
