@@ -15,7 +15,7 @@
 
 use plant::hysteresis::Hysteresis;
 use plant::signal::{Iir, Rng};
-use plant::{Ss, Timebase};
+use plant::Ss;
 use serde::{Deserialize, Serialize};
 
 use crate::discrete::{DiscretePid, PidState};
@@ -113,6 +113,11 @@ pub struct LoopConfig {
     /// at `ts_s`.
     #[serde(skip)]
     pub hysteresis: Option<Hysteresis>,
+    /// A repetitive controller ([`crate::scan::repetitive`]), stepped once per controller
+    /// period with the measured error; its output is added to the error (the reference)
+    /// the law sees, `u = C (e + RC e)`, before the limits. A recorded voltage ignores it.
+    #[serde(skip)]
+    pub repetitive: Option<crate::scan::Repetitive>,
 }
 
 /// Time series of one run; all on the output grid (`ts_s / oversample`). Signals
@@ -159,12 +164,17 @@ impl LoopConfig {
             seed: 1,
             feedforward_v: None,
             hysteresis: None,
+            repetitive: None,
         }
     }
 
     /// Check the configuration.
     pub fn validate(&self) -> Result<()> {
-        self.plant.timebase.require_continuous_plant()?;
+        if !self.plant.timebase.is_continuous() {
+            let tb = &self.plant.timebase;
+            let msg = format!("the loop needs a continuous plant, got a {tb} one");
+            return Err(ControlError::BadModel(msg));
+        }
         if !(self.ts_s > 0.0 && self.ts_s.is_finite()) {
             return Err(ControlError::InvalidParameter {
                 name: "ts_s",
@@ -229,22 +239,6 @@ impl LoopConfig {
             }
         }
         Ok(())
-    }
-}
-
-trait RequireContinuous {
-    fn require_continuous_plant(&self) -> Result<()>;
-}
-
-impl RequireContinuous for Timebase {
-    fn require_continuous_plant(&self) -> Result<()> {
-        if self.is_continuous() {
-            Ok(())
-        } else {
-            Err(ControlError::BadModel(format!(
-                "the loop needs a continuous plant, got a {self} one"
-            )))
-        }
     }
 }
 
@@ -440,6 +434,7 @@ fn run_once(
     // that both paths give identical metrics. A run that diverged there is run again
     // through the general loop, which finds where.
     let plain = cfg.feedforward_v.is_none() && cfg.hysteresis.is_none();
+    let plain = plain && cfg.repetitive.is_none();
     if let (Law::Closed(c), false, 1, true, None, None, None, None, None, None) = (
         &law,
         keep,
@@ -497,6 +492,7 @@ fn general_loop(
     let mut hyst = cfg.hysteresis.as_ref().map(|h| (h, h.rest()));
     let mut w_prev = 0.0;
     let ff = cfg.feedforward_v.as_deref();
+    let mut rc = cfg.repetitive.as_ref().map(|f| f.start());
     let mut saturated = 0usize;
     let mut diverged = None;
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -518,14 +514,15 @@ fn general_loop(
             meas = q.apply(meas);
         }
         let uff = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
+        let r_c = rc.as_mut().map_or(r, |s| r + s.step(r - meas));
         let command = uff
             + match law {
                 Law::Closed(c) => {
-                    c.step(&mut st, k == 0, r - meas, meas, lo - uff, hi - uff)
+                    c.step(&mut st, k == 0, r_c - meas, meas, lo - uff, hi - uff)
                         .0
                 }
-                Law::General(g) => g.step(&mut gst, r, meas),
-                Law::Feedforward(g) => r * g,
+                Law::General(g) => g.step(&mut gst, r_c, meas),
+                Law::Feedforward(g) => r_c * g,
                 Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
             };
         let mut u = clamp(command, lo, hi);

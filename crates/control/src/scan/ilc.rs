@@ -148,7 +148,7 @@ pub struct IlcDesign {
 }
 
 /// The response of `H P` at `f_hz` from the source, `None` where it is not known.
-fn hp_of(model: &LoopModel, src: &LearningSource, f_hz: f64) -> Option<Complex64> {
+pub(super) fn hp_of(model: &LoopModel, src: &LearningSource, f_hz: f64) -> Option<Complex64> {
     match src {
         LearningSource::Model => Some(model.hp_at(f_hz)),
         LearningSource::Frf(frf) => interpolate(frf, f_hz),

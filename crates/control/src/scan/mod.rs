@@ -11,6 +11,8 @@
 //! - [`inverse`]: ZPETC (Tomizuka) or the exact periodic stable inverse of `H P_d`.
 //! - [`ilc`]: `u_{k+1} = Q (u_k + L e_k)`, `L` from the model or a measured FRF, and the
 //!   robust monotone-convergence check `|Q (1 - L T)| < 1` over a stated band.
+//! - [`repetitive`]: repetitive control, `RC(z) = kr z^(m-N) Q / (1 - Q z^-N)` in the
+//!   loop (`LoopConfig::repetitive`), with its stability check `|Q (1 - kr z^m T)| < 1`.
 //! - [`run`]: [`ScanPlan`] (warm-up and measured periods of the loop with a periodic
 //!   feedforward) and [`learn`].
 //!
@@ -44,6 +46,7 @@ pub mod inverse;
 pub mod metrics;
 pub mod model;
 pub mod profile;
+pub mod repetitive;
 pub mod run;
 mod spectrum;
 
@@ -52,6 +55,7 @@ pub use inverse::{InverseMethod, InverseOptions, Zpetc, inverse_feedforward};
 pub use metrics::{LineFigures, PeriodFigures, ScanMetrics, scan_metrics};
 pub use model::{LoopModel, scaled_plant};
 pub use profile::Lines;
+pub use repetitive::{RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, RepetitiveStatus};
 pub use run::{IterationFigures, Learning, LearningStatus, ScanPlan, Trial, learn};
 pub use spectrum::Spectrum;
 

@@ -64,6 +64,11 @@ impl LoopModel {
                 .map_or(Complex64::new(0.0, 0.0), |c| eval_zpoly(c, z))
     }
 
+    /// The controller on the error alone, `C1`, at frequency `f_hz`.
+    pub fn c_error_at(&self, f_hz: f64) -> Complex64 {
+        eval_zpoly(&self.c1, self.z_of(f_hz))
+    }
+
     /// The process sensitivity `T_ff` for a given `H P` and `C` at one frequency.
     pub fn t_ff(hp: Complex64, c: Complex64) -> Complex64 {
         if !c.is_finite() {

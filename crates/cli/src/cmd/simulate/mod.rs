@@ -470,6 +470,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
             .map(|h| h.at_period(ts_s))
             .transpose()
             .with_context(|| format!("{}: [creep] at --rate", plant.source_name))?,
+        repetitive: None,
     };
     Ok(Setup {
         plant,
