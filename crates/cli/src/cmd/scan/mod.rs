@@ -13,6 +13,7 @@ use piezo_io::{controller_file, csv_in, frf_file, plant_file};
 use crate::units;
 
 mod output;
+mod repetitive;
 
 /// Arguments of `piezoctl scan`.
 #[derive(Debug, Args)]
@@ -100,6 +101,22 @@ pub struct ScanArgs {
     /// Plant phase uncertainty of the convergence check, in degrees (`20deg`).
     #[arg(long, value_parser = degrees, default_value = "20deg")]
     pub phase_band: f64,
+    /// Repetitive control: a delay line of one period in the loop (plug-in form,
+    /// `u = C (e + RC e)`, `RC = kr z^(m-N) Q / (1 - Q z^-N)`), run from rest for
+    /// --rc-periods periods after its stability check (the band of --gain-band and
+    /// --phase-band, Q one half at --q-cutoff); with --inverse, on top of it.
+    #[arg(long)]
+    pub repetitive: bool,
+    /// Learning gain kr of the repetitive controller, in (0, 2].
+    #[arg(long, default_value_t = 0.5)]
+    pub rc_gain: f64,
+    /// Phase lead m of the repetitive controller: `auto` (the lead that minimises the
+    /// check's nominal worst value) or a whole number of controller samples.
+    #[arg(long, value_parser = repetitive::lead, default_value = "auto")]
+    pub rc_lead: Option<usize>,
+    /// Periods run under the repetitive controller (its result: the last --periods).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    pub rc_periods: u32,
     /// Learn even when the convergence check fails (the exit code then follows the run).
     #[arg(long)]
     pub force: bool,
@@ -174,6 +191,7 @@ pub(super) struct Scan {
     inverse: Option<InverseRun>,
     design: Option<scan::IlcDesign>,
     learning: Option<scan::Learning>,
+    repetitive: Option<repetitive::RcRun>,
     inputs: Vec<PathBuf>,
 }
 
@@ -379,6 +397,7 @@ pub fn run(args: &ScanArgs) -> Result<()> {
     let (reference, label) = profile(args, ts_s, &mut inputs)?;
     let (period_um, lines) = scan::period_of(&reference, ts_s).context("the scan profile")?;
     let n = period_um.len();
+    repetitive::check_args(args, n)?;
     let warmup_periods = (args.warmup / (n as f64 * ts_s) - 1e-9).ceil().max(0.0) as usize;
     let total = n.saturating_mul(warmup_periods + args.periods as usize);
     if total > control::reference::MAX_HELD_SAMPLES {
@@ -439,6 +458,7 @@ pub fn run(args: &ScanArgs) -> Result<()> {
         inverse,
         design: None,
         learning: None,
+        repetitive: None,
         inputs,
     };
     if args.ilc > 0 {
@@ -448,6 +468,9 @@ pub fn run(args: &ScanArgs) -> Result<()> {
         }
     } else if !args.json {
         output::print_head(&s, args);
+    }
+    if args.repetitive {
+        s.repetitive = Some(repetitive::run(&mut s, args)?);
     }
     output::finish(&s, args)
 }

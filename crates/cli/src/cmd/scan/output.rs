@@ -248,6 +248,9 @@ fn verdict(s: &Scan, args: &ScanArgs) -> Option<String> {
             ));
         }
     }
+    if let Some(w) = s.repetitive.as_ref().and_then(|r| super::repetitive::verdict(r, args)) {
+        return Some(w);
+    }
     match s.learning.as_ref().map(|l| l.status) {
         Some(LearningStatus::Diverged { iteration }) => Some(format!(
             "the learning diverged: iteration {iteration}'s run became infinite"
@@ -300,6 +303,7 @@ fn report_json(s: &Scan, args: &ScanArgs, why: &Option<String>) -> Value {
         "inverse": inverse,
         "convergence_check": s.design.as_ref().map(|d| d.check),
         "ilc": ilc,
+        "repetitive": s.repetitive.as_ref().map(|r| super::repetitive::json(r, fb)),
         "verdict": why.clone().unwrap_or_else(|| "ok".into()),
     })
 }
@@ -371,6 +375,9 @@ fn runs(s: &Scan) -> Vec<(String, &control::Trace)> {
             v.push((format!("iteration_{k:02}"), t));
         }
     }
+    if let Some(t) = s.repetitive.as_ref().and_then(|r| r.run.as_ref()?.trace.as_ref()) {
+        v.push(("repetitive".to_string(), t));
+    }
     v
 }
 
@@ -411,6 +418,8 @@ fn write_traces(p: &Path, inputs: &[&Path], s: &Scan, rate_hz: f64) -> Result<()
 }
 
 fn draw(p: &Path, s: &Scan) -> Result<()> {
+    let rc = s.repetitive.as_ref().and_then(|r| r.run.as_ref());
+    let rc = rc.map(|r| super::repetitive::per_period(r, s));
     let mut panels = Vec::new();
     let (its, pct): (Vec<f64>, Vec<f64>) = s
         .learning
@@ -439,6 +448,9 @@ fn draw(p: &Path, s: &Scan) -> Result<()> {
         pan.hlines.push((1.0, "1 %".into()));
         panels.push(pan);
     }
+    if let Some(d) = &rc {
+        panels.push(super::repetitive::panel(d, s));
+    }
     // The last measured period of each run kept.
     let n = s.plan.n();
     let runs = runs(s);
@@ -449,12 +461,12 @@ fn draw(p: &Path, s: &Scan) -> Result<()> {
     if let Some((_, tr)) = runs.first() {
         pos = pos.dashed("reference", &t, &tr.reference_um[start(tr)..], 5);
     }
-    // Feedback, the inverse, and the last iteration (iteration 0 is one of the first two).
+    // Feedback, the inverse, the repetitive run and the last iteration.
     let mut shown: Vec<&(String, &control::Trace)> = runs
         .iter()
         .filter(|(n, _)| !n.starts_with("iteration"))
         .collect();
-    if let Some(last) = runs.last().filter(|(n, _)| n.starts_with("iteration")) {
+    if let Some(last) = runs.iter().rfind(|(n, _)| n.starts_with("iteration")) {
         shown.push(last);
     }
     for (i, (name, tr)) in shown.into_iter().enumerate() {
