@@ -32,14 +32,17 @@
 //! error shrinks by that factor from one period to the next. The check is made before
 //! running on a dense grid of `[0, Nyquist]` (8192 points and the period's harmonics),
 //! with the plant off by a stated gain and phase band as for the ILC
-//! ([`super::ilc`]), and its worst value is reported. `m` is chosen, unless given, as the
-//! lead that minimises the nominal worst value.
+//! ([`super::ilc`]), and its worst value is reported. `m` is chosen, unless given, among
+//! the leads whose check holds as the one that minimises the error predicted after the
+//! periods run, `sum_h |(1 - T) R_h|^2 |Q (1 - kr e^{j w_h m} T)|^(2 P)` over the
+//! harmonics `w_h` of the reference's period (`R_h` its DFT, `P` periods).
 
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
 use super::ilc::{LearningSource, hp_of};
 use super::model::LoopModel;
+use super::spectrum::{Spectrum, bin_hz};
 use crate::error::{ControlError, Result};
 
 mod run;
@@ -51,8 +54,7 @@ pub use run::{RepetitiveRun, RepetitiveStatus, run};
 pub struct RepetitiveOptions {
     /// Learning gain `kr`, in (0, 2].
     pub gain: f64,
-    /// Phase lead `m` (samples); `None`: the lead that minimises the nominal worst value
-    /// of the stability condition.
+    /// Phase lead `m` (samples); `None`: chosen (the module's documentation says how).
     pub lead: Option<usize>,
     /// Frequency where `Q` is one half (Hz).
     pub q_cutoff_hz: f64,
@@ -65,7 +67,7 @@ pub struct RepetitiveOptions {
 impl Default for RepetitiveOptions {
     fn default() -> RepetitiveOptions {
         RepetitiveOptions {
-            gain: 0.5,
+            gain: 1.0,
             lead: None,
             q_cutoff_hz: 1000.0,
             gain_band: 0.2,
@@ -331,18 +333,97 @@ fn loop_at(model: &LoopModel, src: &LearningSource, f_hz: f64) -> Option<(Comple
     Some((model.c_error_at(f) * hp, model.c_at(f) * hp))
 }
 
-/// Design the repetitive controller for a period of `n` samples and check its stability.
+type Point = (f64, f64, Option<(Complex64, Complex64)>);
+
+/// `|Q (1 - kr e^{jwm} T)|` at one point with the plant scaled by `p` (`|Q|` where the
+/// loop is unknown).
+fn value(kr: f64, m: usize, p: Complex64, (w, qv, l): &Point) -> f64 {
+    l.map_or(qv.abs(), |(c1hp, chp)| {
+        let t = c1hp * p / (1.0 + chp * p);
+        qv.abs() * (1.0 - kr * Complex64::from_polar(1.0, w * m as f64) * t).norm()
+    })
+}
+
+/// The worst value over the points and the band, and where; `None` as soon as a value
+/// reaches `stop`.
+fn worst_of(kr: f64, m: usize, pts: &[Point], fs: &[f64], band: &[Complex64], stop: f64) -> Option<(f64, f64)> {
+    let mut w = (0.0f64, 0.0);
+    for (f, p) in fs.iter().zip(pts) {
+        for b in band {
+            let v = value(kr, m, *b, p);
+            if v >= stop {
+                return None;
+            }
+            if v > w.0 {
+                w = (v, *f);
+            }
+        }
+    }
+    Some(w)
+}
+
+/// The lead that minimises the predicted error after `periods` periods,
+/// `sum_h |(1 - T) R_h|^2 |Q (1 - kr e^{jwm} T)|^(2 periods)` over the harmonics `h` of the
+/// period, among the leads whose check holds (the first in that order); when none holds,
+/// the best by that measure.
+fn choose_lead(
+    model: &LoopModel,
+    src: &LearningSource,
+    q: &ZeroPhaseFir,
+    period_um: &[f64],
+    periods: usize,
+    opts: &RepetitiveOptions,
+    check: (&[Point], &[f64], &[Complex64]),
+) -> usize {
+    let n = period_um.len();
+    let ts = model.ts_s;
+    let spectrum = Spectrum::new(n).forward(period_um);
+    let one = Complex64::new(1.0, 0.0);
+    // The harmonics that carry error and that Q lets through.
+    let harm: Vec<(Point, f64)> = (1..=n / 2)
+        .filter_map(|k| {
+            let f = bin_hz(k, n, ts);
+            let w = 2.0 * std::f64::consts::PI * f * ts;
+            let qv = q.response(w);
+            let l = loop_at(model, src, f)?;
+            let t = l.0 / (1.0 + l.1);
+            let e = ((one - t) * spectrum[k]).norm_sqr();
+            (qv.abs() > 1e-6 && e > 0.0).then_some(((w, qv, Some(l)), e))
+        })
+        .collect();
+    let top = (n - q.half_width()).min(1000);
+    let exp = 2.0 * periods.max(1) as f64;
+    let mut by: Vec<(f64, usize)> = (0..=top)
+        .map(|m| {
+            let j = harm
+                .iter()
+                .map(|(p, e)| e * value(opts.gain, m, one, p).powf(exp))
+                .sum::<f64>();
+            (j, m)
+        })
+        .collect();
+    by.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let (pts, fs, band) = check;
+    by.iter()
+        .find(|(_, m)| worst_of(opts.gain, *m, pts, fs, band, 1.0).is_some())
+        .map_or(by[0].1, |b| b.1)
+}
+
+/// Design the repetitive controller for one period of the reference (`period_um`, one
+/// sample per controller period) run for `periods` periods, and check its stability.
 pub fn design(
     model: &LoopModel,
     src: &LearningSource,
-    n: usize,
+    period_um: &[f64],
+    periods: usize,
     opts: &RepetitiveOptions,
 ) -> Result<RcDesign> {
     opts.validate()?;
+    let n = period_um.len();
     let ts = model.ts_s;
     let q = ZeroPhaseFir::gaussian(opts.q_cutoff_hz, ts)?;
     let h = q.half_width();
-    if n <= h {
+    if n <= h || n < 4 {
         return Err(ControlError::InvalidParameter {
             name: "Q cut-off",
             reason: format!(
@@ -354,57 +435,39 @@ pub fn design(
     let fs = grid(n, ts);
     let w_of = |f: f64| 2.0 * std::f64::consts::PI * f * ts;
     // Per frequency: w, Q, and the loop's C1 H P and C H P (None: unknown, T taken as 0).
-    let pts: Vec<(f64, f64, Option<(Complex64, Complex64)>)> = fs
+    let pts: Vec<Point> = fs
         .iter()
         .map(|&f| (w_of(f), q.response(w_of(f)), loop_at(model, src, f)))
         .collect();
-    let t_of = |l: (Complex64, Complex64), p: Complex64| l.0 * p / (1.0 + l.1 * p);
-    let one = Complex64::new(1.0, 0.0);
-    let value = |m: usize, p: Complex64, (w, qv, l): &(f64, f64, Option<(Complex64, Complex64)>)| {
-        l.map_or(qv.abs(), |l| {
-            let lead = Complex64::from_polar(1.0, w * m as f64);
-            qv.abs() * (one - opts.gain * lead * t_of(l, p)).norm()
-        })
-    };
+    let band_pts = band(opts);
     let (lead, lead_automatic) = match opts.lead {
         Some(m) => (m, false),
-        None => {
-            // Where Q is below 1e-3 the lead hardly matters: leave those points out.
-            let live: Vec<_> = pts.iter().filter(|p| p.1.abs() > 1e-3).collect();
-            let top = n - h;
-            let mut best = (f64::INFINITY, 0);
-            for m in 0..=top.min(1000) {
-                let v = live.iter().map(|p| value(m, one, p)).fold(0.0, f64::max);
-                if v < best.0 {
-                    best = (v, m);
-                }
-            }
-            (best.1, true)
-        }
+        None => (
+            choose_lead(model, src, &q, period_um, periods, opts, (&pts, &fs, &band_pts)),
+            true,
+        ),
     };
     let filter = Repetitive::new(n, lead, opts.gain, q)?;
-    let band_pts = band(opts);
-    let (mut worst, mut worst_f, mut nominal_worst) = (0.0f64, 0.0, 0.0f64);
-    let mut curve = Vec::with_capacity(pts.len());
-    for (f, p) in fs.iter().zip(&pts) {
-        let nom = value(lead, one, p);
-        let wc = band_pts
-            .iter()
-            .map(|b| value(lead, *b, p))
-            .fold(nom, f64::max);
-        if wc > worst {
-            worst = wc;
-            worst_f = *f;
-        }
-        nominal_worst = nominal_worst.max(nom);
-        curve.push((*f, nom, wc));
-    }
+    let one = Complex64::new(1.0, 0.0);
+    let (worst, worst_f) =
+        worst_of(opts.gain, lead, &pts, &fs, &band_pts, f64::INFINITY).unwrap_or((f64::NAN, 0.0));
+    let mut nominal_worst = 0.0f64;
+    let curve: Vec<(f64, f64, f64)> = fs
+        .iter()
+        .zip(&pts)
+        .map(|(f, p)| {
+            let nom = value(opts.gain, lead, one, p);
+            nominal_worst = nominal_worst.max(nom);
+            let wc = band_pts
+                .iter()
+                .map(|b| value(opts.gain, lead, *b, p))
+                .fold(nom, f64::max);
+            (*f, nom, wc)
+        })
+        .collect();
     let f1 = 1.0 / (n as f64 * ts);
-    let first_harmonic_factor = value(
-        lead,
-        one,
-        &(w_of(f1), filter.q.response(w_of(f1)), loop_at(model, src, f1)),
-    );
+    let first = (w_of(f1), filter.q.response(w_of(f1)), loop_at(model, src, f1));
+    let first_harmonic_factor = value(opts.gain, lead, one, &first);
     let known_up_to_hz = match src {
         LearningSource::Frf(f) => f.f_hz.last().copied(),
         LearningSource::Model => None,

@@ -108,14 +108,14 @@ pub struct ScanArgs {
     #[arg(long)]
     pub repetitive: bool,
     /// Learning gain kr of the repetitive controller, in (0, 2].
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 1.0)]
     pub rc_gain: f64,
     /// Phase lead m of the repetitive controller: `auto` (the lead that minimises the
     /// check's nominal worst value) or a whole number of controller samples.
-    #[arg(long, value_parser = repetitive::lead, default_value = "auto")]
-    pub rc_lead: Option<usize>,
+    #[arg(long, default_value = "auto")]
+    pub rc_lead: String,
     /// Periods run under the repetitive controller (its result: the last --periods).
-    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10000))]
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..=10000))]
     pub rc_periods: u32,
     /// Learn even when the convergence check fails (the exit code then follows the run).
     #[arg(long)]

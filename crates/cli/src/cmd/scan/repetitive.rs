@@ -16,24 +16,24 @@ pub(super) struct RcRun {
 }
 
 /// `--rc-lead`: `auto` or a number of controller samples.
-pub(super) fn lead(s: &str) -> Result<Option<usize>, String> {
+fn lead(s: &str) -> Result<Option<usize>> {
     if s.trim() == "auto" {
         return Ok(None);
     }
-    s.trim()
-        .parse::<usize>()
-        .map(Some)
-        .map_err(|_| format!("'{s}': expected `auto` or a whole number of controller samples"))
+    match s.trim().parse::<usize>() {
+        Ok(m) => Ok(Some(m)),
+        Err(_) => bail!("--rc-lead '{s}': expected `auto` or a whole number of controller samples"),
+    }
 }
 
-fn options(args: &ScanArgs) -> RepetitiveOptions {
-    RepetitiveOptions {
+fn options(args: &ScanArgs) -> Result<RepetitiveOptions> {
+    Ok(RepetitiveOptions {
         gain: args.rc_gain,
-        lead: args.rc_lead,
+        lead: lead(&args.rc_lead)?,
         q_cutoff_hz: args.q_cutoff,
         gain_band: args.gain_band,
         phase_band_deg: args.phase_band,
-    }
+    })
 }
 
 /// Check the flags before any work.
@@ -41,7 +41,7 @@ pub(super) fn check_args(args: &ScanArgs, n: usize) -> Result<()> {
     if !args.repetitive {
         return Ok(());
     }
-    options(args)
+    options(args)?
         .validate()
         .map_err(|e| anyhow::anyhow!("--rc-gain/--q-cutoff/--gain-band/--phase-band: {e}"))?;
     if args.rc_periods < args.periods {
@@ -73,8 +73,8 @@ pub(super) fn run(s: &mut Scan, args: &ScanArgs) -> Result<RcRun> {
         }
         None => LearningSource::Model,
     };
-    let n = s.plan.n();
-    let design = repetitive::design(&s.model, &src, n, &options(args))
+    let (r, periods) = (&s.plan.period_um, args.rc_periods as usize);
+    let design = repetitive::design(&s.model, &src, r, periods, &options(args)?)
         .map_err(|e| anyhow::anyhow!("--repetitive: {e}"))?;
     if !args.json {
         print_check(&design, args);

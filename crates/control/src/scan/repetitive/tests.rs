@@ -5,6 +5,12 @@ use crate::sampled::{Drive, LoopConfig, simulate};
 
 const TS: f64 = 20e-6;
 
+fn triangle() -> Vec<f64> {
+    (0..500)
+        .map(|k| crate::scan::profile::rounded_triangle(k as f64 / 500.0, 0.1))
+        .collect()
+}
+
 fn thesis() -> (plant::Ss, LoopModel) {
     let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
     let m = LoopModel::new(&p, -1.0, &Pid::pi(0.864, 2894.0), TS).unwrap();
@@ -69,37 +75,35 @@ fn delay_line_answers_an_impulse_with_kr_q_one_period_less_the_lead_later() {
 #[test]
 fn the_check_holds_on_the_thesis_loop_and_fails_with_too_much_gain() {
     let (_, model) = thesis();
-    let d = design(&model, &LearningSource::Model, 500, &RepetitiveOptions::default()).unwrap();
+    let d = design(&model, &LearningSource::Model, &triangle(), 10, &RepetitiveOptions::default()).unwrap();
     assert!(d.check.holds, "{:?}", d.check);
     assert!(d.lead_automatic);
     assert!(d.check.worst >= d.check.nominal_worst);
-    // At DC Q = 1 and T = 1: the condition is 1 - kr there.
-    assert!((d.curve[0].1 - 0.5).abs() < 1e-6, "{:?}", d.curve[0]);
+    // At DC Q = 1 and T = 1: the condition is |1 - kr| there.
+    assert!(d.curve[0].1 < 1e-3, "{:?}", d.curve[0]);
     // Without the lead the condition fails (T lags by more than 90 degrees in Q's band).
     let no_lead = RepetitiveOptions {
         lead: Some(0),
         ..Default::default()
     };
-    let f = design(&model, &LearningSource::Model, 500, &no_lead).unwrap();
+    let f = design(&model, &LearningSource::Model, &triangle(), 10, &no_lead).unwrap();
     assert!(!f.check.holds, "{:?}", f.check);
     let hot = RepetitiveOptions {
         gain: 2.0,
         ..Default::default()
     };
-    assert!(!design(&model, &LearningSource::Model, 500, &hot).unwrap().check.holds);
+    assert!(!design(&model, &LearningSource::Model, &triangle(), 10, &hot).unwrap().check.holds);
 }
 
 #[test]
 fn the_loop_with_the_rc_learns_the_period_and_without_it_is_unchanged() {
     let (p, model) = thesis();
-    let period: Vec<f64> = (0..500)
-        .map(|k| crate::scan::profile::rounded_triangle(k as f64 / 500.0, 0.1))
-        .collect();
+    let period = triangle();
     let r = Reference::Periodic {
         values_um: period.clone(),
     };
     let cfg = LoopConfig::ideal(p, -1.0, TS, Some((-50.0, 500.0)));
-    let d = design(&model, &LearningSource::Model, 500, &RepetitiveOptions::default()).unwrap();
+    let d = design(&model, &LearningSource::Model, &triangle(), 10, &RepetitiveOptions::default()).unwrap();
     let drive = Drive::Closed(Pid::pi(0.864, 2894.0));
     let (a, _) = simulate(&cfg, &drive, &r, 0.2).unwrap();
     let with = LoopConfig {
