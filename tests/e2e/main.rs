@@ -19,6 +19,7 @@ mod polish;
 mod records;
 mod reproduce;
 mod scan;
+mod scan_repetitive;
 mod simulate;
 mod stability;
 mod step;

@@ -189,5 +189,7 @@ Examples:
   The model-inverse feedforward alone, its feedforward written for simulate to replay:
     piezoctl scan --triangle 1um --freq 100Hz --inverse --feedforward-out ff.csv
   Learning with the plant gain 20 % low, traces per iteration and the error drawn:
-    piezoctl scan --triangle 1um --ilc 10 --plant-gain-error=-20% -o scan.mcap --plot scan.png --json"
+    piezoctl scan --triangle 1um --ilc 10 --plant-gain-error=-20% -o scan.mcap --plot scan.png --json
+  Repetitive control (a delay line of one period in the loop), its stability check first:
+    piezoctl scan --triangle 1um --freq 100Hz --repetitive --quantization --noise"
 );

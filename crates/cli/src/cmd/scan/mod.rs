@@ -397,7 +397,7 @@ pub fn run(args: &ScanArgs) -> Result<()> {
     let (reference, label) = profile(args, ts_s, &mut inputs)?;
     let (period_um, lines) = scan::period_of(&reference, ts_s).context("the scan profile")?;
     let n = period_um.len();
-    repetitive::check_args(args, n)?;
+    repetitive::check_args(args, n, ts_s)?;
     let warmup_periods = (args.warmup / (n as f64 * ts_s) - 1e-9).ceil().max(0.0) as usize;
     let total = n.saturating_mul(warmup_periods + args.periods as usize);
     if total > control::reference::MAX_HELD_SAMPLES {

@@ -2,7 +2,7 @@
 //! part of the report (control::scan::repetitive).
 
 use anyhow::{Result, bail};
-use control::scan::repetitive::{self, RcDesign, RepetitiveOptions, RepetitiveRun};
+use control::scan::repetitive::{self, RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, ZeroPhaseFir};
 use control::scan::{LearningSource, RepetitiveStatus};
 use piezo_io::frf_file;
 use serde_json::{Value, json};
@@ -37,13 +37,17 @@ fn options(args: &ScanArgs) -> Result<RepetitiveOptions> {
 }
 
 /// Check the flags before any work.
-pub(super) fn check_args(args: &ScanArgs, n: usize) -> Result<()> {
+pub(super) fn check_args(args: &ScanArgs, n: usize, ts_s: f64) -> Result<()> {
     if !args.repetitive {
         return Ok(());
     }
-    options(args)?
-        .validate()
+    let o = options(args)?;
+    o.validate()
         .map_err(|e| anyhow::anyhow!("--rc-gain/--q-cutoff/--gain-band/--phase-band: {e}"))?;
+    // Q and a lead given by hand must fit in the period.
+    let q = ZeroPhaseFir::gaussian(o.q_cutoff_hz, ts_s).map_err(|e| anyhow::anyhow!("--q-cutoff: {e}"))?;
+    Repetitive::new(n, o.lead.unwrap_or(0), o.gain, q)
+        .map_err(|e| anyhow::anyhow!("--rc-lead/--q-cutoff: {e}"))?;
     if args.rc_periods < args.periods {
         bail!(
             "--rc-periods {}: fewer than the --periods {} measured",
