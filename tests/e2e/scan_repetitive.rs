@@ -73,9 +73,34 @@ fn failing_check_is_reported_before_running() {
     assert_eq!(j["repetitive"]["stability_check"]["holds"], false);
     assert!(f(&j["repetitive"]["stability_check"]["worst"]) > 1.0);
     assert!(j["repetitive"]["run"].is_null());
-    // A lead given by hand that breaks the condition fails too.
+    // A lead given by hand that breaks the condition (nominally too: 1.11 at 146 Hz)
+    // fails too; forced, the run's error grows from period to period: exit 3.
     let out = run(&["scan", "--repetitive", "--rc-lead", "200"]);
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stdout));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let a = [
+        "scan",
+        "--repetitive",
+        "--rc-lead",
+        "200",
+        "--force",
+        "--rc-periods",
+        "200",
+    ];
+    let out = run(&[&a[..], &["--json"]].concat());
+    assert_eq!(out.status.code(), Some(3));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let r = &j["repetitive"];
+    assert!(f(&r["stability_check"]["nominal_worst"]) > 1.0);
+    assert_eq!(
+        r["run"]["status"]["kind"], "error_grew",
+        "{}",
+        r["run"]["status"]
+    );
 }
 
 /// Another plant file (the Box-Jenkins thesis model): the check and the run work there.
@@ -98,7 +123,10 @@ fn another_plant_file() {
     );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["repetitive"]["stability_check"]["holds"], true);
-    assert!(f(&j["repetitive"]["run"]["improvement_factor"]) > 5.0, "{j}");
+    assert!(
+        f(&j["repetitive"]["run"]["improvement_factor"]) > 5.0,
+        "{j}"
+    );
 }
 
 /// -o writes the RC run's topics; --plot draws; bad input exits 2 naming the flag.
@@ -111,22 +139,44 @@ fn outputs_and_bad_input() {
         m.to_string_lossy().into_owned(),
         png.to_string_lossy().into_owned(),
     );
-    ok(&["scan", "--repetitive", "--rc-periods", "5", "-o", &ms, "--plot", &ps]);
+    ok(&[
+        "scan",
+        "--repetitive",
+        "--rc-periods",
+        "5",
+        "-o",
+        &ms,
+        "--plot",
+        &ps,
+    ]);
     let bytes = std::fs::read(&m).unwrap();
-    for t in ["/feedback/position", "/repetitive/error", "/repetitive/voltage"] {
+    for t in [
+        "/feedback/position",
+        "/repetitive/error",
+        "/repetitive/voltage",
+    ] {
         assert!(bytes.windows(t.len()).any(|w| w == t.as_bytes()), "{t}");
     }
     assert!(png.exists());
     let bad = dir.path().join("bad.mcap").to_string_lossy().into_owned();
     for (args, want) in [
-        (vec!["scan", "--repetitive", "--rc-lead", "soon"], "--rc-lead"),
-        (vec!["scan", "--repetitive", "--rc-gain", "3"], "repetitive gain"),
+        (
+            vec!["scan", "--repetitive", "--rc-lead", "soon"],
+            "--rc-lead",
+        ),
+        (
+            vec!["scan", "--repetitive", "--rc-gain", "3"],
+            "repetitive gain",
+        ),
         (
             vec!["scan", "--repetitive", "--rc-periods", "1", "-o", &bad],
             "--rc-periods",
         ),
         (vec!["scan", "--repetitive", "--rc-lead", "499"], "lead"),
-        (vec!["scan", "--repetitive", "--q-cutoff", "20kHz"], "Q cut-off"),
+        (
+            vec!["scan", "--repetitive", "--q-cutoff", "20kHz"],
+            "Q cut-off",
+        ),
     ] {
         let e = fails(&args);
         assert!(e.contains(want), "{args:?}: {e}");

@@ -13,9 +13,9 @@
 //! of the thesis's plots. The measurement taken at sample `k` sees the state before the
 //! controller's new output is applied.
 
+use plant::Ss;
 use plant::hysteresis::Hysteresis;
 use plant::signal::{Iir, Rng};
-use plant::Ss;
 use serde::{Deserialize, Serialize};
 
 use crate::discrete::{DiscretePid, PidState};

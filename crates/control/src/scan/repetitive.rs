@@ -305,8 +305,7 @@ fn band(opts: &RepetitiveOptions) -> Vec<Complex64> {
     for i in 0..m {
         let d = -opts.gain_band + 2.0 * opts.gain_band * i as f64 / (m - 1) as f64;
         for j in 0..m {
-            let th = (-opts.phase_band_deg
-                + 2.0 * opts.phase_band_deg * j as f64 / (m - 1) as f64)
+            let th = (-opts.phase_band_deg + 2.0 * opts.phase_band_deg * j as f64 / (m - 1) as f64)
                 .to_radians();
             v.push(Complex64::from_polar(1.0 + d, th));
         }
@@ -346,7 +345,14 @@ fn value(kr: f64, m: usize, p: Complex64, (w, qv, l): &Point) -> f64 {
 
 /// The worst value over the points and the band, and where; `None` as soon as a value
 /// reaches `stop`.
-fn worst_of(kr: f64, m: usize, pts: &[Point], fs: &[f64], band: &[Complex64], stop: f64) -> Option<(f64, f64)> {
+fn worst_of(
+    kr: f64,
+    m: usize,
+    pts: &[Point],
+    fs: &[f64],
+    band: &[Complex64],
+    stop: f64,
+) -> Option<(f64, f64)> {
     let mut w = (0.0f64, 0.0);
     for (f, p) in fs.iter().zip(pts) {
         for b in band {
@@ -443,7 +449,15 @@ pub fn design(
     let (lead, lead_automatic) = match opts.lead {
         Some(m) => (m, false),
         None => (
-            choose_lead(model, src, &q, period_um, periods, opts, (&pts, &fs, &band_pts)),
+            choose_lead(
+                model,
+                src,
+                &q,
+                period_um,
+                periods,
+                opts,
+                (&pts, &fs, &band_pts),
+            ),
             true,
         ),
     };
@@ -466,7 +480,11 @@ pub fn design(
         })
         .collect();
     let f1 = 1.0 / (n as f64 * ts);
-    let first = (w_of(f1), filter.q.response(w_of(f1)), loop_at(model, src, f1));
+    let first = (
+        w_of(f1),
+        filter.q.response(w_of(f1)),
+        loop_at(model, src, f1),
+    );
     let first_harmonic_factor = value(opts.gain, lead, one, &first);
     let known_up_to_hz = match src {
         LearningSource::Frf(f) => f.f_hz.last().copied(),

@@ -248,7 +248,11 @@ fn verdict(s: &Scan, args: &ScanArgs) -> Option<String> {
             ));
         }
     }
-    if let Some(w) = s.repetitive.as_ref().and_then(|r| super::repetitive::verdict(r, args)) {
+    if let Some(w) = s
+        .repetitive
+        .as_ref()
+        .and_then(|r| super::repetitive::verdict(r, args))
+    {
         return Some(w);
     }
     match s.learning.as_ref().map(|l| l.status) {
@@ -375,7 +379,11 @@ fn runs(s: &Scan) -> Vec<(String, &control::Trace)> {
             v.push((format!("iteration_{k:02}"), t));
         }
     }
-    if let Some(t) = s.repetitive.as_ref().and_then(|r| r.run.as_ref()?.trace.as_ref()) {
+    if let Some(t) = s
+        .repetitive
+        .as_ref()
+        .and_then(|r| r.run.as_ref()?.trace.as_ref())
+    {
         v.push(("repetitive".to_string(), t));
     }
     v

@@ -2,7 +2,9 @@
 //! part of the report (control::scan::repetitive).
 
 use anyhow::{Result, bail};
-use control::scan::repetitive::{self, RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, ZeroPhaseFir};
+use control::scan::repetitive::{
+    self, RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, ZeroPhaseFir,
+};
 use control::scan::{LearningSource, RepetitiveStatus};
 use piezo_io::frf_file;
 use serde_json::{Value, json};
@@ -45,7 +47,8 @@ pub(super) fn check_args(args: &ScanArgs, n: usize, ts_s: f64) -> Result<()> {
     o.validate()
         .map_err(|e| anyhow::anyhow!("--rc-gain/--q-cutoff/--gain-band/--phase-band: {e}"))?;
     // Q and a lead given by hand must fit in the period.
-    let q = ZeroPhaseFir::gaussian(o.q_cutoff_hz, ts_s).map_err(|e| anyhow::anyhow!("--q-cutoff: {e}"))?;
+    let q = ZeroPhaseFir::gaussian(o.q_cutoff_hz, ts_s)
+        .map_err(|e| anyhow::anyhow!("--q-cutoff: {e}"))?;
     Repetitive::new(n, o.lead.unwrap_or(0), o.gain, q)
         .map_err(|e| anyhow::anyhow!("--rc-lead/--q-cutoff: {e}"))?;
     if args.rc_periods < args.periods {
@@ -165,7 +168,10 @@ fn print_run(r: &RepetitiveRun, feedback_um: f64) {
         r.last.periods.len(),
         feedback_um / r.last.all.rms_error_um,
         if r.saturation_fraction > 0.0 {
-            format!("  SATURATED {:.2} % of samples", 100.0 * r.saturation_fraction)
+            format!(
+                "  SATURATED {:.2} % of samples",
+                100.0 * r.saturation_fraction
+            )
         } else {
             String::new()
         }
@@ -186,7 +192,9 @@ pub(super) fn verdict(r: &RcRun, args: &ScanArgs) -> Option<String> {
         ));
     }
     match r.run.as_ref().map(|x| x.status) {
-        Some(RepetitiveStatus::Diverged) => Some("the run under the repetitive controller diverged".into()),
+        Some(RepetitiveStatus::Diverged) => {
+            Some("the run under the repetitive controller diverged".into())
+        }
         Some(RepetitiveStatus::ErrorGrew { best_um, last_um }) => Some(format!(
             "the repetitive controller did not converge: the RMS error of the last periods ({}) is more \
              than twice the best period's ({})",
@@ -238,10 +246,20 @@ pub(super) fn per_period(r: &RepetitiveRun, s: &Scan) -> [Vec<f64>; 4] {
     let (k, pct): (Vec<f64>, Vec<f64>) = r
         .periods
         .iter()
-        .map(|p| ((p.period + 1) as f64, 100.0 * p.figures.rms_error_um / range))
+        .map(|p| {
+            (
+                (p.period + 1) as f64,
+                100.0 * p.figures.rms_error_um / range,
+            )
+        })
         .unzip();
     let span = vec![1.0, k.last().copied().unwrap_or(1.0)];
-    [k, pct, span, vec![s.feedback.metrics.rms_error_pct_of_range; 2]]
+    [
+        k,
+        pct,
+        span,
+        vec![s.feedback.metrics.rms_error_pct_of_range; 2],
+    ]
 }
 
 /// The panel of [`per_period`]'s data.

@@ -103,8 +103,20 @@ pub fn run(
     )?;
     let (all, last) = if m.status.is_finished() {
         let skip = n * (periods - plan.periods);
-        let all = scan_metrics(&tr.reference_um, &tr.position_um, 0, &plan.lines, plan.central)?;
-        let last = scan_metrics(&tr.reference_um, &tr.position_um, skip, &plan.lines, plan.central)?;
+        let all = scan_metrics(
+            &tr.reference_um,
+            &tr.position_um,
+            0,
+            &plan.lines,
+            plan.central,
+        )?;
+        let last = scan_metrics(
+            &tr.reference_um,
+            &tr.position_um,
+            skip,
+            &plan.lines,
+            plan.central,
+        )?;
         (all.periods, last)
     } else {
         (Vec::new(), ScanMetrics::diverged(plan.central))

@@ -64,19 +64,41 @@ fn delay_line_answers_an_impulse_with_kr_q_one_period_less_the_lead_later() {
         }
     }
     for k in 0..30 {
-        assert!((v[k] - want[k]).abs() < 1e-15, "k {k}: {} vs {}", v[k], want[k]);
+        assert!(
+            (v[k] - want[k]).abs() < 1e-15,
+            "k {k}: {} vs {}",
+            v[k],
+            want[k]
+        );
     }
     // The response is that of the recursion: at a harmonic with Q = 1 it is infinite.
     let rc1 = Repetitive::new(n, m, kr, ZeroPhaseFir { taps: vec![1.0] }).unwrap();
     assert!(rc1.response(2.0 * std::f64::consts::PI / n as f64).norm() > 1e12);
     assert!(rc1.response(std::f64::consts::PI / n as f64).norm() < 1.0);
-    assert!(Repetitive::new(4, 4, 0.5, ZeroPhaseFir { taps: vec![0.25, 0.5, 0.25] }).is_err());
+    assert!(
+        Repetitive::new(
+            4,
+            4,
+            0.5,
+            ZeroPhaseFir {
+                taps: vec![0.25, 0.5, 0.25]
+            }
+        )
+        .is_err()
+    );
 }
 
 #[test]
 fn the_check_holds_on_the_thesis_loop_and_fails_with_too_much_gain() {
     let (_, model) = thesis();
-    let d = design(&model, &LearningSource::Model, &triangle(), 10, &RepetitiveOptions::default()).unwrap();
+    let d = design(
+        &model,
+        &LearningSource::Model,
+        &triangle(),
+        10,
+        &RepetitiveOptions::default(),
+    )
+    .unwrap();
     assert!(d.check.holds, "{:?}", d.check);
     assert!(d.lead_automatic);
     assert!(d.check.worst >= d.check.nominal_worst);
@@ -93,7 +115,12 @@ fn the_check_holds_on_the_thesis_loop_and_fails_with_too_much_gain() {
         gain: 2.0,
         ..Default::default()
     };
-    assert!(!design(&model, &LearningSource::Model, &triangle(), 10, &hot).unwrap().check.holds);
+    assert!(
+        !design(&model, &LearningSource::Model, &triangle(), 10, &hot)
+            .unwrap()
+            .check
+            .holds
+    );
 }
 
 #[test]
@@ -104,7 +131,14 @@ fn the_loop_with_the_rc_learns_the_period_and_without_it_is_unchanged() {
         values_um: period.clone(),
     };
     let cfg = LoopConfig::ideal(p, -1.0, TS, Some((-50.0, 500.0)));
-    let d = design(&model, &LearningSource::Model, &triangle(), 10, &RepetitiveOptions::default()).unwrap();
+    let d = design(
+        &model,
+        &LearningSource::Model,
+        &triangle(),
+        10,
+        &RepetitiveOptions::default(),
+    )
+    .unwrap();
     let drive = Drive::Closed(Pid::pi(0.864, 2894.0));
     let (a, _) = simulate(&cfg, &drive, &r, 0.2).unwrap();
     let with = LoopConfig {
@@ -121,5 +155,10 @@ fn the_loop_with_the_rc_learns_the_period_and_without_it_is_unchanged() {
     let quiet = 500 - d.filter.lead - d.filter.q.half_width();
     assert_eq!(a.error_um[..quiet + 2], b.error_um[..quiet + 2]);
     assert_ne!(a.error_um[quiet + 2], b.error_um[quiet + 2]);
-    assert!(rms(&b, 19) < 0.2 * rms(&a, 19), "{} vs {}", rms(&b, 19), rms(&a, 19));
+    assert!(
+        rms(&b, 19) < 0.2 * rms(&a, 19),
+        "{} vs {}",
+        rms(&b, 19),
+        rms(&a, 19)
+    );
 }
