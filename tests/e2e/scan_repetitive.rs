@@ -103,30 +103,39 @@ fn failing_check_is_reported_before_running() {
     );
 }
 
-/// Another plant file (the Box-Jenkins thesis model): the check and the run work there.
+/// Other plant files: the Box-Jenkins thesis model's resonance fails the check with Q
+/// one half at 1 kHz (reported, exit 3) and passes at 800 Hz; the actuator model passes.
 #[test]
-fn another_plant_file() {
-    let out = crate::common::run_at_root(&[
-        "scan",
-        "--plant",
-        "data/plant/thesis_bj.toml",
-        "--repetitive",
-        "--rc-periods",
-        "30",
-        "--json",
-    ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(j["repetitive"]["stability_check"]["holds"], true);
-    assert!(
-        f(&j["repetitive"]["run"]["improvement_factor"]) > 5.0,
-        "{j}"
-    );
+fn other_plant_files() {
+    let scan = |extra: &[&str]| {
+        let mut a = vec!["scan", "--repetitive", "--rc-periods", "30", "--json"];
+        a.extend_from_slice(extra);
+        let out = crate::common::run_at_root(&a);
+        let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+        (out.status.code(), j)
+    };
+    let (code, j) = scan(&["--plant", "data/plant/thesis_bj.toml"]);
+    assert_eq!(code, Some(3), "{j}");
+    let c = &j["repetitive"]["stability_check"];
+    assert_eq!(c["holds"], false);
+    assert!((2000.0..3000.0).contains(&f(&c["worst_f_hz"])), "{c}");
+    for extra in [
+        &[
+            "--plant",
+            "data/plant/thesis_bj.toml",
+            "--q-cutoff",
+            "800Hz",
+        ][..],
+        &["--plant", "data/plant/actuator_bj.toml"][..],
+    ] {
+        let (code, j) = scan(extra);
+        assert_eq!(code, Some(0), "{extra:?}: {j}");
+        assert_eq!(j["repetitive"]["stability_check"]["holds"], true);
+        assert!(
+            f(&j["repetitive"]["run"]["improvement_factor"]) > 8.0,
+            "{extra:?}: {j}"
+        );
+    }
 }
 
 /// -o writes the RC run's topics; --plot draws; bad input exits 2 naming the flag.
