@@ -192,3 +192,54 @@ fn outputs_and_bad_input() {
     }
     assert!(!Path::new(&bad).exists());
 }
+
+/// The lead and the check from a measured FRF (`identify --frf-out` on a simulated
+/// chirp record) work as well as from the model.
+#[test]
+fn repetitive_on_a_measured_frf() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_string_lossy().into_owned();
+    let (chirp, rec, frf) = (p("chirp.csv"), p("rec.csv"), p("frf.csv"));
+    ok(&[
+        "excite",
+        "--signal",
+        "chirp",
+        "--samples",
+        "65536",
+        "--amplitude",
+        "6V",
+        "--f0",
+        "50Hz",
+        "--f1",
+        "10kHz",
+        "-o",
+        &chirp,
+    ]);
+    ok(&["simulate", "--input", &chirp, "-o", &rec]);
+    ok(&[
+        "identify",
+        &rec,
+        "--input-channel",
+        "voltage_v",
+        "--output-channel",
+        "measured_um",
+        "--structure",
+        "arx",
+        "--frf-out",
+        &frf,
+    ]);
+    let a = rig(&["--frf", &frf]);
+    let b = rig(&[]);
+    let (ca, cb) = (
+        &a["repetitive"]["stability_check"],
+        &b["repetitive"]["stability_check"],
+    );
+    assert_eq!(ca["holds"], true);
+    assert!(f(&ca["known_up_to_hz"]) > 5000.0);
+    assert!(
+        (f(&ca["worst"]) - f(&cb["worst"])).abs() < 0.05,
+        "{ca} {cb}"
+    );
+    let last = |j: &serde_json::Value| f(&j["repetitive"]["run"]["final"]["rms_error_um"]);
+    assert!(last(&a) <= 1.5 * last(&b), "{} {}", last(&a), last(&b));
+}
