@@ -1,7 +1,9 @@
 //! Issue 16, acceptance 1: the budget's predicted RMS position noise against the RMS of
 //! 10 seeded runs of the sampled loop (`simulate --noise [--quantization]`), on the
-//! thesis rig (Eq 5.3, H = -1, 50 kHz) under the thesis's printed ZN-PI (Eq 5.6) and the
-//! Ms/Mt design (Ms = Mt = 1.4, the default of `tune --method ms`).
+//! thesis rig (Eq 5.3, H = -1, 50 kHz) under the thesis's printed ZN-PI (Eq 5.6), the
+//! Ms/Mt design (Ms = Mt = 1.4, the default of `tune --method ms`) and a damping design
+//! (the notch-PI of `tune --method notch-pi`, a general law `u = Cr r - Cy y` budgeted
+//! through its `Cy`).
 //!
 //! The floor disturbance is one random sine per run (thesis 2.7): its amplitude's spread
 //! (sd 18.5 nm on a 34.8 nm mean) makes ten draws a poor estimate of its expected power,
@@ -15,8 +17,13 @@
 //! decoder step are far coarser than the signals they quantise), the budget flags it and
 //! the run shows why: the test asserts both.
 
+use std::f64::consts::TAU;
+
 use control::budget::{Budget, BudgetLoop, Path, Source, Spectrum, budget, rig_sources};
+use control::controller::{Controller, Part, PartKind};
+use control::design::structures::notch;
 use control::loops::Cut;
+use control::sampled::general::GeneralLoop;
 use control::sampled::margins::SampledLoop;
 use control::sampled::{
     Disturbance, Drive, LoopConfig, Quantizer, SensorNoise, draw_disturbance, simulate,
@@ -24,6 +31,7 @@ use control::sampled::{
 use control::tuning::ms::{MsOptions, ms_design};
 use control::{Pid, Reference};
 use plant::signal::Rng;
+use plant::discretize::Method as Disc;
 use plant::{Ss, thesis};
 
 const TS: f64 = 20e-6;
@@ -43,6 +51,42 @@ fn zn_pi() -> Pid {
 fn ms_pi() -> Pid {
     let hp = thesis::plant_eq_5_3().scaled(thesis::SENSOR_GAIN);
     ms_design(&hp, &MsOptions::default()).unwrap().pid
+}
+
+/// The notch-PI `piezoctl tune --method notch-pi` designs on the thesis rig (issue 13's
+/// bounds; its report prints these parameters): a notch at 2522 Hz (zeros, damping
+/// 0.00335) over poles at 1943 Hz (damping 0.523), Tustin prewarped at the zeros, in
+/// series with PI kp 2.897 V/um, ki 73597 V/(um s); 1366 Hz sampled bandwidth.
+fn notch_pi() -> Controller {
+    let (fz, fp) = (2522.168_781, 1943.416_726);
+    Controller::series(vec![
+        Part::new(
+            "notch 1",
+            PartKind::Zpk {
+                zpk: notch(TAU * fz, 0.003_353, TAU * fp, 0.522_918),
+                method: Disc::Tustin {
+                    prewarp_hz: Some(fz),
+                },
+            },
+        ),
+        Part::new("PI", PartKind::Pid(Pid::pi(2.897_233, 73_596.754))),
+    ])
+}
+
+/// The law under test: a PID-family controller or a general one.
+#[derive(Clone)]
+enum Law {
+    Pid(Pid),
+    General(Controller),
+}
+
+impl Law {
+    fn drive(&self) -> Drive {
+        match self {
+            Law::Pid(p) => Drive::Closed(*p),
+            Law::General(c) => Drive::General(Box::new(c.clone())),
+        }
+    }
 }
 
 fn noise() -> SensorNoise {
@@ -88,9 +132,20 @@ fn config(pid_seed: u64, converters: [Option<Quantizer>; 3]) -> LoopConfig {
     }
 }
 
-fn budget_loop(pid: &Pid) -> BudgetLoop {
-    let sl = SampledLoop::new(&plant(), thesis::SENSOR_GAIN, pid, Cut::Error, TS).unwrap();
-    BudgetLoop::of_sampled(&sl).unwrap()
+fn budget_loop(law: &Law) -> BudgetLoop {
+    match law {
+        Law::Pid(pid) => {
+            let sl =
+                SampledLoop::new(&plant(), thesis::SENSOR_GAIN, pid, Cut::Error, TS).unwrap();
+            BudgetLoop::of_sampled(&sl).unwrap()
+        }
+        Law::General(c) => {
+            let gl =
+                GeneralLoop::new(&plant(), thesis::SENSOR_GAIN, &c.realise(TS).unwrap()).unwrap();
+            assert!(gl.closed_loop().unwrap().stable);
+            BudgetLoop::of_general(&gl).unwrap()
+        }
+    }
 }
 
 /// The budget of the stochastic sources plus the disturbance as drawn for `seed`, and
@@ -119,7 +174,7 @@ fn conditional_budget(
 /// Mean square of a run's position after `SETTLE_S`, over a whole number of half
 /// periods of the drawn sine (at least one second of data).
 fn run_mean_square(
-    pid: &Pid,
+    law: &Law,
     converters: [Option<Quantizer>; 3],
     seed: u64,
     f_hz: f64,
@@ -130,7 +185,7 @@ fn run_mean_square(
         amplitude_um: 0.0,
         t0_s: 0.0,
     };
-    let (tr, m) = simulate(&cfg, &Drive::Closed(*pid), &r, duration_s).unwrap();
+    let (tr, m) = simulate(&cfg, &law.drive(), &r, duration_s).unwrap();
     m.status.check().unwrap();
     let half = 0.5 / f_hz;
     let window = ((duration_s - SETTLE_S) / half).floor() * half;
@@ -151,14 +206,14 @@ struct Comparison {
 
 /// Ten seeded runs against their conditional budgets: pooled RMS (nm) of both and the
 /// relative standard error of the measured RMS.
-fn compare(pid: &Pid, converters: [Option<Quantizer>; 3], duration_s: f64) -> Comparison {
-    let lp = budget_loop(pid);
+fn compare(law: &Law, converters: [Option<Quantizer>; 3], duration_s: f64) -> Comparison {
+    let lp = budget_loop(law);
     let (mut pred, mut meas) = (Vec::new(), Vec::new());
     for seed in 1..=10 {
         let (b, f) = conditional_budget(&lp, converters, seed);
         assert!(b.doubtful.is_empty(), "{:?}", b.doubtful);
         pred.push(b.total_rms_um.powi(2));
-        meas.push(run_mean_square(pid, converters, seed, f, duration_s));
+        meas.push(run_mean_square(law, converters, seed, f, duration_s));
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     // The ratio of each run to its own prediction removes the draw's spread from the
@@ -208,19 +263,25 @@ fn white_converters() -> [Option<Quantizer>; 3] {
 
 #[test]
 fn zn_pi_noise_agrees_with_ten_seeded_runs() {
-    check("ZN-PI, --noise", &compare(&zn_pi(), [None; 3], RUN_S));
+    check(
+        "ZN-PI, --noise",
+        &compare(&Law::Pid(zn_pi()), [None; 3], RUN_S),
+    );
 }
 
 #[test]
 fn ms_design_noise_agrees_with_ten_seeded_runs() {
-    check("Ms PI, --noise", &compare(&ms_pi(), [None; 3], RUN_S));
+    check(
+        "Ms PI, --noise",
+        &compare(&Law::Pid(ms_pi()), [None; 3], RUN_S),
+    );
 }
 
 #[test]
 fn zn_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
     check(
         "ZN-PI, --noise --quantization (ADC, fine DAC)",
-        &compare(&zn_pi(), white_converters(), RUN_S),
+        &compare(&Law::Pid(zn_pi()), white_converters(), RUN_S),
     );
 }
 
@@ -228,14 +289,14 @@ fn zn_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
 fn ms_design_noise_and_white_converters_agree_with_ten_seeded_runs() {
     check(
         "Ms PI, --noise --quantization (ADC, fine DAC)",
-        &compare(&ms_pi(), white_converters(), RUN_S),
+        &compare(&Law::Pid(ms_pi()), white_converters(), RUN_S),
     );
 }
 
 #[test]
 fn the_thesis_converters_are_flagged_and_the_run_shows_why() {
-    for (name, pid) in [("ZN-PI", zn_pi()), ("Ms PI", ms_pi())] {
-        let lp = budget_loop(&pid);
+    for (name, law) in [("ZN-PI", Law::Pid(zn_pi())), ("Ms PI", Law::Pid(ms_pi()))] {
+        let lp = budget_loop(&law);
         let (b, f) = conditional_budget(&lp, thesis_converters(), 1);
         let names: Vec<&str> = b.doubtful.iter().map(|(n, _)| n.as_str()).collect();
         assert!(
@@ -246,7 +307,7 @@ fn the_thesis_converters_are_flagged_and_the_run_shows_why() {
             names.iter().any(|n| n.starts_with("decoder")),
             "{name}: {names:?}"
         );
-        let measured = run_mean_square(&pid, thesis_converters(), 1, f, 2.0).sqrt();
+        let measured = run_mean_square(&law, thesis_converters(), 1, f, 2.0).sqrt();
         eprintln!(
             "{name}, thesis converters: white model {:.3} nm, run {:.3} nm",
             b.total_rms_um * 1e3,
@@ -259,4 +320,37 @@ fn the_thesis_converters_are_flagged_and_the_run_shows_why() {
             b.total_rms_um
         );
     }
+}
+
+#[test]
+fn notch_pi_noise_agrees_with_ten_seeded_runs() {
+    check(
+        "notch-PI, --noise",
+        &compare(&Law::General(notch_pi()), [None; 3], RUN_S),
+    );
+}
+
+#[test]
+fn notch_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
+    check(
+        "notch-PI, --noise --quantization (ADC, fine DAC)",
+        &compare(&Law::General(notch_pi()), white_converters(), RUN_S),
+    );
+}
+
+/// The damping design under the thesis's own converters: what the budget flags, and
+/// the run against the white figure (printed for the note).
+#[test]
+fn notch_pi_under_the_thesis_converters() {
+    let law = Law::General(notch_pi());
+    let lp = budget_loop(&law);
+    let (b, f) = conditional_budget(&lp, thesis_converters(), 1);
+    let measured = run_mean_square(&law, thesis_converters(), 1, f, 2.0).sqrt();
+    eprintln!(
+        "notch-PI, thesis converters: white model {:.3} nm, run {:.3} nm, flagged {:?}",
+        b.total_rms_um * 1e3,
+        measured * 1e3,
+        b.doubtful
+    );
+    assert!(measured.is_finite() && measured > 0.0);
 }

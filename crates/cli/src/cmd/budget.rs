@@ -7,16 +7,16 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use control::Pid;
 use control::budget::{Budget, BudgetLoop, budget, rig_sources};
 use control::loops::Cut;
+use control::sampled::general::GeneralLoop;
 use control::sampled::margins::SampledLoop;
 
 use crate::args::loops::load_loop_plant;
 use crate::plot::{self, Panel, Scale};
 use crate::render::emit;
 use crate::units;
-use piezo_io::controller_file;
+use piezo_io::controller_file::{self, ControllerLaw};
 
 /// Arguments of `piezoctl budget`.
 #[derive(Debug, Args)]
@@ -25,7 +25,8 @@ pub struct BudgetArgs {
     /// Plant file (TOML), or `thesis` / `thesis-bj`. Default: the embedded thesis plant;
     /// its [noise], [disturbance], [dac], [decoder] and [adc] tables are the sources.
     pub model: Option<PathBuf>,
-    /// Controller: a file or an embedded one (zn-pi, ise-pi, pi-d). Default: zn-pi.
+    /// Controller: a file (PID family, or a general one: 2-DOF, notch-PI, IRC-PI, PPF-PI,
+    /// budgeted through its Cy) or an embedded one (zn-pi, ise-pi, pi-d). Default: zn-pi.
     #[arg(long, default_value = "zn-pi")]
     pub controller: String,
     /// Controller rate with unit (`50kHz`) or its period (`20us`).
@@ -46,11 +47,25 @@ pub struct BudgetArgs {
 pub fn run(a: &BudgetArgs) -> Result<()> {
     let lp = load_loop_plant(a.model.as_deref(), a.no_amplifier)?;
     let src = controller_file::controller_source(&a.controller)?;
-    let c = controller_file::load_controller(&src)?;
+    let c = controller_file::load_any_controller(&src)?;
     let ts = 1.0 / a.rate;
     c.check_rate(ts, "--rate")?;
-    let sampled = SampledLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &c.pid, Cut::Error, ts)
-        .with_context(|| format!("{} under {}", lp.spec.source_name, c.source_name))?;
+    let context = || format!("{} under {}", lp.spec.source_name, c.source_name);
+    // A PID-family file through its own law (derivative on the measurement included); a
+    // general one (2-DOF, notch-PI, IRC-PI, PPF-PI) through its Cy.
+    let bl = match &c.law {
+        ControllerLaw::Pid(pid) => {
+            let s = SampledLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, pid, Cut::Error, ts)
+                .with_context(context)?;
+            BudgetLoop::of_sampled(&s)?
+        }
+        ControllerLaw::General(g) => {
+            let law = g.realise(ts).with_context(context)?;
+            let gl = GeneralLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &law)
+                .with_context(context)?;
+            BudgetLoop::of_general(&gl)?
+        }
+    };
     let sources = rig_sources(
         lp.rig.converters,
         lp.spec.noise.as_ref(),
@@ -62,12 +77,12 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
             lp.spec.source_name
         );
     }
-    let b = budget(&BudgetLoop::of_sampled(&sampled)?, &sources)
+    let b = budget(&bl, &sources)
         .with_context(|| format!("{} under {}", lp.spec.source_name, c.name))?;
     if a.json {
         emit(&format!(
             "{}\n",
-            serde_json::to_string_pretty(&json(&b, &c.pid, ts))?
+            serde_json::to_string_pretty(&json(&b, &c.law, &c.name, ts))?
         ))?;
     } else {
         emit(&text(&b, &lp.spec.name, &c.name, ts))?;
@@ -150,10 +165,16 @@ fn hz(f: f64) -> String {
     }
 }
 
-fn json(b: &Budget, pid: &Pid, ts: f64) -> serde_json::Value {
+fn json(b: &Budget, law: &ControllerLaw, name: &str, ts: f64) -> serde_json::Value {
+    let controller = match law {
+        ControllerLaw::Pid(pid) => {
+            serde_json::json!({ "name": name, "kp": pid.kp, "ki": pid.ki, "kd": pid.kd })
+        }
+        ControllerLaw::General(_) => serde_json::json!({ "name": name, "kind": "general" }),
+    };
     serde_json::json!({
         "ts_s": ts,
-        "controller": { "kp": pid.kp, "ki": pid.ki, "kd": pid.kd },
+        "controller": controller,
         "total_rms_nm": b.total_rms_um * 1e3,
         // False when a quantiser is too coarse for the white model: the figures are then
         // the white model's, not a prediction of the loop.

@@ -34,6 +34,7 @@ use plant::Ss;
 
 use crate::discrete::ZPoly;
 use crate::error::{ControlError, Result};
+use crate::sampled::general::GeneralLoop;
 use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
 mod grid;
@@ -135,6 +136,19 @@ impl BudgetLoop {
             g: lp.hp.clone(),
             c,
             ts_s: lp.ts_s,
+        })
+    }
+}
+
+impl BudgetLoop {
+    /// The loop under a general controller `u = Cr r - Cy y` (2-DOF, notch-PI, IRC-PI,
+    /// PPF-PI; [`crate::controller`]): with the reference at rest `u = -Cy y`, so the
+    /// budget's `C` is the law's `Cy` (the reference path `Cr` carries no noise).
+    pub fn of_general(lp: &GeneralLoop) -> Result<BudgetLoop> {
+        Ok(BudgetLoop {
+            g: lp.hp.clone(),
+            c: lp.law.cy_ss()?,
+            ts_s: lp.law.ts_s,
         })
     }
 }
