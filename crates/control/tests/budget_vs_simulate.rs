@@ -295,7 +295,11 @@ fn ms_design_noise_and_white_converters_agree_with_ten_seeded_runs() {
 
 #[test]
 fn the_thesis_converters_are_flagged_and_the_run_shows_why() {
-    for (name, law) in [("ZN-PI", Law::Pid(zn_pi())), ("Ms PI", Law::Pid(ms_pi()))] {
+    for (name, law) in [
+        ("ZN-PI", Law::Pid(zn_pi())),
+        ("Ms PI", Law::Pid(ms_pi())),
+        ("notch-PI", Law::General(notch_pi())),
+    ] {
         let lp = budget_loop(&law);
         let (b, f) = conditional_budget(&lp, thesis_converters(), 1);
         let names: Vec<&str> = b.doubtful.iter().map(|(n, _)| n.as_str()).collect();
@@ -336,21 +340,4 @@ fn notch_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
         "notch-PI, --noise --quantization (ADC, fine DAC)",
         &compare(&Law::General(notch_pi()), white_converters(), RUN_S),
     );
-}
-
-/// The damping design under the thesis's own converters: what the budget flags, and
-/// the run against the white figure (printed for the note).
-#[test]
-fn notch_pi_under_the_thesis_converters() {
-    let law = Law::General(notch_pi());
-    let lp = budget_loop(&law);
-    let (b, f) = conditional_budget(&lp, thesis_converters(), 1);
-    let measured = run_mean_square(&law, thesis_converters(), 1, f, 2.0).sqrt();
-    eprintln!(
-        "notch-PI, thesis converters: white model {:.3} nm, run {:.3} nm, flagged {:?}",
-        b.total_rms_um * 1e3,
-        measured * 1e3,
-        b.doubtful
-    );
-    assert!(measured.is_finite() && measured > 0.0);
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use control::budget::{Budget, BudgetLoop, budget, rig_sources};
+use control::budget::{Budget, BudgetLoop, budget};
 use control::loops::Cut;
 use control::sampled::general::GeneralLoop;
 use control::sampled::margins::SampledLoop;
@@ -66,11 +66,7 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
             BudgetLoop::of_general(&gl)?
         }
     };
-    let sources = rig_sources(
-        lp.rig.converters,
-        lp.spec.noise.as_ref(),
-        lp.spec.disturbance.as_ref(),
-    );
+    let sources = lp.spec.noise_sources(lp.rig.converters, ts)?;
     if sources.is_empty() {
         bail!(
             "{}: the plant file has no noise source ([noise], [disturbance], [dac], [decoder] or [adc]): there is nothing to budget",

@@ -1,6 +1,9 @@
 //! `piezoctl noise FILE..`: thesis 2.7 on sine-driven records: amplitude spectrum,
 //! reference peak, largest noise component and its frequency, SNAR mean and worst case
 //! (noise mean + 2 sd over all records), and the smallest displacement with SNAR >= 10.
+//! With `--fit` or `-o`: the noise model as spectra from one record ([`fit`]).
+
+mod fit;
 
 use std::path::PathBuf;
 
@@ -11,7 +14,7 @@ use sysid::noise::{Snar, Stats, analyze_sine_record};
 use sysid::spectra::Window;
 
 use crate::units;
-use piezo_io::record::Record;
+use piezo_io::record::{Channel, Record};
 
 /// Arguments of `piezoctl noise`.
 #[derive(Debug, Args)]
@@ -41,51 +44,103 @@ pub struct NoiseArgs {
     /// Print the result as JSON instead of text (amplitudes in the channel's `unit`).
     #[arg(long)]
     pub json: bool,
+    /// Fit the noise model as spectra to the record (one record: white level, 1/f
+    /// corner, the --floor-band's RMS; the --freq +- --band range left out) and report
+    /// it and its fit quality, instead of the SNAR analysis.
+    #[arg(long)]
+    pub fit: bool,
+    /// Write the fitted model as the `[noise]` table (spectrum form) into this plant
+    /// file: an existing one has its [noise] table (and, with a band, its
+    /// [disturbance]) replaced, the rest kept; a new one is --plant with the table.
+    /// Implies --fit.
+    #[arg(short = 'o', long = "out", value_name = "PLANT.toml")]
+    pub out: Option<PathBuf>,
+    /// The plant file a new -o file is made from (default: the embedded thesis plant).
+    #[arg(long, value_name = "PLANT")]
+    pub plant: Option<PathBuf>,
+    /// Frequency resolution of the fit's Welch estimate with unit (default 0.05Hz: the
+    /// record must be at least two segments of 1/resolution long).
+    #[arg(long, default_value = "0.05Hz", value_parser = units::positive_frequency_hz)]
+    pub resolution: f64,
+    /// The disturbance band whose RMS the fit estimates, `LO..HI` with units, or `none`
+    /// (default the thesis's floor, 2.7: 0.1Hz..0.5Hz).
+    #[arg(long, default_value = "0.1Hz..0.5Hz", value_parser = floor_band)]
+    pub floor_band: Option<(f64, f64)>,
+    /// Fit the sensor noise as white alone (no 1/f corner).
+    #[arg(long)]
+    pub no_corner: bool,
+}
+
+/// `LO..HI` with units, or `none`.
+fn floor_band(s: &str) -> Result<Option<(f64, f64)>, String> {
+    if s.trim() == "none" {
+        return Ok(None);
+    }
+    let (lo, hi) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected LO..HI (e.g. 0.1Hz..0.5Hz) or none, found {s:?}"))?;
+    let (lo, hi) = (
+        units::positive_frequency_hz(lo)?,
+        units::positive_frequency_hz(hi)?,
+    );
+    if hi <= lo {
+        return Err(format!("the band's upper edge {hi} Hz is not above its lower {lo} Hz"));
+    }
+    Ok(Some((lo, hi)))
+}
+
+/// The displacement channel of `rec`: `--output-channel`, the only one, or the second
+/// of two (said on stdout, or stderr under --json).
+fn channel<'a>(a: &NoiseArgs, f: &std::path::Path, rec: &'a Record) -> Result<&'a Channel> {
+    Ok(match &a.output {
+        Some(name) => rec.find(name, "--output-channel")?,
+        None if rec.channels.len() == 1 => &rec.channels[0],
+        None if rec.channels.len() == 2 => {
+            // On stderr under --json, where stdout is the JSON alone (which names it too).
+            let note = format!(
+                "{}: took {} as the displacement channel (the second of two, the output as \
+                 identify takes it; override with --output-channel)",
+                f.display(),
+                rec.channels[1].name
+            );
+            if a.json {
+                eprintln!("{note}");
+            } else {
+                println!("{note}");
+            }
+            &rec.channels[1]
+        }
+        None => {
+            let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
+            let more = names.len().saturating_sub(8);
+            bail!(
+                "{}: name the displacement channel with --output-channel; the file has {} \
+                 channels: {}{}",
+                f.display(),
+                names.len(),
+                names[..names.len().min(8)].join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    })
 }
 
 /// Run `piezoctl noise`.
 pub fn run(a: &NoiseArgs) -> Result<()> {
+    if a.fit || a.out.is_some() {
+        return fit::run(a);
+    }
     let mut refs = Vec::new();
     let mut noises = Vec::new();
     let mut unit = String::new();
     let mut found: Vec<serde_json::Value> = Vec::new();
     for f in &a.files {
         let rec = Record::read(f, None, a.sample_rate)?;
-        let ch = match &a.output {
-            Some(name) => rec.find(name, "--output-channel")?,
-            None if rec.channels.len() == 1 => &rec.channels[0],
-            None if rec.channels.len() == 2 => {
-                // On stderr under --json, where stdout is the JSON alone (which names it too).
-                let note = format!(
-                    "{}: took {} as the displacement channel (the second of two, the output as \
-                     identify takes it; override with --output-channel)",
-                    f.display(),
-                    rec.channels[1].name
-                );
-                if a.json {
-                    eprintln!("{note}");
-                } else {
-                    println!("{note}");
-                }
-                &rec.channels[1]
-            }
-            None => {
-                let names: Vec<&str> = rec.channels.iter().map(|c| c.name.as_str()).collect();
-                let more = names.len().saturating_sub(8);
-                bail!(
-                    "{}: name the displacement channel with --output-channel; the file has {} \
-                     channels: {}{}",
-                    f.display(),
-                    names.len(),
-                    names[..names.len().min(8)].join(", "),
-                    if more > 0 {
-                        format!(" and {more} more")
-                    } else {
-                        String::new()
-                    }
-                );
-            }
-        };
+        let ch = channel(a, f, &rec)?;
         let r = analyze_sine_record(&ch.values, ch.sample_rate_hz, a.freq, a.band, Window::Hann)
             .map_err(|e| anyhow::anyhow!("{}: channel {}: {e}", f.display(), ch.name))?;
         unit = ch.unit.clone().unwrap_or_default();

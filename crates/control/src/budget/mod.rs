@@ -37,13 +37,17 @@ use crate::error::{ControlError, Result};
 use crate::sampled::general::GeneralLoop;
 use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
+pub mod fit;
 mod grid;
 mod sources;
+pub mod spectrum;
 #[cfg(test)]
 mod tests;
 
 use grid::grid;
+pub use fit::{FitOptions, SpectrumFit, fit_psd};
 pub use sources::{clipped_normal_second_moment, normal_cdf, rig_sources};
+pub use spectrum::{Band, NoiseSpectrum};
 
 /// Where a source enters the loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -20,6 +20,7 @@
 
 mod discrete;
 pub mod hysteresis;
+pub mod noise;
 pub mod reader;
 pub mod schema;
 pub mod writer;
@@ -85,8 +86,12 @@ pub struct PlantSpec {
     pub absolute_v: Option<(f64, f64)>,
     /// Low-frequency disturbance.
     pub disturbance: Option<Disturbance>,
-    /// Sensor noise.
+    /// Sensor noise (the Box-Jenkins form of `[noise]`); the spectrum form is in
+    /// `noise_spectrum` and becomes a [`SensorNoise`] at the loop rate
+    /// ([`PlantSpec::sensor_noise`]).
     pub noise: Option<SensorNoise>,
+    /// `[noise]` as spectra, when given so (its band is in `disturbance` already).
+    pub noise_spectrum: Option<control::budget::NoiseSpectrum>,
     /// The Box-Jenkins model itself, when the actuator was given in form "bj".
     pub actuator_bj: Option<BjActuator>,
     /// Hysteresis and creep in front of the actuator (`[hysteresis]`, `[creep]`).

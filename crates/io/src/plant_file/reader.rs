@@ -2,13 +2,13 @@
 //! [`PlantSpec`]. Every error names the file, the line and the key, says what was
 //! expected and what was found.
 
-use control::sampled::{Disturbance, Quantizer, SensorNoise};
+use control::sampled::{Disturbance, Quantizer};
 use num_complex::Complex64;
 use plant::discretize::{self, Method};
 use plant::{Ss, Tf, Timebase, Zpk};
 
 use super::schema::{
-    ActuatorToml, AdcToml, AmplifierToml, DacToml, DisturbanceToml, LimitsToml, NoiseToml,
+    ActuatorToml, AdcToml, AmplifierToml, DacToml, DisturbanceToml, LimitsToml,
     PlantToml, SensorToml,
 };
 use super::schema::{MAX_AMPLITUDE_UM, MAX_MODEL_ORDER, MAX_ROOT, SENSOR_GAIN_RANGE};
@@ -26,7 +26,7 @@ fn need<T: Clone>(src: &Source, table: &str, key: &str, v: &Option<T>, form: &st
     })
 }
 
-fn finite_vec(src: &Source, table: &str, key: &str, v: &[f64]) -> Result<()> {
+pub(super) fn finite_vec(src: &Source, table: &str, key: &str, v: &[f64]) -> Result<()> {
     if v.is_empty() {
         return Err(src.err_at(
             table,
@@ -486,32 +486,6 @@ fn disturbance(src: &Source, d: &DisturbanceToml) -> Result<Disturbance> {
     })
 }
 
-fn noise(src: &Source, n: &NoiseToml) -> Result<SensorNoise> {
-    if !(n.sd_um >= 0.0 && n.sd_um.is_finite()) {
-        return Err(src.err_at(
-            "noise",
-            "sd_um",
-            format!("expected a non-negative sd, found {}", n.sd_um),
-        ));
-    }
-    finite_vec(src, "noise", "c", &n.c)?;
-    finite_vec(src, "noise", "d", &n.d)?;
-    if n.c[0] != 1.0 || n.d[0] != 1.0 {
-        return Err(src.err_at("noise", "c", "C(q) and D(q) must be monic (start with 1)"));
-    }
-    let dz = Tf::from_q_inverse(&n.c, &n.d, 1.0)
-        .and_then(|t| t.to_zpk())
-        .map_err(|e| src.err_at("noise", "d", e))?;
-    if !dz.is_stable() {
-        return Err(src.err_at("noise", "d", "the noise filter 1/D is unstable"));
-    }
-    Ok(SensorNoise {
-        sd_um: n.sd_um,
-        c: n.c.clone(),
-        d: n.d.clone(),
-    })
-}
-
 /// Parse and assemble a plant file.
 pub fn load_plant(src: &Source) -> Result<PlantSpec> {
     let p: PlantToml = parse_toml(&src.name, &src.text)?;
@@ -547,7 +521,8 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         .as_ref()
         .map(|d| disturbance(src, d))
         .transpose()?;
-    let noise = p.noise.as_ref().map(|n| noise(src, n)).transpose()?;
+    let (noise, noise_spectrum, disturbance) =
+        super::noise::read(src, p.noise.as_ref(), disturbance)?;
     let hysteresis =
         super::hysteresis::read(src, p.hysteresis.as_ref(), p.creep.as_ref(), operating_v)?;
     Ok(PlantSpec {
@@ -566,6 +541,7 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         absolute_v,
         disturbance,
         noise,
+        noise_spectrum,
         actuator_bj: act.bj,
         hysteresis,
     })

@@ -198,7 +198,9 @@ pub struct DisturbanceToml {
     pub amplitude_sd_um: f64,
 }
 
-/// `[noise]`.
+/// `[noise]`: the sensor noise as the Box-Jenkins noise model (`sd_um`, `c`, `d`), or
+/// as spectra (`white_um_per_rthz`, `corner_hz`, `lowest_hz`, `[[noise.band]]`,
+/// `amplifier_v_per_rthz`; crates/io/src/plant_file/noise.rs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseToml {
@@ -206,11 +208,41 @@ pub struct NoiseToml {
     #[serde(default)]
     pub source: String,
     /// Innovation sd (um).
-    pub sd_um: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sd_um: Option<f64>,
     /// Monic `C(q)`.
-    pub c: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c: Option<Vec<f64>>,
     /// Monic `D(q)`.
-    pub d: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub d: Option<Vec<f64>>,
+    /// Spectrum form: the sensor noise's white level (um/sqrt(Hz), one-sided).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub white_um_per_rthz: Option<f64>,
+    /// Spectrum form: the 1/f corner (Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub corner_hz: Option<f64>,
+    /// Spectrum form: where the 1/f part turns flat (Hz; default a decade below the corner).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lowest_hz: Option<f64>,
+    /// Spectrum form: the amplifier's output noise (V/sqrt(Hz), white).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplifier_v_per_rthz: Option<f64>,
+    /// Spectrum form: `[[noise.band]]`, disturbance bands on the stage.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub band: Vec<BandToml>,
+}
+
+/// `[[noise.band]]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BandToml {
+    /// Lower edge (Hz).
+    pub lo_hz: f64,
+    /// Upper edge (Hz).
+    pub hi_hz: f64,
+    /// RMS over the band (um).
+    pub rms_um: f64,
 }
 
 /// One candidate's validation fit in `[identification]`.

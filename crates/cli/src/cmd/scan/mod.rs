@@ -306,7 +306,7 @@ fn loop_config(
     cfg.adc = if q { plant.adc } else { None };
     if args.noise {
         cfg.disturbance = plant.disturbance;
-        cfg.noise = plant.noise.clone();
+        cfg.noise = plant.sensor_noise(cfg.ts_s)?;
     }
     cfg.seed = args.seed;
     let closed = control::sampled::margins::SampledLoop::new(

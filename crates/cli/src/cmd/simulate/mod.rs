@@ -454,7 +454,7 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         adc: if q { plant.adc } else { None },
         disturbance: if args.noise { plant.disturbance } else { None },
         noise: if args.noise {
-            plant.noise.clone()
+            plant.sensor_noise(ts_s)?
         } else {
             None
         },

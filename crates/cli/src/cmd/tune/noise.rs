@@ -6,7 +6,6 @@
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
-use control::budget::rig_sources;
 use control::tuning::ms::{self, MsOptions, MsStructure};
 use control::tuning::noise::{
     NoiseDesign, NoiseObjective, NoisePoint, NoiseTuneOptions, NoiseTuneStatus, NoiseTuner,
@@ -72,11 +71,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     } else {
         [None; 3]
     };
-    let sources = rig_sources(
-        converters,
-        lp.spec.noise.as_ref(),
-        lp.spec.disturbance.as_ref(),
-    );
+    let sources = lp.spec.noise_sources(converters, ts)?;
     if sources.is_empty() {
         bail!(
             "{}: the plant file has no noise source ([noise] or [disturbance]; converters with --quantization): there is no noise to tune for",
