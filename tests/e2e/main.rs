@@ -14,6 +14,7 @@ mod ident_data;
 mod identify;
 mod json_keys;
 mod lab;
+mod noise_model;
 mod noise_tune;
 mod polish;
 mod records;

@@ -104,7 +104,9 @@ Examples:
     piezoctl simulate --input sine.mcap --plant data/plant/actuator_bj.toml --noise -o sine_rec.mcap
     piezoctl noise sine_rec.mcap
   Around another reference frequency, a wider band:
-    piezoctl noise sine_rec.mcap --freq 210Hz --band 5Hz"
+    piezoctl noise sine_rec.mcap --freq 210Hz --band 5Hz
+  The noise model as spectra (white level, 1/f corner), written as a plant file's [noise]:
+    piezoctl noise sine_rec.mcap --resolution 1Hz --floor-band none -o noisy.toml"
 );
 
 pub const EXPORT: &str = examples!(

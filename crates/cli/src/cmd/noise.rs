@@ -65,16 +65,20 @@ pub struct NoiseArgs {
     /// The disturbance band whose RMS the fit estimates, `LO..HI` with units, or `none`
     /// (default the thesis's floor, 2.7: 0.1Hz..0.5Hz).
     #[arg(long, default_value = "0.1Hz..0.5Hz", value_parser = floor_band)]
-    pub floor_band: Option<(f64, f64)>,
+    pub floor_band: FloorBand,
     /// Fit the sensor noise as white alone (no 1/f corner).
     #[arg(long)]
     pub no_corner: bool,
 }
 
+/// A disturbance band (Hz), or none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorBand(pub Option<(f64, f64)>);
+
 /// `LO..HI` with units, or `none`.
-fn floor_band(s: &str) -> Result<Option<(f64, f64)>, String> {
+fn floor_band(s: &str) -> Result<FloorBand, String> {
     if s.trim() == "none" {
-        return Ok(None);
+        return Ok(FloorBand(None));
     }
     let (lo, hi) = s
         .split_once("..")
@@ -86,7 +90,7 @@ fn floor_band(s: &str) -> Result<Option<(f64, f64)>, String> {
     if hi <= lo {
         return Err(format!("the band's upper edge {hi} Hz is not above its lower {lo} Hz"));
     }
-    Ok(Some((lo, hi)))
+    Ok(FloorBand(Some((lo, hi))))
 }
 
 /// The displacement channel of `rec`: `--output-channel`, the only one, or the second

@@ -5,7 +5,7 @@
 //! is fitted: for each corner on a logarithmic grid (and for none) the level is the
 //! ratio of the PSD's sum to the ladder's (unbiased, where a mean of logarithms is not),
 //! and the corner kept is the one of the least squared log residual. Each band's RMS is
-//! then the power above the sensor model inside it. The fit quality is the RMS of the
+//! then the power above the sensor model inside it and its guard ([`BAND_GUARD`]). The fit quality is the RMS of the
 //! log residual in dB over the fitted bins (a Welch estimate of `K` segments scatters
 //! by about `4.3 / sqrt K` dB around the true PSD) and the RMS of the model against the
 //! PSD's own over the bins used.
@@ -39,6 +39,19 @@ pub struct SpectrumFit {
     pub model_rms_um: f64,
 }
 
+/// How far beyond a band's edges its power leaks in a Welch estimate (a factor: an
+/// octave each side). The bins there are left out of the sensor fit and counted to the
+/// band: a band tens of dB above the sensor noise leaks through the window's sidelobes
+/// (Hann's fall 18 dB an octave of bins) well past its edges.
+pub const BAND_GUARD: f64 = 2.0;
+
+fn guarded(bands: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    bands
+        .iter()
+        .map(|(lo, hi)| (lo / BAND_GUARD, hi * BAND_GUARD))
+        .collect()
+}
+
 fn inside(f: f64, ranges: &[(f64, f64)]) -> bool {
     ranges.iter().any(|(lo, hi)| f >= *lo && f <= *hi)
 }
@@ -60,12 +73,13 @@ pub fn fit_psd(f_hz: &[f64], psd: &[f64], df_hz: f64, opts: &FitOptions) -> Resu
     if !(df_hz > 0.0 && df_hz.is_finite()) {
         return Err(bad(format!("resolution {df_hz} Hz")));
     }
+    let guard = guarded(&opts.bands_hz);
     let fitted: Vec<usize> = (0..f_hz.len())
         .filter(|&i| {
             f_hz[i] > 0.0
                 && psd[i] > 0.0
                 && psd[i].is_finite()
-                && !inside(f_hz[i], &opts.bands_hz)
+                && !inside(f_hz[i], &guard)
                 && !inside(f_hz[i], &opts.exclude_hz)
         })
         .collect();
@@ -110,9 +124,9 @@ pub fn fit_psd(f_hz: &[f64], psd: &[f64], df_hz: f64, opts: &FitOptions) -> Resu
     let (cost, corner, w2) = best;
     let mut spectrum = model_at(corner);
     spectrum.white_um_per_rthz = w2.sqrt();
-    for &(lo, hi) in &opts.bands_hz {
+    for (&(lo, hi), &(glo, ghi)) in opts.bands_hz.iter().zip(&guard) {
         let excess: f64 = (0..f_hz.len())
-            .filter(|&i| f_hz[i] >= lo && f_hz[i] <= hi && !inside(f_hz[i], &opts.exclude_hz))
+            .filter(|&i| f_hz[i] >= glo && f_hz[i] <= ghi && !inside(f_hz[i], &opts.exclude_hz))
             .map(|i| psd[i] - spectrum.sensor_psd(f_hz[i]))
             .sum::<f64>()
             * df_hz;

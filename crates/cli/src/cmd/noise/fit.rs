@@ -60,7 +60,7 @@ pub(super) fn fit(a: &NoiseArgs, file: &Path, ch: &Channel) -> Result<(SpectrumF
     let s = welch(&data, &opts)?;
     let exclude = vec![(a.freq - a.band, a.freq + a.band)];
     let fopts = FitOptions {
-        bands_hz: a.floor_band.iter().copied().collect(),
+        bands_hz: a.floor_band.0.iter().copied().collect(),
         exclude_hz: exclude.clone(),
         corner: !a.no_corner,
     };

@@ -17,7 +17,9 @@ use crate::outcome::Failed;
 use crate::plot::{self, Panel, Scale};
 use crate::render::emit;
 use crate::units;
-use piezo_io::controller_file::{ControllerFile, write_controller};
+use control::budget::{BudgetLoop, Prediction, Source, predict};
+use control::sampled::general::{GeneralLoop, bandwidth_hz};
+use piezo_io::controller_file::{self, ControllerFile, write_controller};
 
 /// What `tune` optimises (`--objective`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -42,6 +44,38 @@ pub struct NoiseTuneArgs {
     /// bandwidth is maximised.
     #[arg(long, value_parser = units::length_um, requires = "objective", conflicts_with = "min_bandwidth")]
     pub max_noise: Option<f64>,
+    /// noise: also place this controller file on the trade-off (its bandwidth and
+    /// predicted noise on the same loop and sources; any form: a damping design such as
+    /// `tune --method notch-pi -o notch.toml`, budgeted through its Cy). Repeatable.
+    #[arg(long = "mark", value_name = "CONTROLLER", requires = "objective")]
+    pub mark: Vec<String>,
+}
+
+/// A controller file placed on the trade-off: name, bandwidth (Hz), prediction.
+struct Marked {
+    name: String,
+    bandwidth_hz: Option<f64>,
+    p: Prediction,
+}
+
+fn marked(args: &TuneArgs, lp: &LoopPlant, sources: &[Source]) -> Result<Vec<Marked>> {
+    let ts = args.common.ts_s();
+    let mut out = Vec::new();
+    for m in &args.noise.mark {
+        let c = controller_file::load_any_controller(&controller_file::controller_source(m)?)?;
+        c.check_rate(ts, "--rate")?;
+        let law = c.controller().realise(ts)?;
+        let gl = GeneralLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &law)?;
+        if !gl.closed_loop()?.stable {
+            bail!("--mark {m}: the sampled loop under {} is unstable", c.name);
+        }
+        out.push(Marked {
+            name: c.name.clone(),
+            bandwidth_hz: bandwidth_hz(&lp.rig.p_ss, lp.rig.sensor_gain, &law)?,
+            p: predict(&BudgetLoop::of_general(&gl)?, sources)?,
+        });
+    }
+    Ok(out)
 }
 
 /// Run `tune --objective noise`.
@@ -85,6 +119,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         pid_tf_s,
     };
     opts.validate()?;
+    let marks = marked(args, lp, &sources)?;
     let tuner = NoiseTuner::new(&lp.rig.p_ss, lp.rig.sensor_gain, ts, sources)?;
     // The Ms design of the same bounds: a start, and the design compared against.
     let ms_opts = MsOptions {
@@ -140,7 +175,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     if args.common.json {
         emit(&format!(
             "{}\n",
-            serde_json::to_string_pretty(&json(&d, ms_point.as_ref(), &curve, written.as_deref()))?
+            serde_json::to_string_pretty(&json(&d, ms_point.as_ref(), &curve, &marks, written.as_deref()))?
         ))?;
     } else {
         emit(&text(
@@ -151,9 +186,19 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             written.as_deref(),
             args.common.quantization,
         ))?;
+        for m in &marks {
+            emit(&format!(
+                "  marked: {}: {} Hz bandwidth, {:.4} nm RMS predicted (6 sigma {:.4} nm){}\n",
+                m.name,
+                m.bandwidth_hz.map_or("no".into(), |b| format!("{b:.2}")),
+                m.p.total_rms_um * 1e3,
+                m.p.total_rms_um * 6e3,
+                if m.p.doubtful.is_empty() { "" } else { "; not a prediction (a quantiser is not white)" }
+            ))?;
+        }
     }
     if let Some(p) = &args.common.plot {
-        figure(p, &d, ms_point.as_ref(), &curve)?;
+        figure(p, &d, ms_point.as_ref(), &curve, &marks)?;
         if !args.common.json {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
@@ -269,6 +314,7 @@ fn json(
     d: &NoiseDesign,
     ms: Option<&NoisePoint>,
     curve: &[(f64, NoiseDesign)],
+    marks: &[Marked],
     written: Option<&str>,
 ) -> serde_json::Value {
     let point = |p: &NoisePoint| {
@@ -291,6 +337,13 @@ fn json(
             "design": c.best.as_ref().map(point),
         })).collect::<Vec<_>>(),
         "evaluations": d.evaluations,
+        "marked": marks.iter().map(|m| serde_json::json!({
+            "name": m.name,
+            "bandwidth_hz": m.bandwidth_hz,
+            "rms_nm": m.p.total_rms_um * 1e3,
+            "resolution_6sigma_nm": m.p.total_rms_um * 6e3,
+            "prediction": m.p.doubtful.is_empty(),
+        })).collect::<Vec<_>>(),
         "output": written,
     })
 }
@@ -300,6 +353,7 @@ fn figure(
     d: &NoiseDesign,
     ms: Option<&NoisePoint>,
     curve: &[(f64, NoiseDesign)],
+    marks: &[Marked],
 ) -> Result<()> {
     let pts: Vec<&NoisePoint> = curve.iter().filter_map(|(_, c)| c.best.as_ref()).collect();
     if pts.is_empty() {
@@ -329,6 +383,15 @@ fn figure(
             at: (b.bandwidth_hz, b.rms_um * 1e3),
             color: 3,
         });
+    }
+    for (i, m) in marks.iter().enumerate() {
+        if let Some(bw) = m.bandwidth_hz {
+            panel.marks.push(plot::Mark {
+                label: m.name.clone(),
+                at: (bw, m.p.total_rms_um * 1e3),
+                color: 4 + i,
+            });
+        }
     }
     plot::draw(path, &[panel])
 }
