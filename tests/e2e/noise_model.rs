@@ -49,11 +49,11 @@ fn noise_fit_recovers_the_record_and_its_table_is_read_back() {
     ok(&["noise", r, "--no-corner", "-o", p]);
     let text = std::fs::read_to_string(&plant).unwrap();
     assert!(text.contains("white_um_per_rthz") && text.contains("[[noise.band]]"), "{text}");
-    assert!(!text.contains("[disturbance]"), "the band replaces it: {text}");
+    assert!(!text.contains("\n[disturbance]\n"), "the band replaces it: {text}");
     // Written again into the same file: the table is replaced, not added twice.
     ok(&["noise", r, "--no-corner", "-o", p]);
     let again = std::fs::read_to_string(&plant).unwrap();
-    assert_eq!(again.matches("[noise]").count(), 1, "{again}");
+    assert_eq!(again.matches("\n[noise]\n").count(), 1, "{again}");
 
     let b = ok_json(&["budget", p, "--json"]);
     let names: Vec<&str> = b["sources"]
@@ -71,7 +71,7 @@ fn noise_fit_recovers_the_record_and_its_table_is_read_back() {
 fn a_noise_table_with_both_forms_or_two_bands_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let base = include_str!("../../data/plant/thesis.toml");
-    let cut = base.find("[disturbance]").unwrap();
+    let cut = base.find("\n[disturbance]\n").unwrap() + 1;
     let both = format!(
         "{}[noise]\nsd_um = 0.002\nc = [1.0]\nd = [1.0]\nwhite_um_per_rthz = 1e-5\n",
         &base[..cut]
