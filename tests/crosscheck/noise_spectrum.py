@@ -49,9 +49,9 @@ EXCLUDE = (208.0, 212.0)  # the default --freq 210Hz +- --band 2Hz
 def ladder(corner, lowest=None):
     lowest = corner / 10.0 if lowest is None else lowest
     n = max(1, int(np.ceil(2.0 * np.log10(corner / lowest))))
-    r = (corner / lowest) ** (0.5 / n)
-    poles = [lowest * r ** (2 * k) for k in range(n)]
-    zeros = [lowest * r ** (2 * k + 1) for k in range(n)]
+    r = (1 + corner / lowest) ** (0.5 / n)
+    poles = [2 * lowest * r ** (2 * k) for k in range(n)]
+    zeros = [2 * lowest * r ** (2 * k + 1) for k in range(n)]
     return poles, zeros
 
 

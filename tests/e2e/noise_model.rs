@@ -42,14 +42,23 @@ fn noise_fit_recovers_the_record_and_its_table_is_read_back() {
         "{j}"
     );
     // The round trip: the model integrates to the record's RMS.
-    assert!(rel(num(&j, "model_rms_nm"), num(&j, "record_rms_nm")) < 0.02, "{j}");
+    assert!(
+        rel(num(&j, "model_rms_nm"), num(&j, "record_rms_nm")) < 0.02,
+        "{j}"
+    );
 
     let plant = dir.path().join("plant.toml");
     let p = plant.to_str().unwrap();
     ok(&["noise", r, "--no-corner", "-o", p]);
     let text = std::fs::read_to_string(&plant).unwrap();
-    assert!(text.contains("white_um_per_rthz") && text.contains("[[noise.band]]"), "{text}");
-    assert!(!text.contains("\n[disturbance]\n"), "the band replaces it: {text}");
+    assert!(
+        text.contains("white_um_per_rthz") && text.contains("[[noise.band]]"),
+        "{text}"
+    );
+    assert!(
+        !text.contains("\n[disturbance]\n"),
+        "the band replaces it: {text}"
+    );
     // Written again into the same file: the table is replaced, not added twice.
     ok(&["noise", r, "--no-corner", "-o", p]);
     let again = std::fs::read_to_string(&plant).unwrap();
@@ -63,8 +72,19 @@ fn noise_fit_recovers_the_record_and_its_table_is_read_back() {
         .map(|s| s["name"].as_str().unwrap())
         .collect();
     assert!(names.iter().any(|n| n.contains("pm/rtHz")), "{names:?}");
-    assert!(names.iter().any(|n| n.contains("floor disturbance")), "{names:?}");
-    ok(&["simulate", "--plant", p, "--noise", "--duration", "0.05s", "--json"]);
+    assert!(
+        names.iter().any(|n| n.contains("floor disturbance")),
+        "{names:?}"
+    );
+    ok(&[
+        "simulate",
+        "--plant",
+        p,
+        "--noise",
+        "--duration",
+        "0.05s",
+        "--json",
+    ]);
 }
 
 #[test]
@@ -79,14 +99,20 @@ fn a_noise_table_with_both_forms_or_two_bands_is_refused() {
     let f = dir.path().join("both.toml");
     std::fs::write(&f, both).unwrap();
     let err = fails(&["budget", f.to_str().unwrap()]);
-    assert!(err.contains("noise.sd_um") && err.contains("not both"), "{err}");
+    assert!(
+        err.contains("noise.sd_um") && err.contains("not both"),
+        "{err}"
+    );
     let two = format!(
         "{}[noise]\nwhite_um_per_rthz = 1e-5\n[[noise.band]]\nlo_hz = 0.1\nhi_hz = 0.5\nrms_um = 0.01\n[[noise.band]]\nlo_hz = 1.0\nhi_hz = 2.0\nrms_um = 0.01\n",
         &base[..cut]
     );
     std::fs::write(&f, two).unwrap();
     let err = fails(&["budget", f.to_str().unwrap()]);
-    assert!(err.contains("noise.band") && err.contains("one disturbance band"), "{err}");
+    assert!(
+        err.contains("noise.band") && err.contains("one disturbance band"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -30,8 +30,8 @@ use control::sampled::{
 };
 use control::tuning::ms::{MsOptions, ms_design};
 use control::{Pid, Reference};
-use plant::signal::Rng;
 use plant::discretize::Method as Disc;
+use plant::signal::Rng;
 use plant::{Ss, thesis};
 
 const TS: f64 = 20e-6;
@@ -135,8 +135,7 @@ fn config(pid_seed: u64, converters: [Option<Quantizer>; 3]) -> LoopConfig {
 fn budget_loop(law: &Law) -> BudgetLoop {
     match law {
         Law::Pid(pid) => {
-            let sl =
-                SampledLoop::new(&plant(), thesis::SENSOR_GAIN, pid, Cut::Error, TS).unwrap();
+            let sl = SampledLoop::new(&plant(), thesis::SENSOR_GAIN, pid, Cut::Error, TS).unwrap();
             BudgetLoop::of_sampled(&sl).unwrap()
         }
         Law::General(c) => {

@@ -61,8 +61,8 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
         }
         ControllerLaw::General(g) => {
             let law = g.realise(ts).with_context(context)?;
-            let gl = GeneralLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &law)
-                .with_context(context)?;
+            let gl =
+                GeneralLoop::new(&lp.rig.p_ss, lp.rig.sensor_gain, &law).with_context(context)?;
             BudgetLoop::of_general(&gl)?
         }
     };

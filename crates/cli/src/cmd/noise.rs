@@ -88,7 +88,9 @@ fn floor_band(s: &str) -> Result<FloorBand, String> {
         units::positive_frequency_hz(hi)?,
     );
     if hi <= lo {
-        return Err(format!("the band's upper edge {hi} Hz is not above its lower {lo} Hz"));
+        return Err(format!(
+            "the band's upper edge {hi} Hz is not above its lower {lo} Hz"
+        ));
     }
     Ok(FloorBand(Some((lo, hi))))
 }

@@ -67,7 +67,12 @@ where
 fn layout(p: &Panel<'_>, plot: &Rect, y_top_extra: f64) -> (Axis, Axis, Lines, Vec<(f64, f64)>) {
     let log_x = p.x_scale == Scale::Log;
     let x_pad = if p.equal_aspect { 0.05 } else { 0.0 };
-    let xs = p.series.iter().flat_map(|s| s.x.iter().copied());
+    // Marks count too: a design marked beside a curve may lie beyond it.
+    let xs = p
+        .series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .chain(p.marks.iter().map(|m| m.at.0));
     let xr = geom::data_range(xs, log_x, x_pad).unwrap_or((0.0, 1.0));
     let ys = p.series.iter().flat_map(|s| {
         s.x.iter()

@@ -44,8 +44,8 @@ pub mod spectrum;
 #[cfg(test)]
 mod tests;
 
-use grid::grid;
 pub use fit::{FitOptions, SpectrumFit, fit_psd};
+use grid::grid;
 pub use sources::{clipped_normal_second_moment, normal_cdf, rig_sources};
 pub use spectrum::{Band, NoiseSpectrum};
 

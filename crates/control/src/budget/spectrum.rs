@@ -4,11 +4,12 @@
 //! conversion into the sources the sampled loop draws ([`SensorNoise`], [`Disturbance`])
 //! and the budget takes; and their fit to a measured power spectral density.
 //!
-//! The sensor noise's one-sided PSD is `w^2 |L(f)|^2` (um^2/Hz), `L` a ladder of real
-//! pole-zero pairs, two per decade, from `lowest_hz` to `corner_hz`: poles at
-//! `f_l r^(2k)`, zeros at `f_l r^(2k+1)`, `r = (f_c / f_l)^(1 / 2n)`. Its gain falls at
-//! 10 dB a decade (the PSD as `1/f`) between them, is 1 above the corner and
-//! `f_c / f_l` below `lowest_hz` (default a decade below the corner, at most two
+//! The sensor noise's one-sided PSD is `w^2 |L(f)|^2` (um^2/Hz), `L` a ladder of `n`
+//! real pole-zero pairs, two per decade of `f_c / f_l` (`lowest_hz` to `corner_hz`):
+//! poles at `2 f_l r^(2k)`, zeros at `2 f_l r^(2k+1)`, `r = (1 + f_c / f_l)^(1 / 2n)`.
+//! Its power is within 1.5 dB of `1 + f_c / f` from `lowest_hz` up (the factor 2 is
+//! the shift that centres the ladder's ripple on it), 1 far above the corner and
+//! `1 + f_c / f_l` below `lowest_hz` (default a decade below the corner, at most two
 //! decades: at the loop rate the poles crowd `z = 1` and a polynomial filter C/D can no
 //! longer hold them, which [`NoiseSpectrum::sensor_noise`] checks). The ladder is the
 //! model: the fit, the budget and the loop all use it, discretised at the loop period by
@@ -60,7 +61,10 @@ impl NoiseSpectrum {
     pub fn validate(&self) -> Result<()> {
         let w = self.white_um_per_rthz;
         if !(w.is_finite() && w >= 0.0) {
-            return Err(bad("white_um_per_rthz", format!("expected >= 0, found {w}")));
+            return Err(bad(
+                "white_um_per_rthz",
+                format!("expected >= 0, found {w}"),
+            ));
         }
         if let Some(fc) = self.corner_hz {
             if !(fc.is_finite() && fc > 0.0) {
@@ -84,7 +88,10 @@ impl NoiseSpectrum {
             if !(b.lo_hz > 0.0 && b.hi_hz > b.lo_hz && b.hi_hz.is_finite()) {
                 return Err(bad(
                     "band",
-                    format!("expected 0 < lo_hz < hi_hz, found {} .. {}", b.lo_hz, b.hi_hz),
+                    format!(
+                        "expected 0 < lo_hz < hi_hz, found {} .. {}",
+                        b.lo_hz, b.hi_hz
+                    ),
                 ));
             }
             if !(b.rms_um.is_finite() && b.rms_um >= 0.0) {
@@ -93,10 +100,18 @@ impl NoiseSpectrum {
         }
         if let Some(a) = self.amplifier_v_per_rthz {
             if !(a.is_finite() && a >= 0.0) {
-                return Err(bad("amplifier_v_per_rthz", format!("expected >= 0, found {a}")));
+                return Err(bad(
+                    "amplifier_v_per_rthz",
+                    format!("expected >= 0, found {a}"),
+                ));
             }
         }
         Ok(())
+    }
+
+    /// Where the 1/f part turns flat (Hz): `lowest_hz`, or a decade below the corner.
+    pub fn lowest(&self) -> Option<f64> {
+        self.corner_hz.map(|fc| self.lowest_hz.unwrap_or(fc / 10.0))
     }
 
     /// The ladder's pole and zero frequencies (Hz); empty without a corner.
@@ -106,9 +121,11 @@ impl NoiseSpectrum {
         };
         let fl = self.lowest_hz.unwrap_or(fc / 10.0);
         let n = (2.0 * (fc / fl).log10()).ceil().max(1.0) as usize;
-        let r = (fc / fl).powf(0.5 / n as f64);
-        let poles = (0..n).map(|k| fl * r.powi(2 * k as i32)).collect();
-        let zeros = (0..n).map(|k| fl * r.powi(2 * k as i32 + 1)).collect();
+        let r = (1.0 + fc / fl).powf(0.5 / n as f64);
+        let poles = (0..n).map(|k| 2.0 * fl * r.powi(2 * k as i32)).collect();
+        let zeros = (0..n)
+            .map(|k| 2.0 * fl * r.powi(2 * k as i32 + 1))
+            .collect();
         (poles, zeros)
     }
 
@@ -213,7 +230,7 @@ impl NoiseSpectrum {
                         "lowest_hz",
                         format!(
                             "the 1/f part from {:.4} Hz is too slow for a polynomial noise filter at {:.0} Hz (its poles crowd z = 1): raise lowest_hz or corner_hz",
-                            p[0],
+                            self.lowest().unwrap_or(p[0]),
                             1.0 / ts_s
                         ),
                     ));

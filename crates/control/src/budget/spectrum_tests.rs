@@ -19,10 +19,10 @@ fn model(corner: Option<f64>) -> NoiseSpectrum {
 fn the_ladder_falls_as_one_over_f_between_lowest_and_corner() {
     let m = model(Some(20.0));
     assert!((m.ladder_gain2(1e4) - 1.0).abs() < 1e-3);
-    // Flat below lowest_hz (2 Hz) at f_c / f_l = 10.
-    assert!((m.ladder_gain2(0.01) / 10.0 - 1.0).abs() < 1e-3);
+    // Flat below lowest_hz (2 Hz) at 1 + f_c / f_l = 11.
+    assert!((m.ladder_gain2(0.01) / 11.0 - 1.0).abs() < 1e-3);
     // Between them, within 1.5 dB of 1 + f_c / f.
-    for f in [3.0, 5.0, 8.0, 12.0] {
+    for f in [2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 50.0] {
         let ratio = m.ladder_gain2(f) / (1.0 + 20.0 / f);
         assert!((10.0 * ratio.log10()).abs() < 1.5, "{f} Hz: {ratio}");
     }

@@ -94,12 +94,16 @@ pub(super) fn read(
 
 fn box_jenkins(src: &Source, n: &NoiseToml) -> Result<SensorNoise> {
     let (Some(sd), Some(c), Some(d)) = (n.sd_um, n.c.as_ref(), n.d.as_ref()) else {
-        let missing = [("sd_um", n.sd_um.is_none()), ("c", n.c.is_none()), ("d", n.d.is_none())]
-            .iter()
-            .filter(|(_, m)| *m)
-            .map(|(k, _)| *k)
-            .collect::<Vec<_>>()
-            .join(", ");
+        let missing = [
+            ("sd_um", n.sd_um.is_none()),
+            ("c", n.c.is_none()),
+            ("d", n.d.is_none()),
+        ]
+        .iter()
+        .filter(|(_, m)| *m)
+        .map(|(k, _)| *k)
+        .collect::<Vec<_>>()
+        .join(", ");
         return Err(src.err_at(
             "noise",
             "sd_um",
@@ -214,7 +218,8 @@ pub fn replace_noise_table(text: &str, table: &NoiseToml) -> Result<String> {
             let name = name.trim_start_matches('[').trim_end_matches(']').trim();
             skipping = name == "noise"
                 || name.starts_with("noise.")
-                || (drop_disturbance && (name == "disturbance" || name.starts_with("disturbance.")));
+                || (drop_disturbance
+                    && (name == "disturbance" || name.starts_with("disturbance.")));
         }
         if !skipping {
             out.push_str(line);

@@ -8,8 +8,8 @@ use plant::discretize::{self, Method};
 use plant::{Ss, Tf, Timebase, Zpk};
 
 use super::schema::{
-    ActuatorToml, AdcToml, AmplifierToml, DacToml, DisturbanceToml, LimitsToml,
-    PlantToml, SensorToml,
+    ActuatorToml, AdcToml, AmplifierToml, DacToml, DisturbanceToml, LimitsToml, PlantToml,
+    SensorToml,
 };
 use super::schema::{MAX_AMPLITUDE_UM, MAX_MODEL_ORDER, MAX_ROOT, SENSOR_GAIN_RANGE};
 use super::{BjActuator, PlantSpec};

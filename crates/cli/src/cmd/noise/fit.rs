@@ -125,7 +125,7 @@ pub(super) fn run(a: &NoiseArgs) -> Result<()> {
             "resolution_hz": a.resolution,
             "white_um_per_rthz": sp.white_um_per_rthz,
             "corner_hz": sp.corner_hz,
-            "lowest_hz": sp.ladder_hz().0.first(),
+            "lowest_hz": sp.lowest(),
             "bands": sp.bands.iter().map(|b| serde_json::json!({
                 "lo_hz": b.lo_hz, "hi_hz": b.hi_hz, "rms_nm": b.rms_um * 1e3,
             })).collect::<Vec<_>>(),
@@ -150,10 +150,7 @@ pub(super) fn run(a: &NoiseArgs) -> Result<()> {
         sp.white_um_per_rthz * 1e6
     );
     s += &match sp.corner_hz {
-        Some(fc) => format!(
-            ", 1/f corner {fc:.4} Hz (flat below {:.4} Hz)\n",
-            sp.ladder_hz().0[0]
-        ),
+        Some(fc) => format!(", 1/f corner {fc:.4} Hz (flat below {:.4} Hz)\n", fc / 10.0),
         None => ", no 1/f corner\n".into(),
     };
     for b in &sp.bands {

@@ -175,7 +175,13 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     if args.common.json {
         emit(&format!(
             "{}\n",
-            serde_json::to_string_pretty(&json(&d, ms_point.as_ref(), &curve, &marks, written.as_deref()))?
+            serde_json::to_string_pretty(&json(
+                &d,
+                ms_point.as_ref(),
+                &curve,
+                &marks,
+                written.as_deref()
+            ))?
         ))?;
     } else {
         emit(&text(
@@ -193,7 +199,11 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
                 m.bandwidth_hz.map_or("no".into(), |b| format!("{b:.2}")),
                 m.p.total_rms_um * 1e3,
                 m.p.total_rms_um * 6e3,
-                if m.p.doubtful.is_empty() { "" } else { "; not a prediction (a quantiser is not white)" }
+                if m.p.doubtful.is_empty() {
+                    ""
+                } else {
+                    "; not a prediction (a quantiser is not white)"
+                }
             ))?;
         }
     }
