@@ -58,7 +58,7 @@ fn ms_pi() -> Pid {
 /// 0.00335) over poles at 1943 Hz (damping 0.523), Tustin prewarped at the zeros, in
 /// series with PI kp 2.897 V/um, ki 73597 V/(um s); 1366 Hz sampled bandwidth.
 fn notch_pi() -> Controller {
-    let (fz, fp) = (2522.168_781, 1943.416_726);
+    let (fz, fp) = (2_522.168_781, 1_943.416_726);
     Controller::series(vec![
         Part::new(
             "notch 1",

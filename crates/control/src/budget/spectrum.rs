@@ -238,7 +238,7 @@ impl NoiseSpectrum {
             }
         }
         // The gain of the matched ladder at z = -1 (q^-1 = -1).
-        let at = |v: &[f64]| v.iter().rev().fold(0.0, |acc, x| acc * -1.0 + x);
+        let at = |v: &[f64]| v.iter().rev().fold(0.0, |acc, x| -acc + x);
         let hf = (at(&c) / at(&d)).abs();
         Ok(SensorNoise {
             sd_um: self.white_um_per_rthz * (0.5 / ts_s).sqrt() / hf,
