@@ -161,10 +161,10 @@ impl PlantSpec {
             if let Some(n) = out.iter_mut().find(|s| s.name.starts_with("sensor noise")) {
                 n.name = match s.corner_hz {
                     Some(fc) => format!(
-                        "sensor noise ({:.3} pm/rtHz, 1/f corner {fc:.3} Hz)",
+                        "sensor noise ({:.1} pm/rtHz, 1/f corner {fc:.1} Hz)",
                         s.white_um_per_rthz * 1e6
                     ),
-                    None => format!("sensor noise ({:.3} pm/rtHz)", s.white_um_per_rthz * 1e6),
+                    None => format!("sensor noise ({:.1} pm/rtHz)", s.white_um_per_rthz * 1e6),
                 };
             }
             out.extend(s.amplifier_source(ts_s));
