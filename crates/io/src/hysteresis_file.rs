@@ -13,6 +13,9 @@
 //! weights = [0.61, 0.07, ...]
 //! poly = []                # p_1, p_2, p_3 of v, v^2, v^3 (optional)
 //! offset_v = 0.0
+//! output = "effective_v"   # what w is: "effective_v" (volts into the linear part, a
+//!                          # model identified through the dynamics) or "position_um"
+//!                          # (the position itself, `hysteresis --quasi-static`)
 //!
 //! [creep]                  # optional: sum_i gains[i] / (taus_s[i] s + 1), ZOH at ts_s
 //! taus_s = [0.05, 0.5]
@@ -72,6 +75,22 @@ pub struct HysteresisTable {
     /// Constant (V).
     #[serde(default)]
     pub offset_v: f64,
+    /// What the model's output is (absent: effective volts, except in a file with a
+    /// `[fit]` in um and no `output`, which `hysteresis --quasi-static` wrote before
+    /// the key existed: position).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output: Option<ModelOutput>,
+}
+
+/// What a hysteresis model's output `w` is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[non_exhaustive]
+pub enum ModelOutput {
+    /// The effective voltage into the linear dynamics (identified through them).
+    EffectiveV,
+    /// The position itself, in um (a quasi-static fit: no linear dynamics).
+    PositionUm,
 }
 
 /// `[creep]`.
@@ -111,6 +130,8 @@ pub struct HysteresisSpec {
     pub model: Hysteresis,
     /// Input range (V).
     pub range_v: (f64, f64),
+    /// What the model's output is.
+    pub output: ModelOutput,
 }
 
 impl HysteresisFile {
@@ -126,6 +147,7 @@ impl HysteresisFile {
                 weights: model.pi.weights().to_vec(),
                 poly: model.poly.clone(),
                 offset_v: model.offset,
+                output: None,
             },
             creep: model.creep.as_ref().map(|c| CreepTable {
                 taus_s: c.taus_s().to_vec(),
@@ -195,18 +217,57 @@ pub fn load_hysteresis(src: &Source) -> Result<HysteresisSpec> {
     model
         .check_invertible(lo, hi)
         .map_err(|e| src.err_at("hysteresis", "poly", e))?;
+    let output = h.output.unwrap_or(match &f.fit {
+        Some(fit) if fit.output_unit == "um" => ModelOutput::PositionUm,
+        _ => ModelOutput::EffectiveV,
+    });
     Ok(HysteresisSpec {
         source_name: src.name.clone(),
         name: f.name,
         model,
         range_v: (lo, hi),
+        output,
     })
 }
 
+/// A model to compensate, as a file gives it.
+#[derive(Debug, Clone)]
+pub struct LoadedModel {
+    /// The hysteresis model, its creep discretised at the period asked for.
+    pub model: Hysteresis,
+    /// The inputs it is invertible over (V).
+    pub range_v: (f64, f64),
+    /// What its output is.
+    pub output: ModelOutput,
+    /// The plant file it came from, if it is one (its linear part is the model the
+    /// hysteresis was identified through).
+    pub plant: Option<crate::plant_file::PlantSpec>,
+}
+
+impl LoadedModel {
+    /// The model of the effective voltage: itself, or a position model (um) divided by
+    /// `|h G(1)|`, the linear part's DC gain in um per volt (a quasi-static record's
+    /// position rises with the voltage: non-negative weights).
+    pub fn effective_v(&self, dc_gain_um_per_v: f64, file: &str) -> Result<Hysteresis> {
+        match self.output {
+            ModelOutput::EffectiveV => Ok(self.model.clone()),
+            ModelOutput::PositionUm => {
+                let k = dc_gain_um_per_v.abs();
+                self.model.scaled(1.0 / k).map_err(|e| crate::Error::Model {
+                    file: file.to_string(),
+                    message: format!(
+                        "a model of the position (um) needs the linear part's DC gain to become one of the effective voltage: {e}"
+                    ),
+                })
+            }
+        }
+    }
+}
+
 /// The hysteresis model of a file that is either a hysteresis file or a plant file
-/// with a `[hysteresis]` (or `[creep]`) table, its creep discretised at `ts_s`, and the
-/// range it is invertible over (V).
-pub fn load_model(src: &Source, ts_s: f64) -> Result<(Hysteresis, (f64, f64))> {
+/// with a `[hysteresis]` (or `[creep]`) table, its creep discretised at `ts_s`, the
+/// range it is invertible over (V) and what it maps to.
+pub fn load_model(src: &Source, ts_s: f64) -> Result<LoadedModel> {
     let is_plant = src
         .text
         .parse::<toml::Table>()
@@ -223,10 +284,15 @@ pub fn load_model(src: &Source, ts_s: f64) -> Result<(Hysteresis, (f64, f64))> {
             },
             None => spec.model,
         };
-        return Ok((model, spec.range_v));
+        return Ok(LoadedModel {
+            model,
+            range_v: spec.range_v,
+            output: spec.output,
+            plant: None,
+        });
     }
     let plant = crate::plant_file::load_plant(src)?;
-    let Some(h) = plant.hysteresis else {
+    let Some(h) = &plant.hysteresis else {
         return Err(crate::Error::Model {
             file: src.name.clone(),
             message: "the plant file has no [hysteresis] or [creep] table to compensate".into(),
@@ -235,7 +301,12 @@ pub fn load_model(src: &Source, ts_s: f64) -> Result<(Hysteresis, (f64, f64))> {
     let model = h
         .at_period(ts_s)
         .map_err(|e| src.err_at("creep", "taus_s", e))?;
-    Ok((model, h.range_v))
+    Ok(LoadedModel {
+        model,
+        range_v: h.range_v,
+        output: ModelOutput::EffectiveV,
+        plant: Some(plant),
+    })
 }
 
 #[cfg(test)]
@@ -289,5 +360,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("range_v"), "{err}");
+    }
+
+    #[test]
+    fn what_the_model_maps_is_read_and_a_position_model_is_converted() {
+        let mut file = HysteresisFile::new("test", "a unit test", &model(), (-50.0, 500.0));
+        let plain = load_hysteresis(&Source::embedded("<a>", &file.to_toml().unwrap())).unwrap();
+        assert_eq!(plain.output, ModelOutput::EffectiveV);
+        file.hysteresis.output = Some(ModelOutput::PositionUm);
+        let text = file.to_toml().unwrap();
+        assert!(text.contains("output = \"position_um\""), "{text}");
+        let src = Source::embedded("<b>", &text);
+        let m = load_model(&src, 20e-6).unwrap();
+        assert_eq!(m.output, ModelOutput::PositionUm);
+        let w = m.effective_v(-0.05, "<b>").unwrap();
+        assert!((w.pi.weights()[0] - 0.6 / 0.05).abs() < 1e-12);
+        let e = m.effective_v(0.0, "<b>").unwrap_err().to_string();
+        assert!(e.contains("<b>") && e.contains("DC gain"), "{e}");
+        // A quasi-static file written before the key: its [fit] is in um.
+        file.hysteresis.output = None;
+        file.fit = Some(FitTable {
+            loop_width_percent: 15.0,
+            fit_percent: 99.0,
+            rms_error: 0.01,
+            output_unit: "um".into(),
+        });
+        let old = load_hysteresis(&Source::embedded("<c>", &file.to_toml().unwrap())).unwrap();
+        assert_eq!(old.output, ModelOutput::PositionUm);
     }
 }

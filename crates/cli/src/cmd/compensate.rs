@@ -1,19 +1,21 @@
 //! `piezoctl compensate --reference FILE -o voltage.csv`: the voltage that drives a
-//! desired position through a hysteresis model's exact inverse and the linear plant's
-//! DC gain (`control::compensation::feedforward`), as the `time_s,voltage_v` CSV that
-//! `simulate --input` (and a rig's DAC) takes.
+//! desired position through the inverse of the linear plant (its ZPETC, or its DC gain
+//! alone) and a hysteresis model's exact inverse
+//! (`control::compensation::feedforward`), as the `time_s,voltage_v` CSV that
+//! `simulate --input` (and a rig's DAC) takes. A model of the position
+//! (`hysteresis --quasi-static`) is divided by the plant's DC gain first.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use control::Reference;
-use control::compensation::feedforward;
+use control::compensation::{Compensator, LinearInverse, feedforward};
 use control::sampled::LoopConfig;
 use serde::Serialize;
 
 use crate::units;
-use piezo_io::hysteresis_file::load_model;
+use piezo_io::hysteresis_file::{ModelOutput, load_model};
 use piezo_io::plant_file::{load_plant, plant_source};
 use piezo_io::source::Source;
 use piezo_io::{atomic, csv_in, csv_out};
@@ -34,6 +36,11 @@ pub struct CompensateArgs {
     /// [hysteresis] (default: the --plant file's own).
     #[arg(long, value_name = "FILE")]
     pub hysteresis: Option<PathBuf>,
+    /// How the linear part is inverted: `zpetc` (Tomizuka's zero-phase error tracking
+    /// inverse of the sampled plant, previewing the reference a few samples) or
+    /// `dc-gain` (the reference divided by the plant's DC gain, one sample ahead).
+    #[arg(long, value_parser = ["zpetc", "dc-gain"], default_value = "zpetc")]
+    pub linear_inverse: String,
     /// Output sample rate with unit (the creep lags are discretised at it).
     #[arg(long, value_parser = units::loop_rate_hz, default_value = "50kHz")]
     pub rate: f64,
@@ -52,6 +59,9 @@ struct Out {
     samples: usize,
     sample_rate_hz: f64,
     dc_gain_um_per_v: f64,
+    linear_inverse: &'static str,
+    preview_samples: usize,
+    model_output: &'static str,
     range_v: [f64; 2],
     voltage_min_v: f64,
     voltage_max_v: f64,
@@ -76,7 +86,8 @@ pub fn run(a: &CompensateArgs) -> Result<()> {
         Some(p) => Source::read(p)?,
         None => plant_src,
     };
-    let (model, range_v) = load_model(&model_src, ts_s)?;
+    let loaded = load_model(&model_src, ts_s)?;
+    let range_v = loaded.range_v;
     let (lo, hi) = (
         range_v.0.max(plant.operating_v.0),
         range_v.1.min(plant.operating_v.1),
@@ -115,7 +126,12 @@ pub fn run(a: &CompensateArgs) -> Result<()> {
         ts_s,
         Some((lo, hi)),
     );
-    let ff = feedforward(&cfg, &model, (lo, hi), &reference, n)
+    let dc = plant.loop_ss.dcgain().unwrap_or(f64::NAN) * plant.sensor_gain;
+    let comp = Compensator {
+        linear: linear_inverse(&a.linear_inverse),
+        ..Compensator::new(loaded.effective_v(dc, &model_src.name)?, range_v)
+    };
+    let ff = feedforward(&cfg, &comp, (lo, hi), &reference, n)
         .with_context(|| format!("{}: the inverse", model_src.name))?;
     let t: Vec<f64> = (0..n).map(|k| col.t_s[0] + k as f64 * ts_s).collect();
     atomic::write_atomic(&a.output, &inputs, |w| {
@@ -136,6 +152,12 @@ pub fn run(a: &CompensateArgs) -> Result<()> {
         samples: n,
         sample_rate_hz: a.rate,
         dc_gain_um_per_v: ff.dc_gain_um_per_v,
+        linear_inverse: ff.linear.label(),
+        preview_samples: ff.preview_samples,
+        model_output: match loaded.output {
+            ModelOutput::PositionUm => "position_um (divided by the DC gain)",
+            _ => "effective_v",
+        },
         range_v: [lo, hi],
         voltage_min_v: vmin,
         voltage_max_v: vmax,
@@ -153,6 +175,11 @@ pub fn run(a: &CompensateArgs) -> Result<()> {
             "  DC gain of the linear part   {:.6} um/V",
             out.dc_gain_um_per_v
         );
+        println!(
+            "  linear inverse               {} ({} samples of preview)",
+            out.linear_inverse, out.preview_samples
+        );
+        println!("  model output                 {}", out.model_output);
         println!("  voltage                      {vmin:.3} .. {vmax:.3} V (limits {lo} .. {hi} V)");
         println!("  out of reach                 {} samples", ff.saturated);
         println!("  written                      {}", out.output_file);
@@ -165,4 +192,12 @@ pub fn run(a: &CompensateArgs) -> Result<()> {
         .into());
     }
     Ok(())
+}
+
+/// `--linear-inverse` (clap has checked the value).
+fn linear_inverse(name: &str) -> LinearInverse {
+    match name {
+        "dc-gain" => LinearInverse::DcGain,
+        _ => LinearInverse::Zpetc,
+    }
 }

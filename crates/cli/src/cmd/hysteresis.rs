@@ -16,7 +16,7 @@ use sysid::hysteresis::{HysteresisFit, HysteresisOptions, identify, orient};
 use crate::args::channels::ChannelArgs;
 use crate::plot::{self, Panel};
 use crate::units;
-use piezo_io::hysteresis_file::{FitTable, HysteresisFile, write_hysteresis};
+use piezo_io::hysteresis_file::{FitTable, HysteresisFile, ModelOutput, write_hysteresis};
 use piezo_io::plant_file::{
     PlantHysteresis, actuator_model, load_plant, plant_source, with_hysteresis,
 };
@@ -251,6 +251,7 @@ fn write_output(
                 &fit.model,
                 fit.range_v,
             );
+            file.hysteresis.output = Some(ModelOutput::PositionUm);
             file.fit = Some(FitTable {
                 loop_width_percent: fit.loop_width_percent,
                 fit_percent: fit.fit_percent,

@@ -172,6 +172,33 @@ impl Hysteresis {
         w
     }
 
+    /// The model with its output multiplied by `c > 0` (every weight, polynomial
+    /// coefficient, the offset and the creep gains): a model of the position in um
+    /// divided by a linear part's DC gain (um per effective volt) becomes a model of the
+    /// effective voltage. Its inverse is the inverse of `c` times the model.
+    pub fn scaled(&self, c: f64) -> Result<Hysteresis> {
+        if !(c > 0.0 && c.is_finite()) {
+            return Err(PlantError::Numerical(format!(
+                "a hysteresis model can only be scaled by a positive, finite factor (got {c})"
+            )));
+        }
+        let weights = self.pi.weights().iter().map(|a| a * c).collect();
+        let creep = match &self.creep {
+            Some(k) => Some(Creep::new(
+                k.taus_s().to_vec(),
+                k.gains().iter().map(|g| g * c).collect(),
+                k.ts_s(),
+            )?),
+            None => None,
+        };
+        Ok(Hysteresis {
+            pi: PrandtlIshlinskii::new(self.pi.thresholds().to_vec(), weights)?,
+            poly: self.poly.iter().map(|p| p * c).collect(),
+            offset: self.offset * c,
+            creep,
+        })
+    }
+
     /// The output for a whole input sequence, from rest.
     pub fn apply(&self, v: &[f64]) -> Vec<f64> {
         let mut st = self.rest();

@@ -187,3 +187,21 @@ fn a_falling_output_map_is_refused_as_not_invertible() {
     let bad = PrandtlIshlinskii::new(vec![0.0, 1.0], vec![1.0, -2.0]);
     assert!(bad.unwrap_err().to_string().contains("partial sum"));
 }
+
+#[test]
+fn a_scaled_model_scales_the_output_and_refuses_a_bad_factor() {
+    let h = Hysteresis {
+        pi: PrandtlIshlinskii::new(vec![0.0, 20.0, 40.0], vec![0.6, 0.1, 0.05]).unwrap(),
+        poly: vec![0.01, 1e-5],
+        offset: 1.5,
+        creep: Some(Creep::new(vec![0.05, 0.5], vec![0.02, 0.03], 20e-6).unwrap()),
+    };
+    let v = wander(7, 5000, -50.0, 500.0);
+    let (a, b) = (h.apply(&v), h.scaled(0.04).unwrap().apply(&v));
+    for (x, y) in a.iter().zip(&b) {
+        assert!((0.04 * x - y).abs() < 1e-12 * 550.0, "{x} {y}");
+    }
+    for c in [0.0, -1.0, f64::NAN] {
+        assert!(h.scaled(c).is_err(), "{c}");
+    }
+}

@@ -2,7 +2,7 @@
 //! inverse of a hysteresis model as feedforward (`control::compensation::compare`),
 //! open loop or under the controller; the report and plot compare the tracking errors.
 
-use control::compensation::{Comparison, compare};
+use control::compensation::{Comparison, Compensator, LinearInverse, compare};
 use piezo_io::hysteresis_file::load_model;
 use piezo_io::source::Source;
 
@@ -14,27 +14,43 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
         bail!("--compensate-hysteresis follows a reference: it cannot drive a recorded --input");
     }
     let mut s = setup(args)?;
-    let (model, range_v, model_name) = match model_file {
+    // The compensator: a file's model (a plant file's linear part is the one its
+    // hysteresis was identified through, and the one inverted), or the plant's own.
+    let (loaded, model_name) = match model_file {
         Some(p) => {
             s.inputs.push(p.to_path_buf());
             let src = Source::read(p)?;
-            let (m, r) = load_model(&src, s.cfg.ts_s)?;
-            (m, r, src.name)
+            (load_model(&src, s.cfg.ts_s)?, src.name)
         }
         None => {
-            let Some(h) = &s.plant.hysteresis else {
+            if s.plant.hysteresis.is_none() {
                 bail!(
                     "--compensate-hysteresis: {} has no [hysteresis] or [creep] table; name the model to invert (--compensate-hysteresis FILE)",
                     s.plant.source_name
                 );
-            };
-            let m = h.at_period(s.cfg.ts_s)?;
+            }
+            let src = plant_file::plant_source(args.plant.as_deref())?;
             (
-                m,
-                h.range_v,
+                load_model(&src, s.cfg.ts_s)?,
                 format!("{} (its own [hysteresis])", s.plant.source_name),
             )
         }
+    };
+    let linear_plant = loaded.plant.as_ref().map(|p| p.loop_ss.clone());
+    let dc = linear_plant
+        .as_ref()
+        .unwrap_or(&s.cfg.plant)
+        .dcgain()
+        .unwrap_or(f64::NAN)
+        * s.cfg.sensor_gain;
+    let comp = Compensator {
+        model: loaded.effective_v(dc, &model_name)?,
+        range_v: loaded.range_v,
+        linear: match args.linear_inverse.as_str() {
+            "dc-gain" => LinearInverse::DcGain,
+            _ => LinearInverse::Zpetc,
+        },
+        plant: linear_plant,
     };
     if s.plant.hysteresis.is_none() {
         eprintln!(
@@ -46,8 +62,7 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
     let c = compare(
         &s.cfg,
         &s.drive,
-        &model,
-        range_v,
+        &comp,
         &s.reference,
         s.duration_s,
         score_from_s,
@@ -79,6 +94,8 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
             "plant": s.plant.source_name,
             "compensator": model_name,
             "drive": drive,
+            "linear_inverse": c.feedforward.linear.label(),
+            "preview_samples": c.feedforward.preview_samples,
             "scored_from_s": score_from_s,
             "without": {
                 "peak_error_um": c.without.peak_error_um,
@@ -107,6 +124,11 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
             println!("  hysteresis:   {}", describe(h));
         }
         println!("  compensator:  inverse of {model_name}, {drive}");
+        println!(
+            "  linear part:  {} ({} samples of preview)",
+            c.feedforward.linear.label(),
+            c.feedforward.preview_samples
+        );
         println!(
             "  scored from   {:.1} ms (the first 10 % left out)",
             score_from_s * 1e3

@@ -196,6 +196,12 @@ pub struct SimulateArgs {
     /// or a plant file with [hysteresis] (default: the --plant file's own).
     #[arg(long, value_name = "FILE", num_args = 0..=1)]
     pub compensate_hysteresis: Option<Option<PathBuf>>,
+
+    /// With --compensate-hysteresis, how the linear part is inverted: `zpetc` (the
+    /// zero-phase error tracking inverse of the sampled plant, previewed) or `dc-gain`
+    /// (the reference divided by the DC gain).
+    #[arg(long, value_parser = ["zpetc", "dc-gain"], default_value = "zpetc", requires = "compensate_hysteresis")]
+    pub linear_inverse: String,
 }
 
 /// The voltage limits: none (`--no-limits`), `--limits`, or the plant file's operating
