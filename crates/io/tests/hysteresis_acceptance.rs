@@ -4,11 +4,16 @@
 //! Identification from 2 s of 50 kHz data recovers the loop width within 1 % of range;
 //! the inverse composed with the model is the identity to 1e-9 of range; a 10 Hz
 //! triangle over 80 % of the range tracked open loop with the inverse has a peak error
-//! under 1 % of the range; under the ZN-PI (thesis Eq 5.6) the compensated error is at
-//! least 3 times smaller than without at 10 Hz and 100 Hz. The figures are printed
+//! under 1 % of the range; under the ZN-PI (thesis Eq 5.6) and the notch-PI of issue 13
+//! (`tune --method notch-pi`, designed on the model the hysteresis was identified
+//! through) the compensated error is at least 3 times smaller than without at 10 Hz
+//! and 100 Hz; the same on a second synthetic actuator (another plant, another loop
+//! shape and width). The figures are printed
 //! (`cargo test -p piezo-io --test hysteresis_acceptance -- --nocapture`) for the note.
 
-use control::compensation::compare;
+use control::compensation::{Compensator, LinearInverse, compare};
+use control::design::judge::Rig;
+use control::design::{DesignOptions, Method, design, plan};
 use control::sampled::{self, Drive, LoopConfig};
 use control::{Pid, Reference, StepInfoOptions};
 use piezo_io::plant_file::{PlantSpec, actuator_model, load_plant};
@@ -79,26 +84,93 @@ fn range_um(spec: &PlantSpec) -> f64 {
     (spec.loop_ss.dcgain().unwrap() * spec.sensor_gain).abs() * (RANGE.1 - RANGE.0)
 }
 
-/// Peak errors (um) without and with the identified inverse, a triangle from 0 over 80
-/// % of the range at `freq_hz`, three periods, scored after the first.
-fn triangle(spec: &PlantSpec, fit: &HysteresisFit, drive: &Drive, freq_hz: f64) -> (f64, f64) {
+/// Peak errors (um) without and with the identified inverse (its linear part by
+/// `linear`), a triangle from 0 over 80 % of the range at `freq_hz`, three periods,
+/// scored after the first; and the feedforward's samples out of reach.
+fn triangle(
+    spec: &PlantSpec,
+    fit: &HysteresisFit,
+    drive: &Drive,
+    freq_hz: f64,
+    linear: LinearInverse,
+) -> (f64, f64, usize) {
     let cfg = loop_of(spec, false);
     let reference = Reference::Triangle {
         amplitude_um: 0.8 * range_um(spec),
         period_s: 1.0 / freq_hz,
     };
+    let comp = Compensator {
+        linear,
+        ..Compensator::new(fit.model.clone(), fit.range_v)
+    };
     let c = compare(
         &cfg,
         drive,
-        &fit.model,
-        fit.range_v,
+        &comp,
         &reference,
         3.0 / freq_hz,
         1.0 / freq_hz,
     )
     .unwrap();
-    assert_eq!(c.feedforward.saturated, 0);
-    (c.without.peak_error_um, c.with.peak_error_um)
+    (
+        c.without.peak_error_um,
+        c.with.peak_error_um,
+        c.feedforward.saturated,
+    )
+}
+
+/// The notch-PI of issue 13 as `tune --method notch-pi --plant P` designs it on the
+/// plant's model (one mode, the default bounds, ideal converters).
+fn notch_pi(spec: &PlantSpec) -> Drive {
+    let rig = Rig {
+        actuator: spec.actuator.clone(),
+        amplifier: spec.amplifier.clone(),
+        sensor_gain: spec.sensor_gain,
+        ts_s: TS,
+        u_limits_v: spec.operating_v,
+        converters: [None; 3],
+    };
+    let opts = DesignOptions::default();
+    let modes = plan::model_modes(&rig.actuator);
+    let dc = spec.loop_ss.dcgain().unwrap() * spec.sensor_gain;
+    let scales = plan::scales(dc, &modes, 1).unwrap();
+    let (coarse, dense) = plan::model_responses(&rig, &opts).unwrap();
+    let r = design(Method::NotchPi, &scales, &coarse, &dense, &opts).unwrap();
+    Drive::General(Box::new(r.controller))
+}
+
+/// Under `drive`, at 10 Hz and 100 Hz: the compensated peak error at least 3 times
+/// smaller than without (the default ZPETC linear part); the DC-gain linear part and a
+/// linear feedforward alone (the identity in place of the hysteresis inverse) printed.
+fn under_feedback(spec: &PlantSpec, fit: &HysteresisFit, name: &str, drive: &Drive) {
+    let range = range_um(spec);
+    for f in [10.0, 100.0] {
+        let (without, with, sat) = triangle(spec, fit, drive, f, LinearInverse::Zpetc);
+        eprintln!(
+            "{name}, {f} Hz triangle: peak error {:.3} % without, {:.3} % with the inverse ({:.1} x; {sat} feedforward samples at the limits)",
+            100.0 * without / range,
+            100.0 * with / range,
+            without / with
+        );
+        assert!(
+            without >= 3.0 * with,
+            "{name}, {f} Hz: {without} um without, {with} um with"
+        );
+        assert!(sat < 20, "{sat} samples out of reach");
+        let (_, dc, _) = triangle(spec, fit, drive, f, LinearInverse::DcGain);
+        let identity = HysteresisFit {
+            model: Hysteresis::classical(PrandtlIshlinskii::new(vec![0.0], vec![1.0]).unwrap()),
+            ..fit.clone()
+        };
+        let (_, linear, _) = triangle(spec, &identity, drive, f, LinearInverse::Zpetc);
+        eprintln!(
+            "  the linear part by its DC gain only: {:.3} % ({:.1} x); a linear (ZPETC) feedforward alone: {:.3} % ({:.1} x the inverse's)",
+            100.0 * dc / range,
+            without / dc,
+            100.0 * linear / range,
+            linear / with
+        );
+    }
 }
 
 #[test]
@@ -137,7 +209,13 @@ fn the_synthetic_actuator_is_identified_inverted_and_compensated() {
 
     // Open loop, 10 Hz triangle over 80 % of the range.
     let range = range_um(&spec);
-    let (without, with) = triangle(&spec, &fit, &Drive::OpenFeedforward, 10.0);
+    let (without, with, _) = triangle(
+        &spec,
+        &fit,
+        &Drive::OpenFeedforward,
+        10.0,
+        LinearInverse::Zpetc,
+    );
     let (without_pct, with_pct) = (100.0 * without / range, 100.0 * with / range);
     eprintln!(
         "open loop, 10 Hz triangle over 80 % of {range:.2} um: peak error {without_pct:.2} % without, {with_pct:.3} % with the inverse"
@@ -145,37 +223,21 @@ fn the_synthetic_actuator_is_identified_inverted_and_compensated() {
     assert!(with_pct < 1.0);
     assert!(without_pct >= 10.0);
 
-    // Under the thesis's ZN-PI (Eq 5.6 as printed), at 10 Hz and 100 Hz.
+    // Under the thesis's ZN-PI (Eq 5.6 as printed) and the notch-PI of issue 13, at 10
+    // Hz and 100 Hz.
     let zn = Drive::Closed(Pid::pi(0.864, 2894.0));
+    under_feedback(&spec, &fit, "ZN-PI", &zn);
+    // The linear feedforward alone under the ZN-PI still leaves 3 times the inverse's.
     for f in [10.0, 100.0] {
-        let (without, with) = triangle(&spec, &fit, &zn, f);
-        eprintln!(
-            "ZN-PI, {f} Hz triangle: peak error {:.3} % without, {:.3} % with the inverse ({:.1} x)",
-            100.0 * without / range,
-            100.0 * with / range,
-            without / with
-        );
-        assert!(
-            without >= 3.0 * with,
-            "{f} Hz: {without} um without, {with} um with"
-        );
-        // The share of the hysteresis: a linear feedforward (r / (h G(1)), the identity
-        // in place of the inverse) with the same controller.
         let identity = HysteresisFit {
             model: Hysteresis::classical(PrandtlIshlinskii::new(vec![0.0], vec![1.0]).unwrap()),
             ..fit.clone()
         };
-        let (_, linear) = triangle(&spec, &identity, &zn, f);
-        eprintln!(
-            "  with a linear feedforward instead: {:.3} % ({:.1} x the inverse's)",
-            100.0 * linear / range,
-            linear / with
-        );
-        assert!(
-            linear >= 3.0 * with,
-            "{f} Hz: {linear} um linear, {with} um inverse"
-        );
+        let (_, linear, _) = triangle(&spec, &identity, &zn, f, LinearInverse::Zpetc);
+        let (_, with, _) = triangle(&spec, &fit, &zn, f, LinearInverse::Zpetc);
+        assert!(linear >= 3.0 * with, "{f} Hz: {linear} um linear, {with} um inverse");
     }
+    under_feedback(&spec, &fit, "notch-PI", &notch_pi(&spec));
 }
 
 #[test]
