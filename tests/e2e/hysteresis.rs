@@ -239,6 +239,72 @@ fn a_quasi_static_fit_writes_a_hysteresis_file() {
         text.contains("[hysteresis]") && text.contains("[fit]") && !text.contains("[actuator]"),
         "{text}"
     );
+    assert!(text.contains("output = \"position_um\""), "{text}");
+    // compensate with this model of the position: divided by the plant's DC gain once
+    // (it was divided twice: the voltage reached a few volts only), then it tracks a
+    // 0..20 um triangle open loop within 1 % of the 26.8 um range after the first period.
+    let (scan, volts, driven) = (d("scan.csv"), d("v.csv"), d("driven.csv"));
+    ok(&[
+        "simulate",
+        "--triangle",
+        "20um",
+        "--period",
+        "100ms",
+        "--duration",
+        "300ms",
+        "-o",
+        s(&scan),
+    ]);
+    let c = ok_json(&[
+        "compensate",
+        "--reference",
+        s(&scan),
+        "--plant",
+        "thesis",
+        "--hysteresis",
+        s(&model),
+        "-o",
+        s(&volts),
+        "--json",
+    ]);
+    assert!(
+        c["model_output"].as_str().unwrap().contains("position_um"),
+        "{c}"
+    );
+    assert_eq!(num(&c, "saturated_samples"), 0.0, "{c}");
+    assert!(num(&c, "voltage_max_v") > 300.0, "{c}");
+    ok(&[
+        "simulate",
+        "--plant",
+        "thesis-hysteresis",
+        "--input",
+        s(&volts),
+        "-o",
+        s(&driven),
+    ]);
+    let col = |p: &Path, name: &str| -> Vec<f64> {
+        let text = std::fs::read_to_string(p).unwrap();
+        let mut lines = text.lines();
+        let i = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|h| h == name)
+            .unwrap();
+        lines
+            .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+            .collect()
+    };
+    let (r, y) = (col(&scan, "reference_um"), col(&driven, "position_um"));
+    let worst = r[5000..]
+        .iter()
+        .zip(&y[5000..])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.268,
+        "quasi-static model, open-loop peak error {worst} um"
+    );
 }
 
 #[test]

@@ -78,10 +78,18 @@ fn identified(spec: &PlantSpec) -> HysteresisFit {
     identify(&data, Some(&g), &opts).unwrap()
 }
 
-/// The output range of the actuator over -50..500 V (um): |h G(1)| times the static
-/// span (slope 1: 550 V).
+/// The output range of the actuator over its operating range (um): |h G(1)| times the
+/// static span of the chain (the rate-independent span plus the creep's static gain;
+/// thesis_hysteresis.toml: slope 1, 550 V).
 fn range_um(spec: &PlantSpec) -> f64 {
-    (spec.loop_ss.dcgain().unwrap() * spec.sensor_gain).abs() * (RANGE.1 - RANGE.0)
+    let h = truth(spec);
+    let (lo, hi) = spec.operating_v;
+    let (_, span) = loop_width(&h, lo, hi, 4096);
+    let creep = h
+        .creep
+        .as_ref()
+        .map_or(0.0, |c| c.gains().iter().sum::<f64>());
+    (spec.loop_ss.dcgain().unwrap() * spec.sensor_gain).abs() * (span + creep * (hi - lo))
 }
 
 /// Peak errors (um) without and with the identified inverse (its linear part by
@@ -103,15 +111,7 @@ fn triangle(
         linear,
         ..Compensator::new(fit.model.clone(), fit.range_v)
     };
-    let c = compare(
-        &cfg,
-        drive,
-        &comp,
-        &reference,
-        3.0 / freq_hz,
-        1.0 / freq_hz,
-    )
-    .unwrap();
+    let c = compare(&cfg, drive, &comp, &reference, 3.0 / freq_hz, 1.0 / freq_hz).unwrap();
     (
         c.without.peak_error_um,
         c.with.peak_error_um,
@@ -235,7 +235,10 @@ fn the_synthetic_actuator_is_identified_inverted_and_compensated() {
         };
         let (_, linear, _) = triangle(&spec, &identity, &zn, f, LinearInverse::Zpetc);
         let (_, with, _) = triangle(&spec, &fit, &zn, f, LinearInverse::Zpetc);
-        assert!(linear >= 3.0 * with, "{f} Hz: {linear} um linear, {with} um inverse");
+        assert!(
+            linear >= 3.0 * with,
+            "{f} Hz: {linear} um linear, {with} um inverse"
+        );
     }
     under_feedback(&spec, &fit, "notch-PI", &notch_pi(&spec));
 }
@@ -264,4 +267,88 @@ fn the_synthetic_loop_runs_the_chain_and_is_not_the_linear_loop() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(gap > 0.05 * range_um(&spec), "{gap}");
+}
+
+/// A second synthetic actuator: another plant (a 1.2 kHz mode of damping 0.03, 0.08
+/// um/V, behind the thesis amplifier) and another hysteresis: 10 plays on a
+/// quadratic grid of thresholds, an asymmetric output polynomial and one creep lag of
+/// 100 ms. Identified with the fit's defaults for the class (12 uniform plays, a
+/// quadratic polynomial, creep lags of 100 ms and 1 s), then compensated under its own
+/// notch-PI and the ZN-PI of the thesis rig scaled to its gain.
+#[test]
+fn a_second_actuator_of_another_shape_is_compensated_under_its_notch_pi() {
+    let text = include_str!("../../../data/plant/thesis_hysteresis.toml");
+    let (wn, z, k) = (2.0 * std::f64::consts::PI * 1200.0, 0.03, 0.08);
+    let thresholds: Vec<f64> = (0..10).map(|i| 275.0 * (i as f64 / 10.0).powi(2)).collect();
+    let weights = [0.45, 0.12, 0.1, 0.08, 0.06, 0.05, 0.04, 0.03, 0.02, 0.01];
+    let list = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let body = text
+        .replace(
+            "num = [-307.4, -5.294e7, -1.867e11, -3.105e16]",
+            &format!("num = [{:?}]", -k * wn * wn),
+        )
+        .replace(
+            "den = [1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]",
+            &format!("den = [1.0, {:?}, {:?}]", 2.0 * z * wn, wn * wn),
+        );
+    let start = body.find("[hysteresis]").unwrap();
+    let body = format!(
+        "{}[hysteresis]\nsource = \"test\"\nrange_v = [-50.0, 500.0]\nthresholds_v = [{}]\nweights = [{}]\npoly = [0.0, 2e-4]\noffset_v = 0.0\n\n[creep]\nsource = \"test\"\ntaus_s = [0.1]\ngains = [0.04]\n",
+        &body[..start],
+        list(&thresholds),
+        list(&weights)
+    );
+    let spec = load_plant(&Source::embedded("second.toml", &body)).unwrap();
+    let (w, span) = loop_width(&truth(&spec), RANGE.0, RANGE.1, 4096);
+    let true_pct = 100.0 * w / span;
+    let v = stepped(100_000, TS, 5.0, RANGE, 5, Wave::Triangle).unwrap();
+    let zero = Reference::Step {
+        amplitude_um: 0.0,
+        t0_s: 0.0,
+    };
+    let (tr, _) = sampled::simulate(
+        &loop_of(&spec, true),
+        &Drive::OpenVoltage(v.clone()),
+        &zero,
+        2.0,
+    )
+    .unwrap();
+    let data = IoData::new(v, tr.measured_um, Timebase::discrete(TS).unwrap()).unwrap();
+    let (g, _) = actuator_model(&spec, TS, 1.0 / TS).unwrap();
+    let (g, _) = orient(&g, &data, spec.sensor_gain);
+    let opts = HysteresisOptions {
+        poly_degree: 2,
+        creep_taus_s: vec![0.1, 1.0],
+        range_v: Some(RANGE),
+        ..Default::default()
+    };
+    let fit = identify(&data, Some(&g), &opts).unwrap();
+    eprintln!(
+        "second actuator: loop width {:.3} % identified, {true_pct:.3} % true; fit {:.3} %, RMS {:.2} nm; range {:.2} um",
+        fit.loop_width_percent,
+        fit.fit_percent,
+        1e3 * fit.rms_error,
+        range_um(&spec)
+    );
+    assert!((fit.loop_width_percent - true_pct).abs() < 1.0);
+    let range = range_um(&spec);
+    let (without, with, _) = triangle(
+        &spec,
+        &fit,
+        &Drive::OpenFeedforward,
+        10.0,
+        LinearInverse::Zpetc,
+    );
+    eprintln!(
+        "second actuator, open loop 10 Hz: {:.2} % without, {:.3} % with",
+        100.0 * without / range,
+        100.0 * with / range
+    );
+    assert!(with < 0.01 * range);
+    under_feedback(&spec, &fit, "second actuator, notch-PI", &notch_pi(&spec));
 }

@@ -88,7 +88,11 @@ fn the_zpetc_feedforward_through_the_sampled_plant_is_the_reference() {
     let y = pd.lsim(&w, None).unwrap();
     for k in 0..n - 1 {
         let want = r.at((k + 1) as f64 * 20e-6, k + 1);
-        assert!((y[k + 1] - want).abs() < 1e-9 * 600.0, "{k}: {} against {want}", y[k + 1]);
+        assert!(
+            (y[k + 1] - want).abs() < 1e-9 * 600.0,
+            "{k}: {} against {want}",
+            y[k + 1]
+        );
     }
     // The filter's frequency response is the ZPETC's (crate::scan::Zpetc::eval) on the
     // resonant plant, whose sampling zero near -1 is left uncancelled: a sine's
@@ -110,7 +114,11 @@ fn the_zpetc_feedforward_through_the_sampled_plant_is_the_reference() {
         let t = k as f64 * cfg.ts_s;
         let ph = 2.0 * std::f64::consts::PI * f_hz * t;
         let y = want.norm() * (ph + want.arg()).sin();
-        assert!((x[k] - y).abs() < 1e-6 * want.norm(), "{k}: {} against {y}", x[k]);
+        assert!(
+            (x[k] - y).abs() < 1e-6 * want.norm(),
+            "{k}: {} against {y}",
+            x[k]
+        );
     }
 }
 
@@ -132,8 +140,15 @@ fn the_exact_inverse_tracks_and_the_uncompensated_loop_does_not() {
     assert!(c.with.peak_error_um < 2.0, "{}", c.with.peak_error_um);
     assert!(c.with.peak_error_um < 0.1 * c.without.peak_error_um);
     // The ZPETC inverts the pole too: nothing is left.
-    let z = compare(&cfg, &Drive::OpenFeedforward, &comp(LinearInverse::Zpetc), &r, 0.3, 0.1)
-        .unwrap();
+    let z = compare(
+        &cfg,
+        &Drive::OpenFeedforward,
+        &comp(LinearInverse::Zpetc),
+        &r,
+        0.3,
+        0.1,
+    )
+    .unwrap();
     assert!(z.with.peak_error_um < 1e-6, "{}", z.with.peak_error_um);
     let pi = Drive::Closed(Pid::pi(0.05, 500.0));
     let c = compare(&cfg, &pi, &dc, &r, 0.3, 0.1).unwrap();
@@ -156,7 +171,12 @@ fn a_general_controller_keeps_its_loop_with_the_feedforward() {
     let open = compare(&cfg, &Drive::OpenFeedforward, &dc, &r, 0.03, 0.01).unwrap();
     assert_ne!(g.with.trace.position_um, open.with.trace.position_um);
     assert!(
-        g.with.trace.command_v.iter().zip(&g.feedforward.voltage_v).any(|(c, f)| (c - f).abs() > 1e-3),
+        g.with
+            .trace
+            .command_v
+            .iter()
+            .zip(&g.feedforward.voltage_v)
+            .any(|(c, f)| (c - f).abs() > 1e-3),
         "the controller added nothing to the feedforward"
     );
     let closed = compare(&cfg, &Drive::Closed(pid), &dc, &r, 0.03, 0.01).unwrap();
