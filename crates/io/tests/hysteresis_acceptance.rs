@@ -296,7 +296,7 @@ fn a_second_actuator_of_another_shape_is_compensated_under_its_notch_pi() {
             "den = [1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]",
             &format!("den = [1.0, {:?}, {:?}]", 2.0 * z * wn, wn * wn),
         );
-    let start = body.find("[hysteresis]").unwrap();
+    let start = body.find("\n[hysteresis]").unwrap() + 1;
     let body = format!(
         "{}[hysteresis]\nsource = \"test\"\nrange_v = [-50.0, 500.0]\nthresholds_v = [{}]\nweights = [{}]\npoly = [0.0, 2e-4]\noffset_v = 0.0\n\n[creep]\nsource = \"test\"\ntaus_s = [0.1]\ngains = [0.04]\n",
         &body[..start],

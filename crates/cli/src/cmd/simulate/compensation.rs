@@ -14,16 +14,8 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
         bail!("--compensate-hysteresis follows a reference: it cannot drive a recorded --input");
     }
     let mut s = setup(args)?;
-    // The compensator: a file's model (a plant file's linear part is the one its
-    // hysteresis was identified through, and the one inverted), or the plant's own.
-    let (loaded, model_name) = match model_file {
-        Some(p) => {
-            s.inputs.push(p.to_path_buf());
-            let src = Source::read(p)?;
-            (load_model(&src, s.cfg.ts_s)?, src.name)
-        }
-        None => {
-            if s.plant.hysteresis.is_none() {
+    let (comp, model_name) = compensator(args, &mut s, model_file)?;
+    if s.plant.hysteresis.is_none() {
                 bail!(
                     "--compensate-hysteresis: {} has no [hysteresis] or [creep] table; name the model to invert (--compensate-hysteresis FILE)",
                     s.plant.source_name
@@ -212,4 +204,21 @@ fn draw_comparison(path: &Path, c: &Comparison, s: &Setup) -> Result<()> {
         .line("with the inverse", &t, &cols[4], 0),
     ];
     plot::draw(path, &panels)
+}
+
+/// The compensator: a file's model (a plant file's linear part is the one its
+/// hysteresis was identified through, and the one inverted), or the plant's own.
+fn compensator(
+    args: &SimulateArgs,
+    s: &mut Setup,
+    model_file: Option<&Path>,
+) -> Result<(Compensator, String)> {
+    let (loaded, model_name) = match model_file {
+        Some(p) => {
+            s.inputs.push(p.to_path_buf());
+            let src = Source::read(p)?;
+            (load_model(&src, s.cfg.ts_s)?, src.name)
+        }
+        None => {
+            Ok((comp, model_name))
 }

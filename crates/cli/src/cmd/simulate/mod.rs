@@ -190,16 +190,11 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub json: bool,
 
-    /// Run the loop without and with the exact inverse of a hysteresis model as
-    /// feedforward (open loop: the inverse's voltage alone; closed loop: added to the
-    /// controller's command) and compare the tracking errors; FILE is a hysteresis file
-    /// or a plant file with [hysteresis] (default: the --plant file's own).
+    /// Run the loop without and with the inverse of a hysteresis model (and of the linear
+    /// part) as feedforward and compare; FILE: a hysteresis or plant file (default: --plant's).
     #[arg(long, value_name = "FILE", num_args = 0..=1)]
     pub compensate_hysteresis: Option<Option<PathBuf>>,
-
-    /// With --compensate-hysteresis, how the linear part is inverted: `zpetc` (the
-    /// zero-phase error tracking inverse of the sampled plant, previewed) or `dc-gain`
-    /// (the reference divided by the DC gain).
+    /// With --compensate-hysteresis: the linear part's inverse, `zpetc` (previewed) or `dc-gain`.
     #[arg(long, value_parser = ["zpetc", "dc-gain"], default_value = "zpetc", requires = "compensate_hysteresis")]
     pub linear_inverse: String,
 }
