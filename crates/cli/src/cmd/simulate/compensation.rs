@@ -16,35 +16,6 @@ pub(super) fn run_compensated(args: &SimulateArgs, model_file: Option<&Path>) ->
     let mut s = setup(args)?;
     let (comp, model_name) = compensator(args, &mut s, model_file)?;
     if s.plant.hysteresis.is_none() {
-                bail!(
-                    "--compensate-hysteresis: {} has no [hysteresis] or [creep] table; name the model to invert (--compensate-hysteresis FILE)",
-                    s.plant.source_name
-                );
-            }
-            let src = plant_file::plant_source(args.plant.as_deref())?;
-            (
-                load_model(&src, s.cfg.ts_s)?,
-                format!("{} (its own [hysteresis])", s.plant.source_name),
-            )
-        }
-    };
-    let linear_plant = loaded.plant.as_ref().map(|p| p.loop_ss.clone());
-    let dc = linear_plant
-        .as_ref()
-        .unwrap_or(&s.cfg.plant)
-        .dcgain()
-        .unwrap_or(f64::NAN)
-        * s.cfg.sensor_gain;
-    let comp = Compensator {
-        model: loaded.effective_v(dc, &model_name)?,
-        range_v: loaded.range_v,
-        linear: match args.linear_inverse.as_str() {
-            "dc-gain" => LinearInverse::DcGain,
-            _ => LinearInverse::Zpetc,
-        },
-        plant: linear_plant,
-    };
-    if s.plant.hysteresis.is_none() {
         eprintln!(
             "warning: {} has no [hysteresis]: the plant is linear, the compensation only distorts it",
             s.plant.source_name
@@ -220,5 +191,34 @@ fn compensator(
             (load_model(&src, s.cfg.ts_s)?, src.name)
         }
         None => {
-            Ok((comp, model_name))
+            if s.plant.hysteresis.is_none() {
+                bail!(
+                    "--compensate-hysteresis: {} has no [hysteresis] or [creep] table; name the model to invert (--compensate-hysteresis FILE)",
+                    s.plant.source_name
+                );
+            }
+            let src = plant_file::plant_source(args.plant.as_deref())?;
+            (
+                load_model(&src, s.cfg.ts_s)?,
+                format!("{} (its own [hysteresis])", s.plant.source_name),
+            )
+        }
+    };
+    let linear_plant = loaded.plant.as_ref().map(|p| p.loop_ss.clone());
+    let dc = linear_plant
+        .as_ref()
+        .unwrap_or(&s.cfg.plant)
+        .dcgain()
+        .unwrap_or(f64::NAN)
+        * s.cfg.sensor_gain;
+    let comp = Compensator {
+        model: loaded.effective_v(dc, &model_name)?,
+        range_v: loaded.range_v,
+        linear: match args.linear_inverse.as_str() {
+            "dc-gain" => LinearInverse::DcGain,
+            _ => LinearInverse::Zpetc,
+        },
+        plant: linear_plant,
+    };
+    Ok((comp, model_name))
 }
