@@ -110,15 +110,11 @@ fn the_zpetc_feedforward_through_the_sampled_plant_is_the_reference() {
         1.0,
         2.0 * std::f64::consts::PI * f_hz * cfg.ts_s,
     ));
-    for k in n - 200..n {
+    for (k, xk) in x.iter().enumerate().skip(n - 200) {
         let t = k as f64 * cfg.ts_s;
         let ph = 2.0 * std::f64::consts::PI * f_hz * t;
         let y = want.norm() * (ph + want.arg()).sin();
-        assert!(
-            (x[k] - y).abs() < 1e-6 * want.norm(),
-            "{k}: {} against {y}",
-            x[k]
-        );
+        assert!((xk - y).abs() < 1e-6 * want.norm(), "{k}: {xk} against {y}");
     }
 }
 
