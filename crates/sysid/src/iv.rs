@@ -75,24 +75,9 @@ fn iv_step(
         .chain((0..nb).map(|j| (&u[t0 - nk - j..n - nk - j], 1.0)))
         .collect();
     let yt = &y[t0..n];
-    let mut m = vec![0.0; p * p];
-    let mut r = vec![0.0; p];
-    // Row blocks of CHUNK: the ~2p + 1 shifted slices of one block stay in L1, so the
-    // p^2 + p products read each signal from memory once instead of 2 p times.
-    const CHUNK: usize = 2048;
-    let len = n - t0;
-    let mut s = 0;
-    while s < len {
-        let e = (s + CHUNK).min(len);
-        for (i, (zi, si)) in zeta.iter().enumerate() {
-            let zb = &zi[s..e];
-            r[i] += si * crate::lsq::dot_fast(zb, &yt[s..e]);
-            for (j, (pj, sj)) in phi.iter().enumerate() {
-                m[i * p + j] += si * sj * crate::lsq::dot_fast(zb, &pj[s..e]);
-            }
-        }
-        s = e;
-    }
+    let two = yt.len() >= 1 << 16
+        && std::thread::available_parallelism().is_ok_and(|c| c.get() >= 2);
+    let (m, r) = correlations(&zeta, &phi, yt, two);
     let mm = DMatrix::from_row_slice(p, p, &m);
     let theta = mm
         .lu()
@@ -105,4 +90,74 @@ fn iv_step(
     let mut a = vec![1.0];
     a.extend(theta.iter().take(na));
     Ok((a, theta.iter().skip(na).copied().collect()))
+}
+
+type Signed<'a> = [(&'a [f64], f64)];
+
+/// `Z^T Phi` (row-major) and `Z^T y` from the signed columns of `Z` and `Phi`; on two
+/// threads when `split` (each takes half of the rows of `Z^T`: every entry is the
+/// same sum over the row blocks in the same order, so the result is the same, bit for
+/// bit).
+fn correlations(zeta: &Signed, phi: &Signed, yt: &[f64], split: bool) -> (Vec<f64>, Vec<f64>) {
+    let p = zeta.len();
+    let len = yt.len();
+    let rows = |lo: usize, hi: usize| -> (Vec<f64>, Vec<f64>) {
+        let mut m = vec![0.0; (hi - lo) * phi.len()];
+        let mut r = vec![0.0; hi - lo];
+        // Row blocks of CHUNK: the ~2p + 1 shifted slices of one block stay in L1, so
+        // the p^2 + p products read each signal from memory once instead of 2 p times.
+        const CHUNK: usize = 2048;
+        let mut s = 0;
+        while s < len {
+            let e = (s + CHUNK).min(len);
+            for (i, (zi, si)) in zeta.iter().enumerate().take(hi).skip(lo) {
+                let zb = &zi[s..e];
+                r[i - lo] += si * crate::lsq::dot_fast(zb, &yt[s..e]);
+                for (j, (pj, sj)) in phi.iter().enumerate() {
+                    m[(i - lo) * phi.len() + j] += si * sj * crate::lsq::dot_fast(zb, &pj[s..e]);
+                }
+            }
+            s = e;
+        }
+        (m, r)
+    };
+    if !split || p < 2 {
+        return rows(0, p);
+    }
+    let half = p / 2;
+    let (top, bottom) = std::thread::scope(|scope| {
+        let h = scope.spawn(|| rows(half, p));
+        let top = rows(0, half);
+        match h.join() {
+            Ok(b) => (top, b),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    });
+    ([top.0, bottom.0].concat(), [top.1, bottom.1].concat())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn correlations_on_two_threads_are_those_of_one_bit_for_bit() {
+        let mut g = plant::signal::Rng::new(21);
+        let n = 10_000;
+        let sig: Vec<Vec<f64>> = (0..4).map(|_| (0..n).map(|_| g.normal()).collect()).collect();
+        for p in [1, 2, 3, 5] {
+            let cols: Vec<(&[f64], f64)> = (0..p)
+                .map(|k| (&sig[k % 3][k..n - 5 + k], if k % 2 == 0 { -1.0 } else { 1.0 }))
+                .collect();
+            let yt = &sig[3][5..n];
+            let (one, two) = (
+                correlations(&cols, &cols, yt, false),
+                correlations(&cols, &cols, yt, true),
+            );
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&one.0), bits(&two.0), "{p} columns");
+            assert_eq!(bits(&one.1), bits(&two.1), "{p} columns");
+            assert_eq!(one.0.len(), p * p);
+        }
+    }
 }

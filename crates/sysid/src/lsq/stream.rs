@@ -191,6 +191,121 @@ fn pair_m<const M: usize>(
     f2.z.copy_from_slice(&z2);
 }
 
+/// `w = (f1) x`, `v = y - w`, `e = (f2) v` over one piece in one pass: the two
+/// recursions overlap in the pipeline of the CPU (neither waits for the other's chain
+/// of dependent operations), and each output is, bit for bit, that of [`Filter::run`]
+/// with the difference taken between them. `false` (nothing done) when the orders are
+/// not among the compiled ones or `f1` delays its input ([`chains`] says which); the
+/// caller then runs them one after the other.
+pub(crate) fn chains(f1: &Filter, f2: &Filter) -> bool {
+    f1.shift == 0 && f2.shift == 0 && (1..=8).contains(&f1.z.len()) && f2.z.len() <= 3
+}
+
+/// [`run_chain`]: see there; whether [`chains`] holds for the pair.
+pub(crate) fn run_chain(
+    f1: &mut Filter,
+    f2: &mut Filter,
+    (x, y): (&[f64], &[f64]),
+    (w, v, e): (&mut [f64], &mut [f64], &mut [f64]),
+) -> bool {
+    let n = x.len();
+    assert!(
+        y.len() == n && w.len() == n && v.len() == n && e.len() == n,
+        "run_chain: lengths"
+    );
+    if f1.shift != 0 || f2.shift != 0 {
+        return false;
+    }
+    match f2.z.len() {
+        0 => chain_m1::<0>(f1, f2, x, y, w, v, e),
+        1 => chain_m1::<1>(f1, f2, x, y, w, v, e),
+        2 => chain_m1::<2>(f1, f2, x, y, w, v, e),
+        3 => chain_m1::<3>(f1, f2, x, y, w, v, e),
+        _ => false,
+    }
+}
+
+fn chain_m1<const M2: usize>(
+    f1: &mut Filter,
+    f2: &mut Filter,
+    x: &[f64],
+    y: &[f64],
+    w: &mut [f64],
+    v: &mut [f64],
+    e: &mut [f64],
+) -> bool {
+    match f1.z.len() {
+        1 => chain_m::<1, M2>(f1, f2, x, y, w, v, e),
+        2 => chain_m::<2, M2>(f1, f2, x, y, w, v, e),
+        3 => chain_m::<3, M2>(f1, f2, x, y, w, v, e),
+        4 => chain_m::<4, M2>(f1, f2, x, y, w, v, e),
+        5 => chain_m::<5, M2>(f1, f2, x, y, w, v, e),
+        6 => chain_m::<6, M2>(f1, f2, x, y, w, v, e),
+        7 => chain_m::<7, M2>(f1, f2, x, y, w, v, e),
+        8 => chain_m::<8, M2>(f1, f2, x, y, w, v, e),
+        _ => return false,
+    }
+    true
+}
+
+/// The coefficients and state of a filter of order `M` in fixed-size arrays.
+struct Fixed<const M: usize> {
+    b0: f64,
+    bb: [f64; M],
+    aa: [f64; M],
+    z: [f64; M],
+}
+
+impl<const M: usize> Fixed<M> {
+    fn of(f: &Filter) -> Fixed<M> {
+        let mut s = Fixed {
+            b0: f.b[0],
+            bb: [0.0; M],
+            aa: [0.0; M],
+            z: [0.0; M],
+        };
+        s.z.copy_from_slice(&f.z);
+        s.bb.copy_from_slice(&f.b[1..=M]);
+        s.aa.copy_from_slice(&f.a[1..=M]);
+        s
+    }
+
+    /// One sample, the arithmetic of `Filter::run_m` (and of `recur` at order 0).
+    #[inline(always)]
+    fn step(&mut self, xi: f64) -> f64 {
+        if M == 0 {
+            return self.b0 * xi;
+        }
+        let yi = self.b0 * xi + self.z[0];
+        for k in 0..M - 1 {
+            self.z[k] = self.bb[k] * xi - self.aa[k] * yi + self.z[k + 1];
+        }
+        self.z[M - 1] = self.bb[M - 1] * xi - self.aa[M - 1] * yi;
+        yi
+    }
+}
+
+fn chain_m<const M1: usize, const M2: usize>(
+    f1: &mut Filter,
+    f2: &mut Filter,
+    x: &[f64],
+    y: &[f64],
+    w: &mut [f64],
+    v: &mut [f64],
+    e: &mut [f64],
+) {
+    let (mut s1, mut s2) = (Fixed::<M1>::of(f1), Fixed::<M2>::of(f2));
+    for ((((&xi, &yi), wo), vo), eo) in x.iter().zip(y).zip(w.iter_mut()).zip(v.iter_mut()).zip(e.iter_mut()) {
+        let wi = s1.step(xi);
+        let vi = yi - wi;
+        *wo = wi;
+        *vo = vi;
+        *eo = s2.step(vi);
+    }
+    f1.z.copy_from_slice(&s1.z);
+    f2.z.copy_from_slice(&s2.z);
+}
+
 /// A signal kept with the `lags` samples before the current piece, so that its value
 /// `k <= lags` samples back is a slice (zeros before the first sample).
 #[derive(Debug, Clone)]
@@ -217,6 +332,14 @@ impl Lagged {
     pub(crate) fn lag(&self, k: usize) -> &[f64] {
         let len = self.buf.len() - self.lags;
         &self.buf[self.lags - k..self.lags - k + len]
+    }
+
+    /// Take the last `lags` samples of `prev` (the piece before) as this one's lags.
+    pub(crate) fn carry(&mut self, prev: &Lagged) {
+        debug_assert_eq!(self.lags, prev.lags);
+        self.buf.clear();
+        self.buf
+            .extend_from_slice(&prev.buf[prev.buf.len() - prev.lags..]);
     }
 
     /// Keep the last `lags` samples for the next piece.
@@ -351,6 +474,48 @@ mod tests {
         }
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!((bits(&y1), bits(&y2)), (bits(&w1), bits(&w2)));
+    }
+
+    #[test]
+    fn a_chain_filters_as_two_single_filters_bit_for_bit() {
+        let (x, y) = (signal(5000, 8), signal(5000, 9));
+        let mut g = plant::signal::Rng::new(4);
+        let mut coef = |m: usize| -> Vec<f64> {
+            let mut c = vec![1.0];
+            c.extend((0..m).map(|_| 0.3 * g.normal() / (m as f64)));
+            c
+        };
+        let mut compiled = 0;
+        for m1 in 0..=9 {
+            for m2 in 0..=4 {
+                // b with a leading zero (the input delay of one sample of B/F).
+                let mut b1 = coef(m1);
+                b1[0] = 0.0;
+                let (a1, b2, a2) = (coef(m1), coef(m2), coef(m2));
+                let (w0, mut v0) = (plant::signal::filter(&b1, &a1, &x), y.clone());
+                for (vi, wi) in v0.iter_mut().zip(&w0) {
+                    *vi -= wi;
+                }
+                let e0 = plant::signal::filter(&b2, &a2, &v0);
+                let (mut f1, mut f2) = (Filter::new(&b1, &a1), Filter::new(&b2, &a2));
+                let ok = chains(&f1, &f2);
+                compiled += usize::from(ok);
+                let (mut w, mut v, mut e) = (vec![0.0; 5000], vec![0.0; 5000], vec![0.0; 5000]);
+                for k in (0..5000).step_by(1250) {
+                    let r = k..k + 1250;
+                    let bufs = (&mut w[r.clone()], &mut v[r.clone()], &mut e[r.clone()]);
+                    assert_eq!(run_chain(&mut f1, &mut f2, (&x[r.clone()], &y[r]), bufs), ok);
+                }
+                if ok {
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&w), bits(&w0), "w, orders {m1} {m2}");
+                    assert_eq!(bits(&v), bits(&v0), "v, orders {m1} {m2}");
+                    assert_eq!(bits(&e), bits(&e0), "e, orders {m1} {m2}");
+                }
+            }
+        }
+        // Orders 1..=8 of the first filter, 0..=3 of the second.
+        assert_eq!(compiled, 32);
     }
 
     #[test]

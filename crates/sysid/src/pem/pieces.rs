@@ -5,8 +5,8 @@
 
 use crate::filt::conv;
 use crate::lsq::Triangular;
-use crate::lsq::stream::{Filter, Lagged, PIECE, PieceQr};
-use crate::model::PolyModel;
+use crate::lsq::stream::{Filter, Lagged, PIECE, PieceQr, chains, run_chain};
+use crate::model::{Orders, PolyModel};
 
 /// Rows per piece of the cost (small enough for the cache; any size gives the same
 /// sum, which is taken in sample order).
@@ -20,25 +20,45 @@ pub(crate) struct Work {
     e: Vec<f64>,
 }
 
+/// Rows per piece of the cost when its two stages run on two threads (larger, so that
+/// handing a piece over costs little beside filtering it).
+const COST_PIECE_PIPELINED: usize = 1 << 16;
+
 /// `V = (1/N) sum e^2`, with `e = D/C (A y - B/F u)`.
+///
+/// With two cores, the output error `A y - B/F u` of each piece is computed on the
+/// calling thread while a second thread runs `D/C` on the piece before and adds up its
+/// squares (in sample order: the same sum, bit for bit).
 pub(crate) fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64 {
     let n = y.len();
     assert_eq!(u.len(), n, "cost_of: lengths");
     let mut fw = Filter::new(&m.b_q(), &m.f);
     let mut fa = (m.a.len() > 1).then(|| Filter::new(&m.a, &[1.0]));
     let mut fe = Filter::new(&m.d, &m.c);
-    let mut s = 0.0f64;
-    for (us, ys) in u.chunks(COST_PIECE).zip(y.chunks(COST_PIECE)) {
+    if fa.is_none() && chains(&fw, &fe) {
+        // Both recursions in one pass (they overlap): one thread is enough.
+        let mut s = 0.0f64;
+        for (us, ys) in u.chunks(COST_PIECE).zip(y.chunks(COST_PIECE)) {
+            let l = us.len();
+            for b in [&mut ws.w, &mut ws.ay, &mut ws.e] {
+                b.resize(l, 0.0);
+            }
+            let bufs = (&mut ws.w[..l], &mut ws.ay[..l], &mut ws.e[..l]);
+            run_chain(&mut fw, &mut fe, (us, ys), bufs);
+            s = ws.e[..l].iter().fold(s, |acc, v| acc + v * v);
+        }
+        return s / n as f64;
+    }
+    // The output error of a piece into `w`.
+    let mut output_error = |us: &[f64], ys: &[f64], w: &mut Vec<f64>, ay: &mut Vec<f64>| {
         let l = us.len();
-        ws.w.resize(l, 0.0);
-        ws.e.resize(l, 0.0);
-        let w = &mut ws.w[..l];
-        fw.run(us, w);
+        w.resize(l, 0.0);
+        fw.run(us, &mut w[..]);
         match fa.as_mut() {
             Some(fa) => {
-                ws.ay.resize(l, 0.0);
-                fa.run(ys, &mut ws.ay[..l]);
-                for (wi, ai) in w.iter_mut().zip(&ws.ay) {
+                ay.resize(l, 0.0);
+                fa.run(ys, &mut ay[..l]);
+                for (wi, ai) in w.iter_mut().zip(ay.iter()) {
                     *wi = ai - *wi;
                 }
             }
@@ -48,9 +68,52 @@ pub(crate) fn cost_of(m: &PolyModel, u: &[f64], y: &[f64], ws: &mut Work) -> f64
                 }
             }
         }
-        fe.run(w, &mut ws.e[..l]);
-        s = ws.e[..l].iter().fold(s, |acc, v| acc + v * v);
+    };
+    let squares = |fe: &mut Filter, w: &[f64], e: &mut Vec<f64>, s: f64| {
+        e.resize(w.len(), 0.0);
+        fe.run(w, &mut e[..]);
+        e.iter().fold(s, |acc, v| acc + v * v)
+    };
+    if n <= COST_PIECE_PIPELINED || !two_threads() {
+        let mut s = 0.0f64;
+        for (us, ys) in u.chunks(COST_PIECE).zip(y.chunks(COST_PIECE)) {
+            output_error(us, ys, &mut ws.w, &mut ws.ay);
+            s = squares(&mut fe, &ws.w, &mut ws.e, s);
+        }
+        return s / n as f64;
     }
+    let s = std::thread::scope(|scope| {
+        let (to_sum, errors) = std::sync::mpsc::sync_channel::<Vec<f64>>(1);
+        let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
+        let e = &mut ws.e;
+        let summer = scope.spawn(move || {
+            let mut s = 0.0f64;
+            for w in errors {
+                s = squares(&mut fe, &w, e, s);
+                let _ = give_back.send(w);
+            }
+            s
+        });
+        // Two buffers: one filled while the other is summed.
+        let mut fresh = [std::mem::take(&mut ws.w), Vec::new()].into_iter();
+        for (us, ys) in u
+            .chunks(COST_PIECE_PIPELINED)
+            .zip(y.chunks(COST_PIECE_PIPELINED))
+        {
+            let Some(mut w) = fresh.next().or_else(|| returned.recv().ok()) else {
+                break; // the summing thread has stopped (it panicked): join() says why
+            };
+            output_error(us, ys, &mut w, &mut ws.ay);
+            if to_sum.send(w).is_err() {
+                break;
+            }
+        }
+        drop(to_sum);
+        match summer.join() {
+            Ok(s) => s,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    });
     s / n as f64
 }
 
@@ -90,7 +153,127 @@ fn pair((f1, l1, x1, n1): Reg<'_>, (f2, l2, x2, n2): Reg<'_>) {
     }
 }
 
+/// The filters of one linearisation, their state carried from piece to piece.
+struct Filters {
+    fw: Filter,
+    fa: Option<Filter>,
+    fe: Filter,
+    fsb: Option<Filter>,
+    fsf: Option<Filter>,
+    fsa: Option<Filter>,
+    fsc: Option<Filter>,
+    fsd: Option<Filter>,
+    w: Vec<f64>,
+    v: Vec<f64>,
+}
+
+/// The filtered signals of one piece: the regressors `[sa, sb, sc, sd, sf]` with their
+/// lags into the previous piece, and the prediction errors `e`.
+struct Signals {
+    s: [Lagged; 5],
+    e: Vec<f64>,
+}
+
+impl Signals {
+    fn new(maxlag: usize) -> Signals {
+        Signals {
+            s: std::array::from_fn(|_| Lagged::new(maxlag)),
+            e: Vec::new(),
+        }
+    }
+
+    /// The columns of `[J e]` of this piece.
+    fn columns(&self, o: &Orders) -> Vec<&[f64]> {
+        let [sa, sb, sc, sd, sf] = &self.s;
+        let mut cols: Vec<&[f64]> = Vec::with_capacity(o.n_params() + 1);
+        cols.extend((1..=o.na).map(|k| sa.lag(k)));
+        cols.extend((0..o.nb).map(|j| sb.lag(o.nk + j)));
+        cols.extend((1..=o.nc).map(|k| sc.lag(k)));
+        cols.extend((1..=o.nd).map(|k| sd.lag(k)));
+        cols.extend((1..=o.nf).map(|k| sf.lag(k)));
+        cols.push(&self.e);
+        cols
+    }
+}
+
+impl Filters {
+    fn new(m: &PolyModel) -> Filters {
+        let o = m.orders();
+        let cf = conv(&m.c, &m.f);
+        let when = |on: bool, b: &[f64], a: &[f64]| on.then(|| Filter::new(b, a));
+        // The regressors: sb and sf through D/(C F) (of u and w), sa through D/C (of
+        // y), sc and sd through 1/C (of e and v).
+        Filters {
+            fw: Filter::new(&m.b_q(), &m.f),
+            fa: when(o.na > 0, &m.a, &[1.0]),
+            fe: Filter::new(&m.d, &m.c),
+            fsb: when(o.nb > 0, &m.d, &cf),
+            fsf: when(o.nf > 0, &m.d, &cf),
+            fsa: when(o.na > 0, &m.d, &m.c),
+            fsc: when(o.nc > 0, &[1.0], &m.c),
+            fsd: when(o.nd > 0, &[1.0], &m.c),
+            w: Vec::new(),
+            v: Vec::new(),
+        }
+    }
+
+    /// Filter the next piece of `u` and `y` into `out` (its lags already in place).
+    fn piece(&mut self, us: &[f64], ys: &[f64], out: &mut Signals) {
+        let l = us.len();
+        let (w, v, e) = (&mut self.w, &mut self.v, &mut out.e);
+        w.resize(l, 0.0);
+        v.resize(l, 0.0);
+        e.resize(l, 0.0);
+        let chained = self.fa.is_none()
+            && run_chain(
+                &mut self.fw,
+                &mut self.fe,
+                (us, ys),
+                (&mut w[..], &mut v[..], &mut e[..]),
+            );
+        if !chained {
+            self.unchained(us, ys, &mut out.e);
+        }
+        let (w, v, e) = (&self.w, &self.v, &out.e);
+        let [sa, sb, sc, sd, sf] = &mut out.s;
+        // sb/sf and sc/sd share their filters: each pair in one interleaved pass.
+        pair((&mut self.fsb, sb, us, true), (&mut self.fsf, sf, &w[..], false));
+        regressor(&mut self.fsa, sa, ys, false);
+        pair((&mut self.fsc, sc, &e[..], true), (&mut self.fsd, sd, &v[..], false));
+    }
+
+    /// `w`, `v` and `e` of a piece, one filter after the other.
+    fn unchained(&mut self, us: &[f64], ys: &[f64], e: &mut [f64]) {
+        let (w, v) = (&mut self.w, &mut self.v);
+        self.fw.run(us, w);
+        match self.fa.as_mut() {
+            Some(fa) => {
+                fa.run(ys, v);
+                for (vi, wi) in v.iter_mut().zip(w.iter()) {
+                    *vi -= wi;
+                }
+            }
+            None => {
+                for ((vi, yi), wi) in v.iter_mut().zip(ys).zip(w.iter()) {
+                    *vi = yi - wi;
+                }
+            }
+        }
+        self.fe.run(&v[..], e);
+    }
+}
+
+/// Whether a second core is there to factor the pieces while the next is filtered.
+fn two_threads() -> bool {
+    std::thread::available_parallelism().is_ok_and(|n| n.get() >= 2)
+}
+
 /// Triangular factor of `[J e]` at `m`, with the residuals' sum of squares.
+///
+/// The filters run piece after piece on the calling thread; with two cores, each
+/// filtered piece is factored on a second thread while the next one is filtered (a
+/// pipeline of two stages, the pieces factored and stacked in order, so the result is
+/// the one of a single thread, bit for bit).
 pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
     let n = y.len();
     assert_eq!(u.len(), n, "linearise: lengths");
@@ -101,64 +284,51 @@ pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
         .max()
         .unwrap_or(0)
         .max(1);
-    let cf = conv(&m.c, &m.f);
-    let when = |on: bool, b: &[f64], a: &[f64]| on.then(|| Filter::new(b, a));
-    let mut fw = Filter::new(&m.b_q(), &m.f);
-    let mut fa = when(o.na > 0, &m.a, &[1.0]);
-    let mut fe = Filter::new(&m.d, &m.c);
-    // The regressors: sb and sf through D/(C F) (of u and w), sa through D/C (of y),
-    // sc and sd through 1/C (of e and v).
-    let mut fsb = when(o.nb > 0, &m.d, &cf);
-    let mut fsf = when(o.nf > 0, &m.d, &cf);
-    let mut fsa = when(o.na > 0, &m.d, &m.c);
-    let mut fsc = when(o.nc > 0, &[1.0], &m.c);
-    let mut fsd = when(o.nd > 0, &[1.0], &m.c);
-    let [mut sa, mut sb, mut sc, mut sd, mut sf] = std::array::from_fn(|_| Lagged::new(maxlag));
-    let (mut w, mut v, mut e) = (Vec::new(), Vec::new(), Vec::new());
-    let mut q = PieceQr::new(p + 1);
-    for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
-        let l = us.len();
-        w.resize(l, 0.0);
-        v.resize(l, 0.0);
-        e.resize(l, 0.0);
-        fw.run(us, &mut w);
-        match fa.as_mut() {
-            Some(fa) => {
-                fa.run(ys, &mut v);
-                for (vi, wi) in v.iter_mut().zip(&w) {
-                    *vi -= wi;
-                }
-            }
-            None => {
-                for ((vi, yi), wi) in v.iter_mut().zip(ys).zip(&w) {
-                    *vi = yi - wi;
-                }
+    let mut f = Filters::new(m);
+    let mut cur = Signals::new(maxlag);
+    if n <= PIECE || !two_threads() {
+        let mut q = PieceQr::new(p + 1);
+        for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
+            f.piece(us, ys, &mut cur);
+            q.push(&cur.columns(&o));
+            for s in &mut cur.s {
+                s.advance();
             }
         }
-        fe.run(&v, &mut e);
-        // sb/sf and sc/sd share their filters: each pair in one interleaved pass.
-        pair(
-            (&mut fsb, &mut sb, us, true),
-            (&mut fsf, &mut sf, &w, false),
-        );
-        regressor(&mut fsa, &mut sa, ys, false);
-        pair(
-            (&mut fsc, &mut sc, &e, true),
-            (&mut fsd, &mut sd, &v, false),
-        );
-        let mut cols: Vec<&[f64]> = Vec::with_capacity(p + 1);
-        cols.extend((1..=o.na).map(|k| sa.lag(k)));
-        cols.extend((0..o.nb).map(|j| sb.lag(o.nk + j)));
-        cols.extend((1..=o.nc).map(|k| sc.lag(k)));
-        cols.extend((1..=o.nd).map(|k| sd.lag(k)));
-        cols.extend((1..=o.nf).map(|k| sf.lag(k)));
-        cols.push(&e);
-        q.push(&cols);
-        for s in [&mut sa, &mut sb, &mut sc, &mut sd, &mut sf] {
-            s.advance();
-        }
+        return q.finish();
     }
-    q.finish()
+    std::thread::scope(|scope| {
+        let (to_qr, filtered) = std::sync::mpsc::sync_channel::<Signals>(1);
+        let (give_back, returned) = std::sync::mpsc::channel::<Signals>();
+        let qr = scope.spawn(move || {
+            let mut q = PieceQr::new(p + 1);
+            for sig in filtered {
+                q.push(&sig.columns(&o));
+                // The filter side may have finished: a buffer it does not take is dropped.
+                let _ = give_back.send(sig);
+            }
+            q.finish()
+        });
+        // Two sets of buffers: one filtered while the other is factored.
+        let mut spare = Some(Signals::new(maxlag));
+        for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
+            f.piece(us, ys, &mut cur);
+            let Some(mut next) = spare.take().or_else(|| returned.recv().ok()) else {
+                break; // the QR thread has stopped (it panicked): join() says why
+            };
+            for (to, from) in next.s.iter_mut().zip(&cur.s) {
+                to.carry(from);
+            }
+            if to_qr.send(std::mem::replace(&mut cur, next)).is_err() {
+                break;
+            }
+        }
+        drop(to_qr);
+        match qr.join() {
+            Ok(t) => t,
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
 }
 
 #[cfg(test)]
