@@ -161,17 +161,40 @@ struct Filters {
     fsb: Option<Filter>,
     fsf: Option<Filter>,
     fsa: Option<Filter>,
+    w: Vec<f64>,
+}
+
+/// The filters of the noise regressors `sc`, `sd` (`1/C` of `e` and `v`): run beside
+/// the QR of the piece (the stage of the pipeline with less to do), not with the others.
+struct NoiseFilters {
     fsc: Option<Filter>,
     fsd: Option<Filter>,
-    w: Vec<f64>,
-    v: Vec<f64>,
+    /// The last samples of `sc` and `sd`: the lags of the next piece (which the filter
+    /// stage, ahead by a piece, cannot give it).
+    tails: [Lagged; 2],
+}
+
+impl NoiseFilters {
+    fn piece(&mut self, sig: &mut Signals) {
+        let [_, _, sc, sd, _] = &mut sig.s;
+        let [tc, td] = &mut self.tails;
+        sc.carry(tc);
+        sd.carry(td);
+        pair(
+            (&mut self.fsc, &mut *sc, &sig.e[..], true),
+            (&mut self.fsd, &mut *sd, &sig.v[..], false),
+        );
+        tc.carry(sc);
+        td.carry(sd);
+    }
 }
 
 /// The filtered signals of one piece: the regressors `[sa, sb, sc, sd, sf]` with their
-/// lags into the previous piece, and the prediction errors `e`.
+/// lags into the previous piece, the prediction errors `e` and the noise `v`.
 struct Signals {
     s: [Lagged; 5],
     e: Vec<f64>,
+    v: Vec<f64>,
 }
 
 impl Signals {
@@ -179,6 +202,7 @@ impl Signals {
         Signals {
             s: std::array::from_fn(|_| Lagged::new(maxlag)),
             e: Vec::new(),
+            v: Vec::new(),
         }
     }
 
@@ -197,30 +221,34 @@ impl Signals {
 }
 
 impl Filters {
-    fn new(m: &PolyModel) -> Filters {
+    fn new(m: &PolyModel, maxlag: usize) -> (Filters, NoiseFilters) {
         let o = m.orders();
         let cf = conv(&m.c, &m.f);
         let when = |on: bool, b: &[f64], a: &[f64]| on.then(|| Filter::new(b, a));
         // The regressors: sb and sf through D/(C F) (of u and w), sa through D/C (of
         // y), sc and sd through 1/C (of e and v).
-        Filters {
+        let noise = NoiseFilters {
+            fsc: when(o.nc > 0, &[1.0], &m.c),
+            fsd: when(o.nd > 0, &[1.0], &m.c),
+            tails: std::array::from_fn(|_| Lagged::new(maxlag)),
+        };
+        let f = Filters {
             fw: Filter::new(&m.b_q(), &m.f),
             fa: when(o.na > 0, &m.a, &[1.0]),
             fe: Filter::new(&m.d, &m.c),
             fsb: when(o.nb > 0, &m.d, &cf),
             fsf: when(o.nf > 0, &m.d, &cf),
             fsa: when(o.na > 0, &m.d, &m.c),
-            fsc: when(o.nc > 0, &[1.0], &m.c),
-            fsd: when(o.nd > 0, &[1.0], &m.c),
             w: Vec::new(),
-            v: Vec::new(),
-        }
+        };
+        (f, noise)
     }
 
-    /// Filter the next piece of `u` and `y` into `out` (its lags already in place).
+    /// Filter the next piece of `u` and `y` into `out` (its lags already in place),
+    /// all but the noise regressors.
     fn piece(&mut self, us: &[f64], ys: &[f64], out: &mut Signals) {
         let l = us.len();
-        let (w, v, e) = (&mut self.w, &mut self.v, &mut out.e);
+        let (w, v, e) = (&mut self.w, &mut out.v, &mut out.e);
         w.resize(l, 0.0);
         v.resize(l, 0.0);
         e.resize(l, 0.0);
@@ -232,19 +260,18 @@ impl Filters {
                 (&mut w[..], &mut v[..], &mut e[..]),
             );
         if !chained {
-            self.unchained(us, ys, &mut out.e);
+            self.unchained(us, ys, &mut out.v, &mut out.e);
         }
-        let (w, v, e) = (&self.w, &self.v, &out.e);
-        let [sa, sb, sc, sd, sf] = &mut out.s;
-        // sb/sf and sc/sd share their filters: each pair in one interleaved pass.
+        let w = &self.w;
+        let [sa, sb, _, _, sf] = &mut out.s;
+        // sb/sf share their filter: one interleaved pass.
         pair((&mut self.fsb, sb, us, true), (&mut self.fsf, sf, &w[..], false));
         regressor(&mut self.fsa, sa, ys, false);
-        pair((&mut self.fsc, sc, &e[..], true), (&mut self.fsd, sd, &v[..], false));
     }
 
     /// `w`, `v` and `e` of a piece, one filter after the other.
-    fn unchained(&mut self, us: &[f64], ys: &[f64], e: &mut [f64]) {
-        let (w, v) = (&mut self.w, &mut self.v);
+    fn unchained(&mut self, us: &[f64], ys: &[f64], v: &mut [f64], e: &mut [f64]) {
+        let w = &mut self.w;
         self.fw.run(us, w);
         match self.fa.as_mut() {
             Some(fa) => {
@@ -284,12 +311,13 @@ pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
         .max()
         .unwrap_or(0)
         .max(1);
-    let mut f = Filters::new(m);
+    let (mut f, mut noise) = Filters::new(m, maxlag);
     let mut cur = Signals::new(maxlag);
     if n <= PIECE || !two_threads() {
         let mut q = PieceQr::new(p + 1);
         for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
             f.piece(us, ys, &mut cur);
+            noise.piece(&mut cur);
             q.push(&cur.columns(&o));
             for s in &mut cur.s {
                 s.advance();
@@ -302,7 +330,8 @@ pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
         let (give_back, returned) = std::sync::mpsc::channel::<Signals>();
         let qr = scope.spawn(move || {
             let mut q = PieceQr::new(p + 1);
-            for sig in filtered {
+            for mut sig in filtered {
+                noise.piece(&mut sig);
                 q.push(&sig.columns(&o));
                 // The filter side may have finished: a buffer it does not take is dropped.
                 let _ = give_back.send(sig);
