@@ -19,13 +19,16 @@ fn record(n: usize) -> IoData {
 }
 
 fn show(name: &str, f: &FitReport) {
-    let bits: Vec<String> = f.params.iter().map(|p| format!("{:016x}", p.to_bits())).collect();
-    let sd: Vec<String> = f
-        .sd
+    let bits: Vec<String> = f
+        .params
         .iter()
-        .flatten()
         .map(|p| format!("{:016x}", p.to_bits()))
         .collect();
+    let sd: Vec<String> =
+        f.sd.iter()
+            .flatten()
+            .map(|p| format!("{:016x}", p.to_bits()))
+            .collect();
     println!(
         "{name}: {:?} after {} iterations, loss {:016x}\n  params {}\n  sd {}",
         f.status,

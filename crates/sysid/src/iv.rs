@@ -75,8 +75,8 @@ fn iv_step(
         .chain((0..nb).map(|j| (&u[t0 - nk - j..n - nk - j], 1.0)))
         .collect();
     let yt = &y[t0..n];
-    let two = yt.len() >= 1 << 16
-        && std::thread::available_parallelism().is_ok_and(|c| c.get() >= 2);
+    let two =
+        yt.len() >= 1 << 16 && std::thread::available_parallelism().is_ok_and(|c| c.get() >= 2);
     let (m, r) = correlations(&zeta, &phi, yt, two);
     let mm = DMatrix::from_row_slice(p, p, &m);
     let theta = mm
@@ -144,10 +144,17 @@ mod tests {
     fn correlations_on_two_threads_are_those_of_one_bit_for_bit() {
         let mut g = plant::signal::Rng::new(21);
         let n = 10_000;
-        let sig: Vec<Vec<f64>> = (0..4).map(|_| (0..n).map(|_| g.normal()).collect()).collect();
+        let sig: Vec<Vec<f64>> = (0..4)
+            .map(|_| (0..n).map(|_| g.normal()).collect())
+            .collect();
         for p in [1, 2, 3, 5] {
             let cols: Vec<(&[f64], f64)> = (0..p)
-                .map(|k| (&sig[k % 3][k..n - 5 + k], if k % 2 == 0 { -1.0 } else { 1.0 }))
+                .map(|k| {
+                    (
+                        &sig[k % 3][k..n - 5 + k],
+                        if k % 2 == 0 { -1.0 } else { 1.0 },
+                    )
+                })
                 .collect();
             let yt = &sig[3][5..n];
             let (one, two) = (

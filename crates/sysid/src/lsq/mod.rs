@@ -334,13 +334,23 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     t
 }
 
-/// [`dot`] compiled for AVX2 + FMA when the CPU has them.
+/// [`dot`] compiled for AVX-512 or AVX2 + FMA when the CPU has them (the same
+/// operations on the same lanes, so the same result, bit for bit: no contraction into
+/// FMA, no reordering).
 pub(crate) fn dot_fast(a: &[f64], b: &[f64]) -> f64 {
     #[cfg(target_arch = "x86_64")]
     {
+        #[target_feature(enable = "avx512f")]
+        unsafe fn dot_avx512(a: &[f64], b: &[f64]) -> f64 {
+            dot(a, b)
+        }
         #[target_feature(enable = "avx2,fma")]
         unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
             dot(a, b)
+        }
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the feature enabled on `dot_avx512`.
+            return unsafe { dot_avx512(a, b) };
         }
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU supports the features enabled on `dot_avx2`.

@@ -295,7 +295,13 @@ fn chain_m<const M1: usize, const M2: usize>(
     e: &mut [f64],
 ) {
     let (mut s1, mut s2) = (Fixed::<M1>::of(f1), Fixed::<M2>::of(f2));
-    for ((((&xi, &yi), wo), vo), eo) in x.iter().zip(y).zip(w.iter_mut()).zip(v.iter_mut()).zip(e.iter_mut()) {
+    for ((((&xi, &yi), wo), vo), eo) in x
+        .iter()
+        .zip(y)
+        .zip(w.iter_mut())
+        .zip(v.iter_mut())
+        .zip(e.iter_mut())
+    {
         let wi = s1.step(xi);
         let vi = yi - wi;
         *wo = wi;
@@ -504,7 +510,10 @@ mod tests {
                 for k in (0..5000).step_by(1250) {
                     let r = k..k + 1250;
                     let bufs = (&mut w[r.clone()], &mut v[r.clone()], &mut e[r.clone()]);
-                    assert_eq!(run_chain(&mut f1, &mut f2, (&x[r.clone()], &y[r]), bufs), ok);
+                    assert_eq!(
+                        run_chain(&mut f1, &mut f2, (&x[r.clone()], &y[r]), bufs),
+                        ok
+                    );
                 }
                 if ok {
                     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();

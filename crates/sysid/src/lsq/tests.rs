@@ -136,3 +136,13 @@ fn dependent_column_is_named() {
     }
     assert_eq!(acc.finish().solve_last().unwrap_err(), 1);
 }
+
+#[test]
+fn the_vectorised_dot_is_the_portable_one_bit_for_bit() {
+    let mut g = plant::signal::Rng::new(17);
+    for n in [0, 1, 15, 16, 17, 100, 2048, 2053] {
+        let a: Vec<f64> = (0..n).map(|_| g.normal() * 1e3).collect();
+        let b: Vec<f64> = (0..n).map(|_| g.normal() * 1e-3).collect();
+        assert_eq!(dot_fast(&a, &b).to_bits(), dot(&a, &b).to_bits(), "{n}");
+    }
+}

@@ -265,7 +265,10 @@ impl Filters {
         let w = &self.w;
         let [sa, sb, _, _, sf] = &mut out.s;
         // sb/sf share their filter: one interleaved pass.
-        pair((&mut self.fsb, sb, us, true), (&mut self.fsf, sf, &w[..], false));
+        pair(
+            (&mut self.fsb, sb, us, true),
+            (&mut self.fsf, sf, &w[..], false),
+        );
         regressor(&mut self.fsa, sa, ys, false);
     }
 
