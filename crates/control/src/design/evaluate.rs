@@ -108,6 +108,36 @@ impl PartTf {
     }
 }
 
+/// `c0 z^2 + c1 z + c2` for real `c`, with `z^2` given.
+#[inline]
+fn quadratic(c: &[f64; 3], z: Complex64, z2: Complex64) -> Complex64 {
+    Complex64::new(
+        c[0] * z2.re + c[1] * z.re + c[2],
+        c[0] * z2.im + c[1] * z.im,
+    )
+}
+
+/// The product of a chain's parts at `z` (`z2 = z^2`): the numerators and the
+/// denominators multiplied apart, one division at the end (1 for an empty chain).
+#[inline]
+fn chain_at(v: &[PartTf], z: Complex64, z2: Complex64) -> Complex64 {
+    let (mut num, mut den) = match v.first() {
+        None => return Complex64::new(1.0, 0.0),
+        Some(PartTf::Poly(n, d)) => (quadratic(n, z, z2), quadratic(d, z, z2)),
+        Some(PartTf::Ss(s)) => (s.eval(z), Complex64::new(1.0, 0.0)),
+    };
+    for p in &v[1..] {
+        match p {
+            PartTf::Poly(n, d) => {
+                num *= quadratic(n, z, z2);
+                den *= quadratic(d, z, z2);
+            }
+            PartTf::Ss(s) => num *= s.eval(z),
+        }
+    }
+    num / den
+}
+
 fn chain_tf(parts: &[Part], ts_s: f64) -> Result<Vec<PartTf>> {
     parts
         .iter()
@@ -155,22 +185,25 @@ impl FastLaw {
     /// `(Cr(z), Cy(z))`.
     #[inline]
     pub fn eval(&self, z: Complex64) -> (Complex64, Complex64) {
-        let prod = |v: &[PartTf]| {
-            v.iter()
-                .fold(Complex64::new(1.0, 0.0), |acc, p| acc * p.eval(z))
-        };
-        let f = prod(&self.reference);
+        let z2 = z * z;
+        let prod = |v: &[PartTf]| chain_at(v, z, z2);
         let t = prod(&self.tracking);
+        let f = if self.reference.is_empty() {
+            None
+        } else {
+            Some(prod(&self.reference))
+        };
+        let tf = |x: Complex64| f.map_or(x, |f| x * f);
         match &self.inner {
-            None => (t * f, t),
+            None => (tf(t), t),
             Some((k, s, df, placement)) => {
                 let k = prod(k);
                 let den = 1.0 - s * k * df;
                 match placement {
                     // u = K (v + s y~): Cr = K T F / den, Cy = K (T - s) / den.
-                    Placement::Series => (k * t * f / den, k * (t - s) / den),
+                    Placement::Series => (tf(k * t) / den, k * (t - s) / den),
                     // u = v + s K y~: Cr = T F / den, Cy = (T - s K) / den.
-                    Placement::Parallel => (t * f / den, (t - s * k) / den),
+                    Placement::Parallel => (tf(t) / den, (t - s * k) / den),
                 }
             }
         }
@@ -340,6 +373,16 @@ fn abs(z: Complex64) -> f64 {
 /// falls below -3 dB on the grid. The same crossings, interpolations and margins as
 /// [`figures_of`] (a test checks them against it).
 pub fn objective_of(resp: &Response, law: &FastLaw) -> (Option<f64>, f64) {
+    objective_with(resp, |i| law.eval(resp.z[i]))
+}
+
+/// [`objective_of`] with the law's `(Cr, Cy)` at the response's `i`-th point given by
+/// `law_at` (the optimiser evaluates the law once per frequency its responses share).
+#[inline]
+pub fn objective_with(
+    resp: &Response,
+    law_at: impl Fn(usize) -> (Complex64, Complex64),
+) -> (Option<f64>, f64) {
     let n = resp.f_hz.len();
     let mut bw = None;
     let mut ms = 0.0f64;
@@ -347,7 +390,7 @@ pub fn objective_of(resp: &Response, law: &FastLaw) -> (Option<f64>, f64) {
     let (mut pm, mut gm): (Option<f64>, Option<f64>) = (None, None);
     let mut prev: Option<(Complex64, f64)> = None;
     for i in 0..n {
-        let (cr, cy) = law.eval(resp.z[i]);
+        let (cr, cy) = law_at(i);
         let li = cy * resp.hp[i];
         let d = abs(1.0 + li);
         let sm = 1.0 / d;
@@ -401,6 +444,27 @@ pub fn objective_of(resp: &Response, law: &FastLaw) -> (Option<f64>, f64) {
 ///
 /// [`zoh_plant`]: crate::sampled::margins::zoh_plant
 pub fn closed_loop_max_abs(hp: &Ss, k: &StateSpace2) -> Result<f64> {
+    Ok(plant::linalg::eigenvalues(&closed_loop_matrix(hp, k))?
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max))
+}
+
+/// [`closed_loop_max_abs`] by the optimiser's QR iteration without Schur vectors
+/// ([`super::spectral::spectral_radius`]).
+pub fn closed_loop_radius(hp: &Ss, k: &StateSpace2) -> Result<f64> {
+    super::spectral::spectral_radius(&closed_loop_matrix(hp, k))
+}
+
+/// Whether every closed-loop pole has `|z| < rho` ([`super::spectral::inside`]: the
+/// characteristic polynomial's Schur-Cohn test away from the circle, the QR iteration
+/// near it).
+pub fn closed_loop_inside(hp: &Ss, k: &StateSpace2, rho: f64) -> Result<bool> {
+    super::spectral::inside(&closed_loop_matrix(hp, k), rho)
+}
+
+/// The closed loop's state matrix, plant states first.
+fn closed_loop_matrix(hp: &Ss, k: &StateSpace2) -> DMatrix<f64> {
     let (np, nc) = (hp.order(), k.order());
     let mut a = DMatrix::<f64>::zeros(np + nc, np + nc);
     // u = c xc + d_y (Cp x + Dp u) -> u = (c xc + d_y Cp x) / (1 - d_y Dp).
@@ -417,10 +481,7 @@ pub fn closed_loop_max_abs(hp: &Ss, k: &StateSpace2) -> Result<f64> {
         .copy_from(&(&k.b_y * cy_p.transpose()));
     a.view_mut((np, np), (nc, nc))
         .copy_from(&(&k.a + &k.b_y * (&cu_c * hp.d).transpose()));
-    Ok(plant::linalg::eigenvalues(&a)?
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max))
+    a
 }
 
 /// The figures of controller `c` on `resp`, with the closed-loop poles on a model.

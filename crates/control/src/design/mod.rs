@@ -27,6 +27,7 @@ pub mod optimize;
 pub mod perturb;
 pub mod plan;
 pub mod responses;
+pub mod spectral;
 pub mod structures;
 
 #[cfg(test)]

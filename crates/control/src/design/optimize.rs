@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluate::{FastLaw, Figures, figures, objective_of};
+use super::evaluate::{FastLaw, Figures, figures, objective_with};
 use super::responses::{Response, ResponseKind};
 use super::structures::{self, Method, Scales};
 use super::{Bounds, DesignOptions};
@@ -67,6 +67,40 @@ struct Objective<'a> {
     f1: f64,
     best: f64,
     evals: usize,
+    shared: Shared,
+}
+
+/// The points of the coarse responses, each once (the shifted responses share the
+/// logarithmic base with the model's), so that the law is evaluated once per point.
+struct Shared {
+    /// The distinct `z`.
+    z: Vec<num_complex::Complex64>,
+    /// Per response, the index in `z` of each of its points.
+    index: Vec<Vec<usize>>,
+    /// The law's `(Cr, Cy)` at each `z` (reused between evaluations).
+    law: Vec<(num_complex::Complex64, num_complex::Complex64)>,
+}
+
+impl Shared {
+    fn new(coarse: &[Response]) -> Shared {
+        let mut seen = std::collections::HashMap::new();
+        let mut z = Vec::new();
+        let index = coarse
+            .iter()
+            .map(|r| {
+                r.z.iter()
+                    .map(|p| {
+                        *seen.entry((p.re.to_bits(), p.im.to_bits())).or_insert_with(|| {
+                            z.push(*p);
+                            z.len() - 1
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
+        let law = vec![Default::default(); z.len()];
+        Shared { z, index, law }
+    }
 }
 
 impl Objective<'_> {
@@ -81,8 +115,12 @@ impl Objective<'_> {
         };
         let mut bw = f64::INFINITY;
         let mut pen = 0.0;
-        for r in self.coarse {
-            let (b, short) = objective_of(r, &law);
+        let sh = &mut self.shared;
+        for (v, z) in sh.law.iter_mut().zip(&sh.z) {
+            *v = law.eval(*z);
+        }
+        for (r, index) in self.coarse.iter().zip(&sh.index) {
+            let (b, short) = objective_with(r, |i| sh.law[index[i]]);
             if is_nominal(r) {
                 let top = r.f_hz[r.f_hz.len() - 1];
                 bw = bw.min(b.unwrap_or(top));
@@ -109,7 +147,7 @@ impl Objective<'_> {
         self.coarse
             .iter()
             .filter_map(|r| r.model.as_ref())
-            .all(|m| super::evaluate::closed_loop_max_abs(m, &d).is_ok_and(|p| p < 1.0 - 1e-9))
+            .all(|m| super::evaluate::closed_loop_inside(m, &d, 1.0 - 1e-9).unwrap_or(false))
     }
 }
 
@@ -166,6 +204,7 @@ pub fn design(
             f1: sc.modes[0].f_hz,
             best: f64::INFINITY,
             evals: 0,
+            shared: Shared::new(&grid),
         };
         let mut best = (x.clone(), obj.value(&x));
         for _ in 0..=opts.restarts {

@@ -122,3 +122,63 @@ fn objective_matches_the_figures() {
         }
     }
 }
+
+#[test]
+fn spectral_radius_matches_the_general_eigenvalues() {
+    use nalgebra::DMatrix;
+    // Seeded matrices of the optimiser's sizes, scaled over decades as a closed loop's
+    // states are, and the thesis closed loops of the three starts.
+    let mut g = plant::signal::Rng::new(7);
+    for n in 1..=18 {
+        for _ in 0..20 {
+            let s: Vec<f64> = (0..n).map(|_| 10f64.powf(3.0 * g.uniform() - 1.5)).collect();
+            let a = DMatrix::from_fn(n, n, |i, j| g.normal() * s[i] / s[j]);
+            let exact = plant::linalg::eigenvalues(&a)
+                .unwrap()
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max);
+            let fast = super::spectral::spectral_radius(&a).unwrap();
+            assert!((fast - exact).abs() <= 1e-9 * exact.max(1.0), "{n}: {fast} {exact}");
+            let ev = super::spectral::eigenvalues_hqr(&a).unwrap();
+            assert_eq!(ev.len(), n);
+        }
+    }
+    // The optimiser's test (Schur-Cohn away from the circle): the same answer as the
+    // eigenvalues, at radii on both sides of the threshold, down to 1e-8 from it.
+    let rho = 1.0 - 1e-9;
+    for n in 1..=18 {
+        for _ in 0..10 {
+            let a = DMatrix::from_fn(n, n, |_, _| g.normal());
+            let r0 = super::spectral::spectral_radius(&a).unwrap();
+            for target in [0.3, 0.99, 1.0 - 1e-6, rho - 1e-8, rho + 1e-8, 1.0 + 1e-6, 1.2] {
+                let b = &a * (target / r0);
+                let exact = plant::linalg::eigenvalues(&b)
+                    .unwrap()
+                    .iter()
+                    .map(|z| z.norm())
+                    .fold(0.0, f64::max);
+                assert_eq!(
+                    super::spectral::inside(&b, rho).unwrap(),
+                    exact < rho,
+                    "{n}: radius {exact}"
+                );
+            }
+        }
+    }
+    let (act, amp) = thesis();
+    let sc = scales();
+    let r = from_model(&act, Some(&amp), -1.0, 20e-6, 1.0, Bounds::NOMINAL, false).unwrap();
+    for m in [Method::NotchPi, Method::IrcPi, Method::PpfPi] {
+        let c = controller(m, &sc, &start(m, &sc));
+        let d = c.realise(20e-6).unwrap();
+        let hp = r.model.as_ref().unwrap();
+        let exact = super::evaluate::closed_loop_max_abs(hp, &d).unwrap();
+        let fast = super::evaluate::closed_loop_radius(hp, &d).unwrap();
+        assert!((fast - exact).abs() <= 1e-12, "{m:?}: {fast} {exact}");
+        for (rho, want) in [(exact * (1.0 - 1e-7), false), (exact * (1.0 + 1e-7), true)] {
+            let k = super::evaluate::closed_loop_inside(hp, &d, rho).unwrap();
+            assert_eq!(k, want, "{m:?}: radius {exact}, rho {rho}");
+        }
+    }
+}
