@@ -2,6 +2,7 @@
 mod common;
 mod controllers;
 mod damping;
+mod design_items;
 mod excite_noise;
 mod export;
 mod figures;

@@ -278,3 +278,16 @@ pub fn modal_plant(
     };
     zoh_plant(&p, sensor_gain, ts_s)
 }
+
+/// A measured `H P` taken without the amplifier, times the amplifier's `A(j w)` (the
+/// loop's plant is `A P`): what `tune --method ms --frf` designs on, as the damping
+/// designers do in [`from_frf`].
+pub fn times_amplifier(frf: &Frf, amplifier: &Zpk) -> Result<Frf> {
+    let h = frf
+        .f_hz
+        .iter()
+        .zip(&frf.h)
+        .map(|(&f, &h)| h * amplifier.eval(Complex64::new(0.0, TAU * f)))
+        .collect();
+    Ok(Frf::new(frf.f_hz.clone(), h, frf.coherence.clone())?)
+}

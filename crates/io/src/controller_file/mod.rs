@@ -16,6 +16,7 @@ use crate::source::{Source, parse_toml};
 
 mod c_header;
 mod general;
+mod pid_check;
 pub use c_header::{FixedLaw, c_header, fixed_law};
 pub use general::{
     AnyController, ControllerLaw, GeneralDiscrete, GeneralFile, SosTable, load_any_controller,
@@ -327,6 +328,9 @@ pub fn load_controller(src: &Source) -> Result<ControllerSpec> {
                 ));
             }
         }
+    }
+    if let Some(d) = &c.discrete {
+        pid_check::check(src, &c.pid, d)?;
     }
     Ok(ControllerSpec {
         source_name: src.name.clone(),

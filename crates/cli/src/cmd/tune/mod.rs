@@ -125,7 +125,7 @@ pub struct TuneArgs {
     /// notch-pi, irc-pi, ppf-pi: how many modes to treat, the lowest first (default 1).
     #[arg(long, default_value_t = 1)]
     pub modes: usize,
-    /// notch-pi, irc-pi, ppf-pi: the --frf records were taken with the amplifier in the
+    /// ms, notch-pi, irc-pi, ppf-pi: the --frf records were taken with the amplifier in the
     /// loop (default: without it, as thesis chapter 3 did, so the plant file's amplifier
     /// is multiplied in).
     #[arg(long)]
@@ -354,7 +354,15 @@ pub fn run(args: &TuneArgs) -> Result<()> {
         );
     }
     let frf = match (args.frf.first(), args.method) {
-        (Some(p), Method::Ms) => Some(read_frf(p)?),
+        (Some(p), Method::Ms) => {
+            let f = read_frf(p)?;
+            // The record taken without the amplifier (as the damping designers take it):
+            // the loop's plant is A P.
+            match (&lp.spec.amplifier, lp.rig.amplifier && !args.frf_with_amplifier) {
+                (Some(a), true) => Some(control::design::responses::times_amplifier(&f, a)?),
+                _ => Some(f),
+            }
+        }
         _ => None,
     };
     let d = design::design(args, &lp, frf.as_ref())?;

@@ -1,0 +1,79 @@
+//! Issue 13 small items: a PID file's `[discrete]` table must be the law of its `[pid]`
+//! (exit 2 naming the key otherwise), and `tune --method ms --frf` designs on the loop's
+//! plant `A P`, the amplifier multiplied into a record taken without it.
+
+use crate::common::{fails, ok, ok_json};
+use num_complex::Complex64;
+
+#[test]
+fn a_pid_file_whose_discrete_table_is_not_its_pid_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("zn.toml");
+    ok(&["tune", "-o", good.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&good).unwrap();
+    assert!(text.contains("[discrete]"), "{text}");
+    // The file as written runs.
+    ok(&["simulate", "--controller", good.to_str().unwrap()]);
+    // kp edited by hand, the table left: refused, the key and the remedy named.
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("kp = "))
+        .unwrap()
+        .to_string();
+    let edited = text.replacen(&line, "kp = 0.5", 1);
+    let bad = dir.path().join("edited.toml");
+    std::fs::write(&bad, edited).unwrap();
+    for cmd in ["simulate", "analyze"] {
+        let err = fails(&[cmd, "--controller", bad.to_str().unwrap()]);
+        assert!(
+            err.contains("edited.toml") && err.contains("discrete.num_z") && err.contains("[pid]"),
+            "{err}"
+        );
+    }
+}
+
+/// Thesis Eq 3.15 (actuator, V -> um) and Eq 5.2 (amplifier) at `f` Hz.
+fn thesis(f: f64) -> (Complex64, Complex64) {
+    let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+    let poly = |c: &[f64]| c.iter().fold(Complex64::new(0.0, 0.0), |a, &v| a * s + v);
+    let g = poly(&[-307.4, -5.294e7, -1.867e11, -3.105e16])
+        / poly(&[1.0, 1552.0, 2.953e9, 1.487e12, 6.37e17]);
+    let a = poly(&[1.374e9]) / poly(&[1.0, 51900.0, 1.374e9]);
+    (g, a)
+}
+
+#[test]
+fn tune_ms_from_an_frf_multiplies_the_amplifier_in() {
+    let dir = tempfile::tempdir().unwrap();
+    let (raw, with) = (dir.path().join("raw.csv"), dir.path().join("with.csv"));
+    let mut a = String::from("f_hz,re,im\n");
+    let mut b = a.clone();
+    for k in 0..300 {
+        let f = 10f64.powf(1.0 + 3.3 * k as f64 / 299.0);
+        // H = -1 (the thesis sensor's sign), as identify --frf-out writes H P.
+        let (g, amp) = thesis(f);
+        let (h, ha) = (-g, -g * amp);
+        a += &format!("{f:e},{:e},{:e}\n", h.re, h.im);
+        b += &format!("{f:e},{:e},{:e}\n", ha.re, ha.im);
+    }
+    std::fs::write(&raw, a).unwrap();
+    std::fs::write(&with, b).unwrap();
+    let design = |p: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["tune", "--method", "ms", "--frf", p.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        let j = ok_json(&args);
+        (
+            j["controller"]["kp"].as_f64().unwrap(),
+            j["controller"]["ki"].as_f64().unwrap(),
+        )
+    };
+    let (kp, ki) = design(&raw, &[]);
+    let (kp_a, ki_a) = design(&with, &["--frf-with-amplifier"]);
+    assert!(
+        (kp - kp_a).abs() <= 1e-6 * kp_a.abs() && (ki - ki_a).abs() <= 1e-6 * ki_a.abs(),
+        "raw x amplifier: kp {kp} ki {ki}; recorded with it: kp {kp_a} ki {ki_a}"
+    );
+    // Without the amplifier in the loop, the record is the loop's plant as it is.
+    let (_, ki_n) = design(&raw, &["--no-amplifier"]);
+    assert!((ki_n - ki).abs() > 1e-3 * ki.abs(), "{ki_n} {ki}");
+}
