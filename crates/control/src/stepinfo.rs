@@ -72,7 +72,10 @@ pub struct StepInfo {
     pub rise_time_s: Option<f64>,
     /// Time from the step to the upper rise limit (0-90 %), seconds.
     pub rise_time_0_s: Option<f64>,
-    /// Settling time, seconds; `None` if the response is still outside the band at the end.
+    /// Settling time, seconds; `None` when the response does not settle within the run:
+    /// still outside the band at the end, or back inside it only for the last
+    /// [`SETTLED_SHARE`] of the record after the step (a limit cycle that leaves the
+    /// band again and again, whose last exit is an accident of where the run stops).
     pub settling_time_s: Option<f64>,
     /// Settling band used, percent.
     pub settling_pct: f64,
@@ -110,6 +113,11 @@ fn crossing(t: &[f64], y: &[f64], level: f64, sign: f64, start: usize) -> Option
 pub(crate) fn non_negative(v: f64) -> f64 {
     if v > 0.0 { v } else { 0.0 }
 }
+
+/// The share of the record after the step that a response must spend inside the
+/// settling band at its end to count as settled (python-control's `step_info` takes the
+/// last exit whatever follows it; the settling time is its, when the run settles).
+pub const SETTLED_SHARE: f64 = 0.05;
 
 /// Step metrics of the response `y` sampled at times `t` (step applied at `t_step_s`,
 /// starting from `y0`, the value before the step).
@@ -171,7 +179,9 @@ pub fn step_info(
             } else {
                 1.0
             };
-            Some(t[k] + frac * (t[k + 1] - t[k]) - t_step_s)
+            let settle = t[k] + frac * (t[k + 1] - t[k]);
+            let (t0, t_end) = (t[0].min(t_step_s), t[t.len() - 1]);
+            (t_end - settle >= SETTLED_SHARE * (t_end - t0)).then_some(settle - t_step_s)
         }
     };
     let (mut peak, mut peak_k) = (0.0, 0);
@@ -265,6 +275,40 @@ mod tests {
         assert!((i.rise_time_0_s.unwrap() - 10f64.ln()).abs() < 1e-6);
         assert!((i.settling_time_s.unwrap() - 50f64.ln()).abs() < 1e-6);
         assert_eq!(i.overshoot_pct, 0.0);
+    }
+
+    #[test]
+    fn a_limit_cycle_outside_the_band_does_not_settle_within_the_run() {
+        // A 1 um step reached in about 0.5 ms, then a sustained +-35 nm ripple at 8 kHz
+        // around 1 um (the quantised notch-PI of docs/design.md) against a 2 % band:
+        // the last exit is within one ripple period of the end, not a settling time.
+        let t: Vec<f64> = (0..1500).map(|k| k as f64 * 20e-6).collect();
+        let ripple = |x: f64| 0.035 * (2.0 * std::f64::consts::PI * 8.1e3 * x).sin();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&x| 1.0 - (-x / 1e-4).exp() + ripple(x))
+            .collect();
+        let o = StepInfoOptions {
+            final_value: Some(1.0),
+            ..Default::default()
+        };
+        let info = step_info(&t, &y, 0.0, 0.0, &o).unwrap();
+        assert_eq!(info.settling_time_s, None, "{info:?}");
+        // The same with the ripple decaying: it settles, at the last exit
+        // (python-control's definition).
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&x| 1.0 - (-x / 1e-4).exp() + ripple(x) * (-x / 2e-3).exp())
+            .collect();
+        let info = step_info(&t, &y, 0.0, 0.0, &o).unwrap();
+        let last_out = t
+            .iter()
+            .zip(&y)
+            .filter(|(_, v)| (**v - 1.0).abs() > 0.02)
+            .map(|(x, _)| *x)
+            .fold(0.0, f64::max);
+        let ts = info.settling_time_s.unwrap();
+        assert!(ts >= last_out && ts <= last_out + 20e-6, "{ts} {last_out}");
     }
 
     #[test]

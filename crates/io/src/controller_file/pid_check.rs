@@ -59,7 +59,9 @@ pub(super) fn check(src: &Source, pid: &Pid, d: &DiscreteTable) -> Result<()> {
         }
     }
     for (key, got, w) in [("cr", &d.cr, &want.cr), ("cy", &d.cy, &want.cy)] {
-        let Some(got) = got else { continue };
+        let (Some(got), Some(w)) = (got, w) else {
+            continue;
+        };
         if let Some(f_hz) = response_differs(got, w, d.ts_s) {
             return Err(src.err_at(
                 "discrete",

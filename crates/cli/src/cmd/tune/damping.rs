@@ -171,11 +171,24 @@ fn table_text(rows: &[Judgement]) -> String {
                 c.margins.mt.value,
                 if c.margins.closed_loop.stable { "yes" } else { "NO" },
                 ms_or(st.and_then(|x| x.rise_time_s)),
-                ms_or(st.and_then(|x| x.settling_time_s)),
+                match st {
+                    Some(x) if x.settling_time_s.is_none() => "none".into(),
+                    _ => ms_or(st.and_then(|x| x.settling_time_s)),
+                },
                 st.map_or("-".into(), |x| format!("{:.1}", x.overshoot_pct)),
                 format!("{:.1}..{:.1}", c.step.u_min_v, c.step.u_max_v)
             ));
         }
+    }
+    if rows
+        .iter()
+        .flat_map(|j| &j.cases)
+        .any(|c| c.step.step.as_ref().is_some_and(|x| x.settling_time_s.is_none()))
+    {
+        s.push_str(&format!(
+            "  settle none: the step does not settle within the run (outside the 2 % band within its last {:.0} %)\n",
+            100.0 * control::stepinfo::SETTLED_SHARE
+        ));
     }
     s
 }
