@@ -17,7 +17,8 @@ use crate::loops::Cut;
 use crate::reference::Reference;
 use crate::sampled::general::{bandwidth_hz, sampled_margins_general};
 use crate::sampled::margins::SampledMargins;
-use crate::sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace, simulate};
+use crate::sampled::{Drive, LoopConfig, Quantizer, RunMetrics, Trace, simulate_with};
+use crate::stepinfo::StepInfoOptions;
 
 /// The rig a design is judged on.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,7 +121,14 @@ pub fn judge(
             amplitude_um: step_um,
             t0_s: 0.0,
         };
-        let (tr, step) = simulate(&cfg, &drive, &reference, duration_s)?;
+        // With converters, against the reference: a type-1 loop ends there, and the last
+        // sample of a limit cycle between DAC levels would move the band with where the
+        // run stops.
+        let opts = StepInfoOptions {
+            final_value: rig.converters.iter().any(Option::is_some).then_some(step_um),
+            ..Default::default()
+        };
+        let (tr, step) = simulate_with(&cfg, &drive, &reference, duration_s, &opts)?;
         if trace && alpha == 1.0 {
             model_trace = Some(tr);
         }

@@ -146,7 +146,10 @@ impl StepAcc {
             } else {
                 1.0
             };
-            Some(t0 + frac * (t1 - t0) - self.t_step)
+            let settle = t0 + frac * (t1 - t0);
+            // As step_info: back inside only for the run's last SETTLED_SHARE: unsettled.
+            (self.prev_t - settle >= crate::stepinfo::SETTLED_SHARE * (self.prev_t - self.t_step))
+                .then_some(settle - self.t_step)
         };
         let c = self.change.abs();
         Some(StepInfo {
