@@ -59,7 +59,14 @@ fn tune_ms_from_an_frf_multiplies_the_amplifier_in() {
     std::fs::write(&raw, a).unwrap();
     std::fs::write(&with, b).unwrap();
     let design = |p: &std::path::Path, extra: &[&str]| {
-        let mut args = vec!["tune", "--method", "ms", "--frf", p.to_str().unwrap(), "--json"];
+        let mut args = vec![
+            "tune",
+            "--method",
+            "ms",
+            "--frf",
+            p.to_str().unwrap(),
+            "--json",
+        ];
         args.extend_from_slice(extra);
         let j = ok_json(&args);
         (

@@ -51,10 +51,15 @@ fn main() {
             let mean = y.iter().sum::<f64>() / y.len() as f64;
             let (lo, hi) = y
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(*v), b.max(*v))
+                });
             let u = &tr.voltage_v[k0..];
             let toggles = u.windows(2).filter(|w| w[0] != w[1]).count();
-            let mut levels: Vec<i64> = u.iter().map(|v| (v / quant[0].unwrap().lsb).round() as i64).collect();
+            let mut levels: Vec<i64> = u
+                .iter()
+                .map(|v| (v / quant[0].unwrap().lsb).round() as i64)
+                .collect();
             levels.sort();
             levels.dedup();
             let st = j.cases[0].step.step.as_ref().unwrap();

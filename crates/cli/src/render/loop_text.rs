@@ -294,9 +294,10 @@ fn step_figures(i: &StepInfo) -> String {
         i.overshoot_pct,
         opt_s(i.rise_time_s, 1e3, "ms"),
         opt_s(i.rise_time_0_s, 1e3, "ms"),
-        i.settling_time_s.map_or("does not settle within the run".into(), |x| {
-            format!("{:.4} ms", x * 1e3)
-        }),
+        i.settling_time_s
+            .map_or("does not settle within the run".into(), |x| {
+                format!("{:.4} ms", x * 1e3)
+            }),
         i.settling_pct,
         i.final_value,
     )

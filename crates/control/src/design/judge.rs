@@ -125,7 +125,11 @@ pub fn judge(
         // sample of a limit cycle between DAC levels would move the band with where the
         // run stops.
         let opts = StepInfoOptions {
-            final_value: rig.converters.iter().any(Option::is_some).then_some(step_um),
+            final_value: rig
+                .converters
+                .iter()
+                .any(Option::is_some)
+                .then_some(step_um),
             ..Default::default()
         };
         let (tr, step) = simulate_with(&cfg, &drive, &reference, duration_s, &opts)?;

@@ -90,10 +90,12 @@ impl Shared {
             .map(|r| {
                 r.z.iter()
                     .map(|p| {
-                        *seen.entry((p.re.to_bits(), p.im.to_bits())).or_insert_with(|| {
-                            z.push(*p);
-                            z.len() - 1
-                        })
+                        *seen
+                            .entry((p.re.to_bits(), p.im.to_bits()))
+                            .or_insert_with(|| {
+                                z.push(*p);
+                                z.len() - 1
+                            })
                     })
                     .collect()
             })

@@ -227,9 +227,7 @@ fn hqr(w: &mut Work, out: &mut Vec<(f64, f64)>) -> Option<()> {
                     }
                 }
             }
-            if l >= nn - 1 {
-                break;
-            }
+            // A Francis step leaves l < nn - 1: iterate again.
         }
     }
     Some(())

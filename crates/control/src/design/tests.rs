@@ -131,7 +131,9 @@ fn spectral_radius_matches_the_general_eigenvalues() {
     let mut g = plant::signal::Rng::new(7);
     for n in 1..=18 {
         for _ in 0..20 {
-            let s: Vec<f64> = (0..n).map(|_| 10f64.powf(3.0 * g.uniform() - 1.5)).collect();
+            let s: Vec<f64> = (0..n)
+                .map(|_| 10f64.powf(3.0 * g.uniform() - 1.5))
+                .collect();
             let a = DMatrix::from_fn(n, n, |i, j| g.normal() * s[i] / s[j]);
             let exact = plant::linalg::eigenvalues(&a)
                 .unwrap()
@@ -139,7 +141,10 @@ fn spectral_radius_matches_the_general_eigenvalues() {
                 .map(|z| z.norm())
                 .fold(0.0, f64::max);
             let fast = super::spectral::spectral_radius(&a).unwrap();
-            assert!((fast - exact).abs() <= 1e-9 * exact.max(1.0), "{n}: {fast} {exact}");
+            assert!(
+                (fast - exact).abs() <= 1e-9 * exact.max(1.0),
+                "{n}: {fast} {exact}"
+            );
             let ev = super::spectral::eigenvalues_hqr(&a).unwrap();
             assert_eq!(ev.len(), n);
         }
@@ -151,7 +156,15 @@ fn spectral_radius_matches_the_general_eigenvalues() {
         for _ in 0..10 {
             let a = DMatrix::from_fn(n, n, |_, _| g.normal());
             let r0 = super::spectral::spectral_radius(&a).unwrap();
-            for target in [0.3, 0.99, 1.0 - 1e-6, rho - 1e-8, rho + 1e-8, 1.0 + 1e-6, 1.2] {
+            for target in [
+                0.3,
+                0.99,
+                1.0 - 1e-6,
+                rho - 1e-8,
+                rho + 1e-8,
+                1.0 + 1e-6,
+                1.2,
+            ] {
                 let b = &a * (target / r0);
                 let exact = plant::linalg::eigenvalues(&b)
                     .unwrap()

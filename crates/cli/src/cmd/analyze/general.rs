@@ -104,7 +104,10 @@ pub(super) fn run(
                 "  {} um step                   settling (2 %) {}, overshoot {:.2} %, voltage {:.1} .. {:.1} V\n",
                 args.common.step,
                 si.settling_time_s
-                    .map_or("does not settle within the run".into(), |t| format!("{:.3} ms", t * 1e3)),
+                    .map_or("does not settle within the run".into(), |t| format!(
+                        "{:.3} ms",
+                        t * 1e3
+                    )),
                 si.overshoot_pct,
                 run.u_min_v,
                 run.u_max_v

@@ -268,9 +268,10 @@ pub(super) fn print_report(s: &Setup, m: &RunMetrics, args: &SimulateArgs) {
         row("rise time (0-90 %)", ms(i.rise_time_0_s));
         row(
             &format!("settling time ({} %)", i.settling_pct),
-            i.settling_time_s.map_or("does not settle within the run".into(), |x| {
-                format!("{:.3} ms", x * 1e3)
-            }),
+            i.settling_time_s
+                .map_or("does not settle within the run".into(), |x| {
+                    format!("{:.3} ms", x * 1e3)
+                }),
         );
         row("overshoot", format!("{:.3} %", i.overshoot_pct));
         row("undershoot", format!("{:.3} %", i.undershoot_pct));

@@ -180,11 +180,12 @@ fn table_text(rows: &[Judgement]) -> String {
             ));
         }
     }
-    if rows
-        .iter()
-        .flat_map(|j| &j.cases)
-        .any(|c| c.step.step.as_ref().is_some_and(|x| x.settling_time_s.is_none()))
-    {
+    if rows.iter().flat_map(|j| &j.cases).any(|c| {
+        c.step
+            .step
+            .as_ref()
+            .is_some_and(|x| x.settling_time_s.is_none())
+    }) {
         s.push_str(&format!(
             "  settle none: the step does not settle within the run (outside the 2 % band within its last {:.0} %)\n",
             100.0 * control::stepinfo::SETTLED_SHARE

@@ -358,7 +358,10 @@ pub fn run(args: &TuneArgs) -> Result<()> {
             let f = read_frf(p)?;
             // The record taken without the amplifier (as the damping designers take it):
             // the loop's plant is A P.
-            match (&lp.spec.amplifier, lp.rig.amplifier && !args.frf_with_amplifier) {
+            match (
+                &lp.spec.amplifier,
+                lp.rig.amplifier && !args.frf_with_amplifier,
+            ) {
                 (Some(a), true) => Some(control::design::responses::times_amplifier(&f, a)?),
                 _ => Some(f),
             }
