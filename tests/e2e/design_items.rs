@@ -84,3 +84,22 @@ fn tune_ms_from_an_frf_multiplies_the_amplifier_in() {
     let (_, ki_n) = design(&raw, &["--no-amplifier"]);
     assert!((ki_n - ki).abs() > 1e-3 * ki.abs(), "{ki_n} {ki}");
 }
+
+#[test]
+fn with_the_converters_the_notch_design_that_settles_is_preferred() {
+    // docs/design.md: with the 16-bit DAC the one-notch design's step never settles (a
+    // one-LSB limit cycle rings the second mode, +-38 nm against the +-20 nm band); a
+    // second notch settles it in 0.703 ms: that design is the one reported.
+    let j = ok_json(&["tune", "--method", "notch-pi", "--quantization", "--json"]);
+    assert_eq!(j["treated_modes"], 2, "{}", j["preferred"]);
+    assert!(
+        j["preferred"].as_str().unwrap().contains("does not settle"),
+        "{}",
+        j["preferred"]
+    );
+    assert_eq!(j["design"]["status"]["status"], "met");
+    let model = &j["table"][0]["cases"][0];
+    let ts = model["step"]["step"]["settling_time_s"].as_f64().unwrap();
+    assert!(ts < 1e-3, "{model}");
+    assert!(model["bandwidth_hz"].as_f64().unwrap() >= 1100.0, "{model}");
+}

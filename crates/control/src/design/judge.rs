@@ -202,3 +202,11 @@ pub fn bode(c: &Controller, rig: &Rig) -> Result<Bode> {
     out.loop_phase_deg = plant::freq::unwrap_deg(&ph);
     Ok(out)
 }
+
+/// Whether the step on the first case (the model as it stands) settles within the run.
+pub fn settles(j: &Judgement) -> bool {
+    j.cases
+        .first()
+        .and_then(|c| c.step.step.as_ref())
+        .is_some_and(|s| s.settling_time_s.is_some())
+}

@@ -36,6 +36,10 @@ struct DampingJson<'a> {
     design: &'a DesignReport,
     binding: &'a [Binding],
     converters: &'static str,
+    /// How many modes the reported design treats.
+    treated_modes: usize,
+    /// Why the reported design treats more modes than asked (`--quantization`).
+    preferred: Option<String>,
     step_um: f64,
     table: &'a [Judgement],
     output: Option<String>,
@@ -280,16 +284,41 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         },
     };
     let opts = DesignOptions::default();
-    let b = basis(args, lp, &rig, &opts)?;
-    let r = design(m, &b.scales, &b.coarse, &b.dense, &opts)?;
-    let bind = binding(&r, &b.dense);
+    let mut b = basis(args, lp, &rig, &opts)?;
+    let mut r = design(m, &b.scales, &b.coarse, &b.dense, &opts)?;
     let alphas = [1.0, plan::SHIFTS[0], plan::SHIFTS[1]];
     let step = args.common.step;
     let plot = args.common.plot.is_some();
     let mut rows = Vec::new();
     let mut traces = Vec::new();
     let dur = args.common.duration.unwrap_or(0.01);
-    let (j, t) = judge::judge(m.name(), &r.controller, &rig, &alphas, step, dur, plot)?;
+    let (mut j, mut t) = judge::judge(m.name(), &r.controller, &rig, &alphas, step, dur, plot)?;
+    // With the converters, a design whose step does not settle (a one-LSB limit cycle
+    // ringing an untreated mode, docs/design.md) gives way to the same structure
+    // treating one more mode, when that meets the bounds and settles.
+    let mut preferred = None;
+    let n0 = b.scales.modes.len();
+    if args.common.quantization && m != DMethod::IrcPi && !judge::settles(&j) {
+        for n in (n0 + 1)..=b.modes.len().min(4) {
+            let sc = control::design::structures::Scales {
+                modes: b.modes[..n].to_vec(),
+                ..b.scales.clone()
+            };
+            let r2 = design(m, &sc, &b.coarse, &b.dense, &opts)?;
+            if r2.status != DesignStatus::Met {
+                continue;
+            }
+            let (j2, t2) = judge::judge(m.name(), &r2.controller, &rig, &alphas, step, dur, plot)?;
+            if judge::settles(&j2) {
+                preferred = Some(format!(
+                    "with {n0} treated mode(s) the quantised step does not settle within the run; treating {n} settles it: that design is reported"
+                ));
+                (r, j, t, b.scales) = (r2, j2, t2, sc);
+                break;
+            }
+        }
+    }
+    let bind = binding(&r, &b.dense);
     rows.push(j);
     traces.extend(t.map(|t| (m.name().to_string(), t)));
     for (name, c) in comparisons(lp)? {
@@ -342,6 +371,8 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             step_um: step,
             table: &rows,
             output: written.clone(),
+            treated_modes: b.scales.modes.len(),
+            preferred: preferred.clone(),
         };
         emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
@@ -355,6 +386,7 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             converters,
             rig.u_limits_v,
             written.as_deref(),
+            preferred.as_deref(),
         ))?;
     }
     if let Some(p) = &args.common.plot {
@@ -388,6 +420,7 @@ fn text(
     converters: &str,
     limits: (f64, f64),
     written: Option<&str>,
+    preferred: Option<&str>,
 ) -> String {
     let mut s = format!("piezoctl tune --method {}\n", m.name());
     s.push_str(&format!("  modes from {}:\n", b.modes_from));
@@ -402,7 +435,7 @@ fn text(
                 ", residue {:.4e} (um/V)(rad/s)^2, static {:.4} um/V, peak coherence {:.3}",
                 f.residue, f.static_gain, f.peak_coherence
             )),
-            if i < args.modes { " (treated)" } else { "" }
+            if i < b.scales.modes.len() { " (treated)" } else { "" }
         ));
     }
     for (f, p) in b.fits.iter().zip(&args.frf) {
@@ -428,6 +461,9 @@ fn text(
             .collect::<Vec<_>>()
             .join("; ")
     ));
+    if let Some(p) = preferred {
+        s.push_str(&format!("  note: {p}\n"));
+    }
     s.push_str("  parameters (start -> designed):\n");
     for ((n, v0), (_, v)) in r.start_parameters.iter().zip(&r.parameters) {
         s.push_str(&format!("    {n:<34} {v0:>14.6} -> {v:>14.6}\n"));
