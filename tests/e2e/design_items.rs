@@ -103,3 +103,56 @@ fn with_the_converters_the_notch_design_that_settles_is_preferred() {
     assert!(ts < 1e-3, "{model}");
     assert!(model["bandwidth_hz"].as_f64().unwrap() >= 1100.0, "{model}");
 }
+
+const NOTCH_PI: &str = r#"version = 1
+name = "notch-PI"
+[[tracking]]
+name = "notch 1"
+kind = "notch"
+f_hz = 2440.0
+zeta_zero = 0.015
+zeta_pole = 1.0
+[[tracking]]
+name = "PI"
+kind = "pid"
+kp = 2.0
+ki = 30000.0
+"#;
+
+#[test]
+fn the_integrators_pole_is_noted_once_where_it_helps() {
+    let d = tempfile::tempdir().unwrap();
+    let parts = d.path().join("parts.toml");
+    std::fs::write(&parts, NOTCH_PI).unwrap();
+    // The file with its [discrete] sections (the PI's integrator: z = 1 in Cr and Cy).
+    let file = d.path().join("notch_pi.toml");
+    ok(&["export", parts.to_str().unwrap(), "-o", file.to_str().unwrap()]);
+    let h = d.path().join("ctrl.h");
+    let out = ok(&["export", file.to_str().unwrap(), "-o", h.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.matches("z = 1").count(), 1, "{text}");
+    // Running it: nothing to say about a working integrator.
+    for cmd in ["simulate", "analyze"] {
+        let out = ok(&[cmd, "--controller", file.to_str().unwrap()]);
+        let all = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(!all.contains("pole at"), "{cmd}: {all}");
+    }
+}
+
+#[test]
+fn tune_help_shows_the_designers_and_the_readme_too() {
+    let help = String::from_utf8(ok(&["tune", "--help"]).stdout).unwrap();
+    let readme = std::fs::read_to_string(crate::common::root().join("README.md")).unwrap();
+    // Run by tests/e2e/help.rs (every example runs).
+    for e in [
+        "piezoctl tune --method notch-pi -o notch.toml",
+        "piezoctl tune --method irc-pi --quantization",
+    ] {
+        assert!(help.contains(e), "tune --help lacks `{e}`");
+        assert!(readme.contains(e), "README lacks `{e}`");
+    }
+}

@@ -85,7 +85,11 @@ Examples:
   Manual gains, the loop report only:
     piezoctl tune --method manual --kp 0.864 --ki 2894
   The PI of least predicted position noise at 30 Hz, with the trade-off curve drawn:
-    piezoctl tune --objective noise --min-bandwidth 30Hz --plot tradeoff.png"
+    piezoctl tune --objective noise --min-bandwidth 30Hz --plot tradeoff.png
+  A notch and a PI designed on the sampled loop (beside ZN-PI, ISE-PI and Ms), written:
+    piezoctl tune --method notch-pi -o notch.toml
+  Integral resonant control with an outer integral, judged with the 16-bit converters:
+    piezoctl tune --method irc-pi --quantization"
 );
 
 pub const ANALYZE: &str = examples!(

@@ -107,7 +107,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
                 f.max_coefficient_error, f.max_pole_shift, f.max_response_change
             );
         }
-        for w in &any.unstable_sections {
+        for w in any.unstable_sections.iter().chain(&any.integrator_note) {
             println!("  note: {w}");
         }
     }

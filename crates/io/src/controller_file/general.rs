@@ -187,9 +187,11 @@ pub struct AnyController {
     pub ts_s: Option<f64>,
     /// The PID file's own spec (for the PID-family commands).
     pub pid: Option<ControllerSpec>,
-    /// Sections with a pole on or outside the unit circle (allowed: an integrator's
-    /// `z = 1`), in words.
+    /// Sections with a pole on or outside the unit circle other than an integrator's
+    /// `z = 1`, in words.
     pub unstable_sections: Vec<String>,
+    /// The sections holding an integrator (`z = 1`), in one sentence; `None` without.
+    pub integrator_note: Option<String>,
 }
 
 impl AnyController {
@@ -237,6 +239,7 @@ pub fn load_any_controller(src: &Source) -> Result<AnyController> {
             ts_s: spec.discrete.as_ref().map(|d| d.ts_s),
             pid: Some(spec),
             unstable_sections: vec![],
+            integrator_note: None,
         });
     }
     let f: GeneralFile = parse_toml(&src.name, &src.text)?;
@@ -256,9 +259,10 @@ pub fn load_any_controller(src: &Source) -> Result<AnyController> {
     }
     let c = f.controller();
     let mut unstable = Vec::new();
+    let mut integrators = Vec::new();
     if let Some(d) = &f.discrete {
         sample_period(src, "discrete", "ts_s", d.ts_s)?;
-        check_sections(src, d, &c, &mut unstable)?;
+        check_sections(src, d, &c, &mut unstable, &mut integrators)?;
     } else {
         // Check the parts at a nominal 50 kHz (the sections are computed at the loop's
         // rate when the file is used).
@@ -273,6 +277,12 @@ pub fn load_any_controller(src: &Source) -> Result<AnyController> {
         ts_s: f.discrete.as_ref().map(|d| d.ts_s),
         pid: None,
         unstable_sections: unstable,
+        integrator_note: (!integrators.is_empty()).then(|| {
+            format!(
+                "an integrator (a pole at z = 1, kept exact in fixed point) in {}",
+                integrators.join(", ")
+            )
+        }),
     })
 }
 
@@ -283,6 +293,7 @@ fn check_sections(
     d: &GeneralDiscrete,
     c: &Controller,
     unstable: &mut Vec<String>,
+    integrators: &mut Vec<String>,
 ) -> Result<()> {
     let law = c
         .discretize(d.ts_s)
@@ -301,6 +312,20 @@ fn check_sections(
         let s = t.to_sos(d.ts_s);
         s.validate().map_err(|e| src.err_at("discrete", key, e))?;
         for (i, m) in s.unstable_sections() {
+            let one = control::controller::Sos {
+                sections: vec![s.sections[i - 1]],
+                ..s.clone()
+            };
+            // An integrator's z = 1 is the law working: said once, where it helps (export).
+            let integrator = one
+                .poles()
+                .iter()
+                .filter(|p| p.norm() >= 1.0 - 1e-12)
+                .all(|p| (p - 1.0).norm() <= 1e-9);
+            if integrator {
+                integrators.push(format!("{key} section {i}"));
+                continue;
+            }
             unstable.push(format!(
                 "{key} section {i} has a pole at |z| = {m:.6} (on or outside the unit circle)"
             ));

@@ -142,12 +142,11 @@ fn general_file_reads_back() {
     let c = load_any_controller(&Source::embedded("n.toml", &text)).unwrap();
     assert_eq!(c.law, ControllerLaw::General(notch_pi()));
     assert_eq!(c.ts_s, Some(2e-5));
-    // The PI's integrator: its section has a pole on the unit circle, reported.
-    assert!(
-        c.unstable_sections.iter().any(|w| w.contains("|z| = 1.0")),
-        "{:?}",
-        c.unstable_sections
-    );
+    // The PI's integrator: its sections' pole at z = 1, said once in one sentence, not
+    // as an unstable section.
+    assert!(c.unstable_sections.is_empty(), "{:?}", c.unstable_sections);
+    let note = c.integrator_note.as_deref().unwrap();
+    assert!(note.contains("z = 1") && note.contains("cr section") && note.contains("cy section"), "{note}");
     c.check_rate(2e-5, "--rate").unwrap();
     assert!(c.check_rate(1e-5, "--rate").is_err());
 }
