@@ -65,7 +65,7 @@ pub struct Figures {
 
 /// One part's discrete transfer function as `(num, den)` in descending powers of `z`
 /// (order at most two: the parts of the designers), or its realisation.
-enum PartTf {
+pub(super) enum PartTf {
     Poly([f64; 3], [f64; 3]),
     Ss(Ss),
 }
@@ -110,7 +110,7 @@ impl PartTf {
 
 /// `c0 z^2 + c1 z + c2` for real `c`, with `z^2` given.
 #[inline]
-fn quadratic(c: &[f64; 3], z: Complex64, z2: Complex64) -> Complex64 {
+pub(super) fn quadratic(c: &[f64; 3], z: Complex64, z2: Complex64) -> Complex64 {
     Complex64::new(
         c[0] * z2.re + c[1] * z.re + c[2],
         c[0] * z2.im + c[1] * z.im,
@@ -156,9 +156,9 @@ fn chain_tf(parts: &[Part], ts_s: f64) -> Result<Vec<PartTf>> {
 
 /// The law's parts at the loop period, ready to evaluate.
 pub struct FastLaw {
-    reference: Vec<PartTf>,
-    tracking: Vec<PartTf>,
-    inner: Option<(Vec<PartTf>, f64, f64, Placement)>,
+    pub(super) reference: Vec<PartTf>,
+    pub(super) tracking: Vec<PartTf>,
+    pub(super) inner: Option<(Vec<PartTf>, f64, f64, Placement)>,
 }
 
 impl FastLaw {
@@ -193,11 +193,23 @@ impl FastLaw {
         } else {
             Some(prod(&self.reference))
         };
+        let k = self.inner.as_ref().map(|(k, ..)| prod(k));
+        self.combine(t, f, k)
+    }
+
+    /// `(Cr, Cy)` from the chains' values: tracking `t`, reference `f` (`None`: no
+    /// reference parts), inner `k` (`None`: no inner loop).
+    #[inline]
+    pub(super) fn combine(
+        &self,
+        t: Complex64,
+        f: Option<Complex64>,
+        k: Option<Complex64>,
+    ) -> (Complex64, Complex64) {
         let tf = |x: Complex64| f.map_or(x, |f| x * f);
-        match &self.inner {
-            None => (tf(t), t),
-            Some((k, s, df, placement)) => {
-                let k = prod(k);
+        match (&self.inner, k) {
+            (None, _) | (_, None) => (tf(t), t),
+            (Some((_, s, df, placement)), Some(k)) => {
                 let den = 1.0 - s * k * df;
                 match placement {
                     // u = K (v + s y~): Cr = K T F / den, Cy = K (T - s) / den.

@@ -21,6 +21,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod batch;
 pub mod evaluate;
 pub mod judge;
 pub mod optimize;

@@ -73,12 +73,12 @@ struct Objective<'a> {
 /// The points of the coarse responses, each once (the shifted responses share the
 /// logarithmic base with the model's), so that the law is evaluated once per point.
 struct Shared {
-    /// The distinct `z`.
-    z: Vec<num_complex::Complex64>,
     /// Per response, the index in `z` of each of its points.
     index: Vec<Vec<usize>>,
     /// The law's `(Cr, Cy)` at each `z` (reused between evaluations).
     law: Vec<(num_complex::Complex64, num_complex::Complex64)>,
+    /// The points as arrays, for the law at all of them at once.
+    points: super::batch::Points,
 }
 
 impl Shared {
@@ -101,7 +101,12 @@ impl Shared {
             })
             .collect();
         let law = vec![Default::default(); z.len()];
-        Shared { z, index, law }
+        let points = super::batch::Points::new(&z);
+        Shared {
+            index,
+            law,
+            points,
+        }
     }
 }
 
@@ -118,9 +123,7 @@ impl Objective<'_> {
         let mut bw = f64::INFINITY;
         let mut pen = 0.0;
         let sh = &mut self.shared;
-        for (v, z) in sh.law.iter_mut().zip(&sh.z) {
-            *v = law.eval(*z);
-        }
+        sh.points.eval(&law, &mut sh.law);
         for (r, index) in self.coarse.iter().zip(&sh.index) {
             let (b, short) = objective_with(r, |i| sh.law[index[i]]);
             if is_nominal(r) {

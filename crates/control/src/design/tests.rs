@@ -195,3 +195,31 @@ fn spectral_radius_matches_the_general_eigenvalues() {
         }
     }
 }
+
+#[test]
+fn the_batch_law_is_the_pointwise_law_bit_for_bit() {
+    let mut sc = scales();
+    sc.modes.push(ModeTarget {
+        f_hz: 8297.7,
+        damping: 0.0105,
+    });
+    let z: Vec<Complex64> = (1..300)
+        .map(|k| Complex64::from_polar(1.0, std::f64::consts::PI * k as f64 / 300.0))
+        .collect();
+    let mut pts = super::batch::Points::new(&z);
+    for n in [1, 2] {
+        let s = Scales {
+            modes: sc.modes[..n].to_vec(),
+            ..sc.clone()
+        };
+        for m in [Method::NotchPi, Method::IrcPi, Method::PpfPi] {
+            let x: Vec<f64> = start(m, &s).iter().map(|v| v + 0.1).collect();
+            let law = FastLaw::new(&controller(m, &s, &x), 20e-6).unwrap();
+            let mut out = vec![Default::default(); z.len()];
+            pts.eval(&law, &mut out);
+            for (o, z) in out.iter().zip(&z) {
+                assert_eq!(*o, law.eval(*z), "{m:?} {n} at {z}");
+            }
+        }
+    }
+}
