@@ -48,5 +48,10 @@ if len(sys.argv) > 1:
         for a, b in (("overshoot_pct", "Overshoot"), ("peak", "Peak"), ("final_value", "SteadyStateValue")):
             assert abs(got[a] - want[b]) <= 2e-5 * abs(want[b]), (a, got[a], want[b])
         for a, b in (("rise_time_s", "RiseTime"), ("settling_time_s", "SettlingTime"), ("peak_time_s", "PeakTime")):
+            if a == "settling_time_s" and got[a] is None:
+                # piezoctl: "does not settle within the run" where python-control's last
+                # band exit lies in the run's last 5 % (control::stepinfo::SETTLED_SHARE).
+                assert want[b] >= 0.95 * dur - dt, (a, got[a], want[b])
+                continue
             assert abs(got[a] - want[b]) <= dt * (1 + 1e-9), (a, got[a], want[b])
     print("piezoctl agrees with python-control step_info")

@@ -9,7 +9,7 @@ use num_complex::Complex64;
 fn a_pid_file_whose_discrete_table_is_not_its_pid_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("zn.toml");
-    ok(&["tune", "-o", good.to_str().unwrap()]);
+    ok(&["tune", "--method", "zn", "-o", good.to_str().unwrap()]);
     let text = std::fs::read_to_string(&good).unwrap();
     assert!(text.contains("[discrete]"), "{text}");
     // The file as written runs.

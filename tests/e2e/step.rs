@@ -46,7 +46,9 @@ fn p_only_step_metrics_are_step_infos() {
     assert!((num(d, "peak_time_s") - 0.00022).abs() < 1e-12, "{d}");
     let ts = 20e-6;
     assert!((num(d, "rise_time_s") - 6e-5).abs() <= ts, "{d}");
-    assert!((num(d, "settling_time_s") - 0.00498).abs() <= ts, "{d}");
+    // python-control's last exit is 4.98 ms of this 4.98 ms run (tests/crosscheck/
+    // step_info.py): the run does not settle within it (stepinfo::SETTLED_SHARE).
+    assert!(d["settling_time_s"].is_null(), "{d}");
     let c = &st["continuous"];
     assert!(rel(num(c, "overshoot_pct"), 75.8089687420133) < 1e-6, "{c}");
     assert!(
@@ -55,7 +57,7 @@ fn p_only_step_metrics_are_step_infos() {
     );
     let dt = 5e-3 / 40_000.0;
     assert!((num(c, "rise_time_s") - 8.95e-5).abs() <= dt, "{c}");
-    assert!((num(c, "settling_time_s") - 0.004998).abs() <= dt, "{c}");
+    assert!(c["settling_time_s"].is_null(), "{c}");
     // The text says the same, and against what; the tracking error stays separate.
     let t = ok_text(&["tune", "--method", "manual", "--kp", "0.96", "--ki", "0"]);
     assert!(t.contains("overshoot 75.809 %, rise 0.0895 ms"), "{t}");

@@ -264,6 +264,8 @@ fn ms_design_respects_the_bounds_from_the_model_and_from_data() {
         "ms",
         "--frf",
         path.to_str().unwrap(),
+        // The response above is A G H: taken with the amplifier.
+        "--frf-with-amplifier",
         "--json",
     ]);
     let r = &v["ms"];
