@@ -126,7 +126,12 @@ fn the_integrators_pole_is_noted_once_where_it_helps() {
     std::fs::write(&parts, NOTCH_PI).unwrap();
     // The file with its [discrete] sections (the PI's integrator: z = 1 in Cr and Cy).
     let file = d.path().join("notch_pi.toml");
-    ok(&["export", parts.to_str().unwrap(), "-o", file.to_str().unwrap()]);
+    ok(&[
+        "export",
+        parts.to_str().unwrap(),
+        "-o",
+        file.to_str().unwrap(),
+    ]);
     let h = d.path().join("ctrl.h");
     let out = ok(&["export", file.to_str().unwrap(), "-o", h.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&out.stdout);

@@ -102,11 +102,7 @@ impl Shared {
             .collect();
         let law = vec![Default::default(); z.len()];
         let points = super::batch::Points::new(&z);
-        Shared {
-            index,
-            law,
-            points,
-        }
+        Shared { index, law, points }
     }
 }
 

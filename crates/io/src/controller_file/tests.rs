@@ -146,7 +146,10 @@ fn general_file_reads_back() {
     // as an unstable section.
     assert!(c.unstable_sections.is_empty(), "{:?}", c.unstable_sections);
     let note = c.integrator_note.as_deref().unwrap();
-    assert!(note.contains("z = 1") && note.contains("cr section") && note.contains("cy section"), "{note}");
+    assert!(
+        note.contains("z = 1") && note.contains("cr section") && note.contains("cy section"),
+        "{note}"
+    );
     c.check_rate(2e-5, "--rate").unwrap();
     assert!(c.check_rate(1e-5, "--rate").is_err());
 }

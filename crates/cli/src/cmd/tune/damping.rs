@@ -10,7 +10,7 @@ use control::controller::Controller;
 use control::design::judge::{self, Judgement, Rig};
 use control::design::optimize::{Binding, binding};
 use control::design::responses::ModalModel;
-use control::design::structures::{Method as DMethod, ModeTarget};
+use control::design::structures::{Method as DMethod, ModeTarget, Scales};
 use control::design::{DesignOptions, DesignReport, DesignStatus, design, plan};
 use control::sampled::Trace;
 use control::tuning::ms::{self, MsOptions};
@@ -255,6 +255,40 @@ fn draw(path: &Path, c: &Controller, rig: &Rig, traces: &[(String, Trace)]) -> R
     plot::draw(path, &[mag, ph, step, volt])
 }
 
+/// A design the quantised step settles with: `m` treating one more mode than `b`'s
+/// scales, then two, ... (up to every lightly damped mode, at most 4), the first that
+/// meets the bounds and whose step settles (docs/design.md: a one-LSB limit cycle rings
+/// an untreated mode), with why it is preferred.
+#[allow(clippy::type_complexity)]
+fn more_modes(
+    m: DMethod,
+    b: &Basis,
+    opts: &DesignOptions,
+    rig: &Rig,
+    alphas: &[f64],
+    (step, dur, plot): (f64, f64, bool),
+) -> Result<Option<(DesignReport, Judgement, Option<Trace>, Scales, String)>> {
+    let n0 = b.scales.modes.len();
+    for n in (n0 + 1)..=b.modes.len().min(4) {
+        let sc = Scales {
+            modes: b.modes[..n].to_vec(),
+            ..b.scales.clone()
+        };
+        let r = design(m, &sc, &b.coarse, &b.dense, opts)?;
+        if r.status != DesignStatus::Met {
+            continue;
+        }
+        let (j, t) = judge::judge(m.name(), &r.controller, rig, alphas, step, dur, plot)?;
+        if judge::settles(&j) {
+            let why = format!(
+                "with {n0} treated mode(s) the quantised step does not settle within the run; treating {n} settles it: that design is reported"
+            );
+            return Ok(Some((r, j, t, sc, why)));
+        }
+    }
+    Ok(None)
+}
+
 /// Run a damping design.
 pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     let m = match args.method {
@@ -293,29 +327,14 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     let mut traces = Vec::new();
     let dur = args.common.duration.unwrap_or(0.01);
     let (mut j, mut t) = judge::judge(m.name(), &r.controller, &rig, &alphas, step, dur, plot)?;
-    // With the converters, a design whose step does not settle (a one-LSB limit cycle
-    // ringing an untreated mode, docs/design.md) gives way to the same structure
-    // treating one more mode, when that meets the bounds and settles.
+    // With the converters, a design whose step does not settle gives way to the same
+    // structure treating one more mode, when that meets the bounds and settles.
     let mut preferred = None;
-    let n0 = b.scales.modes.len();
     if args.common.quantization && m != DMethod::IrcPi && !judge::settles(&j) {
-        for n in (n0 + 1)..=b.modes.len().min(4) {
-            let sc = control::design::structures::Scales {
-                modes: b.modes[..n].to_vec(),
-                ..b.scales.clone()
-            };
-            let r2 = design(m, &sc, &b.coarse, &b.dense, &opts)?;
-            if r2.status != DesignStatus::Met {
-                continue;
-            }
-            let (j2, t2) = judge::judge(m.name(), &r2.controller, &rig, &alphas, step, dur, plot)?;
-            if judge::settles(&j2) {
-                preferred = Some(format!(
-                    "with {n0} treated mode(s) the quantised step does not settle within the run; treating {n} settles it: that design is reported"
-                ));
-                (r, j, t, b.scales) = (r2, j2, t2, sc);
-                break;
-            }
+        if let Some((r2, j2, t2, sc, why)) =
+            more_modes(m, &b, &opts, &rig, &alphas, (step, dur, plot))?
+        {
+            (r, j, t, b.scales, preferred) = (r2, j2, t2, sc, Some(why));
         }
     }
     let bind = binding(&r, &b.dense);
@@ -435,7 +454,11 @@ fn text(
                 ", residue {:.4e} (um/V)(rad/s)^2, static {:.4} um/V, peak coherence {:.3}",
                 f.residue, f.static_gain, f.peak_coherence
             )),
-            if i < b.scales.modes.len() { " (treated)" } else { "" }
+            if i < b.scales.modes.len() {
+                " (treated)"
+            } else {
+                ""
+            }
         ));
     }
     for (f, p) in b.fits.iter().zip(&args.frf) {
