@@ -21,12 +21,14 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod batch;
 pub mod evaluate;
 pub mod judge;
 pub mod optimize;
 pub mod perturb;
 pub mod plan;
 pub mod responses;
+pub mod spectral;
 pub mod structures;
 
 #[cfg(test)]

@@ -10,7 +10,7 @@ use control::controller::Controller;
 use control::design::judge::{self, Judgement, Rig};
 use control::design::optimize::{Binding, binding};
 use control::design::responses::ModalModel;
-use control::design::structures::{Method as DMethod, ModeTarget};
+use control::design::structures::{Method as DMethod, ModeTarget, Scales};
 use control::design::{DesignOptions, DesignReport, DesignStatus, design, plan};
 use control::sampled::Trace;
 use control::tuning::ms::{self, MsOptions};
@@ -36,6 +36,10 @@ struct DampingJson<'a> {
     design: &'a DesignReport,
     binding: &'a [Binding],
     converters: &'static str,
+    /// How many modes the reported design treats.
+    treated_modes: usize,
+    /// Why the reported design treats more modes than asked (`--quantization`).
+    preferred: Option<String>,
     step_um: f64,
     table: &'a [Judgement],
     output: Option<String>,
@@ -171,11 +175,25 @@ fn table_text(rows: &[Judgement]) -> String {
                 c.margins.mt.value,
                 if c.margins.closed_loop.stable { "yes" } else { "NO" },
                 ms_or(st.and_then(|x| x.rise_time_s)),
-                ms_or(st.and_then(|x| x.settling_time_s)),
+                match st {
+                    Some(x) if x.settling_time_s.is_none() => "none".into(),
+                    _ => ms_or(st.and_then(|x| x.settling_time_s)),
+                },
                 st.map_or("-".into(), |x| format!("{:.1}", x.overshoot_pct)),
                 format!("{:.1}..{:.1}", c.step.u_min_v, c.step.u_max_v)
             ));
         }
+    }
+    if rows.iter().flat_map(|j| &j.cases).any(|c| {
+        c.step
+            .step
+            .as_ref()
+            .is_some_and(|x| x.settling_time_s.is_none())
+    }) {
+        s.push_str(&format!(
+            "  settle none: the step does not settle within the run (outside the 2 % band within its last {:.0} %)\n",
+            100.0 * control::stepinfo::SETTLED_SHARE
+        ));
     }
     s
 }
@@ -237,6 +255,40 @@ fn draw(path: &Path, c: &Controller, rig: &Rig, traces: &[(String, Trace)]) -> R
     plot::draw(path, &[mag, ph, step, volt])
 }
 
+/// A design the quantised step settles with: `m` treating one more mode than `b`'s
+/// scales, then two, ... (up to every lightly damped mode, at most 4), the first that
+/// meets the bounds and whose step settles (docs/design.md: a one-LSB limit cycle rings
+/// an untreated mode), with why it is preferred.
+#[allow(clippy::type_complexity)]
+fn more_modes(
+    m: DMethod,
+    b: &Basis,
+    opts: &DesignOptions,
+    rig: &Rig,
+    alphas: &[f64],
+    (step, dur, plot): (f64, f64, bool),
+) -> Result<Option<(DesignReport, Judgement, Option<Trace>, Scales, String)>> {
+    let n0 = b.scales.modes.len();
+    for n in (n0 + 1)..=b.modes.len().min(4) {
+        let sc = Scales {
+            modes: b.modes[..n].to_vec(),
+            ..b.scales.clone()
+        };
+        let r = design(m, &sc, &b.coarse, &b.dense, opts)?;
+        if r.status != DesignStatus::Met {
+            continue;
+        }
+        let (j, t) = judge::judge(m.name(), &r.controller, rig, alphas, step, dur, plot)?;
+        if judge::settles(&j) {
+            let why = format!(
+                "with {n0} treated mode(s) the quantised step does not settle within the run; treating {n} settles it: that design is reported"
+            );
+            return Ok(Some((r, j, t, sc, why)));
+        }
+    }
+    Ok(None)
+}
+
 /// Run a damping design.
 pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     let m = match args.method {
@@ -266,16 +318,26 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         },
     };
     let opts = DesignOptions::default();
-    let b = basis(args, lp, &rig, &opts)?;
-    let r = design(m, &b.scales, &b.coarse, &b.dense, &opts)?;
-    let bind = binding(&r, &b.dense);
+    let mut b = basis(args, lp, &rig, &opts)?;
+    let mut r = design(m, &b.scales, &b.coarse, &b.dense, &opts)?;
     let alphas = [1.0, plan::SHIFTS[0], plan::SHIFTS[1]];
     let step = args.common.step;
     let plot = args.common.plot.is_some();
     let mut rows = Vec::new();
     let mut traces = Vec::new();
     let dur = args.common.duration.unwrap_or(0.01);
-    let (j, t) = judge::judge(m.name(), &r.controller, &rig, &alphas, step, dur, plot)?;
+    let (mut j, mut t) = judge::judge(m.name(), &r.controller, &rig, &alphas, step, dur, plot)?;
+    // With the converters, a design whose step does not settle gives way to the same
+    // structure treating one more mode, when that meets the bounds and settles.
+    let mut preferred = None;
+    if args.common.quantization && m != DMethod::IrcPi && !judge::settles(&j) {
+        if let Some((r2, j2, t2, sc, why)) =
+            more_modes(m, &b, &opts, &rig, &alphas, (step, dur, plot))?
+        {
+            (r, j, t, b.scales, preferred) = (r2, j2, t2, sc, Some(why));
+        }
+    }
+    let bind = binding(&r, &b.dense);
     rows.push(j);
     traces.extend(t.map(|t| (m.name().to_string(), t)));
     for (name, c) in comparisons(lp)? {
@@ -328,6 +390,8 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             step_um: step,
             table: &rows,
             output: written.clone(),
+            treated_modes: b.scales.modes.len(),
+            preferred: preferred.clone(),
         };
         emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
@@ -341,6 +405,7 @@ pub(super) fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             converters,
             rig.u_limits_v,
             written.as_deref(),
+            preferred.as_deref(),
         ))?;
     }
     if let Some(p) = &args.common.plot {
@@ -374,6 +439,7 @@ fn text(
     converters: &str,
     limits: (f64, f64),
     written: Option<&str>,
+    preferred: Option<&str>,
 ) -> String {
     let mut s = format!("piezoctl tune --method {}\n", m.name());
     s.push_str(&format!("  modes from {}:\n", b.modes_from));
@@ -388,7 +454,11 @@ fn text(
                 ", residue {:.4e} (um/V)(rad/s)^2, static {:.4} um/V, peak coherence {:.3}",
                 f.residue, f.static_gain, f.peak_coherence
             )),
-            if i < args.modes { " (treated)" } else { "" }
+            if i < b.scales.modes.len() {
+                " (treated)"
+            } else {
+                ""
+            }
         ));
     }
     for (f, p) in b.fits.iter().zip(&args.frf) {
@@ -414,6 +484,9 @@ fn text(
             .collect::<Vec<_>>()
             .join("; ")
     ));
+    if let Some(p) = preferred {
+        s.push_str(&format!("  note: {p}\n"));
+    }
     s.push_str("  parameters (start -> designed):\n");
     for ((n, v0), (_, v)) in r.start_parameters.iter().zip(&r.parameters) {
         s.push_str(&format!("    {n:<34} {v0:>14.6} -> {v:>14.6}\n"));
