@@ -24,6 +24,7 @@ use crate::pid::Pid;
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
 
+mod blocked;
 mod discrete_plant;
 mod fast;
 pub mod general;
@@ -31,6 +32,7 @@ pub mod margins;
 mod metrics;
 mod quantizer;
 mod status;
+mod trace;
 
 use discrete_plant::FastPlant;
 use fast::fast_closed_loop;
@@ -454,8 +456,11 @@ fn run_once(
             fast = FastPlant::new(&cfg.plant, h)?;
         }
     }
-    let (tr, acc, saturated, diverged) =
-        general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep);
+    let blocked = (allow_fast && blocked::applies(cfg, &fast))
+        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, keep))
+        .flatten();
+    let (tr, acc, saturated, diverged) = blocked
+        .unwrap_or_else(|| general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep));
     let mut metrics = acc.finish(saturated, n_ctrl);
     if let Some(d) = diverged {
         metrics.status = RunStatus::Diverged(d);
@@ -557,31 +562,6 @@ fn general_loop(
         w_prev = w;
     }
     (tr, acc, saturated, diverged)
-}
-
-impl Trace {
-    fn with_capacity(n: usize) -> Trace {
-        Trace {
-            t_s: Vec::with_capacity(n),
-            reference_um: Vec::with_capacity(n),
-            position_um: Vec::with_capacity(n),
-            measured_um: Vec::with_capacity(n),
-            voltage_v: Vec::with_capacity(n),
-            command_v: Vec::with_capacity(n),
-            error_um: Vec::with_capacity(n),
-        }
-    }
-
-    #[inline(always)]
-    fn push(&mut self, t: f64, r: f64, pos: f64, meas: f64, u: f64, command: f64) {
-        self.t_s.push(t);
-        self.reference_um.push(r);
-        self.position_um.push(pos);
-        self.measured_um.push(meas);
-        self.voltage_v.push(u);
-        self.command_v.push(command);
-        self.error_um.push(r - pos);
-    }
 }
 
 /// `x` limited to `[lo, hi]` (lo <= hi checked once, outside the loop).

@@ -58,3 +58,142 @@ impl Quantizer {
         (a, b)
     }
 }
+
+/// [`Quantizer::apply`] for the loop, bit for bit, without its division and without a
+/// call to libm's `round` (no SSE4.1 in the baseline target): `x / lsb` is taken as
+/// `x * (1 / lsb)` and rounded half away from zero by adding and taking away 2^52,
+/// unless the product is within `2^-51` of its magnitude from a half-integer, where
+/// the two quotients could round differently; there (and for magnitudes from 2^52,
+/// infinities and NaN) the exact `apply` runs.
+///
+/// Why it is exact: with `u = 2^-53`, `fl(x / lsb) = Q (1 + e0)` and
+/// `fl(x fl(1 / lsb)) = Q (1 + e1) (1 + e2)` with `|e_i| <= u`, so the two quotients are
+/// within `3.01 u |q|` < `2^-51 |q|` of each other. `round` is monotone and only steps at
+/// half-integers; when none lies within `2^-51 |q|` of `q`, both round alike. The sign
+/// of the result is the quotient's, as `round` keeps it (`-0.3` gives `-0`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct FastQuantizer {
+    q: Quantizer,
+    inv: f64,
+    /// `1 / lsb` is a normal number (the error bound above holds).
+    usable: bool,
+}
+
+/// 2^52: from here on every f64 is an integer.
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+
+impl FastQuantizer {
+    pub(super) fn new(q: Quantizer) -> FastQuantizer {
+        let inv = 1.0 / q.lsb;
+        FastQuantizer {
+            q,
+            inv,
+            usable: inv.is_normal() && q.lsb.is_normal(),
+        }
+    }
+
+    /// `self.q.apply(x)`, bit for bit.
+    #[inline(always)]
+    pub(super) fn apply(&self, x: f64) -> f64 {
+        let q = x * self.inv;
+        let a = q.abs();
+        // The integer nearest `a` (ties to even; the ties are sent to `apply` below).
+        let r = (a + TWO_52) - TWO_52;
+        let gap = 0.5 - (a - r).abs();
+        if self.usable && a < TWO_52 && gap > a * (1.0 / TWO_52 * 2.0) {
+            (r.copysign(q) * self.q.lsb).clamp(self.q.min, self.q.max)
+        } else {
+            self.exact(x)
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn exact(&self, x: f64) -> f64 {
+        self.q.apply(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plant::signal::Rng;
+
+    fn same(f: &FastQuantizer, x: f64) {
+        let (a, b) = (f.apply(x), f.q.apply(x));
+        assert!(
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            "x {x:e} ({:#x}), lsb {:e}: {a:e} vs {b:e}",
+            x.to_bits(),
+            f.q.lsb
+        );
+    }
+
+    #[test]
+    fn the_fast_quantiser_is_apply_bit_for_bit() {
+        // The thesis rig's three converters, odd steps, a power of two, a negative step,
+        // and steps whose reciprocal is not normal.
+        let mut qs = vec![
+            Quantizer::bits(16, -10_000.0, 10_000.0).unwrap(),
+            Quantizer::bits(16, -20.0, 20.0).unwrap(),
+            Quantizer {
+                lsb: 0.008,
+                min: -16.0,
+                max: 16.0,
+            },
+            Quantizer::bits(3, -1.0, 1.0).unwrap(),
+            Quantizer::bits(32, -1e-3, 7e-3).unwrap(),
+        ];
+        for lsb in [0.1, 0.3, 1.0 / 3.0, 0.25, 1.0, 7.0, 1e-300, 1e300, -0.5, 5e-324] {
+            qs.push(Quantizer {
+                lsb,
+                min: -1e308,
+                max: 1e308,
+            });
+        }
+        let mut rng = Rng::new(11);
+        for q in qs {
+            let f = FastQuantizer::new(q);
+            let lsb = q.lsb;
+            for x in [
+                0.0,
+                -0.0,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NAN,
+                f64::MIN_POSITIVE,
+                -f64::MIN_POSITIVE,
+                5e-324,
+                -5e-324,
+                f64::MAX,
+                f64::MIN,
+                TWO_52,
+                -TWO_52,
+                TWO_52 - 0.5,
+                TWO_52 * lsb,
+            ] {
+                same(&f, x);
+            }
+            for _ in 0..20_000 {
+                // Near half-integers and integers of the quotient (ties and their
+                // neighbours), at every scale, and plain random values.
+                let k = (rng.uniform() * 2.0 - 1.0) * 10f64.powi((rng.uniform() * 18.0) as i32);
+                let base = (k.trunc() + 0.5) * lsb;
+                let mut x = base;
+                for _ in 0..4 {
+                    same(&f, x);
+                    same(&f, -x);
+                    x = f64::from_bits(x.to_bits().wrapping_add(1));
+                }
+                let mut x = base;
+                for _ in 0..4 {
+                    same(&f, x);
+                    x = f64::from_bits(x.to_bits().wrapping_sub(1));
+                }
+                same(&f, k.trunc() * lsb);
+                same(&f, k * lsb);
+                same(&f, f64::from_bits(rng.next_u64()));
+            }
+        }
+    }
+}

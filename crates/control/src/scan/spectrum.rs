@@ -12,7 +12,6 @@ pub struct Spectrum {
     inv: Arc<dyn Fft<f64>>,
     scratch: Vec<Complex64>,
     buf: Vec<Complex64>,
-    out: Vec<Complex64>,
 }
 
 impl Spectrum {
@@ -30,7 +29,6 @@ impl Spectrum {
             inv,
             scratch: vec![Complex64::new(0.0, 0.0); len],
             buf: Vec::new(),
-            out: Vec::new(),
         }
     }
 
@@ -64,6 +62,10 @@ impl Spectrum {
     /// `y = IDFT(g(k, A_k, B_k))` for the DFTs `A`, `B` of two real signals, in place in
     /// `a`: one forward transform of `a + j b`, one inverse, no allocation after the first
     /// call. `g` must keep the spectrum Hermitian (a real-coefficient filter does).
+    ///
+    /// Bins `k` and `n - k` are split and mapped together in place (no second buffer, no
+    /// division for the index), with the same arithmetic per bin as
+    /// `A_k = (Z_k + conj Z_{n-k}) / 2`, `B_k = -j (Z_k - conj Z_{n-k}) / 2`.
     pub fn map_pair(
         &mut self,
         a: &mut [f64],
@@ -76,16 +78,29 @@ impl Spectrum {
             .extend(a.iter().zip(b).map(|(&x, &y)| Complex64::new(x, y)));
         self.fwd
             .process_with_scratch(&mut self.buf, &mut self.scratch);
-        self.out.clear();
-        self.out.extend((0..n).map(|k| {
-            let zk = self.buf[k];
-            let zc = self.buf[(n - k) % n].conj();
-            g(k, 0.5 * (zk + zc), Complex64::new(0.0, -0.5) * (zk - zc))
-        }));
+        let split = |zk: Complex64, zc: Complex64| {
+            (0.5 * (zk + zc), Complex64::new(0.0, -0.5) * (zk - zc))
+        };
+        let z = &mut self.buf;
+        let (a0, b0) = split(z[0], z[0].conj());
+        z[0] = g(0, a0, b0);
+        for k in 1..n.div_ceil(2) {
+            let j = n - k;
+            let (zk, zj) = (z[k], z[j]);
+            let (ak, bk) = split(zk, zj.conj());
+            let (aj, bj) = split(zj, zk.conj());
+            z[k] = g(k, ak, bk);
+            z[j] = g(j, aj, bj);
+        }
+        if n % 2 == 0 {
+            let m = n / 2;
+            let (am, bm) = split(z[m], z[m].conj());
+            z[m] = g(m, am, bm);
+        }
         self.inv
-            .process_with_scratch(&mut self.out, &mut self.scratch);
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
         let s = 1.0 / n as f64;
-        for (x, v) in a.iter_mut().zip(&self.out) {
+        for (x, v) in a.iter_mut().zip(&self.buf) {
             *x = v.re * s;
         }
     }
@@ -137,5 +152,26 @@ mod tests {
         }
         assert_eq!(bin_hz(3, 12, 0.5), 0.5);
         assert_eq!(bin_hz(9, 12, 0.5), -0.5);
+    }
+
+    #[test]
+    fn map_pair_is_the_split_map_and_inverse_bit_for_bit() {
+        // The two-buffer form it replaced: split by `forward_pair`, map, `inverse`.
+        for n in [2usize, 3, 12, 13, 1024, 4099] {
+            let a: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.01).collect();
+            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 1.1).cos() * 1e-3).collect();
+            let l: Vec<Complex64> = (0..n)
+                .map(|k| Complex64::from_polar(0.5 + k as f64 * 1e-3, bin_hz(k, n, 1.0)))
+                .collect();
+            let g = |k: usize, x: Complex64, y: Complex64| 0.9 * (x + l[k] * y);
+            let mut sp = Spectrum::new(n);
+            let (fa, fb) = sp.forward_pair(&a, &b);
+            let mut z: Vec<Complex64> = (0..n).map(|k| g(k, fa[k], fb[k])).collect();
+            let want = sp.inverse(&mut z);
+            let mut got = a.clone();
+            sp.map_pair(&mut got, &b, g);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "n {n}");
+        }
     }
 }
