@@ -5,7 +5,8 @@
 //!
 //! The signals that do not depend on the loop (the reference, the disturbance's sine,
 //! the filtered sensor noise from the seeded stream, the feedforward) are computed first
-//! for a block of samples, in the same order and with the same arithmetic; the loop over
+//! for a block of samples, in the same order and with the same arithmetic (the sine and
+//! the noise by [`super::inputs`], on a second thread for a long run); the loop over
 //! the block then has no call in it (libm's `sin`, `ln` and `round`, and the reference's
 //! `at`, made the compiler spill every register around them at each sample), the
 //! plant's blocks are a fixed number of local arrays, the quantisers divide by a
@@ -17,10 +18,12 @@
 use plant::signal::{Iir, Rng};
 
 use super::discrete_plant::{FastPlant, MAX_BLOCKS};
+use super::inputs::{Maker, Source};
 use super::metrics::Acc;
 use super::quantizer::FastQuantizer;
 use super::{Divergence, Law, LoopConfig, Trace, clamp, draw_disturbance};
-use crate::discrete::PidState;
+use crate::controller::LawState;
+use crate::discrete::{DiscretePid, PidState};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
 
@@ -68,11 +71,10 @@ pub(super) fn run(
     }
 }
 
-/// The loop-independent signals of one block.
+/// The reference and feedforward of one block (the disturbance and noise come in
+/// chunks from [`Source`]).
 struct Inputs {
     r: [f64; BLOCK],
-    d: [f64; BLOCK],
-    noise: [f64; BLOCK],
     ff: [f64; BLOCK],
 }
 
@@ -132,6 +134,142 @@ impl<const NB: usize> Blocks<NB> {
     }
 }
 
+/// How the law makes the command from `r`, the measurement and the feedforward.
+trait Command {
+    fn command(&mut self, k: usize, r: f64, meas: f64, uff: f64, lo: f64, hi: f64) -> f64;
+}
+
+/// The PID law with its state, held by value in the loop.
+#[derive(Clone, Copy)]
+struct ClosedLaw {
+    c: DiscretePid,
+    st: PidState,
+}
+
+impl Command for ClosedLaw {
+    #[inline(always)]
+    fn command(&mut self, k: usize, r: f64, meas: f64, uff: f64, lo: f64, hi: f64) -> f64 {
+        uff + self
+            .c
+            .step(&mut self.st, k == 0, r - meas, meas, lo - uff, hi - uff)
+            .0
+    }
+}
+
+/// The other laws, as `general_loop` steps them.
+struct OtherLaw<'l, 'a> {
+    law: &'l Law<'a>,
+    gst: LawState,
+}
+
+impl Command for OtherLaw<'_, '_> {
+    #[inline(always)]
+    fn command(&mut self, k: usize, r: f64, meas: f64, uff: f64, _: f64, _: f64) -> f64 {
+        uff + match self.law {
+            Law::Closed(_) => unreachable!("a PID runs as ClosedLaw"),
+            Law::General(g) => g.step(&mut self.gst, r, meas),
+            Law::Feedforward(g) => r * g,
+            Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
+        }
+    }
+}
+
+/// What the loop carries from sample to sample, moved into each block's loop and out
+/// again, so that it lives in registers there.
+struct Hot<const NB: usize, L> {
+    plant: Blocks<NB>,
+    law: L,
+    acc: Acc,
+    saturated: usize,
+    diverged: Option<Divergence>,
+}
+
+/// The constants of the loop.
+#[derive(Clone, Copy)]
+struct Ctx {
+    ts: f64,
+    hgain: f64,
+    lo: f64,
+    hi: f64,
+    decoder: Option<FastQuantizer>,
+    adc: Option<FastQuantizer>,
+    dac: Option<FastQuantizer>,
+}
+
+/// The loop over one block from sample `k0`: `r`, `ff`, `d` of the block's length, `nz`
+/// the same or empty (no noise). `None` when the command became non-finite.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn block<const NB: usize, L: Command>(
+    mut h: Hot<NB, L>,
+    ctx: Ctx,
+    k0: usize,
+    r: &[f64],
+    ff: &[f64],
+    d: &[f64],
+    nz: &[f64],
+    col: &mut Columns,
+) -> Option<Hot<NB, L>> {
+    let Ctx {
+        ts,
+        hgain,
+        lo,
+        hi,
+        decoder,
+        adc,
+        dac,
+    } = ctx;
+    let len = r.len();
+    let (ff, d) = (&ff[..len], &d[..len]);
+    let nz = if nz.is_empty() { nz } else { &nz[..len] };
+    let col_pos = &mut col.pos[..len];
+    let col_meas = &mut col.meas[..len];
+    let col_u = &mut col.u[..len];
+    let col_command = &mut col.command[..len];
+    for i in 0..len {
+        let k = k0 + i;
+        let t = k as f64 * ts;
+        let r = r[i];
+        let pos = hgain * (h.plant.y + d[i]);
+        let mut meas = pos;
+        if !nz.is_empty() {
+            meas += nz[i];
+        }
+        if let Some(q) = &decoder {
+            meas = q.apply(meas);
+        }
+        if let Some(q) = &adc {
+            meas = q.apply(meas);
+        }
+        let command = h.law.command(k, r, meas, ff[i], lo, hi);
+        let mut u = clamp(command, lo, hi);
+        if u != command {
+            h.saturated += 1;
+        }
+        if let Some(q) = &dac {
+            u = clamp(q.apply(u), lo, hi);
+        }
+        if !u.is_finite() {
+            return None;
+        }
+        // general_loop's output sample time `t + 0 h` is `t` (t >= 0).
+        if !pos.is_finite() && h.diverged.is_none() {
+            h.diverged = Some(Divergence {
+                sample: k,
+                t_s: t,
+                position_um: pos,
+            });
+        }
+        h.acc.push(t, r, pos, u);
+        col_pos[i] = pos;
+        col_meas[i] = meas;
+        col_u[i] = u;
+        col_command[i] = command;
+        h.plant.advance(u);
+    }
+    Some(h)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn run_n<const NB: usize>(
     fast: &FastPlant,
@@ -142,31 +280,67 @@ fn run_n<const NB: usize>(
     n_ctrl: usize,
     keep: bool,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
+    let acc = Acc::new(reference, opts, n_ctrl, cfg.ts_s);
+    let plant = Blocks::<NB>::new(fast);
+    match law {
+        Law::Closed(c) => {
+            let law = ClosedLaw {
+                c: *c,
+                st: PidState::default(),
+            };
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, keep)
+        }
+        _ => {
+            let gst = match law {
+                Law::General(g) => g.rest(),
+                _ => LawState::default(),
+            };
+            let law = OtherLaw { law, gst };
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, keep)
+        }
+    }
+}
+
+impl<const NB: usize, L> Hot<NB, L> {
+    fn new(plant: Blocks<NB>, law: L, acc: Acc) -> Self {
+        Hot {
+            plant,
+            law,
+            acc,
+            saturated: 0,
+            diverged: None,
+        }
+    }
+}
+
+fn run_with<const NB: usize, L: Command>(
+    mut h: Hot<NB, L>,
+    cfg: &LoopConfig,
+    reference: &Reference,
+    n_ctrl: usize,
+    keep: bool,
+) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     let ts = cfg.ts_s;
-    let hgain = cfg.sensor_gain;
     let mut rng = Rng::new(cfg.seed);
     let dist = draw_disturbance(cfg, &mut rng);
-    let mut noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
+    let noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
+    let has_noise = noise.is_some();
+    let maker = Maker::new(dist, noise, rng, ts, n_ctrl);
     let mut tr = Trace::with_capacity(if keep { n_ctrl } else { 0 });
-    let mut acc = Acc::new(reference, opts, n_ctrl, ts);
-    let mut plant = Blocks::<NB>::new(fast);
-    let mut st = PidState::default();
-    let mut gst = match law {
-        Law::General(g) => g.rest(),
-        _ => Default::default(),
-    };
     let ff = cfg.feedforward_v.as_deref();
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
     let (lo, hi) = cfg.dac.map_or((lo, hi), |q| q.levels_within(lo, hi));
-    let decoder = cfg.decoder.map(FastQuantizer::new);
-    let adc = cfg.adc.map(FastQuantizer::new);
-    let dac = cfg.dac.map(FastQuantizer::new);
-    let mut saturated = 0usize;
-    let mut diverged = None;
+    let ctx = Ctx {
+        ts,
+        hgain: cfg.sensor_gain,
+        lo,
+        hi,
+        decoder: cfg.decoder.map(FastQuantizer::new),
+        adc: cfg.adc.map(FastQuantizer::new),
+        dac: cfg.dac.map(FastQuantizer::new),
+    };
     let mut inp = Box::new(Inputs {
         r: [0.0; BLOCK],
-        d: [0.0; BLOCK],
-        noise: [0.0; BLOCK],
         ff: [0.0; BLOCK],
     });
     let mut col = Box::new(Columns {
@@ -175,88 +349,52 @@ fn run_n<const NB: usize>(
         u: [0.0; BLOCK],
         command: [0.0; BLOCK],
     });
-    let mut k0 = 0;
-    while k0 < n_ctrl {
-        let len = BLOCK.min(n_ctrl - k0);
-        // The loop-independent signals, as general_loop computes them at each sample
-        // (the disturbance is `+0` when there is none, as there).
-        for i in 0..len {
-            let k = k0 + i;
-            let t = k as f64 * ts;
-            inp.r[i] = reference.at(t, k);
-            inp.d[i] = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
-            inp.ff[i] = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
-        }
-        if let Some((sd_um, iir)) = &mut noise {
-            for v in &mut inp.noise[..len] {
-                *v = iir.step(*sd_um * rng.normal());
-            }
-        }
-        let has_noise = noise.is_some();
-        for i in 0..len {
-            let k = k0 + i;
-            let t = k as f64 * ts;
-            let r = inp.r[i];
-            let pos = hgain * (plant.y + inp.d[i]);
-            let mut meas = pos;
-            if has_noise {
-                meas += inp.noise[i];
-            }
-            if let Some(q) = &decoder {
-                meas = q.apply(meas);
-            }
-            if let Some(q) = &adc {
-                meas = q.apply(meas);
-            }
-            let uff = inp.ff[i];
-            let command = uff
-                + match law {
-                    Law::Closed(c) => {
-                        c.step(&mut st, k == 0, r - meas, meas, lo - uff, hi - uff)
-                            .0
-                    }
-                    Law::General(g) => g.step(&mut gst, r, meas),
-                    Law::Feedforward(g) => r * g,
-                    Law::Voltage(v) => *v.get(k).or(v.last()).unwrap_or(&0.0),
+    Source::with(maker, move |src| {
+        let mut k0 = 0;
+        while k0 < n_ctrl {
+            let chunk = src.next();
+            // Only a panic of the input thread leaves a chunk empty (it is re-raised).
+            assert!(!chunk.d.is_empty(), "the loop's input thread stopped early");
+            let mut off = 0;
+            while off < chunk.d.len() {
+                let len = BLOCK.min(chunk.d.len() - off);
+                // The reference and the feedforward, as general_loop takes them.
+                for i in 0..len {
+                    let k = k0 + i;
+                    inp.r[i] = reference.at(k as f64 * ts, k);
+                    inp.ff[i] = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
+                }
+                let nz = if has_noise {
+                    &chunk.noise[off..off + len]
+                } else {
+                    &[][..]
                 };
-            let mut u = clamp(command, lo, hi);
-            if u != command {
-                saturated += 1;
+                h = block(
+                    h,
+                    ctx,
+                    k0,
+                    &inp.r[..len],
+                    &inp.ff[..len],
+                    &chunk.d[off..off + len],
+                    nz,
+                    &mut col,
+                )?;
+                if keep {
+                    tr.t_s.extend((k0..k0 + len).map(|k| k as f64 * ts));
+                    tr.reference_um.extend_from_slice(&inp.r[..len]);
+                    tr.position_um.extend_from_slice(&col.pos[..len]);
+                    tr.measured_um.extend_from_slice(&col.meas[..len]);
+                    tr.voltage_v.extend_from_slice(&col.u[..len]);
+                    tr.command_v.extend_from_slice(&col.command[..len]);
+                    tr.error_um
+                        .extend(inp.r[..len].iter().zip(&col.pos[..len]).map(|(r, p)| r - p));
+                }
+                off += len;
+                k0 += len;
             }
-            if let Some(q) = &dac {
-                u = clamp(q.apply(u), lo, hi);
-            }
-            if !u.is_finite() {
-                return None;
-            }
-            // general_loop's output sample time `t + 0 h` is `t` (t >= 0).
-            if !pos.is_finite() && diverged.is_none() {
-                diverged = Some(Divergence {
-                    sample: k,
-                    t_s: t,
-                    position_um: pos,
-                });
-            }
-            acc.push(t, r, pos, u);
-            col.pos[i] = pos;
-            col.meas[i] = meas;
-            col.u[i] = u;
-            col.command[i] = command;
-            plant.advance(u);
         }
-        if keep {
-            tr.t_s.extend((k0..k0 + len).map(|k| k as f64 * ts));
-            tr.reference_um.extend_from_slice(&inp.r[..len]);
-            tr.position_um.extend_from_slice(&col.pos[..len]);
-            tr.measured_um.extend_from_slice(&col.meas[..len]);
-            tr.voltage_v.extend_from_slice(&col.u[..len]);
-            tr.command_v.extend_from_slice(&col.command[..len]);
-            tr.error_um
-                .extend(inp.r[..len].iter().zip(&col.pos[..len]).map(|(r, p)| r - p));
-        }
-        k0 += len;
-    }
-    Some((tr, acc, saturated, diverged))
+        Some((tr, h.acc, h.saturated, h.diverged))
+    })
 }
 
 #[cfg(test)]

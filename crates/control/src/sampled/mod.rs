@@ -26,6 +26,7 @@ use crate::stepinfo::StepInfoOptions;
 
 mod blocked;
 mod discrete_plant;
+mod inputs;
 mod fast;
 pub mod general;
 pub mod margins;

@@ -84,7 +84,7 @@ impl ScanPlan {
         let mut cfg = self.cfg.clone();
         cfg.seed = cfg.seed.wrapping_add(seed_offset);
         cfg.oversample = 1;
-        cfg.feedforward_v = ff.map(|f| (0..total).map(|k| f[k % n]).collect());
+        cfg.feedforward_v = ff.map(|f| f.iter().copied().cycle().take(total).collect());
         let reference = Reference::Periodic {
             values_um: self.period_um.clone(),
         };

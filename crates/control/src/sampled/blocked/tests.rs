@@ -132,3 +132,30 @@ fn the_blocked_loop_is_the_general_loop_bit_for_bit() {
     }
     assert!(blocked_runs > 100, "{blocked_runs}");
 }
+
+#[test]
+fn a_long_run_with_its_noise_made_on_a_second_thread_is_the_general_loop() {
+    // 5 chunks and a part (the inputs are made on a second thread from 4 chunks on, when
+    // the machine has two cores): the same seeded stream, drawn in the same order.
+    let (_, mut cfg) = configs()
+        .into_iter()
+        .find(|(n, _)| n == "thesis hw 3 ff true limits Some((-50.0, 500.0))")
+        .unwrap();
+    cfg.seed = 99;
+    let n = 5 * super::super::inputs::CHUNK + 123;
+    let r = Reference::ScanTriangle {
+        amplitude_um: 1.0,
+        period_s: 0.02,
+        rounding: 0.1,
+    };
+    let opts = StepInfoOptions::default();
+    for drive in drives() {
+        let dur = n as f64 * cfg.ts_s;
+        let (ta, ma) = run(&cfg, &drive, &r, dur, &opts, true, true).unwrap();
+        let (tb, mb) = run(&cfg, &drive, &r, dur, &opts, true, false).unwrap();
+        assert_eq!(format!("{ma:?}"), format!("{mb:?}"), "{drive:?}");
+        let (ta, tb) = (ta.unwrap(), tb.unwrap());
+        assert_eq!(ta.t_s.len(), n);
+        assert!(bits(&ta) == bits(&tb), "{drive:?}");
+    }
+}
