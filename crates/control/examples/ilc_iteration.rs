@@ -28,6 +28,16 @@ fn trace_hash(t: &Trace) -> [u64; 7] {
     ]
 }
 
+/// CPU time (user + system, s) of the calling thread, from Linux's
+/// `/proc/thread-self/stat` (clock ticks of 10 ms); `None` elsewhere.
+fn thread_cpu_s() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() {
     let iterations: usize = std::env::args()
         .nth(1)
@@ -74,6 +84,7 @@ fn main() {
     let mut sp = Spectrum::new(n);
     let mut u = vec![0.0; n];
     let t0 = std::time::Instant::now();
+    let c0 = thread_cpu_s();
     let mut last = None;
     for k in 0..iterations {
         let t = plan.trial(Some(&u), k as u64, k + 1 == iterations).unwrap();
@@ -81,6 +92,7 @@ fn main() {
         last = Some(t);
     }
     let el = t0.elapsed();
+    let c1 = thread_cpu_s();
     if let Some(t) = last {
         let tr = t.trace.as_ref().map(trace_hash);
         println!(
@@ -92,7 +104,14 @@ fn main() {
         );
     }
     eprintln!(
-        "{iterations} iterations in {el:?} ({:?} each)",
+        "{iterations} iterations in {el:?} wall ({:?} each)",
         el / iterations.max(1) as u32
     );
+    if let (Some(a), Some(b)) = (c0, c1) {
+        eprintln!(
+            "main thread CPU {:.3} s ({:.2} ms per iteration, 10 ms ticks)",
+            b - a,
+            (b - a) * 1e3 / iterations.max(1) as f64
+        );
+    }
 }
