@@ -26,9 +26,9 @@ use crate::stepinfo::StepInfoOptions;
 
 mod blocked;
 mod discrete_plant;
-mod inputs;
 mod fast;
 pub mod general;
+mod inputs;
 pub mod margins;
 mod metrics;
 mod quantizer;

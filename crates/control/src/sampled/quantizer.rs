@@ -144,7 +144,18 @@ mod tests {
             Quantizer::bits(3, -1.0, 1.0).unwrap(),
             Quantizer::bits(32, -1e-3, 7e-3).unwrap(),
         ];
-        for lsb in [0.1, 0.3, 1.0 / 3.0, 0.25, 1.0, 7.0, 1e-300, 1e300, -0.5, 5e-324] {
+        for lsb in [
+            0.1,
+            0.3,
+            1.0 / 3.0,
+            0.25,
+            1.0,
+            7.0,
+            1e-300,
+            1e300,
+            -0.5,
+            5e-324,
+        ] {
             qs.push(Quantizer {
                 lsb,
                 min: -1e308,

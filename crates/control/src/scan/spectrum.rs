@@ -78,9 +78,8 @@ impl Spectrum {
             .extend(a.iter().zip(b).map(|(&x, &y)| Complex64::new(x, y)));
         self.fwd
             .process_with_scratch(&mut self.buf, &mut self.scratch);
-        let split = |zk: Complex64, zc: Complex64| {
-            (0.5 * (zk + zc), Complex64::new(0.0, -0.5) * (zk - zc))
-        };
+        let split =
+            |zk: Complex64, zc: Complex64| (0.5 * (zk + zc), Complex64::new(0.0, -0.5) * (zk - zc));
         let z = &mut self.buf;
         let (a0, b0) = split(z[0], z[0].conj());
         z[0] = g(0, a0, b0);

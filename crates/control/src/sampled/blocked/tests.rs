@@ -55,8 +55,8 @@ fn configs() -> Vec<(String, LoopConfig)> {
                         cfg.seed = 5;
                     }
                     // A feedforward shorter than the run (its last value held).
-                    cfg.feedforward_v = ff
-                        .then(|| (0..700).map(|k| 40.0 * (k as f64 * 0.013).sin()).collect());
+                    cfg.feedforward_v =
+                        ff.then(|| (0..700).map(|k| 40.0 * (k as f64 * 0.013).sin()).collect());
                     out.push((format!("{pname} hw {hw} ff {ff} limits {limits:?}"), cfg));
                 }
             }
