@@ -47,8 +47,9 @@ pub(super) fn applies(cfg: &LoopConfig, fast: &FastPlant) -> bool {
         seed: _,
         feedforward_v: _,
         hysteresis,
+        repetitive,
     } = cfg;
-    *oversample == 1 && hysteresis.is_none() && fast.dense.is_none()
+    *oversample == 1 && hysteresis.is_none() && repetitive.is_none() && fast.dense.is_none()
 }
 
 /// The run of `general_loop` when [`applies`] holds; `None` when the command became
