@@ -263,7 +263,7 @@ pub fn design(
 pub struct Binding {
     /// The response.
     pub response: String,
-    /// "GM (dB)", "PM (deg)", "Ms".
+    /// "GM (dB)", "|PM| (deg)", "Ms".
     pub bound: String,
     /// The design's value.
     pub value: f64,
@@ -312,8 +312,11 @@ pub fn binding(r: &DesignReport, verify: &[Response]) -> Vec<Binding> {
             if c.margin.abs() <= b.pm_deg * 1.03 + 0.5 {
                 out.push(Binding {
                     response: fg.response.clone(),
-                    bound: "PM (deg)".into(),
-                    value: c.margin,
+                    // The bound is on the distance to -180 deg either way: a crossover
+                    // whose phase is past -180 (PM < 0 in a stable loop) has a margin of
+                    // phase lead, |PM|, as MATLAB's allmargin counts it.
+                    bound: "|PM| (deg)".into(),
+                    value: c.margin.abs(),
                     limit: b.pm_deg,
                     f_hz: c.f_hz,
                 });

@@ -195,6 +195,13 @@ fn table_text(rows: &[Judgement]) -> String {
             100.0 * control::stepinfo::SETTLED_SHARE
         ));
     }
+    if rows.iter().flat_map(|j| &j.cases).any(|c| {
+        c.margins.closed_loop.stable && c.margins.phase_margin_deg.is_some_and(|p| p < 0.0)
+    }) {
+        s.push_str(
+            "  PM < 0 on a stable loop: that crossover's phase is past -180 deg, so its margin is |PM| of phase lead (the bounds are on |PM|)\n",
+        );
+    }
     s
 }
 
