@@ -43,8 +43,10 @@ use crate::spectra::{Spectra, WelchOptions, welch};
 use crate::tffit::{TfFit, TfFitOptions, tffit};
 use crate::validate::compare_with;
 
+mod auto;
 mod error;
 mod options;
+mod pool;
 mod report;
 pub mod rules;
 pub mod starts;
@@ -101,6 +103,8 @@ struct Run<'a, 'p> {
     candidates: Vec<Candidate>,
     fitted: Vec<(f64, Fitted)>,
     notes: Vec<Note>,
+    /// IV estimates already made, by `(nf, nb, nk)`.
+    ivs: Vec<((usize, usize, usize), PolyModel)>,
 }
 
 fn sysid_at(step: Step) -> impl FnOnce(SysidError) -> Error {
@@ -138,6 +142,7 @@ pub fn identify(
         candidates: Vec::new(),
         fitted: Vec::new(),
         notes: Vec::new(),
+        ivs: Vec::new(),
     };
     let (nperseg, spectra) = run.spectra()?;
     let (mut nk, arx_scan) = match (opts.nk, opts.structures) {
@@ -287,28 +292,41 @@ impl Run<'_, '_> {
     }
 
     /// Stage 3: the IV estimates' validation fits at `nk - 1 ..= nk + 1` (on threads
-    /// of their own; a delay whose estimate or simulation fails is left out).
+    /// of their own; a delay whose estimate or simulation fails is left out). The
+    /// estimates made are kept for the starts of OE and BJ ([`Run::ivs`]).
     fn delay_check(&mut self, nk: usize) -> Vec<(usize, f64)> {
         (self.progress)(Progress::Started(Stage::DelayCheck));
         let (est, valid, o) = (self.est, self.valid, self.opts);
         let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
-        let fits = std::thread::scope(|scope| {
+        let done: Vec<(usize, Option<PolyModel>, Option<f64>)> = std::thread::scope(|scope| {
             let hs: Vec<_> = ks
                 .iter()
                 .map(|&k| {
                     scope.spawn(move || {
-                        let m = crate::iv::iv(est, o.nf, o.nb, k).ok()?;
-                        compare_with(&m, valid, &o.compare_options())
-                            .ok()
-                            .map(|c| c.fit_percent)
+                        let m = crate::iv::iv(est, o.nf, o.nb, k).ok();
+                        let fit = m.as_ref().and_then(|m| {
+                            compare_with(m, valid, &o.compare_options())
+                                .ok()
+                                .map(|c| c.fit_percent)
+                        });
+                        (m, fit)
                     })
                 })
                 .collect();
             ks.iter()
                 .zip(hs)
-                .filter_map(|(&k, h)| h.join().ok().flatten().map(|f| (k, f)))
+                .filter_map(|(&k, h)| h.join().ok().map(|(m, f)| (k, m, f)))
                 .collect()
         });
+        let mut fits = Vec::new();
+        for (k, m, f) in done {
+            if let Some(m) = m {
+                self.ivs.push(((o.nf, o.nb, k), m));
+            }
+            if let Some(f) = f {
+                fits.push((k, f));
+            }
+        }
         (self.progress)(Progress::Finished(Stage::DelayCheck));
         fits
     }
@@ -325,6 +343,11 @@ impl Run<'_, '_> {
     /// Keep a validated candidate.
     fn keep(&mut self, f: Fitted, fit: f64) {
         (self.progress)(Progress::Finished(Stage::Candidate));
+        self.record(f, fit);
+    }
+
+    /// Keep a validated candidate whose end was already reported.
+    fn record(&mut self, f: Fitted, fit: f64) {
         self.candidates.push(Candidate {
             name: f.name.clone(),
             fit_percent: fit,
@@ -334,117 +357,6 @@ impl Run<'_, '_> {
             local_minima: f.minima.clone(),
         });
         self.fitted.push((fit, f));
-    }
-
-    /// Stage 4 of the procedure: ARX, OE and BJ at delay `nk`, at the scan's orders
-    /// `scan = (na, nb)` and at the options' orders when they differ; OE and BJ from
-    /// each of their starts.
-    fn auto_candidates(
-        &mut self,
-        nk: usize,
-        scan: Option<(usize, usize)>,
-        spectra: &Spectra,
-    ) -> Result<(), Error> {
-        (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
-        let o = self.opts;
-        let mut sets = Vec::new();
-        if let Some((na, nb)) = scan {
-            sets.push((na, nb, na));
-        }
-        if !sets.contains(&(o.na, o.nb, o.nf)) {
-            sets.push((o.na, o.nb, o.nf));
-        }
-        let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
-        for (na, nb, nf) in sets {
-            if !held_tfs.iter().any(|(n, _)| *n == nf) {
-                held_tfs.push((nf, self.held_tf_start(spectra, nf)));
-            }
-            let held = held_tfs
-                .iter()
-                .find(|(n, _)| *n == nf)
-                .and_then(|h| h.1.as_ref());
-            self.candidates_at(nk, (na, nb, nf), held)?;
-        }
-        Ok(())
-    }
-
-    /// The tf fit with `nf` poles to the FRF behind a zero-order hold, as a start for
-    /// OE/BJ (`None` when the fit or the hold fails: that start is then left out).
-    fn held_tf_start(&self, spectra: &Spectra, nf: usize) -> Option<PolyModel> {
-        if !rules::multi_start(self.opts.multi_start, self.est.len()) {
-            return None;
-        }
-        let ts = self.est.ts_s();
-        let t = tffit(
-            &spectra.frf,
-            &TfFitOptions {
-                n_poles: nf,
-                n_zeros: nf.saturating_sub(1),
-                delay_s: 0.5 * ts,
-                ..Default::default()
-            },
-        )
-        .ok()?;
-        zoh_model(&t.zpk, ts).ok()
-    }
-
-    /// ARX [na nb nk], OE [nb nf nk] and BJ [nb nc nd nf nk], OE and BJ from each start
-    /// (on threads of their own).
-    fn candidates_at(
-        &mut self,
-        nk: usize,
-        (na, nb, nf): (usize, usize, usize),
-        held: Option<&PolyModel>,
-    ) -> Result<(), Error> {
-        let (est, valid, o) = (self.est, self.valid, self.opts);
-        let pem_opts = PemOptions {
-            max_iter: o.max_iter,
-            ..Default::default()
-        };
-        let cmp = o.compare_options();
-        let at = |structure| {
-            sysid_at(Step::Fit {
-                structure,
-                procedure: true,
-            })
-        };
-        let m = arx(est, na, nb, nk).map_err(at(Structure::Arx))?;
-        let mut starts = starts::bf_starts(est, nb, nf, nk, held);
-        if !rules::multi_start(o.multi_start, est.len()) {
-            starts.truncate(1);
-        }
-        if starts.is_empty() {
-            // No start could be made: the IV estimate's error says why.
-            crate::iv::iv(est, nf, nb, nk).map_err(at(Structure::Oe))?;
-        }
-        let (oe_fit, bj_fit) = std::thread::scope(|scope| {
-            let oe_h = scope.spawn(|| {
-                starts::fit_from_starts(est, valid, Structure::Oe, (0, 0), &starts, &pem_opts, &cmp)
-            });
-            let bj = starts::fit_from_starts(
-                est,
-                valid,
-                Structure::Bj,
-                (o.nc, o.nd),
-                &starts,
-                &pem_opts,
-                &cmp,
-            );
-            (oe_h.join().map_err(|_| Error::Panicked(Structure::Oe)), bj)
-        });
-        let oe_fit = oe_fit?.map_err(at(Structure::Oe))?;
-        let bj_fit = bj_fit.map_err(at(Structure::Bj))?;
-        self.consider(Fitted::arx(format!("ARX [{na} {nb} {nk}]"), m))?;
-        for (name, ms) in [
-            (format!("OE [{nb} {nf} {nk}]"), oe_fit),
-            (format!("BJ [{nb} {} {} {nf} {nk}]", o.nc, o.nd), bj_fit),
-        ] {
-            let mut f = Fitted::pem(name, ms.best);
-            f.start = Some(ms.start.to_string());
-            f.minima = ms.minima;
-            self.keep(f, ms.fit_percent);
-        }
-        Ok(())
     }
 
     /// One structure asked for alone, at delay `nk`.

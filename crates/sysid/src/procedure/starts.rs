@@ -37,18 +37,23 @@ pub struct LocalMinimum {
     pub iterations: usize,
 }
 
-/// The initial `B/F` models of OE/BJ `[nb nf nk]` (those that can be made).
+/// The initial `B/F` models of OE/BJ `[nb nf nk]` (those that can be made); with
+/// `first_only`, only the first of them (the others are not made). `iv` is the IV
+/// estimate `[nf nb nk]` when it is already at hand (the delay check made it).
 pub(super) fn bf_starts(
     est: &IoData,
-    nb: usize,
-    nf: usize,
-    nk: usize,
+    (nb, nf, nk): (usize, usize, usize),
     held_tf: Option<&PolyModel>,
+    first_only: bool,
+    iv: Option<PolyModel>,
 ) -> Vec<(&'static str, PolyModel)> {
     let ts = est.ts_s();
     let mut v = Vec::new();
-    if let Ok(m) = crate::iv::iv(est, nf, nb, nk) {
+    if let Some(m) = iv.or_else(|| crate::iv::iv(est, nf, nb, nk).ok()) {
         v.push(("IV", m));
+    }
+    if first_only && !v.is_empty() {
+        return v;
     }
     if let Ok(a) = arx(est, nf, nb, nk) {
         let m = a.model;
@@ -56,6 +61,9 @@ pub(super) fn bf_starts(
             "ARX",
             PolyModel::new(Structure::Oe, &[], &m.b, &[], &[], &m.a[1..], nk, ts),
         ));
+    }
+    if first_only && !v.is_empty() {
+        return v;
     }
     if let Some(h) = held_tf
         && h.nk == nk
@@ -69,6 +77,7 @@ pub(super) fn bf_starts(
             PolyModel::new(Structure::Oe, &[], &b, &[], &[], &h.f[1..], nk, ts),
         ));
     }
+    v.truncate(if first_only { 1 } else { v.len() });
     v
 }
 
@@ -106,49 +115,40 @@ pub(super) struct MultiStart {
     pub(super) minima: Vec<LocalMinimum>,
 }
 
-/// `structure` (OE or BJ with `nc`, `nd`) minimised from each of `starts` (on threads
-/// of their own), each validated on `valid`; the best validated one. Err when no
-/// start gave a validated fit (the first error).
-pub(super) fn fit_from_starts(
+/// `structure` (OE or BJ with `nc`, `nd`) minimised from the start `bf` and validated
+/// on `valid`: the fit and its fit %.
+pub(super) fn fit_one(
     est: &IoData,
     valid: &IoData,
     structure: Structure,
     (nc, nd): (usize, usize),
-    starts: &[(&'static str, PolyModel)],
+    bf: &PolyModel,
     pem_opts: &PemOptions,
     cmp: &CompareOptions,
+) -> Result<(FitReport, f64)> {
+    let init = match structure {
+        Structure::Bj => bj_start(est, bf, nc, nd, pem_opts)?,
+        _ => bf.clone(),
+    };
+    let r = pem(est, &init, pem_opts)?;
+    let fit = compare_with(&r.model, valid, cmp)?.fit_percent;
+    Ok((r, fit))
+}
+
+/// The best validated of the fits from each start (`None`: the fit panicked). Err
+/// when no start gave a validated fit (the first error).
+pub(super) fn best_of(
+    results: Vec<(&'static str, Option<Result<(FitReport, f64)>>)>,
 ) -> Result<MultiStart> {
-    let results: Vec<(&'static str, Result<(FitReport, f64)>)> = std::thread::scope(|scope| {
-        let hs: Vec<_> = starts
-            .iter()
-            .map(|(name, bf)| {
-                let h = scope.spawn(move || -> Result<(FitReport, f64)> {
-                    let init = match structure {
-                        Structure::Bj => bj_start(est, bf, nc, nd, pem_opts)?,
-                        _ => bf.clone(),
-                    };
-                    let r = pem(est, &init, pem_opts)?;
-                    let fit = compare_with(&r.model, valid, cmp)?.fit_percent;
-                    Ok((r, fit))
-                });
-                (*name, h)
-            })
-            .collect();
-        hs.into_iter()
-            .map(|(name, h)| {
-                let r = h.join().unwrap_or_else(|_| {
-                    Err(SysidError::BadOption {
-                        name: "initial model",
-                        reason: format!("the fit from the {name} start panicked"),
-                    })
-                });
-                (name, r)
-            })
-            .collect()
-    });
     let mut first_err = None;
     let mut ok: Vec<(&'static str, FitReport, f64)> = Vec::new();
     for (name, r) in results {
+        let r = r.unwrap_or_else(|| {
+            Err(SysidError::BadOption {
+                name: "initial model",
+                reason: format!("the fit from the {name} start panicked"),
+            })
+        });
         match r {
             Ok((rep, fit)) => ok.push((name, rep, fit)),
             Err(e) => {

@@ -1,0 +1,206 @@
+//! Stage 4 of the automatic procedure: ARX, OE and BJ at the chosen delay, at the
+//! scan's orders and at the options' when they differ, OE and BJ from each start.
+//!
+//! Every candidate of every order set is independent once the delay is chosen, so they
+//! run as one list of jobs on the machine's cores ([`super::pool`]): first each set's
+//! ARX candidate (fitted and validated) and its OE/BJ starts (the IV estimate the delay
+//! check made is taken, not made again), then every OE and BJ minimisation with its
+//! validation, the largest first. The results are then taken in the order the
+//! procedure has always taken them (set by set: ARX, OE, BJ), errors included, so the
+//! report is the one a run set by set gives.
+
+use super::pool::{self, Job};
+use super::{Error, Fitted, Run, Stage, Step, Structures, rules, starts, sysid_at, zoh_model};
+use crate::arx::{ArxFit, arx};
+use crate::error::Result as SysidResult;
+use crate::model::{PolyModel, Structure};
+use crate::pem::{FitReport, PemOptions};
+use crate::spectra::Spectra;
+use crate::tffit::{TfFitOptions, tffit};
+use crate::validate::compare_with;
+
+use super::Progress;
+
+/// What the first round of jobs gives for one order set.
+enum Prepared {
+    /// The ARX candidate and its validation fit %.
+    Arx(SysidResult<ArxFit>, Option<SysidResult<f64>>),
+    /// The OE/BJ starts.
+    Starts(Vec<(&'static str, PolyModel)>),
+}
+
+impl Run<'_, '_> {
+    /// ARX, OE and BJ at delay `nk`, at the scan's orders `scan = (na, nb)` and at the
+    /// options' orders when they differ; OE and BJ from each of their starts.
+    pub(super) fn auto_candidates(
+        &mut self,
+        nk: usize,
+        scan: Option<(usize, usize)>,
+        spectra: &Spectra,
+    ) -> Result<(), Error> {
+        (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
+        let (est, valid, o) = (self.est, self.valid, self.opts);
+        let mut sets = Vec::new();
+        if let Some((na, nb)) = scan {
+            sets.push((na, nb, na));
+        }
+        if !sets.contains(&(o.na, o.nb, o.nf)) {
+            sets.push((o.na, o.nb, o.nf));
+        }
+        let multi = rules::multi_start(o.multi_start, est.len());
+        let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
+        for &(_, _, nf) in &sets {
+            if !held_tfs.iter().any(|(n, _)| *n == nf) {
+                held_tfs.push((nf, self.held_tf_start(spectra, nf)));
+            }
+        }
+        let held = |nf: usize| {
+            held_tfs
+                .iter()
+                .find(|(n, _)| *n == nf)
+                .and_then(|h| h.1.as_ref())
+        };
+        let cmp = o.compare_options();
+        let cmp = &cmp;
+        // Round 1: each set's ARX candidate and its starts.
+        let mut jobs: Vec<Job<'_, Prepared>> = Vec::new();
+        for &(na, nb, nf) in &sets {
+            let iv = self
+                .ivs
+                .iter()
+                .find(|(key, _)| *key == (nf, nb, nk))
+                .map(|(_, m)| m.clone());
+            let held = held(nf);
+            jobs.push(Box::new(move || {
+                Prepared::Starts(starts::bf_starts(est, (nb, nf, nk), held, !multi, iv))
+            }));
+            jobs.push(Box::new(move || {
+                let m = arx(est, na, nb, nk);
+                let fit = m
+                    .as_ref()
+                    .ok()
+                    .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
+                Prepared::Arx(m, fit)
+            }));
+        }
+        let progress = &mut *self.progress;
+        let mut prepared = pool::run(jobs, &mut |i| {
+            if i % 2 == 1 {
+                progress(Progress::Finished(Stage::Candidate));
+            }
+        })
+        .into_iter();
+        let mut arxs = Vec::new();
+        let mut set_starts = Vec::new();
+        for _ in &sets {
+            set_starts.push(match prepared.next().flatten() {
+                Some(Prepared::Starts(s)) => s,
+                _ => return Err(Error::Panicked(Structure::Oe)),
+            });
+            arxs.push(match prepared.next().flatten() {
+                Some(Prepared::Arx(m, fit)) => (m, fit),
+                _ => return Err(Error::Panicked(Structure::Arx)),
+            });
+        }
+        // Round 2: every minimisation, the most parameters first.
+        let pem_opts = PemOptions {
+            max_iter: o.max_iter,
+            ..Default::default()
+        };
+        let pem_opts = &pem_opts;
+        let mut fits: Vec<(usize, Structure, usize, usize)> = Vec::new();
+        for (i, &(_, nb, nf)) in sets.iter().enumerate() {
+            for (s, _) in set_starts[i].iter().enumerate() {
+                fits.push((i, Structure::Oe, s, nb + nf));
+                fits.push((i, Structure::Bj, s, nb + nf + o.nc + o.nd));
+            }
+        }
+        let mut order: Vec<usize> = (0..fits.len()).collect();
+        order.sort_by_key(|&j| std::cmp::Reverse(fits[j].3));
+        let mut left: Vec<[usize; 2]> = set_starts.iter().map(|s| [s.len(); 2]).collect();
+        let jobs: Vec<Job<'_, SysidResult<(FitReport, f64)>>> = order
+            .iter()
+            .map(|&j| {
+                let (i, structure, s, _) = fits[j];
+                let bf = &set_starts[i][s].1;
+                let noise = if structure == Structure::Bj {
+                    (o.nc, o.nd)
+                } else {
+                    (0, 0)
+                };
+                Box::new(move || {
+                    starts::fit_one(est, valid, structure, noise, bf, pem_opts, cmp)
+                }) as Job<'_, _>
+            })
+            .collect();
+        let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> = (0..fits.len()).map(|_| None).collect();
+        let done = pool::run(jobs, &mut |k| {
+            let (i, structure, _, _) = fits[order[k]];
+            let g = &mut left[i][usize::from(structure == Structure::Bj)];
+            *g -= 1;
+            if *g == 0 {
+                progress(Progress::Finished(Stage::Candidate));
+            }
+        });
+        for (k, r) in done.into_iter().enumerate() {
+            results[order[k]] = r;
+        }
+        // The results, set by set, as the procedure takes them.
+        let mut results = results.into_iter();
+        for (i, (&(na, nb, nf), (m, arx_fit))) in sets.iter().zip(arxs).enumerate() {
+            let at = |structure| {
+                sysid_at(Step::Fit {
+                    structure,
+                    procedure: true,
+                })
+            };
+            let m = m.map_err(at(Structure::Arx))?;
+            if set_starts[i].is_empty() {
+                // No start could be made: the IV estimate's error says why.
+                crate::iv::iv(est, nf, nb, nk).map_err(at(Structure::Oe))?;
+            }
+            let mut oe = Vec::new();
+            let mut bj = Vec::new();
+            for (name, _) in &set_starts[i] {
+                oe.push((*name, results.next().flatten()));
+                bj.push((*name, results.next().flatten()));
+            }
+            let oe_fit = starts::best_of(oe).map_err(at(Structure::Oe))?;
+            let bj_fit = starts::best_of(bj).map_err(at(Structure::Bj))?;
+            let arx_fit = arx_fit
+                .unwrap_or_else(|| unreachable!("a fitted ARX model is validated"))
+                .map_err(sysid_at(Step::Validation))?;
+            self.record(Fitted::arx(format!("ARX [{na} {nb} {nk}]"), m), arx_fit);
+            for (name, ms) in [
+                (format!("OE [{nb} {nf} {nk}]"), oe_fit),
+                (format!("BJ [{nb} {} {} {nf} {nk}]", o.nc, o.nd), bj_fit),
+            ] {
+                let mut f = Fitted::pem(name, ms.best);
+                f.start = Some(ms.start.to_string());
+                f.minima = ms.minima;
+                self.record(f, ms.fit_percent);
+            }
+        }
+        Ok(())
+    }
+
+    /// The tf fit with `nf` poles to the FRF behind a zero-order hold, as a start for
+    /// OE/BJ (`None` when the fit or the hold fails: that start is then left out).
+    fn held_tf_start(&self, spectra: &Spectra, nf: usize) -> Option<PolyModel> {
+        if !rules::multi_start(self.opts.multi_start, self.est.len()) {
+            return None;
+        }
+        let ts = self.est.ts_s();
+        let t = tffit(
+            &spectra.frf,
+            &TfFitOptions {
+                n_poles: nf,
+                n_zeros: nf.saturating_sub(1),
+                delay_s: 0.5 * ts,
+                ..Default::default()
+            },
+        )
+        .ok()?;
+        zoh_model(&t.zpk, ts).ok()
+    }
+}
