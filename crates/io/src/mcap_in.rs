@@ -44,6 +44,7 @@
 
 mod cdr;
 mod decode;
+mod fast_block;
 mod fast_json;
 mod integrity;
 mod linear;

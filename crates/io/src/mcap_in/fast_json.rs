@@ -38,23 +38,23 @@ pub fn sample(data: &[u8], field: &str) -> Option<f64> {
     (p.i == data.len()).then_some(x)
 }
 
-struct Cursor<'a> {
-    b: &'a [u8],
-    i: usize,
+pub(super) struct Cursor<'a> {
+    pub(super) b: &'a [u8],
+    pub(super) i: usize,
 }
 
 impl Cursor<'_> {
-    fn ws(&mut self) {
+    pub(super) fn ws(&mut self) {
         while matches!(self.b.get(self.i), Some(b' ' | b'\n' | b'\r' | b'\t')) {
             self.i += 1;
         }
     }
 
-    fn eat(&mut self, c: u8) -> Option<()> {
+    pub(super) fn eat(&mut self, c: u8) -> Option<()> {
         (self.b.get(self.i) == Some(&c)).then(|| self.i += 1)
     }
 
-    fn digits(&mut self) -> usize {
+    pub(super) fn digits(&mut self) -> usize {
         let start = self.i;
         while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
             self.i += 1;
@@ -66,7 +66,7 @@ impl Cursor<'_> {
     /// rounded parser, as `serde_json` with `float_roundtrip` parses it (an integer too:
     /// serde_json's u64/i64 converted to f64 rounds to nearest as the parser does; `-0`
     /// is -0.0 there as here). `None` out of range, where serde_json fails.
-    fn number(&mut self) -> Option<f64> {
+    pub(super) fn number(&mut self) -> Option<f64> {
         let start = self.i;
         self.eat(b'-');
         let int_start = self.i;
