@@ -44,7 +44,6 @@
 
 mod cdr;
 mod decode;
-mod fast_block;
 mod fast_json;
 mod integrity;
 mod linear;

@@ -72,8 +72,6 @@ pub struct Acc {
     values: Vec<f64>,
     messages: u64,
     not_numeric: Option<String>,
-    /// A block's samples as the fast block reader reads them (reused).
-    scratch: Vec<f64>,
 }
 
 impl Acc {
@@ -111,7 +109,6 @@ impl Acc {
             values: Vec::new(),
             messages: 0,
             not_numeric: None,
-            scratch: Vec::new(),
         })
     }
 
@@ -219,18 +216,6 @@ impl Acc {
         // (no tree of values per block); anything else, or anything
         // wrong, goes the general way below, which names the problem.
         if self.layout != Layout::PerSample {
-            let mut vals = std::mem::take(&mut self.scratch);
-            if let Some(b) = super::fast_block::block(data, &mut vals) {
-                let r = self.push_block(
-                    b.t0_ns.unwrap_or(log_time),
-                    b.sample_rate_hz,
-                    b.unit,
-                    vals.iter().copied(),
-                );
-                self.scratch = vals;
-                return r;
-            }
-            self.scratch = vals;
             if let Ok(b) = serde_json::from_slice::<JsonBlock<'_>>(data) {
                 return self.push_block(
                     b.t0_ns.unwrap_or(log_time),
