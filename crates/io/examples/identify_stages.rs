@@ -33,7 +33,11 @@ fn main() {
         let v = s.spawn(|| read(&val_p));
         (read(&est_p), v.join().expect("reading"))
     });
-    println!("{:8.1} ms  cpu {:7.1} ms  records read", ms(Instant::now()), cpu_ms() - cpu0);
+    println!(
+        "{:8.1} ms  cpu {:7.1} ms  records read",
+        ms(Instant::now()),
+        cpu_ms() - cpu0
+    );
     let mut last_cpu = cpu_ms();
     let opts = Options::default();
     let mut last = Instant::now();

@@ -29,6 +29,19 @@ enum Prepared {
     Starts(Vec<(&'static str, PolyModel)>),
 }
 
+/// The order sets `(na, nb, nf)`: the scan's `scan = (na, nb)` with `nf = na`, then
+/// the options' when they differ.
+fn order_sets(scan: Option<(usize, usize)>, o: &super::Options) -> Vec<(usize, usize, usize)> {
+    let mut sets = Vec::new();
+    if let Some((na, nb)) = scan {
+        sets.push((na, nb, na));
+    }
+    if !sets.contains(&(o.na, o.nb, o.nf)) {
+        sets.push((o.na, o.nb, o.nf));
+    }
+    sets
+}
+
 impl Run<'_, '_> {
     /// ARX, OE and BJ at delay `nk`, at the scan's orders `scan = (na, nb)` and at the
     /// options' orders when they differ; OE and BJ from each of their starts.
@@ -40,13 +53,7 @@ impl Run<'_, '_> {
     ) -> Result<(), Error> {
         (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
         let (est, valid, o) = (self.est, self.valid, self.opts);
-        let mut sets = Vec::new();
-        if let Some((na, nb)) = scan {
-            sets.push((na, nb, na));
-        }
-        if !sets.contains(&(o.na, o.nb, o.nf)) {
-            sets.push((o.na, o.nb, o.nf));
-        }
+        let sets = order_sets(scan, o);
         let multi = rules::multi_start(o.multi_start, est.len());
         let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
         for &(_, _, nf) in &sets {
@@ -128,12 +135,12 @@ impl Run<'_, '_> {
                 } else {
                     (0, 0)
                 };
-                Box::new(move || {
-                    starts::fit_one(est, valid, structure, noise, bf, pem_opts, cmp)
-                }) as Job<'_, _>
+                Box::new(move || starts::fit_one(est, valid, structure, noise, bf, pem_opts, cmp))
+                    as Job<'_, _>
             })
             .collect();
-        let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> = (0..fits.len()).map(|_| None).collect();
+        let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> =
+            (0..fits.len()).map(|_| None).collect();
         let done = pool::run(jobs, &mut |k| {
             let (i, structure, _, _) = fits[order[k]];
             let g = &mut left[i][usize::from(structure == Structure::Bj)];
