@@ -24,7 +24,7 @@ use super::Progress;
 /// What the first round of jobs gives for one order set.
 enum Prepared {
     /// The ARX candidate and its validation fit %.
-    Arx(SysidResult<ArxFit>, Option<SysidResult<f64>>),
+    Arx(Box<(SysidResult<ArxFit>, Option<SysidResult<f64>>)>),
     /// The OE/BJ starts.
     Starts(Vec<(&'static str, PolyModel)>),
 }
@@ -87,7 +87,7 @@ impl Run<'_, '_> {
                     .as_ref()
                     .ok()
                     .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
-                Prepared::Arx(m, fit)
+                Prepared::Arx(Box::new((m, fit)))
             }));
         }
         let progress = &mut *self.progress;
@@ -105,7 +105,7 @@ impl Run<'_, '_> {
                 _ => return Err(Error::Panicked(Structure::Oe)),
             });
             arxs.push(match prepared.next().flatten() {
-                Some(Prepared::Arx(m, fit)) => (m, fit),
+                Some(Prepared::Arx(b)) => *b,
                 _ => return Err(Error::Panicked(Structure::Arx)),
             });
         }

@@ -135,11 +135,12 @@ pub(super) fn fit_one(
     Ok((r, fit))
 }
 
+/// A minimisation's fit and its validation fit %.
+pub(super) type FitResult = Result<(FitReport, f64)>;
+
 /// The best validated of the fits from each start (`None`: the fit panicked). Err
 /// when no start gave a validated fit (the first error).
-pub(super) fn best_of(
-    results: Vec<(&'static str, Option<Result<(FitReport, f64)>>)>,
-) -> Result<MultiStart> {
+pub(super) fn best_of(results: Vec<(&'static str, Option<FitResult>)>) -> Result<MultiStart> {
     let mut first_err = None;
     let mut ok: Vec<(&'static str, FitReport, f64)> = Vec::new();
     for (name, r) in results {
