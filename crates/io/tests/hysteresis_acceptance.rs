@@ -356,10 +356,8 @@ fn a_second_actuator_of_another_shape_is_compensated_under_its_notch_pi() {
         100.0 * with / range
     );
     assert!(with < 0.01 * range);
-    // At 10 Hz the notch-PI meets 3 x here too; at 100 Hz it does NOT (1.9 x, printed).
-    // Suspected, not verified: the feedforward asks for 9 samples below -50 V at the
-    // lower turnaround of this triangle from 0 um, and what is clipped rings the 1.2 kHz
-    // mode, which the notch-PI does not damp.
+    // At 10 Hz the notch-PI meets 3 x here too; at 100 Hz on the sharp triangle it does
+    // NOT (1.9 x, printed): the feedforward is clipped at the turn-arounds (below).
     let np = notch_pi(&spec);
     under_feedback(&spec, &fit, "second actuator, notch-PI", &np, &[10.0]);
     let (without, with, sat) = triangle(&spec, &fit, &np, 100.0, LinearInverse::Zpetc);
@@ -370,4 +368,33 @@ fn a_second_actuator_of_another_shape_is_compensated_under_its_notch_pi() {
         without / with
     );
     assert!(with < without, "{with} um with, {without} um without");
+    // What bounds it: the sharp corners. The inverse of a 1.2 kHz mode asks for
+    // voltage spikes at each turn-around that the -50..500 V limits clip (the same
+    // triangle offset 15 % away from the lower limit still clips 10 samples and gives
+    // 2.4 x). With the turn-arounds rounded over 10 % of each half period (scan's
+    // default, `Reference::ScanTriangle`), the clipping is gone and the inverse meets
+    // 3 x here too (30 x when measured).
+    let r = range_um(&spec);
+    let rounded = Reference::ScanTriangle {
+        amplitude_um: 0.8 * r,
+        period_s: 0.01,
+        rounding: 0.1,
+    };
+    let comp = Compensator {
+        linear: LinearInverse::Zpetc,
+        ..Compensator::new(fit.model.clone(), fit.range_v)
+    };
+    let c = compare(&loop_of(&spec, false), &np, &comp, &rounded, 0.03, 0.01).unwrap();
+    let (without, with) = (c.without.peak_error_um, c.with.peak_error_um);
+    eprintln!(
+        "second actuator, notch-PI, 100 Hz triangle rounded 10 %: peak error {:.3} % without, {:.3} % with ({:.1} x; {} feedforward samples at the limits)",
+        100.0 * without / r,
+        100.0 * with / r,
+        without / with,
+        c.feedforward.saturated
+    );
+    assert!(
+        with * 3.0 <= without,
+        "{with} um with, {without} um without"
+    );
 }
