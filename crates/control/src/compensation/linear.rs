@@ -27,7 +27,7 @@ use num_complex::Complex64;
 use plant::Ss;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{ControlError, Result};
+use crate::error::Result;
 use crate::reference::Reference;
 use crate::sampled::margins::zoh_plant;
 use crate::scan::{InverseOptions, Zpetc};
@@ -56,34 +56,8 @@ impl LinearInverse {
 /// The ZPETC of the sampled plant `p` (continuous, V -> um, actuator frame) with sensor
 /// gain `h` at period `ts_s`.
 pub fn zpetc(p: &Ss, h: f64, ts_s: f64) -> Result<Zpetc> {
-    let zpk = zoh_plant(p, h, ts_s)?.to_zpk()?;
-    if zpk.gain == 0.0 || !zpk.gain.is_finite() {
-        return Err(ControlError::BadModel(
-            "the sampled plant has no gain to invert".into(),
-        ));
-    }
-    if zpk.poles.iter().any(|p| p.norm() >= 1.0) {
-        return Err(ControlError::BadModel(
-            "a dynamic inverse needs a stable plant (a pole on or outside the unit circle)".into(),
-        ));
-    }
-    // The zeros split as crate::scan::Zpetc::design splits them.
-    let radius = InverseOptions::default().ringing_radius;
-    let (mut cancelled, mut uncancelled) = (Vec::new(), Vec::new());
-    for &z in &zpk.zeros {
-        if z.norm() >= 1.0 - 1e-9 || (z.re <= 0.0 && z.norm() >= radius) {
-            uncancelled.push(z);
-        } else {
-            cancelled.push(z);
-        }
-    }
-    Ok(Zpetc {
-        relative_degree: zpk.poles.len().saturating_sub(zpk.zeros.len()),
-        poles: zpk.poles,
-        cancelled_zeros: cancelled,
-        uncancelled_zeros: uncancelled,
-        gain: zpk.gain,
-    })
+    // The zeros split as scan's inverse feedforward splits them.
+    Zpetc::of_zpk(zoh_plant(p, h, ts_s)?.to_zpk()?, &InverseOptions::default())
 }
 
 /// `F r` for `n` controller periods of `reference` (um, sensor frame), from rest:

@@ -22,6 +22,7 @@
 //! method.
 
 use num_complex::Complex64;
+use plant::Zpk;
 use serde::{Deserialize, Serialize};
 
 use super::model::LoopModel;
@@ -77,7 +78,14 @@ pub struct Zpetc {
 impl Zpetc {
     /// The ZPETC of the loop's `H P_d`.
     pub fn design(model: &LoopModel, opts: &InverseOptions) -> Result<Zpetc> {
-        let zpk = model.hp_zpk()?;
+        Zpetc::of_zpk(model.hp_zpk()?, opts)
+    }
+
+    /// The ZPETC of a sampled plant given by its zeros, poles and gain: the zeros on or
+    /// outside the unit circle, and those left of the imaginary axis at least
+    /// `opts.ringing_radius` from the origin (they ring at Nyquist), are kept and
+    /// replaced by their zero-phase pair; the others are cancelled.
+    pub fn of_zpk(zpk: Zpk, opts: &InverseOptions) -> Result<Zpetc> {
         if zpk.gain == 0.0 || !zpk.gain.is_finite() {
             return Err(ControlError::BadModel(
                 "the sampled plant has no gain to invert".into(),
@@ -85,7 +93,7 @@ impl Zpetc {
         }
         if zpk.poles.iter().any(|p| p.norm() >= 1.0) {
             return Err(ControlError::BadModel(
-                "inverse feedforward needs a stable plant (a pole on or outside the unit circle)"
+                "a model inverse needs a stable plant (a pole on or outside the unit circle)"
                     .into(),
             ));
         }
