@@ -74,29 +74,38 @@ impl IlcOptions {
                 format!("{} must be in (0, 10)", self.learning_gain),
             );
         }
-        if !(self.q_cutoff_hz > 0.0 && self.q_cutoff_hz.is_finite()) {
-            return bad(
-                "Q cut-off",
-                format!("{} Hz must be positive", self.q_cutoff_hz),
-            );
-        }
         if !(1..=8).contains(&self.q_order) {
             return bad("Q order", format!("{} must be in 1..=8", self.q_order));
         }
-        if !(self.gain_band >= 0.0 && self.gain_band < 1.0) {
-            return bad(
-                "gain band",
-                format!("{} must be in [0, 1) (a fraction)", self.gain_band),
-            );
-        }
-        if !(self.phase_band_deg >= 0.0 && self.phase_band_deg < 180.0) {
-            return bad(
-                "phase band",
-                format!("{} deg must be in [0, 180)", self.phase_band_deg),
-            );
-        }
-        Ok(())
+        check_q_and_band(self.q_cutoff_hz, self.gain_band, self.phase_band_deg)
     }
+}
+
+/// The checks ILC and repetitive control share: the Q filter's cut-off and the
+/// uncertainty band (gain fraction, phase in degrees) their convergence checks cover.
+pub(super) fn check_q_and_band(
+    q_cutoff_hz: f64,
+    gain_band: f64,
+    phase_band_deg: f64,
+) -> Result<()> {
+    let bad =
+        |name: &'static str, reason: String| Err(ControlError::InvalidParameter { name, reason });
+    if !(q_cutoff_hz > 0.0 && q_cutoff_hz.is_finite()) {
+        return bad("Q cut-off", format!("{q_cutoff_hz} Hz must be positive"));
+    }
+    if !(0.0..1.0).contains(&gain_band) {
+        return bad(
+            "gain band",
+            format!("{gain_band} must be in [0, 1) (a fraction)"),
+        );
+    }
+    if !(0.0..180.0).contains(&phase_band_deg) {
+        return bad(
+            "phase band",
+            format!("{phase_band_deg} deg must be in [0, 180)"),
+        );
+    }
+    Ok(())
 }
 
 /// Where `L` comes from.

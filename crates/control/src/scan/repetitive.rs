@@ -88,25 +88,7 @@ impl RepetitiveOptions {
                 format!("{} must be in (0, 2]", self.gain),
             );
         }
-        if !(self.q_cutoff_hz > 0.0 && self.q_cutoff_hz.is_finite()) {
-            return bad(
-                "Q cut-off",
-                format!("{} Hz must be positive", self.q_cutoff_hz),
-            );
-        }
-        if !(self.gain_band >= 0.0 && self.gain_band < 1.0) {
-            return bad(
-                "gain band",
-                format!("{} must be in [0, 1) (a fraction)", self.gain_band),
-            );
-        }
-        if !(self.phase_band_deg >= 0.0 && self.phase_band_deg < 180.0) {
-            return bad(
-                "phase band",
-                format!("{} deg must be in [0, 180)", self.phase_band_deg),
-            );
-        }
-        Ok(())
+        super::ilc::check_q_and_band(self.q_cutoff_hz, self.gain_band, self.phase_band_deg)
     }
 }
 
