@@ -18,12 +18,16 @@
 //! - [`optimize`]: the largest nominal bandwidth subject to every response's bounds
 //!   (Nelder-Mead on the logarithms of the parameters, penalties for the bounds, the
 //!   closed-loop poles checked at each new best point), verified on the dense grid.
+//! - [`noise`]: the noise objective: the smallest predicted RMS position noise at a
+//!   bandwidth (or the largest bandwidth under a noise bound) under the same bounds,
+//!   and the bandwidth / resolution trade-off curve of a structure (issue 16).
 
 use serde::{Deserialize, Serialize};
 
 pub mod batch;
 pub mod evaluate;
 pub mod judge;
+pub mod noise;
 pub mod optimize;
 pub mod perturb;
 pub mod plan;

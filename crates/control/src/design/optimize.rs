@@ -54,6 +54,10 @@ pub struct DesignReport {
     pub figures: Vec<Figures>,
     /// How it ended.
     pub status: DesignStatus,
+    /// The optimiser's parameter vector ([`super::structures`]), the start of a
+    /// further design of the same structure (the noise objective, [`super::noise`]).
+    #[serde(skip)]
+    pub point: Vec<f64>,
 }
 
 fn is_nominal(r: &Response) -> bool {
@@ -152,7 +156,7 @@ impl Objective<'_> {
     }
 }
 
-fn tightened(r: &[Response], k: usize) -> Vec<Response> {
+pub(super) fn tightened(r: &[Response], k: usize) -> Vec<Response> {
     let f = k as f64;
     r.iter()
         .map(|x| Response {
@@ -255,6 +259,7 @@ pub fn design(
         rounds,
         figures: figs,
         status,
+        point: x,
     })
 }
 
