@@ -17,11 +17,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::DesignOptions;
 use super::evaluate::{FastLaw, Figures, closed_loop_inside, figures, objective_with};
 use super::optimize::{DesignReport, DesignStatus, tightened};
 use super::responses::{Response, ResponseKind};
 use super::structures::{self, Method, Scales};
-use super::DesignOptions;
 use crate::budget::{BudgetLoop, Source, predict};
 use crate::error::{ControlError, Result};
 use crate::tuning::neldermead;
@@ -59,6 +59,9 @@ struct Objective<'a> {
     m: Method,
     sc: &'a Scales,
     coarse: &'a [Response],
+    /// The dense nominal responses, for the bandwidth bound (a notch moved below the
+    /// bandwidth cuts a narrow dip into `|T_ry|` that the coarse grid can miss).
+    dense: Vec<&'a Response>,
     goal: &'a NoiseGoal<'a>,
     /// The loop of the budget: the first nominal model (`H P_d`).
     g: &'a plant::Ss,
@@ -70,7 +73,12 @@ struct Objective<'a> {
 }
 
 /// The predicted noise of `c` on `g` at `ts_s`: `None` when the loop is unstable.
-fn noise_of(g: &plant::Ss, c: &crate::controller::Controller, ts_s: f64, sources: &[Source]) -> Option<crate::budget::Prediction> {
+fn noise_of(
+    g: &plant::Ss,
+    c: &crate::controller::Controller,
+    ts_s: f64,
+    sources: &[Source],
+) -> Option<crate::budget::Prediction> {
     let law = c.realise(ts_s).ok()?;
     let lp = BudgetLoop {
         g: g.clone(),
@@ -102,7 +110,15 @@ impl Objective<'_> {
         }
         let v = match self.goal.objective {
             NoiseObjective::MinNoise { min_bandwidth_hz } => {
-                let gap = (1.0 - bw / min_bandwidth_hz).max(0.0);
+                let mut gap = (1.0 - bw / min_bandwidth_hz).max(0.0);
+                if pen == 0.0 && gap == 0.0 {
+                    let b = self
+                        .dense
+                        .iter()
+                        .map(|r| dense_bandwidth(r, &law, min_bandwidth_hz))
+                        .fold(f64::INFINITY, f64::min);
+                    gap = (1.0 - b / min_bandwidth_hz).max(0.0);
+                }
                 let p = pen + gap * gap;
                 if p > 0.0 {
                     // Outside the bounds the noise is not computed: a barrier above
@@ -117,10 +133,18 @@ impl Objective<'_> {
             }
             NoiseObjective::MaxBandwidth { max_rms_um } => {
                 match noise_of(self.g, &c, ts, self.goal.sources) {
-                    Some(n) => {
-                        let ex = (n.total_rms_um / max_rms_um - 1.0).max(0.0);
-                        -bw / self.f1 + W * (pen + ex * ex)
+                    Some(n) if n.total_rms_um <= max_rms_um => {
+                        if pen == 0.0 {
+                            bw = self
+                                .dense
+                                .iter()
+                                .map(|r| dense_bandwidth(r, &law, bw))
+                                .fold(bw, f64::min);
+                        }
+                        -bw / self.f1 + W * pen
                     }
+                    // Over the noise bound: a barrier above every point under it.
+                    Some(n) => 10.0 + W * (pen + (n.total_rms_um / max_rms_um - 1.0).powi(2)),
                     None => f64::INFINITY,
                 }
             }
@@ -146,6 +170,20 @@ impl Objective<'_> {
             .filter_map(|r| r.model.as_ref())
             .all(|m| closed_loop_inside(m, &d, 1.0 - 1e-9).unwrap_or(false))
     }
+}
+
+/// The -3 dB frequency of `|T_ry|` on `r`'s grid if below `up_to_hz`, else `up_to_hz`.
+fn dense_bandwidth(r: &Response, law: &FastLaw, up_to_hz: f64) -> f64 {
+    for (i, f) in r.f_hz.iter().enumerate() {
+        if *f >= up_to_hz {
+            break;
+        }
+        let (cr, cy) = law.eval(r.z[i]);
+        if (cr * r.hp[i]).norm() < std::f64::consts::FRAC_1_SQRT_2 * (1.0 + cy * r.hp[i]).norm() {
+            return *f;
+        }
+    }
+    up_to_hz
 }
 
 /// The nominal bandwidth on the verification figures (the smallest; the grid's top
@@ -194,7 +232,12 @@ pub fn design_for_noise(
     if x0.len() != structures::parameter_names(m, sc.modes.len()).len() {
         return Err(ControlError::InvalidParameter {
             name: "x0",
-            reason: format!("{} parameters for {} with {} mode(s)", x0.len(), m.name(), sc.modes.len()),
+            reason: format!(
+                "{} parameters for {} with {} mode(s)",
+                x0.len(),
+                m.name(),
+                sc.modes.len()
+            ),
         });
     }
     let ts = coarse[0].ts_s;
@@ -210,20 +253,24 @@ pub fn design_for_noise(
         })?;
     let verified = |x: &[f64]| -> Result<(Vec<Figures>, f64, crate::budget::Prediction)> {
         let c = structures::controller(m, sc, x);
-        let figs = verify.iter().map(|r| figures(r, &c)).collect::<Result<Vec<_>>>()?;
+        let figs = verify
+            .iter()
+            .map(|r| figures(r, &c))
+            .collect::<Result<Vec<_>>>()?;
         let bw = nominal_bandwidth(&figs, verify);
-        let p = noise_of(g, &c, ts, goal.sources).ok_or_else(|| {
-            ControlError::BadModel("the noise design's loop is unstable".into())
-        })?;
+        let p = noise_of(g, &c, ts, goal.sources)
+            .ok_or_else(|| ControlError::BadModel("the noise design's loop is unstable".into()))?;
         Ok((figs, bw, p))
     };
     let ok = |v: &(Vec<Figures>, f64, crate::budget::Prediction)| {
         v.0.iter().all(|f| f.meets_bounds) && meets(goal, v.1, v.2.total_rms_um)
     };
-    let better = |a: &(Vec<Figures>, f64, crate::budget::Prediction), b: &(Vec<Figures>, f64, crate::budget::Prediction)| match goal.objective {
-        NoiseObjective::MinNoise { .. } => a.2.total_rms_um < b.2.total_rms_um,
-        NoiseObjective::MaxBandwidth { .. } => a.1 > b.1,
-    };
+    let better =
+        |a: &(Vec<Figures>, f64, crate::budget::Prediction),
+         b: &(Vec<Figures>, f64, crate::budget::Prediction)| match goal.objective {
+            NoiseObjective::MinNoise { .. } => a.2.total_rms_um < b.2.total_rms_um,
+            NoiseObjective::MaxBandwidth { .. } => a.1 > b.1,
+        };
     let per_run = (opts.max_evaluations / (2 * (opts.restarts + 1))).max(5);
     let mut evals = 0;
     let mut rounds = 0;
@@ -239,6 +286,7 @@ pub fn design_for_noise(
             m,
             sc,
             coarse: &grid,
+            dense: verify.iter().filter(|r| is_nominal(r)).collect(),
             goal,
             g,
             rms0,
@@ -262,6 +310,7 @@ pub fn design_for_noise(
         evals += obj.evals;
         x = best.0;
         let v = verified(&x)?;
+
         if ok(&v) {
             if kept.as_ref().is_none_or(|k| better(&v, &k.1)) {
                 kept = Some((x.clone(), v));
@@ -273,9 +322,8 @@ pub fn design_for_noise(
         Some((x, v)) => (x, v, DesignStatus::Met),
         None => {
             let v = verified(&x)?;
-            let why = format!(
-                "no point found meets the bounds and the noise goal after {rounds} rounds"
-            );
+            let why =
+                format!("no point found meets the bounds and the noise goal after {rounds} rounds");
             (x, v, DesignStatus::BoundsNotMet(why))
         }
     };
@@ -304,10 +352,17 @@ fn goal_check(goal: &NoiseGoal) -> Result<()> {
         return bad("sources", "no noise source to design for".into());
     }
     match goal.objective {
-        NoiseObjective::MinNoise { min_bandwidth_hz } if !(min_bandwidth_hz > 0.0 && min_bandwidth_hz.is_finite()) => {
-            bad("min_bandwidth_hz", format!("{min_bandwidth_hz} Hz must be positive"))
+        NoiseObjective::MinNoise { min_bandwidth_hz }
+            if !(min_bandwidth_hz > 0.0 && min_bandwidth_hz.is_finite()) =>
+        {
+            bad(
+                "min_bandwidth_hz",
+                format!("{min_bandwidth_hz} Hz must be positive"),
+            )
         }
-        NoiseObjective::MaxBandwidth { max_rms_um } if !(max_rms_um > 0.0 && max_rms_um.is_finite()) => {
+        NoiseObjective::MaxBandwidth { max_rms_um }
+            if !(max_rms_um > 0.0 && max_rms_um.is_finite()) =>
+        {
             bad("max_rms_um", format!("{max_rms_um} um must be positive"))
         }
         _ => Ok(()),
@@ -329,7 +384,11 @@ pub fn noise_point(
         .ok_or_else(|| ControlError::BadModel("no nominal model to predict the noise on".into()))?;
     let p = noise_of(g, &r.controller, coarse[0].ts_s, sources)
         .ok_or_else(|| ControlError::BadModel("the design's loop is unstable".into()))?;
-    Ok((p.total_rms_um, nominal_bandwidth(&r.figures, verify), p.doubtful))
+    Ok((
+        p.total_rms_um,
+        nominal_bandwidth(&r.figures, verify),
+        p.doubtful,
+    ))
 }
 
 /// The bandwidth / resolution trade-off of one structure: the smallest predicted noise
