@@ -98,6 +98,7 @@ fn check_rig(name: &str, rig: &Rig) -> usize {
                 min_bandwidth_hz: bw0,
             },
             sources: &src,
+            max_tracking_peak: None,
         };
         let d = design_for_noise(m, &sc, &coarse, &dense, &opts, &goal, &r.point).unwrap();
         eprintln!(
@@ -131,6 +132,7 @@ fn check_rig(name: &str, rig: &Rig) -> usize {
         let goal = NoiseGoal {
             objective: NoiseObjective::MaxBandwidth { max_rms_um: cap },
             sources: &src,
+            max_tracking_peak: None,
         };
         let b = design_for_noise(
             m,
@@ -173,6 +175,7 @@ fn a_noise_goal_without_sources_is_refused() {
             min_bandwidth_hz: 100.0,
         },
         sources: &[],
+        max_tracking_peak: None,
     };
     let e = design_for_noise(Method::NotchPi, &sc, &coarse, &dense, &opts, &goal, &x0)
         .unwrap_err()

@@ -43,12 +43,43 @@ pub struct NoiseDesignReport {
     pub doubtful: Vec<(String, f64)>,
 }
 
+/// A point checked on the dense grids.
+struct Verified {
+    figs: Vec<Figures>,
+    bw: f64,
+    p: crate::budget::Prediction,
+    peak: f64,
+}
+
 /// The sources and the model the noise is predicted on.
 pub struct NoiseGoal<'a> {
     /// The objective.
     pub objective: NoiseObjective,
     /// The noise sources (the plant file's).
     pub sources: &'a [Source],
+    /// Largest `|T_ry|` (r -> y) on the nominal responses; `None`: the start's (at
+    /// least 1). Without it the optimiser would buy bandwidth with a tracking peak
+    /// (a 2-DOF law's `Cr` is not bounded by the loop's GM/PM/Ms).
+    pub max_tracking_peak: Option<f64>,
+}
+
+/// `max |T_ry|` of `law` on the nominal responses of `rs`.
+fn tracking_peak(rs: &[&Response], law: &FastLaw) -> f64 {
+    let mut peak = 0.0f64;
+    for r in rs {
+        for (z, hp) in r.z.iter().zip(&r.hp) {
+            let (cr, cy) = law.eval(*z);
+            peak = peak.max((cr * hp).norm() / (1.0 + cy * hp).norm());
+        }
+    }
+    peak
+}
+
+/// `max |T_ry|` of the structure at `x` on the nominal responses of `rs`.
+pub fn tracking_peak_of(m: Method, sc: &Scales, x: &[f64], rs: &[Response]) -> Result<f64> {
+    let law = FastLaw::new(&structures::controller(m, sc, x), rs[0].ts_s)?;
+    let nominal: Vec<&Response> = rs.iter().filter(|r| is_nominal(r)).collect();
+    Ok(tracking_peak(&nominal, &law))
 }
 
 fn is_nominal(r: &Response) -> bool {
@@ -68,6 +99,8 @@ struct Objective<'a> {
     /// The start's RMS (the scale of the noise term).
     rms0: f64,
     f1: f64,
+    /// The bound on `max |T_ry|`.
+    peak_max: f64,
     best: f64,
     evals: usize,
 }
@@ -108,6 +141,8 @@ impl Objective<'_> {
             }
             pen += short;
         }
+        let nominal: Vec<&Response> = self.coarse.iter().filter(|r| is_nominal(r)).collect();
+        pen += ((tracking_peak(&nominal, &law) - self.peak_max).max(0.0) / self.peak_max).powi(2);
         let v = match self.goal.objective {
             NoiseObjective::MinNoise { min_bandwidth_hz } => {
                 let mut gap = (1.0 - bw / min_bandwidth_hz).max(0.0);
@@ -251,34 +286,39 @@ pub fn design_for_noise(
                 m.name()
             ))
         })?;
-    let verified = |x: &[f64]| -> Result<(Vec<Figures>, f64, crate::budget::Prediction)> {
+    let peak_max = match goal.max_tracking_peak {
+        Some(p) => p,
+        None => tracking_peak_of(m, sc, x0, verify)?.max(1.0),
+    };
+    let verified = |x: &[f64]| -> Result<Verified> {
         let c = structures::controller(m, sc, x);
         let figs = verify
             .iter()
             .map(|r| figures(r, &c))
             .collect::<Result<Vec<_>>>()?;
         let bw = nominal_bandwidth(&figs, verify);
+        let peak = tracking_peak_of(m, sc, x, verify)?;
         let p = noise_of(g, &c, ts, goal.sources)
             .ok_or_else(|| ControlError::BadModel("the noise design's loop is unstable".into()))?;
-        Ok((figs, bw, p))
+        Ok(Verified { figs, bw, p, peak })
     };
-    let ok = |v: &(Vec<Figures>, f64, crate::budget::Prediction)| {
-        v.0.iter().all(|f| f.meets_bounds) && meets(goal, v.1, v.2.total_rms_um)
+    // The tracking peak within 1 % of its bound (the dense grid against the coarse).
+    let ok = |v: &Verified| {
+        v.figs.iter().all(|f| f.meets_bounds)
+            && meets(goal, v.bw, v.p.total_rms_um)
+            && v.peak <= 1.01 * peak_max
     };
-    let better =
-        |a: &(Vec<Figures>, f64, crate::budget::Prediction),
-         b: &(Vec<Figures>, f64, crate::budget::Prediction)| match goal.objective {
-            NoiseObjective::MinNoise { .. } => a.2.total_rms_um < b.2.total_rms_um,
-            NoiseObjective::MaxBandwidth { .. } => a.1 > b.1,
-        };
+    let better = |a: &Verified, b: &Verified| match goal.objective {
+        NoiseObjective::MinNoise { .. } => a.p.total_rms_um < b.p.total_rms_um,
+        NoiseObjective::MaxBandwidth { .. } => a.bw > b.bw,
+    };
     let per_run = (opts.max_evaluations / (2 * (opts.restarts + 1))).max(5);
     let mut evals = 0;
     let mut rounds = 0;
     let mut x = x0.to_vec();
     let start_v = verified(x0)?;
     // The best verified point so far: the start, when it meets the goal.
-    let mut kept: Option<(Vec<f64>, (Vec<Figures>, f64, crate::budget::Prediction))> =
-        ok(&start_v).then(|| (x0.to_vec(), start_v));
+    let mut kept: Option<(Vec<f64>, Verified)> = ok(&start_v).then(|| (x0.to_vec(), start_v));
     for round in 0..4 {
         rounds = round + 1;
         let grid = tightened(coarse, round);
@@ -291,6 +331,7 @@ pub fn design_for_noise(
             g,
             rms0,
             f1: sc.modes[0].f_hz,
+            peak_max,
             best: f64::INFINITY,
             evals: 0,
         };
@@ -318,7 +359,7 @@ pub fn design_for_noise(
             break;
         }
     }
-    let (x, (figs, bw, p), status) = match kept {
+    let (x, Verified { figs, bw, p, .. }, status) = match kept {
         Some((x, v)) => (x, v, DesignStatus::Met),
         None => {
             let v = verified(&x)?;
@@ -411,6 +452,7 @@ pub fn tradeoff(
             reason: format!("lowest fraction {lowest} must be in (0, 1), points {n} at least 2"),
         });
     }
+    let peak = tracking_peak_of(r.method, sc, &r.point, verify)?.max(1.0);
     let mut out: Vec<NoiseDesignReport> = Vec::with_capacity(n);
     let mut x = r.point.clone();
     for i in 0..n {
@@ -420,6 +462,7 @@ pub fn tradeoff(
                 min_bandwidth_hz: b,
             },
             sources,
+            max_tracking_peak: Some(peak),
         };
         let d = design_for_noise(r.method, sc, coarse, verify, opts, &goal, &x)?;
         if d.design.status == DesignStatus::Met {

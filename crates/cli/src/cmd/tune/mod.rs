@@ -27,6 +27,7 @@ use piezo_io::frf_file::read_frf;
 mod damping;
 mod design;
 mod noise;
+mod noise_damping;
 mod text;
 
 /// Tuning method (`--method`).
@@ -337,9 +338,13 @@ pub fn run(args: &TuneArgs) -> Result<()> {
     }
     let lp = load_loop_plant(args.plant.as_deref(), args.common.no_amplifier)?;
     if args.noise.objective.is_some() {
-        if args.method != Method::Ms || !args.frf.is_empty() {
+        if !matches!(
+            args.method,
+            Method::Ms | Method::NotchPi | Method::IrcPi | Method::PpfPi
+        ) || !args.frf.is_empty()
+        {
             anyhow::bail!(
-                "--objective noise designs under the Ms/Mt bounds on the model: give no --method but ms, and no --frf"
+                "--objective noise designs on the model: give --method ms (a PI/PID, the default), notch-pi, irc-pi or ppf-pi, and no --frf"
             );
         }
         return noise::run(args, &lp);

@@ -11,13 +11,15 @@ use control::tuning::noise::{
     NoiseDesign, NoiseObjective, NoisePoint, NoiseTuneOptions, NoiseTuneStatus, NoiseTuner,
 };
 
-use super::{Structure, TuneArgs};
+use super::noise_damping::{self, Series};
+use super::{Method, Structure, TuneArgs};
 use crate::args::loops::LoopPlant;
 use crate::outcome::Failed;
 use crate::plot::{self, Panel, Scale};
 use crate::render::emit;
 use crate::units;
 use control::budget::{BudgetLoop, Prediction, Source, predict};
+use control::design::structures::Method as DMethod;
 use control::sampled::general::{GeneralLoop, bandwidth_hz};
 use piezo_io::controller_file::{self, ControllerFile, write_controller};
 
@@ -49,6 +51,11 @@ pub struct NoiseTuneArgs {
     /// `tune --method notch-pi -o notch.toml`, budgeted through its Cy). Repeatable.
     #[arg(long = "mark", value_name = "CONTROLLER", requires = "objective")]
     pub mark: Vec<String>,
+    /// noise, with --method ms: also design the trade-off curves of notch-PI, IRC-PI and
+    /// PPF-PI on the model (each from its bandwidth design down to 5 % of its bandwidth,
+    /// under that design's bounds) and report and draw them beside the PI's.
+    #[arg(long, requires = "objective")]
+    pub with_damping: bool,
 }
 
 /// A controller file placed on the trade-off: name, bandwidth (Hz), prediction.
@@ -91,14 +98,6 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             bail!("--objective noise needs --min-bandwidth (e.g. 30Hz) or --max-noise (e.g. 0.5nm)")
         }
     };
-    let (pid_tf_s, structure) = match args.structure {
-        Structure::Pi => (None, MsStructure::Pi),
-        Structure::Pid => {
-            let tf = args.tf.unwrap_or(args.common.ts_s());
-            (Some(tf), MsStructure::Pid { tf_s: tf })
-        }
-        s => bail!("--objective noise designs a PI or a PID (--structure pi|pid), not {s:?}"),
-    };
     let ts = args.common.ts_s();
     let converters = if args.common.quantization {
         lp.rig.converters
@@ -112,6 +111,26 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             lp.spec.source_name
         );
     }
+    let damping = match args.method {
+        Method::NotchPi => Some(DMethod::NotchPi),
+        Method::IrcPi => Some(DMethod::IrcPi),
+        Method::PpfPi => Some(DMethod::PpfPi),
+        _ => None,
+    };
+    if let Some(m) = damping {
+        if args.noise.with_damping || !args.noise.mark.is_empty() {
+            bail!("--with-damping and --mark go with the PI/PID objective (--method ms)");
+        }
+        return noise_damping::run(args, lp, m, objective, &sources);
+    }
+    let (pid_tf_s, structure) = match args.structure {
+        Structure::Pi => (None, MsStructure::Pi),
+        Structure::Pid => {
+            let tf = args.tf.unwrap_or(args.common.ts_s());
+            (Some(tf), MsStructure::Pid { tf_s: tf })
+        }
+        s => bail!("--objective noise designs a PI or a PID (--structure pi|pid), not {s:?}"),
+    };
     let opts = NoiseTuneOptions {
         objective,
         ms: args.ms,
@@ -120,7 +139,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
     };
     opts.validate()?;
     let marks = marked(args, lp, &sources)?;
-    let tuner = NoiseTuner::new(&lp.rig.p_ss, lp.rig.sensor_gain, ts, sources)?;
+    let tuner = NoiseTuner::new(&lp.rig.p_ss, lp.rig.sensor_gain, ts, sources.clone())?;
     // The Ms design of the same bounds: a start, and the design compared against.
     let ms_opts = MsOptions {
         ms: args.ms,
@@ -154,6 +173,14 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         }
         None => Vec::new(),
     };
+    let damped = if n.with_damping {
+        [DMethod::NotchPi, DMethod::IrcPi, DMethod::PpfPi]
+            .into_iter()
+            .map(|m| noise_damping::structure(args, lp, m, 1, &sources))
+            .collect::<Result<Vec<_>>>()?
+    } else {
+        Vec::new()
+    };
     let name = "noise-optimal PI/PID (issue 16)";
     let mut written = None;
     if let (Some(out), Some(b)) = (&args.output, &d.best) {
@@ -178,7 +205,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             serde_json::to_string_pretty(&json(
                 &d,
                 ms_point.as_ref(),
-                &curve,
+                (&curve, &damped),
                 &marks,
                 written.as_deref()
             ))?
@@ -192,6 +219,9 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             written.as_deref(),
             args.common.quantization,
         ))?;
+        for st in &damped {
+            emit(&noise_damping::curve_text(st))?;
+        }
         for m in &marks {
             emit(&format!(
                 "  marked: {}: {} Hz bandwidth, {:.4} nm RMS predicted (6 sigma {:.4} nm){}\n",
@@ -208,7 +238,8 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         }
     }
     if let Some(p) = &args.common.plot {
-        figure(p, &d, ms_point.as_ref(), &curve, &marks)?;
+        let sr = noise_damping::series(&damped.iter().collect::<Vec<_>>())?;
+        figure(p, &d, ms_point.as_ref(), (&curve, &sr), &marks)?;
         if !args.common.json {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
@@ -323,7 +354,7 @@ fn text(
 fn json(
     d: &NoiseDesign,
     ms: Option<&NoisePoint>,
-    curve: &[(f64, NoiseDesign)],
+    (curve, damped): (&[(f64, NoiseDesign)], &[noise_damping::Structure]),
     marks: &[Marked],
     written: Option<&str>,
 ) -> serde_json::Value {
@@ -347,6 +378,11 @@ fn json(
             "design": c.best.as_ref().map(point),
         })).collect::<Vec<_>>(),
         "evaluations": d.evaluations,
+        "damping_tradeoff": damped.iter().map(|st| serde_json::json!({
+            "method": st.method.name(),
+            "bandwidth_design": noise_damping::reference_json(st),
+            "tradeoff": st.curve.iter().map(noise_damping::point_json).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
         "marked": marks.iter().map(|m| serde_json::json!({
             "name": m.name,
             "bandwidth_hz": m.bandwidth_hz,
@@ -362,7 +398,7 @@ fn figure(
     path: &std::path::Path,
     d: &NoiseDesign,
     ms: Option<&NoisePoint>,
-    curve: &[(f64, NoiseDesign)],
+    (curve, damped): (&[(f64, NoiseDesign)], &[Series]),
     marks: &[Marked],
 ) -> Result<()> {
     let pts: Vec<&NoisePoint> = curve.iter().filter_map(|(_, c)| c.best.as_ref()).collect();
@@ -403,5 +439,6 @@ fn figure(
             });
         }
     }
+    let panel = noise_damping::add_series(panel, damped, 5 + marks.len());
     plot::draw(path, &[panel])
 }
