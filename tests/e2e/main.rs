@@ -16,6 +16,7 @@ mod identify;
 mod json_keys;
 mod lab;
 mod noise_model;
+mod noise_tuning;
 mod noise_tune;
 mod polish;
 mod records;
