@@ -99,7 +99,10 @@ fn on_another_plant_file_the_noise_bound_is_met_with_the_bandwidth_maximised() {
         "--json",
     ]);
     let top = &e["tradeoff"][0];
-    assert!(f(top, "rms_nm") <= f(&e["bandwidth_design"], "rms_nm"), "{e}");
+    assert!(
+        f(top, "rms_nm") <= f(&e["bandwidth_design"], "rms_nm"),
+        "{e}"
+    );
     assert!(f(top, "bandwidth_hz") >= 0.995 * f(&e["bandwidth_design"], "bandwidth_hz"));
 }
 

@@ -86,6 +86,8 @@ Examples:
     piezoctl tune --method manual --kp 0.864 --ki 2894
   The PI of least predicted position noise at 30 Hz, with the trade-off curve drawn:
     piezoctl tune --objective noise --min-bandwidth 30Hz --plot tradeoff.png
+  The notch-PI of least predicted noise at 300 Hz under its design's bounds, written:
+    piezoctl tune --objective noise --method notch-pi --min-bandwidth 300Hz -o quiet.toml
   A notch and a PI designed on the sampled loop (beside ZN-PI, ISE-PI and Ms), written:
     piezoctl tune --method notch-pi -o notch.toml
   Integral resonant control with an outer integral, judged with the 16-bit converters:

@@ -215,9 +215,11 @@ fn compare(law: &Law, converters: [Option<Quantizer>; 3], duration_s: f64) -> Co
     }
 }
 
-
 fn main() {
-    let dur: f64 = std::env::var("DUR").ok().and_then(|s| s.parse().ok()).unwrap_or(2.0);
+    let dur: f64 = std::env::var("DUR")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2.0);
     let [dac, dec, adc] = thesis_converters();
     let configs: Vec<(&str, [Option<Quantizer>; 3])> = vec![
         ("none", [None; 3]),
@@ -233,15 +235,23 @@ fn main() {
         ("Ms PI", Law::Pid(ms_pi())),
         ("notch-PI", Law::General(notch_pi())),
     ] {
-        if only.as_ref().is_some_and(|o| o != name) { continue; }
+        if only.as_ref().is_some_and(|o| o != name) {
+            continue;
+        }
         for (cn, conv) in &configs {
             let c = compare(&law, *conv, dur);
             let lp = budget_loop(&law);
             let (b, _) = conditional_budget(&lp, *conv, 1);
             println!(
                 "{name:9} {cn:26} white {:8.3} nm  runs {:8.3} nm  ratio {:6.3}  se {:.2} %  flagged {:?}",
-                c.predicted_nm, c.measured_nm, c.measured_nm / c.predicted_nm, 100.0 * c.standard_error,
-                b.doubtful.iter().map(|(n, s)| format!("{} {:.3}", n.split(' ').next().unwrap(), s)).collect::<Vec<_>>()
+                c.predicted_nm,
+                c.measured_nm,
+                c.measured_nm / c.predicted_nm,
+                100.0 * c.standard_error,
+                b.doubtful
+                    .iter()
+                    .map(|(n, s)| format!("{} {:.3}", n.split(' ').next().unwrap(), s))
+                    .collect::<Vec<_>>()
             );
         }
     }

@@ -91,7 +91,8 @@ fn check_rig(name: &str, rig: &Rig) -> usize {
             continue;
         }
         checked += 1;
-        let (rms0, bw0, _) = noise_point(&r, &coarse, &dense, &src).unwrap();
+        let np = noise_point(&r, &coarse, &dense, &src).unwrap();
+        let (rms0, bw0) = (np.rms_um, np.bandwidth_hz);
         // Equal bandwidth: the bandwidth design's own.
         let goal = NoiseGoal {
             objective: NoiseObjective::MinNoise {

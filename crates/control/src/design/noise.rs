@@ -51,6 +51,17 @@ struct Verified {
     peak: f64,
 }
 
+/// A design's predicted noise and nominal bandwidth.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoisePoint {
+    /// Predicted RMS position noise (um).
+    pub rms_um: f64,
+    /// Nominal bandwidth (Hz), the dense grids.
+    pub bandwidth_hz: f64,
+    /// Quantisers too coarse for the white model.
+    pub doubtful: Vec<(String, f64)>,
+}
+
 /// The sources and the model the noise is predicted on.
 pub struct NoiseGoal<'a> {
     /// The objective.
@@ -417,7 +428,7 @@ pub fn noise_point(
     coarse: &[Response],
     verify: &[Response],
     sources: &[Source],
-) -> Result<(f64, f64, Vec<(String, f64)>)> {
+) -> Result<NoisePoint> {
     let g = coarse
         .iter()
         .filter(|r| is_nominal(r))
@@ -425,11 +436,11 @@ pub fn noise_point(
         .ok_or_else(|| ControlError::BadModel("no nominal model to predict the noise on".into()))?;
     let p = noise_of(g, &r.controller, coarse[0].ts_s, sources)
         .ok_or_else(|| ControlError::BadModel("the design's loop is unstable".into()))?;
-    Ok((
-        p.total_rms_um,
-        nominal_bandwidth(&r.figures, verify),
-        p.doubtful,
-    ))
+    Ok(NoisePoint {
+        rms_um: p.total_rms_um,
+        bandwidth_hz: nominal_bandwidth(&r.figures, verify),
+        doubtful: p.doubtful,
+    })
 }
 
 /// The bandwidth / resolution trade-off of one structure: the smallest predicted noise
@@ -445,7 +456,7 @@ pub fn tradeoff(
     sources: &[Source],
     (lowest, n): (f64, usize),
 ) -> Result<Vec<NoiseDesignReport>> {
-    let (_, top, _) = noise_point(r, coarse, verify, sources)?;
+    let top = noise_point(r, coarse, verify, sources)?.bandwidth_hz;
     if !(lowest > 0.0 && lowest < 1.0) || n < 2 {
         return Err(ControlError::InvalidParameter {
             name: "tradeoff",

@@ -85,8 +85,8 @@ fn marked(args: &TuneArgs, lp: &LoopPlant, sources: &[Source]) -> Result<Vec<Mar
     Ok(out)
 }
 
-/// Run `tune --objective noise`.
-pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
+/// The objective of the flags and the plant file's noise sources at the loop rate.
+fn objective_and_sources(args: &TuneArgs, lp: &LoopPlant) -> Result<(NoiseObjective, Vec<Source>)> {
     let n = &args.noise;
     let objective = match (n.min_bandwidth, n.max_noise) {
         (Some(b), None) => NoiseObjective::MinNoise {
@@ -111,6 +111,14 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
             lp.spec.source_name
         );
     }
+    Ok((objective, sources))
+}
+
+/// Run `tune --objective noise`.
+pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
+    let n = &args.noise;
+    let ts = args.common.ts_s();
+    let (objective, sources) = objective_and_sources(args, lp)?;
     let damping = match args.method {
         Method::NotchPi => Some(DMethod::NotchPi),
         Method::IrcPi => Some(DMethod::IrcPi),

@@ -10,7 +10,8 @@ use anyhow::{Result, anyhow, bail};
 use control::budget::Source;
 use control::design::judge::Rig;
 use control::design::noise::{
-    NoiseDesignReport, NoiseGoal, design_for_noise, noise_point, tracking_peak_of, tradeoff,
+    NoiseDesignReport, NoiseGoal, NoisePoint, design_for_noise, noise_point, tracking_peak_of,
+    tradeoff,
 };
 use control::design::structures::{Method as DMethod, Scales};
 use control::design::{DesignOptions, DesignReport, DesignStatus, Response, design, plan};
@@ -32,9 +33,9 @@ pub(super) struct Structure {
     pub scales: Scales,
     pub coarse: Vec<Response>,
     pub dense: Vec<Response>,
-    /// The bandwidth design, its predicted noise (um), bandwidth (Hz), doubtful quantisers.
+    /// The bandwidth design and its predicted noise and bandwidth.
     pub bandwidth_design: DesignReport,
-    pub reference: (f64, f64, Vec<(String, f64)>),
+    pub reference: NoisePoint,
     /// The trade-off, highest bandwidth first.
     pub curve: Vec<NoiseDesignReport>,
 }
@@ -239,19 +240,19 @@ pub(super) fn point_json(d: &NoiseDesignReport) -> serde_json::Value {
 
 /// The bandwidth design's point.
 pub(super) fn reference_json(s: &Structure) -> serde_json::Value {
-    let (rms, bw, doubt) = &s.reference;
+    let r = &s.reference;
     serde_json::json!({
-        "bandwidth_hz": bw,
-        "rms_nm": rms * 1e3,
-        "resolution_6sigma_nm": rms * 6e3,
-        "prediction": doubt.is_empty(),
+        "bandwidth_hz": r.bandwidth_hz,
+        "rms_nm": r.rms_um * 1e3,
+        "resolution_6sigma_nm": r.rms_um * 6e3,
+        "prediction": r.doubtful.is_empty(),
         "parameters": params_json(&s.bandwidth_design.parameters),
     })
 }
 
 /// The trade-off table of a structure as text.
 pub(super) fn curve_text(s: &Structure) -> String {
-    let (rms, bw, _) = &s.reference;
+    let (rms, bw) = (s.reference.rms_um, s.reference.bandwidth_hz);
     let mut out = format!(
         "  {} trade-off (smallest predicted noise at each bandwidth; its bandwidth design: {:.2} Hz, {:.4} nm RMS):\n    bandwidth (Hz)   RMS (nm)   6 sigma (nm)   status\n",
         s.method.name(),
@@ -329,7 +330,7 @@ pub(super) fn series(structures: &[&Structure]) -> Result<Vec<Series>> {
                 s.method.name().to_string(),
                 pts.iter().map(|p| p.bandwidth_hz).collect(),
                 pts.iter().map(|p| p.rms_um * 1e3).collect(),
-                (s.reference.1, s.reference.0 * 1e3),
+                (s.reference.bandwidth_hz, s.reference.rms_um * 1e3),
             ))
         })
         .collect()
