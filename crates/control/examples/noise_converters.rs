@@ -229,6 +229,24 @@ fn main() {
         ("DAC only", [dac, None, None]),
         ("decoder+ADC", [None, dec, adc]),
     ];
+    let mut configs = configs;
+    if let Ok(bits) = std::env::var("DACBITS") {
+        configs = bits
+            .split(',')
+            .map(|b| {
+                let n: u32 = b.parse().unwrap();
+                let name: &'static str = Box::leak(format!("DAC {n} bit only").into_boxed_str());
+                (
+                    name,
+                    [
+                        Some(Quantizer::bits(n, -10_000.0, 10_000.0).unwrap()),
+                        None,
+                        None,
+                    ],
+                )
+            })
+            .collect();
+    }
     let only: Option<String> = std::env::var("ONLY").ok();
     for (name, law) in [
         ("ZN-PI", Law::Pid(zn_pi())),

@@ -340,3 +340,31 @@ fn notch_pi_noise_and_white_converters_agree_with_ten_seeded_runs() {
         &compare(&Law::General(notch_pi()), white_converters(), RUN_S),
     );
 }
+
+/// The noise-aware notch-PI of `tune --objective noise --method notch-pi --min-bandwidth
+/// 300Hz` on the thesis rig (issue 16, item 2; parameters copied from the file it
+/// writes): notch zeros 2194.5 Hz (damping 0.00847) over poles 276.6 Hz (0.442), PI kp
+/// 6.479 V/um, ki 12473 V/(um s); predicted 0.5151 nm RMS at 301.7 Hz (no converters).
+fn quiet_notch_pi() -> Controller {
+    let (fz, fp) = (2_194.495_429, 276.646_063);
+    Controller::series(vec![
+        Part::new(
+            "notch 1",
+            PartKind::Zpk {
+                zpk: notch(TAU * fz, 0.008_469_6, TAU * fp, 0.442_166),
+                method: Disc::Tustin {
+                    prewarp_hz: Some(fz),
+                },
+            },
+        ),
+        Part::new("PI", PartKind::Pid(Pid::pi(6.478_629, 12_472.585))),
+    ])
+}
+
+#[test]
+fn noise_aware_notch_pi_noise_agrees_with_ten_seeded_runs() {
+    check(
+        "noise-aware notch-PI (300 Hz), --noise",
+        &compare(&Law::General(quiet_notch_pi()), [None; 3], RUN_S),
+    );
+}
