@@ -82,6 +82,8 @@ pub struct Panel<'a> {
     pub series: Vec<Series<'a>>,
     /// x axis scale.
     pub x_scale: Scale,
+    /// y axis scale: [`Scale::Linear`] or [`Scale::Log`] (a time y axis is drawn linear).
+    pub y_scale: Scale,
     /// Horizontal dashed lines (value, label) that the y range always includes (0 dB).
     pub hlines: Vec<(f64, String)>,
     /// Horizontal dashed lines (value, label) drawn only where they fall inside the range
@@ -110,6 +112,7 @@ impl<'a> Panel<'a> {
             y_label: y_label.into(),
             series: Vec::new(),
             x_scale: Scale::Linear,
+            y_scale: Scale::Linear,
             hlines: Vec::new(),
             limits: Vec::new(),
             marks: Vec::new(),

@@ -74,6 +74,7 @@ fn layout(p: &Panel<'_>, plot: &Rect, y_top_extra: f64) -> (Axis, Axis, Lines, V
         .flat_map(|s| s.x.iter().copied())
         .chain(p.marks.iter().map(|m| m.at.0));
     let xr = geom::data_range(xs, log_x, x_pad).unwrap_or((0.0, 1.0));
+    let log_y = p.y_scale == Scale::Log;
     let ys = p.series.iter().flat_map(|s| {
         s.x.iter()
             .zip(s.y)
@@ -85,9 +86,13 @@ fn layout(p: &Panel<'_>, plot: &Rect, y_top_extra: f64) -> (Axis, Axis, Lines, V
         .chain(p.marks.iter().map(|m| m.at.1));
     let mut yr = p
         .y_range
-        .or_else(|| geom::data_range(ys, false, 0.05))
-        .unwrap_or((0.0, 1.0));
-    yr.1 += y_top_extra * (yr.1 - yr.0);
+        .or_else(|| geom::data_range(ys, log_y, 0.05))
+        .unwrap_or(if log_y { (1.0, 10.0) } else { (0.0, 1.0) });
+    if log_y {
+        yr.1 *= (yr.1 / yr.0).powf(y_top_extra);
+    } else {
+        yr.1 += y_top_extra * (yr.1 - yr.0);
+    }
     let (xr, yr) = if p.equal_aspect {
         geom::equal_aspect(xr, yr, plot.x1 - plot.x0, plot.y1 - plot.y0)
     } else {
@@ -103,7 +108,7 @@ fn layout(p: &Panel<'_>, plot: &Rect, y_top_extra: f64) -> (Axis, Axis, Lines, V
     let y = Axis {
         lo: yr.0,
         hi: yr.1,
-        log: false,
+        log: log_y,
         px_lo: plot.y1,
         px_hi: plot.y0,
     };
@@ -118,7 +123,7 @@ fn layout(p: &Panel<'_>, plot: &Rect, y_top_extra: f64) -> (Axis, Axis, Lines, V
         let mut run: Vec<(f64, f64)> = Vec::new();
         let (mut lo, mut hi) = ((0.0, f64::NEG_INFINITY), (0.0, f64::INFINITY));
         for (a, b) in s.x.iter().zip(s.y) {
-            if a.is_finite() && b.is_finite() && (!log_x || *a > 0.0) {
+            if a.is_finite() && b.is_finite() && (!log_x || *a > 0.0) && (!log_y || *b > 0.0) {
                 let q = (x.px(*a), y.px(*b));
                 run.push(q);
                 if q.1 > lo.1 {
@@ -387,11 +392,22 @@ where
                 .collect()
         }
     };
-    let (yt, ystep) = geom::linear_ticks(y.lo, y.hi, 8);
+    let yt: Vec<(f64, String)> = if y.log {
+        let (major, minor) = geom::log_ticks(y.lo, y.hi);
+        for v in minor {
+            line((plot.x0, y.px(v)), (plot.x1, y.px(v)), MINOR)?;
+        }
+        major.into_iter().map(|v| (v, geom::log_label(v))).collect()
+    } else {
+        let (t, step) = geom::linear_ticks(y.lo, y.hi, 8);
+        t.into_iter()
+            .map(|v| (v, geom::linear_label(v, step)))
+            .collect()
+    };
     for (v, _) in &xt {
         line((x.px(*v), plot.y0), (x.px(*v), plot.y1), GRID)?;
     }
-    for v in &yt {
+    for (v, _) in &yt {
         line((plot.x0, y.px(*v)), (plot.x1, y.px(*v)), GRID)?;
     }
     for (v, l) in &xt {
@@ -404,12 +420,11 @@ where
         ))
         .map_err(err)?;
     }
-    for v in &yt {
+    for (v, l) in &yt {
         let at = ipt((plot.x0 - 7.0, y.px(*v)));
         line((plot.x0 - 4.0, y.px(*v)), (plot.x0, y.px(*v)), BLACK)?;
-        let l = geom::linear_label(*v, ystep);
         root.draw(&Text::new(
-            l,
+            l.clone(),
             at,
             f14.pos(Pos::new(HPos::Right, VPos::Center)),
         ))

@@ -250,3 +250,30 @@ fn a_resonance_peak_is_never_under_the_legend() {
     assert!(l.x1 < x.px(3000.0), "legend {l:?} left of the peak");
     assert_eq!(log_ticks(x.lo, x.hi).0.len(), 4, "10, 100, 1k, 10k");
 }
+
+#[test]
+fn a_log_y_axis_spans_the_decades_and_leaves_out_what_is_not_positive() {
+    // The trade-off figure of issue 16: noise from 0.3 nm to 23 nm on a log axis, with a
+    // zero that a log axis cannot place (left out, not drawn at the bottom).
+    let bw: Vec<f64> = (0..40).map(|k| 2.0 * 1.1f64.powi(k)).collect();
+    let rms: Vec<f64> = bw.iter().map(|b| 8.0 / b + 0.3).collect();
+    let six: Vec<f64> = rms
+        .iter()
+        .enumerate()
+        .map(|(k, r)| if k == 5 { 0.0 } else { 6.0 * r })
+        .collect();
+    let mut p = Panel::new("trade-off", "bandwidth (Hz)", "noise (nm)")
+        .line("RMS", &bw, &rms, 0)
+        .dashed("6 sigma", &bw, &six, 1);
+    p.x_scale = Scale::Log;
+    p.y_scale = Scale::Log;
+    let d = check_figure(&[p]);
+    let y = &d[0].y;
+    assert!(y.log, "the y axis is logarithmic");
+    let lo = rms.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(y.lo > 0.0 && y.lo <= lo, "{y:?} starts at or below {lo}");
+    assert!(y.hi >= 6.0 * rms[0], "{y:?} reaches the 6 sigma line's top");
+    // Equal ratios are equal distances: 1 -> 10 nm as long as 0.5 -> 5 nm.
+    let (a, b) = (y.px(10.0) - y.px(1.0), y.px(5.0) - y.px(0.5));
+    assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+}

@@ -421,19 +421,21 @@ fn figure(
         "closed-loop bandwidth (Hz)",
         "position noise (nm)",
     )
-    .line("RMS", &bw, &rms, 0)
-    .dashed("6 sigma resolution", &bw, &six, 1);
+    .line("PI (noise-aware), RMS", &bw, &rms, 0)
+    .dashed("PI (noise-aware), 6 sigma resolution", &bw, &six, 0);
     panel.x_scale = Scale::Log;
+    // The noise spans two decades between the slowest PI and the damping designs.
+    panel.y_scale = Scale::Log;
     if let Some(m) = ms {
         panel.marks.push(plot::Mark {
-            label: "Ms design".into(),
+            label: "Ms design (PI)".into(),
             at: (m.bandwidth_hz, m.rms_um * 1e3),
-            color: 2,
+            color: 5,
         });
     }
     if let Some(b) = &d.best {
         panel.marks.push(plot::Mark {
-            label: "design".into(),
+            label: "PI design".into(),
             at: (b.bandwidth_hz, b.rms_um * 1e3),
             color: 3,
         });
@@ -443,10 +445,11 @@ fn figure(
             panel.marks.push(plot::Mark {
                 label: m.name.clone(),
                 at: (bw, m.p.total_rms_um * 1e3),
-                color: 4 + i,
+                color: 3 + i,
             });
         }
     }
-    let panel = noise_damping::add_series(panel, damped, 5 + marks.len());
+    // Red, green and purple: none is the PI's blue nor a mark's colour above.
+    let panel = noise_damping::add_series(panel, damped, &[1, 2, 4]);
     plot::draw(path, &[panel])
 }

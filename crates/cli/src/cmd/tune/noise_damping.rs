@@ -172,7 +172,7 @@ pub(super) fn run(
             "position noise RMS (nm)",
         );
         panel.x_scale = Scale::Log;
-        let mut panel = add_series(panel, &sr, 0);
+        let mut panel = add_series(panel, &sr, &[0]);
         panel.marks.push(plot::Mark {
             label: format!("{} design", m.name()),
             at: (d.bandwidth_hz, d.rms_um * 1e3),
@@ -340,14 +340,15 @@ pub(super) fn series(structures: &[&Structure]) -> Result<Vec<Series>> {
 pub(super) fn add_series<'a>(
     mut panel: Panel<'a>,
     series: &'a [Series],
-    color0: usize,
+    colors: &[usize],
 ) -> Panel<'a> {
     for (i, (name, bw, rms, at)) in series.iter().enumerate() {
-        panel = panel.line(format!("{name} (noise-aware)"), bw, rms, color0 + i);
+        let color = colors[i % colors.len()];
+        panel = panel.line(format!("{name} (noise-aware)"), bw, rms, color);
         panel.marks.push(plot::Mark {
             label: format!("{name} bandwidth design"),
             at: *at,
-            color: color0 + i,
+            color,
         });
     }
     panel
