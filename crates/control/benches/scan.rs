@@ -1,10 +1,10 @@
 //! One ILC iteration on a period of 2^16 samples (1.31 s at 50 kHz, a 0.76 Hz triangle):
 //! the thesis rig's loop run over the period with the feedforward (16-bit converters,
 //! the 8 nm decoder, noise and disturbance on, limits -50..500 V), then the update
-//! `u <- Q (u + L e)` by two FFTs of the period. The target is under 5 ms.
+//! `u <- Q (u + L e)` ([`Learner`]: two real DFTs of the period). The target is under 5 ms.
 
 use control::sampled::{Disturbance, SensorNoise};
-use control::scan::{self, LearningSource, LoopModel, ScanPlan, Spectrum, ilc};
+use control::scan::{self, Learner, LearningSource, LoopModel, ScanPlan, TrialBuffers, ilc};
 use control::{LoopConfig, Pid, Quantizer, Reference};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -50,19 +50,21 @@ fn bench(c: &mut Criterion) {
     };
     let model = LoopModel::new(&p, -1.0, &pid, TS).unwrap();
     let d = ilc::design(&model, &LearningSource::Model, n, &Default::default()).unwrap();
-    let mut sp = Spectrum::new(n);
-    let mut u = vec![0.0; n];
+    let mut learner = Learner::new(&d);
+    let mut buf = TrialBuffers::default();
     let mut g = c.benchmark_group("ilc_iteration_2^16");
     g.sample_size(20);
     g.bench_function("run_one_period_and_update", |b| {
         b.iter(|| {
-            let t = plan.trial(Some(black_box(&u)), 0, false).unwrap();
-            ilc::update(&d, &mut sp, &mut u, &t.measured_error_um);
+            let t = plan
+                .trial_with(Some(black_box(learner.output())), 0, false, &mut buf)
+                .unwrap();
+            learner.learn(&t.measured_error_um).unwrap();
         })
     });
     g.bench_function("update_only", |b| {
         let e = vec![1e-3; n];
-        b.iter(|| ilc::update(&d, &mut sp, &mut u, black_box(&e)))
+        b.iter(|| learner.learn(black_box(&e)).unwrap())
     });
     g.finish();
 }

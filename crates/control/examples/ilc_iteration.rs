@@ -4,7 +4,7 @@
 //! checksum of every trace column and of the learnt feedforward, so that a change to the
 //! loop can be shown to leave the numbers bit for bit as they were.
 use control::sampled::{Disturbance, SensorNoise, Trace};
-use control::scan::{self, LearningSource, LoopModel, ScanPlan, Spectrum, ilc};
+use control::scan::{self, Learner, LearningSource, LoopModel, ScanPlan, TrialBuffers, ilc};
 use control::{LoopConfig, Pid, Quantizer, Reference};
 
 const TS: f64 = 20e-6;
@@ -81,14 +81,21 @@ fn main() {
     };
     let model = LoopModel::new(&p, -1.0, &pid, TS).unwrap();
     let d = ilc::design(&model, &LearningSource::Model, n, &Default::default()).unwrap();
-    let mut sp = Spectrum::new(n);
-    let mut u = vec![0.0; n];
+    let mut learner = Learner::new(&d);
+    let mut buf = TrialBuffers::default();
     let t0 = std::time::Instant::now();
     let c0 = thread_cpu_s();
     let mut last = None;
     for k in 0..iterations {
-        let t = plan.trial(Some(&u), k as u64, k + 1 == iterations).unwrap();
-        ilc::update(&d, &mut sp, &mut u, &t.measured_error_um);
+        let t = plan
+            .trial_with(
+                Some(learner.output()),
+                k as u64,
+                k + 1 == iterations,
+                &mut buf,
+            )
+            .unwrap();
+        learner.learn(&t.measured_error_um).unwrap();
         last = Some(t);
     }
     let el = t0.elapsed();
@@ -99,7 +106,7 @@ fn main() {
             "rms {:e} error {:016x} u {:016x} trace {:016x?}",
             t.metrics.all.rms_error_um,
             hash(&t.measured_error_um),
-            hash(&u),
+            hash(learner.output()),
             tr
         );
     }

@@ -21,7 +21,7 @@ use super::discrete_plant::{FastPlant, MAX_BLOCKS};
 use super::inputs::{Maker, Source};
 use super::metrics::Acc;
 use super::quantizer::FastQuantizer;
-use super::{Divergence, Law, LoopConfig, Trace, clamp, draw_disturbance};
+use super::{Divergence, Kept, Law, LoopConfig, Trace, clamp, draw_disturbance};
 use crate::controller::LawState;
 use crate::discrete::{DiscretePid, PidState};
 use crate::reference::Reference;
@@ -62,13 +62,13 @@ pub(super) fn run(
     reference: &Reference,
     opts: &StepInfoOptions,
     n_ctrl: usize,
-    keep: bool,
+    tr: Option<Kept>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     match fast.blocks {
-        0 | 1 => run_n::<1>(fast, law, cfg, reference, opts, n_ctrl, keep),
-        2 => run_n::<2>(fast, law, cfg, reference, opts, n_ctrl, keep),
-        3 => run_n::<3>(fast, law, cfg, reference, opts, n_ctrl, keep),
-        _ => run_n::<MAX_BLOCKS>(fast, law, cfg, reference, opts, n_ctrl, keep),
+        0 | 1 => run_n::<1>(fast, law, cfg, reference, opts, n_ctrl, tr),
+        2 => run_n::<2>(fast, law, cfg, reference, opts, n_ctrl, tr),
+        3 => run_n::<3>(fast, law, cfg, reference, opts, n_ctrl, tr),
+        _ => run_n::<MAX_BLOCKS>(fast, law, cfg, reference, opts, n_ctrl, tr),
     }
 }
 
@@ -279,7 +279,7 @@ fn run_n<const NB: usize>(
     reference: &Reference,
     opts: &StepInfoOptions,
     n_ctrl: usize,
-    keep: bool,
+    tr: Option<Kept>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     let acc = Acc::new(reference, opts, n_ctrl, cfg.ts_s);
     let plant = Blocks::<NB>::new(fast);
@@ -289,7 +289,7 @@ fn run_n<const NB: usize>(
                 c: *c,
                 st: PidState::default(),
             };
-            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, keep)
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr)
         }
         _ => {
             let gst = match law {
@@ -297,7 +297,7 @@ fn run_n<const NB: usize>(
                 _ => LawState::default(),
             };
             let law = OtherLaw { law, gst };
-            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, keep)
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr)
         }
     }
 }
@@ -314,12 +314,52 @@ impl<const NB: usize, L> Hot<NB, L> {
     }
 }
 
+/// The reference and the feedforward of the block of `len` samples from `k0`, as
+/// `general_loop` takes them (`Reference::at`, the feedforward's sample `k` or its last):
+/// a periodic reference and a feedforward that covers the block are copied as slices.
+fn fill(
+    inp: &mut Inputs,
+    reference: &Reference,
+    ff: Option<&[f64]>,
+    ts: f64,
+    k0: usize,
+    len: usize,
+) {
+    match reference {
+        Reference::Periodic { values_um } if !values_um.is_empty() => {
+            let n = values_um.len();
+            let (mut i, mut j) = (0, k0 % n);
+            while i < len {
+                let take = (len - i).min(n - j);
+                inp.r[i..i + take].copy_from_slice(&values_um[j..j + take]);
+                i += take;
+                j = 0;
+            }
+        }
+        _ => {
+            for (i, r) in inp.r[..len].iter_mut().enumerate() {
+                let k = k0 + i;
+                *r = reference.at(k as f64 * ts, k);
+            }
+        }
+    }
+    match ff {
+        Some(v) if k0 + len <= v.len() => inp.ff[..len].copy_from_slice(&v[k0..k0 + len]),
+        _ => {
+            for (i, f) in inp.ff[..len].iter_mut().enumerate() {
+                let k = k0 + i;
+                *f = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
+            }
+        }
+    }
+}
+
 fn run_with<const NB: usize, L: Command>(
     mut h: Hot<NB, L>,
     cfg: &LoopConfig,
     reference: &Reference,
     n_ctrl: usize,
-    keep: bool,
+    tr: Option<Kept>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     let ts = cfg.ts_s;
     let mut rng = Rng::new(cfg.seed);
@@ -327,7 +367,8 @@ fn run_with<const NB: usize, L: Command>(
     let noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
     let has_noise = noise.is_some();
     let maker = Maker::new(dist, noise, rng, ts, n_ctrl);
-    let mut tr = Trace::with_capacity(if keep { n_ctrl } else { 0 });
+    let (keep, all) = (tr.is_some(), tr.as_ref().is_some_and(|k| !k.lean));
+    let mut tr = tr.map_or_else(Trace::default, |k| k.trace);
     let ff = cfg.feedforward_v.as_deref();
     let (lo, hi) = cfg.u_limits_v.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
     let (lo, hi) = cfg.dac.map_or((lo, hi), |q| q.levels_within(lo, hi));
@@ -359,12 +400,7 @@ fn run_with<const NB: usize, L: Command>(
             let mut off = 0;
             while off < chunk.d.len() {
                 let len = BLOCK.min(chunk.d.len() - off);
-                // The reference and the feedforward, as general_loop takes them.
-                for i in 0..len {
-                    let k = k0 + i;
-                    inp.r[i] = reference.at(k as f64 * ts, k);
-                    inp.ff[i] = ff.map_or(0.0, |v| *v.get(k).or(v.last()).unwrap_or(&0.0));
-                }
+                fill(&mut inp, reference, ff, ts, k0, len);
                 let nz = if has_noise {
                     &chunk.noise[off..off + len]
                 } else {
@@ -381,10 +417,12 @@ fn run_with<const NB: usize, L: Command>(
                     &mut col,
                 )?;
                 if keep {
-                    tr.t_s.extend((k0..k0 + len).map(|k| k as f64 * ts));
                     tr.reference_um.extend_from_slice(&inp.r[..len]);
                     tr.position_um.extend_from_slice(&col.pos[..len]);
                     tr.measured_um.extend_from_slice(&col.meas[..len]);
+                }
+                if all {
+                    tr.t_s.extend((k0..k0 + len).map(|k| k as f64 * ts));
                     tr.voltage_v.extend_from_slice(&col.u[..len]);
                     tr.command_v.extend_from_slice(&col.command[..len]);
                     tr.error_um

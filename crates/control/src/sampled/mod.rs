@@ -40,6 +40,7 @@ use fast::fast_closed_loop;
 use metrics::Acc;
 pub use quantizer::Quantizer;
 pub use status::{Divergence, RunMetrics, RunStatus};
+pub(crate) use trace::{Kept, simulate_into};
 
 /// The low-frequency disturbance of thesis 2.7: a sinusoid added to the displacement,
 /// its frequency uniform in a band and its peak amplitude normal (truncated at zero),
@@ -261,6 +262,7 @@ pub fn simulate(
         &StepInfoOptions::default(),
         true,
         true,
+        Kept::default(),
     )?;
     Ok((trace.unwrap_or_default(), m))
 }
@@ -273,7 +275,16 @@ pub fn simulate_with(
     duration_s: f64,
     opts: &StepInfoOptions,
 ) -> Result<(Trace, RunMetrics)> {
-    let (trace, m) = run(cfg, drive, reference, duration_s, opts, true, true)?;
+    let (trace, m) = run(
+        cfg,
+        drive,
+        reference,
+        duration_s,
+        opts,
+        true,
+        true,
+        Kept::default(),
+    )?;
     Ok((trace.unwrap_or_default(), m))
 }
 
@@ -286,7 +297,17 @@ pub fn simulate_metrics(
     duration_s: f64,
     opts: &StepInfoOptions,
 ) -> Result<RunMetrics> {
-    Ok(run(cfg, drive, reference, duration_s, opts, false, true)?.1)
+    Ok(run(
+        cfg,
+        drive,
+        reference,
+        duration_s,
+        opts,
+        false,
+        true,
+        Kept::default(),
+    )?
+    .1)
 }
 
 /// [`simulate_metrics`] through the general loop only (to check the fast path against).
@@ -298,7 +319,17 @@ pub fn simulate_metrics_general(
     duration_s: f64,
     opts: &StepInfoOptions,
 ) -> Result<RunMetrics> {
-    Ok(run(cfg, drive, reference, duration_s, opts, false, false)?.1)
+    Ok(run(
+        cfg,
+        drive,
+        reference,
+        duration_s,
+        opts,
+        false,
+        false,
+        Kept::default(),
+    )?
+    .1)
 }
 
 /// Check the run's inputs; the number of controller samples.
@@ -402,7 +433,8 @@ pub fn draw_disturbance(cfg: &LoopConfig, rng: &mut Rng) -> Option<(f64, f64, f6
 }
 
 /// One run, its step metrics against the run's final value unless `opts` gives one
-/// (see [`metrics::with_final_value`]).
+/// (see [`metrics::with_final_value`]); a kept trace fills `buf`'s columns.
+#[allow(clippy::too_many_arguments)]
 fn run(
     cfg: &LoopConfig,
     drive: &Drive,
@@ -411,12 +443,16 @@ fn run(
     opts: &StepInfoOptions,
     keep: bool,
     allow_fast: bool,
+    buf: Kept,
 ) -> Result<(Option<Trace>, RunMetrics)> {
+    let mut buf = Some(buf);
     metrics::with_final_value(reference, opts, |o| {
-        run_once(cfg, drive, reference, duration_s, o, keep, allow_fast)
+        let buf = buf.take().unwrap_or_default();
+        run_once(cfg, drive, reference, duration_s, o, keep, allow_fast, buf)
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn run_once(
     cfg: &LoopConfig,
     drive: &Drive,
@@ -425,6 +461,7 @@ fn run_once(
     opts: &StepInfoOptions,
     keep: bool,
     allow_fast: bool,
+    buf: Kept,
 ) -> Result<(Option<Trace>, RunMetrics)> {
     let n_ctrl = check_run(cfg, reference, duration_s, opts, keep)?;
     let m = cfg.oversample;
@@ -457,11 +494,13 @@ fn run_once(
             fast = FastPlant::new(&cfg.plant, h)?;
         }
     }
+    let mut buf = Some(buf);
+    let mut kept = || keep.then(|| buf.take().unwrap_or_default().reuse(n_ctrl * m));
     let blocked = (allow_fast && blocked::applies(cfg, &fast))
-        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, keep))
+        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, kept()))
         .flatten();
     let (tr, acc, saturated, diverged) = blocked
-        .unwrap_or_else(|| general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, keep));
+        .unwrap_or_else(|| general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, kept()));
     let mut metrics = acc.finish(saturated, n_ctrl);
     if let Some(d) = diverged {
         metrics.status = RunStatus::Diverged(d);
@@ -477,8 +516,9 @@ fn general_loop(
     reference: &Reference,
     opts: &StepInfoOptions,
     n_ctrl: usize,
-    keep: bool,
+    kept: Option<Kept>,
 ) -> (Trace, Acc, usize, Option<Divergence>) {
+    let mut tr = kept.map(|k| k.trace);
     let m = cfg.oversample;
     let h = cfg.ts_s / m as f64;
     let hgain = cfg.sensor_gain;
@@ -487,7 +527,6 @@ fn general_loop(
     // Sensor noise: the innovation's sd and the filter C/D at rest.
     let mut noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
     let total = n_ctrl * m;
-    let mut tr = Trace::with_capacity(if keep { total } else { 0 });
     let mut acc = Acc::new(reference, opts, total, h);
     let mut st = PidState::default();
     let mut gst = match law {
@@ -555,14 +594,14 @@ fn general_loop(
                 });
             }
             acc.push(tj, r, pj, u);
-            if keep {
+            if let Some(tr) = &mut tr {
                 tr.push(tj, r, pj, meas, u, command);
             }
             fast.advance(w);
         }
         w_prev = w;
     }
-    (tr, acc, saturated, diverged)
+    (tr.unwrap_or_default(), acc, saturated, diverged)
 }
 
 /// `x` limited to `[lo, hi]` (lo <= hi checked once, outside the loop).

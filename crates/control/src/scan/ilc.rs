@@ -293,7 +293,132 @@ pub fn design(
     })
 }
 
-/// The learning step `u <- Q (u + L e)` on one period, in place.
+/// The learning step `u <- Q (u + L e)` on one period, in place (two DFTs of `n`; a
+/// [`Learner`] keeps `u`'s spectrum and needs two of `n / 2`).
 pub fn update(d: &IlcDesign, sp: &mut Spectrum, u: &mut [f64], e: &[f64]) {
     sp.map_pair(u, e, |k, fu, fe| d.q[k] * (fu + d.l[k] * fe));
+}
+
+/// The learning law with its state, `u_{k+1} = Q (u_k + L e_k)` from `u_0 = 0`: the
+/// spectrum of `u` is kept from one iteration to the next (it is what the law maps), so
+/// an iteration is one real DFT of the error and one real inverse, each of `n / 2`
+/// complex points ([`super::spectrum::RealDft`]), and a map over the `n / 2 + 1`
+/// non-negative bins. An odd period goes through [`update`].
+pub struct Learner<'d> {
+    d: &'d IlcDesign,
+    sp: Spectrum,
+    /// Bins `0 ..= n / 2` of `u` (even `n`).
+    u_half: Vec<Complex64>,
+    e_half: Vec<Complex64>,
+    u: Vec<f64>,
+}
+
+impl<'d> Learner<'d> {
+    /// The law of the design `d`, from `u = 0`.
+    pub fn new(d: &'d IlcDesign) -> Learner<'d> {
+        let n = d.n;
+        let half = if n % 2 == 0 { n / 2 + 1 } else { 0 };
+        Learner {
+            d,
+            sp: Spectrum::new(n),
+            u_half: vec![Complex64::new(0.0, 0.0); half],
+            e_half: Vec::with_capacity(half),
+            u: vec![0.0; n],
+        }
+    }
+
+    /// The learnt signal `u` (one period).
+    pub fn output(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// One step of the law with the error `e` of the last period.
+    pub fn learn(&mut self, e: &[f64]) -> Result<()> {
+        let n = self.d.n;
+        if e.len() != n {
+            return Err(ControlError::BadSignal(format!(
+                "the error has {} samples, the learning filters are for {n}",
+                e.len()
+            )));
+        }
+        let d = self.d;
+        let Some(rd) = self.sp.real() else {
+            update(d, &mut self.sp, &mut self.u, e);
+            return Ok(());
+        };
+        rd.forward(e, &mut self.e_half);
+        let m = n / 2;
+        for (k, (fu, fe)) in self.u_half.iter_mut().zip(&self.e_half).enumerate() {
+            *fu = d.q[k] * (*fu + d.l[k] * fe);
+        }
+        // A real signal's DC and Nyquist bins are real (the inverse drops the rest).
+        self.u_half[0].im = 0.0;
+        self.u_half[m].im = 0.0;
+        rd.inverse(&self.u_half, &mut self.u);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A design on a period of `n` with `L` and `Q` of a plausible shape (a lag and a
+    /// low-pass), Hermitian as `design` makes them, and a complex `L` at Nyquist.
+    fn toy(n: usize) -> IlcDesign {
+        let mut l = vec![Complex64::new(0.0, 0.0); n];
+        let mut q = vec![0.0; n];
+        for k in 0..=n / 2 {
+            let f = k as f64 / n as f64;
+            let lk = Complex64::from_polar(0.5 + f, 3.0 * f);
+            let qk = 1.0 / (1.0 + (f / 0.2).powi(4));
+            l[k] = lk;
+            q[k] = qk;
+            l[(n - k) % n] = lk.conj();
+            q[(n - k) % n] = qk;
+        }
+        l[0] = Complex64::new(0.0, 0.0);
+        IlcDesign {
+            n,
+            l,
+            q,
+            check: ConvergenceCheck {
+                worst: 0.5,
+                worst_f_hz: 0.0,
+                nominal_worst: 0.5,
+                gain_band: 0.0,
+                phase_band_deg: 0.0,
+                frequencies: n / 2,
+                dc_excluded: true,
+                learnt_up_to_hz: None,
+                holds: true,
+            },
+            curve: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn learner_keeps_to_the_stateless_update() {
+        // Even periods go through the half-size real DFTs with the spectrum kept, odd
+        // ones through `update`: both are `u <- Q (u + L e)`, to rounding.
+        for n in [4usize, 7, 12, 1000, 1001, 4096] {
+            let d = toy(n);
+            let mut learner = Learner::new(&d);
+            let mut sp = Spectrum::new(n);
+            let mut u = vec![0.0; n];
+            for it in 0..6 {
+                let e: Vec<f64> = (0..n)
+                    .map(|i| ((i + 7 * it) as f64 * 0.05).sin() * 0.9f64.powi(it as i32))
+                    .collect();
+                learner.learn(&e).unwrap();
+                update(&d, &mut sp, &mut u, &e);
+                let scale = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                for i in 0..n {
+                    let diff = (learner.output()[i] - u[i]).abs();
+                    assert!(diff <= 1e-13 * scale, "n {n} it {it} i {i}: {diff}");
+                }
+            }
+            assert!(learner.learn(&[0.0; 3]).is_err());
+        }
+    }
 }

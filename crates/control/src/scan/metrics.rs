@@ -84,18 +84,36 @@ impl Sums {
         if n == 0 {
             return;
         }
+        // The sums in sample order; the maxima (of values >= +0, NaN ignored: the same
+        // whatever the order) in four lanes, so that no chain of `max` sets the pace.
         let mut lin_fit = LineFit::default();
-        for i in 0..n {
-            let e = r[i] - y[i];
-            self.sq += e * e;
-            self.peak = self.peak.max(e.abs());
-            lin_fit.push(r[i], y[i]);
+        let mut sq = self.sq;
+        let mut peak = [self.peak; 4];
+        let (rc, yc) = (r.chunks_exact(4), y.chunks_exact(4));
+        let (rt, yt) = (rc.remainder(), yc.remainder());
+        for (r4, y4) in rc.zip(yc) {
+            for j in 0..4 {
+                let e = r4[j] - y4[j];
+                sq += e * e;
+                peak[j] = peak[j].max(e.abs());
+                lin_fit.push(r4[j], y4[j]);
+            }
         }
+        for (j, (&r, &y)) in rt.iter().zip(yt).enumerate() {
+            let e = r - y;
+            sq += e * e;
+            peak[j] = peak[j].max(e.abs());
+            lin_fit.push(r, y);
+        }
+        self.sq = sq;
+        self.peak = peak.into_iter().fold(self.peak, f64::max);
         self.n += n;
         let (a, b) = lin_fit.solve();
-        let dev = (0..n)
-            .map(|i| (y[i] - a - b * r[i]).abs())
-            .fold(0.0, f64::max);
+        let mut dev = [0.0f64; 4];
+        for (i, (&r, &y)) in r.iter().zip(y).enumerate() {
+            dev[i % 4] = dev[i % 4].max((y - a - b * r).abs());
+        }
+        let dev = dev.into_iter().fold(0.0, f64::max);
         self.lin = self.lin.max(dev);
     }
 

@@ -50,13 +50,13 @@ pub mod repetitive;
 pub mod run;
 mod spectrum;
 
-pub use ilc::{ConvergenceCheck, IlcDesign, IlcOptions, LearningSource};
+pub use ilc::{ConvergenceCheck, IlcDesign, IlcOptions, Learner, LearningSource};
 pub use inverse::{InverseMethod, InverseOptions, Zpetc, inverse_feedforward};
 pub use metrics::{LineFigures, PeriodFigures, ScanMetrics, scan_metrics};
 pub use model::{LoopModel, scaled_plant};
 pub use profile::Lines;
 pub use repetitive::{RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, RepetitiveStatus};
-pub use run::{IterationFigures, Learning, LearningStatus, ScanPlan, Trial, learn};
+pub use run::{IterationFigures, Learning, LearningStatus, ScanPlan, Trial, TrialBuffers, learn};
 pub use spectrum::Spectrum;
 
 use crate::error::{ControlError, Result};

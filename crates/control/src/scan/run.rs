@@ -3,14 +3,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::ilc::{IlcDesign, update};
+use super::ilc::{IlcDesign, Learner};
 use super::metrics::{ScanMetrics, scan_metrics};
 use super::profile::Lines;
-use super::spectrum::Spectrum;
 use crate::error::{ControlError, Result};
 use crate::pid::Pid;
 use crate::reference::Reference;
-use crate::sampled::{Drive, LoopConfig, RunStatus, Trace, simulate_with};
+use crate::sampled::{Drive, Kept, LoopConfig, RunStatus, Trace, simulate_into};
 use crate::stepinfo::StepInfoOptions;
 
 /// A scan to run: the loop, its controller, one period of the reference and its lines.
@@ -51,6 +50,16 @@ pub struct Trial {
     pub trace: Option<Trace>,
 }
 
+/// The memory of one run that the next can reuse (the trace's columns, the tiled
+/// feedforward, the reference's period): the iterations of a learning run allocate no
+/// trace after the first ([`ScanPlan::trial_with`]).
+#[derive(Debug, Default)]
+pub struct TrialBuffers {
+    trace: Kept,
+    ff: Vec<f64>,
+    period: Vec<f64>,
+}
+
 impl ScanPlan {
     /// Samples per period.
     pub fn n(&self) -> usize {
@@ -65,6 +74,18 @@ impl ScanPlan {
     /// Run the scan once with the periodic feedforward `ff` (one period of volts) and
     /// the noise seed moved by `seed_offset` (each period of a real rig sees new noise).
     pub fn trial(&self, ff: Option<&[f64]>, seed_offset: u64, keep: bool) -> Result<Trial> {
+        self.trial_with(ff, seed_offset, keep, &mut TrialBuffers::default())
+    }
+
+    /// [`Self::trial`] in the memory of `buf` (the last run's); a kept trace is moved
+    /// out of it into the result.
+    pub fn trial_with(
+        &self,
+        ff: Option<&[f64]>,
+        seed_offset: u64,
+        keep: bool,
+        buf: &mut TrialBuffers,
+    ) -> Result<Trial> {
         let n = self.n();
         if self.periods == 0 || n < 2 {
             return Err(ControlError::InvalidParameter {
@@ -84,23 +105,43 @@ impl ScanPlan {
         let mut cfg = self.cfg.clone();
         cfg.seed = cfg.seed.wrapping_add(seed_offset);
         cfg.oversample = 1;
-        cfg.feedforward_v = ff.map(|f| f.iter().copied().cycle().take(total).collect());
-        let reference = Reference::Periodic {
-            values_um: self.period_um.clone(),
-        };
-        let (tr, m) = simulate_with(
+        cfg.feedforward_v = ff.map(|f| {
+            let mut v = std::mem::take(&mut buf.ff);
+            v.clear();
+            for _ in 0..total / n {
+                v.extend_from_slice(f);
+            }
+            v
+        });
+        let mut values_um = std::mem::take(&mut buf.period);
+        values_um.clear();
+        values_um.extend_from_slice(&self.period_um);
+        let reference = Reference::Periodic { values_um };
+        // Only the reference, position and measurement unless the trace is kept.
+        buf.trace.lean = !keep;
+        let run = simulate_into(
             &cfg,
             &Drive::Closed(self.pid),
             &reference,
             total as f64 * cfg.ts_s,
             &StepInfoOptions::default(),
-        )?;
+            &mut buf.trace,
+        );
+        if let Some(v) = cfg.feedforward_v.take() {
+            buf.ff = v;
+        }
+        if let Reference::Periodic { values_um } = reference {
+            buf.period = values_um;
+        }
+        let m = run?;
+        let tr = &buf.trace.trace;
         let skip = n * self.warmup_periods;
         let mut measured_error_um = vec![0.0; n];
         for p in 0..self.periods {
-            for (i, e) in measured_error_um.iter_mut().enumerate() {
-                let k = skip + p * n + i;
-                *e += tr.reference_um[k] - tr.measured_um[k];
+            let k = skip + p * n;
+            let (r, y) = (&tr.reference_um[k..k + n], &tr.measured_um[k..k + n]);
+            for ((e, r), y) in measured_error_um.iter_mut().zip(r).zip(y) {
+                *e += r - y;
             }
         }
         let w = 1.0 / self.periods as f64;
@@ -122,7 +163,7 @@ impl ScanPlan {
             u_range_v: (m.u_min_v, m.u_max_v),
             status: m.status,
             measured_error_um,
-            trace: keep.then_some(tr),
+            trace: keep.then(|| std::mem::take(&mut buf.trace.trace)),
         })
     }
 }
@@ -222,17 +263,17 @@ pub fn learn(
             design.n
         )));
     }
-    let mut sp = Spectrum::new(n);
     // The learning acts on the correction to the starting feedforward, so that `Q` does
     // not filter a model inverse's own high frequencies away.
     let base = u0;
-    let mut delta = vec![0.0; n];
+    let mut delta = Learner::new(design);
     let mut u = base.clone();
     let mut figs = Vec::with_capacity(iterations + 1);
     let mut traces = Vec::new();
+    let mut buf = TrialBuffers::default();
     let mut k = 0;
     loop {
-        let t = plan.trial(Some(&u), k as u64, keep_traces)?;
+        let t = plan.trial_with(Some(&u), k as u64, keep_traces, &mut buf)?;
         let f = IterationFigures::of(k, &t, &u);
         progress(&f);
         figs.push(f);
@@ -260,9 +301,9 @@ pub fn learn(
                 traces,
             });
         }
-        update(design, &mut sp, &mut delta, &t.measured_error_um);
-        for i in 0..n {
-            u[i] = base[i] + delta[i];
+        delta.learn(&t.measured_error_um)?;
+        for ((u, b), d) in u.iter_mut().zip(&base).zip(delta.output()) {
+            *u = b + d;
         }
         k += 1;
     }

@@ -1,4 +1,5 @@
-//! The DFT of one period (rustfft), planned once per period length.
+//! The DFT of one period (rustfft), planned once per period length; for a real signal of
+//! even length `n`, the half spectrum by one complex DFT of `n / 2` ([`RealDft`]).
 
 use std::sync::Arc;
 
@@ -12,6 +13,7 @@ pub struct Spectrum {
     inv: Arc<dyn Fft<f64>>,
     scratch: Vec<Complex64>,
     buf: Vec<Complex64>,
+    real: Option<RealDft>,
 }
 
 impl Spectrum {
@@ -29,7 +31,28 @@ impl Spectrum {
             inv,
             scratch: vec![Complex64::new(0.0, 0.0); len],
             buf: Vec::new(),
+            real: None,
         }
+    }
+
+    /// Samples per period.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the period is empty.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The real-signal transforms of this length (planned on first use); `None` for an
+    /// odd length.
+    pub fn real(&mut self) -> Option<&mut RealDft> {
+        if self.n % 2 != 0 || self.n < 2 {
+            return None;
+        }
+        let n = self.n;
+        Some(self.real.get_or_insert_with(|| RealDft::new(n)))
     }
 
     /// The DFT of a real signal (all `n` bins).
@@ -112,6 +135,102 @@ impl Spectrum {
     }
 }
 
+/// The DFT of a real signal of even length `n` as its `n / 2 + 1` non-negative bins,
+/// and its inverse, each by one complex DFT of `m = n / 2` points: the even and odd
+/// samples packed as `z_j = x_{2j} + j x_{2j+1}`, `Z = DFT_m(z)`, and
+///
+/// ```text
+/// X_k = (Z_k + conj Z_{m-k}) / 2 - j W^k (Z_k - conj Z_{m-k}) / 2,   W = e^{-2 pi j / n}
+/// ```
+///
+/// for `k = 0 ..= m` (`Z_m = Z_0`); the inverse undoes the same steps (Sorensen, Jones,
+/// Heideman and Burrus 1987, "Real-valued fast Fourier transform algorithms", IEEE
+/// Trans. ASSP 35(6)). Half the work of a complex DFT of `n`, and half the bins to map.
+pub struct RealDft {
+    m: usize,
+    fwd: Arc<dyn Fft<f64>>,
+    inv: Arc<dyn Fft<f64>>,
+    /// `W^k`, `k = 0 ..= m`.
+    tw: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    buf: Vec<Complex64>,
+}
+
+impl RealDft {
+    fn new(n: usize) -> RealDft {
+        let m = n / 2;
+        let mut p = FftPlanner::new();
+        let fwd = p.plan_fft_forward(m);
+        let inv = p.plan_fft_inverse(m);
+        let len = fwd
+            .get_inplace_scratch_len()
+            .max(inv.get_inplace_scratch_len());
+        let step = -2.0 * std::f64::consts::PI / n as f64;
+        RealDft {
+            m,
+            fwd,
+            inv,
+            tw: (0..=m)
+                .map(|k| Complex64::from_polar(1.0, step * k as f64))
+                .collect(),
+            scratch: vec![Complex64::new(0.0, 0.0); len],
+            buf: vec![Complex64::new(0.0, 0.0); m],
+        }
+    }
+
+    /// Bins `0 ..= n / 2` of the DFT of `x` (`n` samples) into `out`.
+    pub fn forward(&mut self, x: &[f64], out: &mut Vec<Complex64>) {
+        let m = self.m;
+        assert_eq!(x.len(), 2 * m, "a real DFT of {} points", 2 * m);
+        for (z, p) in self.buf.iter_mut().zip(x.chunks_exact(2)) {
+            *z = Complex64::new(p[0], p[1]);
+        }
+        self.fwd
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        out.clear();
+        out.resize(m + 1, Complex64::new(0.0, 0.0));
+        let z = &self.buf;
+        let z0 = z[0];
+        out[0] = Complex64::new(z0.re + z0.im, 0.0);
+        out[m] = Complex64::new(z0.re - z0.im, 0.0);
+        for k in 1..m {
+            let (zk, zc) = (z[k], z[m - k].conj());
+            let (e, o) = (zk + zc, zk - zc);
+            // -j W^k o
+            let wo = self.tw[k] * o;
+            out[k] = 0.5 * (e + Complex64::new(wo.im, -wo.re));
+        }
+    }
+
+    /// The real signal (`n` samples, into `out`) of the half spectrum `x` (`n / 2 + 1`
+    /// bins; the imaginary parts of bins 0 and `n / 2`, which no real signal has, are
+    /// dropped, as the real part of a full inverse drops them).
+    pub fn inverse(&mut self, x: &[Complex64], out: &mut [f64]) {
+        let m = self.m;
+        assert!(
+            x.len() == m + 1 && out.len() == 2 * m,
+            "a real DFT of {} points",
+            2 * m
+        );
+        let (x0, xm) = (x[0].re, x[m].re);
+        self.buf[0] = Complex64::new(x0 + xm, x0 - xm);
+        for k in 1..m {
+            let (xk, xc) = (x[k], x[m - k].conj());
+            let (e, d) = (xk + xc, xk - xc);
+            // o = conj(W^k) d; Z_k = e + j o
+            let o = self.tw[k].conj() * d;
+            self.buf[k] = e + Complex64::new(-o.im, o.re);
+        }
+        self.inv
+            .process_with_scratch(&mut self.buf, &mut self.scratch);
+        let s = 0.5 / m as f64;
+        for (p, z) in out.chunks_exact_mut(2).zip(&self.buf) {
+            p[0] = z.re * s;
+            p[1] = z.im * s;
+        }
+    }
+}
+
 /// The frequency of DFT bin `k` of `n` at period `ts_s`, negative above `n / 2`.
 pub fn bin_hz(k: usize, n: usize, ts_s: f64) -> f64 {
     let k = k as f64;
@@ -172,5 +291,33 @@ mod tests {
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&got), bits(&want), "n {n}");
         }
+    }
+
+    #[test]
+    fn real_dft_is_the_complex_dft_of_a_real_signal() {
+        for n in [2usize, 4, 6, 12, 1000, 4096] {
+            let x: Vec<f64> = (0..n)
+                .map(|i| (i as f64 * 0.37).sin() + 0.1 * (i as f64 * 2.9).cos() + 0.01)
+                .collect();
+            let mut sp = Spectrum::new(n);
+            let full = sp.forward(&x);
+            let scale = full.iter().fold(0.0f64, |a, v| a.max(v.norm()));
+            let mut half = Vec::new();
+            sp.real().unwrap().forward(&x, &mut half);
+            assert_eq!(half.len(), n / 2 + 1);
+            for k in 0..=n / 2 {
+                assert!((half[k] - full[k]).norm() <= 1e-14 * scale, "n {n} bin {k}");
+            }
+            assert!(half[0].im == 0.0 && half[n / 2].im == 0.0);
+            // The inverse returns the signal, and drops what no real signal has.
+            half[0].im = 3.0;
+            half[n / 2].im = -2.0;
+            let mut back = vec![0.0; n];
+            sp.real().unwrap().inverse(&half, &mut back);
+            for i in 0..n {
+                assert!((back[i] - x[i]).abs() <= 1e-14 * scale, "n {n} sample {i}");
+            }
+        }
+        assert!(Spectrum::new(13).real().is_none());
     }
 }

@@ -1,6 +1,6 @@
 //! The blocked loop against `general_loop`, bit for bit.
 
-use super::super::{Disturbance, Drive, LoopConfig, Quantizer, SensorNoise, Trace, run};
+use super::super::{Disturbance, Drive, Kept, LoopConfig, Quantizer, SensorNoise, Trace, run};
 use crate::pid::{AntiWindup, Pid};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
@@ -117,15 +117,18 @@ fn the_blocked_loop_is_the_general_loop_bit_for_bit() {
                 let dur = 1003.0 * cfg.ts_s;
                 let fast = super::FastPlant::new(&cfg.plant, cfg.ts_s).unwrap();
                 blocked_runs += usize::from(super::applies(&cfg, &fast));
-                let (ta, ma) = run(&cfg, &drive, r, dur, &opts, true, true).unwrap();
-                let (tb, mb) = run(&cfg, &drive, r, dur, &opts, true, false).unwrap();
+                let (ta, ma) =
+                    run(&cfg, &drive, r, dur, &opts, true, true, Kept::default()).unwrap();
+                let (tb, mb) =
+                    run(&cfg, &drive, r, dur, &opts, true, false, Kept::default()).unwrap();
                 let what = format!("{name}, {drive:?}, {r:?}");
                 assert_eq!(format!("{ma:?}"), format!("{mb:?}"), "{what}");
                 let (ta, tb) = (ta.unwrap(), tb.unwrap());
                 assert_eq!(ta.t_s.len(), 1003, "{what}");
                 assert!(bits(&ta) == bits(&tb), "{what}");
                 // Metrics only: the same figures.
-                let (_, mc) = run(&cfg, &drive, r, dur, &opts, false, true).unwrap();
+                let (_, mc) =
+                    run(&cfg, &drive, r, dur, &opts, false, true, Kept::default()).unwrap();
                 assert_eq!(format!("{mc:?}"), format!("{mb:?}"), "{what}");
             }
         }
@@ -151,8 +154,8 @@ fn a_long_run_with_its_noise_made_on_a_second_thread_is_the_general_loop() {
     let opts = StepInfoOptions::default();
     for drive in drives() {
         let dur = n as f64 * cfg.ts_s;
-        let (ta, ma) = run(&cfg, &drive, &r, dur, &opts, true, true).unwrap();
-        let (tb, mb) = run(&cfg, &drive, &r, dur, &opts, true, false).unwrap();
+        let (ta, ma) = run(&cfg, &drive, &r, dur, &opts, true, true, Kept::default()).unwrap();
+        let (tb, mb) = run(&cfg, &drive, &r, dur, &opts, true, false, Kept::default()).unwrap();
         assert_eq!(format!("{ma:?}"), format!("{mb:?}"), "{drive:?}");
         let (ta, tb) = (ta.unwrap(), tb.unwrap());
         assert_eq!(ta.t_s.len(), n);
