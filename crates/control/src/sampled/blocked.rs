@@ -243,12 +243,22 @@ fn block<const NB: usize, L: Command>(
             meas = q.apply(meas);
         }
         let command = h.law.command(k, r, meas, ff[i], lo, hi);
-        let mut u = clamp(command, lo, hi);
-        if u != command {
-            h.saturated += 1;
+        // `clamp` by branches on the limits (taken rarely, and predicted), not by a
+        // select in the chain of the value; the same values.
+        let mut u = command;
+        if !(command >= lo && command <= hi) {
+            u = clamp_cold(command, lo, hi);
+            if u != command {
+                h.saturated += 1;
+            }
         }
         if let Some(q) = &dac {
-            u = clamp(q.apply(u), lo, hi);
+            let v = q.apply(u);
+            u = if v >= lo && v <= hi {
+                v
+            } else {
+                clamp_cold(v, lo, hi)
+            };
         }
         if !u.is_finite() {
             return None;
@@ -269,6 +279,13 @@ fn block<const NB: usize, L: Command>(
         h.plant.advance(u);
     }
     Some(h)
+}
+
+/// [`clamp`] out of the loop's line.
+#[cold]
+#[inline(never)]
+fn clamp_cold(x: f64, lo: f64, hi: f64) -> f64 {
+    clamp(x, lo, hi)
 }
 
 #[allow(clippy::too_many_arguments)]

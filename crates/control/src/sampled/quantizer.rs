@@ -77,6 +77,9 @@ pub(super) struct FastQuantizer {
     inv: f64,
     /// `1 / lsb` is a normal number (the error bound above holds).
     usable: bool,
+    /// Below this `|x / lsb|` the level lies strictly inside `[min, max]`, so that the
+    /// clamp can be left out (0 when the range does not straddle zero).
+    inside: f64,
 }
 
 /// 2^52: from here on every f64 is an integer.
@@ -85,10 +88,20 @@ const TWO_52: f64 = 4_503_599_627_370_496.0;
 impl FastQuantizer {
     pub(super) fn new(q: Quantizer) -> FastQuantizer {
         let inv = 1.0 / q.lsb;
+        let usable = inv.is_normal() && q.lsb.is_normal();
+        // |q| < s / lsb (1 - 1e-12) - 1 gives a level |r lsb| <= (|q| + 0.5) lsb < s:
+        // its rounded product stays below s = min(-min, max), inside the range.
+        let s = (-q.min).min(q.max);
+        let inside = if usable && s > 0.0 {
+            (s * inv * (1.0 - 1e-12) - 1.0).clamp(0.0, TWO_52)
+        } else {
+            0.0
+        };
         FastQuantizer {
             q,
             inv,
-            usable: inv.is_normal() && q.lsb.is_normal(),
+            usable,
+            inside,
         }
     }
 
@@ -100,7 +113,12 @@ impl FastQuantizer {
         // The integer nearest `a` (ties to even; the ties are sent to `apply` below).
         let r = (a + TWO_52) - TWO_52;
         let gap = 0.5 - (a - r).abs();
-        if self.usable && a < TWO_52 && gap > a * (1.0 / TWO_52 * 2.0) {
+        let clear = gap > a * (1.0 / TWO_52 * 2.0);
+        // The clamp, a no-op inside the range, is decided by a branch on `a` (known
+        // early), not left in the chain of the value.
+        if a < self.inside && clear {
+            r.copysign(q) * self.q.lsb
+        } else if self.usable && a < TWO_52 && clear {
             (r.copysign(q) * self.q.lsb).clamp(self.q.min, self.q.max)
         } else {
             self.exact(x)

@@ -322,7 +322,7 @@ impl<'d> Learner<'d> {
             d,
             sp: Spectrum::new(n),
             u_half: vec![Complex64::new(0.0, 0.0); half],
-            e_half: Vec::with_capacity(half),
+            e_half: vec![Complex64::new(0.0, 0.0); half],
             u: vec![0.0; n],
         }
     }

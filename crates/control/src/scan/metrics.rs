@@ -110,8 +110,13 @@ impl Sums {
         self.n += n;
         let (a, b) = lin_fit.solve();
         let mut dev = [0.0f64; 4];
-        for (i, (&r, &y)) in r.iter().zip(y).enumerate() {
-            dev[i % 4] = dev[i % 4].max((y - a - b * r).abs());
+        for (r4, y4) in r.chunks_exact(4).zip(y.chunks_exact(4)) {
+            for j in 0..4 {
+                dev[j] = dev[j].max((y4[j] - a - b * r4[j]).abs());
+            }
+        }
+        for (j, (&r, &y)) in rt.iter().zip(yt).enumerate() {
+            dev[j] = dev[j].max((y - a - b * r).abs());
         }
         let dev = dev.into_iter().fold(0.0, f64::max);
         self.lin = self.lin.max(dev);

@@ -150,7 +150,7 @@ pub struct RealDft {
     m: usize,
     fwd: Arc<dyn Fft<f64>>,
     inv: Arc<dyn Fft<f64>>,
-    /// `W^k`, `k = 0 ..= m`.
+    /// `W^k`, `k = 0 ..= m / 2`.
     tw: Vec<Complex64>,
     scratch: Vec<Complex64>,
     buf: Vec<Complex64>,
@@ -170,7 +170,7 @@ impl RealDft {
             m,
             fwd,
             inv,
-            tw: (0..=m)
+            tw: (0..=m / 2)
                 .map(|k| Complex64::from_polar(1.0, step * k as f64))
                 .collect(),
             scratch: vec![Complex64::new(0.0, 0.0); len],
@@ -178,27 +178,32 @@ impl RealDft {
         }
     }
 
-    /// Bins `0 ..= n / 2` of the DFT of `x` (`n` samples) into `out`.
-    pub fn forward(&mut self, x: &[f64], out: &mut Vec<Complex64>) {
+    /// Bins `0 ..= n / 2` of the DFT of `x` (`n` samples) into `out` (`n / 2 + 1`).
+    pub fn forward(&mut self, x: &[f64], out: &mut [Complex64]) {
         let m = self.m;
-        assert_eq!(x.len(), 2 * m, "a real DFT of {} points", 2 * m);
+        assert!(
+            x.len() == 2 * m && out.len() == m + 1,
+            "a real DFT of {} points",
+            2 * m
+        );
         for (z, p) in self.buf.iter_mut().zip(x.chunks_exact(2)) {
             *z = Complex64::new(p[0], p[1]);
         }
         self.fwd
             .process_with_scratch(&mut self.buf, &mut self.scratch);
-        out.clear();
-        out.resize(m + 1, Complex64::new(0.0, 0.0));
         let z = &self.buf;
         let z0 = z[0];
         out[0] = Complex64::new(z0.re + z0.im, 0.0);
         out[m] = Complex64::new(z0.re - z0.im, 0.0);
-        for k in 1..m {
-            let (zk, zc) = (z[k], z[m - k].conj());
-            let (e, o) = (zk + zc, zk - zc);
-            // -j W^k o
+        // Bins k and j = m - k together: with e = Z_k + conj Z_j, o = Z_k - conj Z_j and
+        // W^j = -conj W^k, X_k = (e - j W^k o) / 2 and X_j = (conj e - j conj(W^k o)) / 2.
+        for k in 1..=m / 2 {
+            let j = m - k;
+            let (zk, zj) = (z[k], z[j]);
+            let (e, o) = (zk + zj.conj(), zk - zj.conj());
             let wo = self.tw[k] * o;
-            out[k] = 0.5 * (e + Complex64::new(wo.im, -wo.re));
+            out[k] = 0.5 * Complex64::new(e.re + wo.im, e.im - wo.re);
+            out[j] = 0.5 * Complex64::new(e.re - wo.im, -e.im - wo.re);
         }
     }
 
@@ -214,12 +219,15 @@ impl RealDft {
         );
         let (x0, xm) = (x[0].re, x[m].re);
         self.buf[0] = Complex64::new(x0 + xm, x0 - xm);
-        for k in 1..m {
-            let (xk, xc) = (x[k], x[m - k].conj());
-            let (e, d) = (xk + xc, xk - xc);
-            // o = conj(W^k) d; Z_k = e + j o
+        // Twice the DFTs of the even and odd samples, E = X_k + conj X_j and
+        // O = conj(W^k) (X_k - conj X_j), packed as Z_k = E + j O; Z_j = conj E + j conj O.
+        for k in 1..=m / 2 {
+            let j = m - k;
+            let (xk, xj) = (x[k], x[j]);
+            let (e, d) = (xk + xj.conj(), xk - xj.conj());
             let o = self.tw[k].conj() * d;
-            self.buf[k] = e + Complex64::new(-o.im, o.re);
+            self.buf[k] = Complex64::new(e.re - o.im, e.im + o.re);
+            self.buf[j] = Complex64::new(e.re + o.im, o.re - e.im);
         }
         self.inv
             .process_with_scratch(&mut self.buf, &mut self.scratch);
@@ -302,9 +310,8 @@ mod tests {
             let mut sp = Spectrum::new(n);
             let full = sp.forward(&x);
             let scale = full.iter().fold(0.0f64, |a, v| a.max(v.norm()));
-            let mut half = Vec::new();
+            let mut half = vec![Complex64::new(0.0, 0.0); n / 2 + 1];
             sp.real().unwrap().forward(&x, &mut half);
-            assert_eq!(half.len(), n / 2 + 1);
             for k in 0..=n / 2 {
                 assert!((half[k] - full[k]).norm() <= 1e-14 * scale, "n {n} bin {k}");
             }
