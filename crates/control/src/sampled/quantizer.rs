@@ -84,6 +84,10 @@ pub(super) struct FastQuantizer {
 
 /// 2^52: from here on every f64 is an integer.
 const TWO_52: f64 = 4_503_599_627_370_496.0;
+/// 1.5 2^52: `q + MAGIC` lies in [2^52, 2^53), where the spacing is 1, for |q| < 2^51.
+const MAGIC: f64 = 6_755_399_441_055_744.0;
+/// The sign bit.
+const SIGN: u64 = 1 << 63;
 
 impl FastQuantizer {
     pub(super) fn new(q: Quantizer) -> FastQuantizer {
@@ -93,7 +97,7 @@ impl FastQuantizer {
         // its rounded product stays below s = min(-min, max), inside the range.
         let s = (-q.min).min(q.max);
         let inside = if usable && s > 0.0 {
-            (s * inv * (1.0 - 1e-12) - 1.0).clamp(0.0, TWO_52)
+            (s * inv * (1.0 - 1e-12) - 1.0).clamp(0.0, 0.5 * TWO_52)
         } else {
             0.0
         };
@@ -110,15 +114,19 @@ impl FastQuantizer {
     pub(super) fn apply(&self, x: f64) -> f64 {
         let q = x * self.inv;
         let a = q.abs();
+        // Inside the range (`a < inside <= 2^51`): the integer nearest `q` (ties to even,
+        // the ties sent on) by adding and taking away 1.5 2^52, signed, so that no `abs`
+        // precedes the rounding in the value's chain; `q`'s sign put on it (a zero from
+        // a negative `q` is `-0`, as `round` gives). The clamp, a no-op there, and the
+        // tie test are branches on values known early, not links of that chain.
+        let s = (q + MAGIC) - MAGIC;
+        if a < self.inside && 0.5 - (q - s).abs() > a * (1.0 / TWO_52 * 2.0) {
+            return f64::from_bits(s.to_bits() | (q.to_bits() & SIGN)) * self.q.lsb;
+        }
         // The integer nearest `a` (ties to even; the ties are sent to `apply` below).
         let r = (a + TWO_52) - TWO_52;
         let gap = 0.5 - (a - r).abs();
-        let clear = gap > a * (1.0 / TWO_52 * 2.0);
-        // The clamp, a no-op inside the range, is decided by a branch on `a` (known
-        // early), not left in the chain of the value.
-        if a < self.inside && clear {
-            r.copysign(q) * self.q.lsb
-        } else if self.usable && a < TWO_52 && clear {
+        if self.usable && a < TWO_52 && gap > a * (1.0 / TWO_52 * 2.0) {
             (r.copysign(q) * self.q.lsb).clamp(self.q.min, self.q.max)
         } else {
             self.exact(x)
