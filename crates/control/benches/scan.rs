@@ -54,12 +54,14 @@ fn bench(c: &mut Criterion) {
     let mut buf = TrialBuffers::default();
     let mut g = c.benchmark_group("ilc_iteration_2^16");
     g.sample_size(20);
+    let mut u = vec![0.0; n];
     g.bench_function("run_one_period_and_update", |b| {
+        // As `scan::learn` iterates: the run, the step with the metrics beside it, and
+        // the next feedforward copied out.
         b.iter(|| {
-            let t = plan
-                .trial_with(Some(black_box(learner.output())), 0, false, &mut buf)
+            plan.iterate(black_box(&u), 0, false, &mut buf, &mut learner)
                 .unwrap();
-            learner.learn(&t.measured_error_um).unwrap();
+            u.copy_from_slice(learner.output());
         })
     });
     g.bench_function("update_only", |b| {

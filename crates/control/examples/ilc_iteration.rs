@@ -83,19 +83,15 @@ fn main() {
     let d = ilc::design(&model, &LearningSource::Model, n, &Default::default()).unwrap();
     let mut learner = Learner::new(&d);
     let mut buf = TrialBuffers::default();
+    let mut u = vec![0.0; n];
     let t0 = std::time::Instant::now();
     let c0 = thread_cpu_s();
     let mut last = None;
     for k in 0..iterations {
         let t = plan
-            .trial_with(
-                Some(learner.output()),
-                k as u64,
-                k + 1 == iterations,
-                &mut buf,
-            )
+            .iterate(&u, k as u64, k + 1 == iterations, &mut buf, &mut learner)
             .unwrap();
-        learner.learn(&t.measured_error_um).unwrap();
+        u.copy_from_slice(learner.output());
         last = Some(t);
     }
     let el = t0.elapsed();

@@ -50,6 +50,16 @@ pub struct Trial {
     pub trace: Option<Trace>,
 }
 
+/// Periods from this many samples have their scan metrics computed on a second thread
+/// while the learning law steps ([`ScanPlan::iterate`]); a shorter one is not worth a
+/// thread.
+const BESIDE: usize = 1 << 14;
+
+/// Whether the machine has a second core.
+fn two_cores() -> bool {
+    std::thread::available_parallelism().is_ok_and(|p| p.get() > 1)
+}
+
 /// The memory of one run that the next can reuse (the trace's columns, the tiled
 /// feedforward, the reference's period): the iterations of a learning run allocate no
 /// trace after the first ([`ScanPlan::trial_with`]).
@@ -85,6 +95,32 @@ impl ScanPlan {
         seed_offset: u64,
         keep: bool,
         buf: &mut TrialBuffers,
+    ) -> Result<Trial> {
+        self.run_and_learn(ff, seed_offset, keep, buf, None)
+    }
+
+    /// One iteration of the learning: [`Self::trial_with`], then the law's step
+    /// ([`Learner::learn`]) on the run's measured error unless the run diverged. The
+    /// run's scan metrics are computed beside the step, on a second thread for a long
+    /// period when the machine has two cores.
+    pub fn iterate(
+        &self,
+        ff: &[f64],
+        seed_offset: u64,
+        keep: bool,
+        buf: &mut TrialBuffers,
+        learner: &mut Learner<'_>,
+    ) -> Result<Trial> {
+        self.run_and_learn(Some(ff), seed_offset, keep, buf, Some(learner))
+    }
+
+    fn run_and_learn(
+        &self,
+        ff: Option<&[f64]>,
+        seed_offset: u64,
+        keep: bool,
+        buf: &mut TrialBuffers,
+        learner: Option<&mut Learner<'_>>,
     ) -> Result<Trial> {
         let n = self.n();
         if self.periods == 0 || n < 2 {
@@ -146,16 +182,36 @@ impl ScanPlan {
         }
         let w = 1.0 / self.periods as f64;
         measured_error_um.iter_mut().for_each(|e| *e *= w);
-        let metrics = if m.status.is_finished() {
-            scan_metrics(
-                &tr.reference_um,
-                &tr.position_um,
-                skip,
-                &self.lines,
-                self.central,
-            )?
-        } else {
-            ScanMetrics::diverged(self.central)
+        let finished = m.status.is_finished();
+        let metrics_of = || {
+            if finished {
+                scan_metrics(
+                    &tr.reference_um,
+                    &tr.position_um,
+                    skip,
+                    &self.lines,
+                    self.central,
+                )
+            } else {
+                Ok(ScanMetrics::diverged(self.central))
+            }
+        };
+        let metrics = match learner {
+            Some(l) if finished && n >= BESIDE && two_cores() => {
+                let (metrics, learnt) = std::thread::scope(|s| {
+                    let h = s.spawn(metrics_of);
+                    let learnt = l.learn(&measured_error_um);
+                    let metrics = h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+                    (metrics, learnt)
+                });
+                learnt?;
+                metrics?
+            }
+            Some(l) if finished => {
+                l.learn(&measured_error_um)?;
+                metrics_of()?
+            }
+            _ => metrics_of()?,
         };
         Ok(Trial {
             metrics,
@@ -273,7 +329,11 @@ pub fn learn(
     let mut buf = TrialBuffers::default();
     let mut k = 0;
     loop {
-        let t = plan.trial_with(Some(&u), k as u64, keep_traces, &mut buf)?;
+        let t = if k < iterations {
+            plan.iterate(&u, k as u64, keep_traces, &mut buf, &mut delta)?
+        } else {
+            plan.trial_with(Some(&u), k as u64, keep_traces, &mut buf)?
+        };
         let f = IterationFigures::of(k, &t, &u);
         progress(&f);
         figs.push(f);
@@ -301,7 +361,6 @@ pub fn learn(
                 traces,
             });
         }
-        delta.learn(&t.measured_error_um)?;
         for ((u, b), d) in u.iter_mut().zip(&base).zip(delta.output()) {
             *u = b + d;
         }
