@@ -12,6 +12,7 @@ pub(super) const MAX_BLOCKS: usize = 4;
 /// (parallel form) with at most [`MAX_BLOCKS`] 2x2 blocks in fixed arrays (padded with
 /// zero blocks, so the loops unroll), or dense when the poles are repeated or the plant
 /// is larger. Real poles are paired into diagonal 2x2 blocks.
+#[derive(Clone)]
 pub(super) struct FastPlant {
     pub(super) n: usize,
     /// Block coefficients: A row-major (4), B (2), C (2) per block.
@@ -67,8 +68,27 @@ impl FastPlant {
         }
     }
 
-    /// Discretise `plant` with ZOH at `h`, in parallel form when possible.
+    /// Discretise `plant` with ZOH at `h`, in parallel form when possible. The last
+    /// plant discretised on this thread is remembered (repeated runs of one loop, as a
+    /// learning run's iterations, discretise it once); the result is the same.
     pub(super) fn new(plant: &Ss, h: f64) -> Result<FastPlant> {
+        thread_local! {
+            static LAST: std::cell::RefCell<Option<(Ss, u64, FastPlant)>> =
+                const { std::cell::RefCell::new(None) };
+        }
+        let hit = LAST.with_borrow(|l| match l {
+            Some((p, hb, f)) if *hb == h.to_bits() && p == plant => Some(f.clone()),
+            _ => None,
+        });
+        if let Some(f) = hit {
+            return Ok(f);
+        }
+        let f = FastPlant::discretise(plant, h)?;
+        LAST.set(Some((plant.clone(), h.to_bits(), f.clone())));
+        Ok(f)
+    }
+
+    fn discretise(plant: &Ss, h: f64) -> Result<FastPlant> {
         let dense = discretize::c2d(plant, h, Method::Zoh)?;
         let fallback = || FastPlant::dense(&dense);
         let Ok(par) = plant.to_zpk().and_then(|z| Ss::parallel_form(&z)) else {
