@@ -413,8 +413,8 @@ mod tests {
                 learner.learn(&e).unwrap();
                 update(&d, &mut sp, &mut u, &e);
                 let scale = u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                for i in 0..n {
-                    let diff = (learner.output()[i] - u[i]).abs();
+                for (i, (a, b)) in learner.output().iter().zip(&u).enumerate() {
+                    let diff = (a - b).abs();
                     assert!(diff <= 1e-13 * scale, "n {n} it {it} i {i}: {diff}");
                 }
             }
