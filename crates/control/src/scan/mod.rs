@@ -57,7 +57,7 @@ pub use model::{LoopModel, scaled_plant};
 pub use profile::Lines;
 pub use repetitive::{RcDesign, Repetitive, RepetitiveOptions, RepetitiveRun, RepetitiveStatus};
 pub use run::{IterationFigures, Learning, LearningStatus, ScanPlan, Trial, TrialBuffers, learn};
-pub use spectrum::Spectrum;
+pub use spectrum::{RealDft, Spectrum};
 
 use crate::error::{ControlError, Result};
 use crate::reference::{MAX_HELD_SAMPLES, Reference};
