@@ -26,6 +26,7 @@ use crate::lsq::QrAccumulator;
 use crate::model::PolyModel;
 
 mod quality;
+mod score;
 
 pub use quality::{DataWarning, EXCITATION_RATIO, assess, excitation_order};
 
@@ -107,7 +108,8 @@ pub struct Comparison {
     pub yhat: Vec<f64>,
 }
 
-fn check_y(y: &[f64]) -> Result<()> {
+/// The mean of `y`, or the error when `y` is constant.
+fn check_y(y: &[f64]) -> Result<f64> {
     let mean = y.iter().sum::<f64>() / y.len().max(1) as f64;
     if y.iter().all(|v| (v - mean).abs() == 0.0) {
         return Err(SysidError::BadOption {
@@ -115,18 +117,23 @@ fn check_y(y: &[f64]) -> Result<()> {
             reason: "is constant: fit % is undefined".into(),
         });
     }
-    Ok(())
+    Ok(mean)
+}
+
+/// The error when a simulation has no fit %.
+fn no_fit() -> SysidError {
+    SysidError::BadOption {
+        name: "output record",
+        reason: "varies too little for fit %: the simulation's error is more than 1e308 \
+                 times the output's variation (are the output's units those of the model?)"
+            .into(),
+    }
 }
 
 /// The fit % of `yhat`, or the error that says why there is none.
 fn fit_or_err(y: &[f64], yhat: &[f64]) -> Result<f64> {
     check_y(y)?;
-    fit_percent(y, yhat).ok_or_else(|| SysidError::BadOption {
-        name: "output record",
-        reason: "varies too little for fit %: the simulation's error is more than 1e308 \
-                 times the output's variation (are the output's units those of the model?)"
-            .into(),
-    })
+    fit_percent(y, yhat).ok_or_else(no_fit)
 }
 
 /// Simulate `m` on the record's input and compare with its output (MATLAB
@@ -164,15 +171,16 @@ pub(crate) fn compare_slices(
             got: y.len(),
         });
     }
-    check_y(&y[skip..])?;
+    let mean = check_y(&y[skip..])?;
     let mut yhat = m.simulate(u);
     if opts.initial_state == InitialState::Estimate {
         add_free_response(m, y, &mut yhat, skip);
     }
-    let fit = fit_or_err(&y[skip..], &yhat[skip..])?;
+    // fit_percent and rms_error of the scored samples, in two passes (same numbers).
+    let s = score::score(&y[skip..], &yhat[skip..], mean);
     Ok(Comparison {
-        fit_percent: fit,
-        rms_error: rms_error(&y[skip..], &yhat[skip..]),
+        fit_percent: s.fit_percent.ok_or_else(no_fit)?,
+        rms_error: s.rms_error,
         initial_state: opts.initial_state,
         skip,
         yhat,
