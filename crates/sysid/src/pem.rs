@@ -34,7 +34,7 @@ use crate::lsq::{lagged_regression, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
 pub(crate) mod pieces;
-use pieces::{Work, cost_of, linearise};
+use pieces::{Work, cost_of, linearise, linearise_cost};
 
 /// Options of the minimisation (plain data; see [`PemOptions::validate`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -170,7 +170,9 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         m.d = reflect_unstable(&m.d);
     }
     let mut ws = Work::default();
-    let mut cost = cost_of(&m, u, y, &mut ws);
+    // The start's cost and its linearisation in one pass (the first iteration's).
+    let (tri0, mut cost) = linearise_cost(&m, u, y);
+    let mut tri0 = Some(tri0);
     if !cost.is_finite() {
         return Err(SysidError::BadOption {
             name: "initial model",
@@ -190,7 +192,10 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
             status = FitStatus::ConvergedCost;
             break;
         }
-        let tri = linearise(&m, u, y);
+        let tri = match tri0.take() {
+            Some(t) => t,
+            None => linearise(&m, u, y),
+        };
         let theta = m.params();
         let tri = last_tri.insert(tri);
         // Scaling: column norms of J (from R, whose columns have the same norms).
@@ -269,8 +274,12 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
     }
     // Covariance from the last Jacobian when the run ended at (or a negligible step
     // from) its point; otherwise one more linearisation at the final iterate.
-    let tri = match (status, last_tri) {
-        (FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress, Some(t)) => t,
+    let tri = match (status, last_tri, tri0) {
+        (FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress, Some(t), _) => {
+            t
+        }
+        // No iteration moved the model: the start's factor is the final one.
+        (_, None, Some(t)) => t,
         _ => linearise(&m, u, y),
     };
     let sigma2 = cost * n as f64 / (n - p).max(1) as f64;
@@ -437,11 +446,12 @@ pub fn bj(
     opts.validate()?;
     let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
     let io = iv_slices(u, y, ts_s, nf, nb, nk)?;
-    let yw = io.simulate(u);
-    let v: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
-    // The noise is stationary: a prefix of the residual is enough for the start.
-    let head = &v[..v.len().min(1 << 16)];
-    let (c, d) = arma_start(head, ts_s, nd, nc, opts.long_order)?;
+    // The noise is stationary: the output error of a prefix is enough for the start
+    // (simulated from rest, the prefix is that of the whole record's simulation).
+    let k = y.len().min(1 << 16);
+    let yw = io.simulate(&u[..k]);
+    let head: Vec<f64> = y[..k].iter().zip(&yw).map(|(a, b)| a - b).collect();
+    let (c, d) = arma_start(&head, ts_s, nd, nc, opts.long_order)?;
     let init = PolyModel::new(
         Structure::Bj,
         &[],

@@ -328,9 +328,16 @@ impl Lagged {
         }
     }
 
-    /// The next piece, `len` samples, to be written (after [`Lagged::advance`]).
+    /// The next piece, `len` samples, to be written (after [`Lagged::advance`]). The
+    /// buffer keeps its length from piece to piece (pieces are all of one length but
+    /// the last), so that it is not cleared before each is written over.
     pub(crate) fn piece(&mut self, len: usize) -> &mut [f64] {
-        self.buf.resize(self.lags + len, 0.0);
+        let want = self.lags + len;
+        if self.buf.len() > want {
+            self.buf.truncate(want);
+        } else {
+            self.buf.resize(want, 0.0);
+        }
         &mut self.buf[self.lags..]
     }
 
@@ -343,16 +350,16 @@ impl Lagged {
     /// Take the last `lags` samples of `prev` (the piece before) as this one's lags.
     pub(crate) fn carry(&mut self, prev: &Lagged) {
         debug_assert_eq!(self.lags, prev.lags);
-        self.buf.clear();
-        self.buf
-            .extend_from_slice(&prev.buf[prev.buf.len() - prev.lags..]);
+        if self.buf.len() < self.lags {
+            self.buf.resize(self.lags, 0.0);
+        }
+        self.buf[..self.lags].copy_from_slice(&prev.buf[prev.buf.len() - prev.lags..]);
     }
 
     /// Keep the last `lags` samples for the next piece.
     pub(crate) fn advance(&mut self) {
         let l = self.buf.len();
         self.buf.copy_within(l - self.lags.., 0);
-        self.buf.truncate(self.lags);
     }
 }
 

@@ -305,6 +305,27 @@ fn two_threads() -> bool {
 /// pipeline of two stages, the pieces factored and stacked in order, so the result is
 /// the one of a single thread, bit for bit).
 pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
+    linearise_sum(m, u, y, false).0
+}
+
+/// [`linearise`] and the cost `V` at `m` from the same pass: the prediction errors'
+/// squares added in sample order, as [`cost_of`] adds them (the same number, bit for
+/// bit), beside the QR of each piece.
+pub(super) fn linearise_cost(m: &PolyModel, u: &[f64], y: &[f64]) -> (Triangular, f64) {
+    let (t, s) = linearise_sum(m, u, y, true);
+    (t, s / y.len() as f64)
+}
+
+/// The sum of `e^2` of a piece added to `s` (in sample order) when `on`.
+fn add_squares(on: bool, e: &[f64], s: f64) -> f64 {
+    if on {
+        e.iter().fold(s, |acc, v| acc + v * v)
+    } else {
+        s
+    }
+}
+
+fn linearise_sum(m: &PolyModel, u: &[f64], y: &[f64], sum: bool) -> (Triangular, f64) {
     let n = y.len();
     assert_eq!(u.len(), n, "linearise: lengths");
     let o = m.orders();
@@ -318,28 +339,32 @@ pub(super) fn linearise(m: &PolyModel, u: &[f64], y: &[f64]) -> Triangular {
     let mut cur = Signals::new(maxlag);
     if n <= PIECE || !two_threads() {
         let mut q = PieceQr::new(p + 1);
+        let mut sq = 0.0f64;
         for (us, ys) in u.chunks(PIECE).zip(y.chunks(PIECE)) {
             f.piece(us, ys, &mut cur);
+            sq = add_squares(sum, &cur.e, sq);
             noise.piece(&mut cur);
             q.push(&cur.columns(&o));
             for s in &mut cur.s {
                 s.advance();
             }
         }
-        return q.finish();
+        return (q.finish(), sq);
     }
     std::thread::scope(|scope| {
         let (to_qr, filtered) = std::sync::mpsc::sync_channel::<Signals>(1);
         let (give_back, returned) = std::sync::mpsc::channel::<Signals>();
         let qr = scope.spawn(move || {
             let mut q = PieceQr::new(p + 1);
+            let mut sq = 0.0f64;
             for mut sig in filtered {
+                sq = add_squares(sum, &sig.e, sq);
                 noise.piece(&mut sig);
                 q.push(&sig.columns(&o));
                 // The filter side may have finished: a buffer it does not take is dropped.
                 let _ = give_back.send(sig);
             }
-            q.finish()
+            (q.finish(), sq)
         });
         // Two sets of buffers: one filtered while the other is factored.
         let mut spare = Some(Signals::new(maxlag));
@@ -510,6 +535,9 @@ mod tests {
                 let ms = e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64;
                 assert_eq!(c.to_bits(), ms.to_bits(), "{n}");
                 let (got, want) = (linearise(m, &u, &y), whole_linearise(m, &u, &y));
+                let (with_cost, c2) = linearise_cost(m, &u, &y);
+                assert_eq!(c2.to_bits(), c.to_bits(), "{n}: the cost beside the factor");
+                assert_eq!(with_cost, got, "{n}: the factor beside the cost");
                 assert_eq!((got.n, got.rows), (want.n, want.rows), "{n}");
                 assert!(
                     got.r

@@ -89,11 +89,13 @@ fn bj_start(
     nd: usize,
     pem_opts: &PemOptions,
 ) -> Result<PolyModel> {
-    let (u, y) = (est.u(), est.y());
+    // The noise is stationary: the output error of a prefix is enough (simulated from
+    // rest, the prefix's samples are those of the whole record's simulation).
+    let k = est.len().min(1 << 16);
+    let (u, y) = (&est.u()[..k], &est.y()[..k]);
     let yw = bf.simulate(u);
-    let v: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
-    let head = &v[..v.len().min(1 << 16)];
-    let (c, d) = arma_start(head, est.ts_s(), nd, nc, pem_opts.long_order)?;
+    let head: Vec<f64> = y.iter().zip(&yw).map(|(a, b)| a - b).collect();
+    let (c, d) = arma_start(&head, est.ts_s(), nd, nc, pem_opts.long_order)?;
     Ok(PolyModel::new(
         Structure::Bj,
         &[],
