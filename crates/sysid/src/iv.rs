@@ -241,7 +241,10 @@ mod tests {
                     .chain((0..nb).map(|j| col(u, j, 1.0)))
                     .collect()
             }
-            let (phi, zeta) = (lags(&sig[0], &sig[2], na, nb), lags(&sig[1], &sig[2], na, nb));
+            let (phi, zeta) = (
+                lags(&sig[0], &sig[2], na, nb),
+                lags(&sig[1], &sig[2], na, nb),
+            );
             let yt = &sig[0][7..n];
             let want = plain(&zeta, &phi, yt);
             for split in [false, true] {

@@ -30,7 +30,7 @@ use crate::error::{Result, SysidError, check_io};
 use crate::filt::{reflect_unstable, spectral_radius};
 use crate::iddata::IoData;
 use crate::iv::iv_slices;
-use crate::lsq::{lagged_regression, solve_dense};
+use crate::lsq::{Triangular, lagged_regression, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
 pub(crate) mod pieces;
@@ -275,23 +275,16 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
     // Covariance from the last Jacobian when the run ended at (or a negligible step
     // from) its point; otherwise one more linearisation at the final iterate.
     let tri = match (status, last_tri, tri0) {
-        (FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress, Some(t), _) => {
-            t
-        }
+        (
+            FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress,
+            Some(t),
+            _,
+        ) => t,
         // No iteration moved the model: the start's factor is the final one.
         (_, None, Some(t)) => t,
         _ => linearise(&m, u, y),
     };
-    let sigma2 = cost * n as f64 / (n - p).max(1) as f64;
-    let sd = {
-        let ok = (0..p).all(|i| tri.at(i, i).abs() > 0.0 && tri.at(i, i).is_finite());
-        ok.then(|| {
-            let inv = tri.inverse_upper(p);
-            (0..p)
-                .map(|i| ((i..p).map(|j| inv[i * p + j].powi(2)).sum::<f64>() * sigma2).sqrt())
-                .collect()
-        })
-    };
+    let sd = standard_deviations(&tri, p, cost * n as f64 / (n - p).max(1) as f64);
     let (nf, df) = (n as f64, p as f64);
     Ok(FitReport {
         params: m.params(),
@@ -305,6 +298,18 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         n_samples: n,
         fpe: cost * (1.0 + df / nf) / (1.0 - df / nf),
         aic: nf * cost.max(f64::MIN_POSITIVE).ln() + 2.0 * df,
+    })
+}
+
+/// `sqrt(diag(sigma^2 (J^T J)^-1))` from the factor of `[J e]`; `None` when `J` is
+/// rank deficient.
+fn standard_deviations(tri: &Triangular, p: usize, sigma2: f64) -> Option<Vec<f64>> {
+    let ok = (0..p).all(|i| tri.at(i, i).abs() > 0.0 && tri.at(i, i).is_finite());
+    ok.then(|| {
+        let inv = tri.inverse_upper(p);
+        (0..p)
+            .map(|i| ((i..p).map(|j| inv[i * p + j].powi(2)).sum::<f64>() * sigma2).sqrt())
+            .collect()
     })
 }
 

@@ -94,10 +94,15 @@ mod tests {
                     let mean = y.iter().sum::<f64>() / y.len() as f64;
                     let s = score(y, yhat, mean);
                     let want = fit_percent(y, yhat);
-                    assert_eq!(s.fit_percent.map(f64::to_bits), want.map(f64::to_bits), "{n} {k}");
+                    assert_eq!(
+                        s.fit_percent.map(f64::to_bits),
+                        want.map(f64::to_bits),
+                        "{n} {k}"
+                    );
                     let rms = rms_error(y, yhat);
                     assert!(
-                        s.rms_error.to_bits() == rms.to_bits() || (rms.is_nan() && s.rms_error.is_nan()),
+                        s.rms_error.to_bits() == rms.to_bits()
+                            || (rms.is_nan() && s.rms_error.is_nan()),
                         "{n} {k}: {} vs {rms}",
                         s.rms_error
                     );
