@@ -9,15 +9,18 @@
 //!
 //! 1. The footer, then the summary section it points to: channels, schemas, statistics
 //!    and the chunk indexes.
-//! 2. With chunk indexes, the chunks in file order, each streamed from the file and
-//!    decompressed record by record; chunks that hold none of the channels being
+//! 2. With chunk indexes, the chunks in file order, decoded on every core (`chunks`:
+//!    each read whole and decompressed in one call, merged in order through a window of
+//!    a few chunks; a chunk over 64 MiB, or one that is not as the streaming reader
+//!    would accept it, is streamed from the file and decompressed record by record, as
+//!    are all chunks of a linear scan); chunks that hold none of the channels being
 //!    decoded (by their message indexes) are not read at all, and other channels'
 //!    messages are passed over.
 //! 3. Without a summary, or without chunk indexes (files written so), a linear scan
 //!    from the start, streaming one record at a time.
 //!
-//! Memory is the decoded samples of the selected channels plus one record and the
-//! decompressor's window, whatever the chunk size. Message counts from the statistics
+//! Memory is the decoded samples of the selected channels plus a few chunks (at most
+//! 64 MiB each; a larger chunk is streamed: one record and the decompressor's window). Message counts from the statistics
 //! are only compared with what was read, never used to size a buffer.
 //!
 //! # Corrupt files
@@ -43,6 +46,7 @@
 //! and, when the Statistics record was reached, how many were lost.
 
 mod cdr;
+mod chunks;
 mod decode;
 mod fast_json;
 mod integrity;
@@ -404,10 +408,7 @@ fn read_indexed(
         })
         .collect();
     chunks.sort_by_key(|ci| ci.chunk_start_offset);
-    for ci in chunks {
-        read_chunk(file, ci, limit, path, &mut chans)?;
-        chans.check()?;
-    }
+    chunks::read_all(file, &chunks, limit, path, &mut chans)?;
     if let Some(off) = summary.stats.as_ref().and_then(|s| chans.disagreements(s)) {
         return Err(damaged(
             path,

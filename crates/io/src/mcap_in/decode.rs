@@ -40,6 +40,15 @@ struct JsonBlock<'a> {
     values: Vec<Option<f64>>,
 }
 
+/// A JSON message read ahead by [`super::fast_json`].
+#[derive(Debug, Clone, Copy)]
+pub enum Parsed<'a> {
+    /// A block and its samples.
+    Block(super::fast_json::Block<'a>, &'a [f64]),
+    /// A per-sample message's number (NaN for null).
+    Sample(f64),
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Decoder {
     Json,
@@ -70,6 +79,8 @@ pub struct Acc {
     /// Samples in each message (arrays).
     counts: Vec<u32>,
     values: Vec<f64>,
+    /// A block's samples while it is checked (reused).
+    scratch: Vec<f64>,
     messages: u64,
     not_numeric: Option<String>,
 }
@@ -107,6 +118,7 @@ impl Acc {
             times: Vec::new(),
             counts: Vec::new(),
             values: Vec::new(),
+            scratch: Vec::new(),
             messages: 0,
             not_numeric: None,
         })
@@ -127,6 +139,43 @@ impl Acc {
     /// numeric).
     pub fn messages(&self) -> u64 {
         self.messages
+    }
+
+    /// Whether the channel's messages are JSON (which [`super::fast_json`] may read
+    /// ahead of [`Acc::push_parsed`]).
+    pub fn is_json(&self) -> bool {
+        self.decoder == Decoder::Json
+    }
+
+    /// One JSON message already read by [`super::fast_json`]: what [`Acc::push`] of
+    /// its text does (the same samples, checks and errors), without reading it again.
+    pub fn push_parsed(&mut self, log_time: u64, msg: Parsed<'_>) -> Result<()> {
+        let k = self.messages;
+        self.messages += 1;
+        if self.not_numeric.is_some() {
+            return Ok(());
+        }
+        let at = || format!("message {k} (log time {log_time} ns)");
+        match msg {
+            // push_json: a block goes to push_block in every layout (the general path
+            // too, when the channel is per-sample: push_block refuses the mix).
+            Parsed::Block(b, samples) => self
+                .push_block(
+                    b.t0_ns.unwrap_or(log_time),
+                    b.rate,
+                    b.unit,
+                    samples.iter().copied(),
+                )
+                .map_err(|e| DecodeError::context(at(), e)),
+            // push_json: the number at the field, then the per-sample layout.
+            Parsed::Sample(x) => {
+                self.set_layout(Layout::PerSample)
+                    .map_err(|e| DecodeError::context(at(), e))?;
+                self.times.push(log_time);
+                self.values.push(x);
+                Ok(())
+            }
+        }
     }
 
     /// Decode one message. Errors say which message; the caller names file and channel.
@@ -216,6 +265,21 @@ impl Acc {
         // (no tree of values per block); anything else, or anything
         // wrong, goes the general way below, which names the problem.
         if self.layout != Layout::PerSample {
+            let mut samples = std::mem::take(&mut self.scratch);
+            samples.clear();
+            let block = super::fast_json::block(data, &mut samples);
+            let done = block.map(|b| {
+                self.push_block(
+                    b.t0_ns.unwrap_or(log_time),
+                    b.rate,
+                    b.unit,
+                    samples.iter().copied(),
+                )
+            });
+            self.scratch = samples;
+            if let Some(done) = done {
+                return done;
+            }
             if let Ok(b) = serde_json::from_slice::<JsonBlock<'_>>(data) {
                 return self.push_block(
                     b.t0_ns.unwrap_or(log_time),

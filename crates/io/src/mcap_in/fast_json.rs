@@ -1,10 +1,15 @@
-//! The per-sample JSON message as other writers make it, `{"value": 1.25}` (one key,
-//! the field asked for, a number or null), read without building a JSON tree.
+//! The two JSON message shapes read most, without building a JSON tree: the per-sample
+//! message as other writers make it, `{"value": 1.25}` (one key, the field asked for, a
+//! number or null), and piezoctl's block (`{"t0_ns", "sample_rate_hz", "unit",
+//! "values"}`, `io::mcap_out`).
 //!
-//! [`sample`] answers only for that exact shape and a number it reads the way
-//! `serde_json` does; for anything else (more keys, nesting, escapes, a number out of
-//! range, bad JSON) it answers `None` and the caller takes the general `serde_json` path,
-//! so results and error messages are those of that path.
+//! [`sample`] and [`block`] answer only for those shapes and numbers they read the way
+//! `serde_json` does (bit for bit: `float` rounds the digits exactly, the standard
+//! parser takes what it does not cover); for anything else (other keys, nesting,
+//! escapes, a number out of range, bad JSON) they answer `None` and the caller takes the
+//! general `serde_json` path, so results and error messages are those of that path.
+
+mod float;
 
 /// The number (NaN for `null`) of a message that is exactly one object with one key
 /// `field` (no `.` path), or `None` when the message is anything else.
@@ -43,7 +48,7 @@ struct Cursor<'a> {
     i: usize,
 }
 
-impl Cursor<'_> {
+impl<'a> Cursor<'a> {
     fn ws(&mut self) {
         while matches!(self.b.get(self.i), Some(b' ' | b'\n' | b'\r' | b'\t')) {
             self.i += 1;
@@ -54,37 +59,66 @@ impl Cursor<'_> {
         (self.b.get(self.i) == Some(&c)).then(|| self.i += 1)
     }
 
-    fn digits(&mut self) -> usize {
+    /// Digits from here: how many, and how many of them significant (from the first
+    /// non-zero one on), accumulated into `w` (meaningful while at most 19).
+    fn digits_into(&mut self, w: &mut u64, sig: &mut u32) -> usize {
         let start = self.i;
-        while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
+        while let Some(&c) = self.b.get(self.i) {
+            let d = c.wrapping_sub(b'0');
+            if d > 9 {
+                break;
+            }
+            *sig += u32::from(*w != 0 || d != 0);
+            *w = w.wrapping_mul(10).wrapping_add(u64::from(d));
             self.i += 1;
         }
         self.i - start
     }
 
-    /// A JSON number (RFC 8259 grammar), parsed by the standard library's correctly
-    /// rounded parser, as `serde_json` with `float_roundtrip` parses it (an integer too:
-    /// serde_json's u64/i64 converted to f64 rounds to nearest as the parser does; `-0`
-    /// is -0.0 there as here). `None` out of range, where serde_json fails.
+    /// A JSON number (RFC 8259 grammar), read as `serde_json` with `float_roundtrip`
+    /// reads it, correctly rounded (an integer too: serde_json's u64/i64 converted to
+    /// f64 rounds to nearest as the parser does; `-0` is -0.0 there as here): exactly by
+    /// [`float::from_parts`] when it applies, else by the standard library's parser.
+    /// `None` out of range, where serde_json fails.
     fn number(&mut self) -> Option<f64> {
         let start = self.i;
-        self.eat(b'-');
+        let neg = self.eat(b'-').is_some();
         let int_start = self.i;
-        match self.digits() {
+        let (mut w, mut sig) = (0u64, 0u32);
+        match self.digits_into(&mut w, &mut sig) {
             0 => return None,
             n if n > 1 && self.b[int_start] == b'0' => return None,
             _ => {}
         }
-        if self.eat(b'.').is_some() && self.digits() == 0 {
-            return None;
+        let mut frac = 0;
+        if self.eat(b'.').is_some() {
+            frac = self.digits_into(&mut w, &mut sig);
+            if frac == 0 {
+                return None;
+            }
         }
+        let mut exp: i64 = 0;
         if matches!(self.b.get(self.i), Some(b'e' | b'E')) {
             self.i += 1;
+            let minus = self.b.get(self.i) == Some(&b'-');
             if matches!(self.b.get(self.i), Some(b'+' | b'-')) {
                 self.i += 1;
             }
-            if self.digits() == 0 {
+            let e0 = self.i;
+            while let Some(&c) = self.b.get(self.i).filter(|c| c.is_ascii_digit()) {
+                exp = (exp * 10 + i64::from(c - b'0')).min(1 << 24);
+                self.i += 1;
+            }
+            if self.i == e0 {
                 return None;
+            }
+            if minus {
+                exp = -exp;
+            }
+        }
+        if sig <= 19 {
+            if let Some(x) = float::from_parts(neg, w, exp - frac as i64) {
+                return Some(x);
             }
         }
         // ASCII by construction.
@@ -92,6 +126,144 @@ impl Cursor<'_> {
         let x: f64 = text.parse().ok()?;
         x.is_finite().then_some(x)
     }
+
+    /// A string without escapes or control characters (which `serde_json` would
+    /// decode or refuse): its bytes between the quotes.
+    fn plain_string(&mut self) -> Option<&'a [u8]> {
+        self.eat(b'"')?;
+        let start = self.i;
+        let len = self.b[start..].iter().position(|&c| c == b'"')?;
+        let s = &self.b[start..start + len];
+        if s.iter().any(|&c| c == b'\\' || c < 0x20) {
+            return None;
+        }
+        self.i += len + 1;
+        Some(s)
+    }
+
+    /// A JSON integer that fits a u64 (no sign, fraction or exponent), as serde_json
+    /// reads a `u64` field.
+    fn unsigned(&mut self) -> Option<u64> {
+        let start = self.i;
+        let mut v = 0u64;
+        while let Some(&c) = self.b.get(self.i).filter(|c| c.is_ascii_digit()) {
+            v = v.checked_mul(10)?.checked_add(u64::from(c - b'0'))?;
+            self.i += 1;
+        }
+        let n = self.i - start;
+        let next = self.b.get(self.i);
+        if n == 0 || (n > 1 && self.b[start] == b'0') || matches!(next, Some(b'.' | b'e' | b'E'))
+        {
+            return None;
+        }
+        Some(v)
+    }
+
+    /// `[number or null, ...]`, null read as NaN, appended to `out`.
+    fn values(&mut self, out: &mut Vec<f64>) -> Option<()> {
+        self.eat(b'[')?;
+        self.ws();
+        if self.eat(b']').is_some() {
+            return Some(());
+        }
+        loop {
+            self.ws();
+            if self.b.get(self.i..self.i + 4) == Some(b"null") {
+                self.i += 4;
+                out.push(f64::NAN);
+            } else {
+                out.push(self.number()?);
+            }
+            self.ws();
+            match self.b.get(self.i) {
+                Some(b',') => self.i += 1,
+                Some(b']') => {
+                    self.i += 1;
+                    return Some(());
+                }
+                _ => return None,
+            }
+        }
+    }
+}
+
+/// A piezoctl block message's fields (its samples went to the caller's buffer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Block<'a> {
+    /// `t0_ns`, when given.
+    pub t0_ns: Option<u64>,
+    /// `sample_rate_hz`.
+    pub rate: f64,
+    /// `unit`, when given.
+    pub unit: Option<&'a str>,
+}
+
+/// A block message `{"t0_ns": u64, "sample_rate_hz": number, "unit": "..", "values":
+/// [number or null, ..]}` (keys in any order, `t0_ns` and `unit` optional, no other
+/// keys), its samples appended to `values` (null as NaN); `None` (and `values` as it
+/// was) for anything else.
+pub fn block<'a>(data: &'a [u8], values: &mut Vec<f64>) -> Option<Block<'a>> {
+    let had = values.len();
+    let got = block_into(data, values);
+    if got.is_none() {
+        values.truncate(had);
+    }
+    got
+}
+
+fn block_into<'a>(data: &'a [u8], values: &mut Vec<f64>) -> Option<Block<'a>> {
+    let mut p = Cursor { b: data, i: 0 };
+    let (mut t0_ns, mut rate, mut unit, mut seen_values) = (None, None, None, false);
+    let mut t0_seen = false;
+    p.ws();
+    p.eat(b'{')?;
+    loop {
+        p.ws();
+        let key = p.plain_string()?;
+        p.ws();
+        p.eat(b':')?;
+        p.ws();
+        match key {
+            b"t0_ns" if !t0_seen => {
+                t0_seen = true;
+                if p.b.get(p.i..p.i + 4) == Some(b"null") {
+                    p.i += 4;
+                } else {
+                    t0_ns = Some(p.unsigned()?);
+                }
+            }
+            b"sample_rate_hz" if rate.is_none() => rate = Some(p.number()?),
+            b"unit" if unit.is_none() => {
+                if p.b.get(p.i..p.i + 4) == Some(b"null") {
+                    p.i += 4;
+                    unit = Some(None);
+                } else {
+                    unit = Some(Some(std::str::from_utf8(p.plain_string()?).ok()?));
+                }
+            }
+            b"values" if !seen_values => {
+                seen_values = true;
+                p.values(values)?;
+            }
+            _ => return None,
+        }
+        p.ws();
+        match p.b.get(p.i) {
+            Some(b',') => p.i += 1,
+            Some(b'}') => {
+                p.i += 1;
+                break;
+            }
+            _ => return None,
+        }
+    }
+    p.ws();
+    (p.i == data.len() && seen_values).then_some(())?;
+    Some(Block {
+        t0_ns,
+        rate: rate?,
+        unit: unit.flatten(),
+    })
 }
 
 #[cfg(test)]
