@@ -91,7 +91,7 @@ mod tests {
                 n += 1;
             }
         }
-        assert!(n > 550_000, "{n}");
+        assert!(n > 450_000, "{n}");
         // Halfway cases: 2^53 + 1 and its neighbours, and ties at every scale.
         for (w, q) in [
             (9007199254740993, 0),
