@@ -39,6 +39,12 @@ const FAST_MAX: u64 = 64 << 20;
 /// Chunks decoded ahead of the merge, per worker.
 const AHEAD: usize = 2;
 
+/// Tests: every chunk replayed through the streaming reader, for comparison (other
+/// tests running meanwhile read the same, only slower).
+#[cfg(test)]
+pub(super) static STREAM_ALL: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(false);
+
 /// A selected channel's message, as a worker leaves it for the merge.
 enum What {
     Block {
@@ -102,6 +108,10 @@ impl Worker {
 
     /// Decode chunk `ci` into `out`; `None` when the chunk is to be replayed.
     fn decode(&mut self, ci: &ChunkIndex, job: &Job<'_>, out: &mut Decoded) -> Option<()> {
+        #[cfg(test)]
+        if STREAM_ALL.load(std::sync::atomic::Ordering::Relaxed) {
+            return None;
+        }
         if ci.chunk_length > FAST_MAX || ci.uncompressed_size > FAST_MAX {
             return None;
         }

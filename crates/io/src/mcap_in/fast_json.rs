@@ -59,16 +59,35 @@ impl<'a> Cursor<'a> {
         (self.b.get(self.i) == Some(&c)).then(|| self.i += 1)
     }
 
-    /// Digits from here: how many, and how many of them significant (from the first
-    /// non-zero one on), accumulated into `w` (meaningful while at most 19).
-    fn digits_into(&mut self, w: &mut u64, sig: &mut u32) -> usize {
+    /// Digits from here, accumulated into `w` (exact while at most 19 in all): how many.
+    fn digits_into(&mut self, w: &mut u64) -> usize {
         let start = self.i;
+        while let Some(chunk) = self.b.get(self.i..self.i + 8) {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(chunk);
+            let v = u64::from_le_bytes(a);
+            // Eight ASCII digits at once (as fast_float does): each byte in b'0'..=b'9'.
+            if (v.wrapping_add(0x4646_4646_4646_4646) | v.wrapping_sub(0x3030_3030_3030_3030))
+                & 0x8080_8080_8080_8080
+                != 0
+            {
+                break;
+            }
+            let v = v.wrapping_sub(0x3030_3030_3030_3030);
+            let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+            let v = ((v & 0x0000_00ff_0000_00ff).wrapping_mul(100 + (1_000_000 << 32))
+                .wrapping_add(
+                    ((v >> 16) & 0x0000_00ff_0000_00ff).wrapping_mul(1 + (10_000 << 32)),
+                ))
+                >> 32;
+            *w = w.wrapping_mul(100_000_000).wrapping_add(v & 0xffff_ffff);
+            self.i += 8;
+        }
         while let Some(&c) = self.b.get(self.i) {
             let d = c.wrapping_sub(b'0');
             if d > 9 {
                 break;
             }
-            *sig += u32::from(*w != 0 || d != 0);
             *w = w.wrapping_mul(10).wrapping_add(u64::from(d));
             self.i += 1;
         }
@@ -84,15 +103,16 @@ impl<'a> Cursor<'a> {
         let start = self.i;
         let neg = self.eat(b'-').is_some();
         let int_start = self.i;
-        let (mut w, mut sig) = (0u64, 0u32);
-        match self.digits_into(&mut w, &mut sig) {
+        let mut w = 0u64;
+        let int = self.digits_into(&mut w);
+        match int {
             0 => return None,
             n if n > 1 && self.b[int_start] == b'0' => return None,
             _ => {}
         }
         let mut frac = 0;
         if self.eat(b'.').is_some() {
-            frac = self.digits_into(&mut w, &mut sig);
+            frac = self.digits_into(&mut w);
             if frac == 0 {
                 return None;
             }
@@ -116,7 +136,7 @@ impl<'a> Cursor<'a> {
                 exp = -exp;
             }
         }
-        if sig <= 19 {
+        if int + frac <= 19 {
             if let Some(x) = float::from_parts(neg, w, exp - frac as i64) {
                 return Some(x);
             }

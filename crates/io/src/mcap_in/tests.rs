@@ -360,3 +360,41 @@ fn a_block_rate_outside_1_mhz_to_1_ghz_is_refused() {
     );
     assert!(try_read(&bad).unwrap_err().contains("CRC mismatch"));
 }
+
+/// Bits of every sample, for comparing reads (NaN included).
+fn bits(ch: &[Channel]) -> Vec<(String, Vec<u64>, f64, Option<u64>, Option<String>)> {
+    ch.iter()
+        .map(|c| {
+            let v = c.values.iter().map(|x| x.to_bits()).collect();
+            (c.name.clone(), v, c.sample_rate_hz, c.t0_ns, c.unit.clone())
+        })
+        .collect()
+}
+
+/// The chunks decoded on every core read exactly what the streaming chunk reader reads:
+/// the shipped record (blocks, 20 chunks), blocks with nulls and per-sample messages.
+#[test]
+fn chunks_decoded_on_every_core_read_as_the_streaming_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut u: Vec<f64> = (0..40_000).map(|k| (k as f64 * 0.37).sin() * 1e-3).collect();
+    u[7] = f64::NAN;
+    let y: Vec<f64> = u.iter().map(|v| v * 3.0 + 1e-9).collect();
+    let mut files = vec![std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/records/ident.mcap")];
+    for (name, layout) in [("b.mcap", Layout::Block(1000)), ("s.mcap", Layout::PerSample)] {
+        let p = dir.path().join(name);
+        std::fs::write(&p, encode(&signals(&u, &y), 50e3, layout).unwrap()).unwrap();
+        files.push(p);
+    }
+    for p in &files {
+        let fast = read_how(p, None, None, false).unwrap();
+        chunks::STREAM_ALL.store(true, std::sync::atomic::Ordering::Relaxed);
+        let streamed = read_how(p, None, None, false);
+        chunks::STREAM_ALL.store(false, std::sync::atomic::Ordering::Relaxed);
+        let streamed = streamed.unwrap();
+        assert_eq!(fast.2, How::Indexed, "{}", p.display());
+        assert_eq!(bits(&fast.0), bits(&streamed.0), "{}", p.display());
+        assert_eq!(fast.1, streamed.1);
+        let n = fast.0[0].values.len();
+        assert!(n == 1 << 19 || n == u.len(), "{n}");
+    }
+}

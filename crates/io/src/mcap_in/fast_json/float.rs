@@ -1,9 +1,11 @@
 //! A decimal number's digits and exponent, `w * 10^q`, to the nearest f64 (ties to even,
 //! as the standard library's parser and `serde_json` with `float_roundtrip` round),
-//! by exact integer arithmetic where it is cheap: `w` below 10^19 and `q` in -19..=19,
-//! which covers every shortest round-trip decimal of a double from 1e-19 to 1e19 with
-//! at most 19 digits. Elsewhere the caller uses the standard parser.
+//! by exact arithmetic where it is cheap: `w` below 10^19 and `q` in -19..=19, which
+//! covers every shortest round-trip decimal of a double from 1e-19 to 1e19 with at most
+//! 19 digits. Elsewhere the caller uses the standard parser.
 //!
+//! - `w < 2^53`, `q` in -22..=22: Clinger's fast path, `w` and `10^|q|` are exact
+//!   doubles and one multiplication or division rounds correctly.
 //! - `q >= 0`: `w * 10^q` is an exact `u128`; the cast to f64 rounds it correctly.
 //! - `q < 0`: with `d = 10^-q` and `n = w * 2^s` (`s` chosen so that the quotient has
 //!   at least 56 bits), `floor(n / d)` with its lowest bit set when the division has a
@@ -23,11 +25,29 @@ const POW10: [u64; 20] = {
     p
 };
 
+/// 10^k for k in 0..=22, exact in f64.
+const POW10_F64: [f64; 23] = {
+    let mut p = [1.0f64; 23];
+    let mut k = 1;
+    while k < 23 {
+        p[k] = p[k - 1] * 10.0;
+        k += 1;
+    }
+    p
+};
+
 /// The f64 nearest `(-1)^neg * w * 10^q`, or `None` where this method does not apply
-/// (`q` outside -19..=19 with `w` non-zero).
+/// (`q` outside -19..=19 with `w` non-zero, or outside -22..=22 when `w < 2^53`).
 pub(super) fn from_parts(neg: bool, w: u64, q: i64) -> Option<f64> {
     let x = if w == 0 {
         0.0
+    } else if w < 1 << 53 && (-22..=22).contains(&q) {
+        // Clinger's fast path: both operands exact, one correctly rounded operation.
+        if q >= 0 {
+            w as f64 * POW10_F64[q as usize]
+        } else {
+            w as f64 / POW10_F64[(-q) as usize]
+        }
     } else if (0..=19).contains(&q) {
         (u128::from(w) * u128::from(POW10[q as usize])) as f64
     } else if (-19..0).contains(&q) {
@@ -37,7 +57,8 @@ pub(super) fn from_parts(neg: bool, w: u64, q: i64) -> Option<f64> {
         let s = (56 + ld).saturating_sub(lw);
         let n = u128::from(w) << s;
         let (quot, rem) = (n / u128::from(d), n % u128::from(d));
-        let odd = quot | u128::from(rem != 0);
+        // quot < 2^57 (or w / d < 2^64 when s is 0): a u64.
+        let odd = quot as u64 | u64::from(rem != 0);
         odd as f64 * f64::from_bits(u64::from(1023 - s) << 52)
     } else {
         return None;
@@ -70,9 +91,12 @@ mod tests {
             // Every digit count from 1 to 19, every exponent in range.
             let digits = (k % 19) as u32 + 1;
             let w = r % 10u64.pow(digits);
-            let q = (next() % 39) as i64 - 19;
+            let q = (next() % 45) as i64 - 22;
             let neg = r & 1 == 1;
-            let got = from_parts(neg, w, q).unwrap();
+            let Some(got) = from_parts(neg, w, q) else {
+                assert!(q.abs() > 19 && w >= 1 << 53, "{w}e{q}");
+                continue;
+            };
             assert_eq!(got.to_bits(), std_parse(neg, w, q).to_bits(), "{w}e{q}");
             n += 1;
         }
@@ -91,7 +115,7 @@ mod tests {
                 n += 1;
             }
         }
-        assert!(n > 450_000, "{n}");
+        assert!(n > 420_000, "{n}");
         // Halfway cases: 2^53 + 1 and its neighbours, and ties at every scale.
         for (w, q) in [
             (9007199254740993, 0),
@@ -113,6 +137,6 @@ mod tests {
             );
         }
         assert_eq!(from_parts(true, 0, 400).unwrap().to_bits(), (-0.0f64).to_bits());
-        assert!(from_parts(false, 1, 20).is_none() && from_parts(false, 1, -20).is_none());
+        assert!(from_parts(false, 1 << 53, 20).is_none() && from_parts(false, 1, -23).is_none());
     }
 }

@@ -1,4 +1,4 @@
-use super::sample;
+use super::{Block, block, sample};
 
 /// What the general path reads: `serde_json` (with `float_roundtrip`, as the workspace
 /// builds it), the field's `as_f64`, NaN for null.
@@ -295,4 +295,80 @@ fn odd_messages_go_the_general_way() {
         assert_eq!(got.to_bits(), f64::to_bits(w));
     }
     assert!(c.values[5].is_nan());
+}
+
+/// What the general path reads of a block: serde_json into the same fields.
+#[derive(serde::Deserialize)]
+struct BySerde {
+    t0_ns: Option<u64>,
+    sample_rate_hz: f64,
+    unit: Option<String>,
+    values: Vec<Option<f64>>,
+}
+
+#[test]
+fn blocks_read_as_serde_json_reads_them_or_not_at_all() {
+    let mut s = 0x2545_f491_4f6c_dd1d_u64;
+    let mut vals = Vec::new();
+    for k in 0..3000 {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        let x = f64::from_bits(s);
+        vals.push(match k % 3 {
+            0 if x.is_finite() => format!("{x}"),
+            1 => format!("{}", (s >> 11) as f64 / (1u64 << 53) as f64 * 12.0 - 6.0),
+            _ => "null".to_string(),
+        });
+    }
+    let list = vals.join(",");
+    let take = [
+        format!(r#"{{"t0_ns":0,"sample_rate_hz":50000,"unit":"V","values":[{list}]}}"#),
+        format!(" {{ \"values\" : [ {list} ] ,\n\"sample_rate_hz\":5e4, \"unit\":null}} "),
+        r#"{"t0_ns":18446744073709551615,"sample_rate_hz":1.5,"values":[]}"#.to_string(),
+        r#"{"t0_ns":null,"sample_rate_hz":-0,"unit":"µm","values":[-0,0,1e-400]}"#.to_string(),
+    ];
+    for t in &take {
+        let mut got = vec![7.0];
+        let b = block(t.as_bytes(), &mut got).unwrap_or_else(|| panic!("{t:.80}"));
+        let want: BySerde = serde_json::from_str(t).unwrap();
+        assert_eq!(
+            b,
+            Block {
+                t0_ns: want.t0_ns,
+                rate: want.sample_rate_hz,
+                unit: want.unit.as_deref()
+            }
+        );
+        assert_eq!(got.len(), want.values.len() + 1);
+        for (g, w) in got[1..].iter().zip(&want.values) {
+            assert_eq!(g.to_bits(), w.unwrap_or(f64::NAN).to_bits(), "{t:.80}");
+        }
+    }
+    let leave = [
+        r#"{"sample_rate_hz":1,"values":[1],"x":2}"#,
+        r#"{"sample_rate_hz":1,"values":[1],"values":[2]}"#,
+        r#"{"sample_rate_hz":1}"#,
+        r#"{"values":[1]}"#,
+        r#"{"sample_rate_hz":null,"values":[1]}"#,
+        r#"{"sample_rate_hz":1,"values":[1,]}"#,
+        r#"{"sample_rate_hz":1,"values":[1 2]}"#,
+        r#"{"sample_rate_hz":1,"values":[1e999]}"#,
+        r#"{"sample_rate_hz":1,"values":[NaN]}"#,
+        r#"{"sample_rate_hz":1,"values":["1"]}"#,
+        r#"{"t0_ns":1.0,"sample_rate_hz":1,"values":[1]}"#,
+        r#"{"t0_ns":-1,"sample_rate_hz":1,"values":[1]}"#,
+        r#"{"t0_ns":18446744073709551616,"sample_rate_hz":1,"values":[1]}"#,
+        r#"{"t0_ns":01,"sample_rate_hz":1,"values":[1]}"#,
+        r#"{"unit":"\u0056","sample_rate_hz":1,"values":[1]}"#,
+        r#"{"unit":"V","unit":"V","sample_rate_hz":1,"values":[1]}"#,
+        r#"{"sample_rate_hz":1,"values":[1]} x"#,
+        r#"{"sample_rate_hz":1,"values":[1]"#,
+        r#"{"sample_rate_hz":1,"values":[1],}"#,
+    ];
+    for t in leave {
+        let mut got = vec![7.0];
+        assert!(block(t.as_bytes(), &mut got).is_none(), "{t}");
+        assert_eq!(got, [7.0], "{t}");
+    }
 }
