@@ -90,11 +90,15 @@ struct Worker {
 }
 
 fn u64_at(b: &[u8], i: usize) -> Option<u64> {
-    Some(u64::from_le_bytes(b.get(i..i.checked_add(8)?)?.try_into().ok()?))
+    Some(u64::from_le_bytes(
+        b.get(i..i.checked_add(8)?)?.try_into().ok()?,
+    ))
 }
 
 fn u32_at(b: &[u8], i: usize) -> Option<u32> {
-    Some(u32::from_le_bytes(b.get(i..i.checked_add(4)?)?.try_into().ok()?))
+    Some(u32::from_le_bytes(
+        b.get(i..i.checked_add(4)?)?.try_into().ok()?,
+    ))
 }
 
 impl Worker {
@@ -118,9 +122,7 @@ impl Worker {
         let file = self.file.as_mut()?;
         file.seek(SeekFrom::Start(ci.chunk_start_offset)).ok()?;
         self.raw.clear();
-        file.take(ci.chunk_length)
-            .read_to_end(&mut self.raw)
-            .ok()?;
+        file.take(ci.chunk_length).read_to_end(&mut self.raw).ok()?;
         let raw = &self.raw[..];
         // Chunk record: opcode, length, start and end times, uncompressed size and CRC,
         // compression, records length, records; nothing after them.
@@ -297,8 +299,7 @@ impl Window {
         loop {
             let (k, mut d) = {
                 let mut st = self.lock();
-                while !st.stop && st.next < job.chunks.len() && st.next >= st.merging + self.ahead
-                {
+                while !st.stop && st.next < job.chunks.len() && st.next >= st.merging + self.ahead {
                     st = self.wait(st);
                 }
                 if st.stop || st.next >= job.chunks.len() {

@@ -75,7 +75,8 @@ impl<'a> Cursor<'a> {
             }
             let v = v.wrapping_sub(0x3030_3030_3030_3030);
             let v = v.wrapping_mul(10).wrapping_add(v >> 8);
-            let v = ((v & 0x0000_00ff_0000_00ff).wrapping_mul(100 + (1_000_000 << 32))
+            let v = ((v & 0x0000_00ff_0000_00ff)
+                .wrapping_mul(100 + (1_000_000 << 32))
                 .wrapping_add(
                     ((v >> 16) & 0x0000_00ff_0000_00ff).wrapping_mul(1 + (10_000 << 32)),
                 ))
@@ -172,8 +173,7 @@ impl<'a> Cursor<'a> {
         }
         let n = self.i - start;
         let next = self.b.get(self.i);
-        if n == 0 || (n > 1 && self.b[start] == b'0') || matches!(next, Some(b'.' | b'e' | b'E'))
-        {
+        if n == 0 || (n > 1 && self.b[start] == b'0') || matches!(next, Some(b'.' | b'e' | b'E')) {
             return None;
         }
         Some(v)

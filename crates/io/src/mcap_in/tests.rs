@@ -376,11 +376,18 @@ fn bits(ch: &[Channel]) -> Vec<(String, Vec<u64>, f64, Option<u64>, Option<Strin
 #[test]
 fn chunks_decoded_on_every_core_read_as_the_streaming_reader() {
     let dir = tempfile::tempdir().unwrap();
-    let mut u: Vec<f64> = (0..40_000).map(|k| (k as f64 * 0.37).sin() * 1e-3).collect();
+    let mut u: Vec<f64> = (0..40_000)
+        .map(|k| (k as f64 * 0.37).sin() * 1e-3)
+        .collect();
     u[7] = f64::NAN;
     let y: Vec<f64> = u.iter().map(|v| v * 3.0 + 1e-9).collect();
-    let mut files = vec![std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/records/ident.mcap")];
-    for (name, layout) in [("b.mcap", Layout::Block(1000)), ("s.mcap", Layout::PerSample)] {
+    let mut files = vec![
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/records/ident.mcap"),
+    ];
+    for (name, layout) in [
+        ("b.mcap", Layout::Block(1000)),
+        ("s.mcap", Layout::PerSample),
+    ] {
         let p = dir.path().join(name);
         std::fs::write(&p, encode(&signals(&u, &y), 50e3, layout).unwrap()).unwrap();
         files.push(p);

@@ -108,7 +108,10 @@ mod tests {
             let t = format!("{x:e}");
             let (m, e) = t.split_once('e').unwrap();
             let (int, frac) = m.split_once('.').unwrap_or((m, ""));
-            let w: u64 = format!("{int}{frac}").trim_start_matches('-').parse().unwrap();
+            let w: u64 = format!("{int}{frac}")
+                .trim_start_matches('-')
+                .parse()
+                .unwrap();
             let q = e.parse::<i64>().unwrap() - frac.len() as i64;
             if let Some(got) = from_parts(x < 0.0, w, q) {
                 assert_eq!(got.to_bits(), x.to_bits(), "{t}");
@@ -136,7 +139,10 @@ mod tests {
                 "{w}e{q}"
             );
         }
-        assert_eq!(from_parts(true, 0, 400).unwrap().to_bits(), (-0.0f64).to_bits());
+        assert_eq!(
+            from_parts(true, 0, 400).unwrap().to_bits(),
+            (-0.0f64).to_bits()
+        );
         assert!(from_parts(false, 1 << 53, 20).is_none() && from_parts(false, 1, -23).is_none());
     }
 }
