@@ -139,7 +139,8 @@ impl Worker {
         let at = 41 + clen;
         let len = usize::try_from(u64_at(raw, at)?).ok()?;
         let data = raw.get(at + 8..(at + 8).checked_add(len)?)?;
-        if at + 8 + len != raw.len() || size > job.limit as u64 || size > FAST_MAX {
+        // The size allocated is the index's, checked against the file's size.
+        if at + 8 + len != raw.len() || size != ci.uncompressed_size || size > job.limit as u64 {
             return None;
         }
         let size = size as usize;
