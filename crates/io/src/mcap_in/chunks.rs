@@ -12,7 +12,8 @@
 //!
 //! A worker accepts a chunk only when everything about it is as the streaming reader
 //! would accept it: the record fills its index entry exactly, zstd or no compression,
-//! the declared size reached exactly, the CRC (when stored) right, every record
+//! its declared size that of the index (checked against the file size before anything
+//! is read) and reached exactly, the CRC (when stored) right, every record
 //! inside it whole and within the record length limit, every message record long
 //! enough for its header, and at most [`FAST_MAX`] bytes. Any other chunk is replayed
 //! through [`super::read_chunk`] when its turn comes, so damage reads as before, with
