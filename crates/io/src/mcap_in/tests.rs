@@ -361,12 +361,14 @@ fn a_block_rate_outside_1_mhz_to_1_ghz_is_refused() {
     assert!(try_read(&bad).unwrap_err().contains("CRC mismatch"));
 }
 
-/// Bits of every sample, for comparing reads (NaN included).
-fn bits(ch: &[Channel]) -> Vec<(String, Vec<u64>, f64, Option<u64>, Option<String>)> {
+/// A channel with its samples as bits, for comparing reads (NaN included).
+fn bits(ch: &[Channel]) -> Vec<(Channel, Vec<u64>)> {
     ch.iter()
         .map(|c| {
             let v = c.values.iter().map(|x| x.to_bits()).collect();
-            (c.name.clone(), v, c.sample_rate_hz, c.t0_ns, c.unit.clone())
+            let mut c = c.clone();
+            c.values.clear();
+            (c, v)
         })
         .collect()
 }
