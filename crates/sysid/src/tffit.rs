@@ -22,7 +22,7 @@ use plant::{Frf, Mode, Tf, Timebase, Zpk};
 
 use crate::error::{Result, SysidError};
 use crate::iddata::IoData;
-use crate::lsq::solve_dense;
+use crate::lsq::QrAccumulator;
 use crate::pem::FitStatus;
 use crate::spectra::WelchOptions;
 
@@ -151,15 +151,16 @@ fn sanathanan_koerner(bins: &Bins, opts: &TfFitOptions) -> Result<(Vec<f64>, Vec
     let mut den = vec![0.0; np + 1];
     den[np] = 1.0;
     let mut num = vec![0.0; nz + 1];
+    // One row buffer `[row, rhs]` pushed straight into the QR (as `solve_dense` would
+    // push the rows of the whole matrix: the same factor, without the matrix).
+    let mut row = vec![0.0; 2 * (nparam + 1)];
     for _ in 0..opts.sk_iterations {
-        let mut a = vec![0.0; 2 * m * nparam];
-        let mut b = vec![0.0; 2 * m];
+        let mut acc = QrAccumulator::new(nparam + 1);
         for i in 0..m {
             let dprev = poly_asc(&den, x[i]);
             let s = ws[i].sqrt() / dprev.norm().max(1e-300);
+            let (row_re, row_im) = row.split_at_mut(nparam + 1);
             let mut xp = Complex64::new(1.0, 0.0);
-            let mut row_re = vec![0.0; nparam];
-            let mut row_im = vec![0.0; nparam];
             for j in 0..=np {
                 if j <= nz {
                     row_re[j] = xp.re * s;
@@ -171,15 +172,15 @@ fn sanathanan_koerner(bins: &Bins, opts: &TfFitOptions) -> Result<(Vec<f64>, Vec
                     row_im[nz + 1 + j] = t.im;
                 } else {
                     let t = hs[i] * xp * s;
-                    b[2 * i] = t.re;
-                    b[2 * i + 1] = t.im;
+                    row_re[nparam] = t.re;
+                    row_im[nparam] = t.im;
                 }
                 xp *= x[i];
             }
-            a[2 * i * nparam..(2 * i + 1) * nparam].copy_from_slice(&row_re);
-            a[(2 * i + 1) * nparam..(2 * i + 2) * nparam].copy_from_slice(&row_im);
+            acc.push_row(row_re);
+            acc.push_row(row_im);
         }
-        let Some(theta) = solve_dense(&a, &b, 2 * m, nparam) else {
+        let Some(theta) = acc.finish().solve_last().ok().map(|s| s.theta) else {
             return Err(SysidError::NotExciting {
                 what: "the frequency-domain fit".into(),
                 column: "too few distinct frequencies for the orders".into(),
@@ -218,38 +219,49 @@ struct Refined {
     iterations: usize,
 }
 
-/// The weighted residual `-(G - H)` (re, im interleaved) and its Jacobian (row major,
-/// `2 m` rows) at `theta`.
-fn residual_jacobian(bins: &Bins, theta: &[f64], nz: usize, np: usize) -> (Vec<f64>, Vec<f64>) {
+/// The weighted residual `-(G - H)` (re, im interleaved) and its Jacobian at `theta`,
+/// pushed row by row (`[jacobian row, residual]`, `2 m` rows) into a QR, with the
+/// Jacobian's column norms. Every damping trial of an iteration continues from a copy
+/// of this factor (the rows are the same; only the damping rows below them change).
+fn jacobian_qr(bins: &Bins, theta: &[f64], nz: usize, np: usize) -> (QrAccumulator, Vec<f64>) {
     let nparam = nz + 1 + np;
     let Bins { x, hs, ws, .. } = bins;
     let m = x.len();
     let (nn, dd) = split(theta, nz, np);
-    let mut jac = vec![0.0; 2 * m * nparam];
-    let mut r = vec![0.0; 2 * m];
+    let mut acc = QrAccumulator::new(nparam + 1);
+    let mut colsq = vec![0.0; nparam];
+    let mut row = vec![0.0; 2 * (nparam + 1)];
     for i in 0..m {
         let d = poly_asc(&dd, x[i]);
         let g = poly_asc(&nn, x[i]) / d;
         let s = ws[i].sqrt();
         let e = (g - hs[i]) * s;
-        r[2 * i] = -e.re;
-        r[2 * i + 1] = -e.im;
+        let (re, im) = row.split_at_mut(nparam + 1);
+        re[nparam] = -e.re;
+        im[nparam] = -e.im;
         let mut xp = Complex64::new(1.0, 0.0);
         for j in 0..=np {
             if j <= nz {
                 let t = xp / d * s;
-                jac[2 * i * nparam + j] = t.re;
-                jac[(2 * i + 1) * nparam + j] = t.im;
+                re[j] = t.re;
+                im[j] = t.im;
             }
             if j < np {
                 let t = -g * xp / d * s;
-                jac[2 * i * nparam + nz + 1 + j] = t.re;
-                jac[(2 * i + 1) * nparam + nz + 1 + j] = t.im;
+                re[nz + 1 + j] = t.re;
+                im[nz + 1 + j] = t.im;
             }
             xp *= x[i];
         }
+        for half in [&*re, &*im] {
+            for (c, v) in colsq.iter_mut().zip(&half[..nparam]) {
+                *c += v.powi(2);
+            }
+            acc.push_row(half);
+        }
     }
-    (r, jac)
+    let colnorm = colsq.iter().map(|c| c.sqrt().max(1e-300)).collect();
+    (acc, colnorm)
 }
 
 /// Stage 2, Levenberg-Marquardt on the output error from the SK estimate.
@@ -257,7 +269,6 @@ fn levenberg_marquardt(bins: &Bins, num: &[f64], den: &[f64], opts: &TfFitOption
     let (np, nz) = (opts.n_poles, opts.n_zeros);
     let nparam = nz + 1 + np;
     let Bins { x, hs, ws, .. } = bins;
-    let m = x.len();
     let mut theta: Vec<f64> = num.iter().chain(&den[..np]).copied().collect();
     let mut c0 = cost(num, den, x, hs, ws);
     let mut cost_history = vec![c0];
@@ -265,29 +276,19 @@ fn levenberg_marquardt(bins: &Bins, num: &[f64], den: &[f64], opts: &TfFitOption
     let mut status = FitStatus::MaxIterations;
     let mut iterations = 0;
     while iterations < opts.lm_iterations {
-        let (r, jac) = residual_jacobian(bins, &theta, nz, np);
-        let colnorm: Vec<f64> = (0..nparam)
-            .map(|j| {
-                (0..2 * m)
-                    .map(|i| jac[i * nparam + j].powi(2))
-                    .sum::<f64>()
-                    .sqrt()
-                    .max(1e-300)
-            })
-            .collect();
+        let (jac_qr, colnorm) = jacobian_qr(bins, &theta, nz, np);
         let mut accepted = false;
         let mut tries = 0;
         let mut last_step = 0.0;
+        let mut row = vec![0.0; nparam + 1];
         while tries < 20 {
-            let mut a = jac.clone();
-            let mut b = r.clone();
+            let mut acc = jac_qr.clone();
             for j in 0..nparam {
-                let mut row = vec![0.0; nparam];
+                row.fill(0.0);
                 row[j] = lambda.sqrt() * colnorm[j];
-                a.extend_from_slice(&row);
-                b.push(0.0);
+                acc.push_row(&row);
             }
-            let Some(step) = solve_dense(&a, &b, 2 * m + nparam, nparam) else {
+            let Some(step) = acc.finish().solve_last().ok().map(|s| s.theta) else {
                 lambda *= 10.0;
                 tries += 1;
                 continue;
@@ -435,24 +436,26 @@ fn refit_numerator(
     w: &[f64],
     nz: usize,
 ) -> Option<Vec<f64>> {
-    let m = x.len();
     let n = nz + 1;
-    let mut a = vec![0.0; 2 * m * n];
-    let mut b = vec![0.0; 2 * m];
-    for i in 0..m {
+    let mut acc = QrAccumulator::new(n + 1);
+    let mut row = vec![0.0; 2 * (n + 1)];
+    for i in 0..x.len() {
         let d = poly_asc(den, x[i]);
         let s = w[i].sqrt();
+        let (re, im) = row.split_at_mut(n + 1);
         let mut xp = Complex64::new(1.0, 0.0);
         for j in 0..n {
             let t = xp / d * s;
-            a[2 * i * n + j] = t.re;
-            a[(2 * i + 1) * n + j] = t.im;
+            re[j] = t.re;
+            im[j] = t.im;
             xp *= x[i];
         }
-        b[2 * i] = h[i].re * s;
-        b[2 * i + 1] = h[i].im * s;
+        re[n] = h[i].re * s;
+        im[n] = h[i].im * s;
+        acc.push_row(re);
+        acc.push_row(im);
     }
-    solve_dense(&a, &b, 2 * m, n)
+    acc.finish().solve_last().ok().map(|s| s.theta)
 }
 
 #[cfg(test)]
