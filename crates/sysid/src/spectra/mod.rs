@@ -31,9 +31,11 @@ use crate::error::{Result, SysidError, check_finite, check_io, check_lengths};
 use crate::iddata::IoData;
 
 mod peaks;
+mod run;
 mod segments;
 use peaks::find_peaks;
-use segments::{Partial, SEGMENTS_PER_GROUP, Segmenter};
+use run::{Bins, Finish, Pool};
+use segments::Segmenter;
 
 #[cfg(test)]
 mod tests;
@@ -202,8 +204,7 @@ pub struct Welch {
     opts: WelchOptions,
     fft: std::sync::Arc<dyn rustfft::Fft<f64>>,
     window: Vec<f64>,
-    buf: Vec<Complex64>,
-    scratch: Vec<Complex64>,
+    pool: Pool,
 }
 
 impl std::fmt::Debug for Welch {
@@ -217,13 +218,11 @@ impl Welch {
     pub fn new(opts: WelchOptions) -> Welch {
         let n = opts.nperseg.max(1);
         let fft = FftPlanner::new().plan_fft_forward(n);
-        let scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
         Welch {
             window: opts.window.coefficients(n),
             opts,
             fft,
-            buf: vec![Complex64::new(0.0, 0.0); n],
-            scratch,
+            pool: Pool::default(),
         }
     }
 
@@ -253,11 +252,8 @@ impl Welch {
         let n = o.nperseg;
         let step = n - o.noverlap();
         let segments = (u.len() - n) / step + 1;
-        let nf = n / 2 + 1;
-        // Segments in fixed groups, each summed on its own (on up to as many threads
-        // as the machine offers), then the group sums added in group order: the
-        // result depends on the record only, not on the thread count.
-        let groups = segments.div_ceil(SEGMENTS_PER_GROUP);
+        // Segments in fixed groups, on up to as many threads as the machine offers
+        // (run.rs: the result depends on the record only, not on the thread count).
         let seg = Segmenter {
             fft: &*self.fft,
             window: &self.window,
@@ -268,16 +264,19 @@ impl Welch {
             u,
             y,
         };
-        let parts = sum_groups(&seg, groups, &mut self.buf, &mut self.scratch);
-        let mut puu = vec![0.0; nf];
-        let mut pyy = vec![0.0; nf];
-        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
+        let s2: f64 = self.window.iter().map(|w| w * w).sum();
+        let fin = Finish {
+            scale: 1.0 / (fs_hz * s2 * segments as f64),
+            coherence_threshold: o.coherence_threshold,
+        };
+        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+        let bins = self.pool.run(&seg, &fin, threads);
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely
             // overflowed passes it).
             let covered = (segments - 1) * step + n;
-            if parts.iter().flatten().any(|p| !p.finite) {
+            if !bins.finite {
                 check_finite("input", u)?;
                 check_finite("output", y)?;
             } else {
@@ -292,56 +291,22 @@ impl Welch {
                     })?;
             }
         }
-        for part in parts.into_iter().flatten() {
-            for k in 0..nf {
-                puu[k] += part.puu[k];
-                pyy[k] += part.pyy[k];
-                pyu[k] += part.pyu[k];
-            }
-        }
-        let s2: f64 = self.window.iter().map(|w| w * w).sum();
-        let scale = 1.0 / (fs_hz * s2 * segments as f64);
-        for k in 0..nf {
-            let one_sided = if k == 0 || (n % 2 == 0 && k == n / 2) {
-                1.0
-            } else {
-                2.0
-            };
-            puu[k] *= scale * one_sided;
-            pyy[k] *= scale * one_sided;
-            pyu[k] *= scale * one_sided;
-        }
-        let pmax = puu.iter().fold(0.0f64, |a, &b| a.max(b));
-        let mut h1 = Vec::with_capacity(nf);
-        let mut h2 = Vec::with_capacity(nf);
-        let mut coh = Vec::with_capacity(nf);
-        let mut low = Vec::with_capacity(nf);
-        for k in 0..nf {
-            let excited = puu[k] > 1e-14 * pmax && pyy[k] > 0.0;
-            if excited {
-                h1.push(pyu[k] / puu[k]);
-                h2.push(if pyu[k].norm() > 0.0 {
-                    pyy[k] / pyu[k].conj()
-                } else {
-                    Complex64::new(0.0, 0.0)
-                });
-                let g = (pyu[k].norm_sqr() / (puu[k] * pyy[k])).clamp(0.0, 1.0);
-                coh.push(g);
-                low.push(g < o.coherence_threshold);
-            } else {
-                h1.push(Complex64::new(0.0, 0.0));
-                h2.push(Complex64::new(0.0, 0.0));
-                coh.push(0.0);
-                low.push(true);
-            }
-        }
+        let Bins {
+            puu,
+            pyy,
+            pyu,
+            h1,
+            h2,
+            coh,
+            low,
+            searched,
+            db,
+            ..
+        } = bins;
         let df = fs_hz / n as f64;
-        let f_hz: Vec<f64> = (0..nf).map(|k| k as f64 * df).collect();
-        // Extrema only where the input has power (within 30 dB of its peak): outside a
-        // chirp's band H1 is noise over noise.
-        let excited: Vec<bool> = puu.iter().map(|&p| p >= 1e-3 * pmax).collect();
+        let f_hz: Vec<f64> = (0..puu.len()).map(|k| k as f64 * df).collect();
         let (resonances, antiresonances) =
-            find_peaks(&f_hz, &h1, &coh, &low, &excited, o.min_prominence_db);
+            find_peaks(&f_hz, &db, &coh, &low, &searched, o.min_prominence_db);
         Ok(Spectra {
             frf: Frf::new(f_hz, h1, Some(coh))?,
             h2,
@@ -355,48 +320,6 @@ impl Welch {
             df_hz: df,
         })
     }
-}
-
-/// The segment groups' sums, in group order (on up to as many threads as the
-/// machine offers; the result does not depend on their number).
-fn sum_groups(
-    seg: &Segmenter<'_>,
-    groups: usize,
-    buf: &mut [Complex64],
-    scratch: &mut [Complex64],
-) -> Vec<Option<Partial>> {
-    let n = seg.n;
-    let mut parts: Vec<Option<Partial>> = vec![None; groups];
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .min(groups);
-    if threads <= 1 {
-        for (g, slot) in parts.iter_mut().enumerate() {
-            *slot = Some(seg.group(g, buf, scratch));
-        }
-    } else {
-        let scratch_len = scratch.len();
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = (0..threads)
-                .map(|t| {
-                    scope.spawn(move || {
-                        let mut buf = vec![Complex64::new(0.0, 0.0); n];
-                        let mut scratch = vec![Complex64::new(0.0, 0.0); scratch_len];
-                        (t..groups)
-                            .step_by(threads)
-                            .map(|g| (g, seg.group(g, &mut buf, &mut scratch)))
-                            .collect::<Vec<_>>()
-                    })
-                })
-                .collect();
-            for h in handles {
-                for (g, part) in h.join().expect("a Welch segment group panicked") {
-                    parts[g] = Some(part);
-                }
-            }
-        });
-    }
-    parts
 }
 
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).

@@ -1,8 +1,6 @@
 //! Resonances and anti-resonances of an estimated response: local extrema of |H| in
 //! dB with their prominence.
 
-use num_complex::Complex64;
-
 use super::Peak;
 
 /// Local maxima and minima of |H| in dB, with prominence.
@@ -13,18 +11,19 @@ use super::Peak;
 /// extrema), refined to the raw extremum within two bins, and reported with their
 /// coherence and whether the bin is trusted. Resonances must be trusted; an extremum
 /// within 10 % in frequency of a more prominent one of its kind is dropped.
+///
+/// `db` is `20 log10 |H|` per bin, `searched` marks the bins to search (excited, and
+/// `|H| > 0`).
 pub(super) fn find_peaks(
     f: &[f64],
-    h: &[Complex64],
+    db: &[f64],
     coh: &[f64],
     low: &[bool],
-    excited: &[bool],
+    searched: &[bool],
     min_prom: f64,
 ) -> (Vec<Peak>, Vec<Peak>) {
-    let idx: Vec<usize> = (1..h.len())
-        .filter(|&k| excited[k] && h[k].norm() > 0.0)
-        .collect();
-    let db: Vec<f64> = idx.iter().map(|&k| 20.0 * h[k].norm().log10()).collect();
+    let idx: Vec<usize> = (1..db.len()).filter(|&k| searched[k]).collect();
+    let db: Vec<f64> = idx.iter().map(|&k| db[k]).collect();
     let half = 2usize;
     let smooth: Vec<f64> = (0..db.len())
         .map(|i| {

@@ -8,14 +8,26 @@ use super::{Detrend, trend};
 /// Segments summed together before the groups' sums are added.
 pub(super) const SEGMENTS_PER_GROUP: usize = 8;
 
-/// Unscaled sums over a group of segments.
-#[derive(Clone)]
-pub(super) struct Partial {
+/// Unscaled sums over one group of segments (reused from call to call).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Acc {
     /// Every segment's trend was finite (else a sample may be non-finite).
     pub(super) finite: bool,
-    pub(super) puu: Vec<f64>,
-    pub(super) pyy: Vec<f64>,
-    pub(super) pyu: Vec<Complex64>,
+    /// Bin 0: `sum Z0.re^2`, `sum Z0.im^2`, `sum Z0.re Z0.im`.
+    pub(super) p0: [f64; 3],
+    /// Bins `1..nf`: `4 |U_k|^2` and `4 |Y_k|^2` interleaved (`pp[2k]`, `pp[2k + 1]`).
+    pub(super) pp: Vec<f64>,
+    /// Bins `1..nf`: `4 conj(U_k) Y_k`.
+    pub(super) pc: Vec<Complex64>,
+}
+
+impl Acc {
+    /// Sized for segments of `n` samples.
+    pub(super) fn sized(&mut self, n: usize) {
+        let nf = n / 2 + 1;
+        self.pp.resize(2 * nf, 0.0);
+        self.pc.resize(nf, Complex64::new(0.0, 0.0));
+    }
 }
 
 /// What every segment group needs (shared read-only across threads).
@@ -31,15 +43,17 @@ pub(super) struct Segmenter<'a> {
 }
 
 impl Segmenter<'_> {
-    /// Sums of `|U_k|^2`, `|Y_k|^2` and `conj(U_k) Y_k` over the segments of group `g`
-    /// (the windowing and pairing loops compiled for AVX2 + FMA when the CPU has them;
-    /// rustfft picks its own kernels at run time).
+    /// The sums of `|U_k|^2`, `|Y_k|^2` and `conj(U_k) Y_k` over the segments of group
+    /// `g`, written into `acc` (the windowing and pairing loops compiled for AVX2 + FMA
+    /// when the CPU has them; rustfft picks its own kernels at run time).
     pub(super) fn group(
         &self,
         g: usize,
         buf: &mut [Complex64],
         scratch: &mut [Complex64],
-    ) -> Partial {
+        acc: &mut Acc,
+    ) {
+        acc.sized(self.n);
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx2,fma")]
@@ -48,25 +62,30 @@ impl Segmenter<'_> {
                 g: usize,
                 buf: &mut [Complex64],
                 scratch: &mut [Complex64],
-            ) -> Partial {
-                seg.group_generic(g, buf, scratch)
+                acc: &mut Acc,
+            ) {
+                seg.group_generic(g, buf, scratch, acc)
             }
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports the features enabled on `group_avx2`.
-                return unsafe { group_avx2(self, g, buf, scratch) };
+                return unsafe { group_avx2(self, g, buf, scratch, acc) };
             }
         }
-        self.group_generic(g, buf, scratch)
+        self.group_generic(g, buf, scratch, acc)
     }
 
     #[inline(always)]
-    fn group_generic(&self, g: usize, buf: &mut [Complex64], scratch: &mut [Complex64]) -> Partial {
+    fn group_generic(
+        &self,
+        g: usize,
+        buf: &mut [Complex64],
+        scratch: &mut [Complex64],
+        acc: &mut Acc,
+    ) {
         let n = self.n;
-        let nf = n / 2 + 1;
-        // Bins 1..nf accumulate 4 |U_k|^2 and 4 |Y_k|^2 interleaved (`pp`), and
-        // 4 conj(U_k) Y_k (`pc`); bin 0 separately.
-        let mut pp = vec![0.0; 2 * nf];
-        let mut pc = vec![Complex64::new(0.0, 0.0); nf];
+        // The first segment of the group stores its bins, the others add theirs: the
+        // same sums as adding to zeros (the group sums are added to sums that start at
+        // +0, so a -0 here could not show).
         let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
         let mut finite = true;
         let first = g * SEGMENTS_PER_GROUP;
@@ -95,23 +114,16 @@ impl Segmenter<'_> {
             p0u += z0.re * z0.re;
             p0y += z0.im * z0.im;
             p0c += z0.re * z0.im;
-            pair_bins(buf, &mut pp, &mut pc);
+            // The samples the next segment adds, fetched while this one is paired.
+            let next = (s + 1 < last).then(|| {
+                let from = (s * self.step + n).min(self.u.len());
+                let to = ((s + 1) * self.step + n).min(self.u.len());
+                (&self.u[from..to], &self.y[from..to])
+            });
+            pair_bins(buf, &mut acc.pp, &mut acc.pc, s == first, next);
         }
-        let mut puu = vec![0.0; nf];
-        let mut pyy = vec![0.0; nf];
-        let mut pyu = vec![Complex64::new(0.0, 0.0); nf];
-        (puu[0], pyy[0], pyu[0]) = (p0u, p0y, Complex64::new(p0c, 0.0));
-        for k in 1..nf {
-            puu[k] = 0.25 * pp[2 * k];
-            pyy[k] = 0.25 * pp[2 * k + 1];
-            pyu[k] = 0.25 * pc[k];
-        }
-        Partial {
-            finite,
-            puu,
-            pyy,
-            pyu,
-        }
+        acc.p0 = [p0u, p0y, p0c];
+        acc.finite = finite;
     }
 }
 
@@ -122,7 +134,13 @@ impl Segmenter<'_> {
 /// `4|U|^2 = S0^2 + D1^2`, `4|Y|^2 = S1^2 + D0^2`, `4 conj(U) Y = (S0 S1 - D0 D1) -
 /// i (S0 D0 + S1 D1)`. Two bins at a time with AVX2 (the `n - k` side loaded as a pair
 /// and its halves swapped), else one at a time.
-fn pair_bins(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) {
+fn pair_bins(
+    buf: &[Complex64],
+    pp: &mut [f64],
+    pc: &mut [Complex64],
+    first: bool,
+    next: Option<(&[f64], &[f64])>,
+) {
     let n = buf.len();
     let nf = n / 2 + 1;
     assert!(pp.len() >= 2 * nf && pc.len() >= nf);
@@ -131,29 +149,53 @@ fn pair_bins(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) {
     {
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU has AVX2 and FMA; the lengths were checked above.
-            k = unsafe { pair_bins_avx2(buf, pp, pc) };
+            k = unsafe {
+                if first {
+                    pair_bins_avx2::<true>(buf, pp, pc, next)
+                } else {
+                    pair_bins_avx2::<false>(buf, pp, pc, next)
+                }
+            };
         }
     }
     for k in k..nf {
         let (z, r) = (buf[k], buf[n - k]);
         let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
-        pp[2 * k] += s0 * s0 + d1 * d1;
-        pp[2 * k + 1] += s1 * s1 + d0 * d0;
-        pc[k] += Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+        let p = (s0 * s0 + d1 * d1, s1 * s1 + d0 * d0);
+        let c = Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+        if first {
+            (pp[2 * k], pp[2 * k + 1], pc[k]) = (p.0, p.1, c);
+        } else {
+            pp[2 * k] += p.0;
+            pp[2 * k + 1] += p.1;
+            pc[k] += c;
+        }
     }
 }
 
-/// [`pair_bins`] two bins at a time; returns the first bin it did not do.
+/// [`pair_bins`] two bins at a time (storing when `FIRST`, else adding), with a
+/// prefetch of the next segment's new samples `next` spread over the loop; returns the
+/// first bin it did not do.
 ///
 /// # Safety
 /// AVX2 and FMA must be available; `pp.len() >= 2 nf`, `pc.len() >= nf` with
 /// `nf = buf.len() / 2 + 1`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn pair_bins_avx2(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]) -> usize {
+unsafe fn pair_bins_avx2<const FIRST: bool>(
+    buf: &[Complex64],
+    pp: &mut [f64],
+    pc: &mut [Complex64],
+    next: Option<(&[f64], &[f64])>,
+) -> usize {
     use std::arch::x86_64::*;
     let n = buf.len();
     let nf = n / 2 + 1;
+    // One 64-byte line of each signal per `every` pairs of bins.
+    let (nu, ny) = next.unwrap_or((&[], &[]));
+    let lines = nu.len().div_ceil(8);
+    let every = if lines == 0 { usize::MAX } else { (nf / 2 / lines).max(1) };
+    let mut line = 0;
     let b = buf.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
     let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
@@ -172,14 +214,30 @@ unsafe fn pair_bins_avx2(buf: &[Complex64], pp: &mut [f64], pc: &mut [Complex64]
             // [S0^2 + D1^2, S1^2 + D0^2] per bin.
             let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
             let acc = ppp.add(2 * k);
-            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
+            if FIRST {
+                _mm256_storeu_pd(acc, p);
+            } else {
+                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
+            }
             // [S0 S1 - D0 D1, S0 D0 + S1 D1] per bin, the second negated.
             let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
             let sd = _mm256_mul_pd(s, d);
             let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
             let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
             let acc = pcp.add(2 * k);
-            _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
+            if FIRST {
+                _mm256_storeu_pd(acc, c);
+            } else {
+                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
+            }
+        }
+        if (k / 2) % every == 0 && line < lines {
+            // SAFETY: `8 line < nu.len() = ny.len()`: inside both slices.
+            unsafe {
+                _mm_prefetch::<_MM_HINT_T1>(nu.as_ptr().add(8 * line) as *const i8);
+                _mm_prefetch::<_MM_HINT_T1>(ny.as_ptr().add(8 * line) as *const i8);
+            }
+            line += 1;
         }
         k += 2;
     }
