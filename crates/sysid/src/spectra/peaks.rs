@@ -34,30 +34,18 @@ pub(super) fn find_peaks(
         .collect();
     let pick = |sign: f64| -> Vec<Peak> {
         let v: Vec<f64> = smooth.iter().map(|d| sign * d).collect();
+        let (left, right) = (reach_min(v.iter().copied()), {
+            let mut r = reach_min(v.iter().rev().copied());
+            r.reverse();
+            r
+        });
         let mut out: Vec<Peak> = Vec::new();
         for i in 1..v.len().saturating_sub(1) {
             if !(v[i] > v[i - 1] && v[i] >= v[i + 1]) {
                 continue;
             }
-            // Prominence: walk out until a higher point; the lowest value on each side.
-            let mut left_min = v[i];
-            let mut j = i;
-            while j > 0 {
-                j -= 1;
-                if v[j] > v[i] {
-                    break;
-                }
-                left_min = left_min.min(v[j]);
-            }
-            let mut right_min = v[i];
-            let mut j = i;
-            while j + 1 < v.len() {
-                j += 1;
-                if v[j] > v[i] {
-                    break;
-                }
-                right_min = right_min.min(v[j]);
-            }
+            // Prominence: the lowest value on each side out to the nearest higher point.
+            let (left_min, right_min) = (left[i], right[i]);
             let prom = v[i] - left_min.max(right_min);
             if prom < min_prom {
                 continue;
@@ -93,4 +81,57 @@ pub(super) fn find_peaks(
         kept
     };
     (pick(1.0), pick(-1.0))
+}
+
+/// For each `i`, the smallest of `v[j + 1 ..= i]` where `j` is the nearest index before
+/// `i` with `v[j] > v[i]` (or of `v[..= i]` when there is none): the walk to the left
+/// of a peak search, for every point in one pass (a stack of the points not yet
+/// exceeded, each with the smallest value since the one below it).
+fn reach_min(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut out = Vec::with_capacity(v.size_hint().0);
+    let mut stack: Vec<(f64, f64)> = Vec::new();
+    for x in v {
+        let mut m = x;
+        while let Some(&(top, top_min)) = stack.last() {
+            if top > x {
+                break;
+            }
+            m = m.min(top_min);
+            stack.pop();
+        }
+        out.push(m);
+        stack.push((x, m));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The walk `reach_min` replaces, written out.
+    fn walked(v: &[f64], i: usize) -> f64 {
+        let mut m = v[i];
+        let mut j = i;
+        while j > 0 {
+            j -= 1;
+            if v[j] > v[i] {
+                break;
+            }
+            m = m.min(v[j]);
+        }
+        m
+    }
+
+    #[test]
+    fn reach_min_equals_the_walk_on_noisy_and_flat_data() {
+        let noise = crate::signals::white_noise(3000, 1.0, 9);
+        let steps: Vec<f64> = (0..500).map(|i| ((i / 7) % 5) as f64).collect();
+        for v in [noise, steps, vec![1.0; 10], vec![]] {
+            let r = reach_min(v.iter().copied());
+            for i in 0..v.len() {
+                assert_eq!(r[i].to_bits(), walked(&v, i).to_bits(), "at {i}");
+            }
+        }
+    }
 }

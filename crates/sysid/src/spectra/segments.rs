@@ -195,7 +195,7 @@ unsafe fn pair_bins_avx2<const FIRST: bool>(
     let (nu, ny) = next.unwrap_or((&[], &[]));
     let lines = nu.len().div_ceil(8);
     let every = if lines == 0 { usize::MAX } else { (nf / 2 / lines).max(1) };
-    let mut line = 0;
+    let (mut line, mut countdown) = (0, 1);
     let b = buf.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
     let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
@@ -231,13 +231,17 @@ unsafe fn pair_bins_avx2<const FIRST: bool>(
                 _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
             }
         }
-        if (k / 2) % every == 0 && line < lines {
-            // SAFETY: `8 line < nu.len() = ny.len()`: inside both slices.
-            unsafe {
-                _mm_prefetch::<_MM_HINT_T1>(nu.as_ptr().add(8 * line) as *const i8);
-                _mm_prefetch::<_MM_HINT_T1>(ny.as_ptr().add(8 * line) as *const i8);
+        countdown -= 1;
+        if countdown == 0 {
+            countdown = every;
+            if line < lines {
+                // SAFETY: `8 line < nu.len() = ny.len()`: inside both slices.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T1>(nu.as_ptr().add(8 * line) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T1>(ny.as_ptr().add(8 * line) as *const i8);
+                }
+                line += 1;
             }
-            line += 1;
         }
         k += 2;
     }
