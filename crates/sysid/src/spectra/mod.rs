@@ -17,7 +17,8 @@
 //!
 //! Speed: one complex FFT per segment carries both real signals (`z = u + i y`,
 //! `U_k = (Z_k + conj Z_{N-k}) / 2`, `Y_k = (Z_k - conj Z_{N-k}) / 2i`), planned once,
-//! with buffers reused.
+//! with buffers kept from call to call; the segments and then the bins are shared out
+//! among the threads so that the result does not depend on their number (run.rs).
 
 use std::f64::consts::PI;
 
@@ -269,8 +270,7 @@ impl Welch {
             scale: 1.0 / (fs_hz * s2 * segments as f64),
             coherence_threshold: o.coherence_threshold,
         };
-        let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-        let bins = self.pool.run(&seg, &fin, threads);
+        let bins = self.pool.run(&seg, &fin, threads());
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely
@@ -320,6 +320,13 @@ impl Welch {
             df_hz: df,
         })
     }
+}
+
+/// The threads the machine offers, asked once (`available_parallelism` reads the
+/// cgroup files: tens of microseconds a call).
+fn threads() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
 }
 
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).
