@@ -93,7 +93,13 @@ fn main() {
                         .chain(s.frf.coherence.clone().unwrap())
                         .chain(s.low_coherence.iter().map(|&b| b as u8 as f64))
                 ),
-                digest(peaks.flat_map(|p| [p.bin as f64, p.f_hz, p.mag_db, p.prominence_db, p.coherence])),
+                digest(peaks.flat_map(|p| [
+                    p.bin as f64,
+                    p.f_hz,
+                    p.mag_db,
+                    p.prominence_db,
+                    p.coherence
+                ])),
                 s.segments
             );
         }
@@ -136,7 +142,8 @@ fn main() {
     if which == "all" || which == "fft" {
         let fft = rustfft::FftPlanner::<f64>::new().plan_fft_forward(8192);
         let mut buf = vec![num_complex::Complex64::new(1.0, 0.5); 8192];
-        let mut scratch = vec![num_complex::Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+        let mut scratch =
+            vec![num_complex::Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
         time("127 in-place FFTs of 8192", iters, || {
             for _ in 0..127 {
                 fft.process_with_scratch(&mut buf, &mut scratch);
@@ -145,7 +152,8 @@ fn main() {
         });
         let inp = vec![num_complex::Complex64::new(1.0, 0.5); 8192];
         let mut input = inp.clone();
-        let mut scratch = vec![num_complex::Complex64::new(0.0, 0.0); fft.get_outofplace_scratch_len()];
+        let mut scratch =
+            vec![num_complex::Complex64::new(0.0, 0.0); fft.get_outofplace_scratch_len()];
         time("127 out-of-place FFTs of 8192", iters, || {
             for _ in 0..127 {
                 input.copy_from_slice(&inp);

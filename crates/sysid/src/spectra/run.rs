@@ -120,13 +120,17 @@ pub(super) struct Finish {
     pub(super) coherence_threshold: f64,
 }
 
+/// The running total: `Phi_uu`, `Phi_yy`, `Phi_yu` (unscaled) and whether every
+/// trend in it was finite.
+type Total = (Vec<f64>, Vec<f64>, Vec<Complex64>, bool);
+
 /// Which groups went where, shared by the threads.
 struct Shared {
     /// `(next from the front, end of what is left)`.
     queue: Mutex<(usize, usize)>,
     barrier: Barrier,
     /// The running total of the front groups, in the output layout.
-    total: RwLock<(Vec<f64>, Vec<f64>, Vec<Complex64>, bool)>,
+    total: RwLock<Total>,
     /// Per thread: the largest input density in its bins.
     pmax: Mutex<Vec<f64>>,
 }
@@ -186,11 +190,11 @@ impl Pool {
             worker(0, seg, fin, kept, &shared, first_work, first_bins);
         });
         let front = shared.queue.lock().map_or(groups, |q| q.0);
-        let total_finite = shared.total.read().map_or(false, |t| t.3);
+        let total_finite = shared.total.read().is_ok_and(|t| t.3);
         out.finite = total_finite
             && kept[front..]
                 .iter()
-                .all(|k| k.read().map_or(false, |k| k.finite));
+                .all(|k| k.read().is_ok_and(|k| k.finite));
         out
     }
 }

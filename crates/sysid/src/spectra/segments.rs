@@ -194,7 +194,7 @@ unsafe fn pair_bins_avx2<const FIRST: bool>(
     // One 64-byte line of each signal per `every` pairs of bins.
     let (nu, ny) = next.unwrap_or((&[], &[]));
     let lines = nu.len().div_ceil(8);
-    let every = if lines == 0 { usize::MAX } else { (nf / 2 / lines).max(1) };
+    let every = (nf / 2).checked_div(lines).map_or(usize::MAX, |e| e.max(1));
     let (mut line, mut countdown) = (0, 1);
     let b = buf.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
