@@ -234,6 +234,11 @@ impl Welch {
 
     /// [`Welch::estimate`] on bare slices sampled at `fs_hz`.
     pub(crate) fn estimate_slices(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
+        self.estimate_on(u, y, fs_hz, threads())
+    }
+
+    /// [`Welch::estimate_slices`] on at most `threads` threads.
+    fn estimate_on(&mut self, u: &[f64], y: &[f64], fs_hz: f64, threads: usize) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
         // With detrending, every segment's mean is computed anyway: a non-finite sample
@@ -270,7 +275,7 @@ impl Welch {
             scale: 1.0 / (fs_hz * s2 * segments as f64),
             coherence_threshold: o.coherence_threshold,
         };
-        let bins = self.pool.run(&seg, &fin, threads());
+        let bins = self.pool.run(&seg, &fin, threads);
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely

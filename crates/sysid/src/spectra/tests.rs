@@ -130,3 +130,41 @@ fn record_shorter_than_a_segment_is_refused() {
     let e = welch(&io(&u, &u, 1.0), &WelchOptions::default()).unwrap_err();
     assert!(matches!(e, SysidError::TooShort { .. }), "{e}");
 }
+
+#[test]
+fn spectra_do_not_depend_on_the_thread_count() {
+    // 61 segments: 8 groups, the last of 5; any split between the front and the back
+    // threads, and bin ranges of every size, give the same bits.
+    let (n, nseg) = (256usize, 61usize);
+    let len = n / 2 * (nseg + 1) + 77;
+    let u = white_noise(len, 1.0, 21);
+    let e = white_noise(len, 0.2, 22);
+    let y: Vec<f64> = (0..len)
+        .map(|t| 0.7 * u[t] - if t > 1 { 0.4 * u[t - 2] } else { 0.0 } + e[t] + 0.5)
+        .collect();
+    let opts = WelchOptions {
+        nperseg: n,
+        ..Default::default()
+    };
+    let bits = |s: &Spectra| -> Vec<u64> {
+        let c = |v: &[Complex64]| v.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
+        s.puu
+            .iter()
+            .chain(&s.pyy)
+            .chain(&c(&s.pyu))
+            .chain(&c(&s.h2))
+            .chain(&c(&s.frf.h))
+            .chain(s.frf.coherence.as_ref().unwrap())
+            .chain(s.resonances.iter().chain(&s.antiresonances).map(|p| &p.prominence_db))
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    let mut w = Welch::new(opts);
+    let one = w.estimate_on(&u, &y, 1e3, 1).unwrap();
+    assert_eq!(one.segments, nseg);
+    for threads in [2, 3, 4, 7, 64] {
+        let s = w.estimate_on(&u, &y, 1e3, threads).unwrap();
+        assert_eq!(bits(&s), bits(&one), "{threads} threads");
+        assert_eq!(s.low_coherence, one.low_coherence);
+    }
+}
