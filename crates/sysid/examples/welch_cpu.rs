@@ -1,6 +1,7 @@
 //! Wall and process CPU per call of the Welch estimate and the tf fit on the bench's
 //! 2^19-sample record (CPU time is what to compare on a shared machine).
-//! `cargo run --release -p sysid --example welch_cpu [-- welch|tf|fft [iterations]]`
+//! `cargo run --release -p sysid --example welch_cpu [-- welch|tf|fft|nodetrend|digest [iterations]]`
+//! (`digest` prints hashes of the bits of the spectra and fits, to compare two builds).
 
 use std::time::Instant;
 
