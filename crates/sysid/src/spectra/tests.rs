@@ -155,7 +155,12 @@ fn spectra_do_not_depend_on_the_thread_count() {
             .chain(&c(&s.h2))
             .chain(&c(&s.frf.h))
             .chain(s.frf.coherence.as_ref().unwrap())
-            .chain(s.resonances.iter().chain(&s.antiresonances).map(|p| &p.prominence_db))
+            .chain(
+                s.resonances
+                    .iter()
+                    .chain(&s.antiresonances)
+                    .map(|p| &p.prominence_db),
+            )
             .map(|v| v.to_bits())
             .collect()
     };
