@@ -31,13 +31,16 @@ bench() { # tree label package bench [filter]
         echo "skip $label $pkg/$name (not in this tree)"
         return
     fi
-    (cd "$tree" && cargo bench -q -p "$pkg" --bench "$name" "${crit[@]}" $filter) \
+    if [ "$mode" = build ]; then
+        (cd "$tree" && cargo bench -q -p "$pkg" --bench "$name" --no-run)
+        return
+    fi
+    (cd "$tree" && cargo bench -q -p "$pkg" --bench "$name" "${crit[@]}" ${filter:+"$filter"}) \
         >"$out/$label.$pkg.$name.txt" 2>&1 || echo "FAILED $label $pkg/$name"
 }
 
 end_to_end() { # tree label
     local tree=$1 label=$2 bin=$1/target/release/piezoctl
-    (cd "$tree" && cargo build -q --release -p piezoctl)
     : >"$out/$label.identify.txt"
     for _ in 1 2 3 4 5; do
         /usr/bin/time -f "%e s wall %U s user %S s sys" "$bin" identify \
@@ -46,16 +49,26 @@ end_to_end() { # tree label
     done
 }
 
-machine >"$out/machine.txt"
-for side in before after; do
-    tree=$before
-    [ "$side" = after ] && tree=$after
-    bench "$tree" "$side" sysid sysid "2^19 samples"
-    bench "$tree" "$side" control scan
-    bench "$tree" "$side" piezo-io per_sample
-    bench "$tree" "$side" piezo-io identify
-    end_to_end "$tree" "$side"
+stages() { # tree label
+    bench "$1" "$2" sysid sysid "19 samples"
+    bench "$1" "$2" control scan
+    bench "$1" "$2" piezo-io per_sample
+    bench "$1" "$2" piezo-io identify
+}
+
+# Everything is built before anything is timed.
+mode=build
+for tree in "$before" "$after"; do
+    (cd "$tree" && cargo build -q --release -p piezoctl)
+    stages "$tree" build
 done
+bench "$after" after bench-peers peers
+mode=run
+machine >"$out/machine.txt"
+stages "$before" before
+end_to_end "$before" before
+stages "$after" after
+end_to_end "$after" after
 bench "$after" after bench-peers peers
 python3 "$after/tests/crosscheck/peer_timing.py" --repeat 3 >"$out/peers.python.txt" 2>&1 ||
     echo "FAILED peer_timing.py"
