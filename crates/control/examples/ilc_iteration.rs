@@ -3,11 +3,11 @@
 //! `perf stat -e instructions` and callgrind: `ilc_iteration [iterations]`. It prints a
 //! checksum of every trace column and of the learnt feedforward, so that a change to the
 //! loop can be shown to leave the numbers bit for bit as they were.
-use control::sampled::{Disturbance, SensorNoise, Trace};
-use control::scan::{self, Learner, LearningSource, LoopModel, ScanPlan, TrialBuffers, ilc};
-use control::{LoopConfig, Pid, Quantizer, Reference};
+#[path = "../benches/ilc_problem/mod.rs"]
+mod ilc_problem;
 
-const TS: f64 = 20e-6;
+use control::sampled::Trace;
+use control::scan::{Learner, TrialBuffers};
 
 /// FNV-1a over the bit patterns.
 fn hash(xs: &[f64]) -> u64 {
@@ -44,43 +44,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
     let n = 1usize << 16;
-    let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
-    let pid = Pid::pi(0.864, 2894.0);
-    let mut cfg = LoopConfig::ideal(p.clone(), -1.0, TS, Some((-50.0, 500.0)));
-    cfg.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
-    cfg.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
-    cfg.decoder = Some(Quantizer {
-        lsb: 0.008,
-        min: -16.0,
-        max: 16.0,
-    });
-    cfg.disturbance = Some(Disturbance {
-        freq_hz: (0.1, 0.5),
-        amplitude_mean_um: 0.0348,
-        amplitude_sd_um: 0.0185,
-    });
-    cfg.noise = Some(SensorNoise {
-        sd_um: 0.002,
-        c: vec![1.0, 0.5793],
-        d: vec![1.0, -0.4078],
-    });
-    let r = Reference::ScanTriangle {
-        amplitude_um: 1.0,
-        period_s: n as f64 * TS,
-        rounding: 0.1,
-    };
-    let (period_um, lines) = scan::period_of(&r, TS).unwrap();
-    let plan = ScanPlan {
-        cfg,
-        pid,
-        period_um,
-        lines,
-        warmup_periods: 0,
-        periods: 1,
-        central: 0.8,
-    };
-    let model = LoopModel::new(&p, -1.0, &pid, TS).unwrap();
-    let d = ilc::design(&model, &LearningSource::Model, n, &Default::default()).unwrap();
+    let (plan, d) = ilc_problem::problem(n);
     let mut learner = Learner::new(&d);
     let mut buf = TrialBuffers::default();
     let mut u = vec![0.0; n];
