@@ -18,13 +18,14 @@
 use serde::{Deserialize, Serialize};
 
 use super::DesignOptions;
-use super::evaluate::{FastLaw, Figures, closed_loop_inside, figures, objective_with};
-use super::optimize::{DesignReport, DesignStatus, tightened};
-use super::responses::{Response, ResponseKind};
+use super::evaluate::{FastLaw, Figures, figures, objective_with};
+use super::optimize::{
+    DesignReport, DesignStatus, Search, is_nominal, restarted, stable_on, tightened,
+};
+use super::responses::Response;
 use super::structures::{self, Method, Scales};
 use crate::budget::{BudgetLoop, Source, predict};
 use crate::error::{ControlError, Result};
-use crate::tuning::neldermead;
 use crate::tuning::noise::NoiseObjective;
 
 /// Weight of the bounds' shortfall.
@@ -91,10 +92,6 @@ pub fn tracking_peak_of(m: Method, sc: &Scales, x: &[f64], rs: &[Response]) -> R
     let law = FastLaw::new(&structures::controller(m, sc, x), rs[0].ts_s)?;
     let nominal: Vec<&Response> = rs.iter().filter(|r| is_nominal(r)).collect();
     Ok(tracking_peak(&nominal, &law))
-}
-
-fn is_nominal(r: &Response) -> bool {
-    matches!(r.kind, ResponseKind::Model | ResponseKind::Measured)
 }
 
 struct Objective<'a> {
@@ -199,22 +196,21 @@ impl Objective<'_> {
             return f64::INFINITY;
         }
         if v < self.best {
-            if !self.stable(&c) {
+            if !stable_on(self.coarse, &c) {
                 return v + 1e3;
             }
             self.best = v;
         }
         v
     }
+}
 
-    fn stable(&self, c: &crate::controller::Controller) -> bool {
-        let Ok(d) = c.realise(self.coarse[0].ts_s) else {
-            return false;
-        };
-        self.coarse
-            .iter()
-            .filter_map(|r| r.model.as_ref())
-            .all(|m| closed_loop_inside(m, &d, 1.0 - 1e-9).unwrap_or(false))
+impl Search for Objective<'_> {
+    fn value(&mut self, x: &[f64]) -> f64 {
+        Objective::value(self, x)
+    }
+    fn stable_at(&self, x: &[f64]) -> bool {
+        stable_on(self.coarse, &structures::controller(self.m, self.sc, x))
     }
 }
 
@@ -346,21 +342,8 @@ pub fn design_for_noise(
             best: f64::INFINITY,
             evals: 0,
         };
-        let mut best = (x.clone(), obj.value(&x));
-        for _ in 0..=opts.restarts {
-            let r = neldermead::minimize(
-                |p| obj.value(p),
-                &best.0,
-                &structures::steps(&best.0),
-                per_run,
-                1e-6,
-            );
-            if r.f < best.1 && obj.stable(&structures::controller(m, sc, &r.x)) {
-                best = (r.x, r.f);
-            }
-        }
+        x = restarted(&mut obj, &x, opts.restarts, per_run);
         evals += obj.evals;
-        x = best.0;
         let v = verified(&x)?;
 
         if ok(&v) {

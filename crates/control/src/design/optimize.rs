@@ -60,7 +60,8 @@ pub struct DesignReport {
     pub point: Vec<f64>,
 }
 
-fn is_nominal(r: &Response) -> bool {
+/// The model's or the measured response (not a shifted-mode one).
+pub(super) fn is_nominal(r: &Response) -> bool {
     matches!(r.kind, ResponseKind::Model | ResponseKind::Measured)
 }
 
@@ -137,23 +138,67 @@ impl Objective<'_> {
             return f64::INFINITY;
         }
         if v < self.best {
-            if !self.stable(&c) {
+            if !stable_on(self.coarse, &c) {
                 return v + 1e3;
             }
             self.best = v;
         }
         v
     }
+}
 
-    fn stable(&self, c: &Controller) -> bool {
-        let Ok(d) = c.realise(self.coarse[0].ts_s) else {
-            return false;
-        };
-        self.coarse
-            .iter()
-            .filter_map(|r| r.model.as_ref())
-            .all(|m| super::evaluate::closed_loop_inside(m, &d, 1.0 - 1e-9).unwrap_or(false))
+impl Search for Objective<'_> {
+    fn value(&mut self, x: &[f64]) -> f64 {
+        Objective::value(self, x)
     }
+    fn stable_at(&self, x: &[f64]) -> bool {
+        stable_on(self.coarse, &structures::controller(self.m, self.sc, x))
+    }
+}
+
+/// Whether the loop closed by `c` is stable on every response's model (the discrete
+/// closed-loop poles inside the unit circle).
+pub(super) fn stable_on(coarse: &[Response], c: &Controller) -> bool {
+    let Ok(d) = c.realise(coarse[0].ts_s) else {
+        return false;
+    };
+    coarse
+        .iter()
+        .filter_map(|r| r.model.as_ref())
+        .all(|m| super::evaluate::closed_loop_inside(m, &d, 1.0 - 1e-9).unwrap_or(false))
+}
+
+/// What the restarted search needs of a design objective.
+pub(super) trait Search {
+    /// The objective at the parameter vector `x` (infinite where it is not defined).
+    fn value(&mut self, x: &[f64]) -> f64;
+    /// Whether the loop with the controller at `x` is stable on every model.
+    fn stable_at(&self, x: &[f64]) -> bool;
+}
+
+/// Nelder-Mead from `x0`, run `restarts + 1` times, each from the best point so far,
+/// `per_run` evaluations each; a run's end replaces the best only when it is lower
+/// and its loop is stable. Returns the best point.
+pub(super) fn restarted(
+    obj: &mut impl Search,
+    x0: &[f64],
+    restarts: usize,
+    per_run: usize,
+) -> Vec<f64> {
+    let mut best = (x0.to_vec(), obj.value(x0));
+    for _ in 0..=restarts {
+        let r = neldermead::minimize(
+            |p| obj.value(p),
+            &best.0,
+            &structures::steps(&best.0),
+            per_run,
+            1e-6,
+        );
+        if r.f < best.1 && obj.stable_at(&r.x) {
+            best = (r.x, r.f);
+        }
+    }
+    best.0
 }
 
 pub(super) fn tightened(r: &[Response], k: usize) -> Vec<Response> {
@@ -211,21 +256,8 @@ pub fn design(
             evals: 0,
             shared: Shared::new(&grid),
         };
-        let mut best = (x.clone(), obj.value(&x));
-        for _ in 0..=opts.restarts {
-            let r = neldermead::minimize(
-                |p| obj.value(p),
-                &best.0,
-                &structures::steps(&best.0),
-                per_run,
-                1e-6,
-            );
-            if r.f < best.1 && obj.stable(&structures::controller(m, sc, &r.x)) {
-                best = (r.x, r.f);
-            }
-        }
+        x = restarted(&mut obj, &x, opts.restarts, per_run);
         evals += obj.evals;
-        x = best.0;
         let c = structures::controller(m, sc, &x);
         figs = verify
             .iter()
