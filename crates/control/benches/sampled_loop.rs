@@ -5,7 +5,7 @@
 use control::Pid;
 use control::StepInfoOptions;
 use control::reference::Reference;
-use control::sampled::{Drive, LoopConfig, Quantizer, simulate, simulate_metrics};
+use control::sampled::{Drive, LoopConfig, simulate, simulate_metrics};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -54,23 +54,11 @@ fn bench(c: &mut Criterion) {
         b.iter(|| simulate(black_box(&base), &ise, &step, duration).unwrap())
     });
     let mut hw = base.clone();
-    hw.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
-    hw.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
-    hw.decoder = Some(Quantizer {
-        lsb: 0.008,
-        min: -16.0,
-        max: 16.0,
-    });
-    hw.disturbance = Some(control::sampled::Disturbance {
-        freq_hz: (0.1, 0.5),
-        amplitude_mean_um: 0.0348,
-        amplitude_sd_um: 0.0185,
-    });
-    hw.noise = Some(control::sampled::SensorNoise {
-        sd_um: 0.002,
-        c: vec![1.0, 0.5793],
-        d: vec![1.0, -0.4078],
-    });
+    hw.dac = Some(control::rig::dac());
+    hw.adc = Some(control::rig::adc());
+    hw.decoder = Some(control::rig::decoder());
+    hw.disturbance = Some(control::rig::disturbance());
+    hw.noise = Some(control::rig::sensor_noise());
     g.bench_function("zn_pi_quantised_noisy", |b| {
         b.iter(|| simulate(black_box(&hw), &zn, &step, duration).unwrap())
     });

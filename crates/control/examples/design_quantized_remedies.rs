@@ -18,15 +18,7 @@ fn main() {
     let (coarse, dense) = plan::model_responses(&rig, &opts).unwrap();
     let modes = plan::model_modes(&rig.actuator);
     let dc = rig.plant(1.0).unwrap().dcgain().unwrap() * rig.sensor_gain;
-    let quant = [
-        Some(control::Quantizer::bits(16, -10000.0, 10000.0).unwrap()),
-        Some(control::Quantizer {
-            lsb: 0.008,
-            min: -16.0,
-            max: 16.0,
-        }),
-        Some(control::Quantizer::bits(16, -20.0, 20.0).unwrap()),
-    ];
+    let quant = control::rig::converters();
     println!(
         "DAC LSB {:.4} V at the actuator = {:.2} nm static (|H P(0)| {:.5} um/V); modes {:?}",
         quant[0].unwrap().lsb,

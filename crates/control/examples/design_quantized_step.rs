@@ -18,15 +18,7 @@ fn main() {
     let dc = rig.plant(1.0).unwrap().dcgain().unwrap() * rig.sensor_gain;
     let sc = plan::scales(dc, &modes, 1).unwrap();
     let r = design(Method::NotchPi, &sc, &coarse, &dense, &opts).unwrap();
-    rig.converters = [
-        Some(control::Quantizer::bits(16, -10000.0, 10000.0).unwrap()),
-        Some(control::Quantizer {
-            lsb: 0.008,
-            min: -16.0,
-            max: 16.0,
-        }),
-        Some(control::Quantizer::bits(16, -20.0, 20.0).unwrap()),
-    ];
+    rig.converters = control::rig::converters();
     let dur = std::env::var("DUR").map_or(0.01, |v| v.parse().unwrap());
     let (j, tr) = judge("notch-PI", &r.controller, &rig, &[1.0], 1.0, dur, true).unwrap();
     let s = j.cases[0].step.step.as_ref().unwrap();

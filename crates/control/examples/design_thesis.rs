@@ -65,15 +65,7 @@ fn main() {
             converters: if std::env::var("IDEAL").is_ok() {
                 [None; 3]
             } else {
-                [
-                    Some(control::Quantizer::bits(16, -10000.0, 10000.0).unwrap()),
-                    Some(control::Quantizer {
-                        lsb: 0.008,
-                        min: -16.0,
-                        max: 16.0,
-                    }),
-                    Some(control::Quantizer::bits(16, -20.0, 20.0).unwrap()),
-                ]
+                control::rig::converters()
             },
         };
         let (j, _) = control::design::judge::judge(

@@ -2,9 +2,7 @@
 //! (converters, noise, disturbance, feedforward, limits, oversampling, controllers,
 //! plants), for showing that a change to the loop's internals leaves every number bit
 //! for bit as it was: run it before and after and `diff` the outputs.
-use control::sampled::{
-    Disturbance, Drive, LoopConfig, Quantizer, SensorNoise, Trace, simulate, simulate_metrics,
-};
+use control::sampled::{Drive, LoopConfig, Trace, simulate, simulate_metrics};
 use control::{AntiWindup, Pid, Reference, StepInfoOptions};
 
 /// FNV-1a over the bit patterns.
@@ -80,25 +78,13 @@ fn main() {
                 let mut cfg = LoopConfig::ideal(p.clone(), -1.0, 20e-6, Some((-50.0, 500.0)));
                 cfg.oversample = os;
                 if hw & 1 == 1 {
-                    cfg.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
-                    cfg.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
-                    cfg.decoder = Some(Quantizer {
-                        lsb: 0.008,
-                        min: -16.0,
-                        max: 16.0,
-                    });
+                    cfg.dac = Some(control::rig::dac());
+                    cfg.adc = Some(control::rig::adc());
+                    cfg.decoder = Some(control::rig::decoder());
                 }
                 if hw & 2 == 2 {
-                    cfg.disturbance = Some(Disturbance {
-                        freq_hz: (0.1, 0.5),
-                        amplitude_mean_um: 0.0348,
-                        amplitude_sd_um: 0.0185,
-                    });
-                    cfg.noise = Some(SensorNoise {
-                        sd_um: 0.002,
-                        c: vec![1.0, 0.5793],
-                        d: vec![1.0, -0.4078],
-                    });
+                    cfg.disturbance = Some(control::rig::disturbance());
+                    cfg.noise = Some(control::rig::sensor_noise());
                     cfg.seed = 7;
                 }
                 for ff in [false, true] {

@@ -55,6 +55,7 @@ pub mod margins;
 pub mod pid;
 pub mod reference;
 pub mod report;
+pub mod rig;
 pub mod rootlocus;
 pub mod sampled;
 pub mod scan;

@@ -2,32 +2,19 @@
 //! the OVD-20's 8 nm decoder, floor disturbance and sensor noise (data/plant/thesis.toml,
 //! thesis 2.2, 2.6, 2.7), a 1 um triangle at 100 Hz under the ZN-PI (Eq 5.6).
 
-use control::sampled::{Disturbance, SensorNoise};
 use control::scan::{self, InverseOptions, LearningSource, LoopModel, ScanPlan, ilc};
-use control::{LoopConfig, Pid, Quantizer, Reference};
+use control::{LoopConfig, Pid, Reference};
 
 const TS: f64 = 20e-6;
 
 fn rig(gain: f64) -> LoopConfig {
     let p = plant::thesis::plant_eq_5_3().to_ss().unwrap();
     let mut c = LoopConfig::ideal(scan::scaled_plant(&p, gain), -1.0, TS, Some((-50.0, 500.0)));
-    c.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
-    c.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
-    c.decoder = Some(Quantizer {
-        lsb: 0.008,
-        min: -16.0,
-        max: 16.0,
-    });
-    c.disturbance = Some(Disturbance {
-        freq_hz: (0.1, 0.5),
-        amplitude_mean_um: 0.0348,
-        amplitude_sd_um: 0.0185,
-    });
-    c.noise = Some(SensorNoise {
-        sd_um: 0.002,
-        c: vec![1.0, 0.5793],
-        d: vec![1.0, -0.4078],
-    });
+    c.dac = Some(control::rig::dac());
+    c.adc = Some(control::rig::adc());
+    c.decoder = Some(control::rig::decoder());
+    c.disturbance = Some(control::rig::disturbance());
+    c.noise = Some(control::rig::sensor_noise());
     c
 }
 

@@ -17,6 +17,18 @@ fn embedded_files_load() {
 }
 
 #[test]
+fn the_libraries_thesis_rig_is_the_shipped_plant_file() {
+    // `control::rig` serves the tests and benchmarks that run the thesis rig without a
+    // plant file; it must be what data/plant/thesis.toml says.
+    let p = load_plant(&Source::embedded(DEFAULT_PLANT.0, DEFAULT_PLANT.1)).unwrap();
+    assert_eq!(p.dac, Some(control::rig::dac()));
+    assert_eq!(p.adc, Some(control::rig::adc()));
+    assert_eq!(p.decoder, Some(control::rig::decoder()));
+    assert_eq!(p.disturbance, Some(control::rig::disturbance()));
+    assert_eq!(p.noise, Some(control::rig::sensor_noise()));
+}
+
+#[test]
 fn bj_actuator_keeps_the_box_jenkins_model() {
     let text = include_str!("../../../../data/plant/actuator_bj.toml");
     let p = load_plant(&Source::embedded("actuator_bj.toml", text)).unwrap();

@@ -1,6 +1,6 @@
 //! The blocked loop against `general_loop`, bit for bit.
 
-use super::super::{Disturbance, Drive, Kept, LoopConfig, Quantizer, SensorNoise, Trace, run};
+use super::super::{Drive, Kept, LoopConfig, Trace, run};
 use crate::pid::{AntiWindup, Pid};
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
@@ -33,25 +33,13 @@ fn configs() -> Vec<(String, LoopConfig)> {
                 for limits in [Some((-50.0, 500.0)), None] {
                     let mut cfg = LoopConfig::ideal(p.clone(), -1.0, 20e-6, limits);
                     if hw & 1 == 1 {
-                        cfg.dac = Some(Quantizer::bits(16, -10_000.0, 10_000.0).unwrap());
-                        cfg.adc = Some(Quantizer::bits(16, -20.0, 20.0).unwrap());
-                        cfg.decoder = Some(Quantizer {
-                            lsb: 0.008,
-                            min: -16.0,
-                            max: 16.0,
-                        });
+                        cfg.dac = Some(crate::rig::dac());
+                        cfg.adc = Some(crate::rig::adc());
+                        cfg.decoder = Some(crate::rig::decoder());
                     }
                     if hw & 2 == 2 {
-                        cfg.disturbance = Some(Disturbance {
-                            freq_hz: (0.1, 0.5),
-                            amplitude_mean_um: 0.0348,
-                            amplitude_sd_um: 0.0185,
-                        });
-                        cfg.noise = Some(SensorNoise {
-                            sd_um: 0.002,
-                            c: vec![1.0, 0.5793],
-                            d: vec![1.0, -0.4078],
-                        });
+                        cfg.disturbance = Some(crate::rig::disturbance());
+                        cfg.noise = Some(crate::rig::sensor_noise());
                         cfg.seed = 5;
                     }
                     // A feedforward shorter than the run (its last value held).
