@@ -38,6 +38,7 @@ use crate::sampled::general::GeneralLoop;
 use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
 pub mod fit;
+pub mod limit_cycle;
 mod grid;
 mod sources;
 pub mod spectrum;
