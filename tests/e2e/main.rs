@@ -15,6 +15,7 @@ mod ident_data;
 mod identify;
 mod json_keys;
 mod lab;
+mod limit_cycle;
 mod noise_model;
 mod noise_tune;
 mod noise_tuning;

@@ -129,7 +129,8 @@ fn a_record_too_short_for_the_resolution_is_refused() {
 }
 
 /// A general controller file (the notch-PI of `tune --method notch-pi`) is budgeted
-/// through its Cy; under the thesis's converters the white model is flagged.
+/// through its Cy; under the thesis's converters the white model flags the DAC and the
+/// hunting is predicted instead.
 #[test]
 fn budget_of_a_notch_pi_controller_file() {
     let dir = tempfile::tempdir().unwrap();
@@ -138,7 +139,8 @@ fn budget_of_a_notch_pi_controller_file() {
     ok(&["tune", "--method", "notch-pi", "-o", cs]);
     let j = ok_json(&["budget", "--controller", cs, "--json"]);
     assert_eq!(j["controller"]["kind"], "general", "{j}");
-    assert_eq!(j["prediction"], false, "{j}");
+    assert_eq!(j["prediction"], true, "{j}");
+    assert_eq!(j["limit_cycle"]["quasi_static"], true, "{j}");
     let sensor = j["sources"]
         .as_array()
         .unwrap()

@@ -68,12 +68,15 @@ fn an_unreachable_bandwidth_is_a_failed_result_and_bad_flags_are_refused() {
 }
 
 #[test]
-fn with_the_thesis_converters_the_tool_claims_no_prediction() {
-    // The 0.305 V DAC step and the 8 nm decoder step are far coarser than the signals.
+fn with_the_thesis_converters_the_hunting_is_predicted() {
+    // The 0.305 V DAC step is far coarser than the command's motion: the white model is
+    // flagged and the loop's hunting predicted instead (quasi-static limit cycle; the
+    // flagged path: tests/e2e/limit_cycle.rs).
     let out = run(&["budget", "--json"]);
     assert!(out.status.success());
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(j["prediction"], false, "{j}");
+    assert_eq!(j["prediction"], true, "{j}");
+    assert_eq!(j["limit_cycle"]["quasi_static"], true, "{j}");
     let out = run(&[
         "tune",
         "--objective",
@@ -85,11 +88,10 @@ fn with_the_thesis_converters_the_tool_claims_no_prediction() {
     ]);
     assert_eq!(
         out.status.code(),
-        Some(3),
+        Some(0),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(j["design"]["prediction"], false, "{j}");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no prediction"));
+    assert_eq!(j["design"]["prediction"], true, "{j}");
 }

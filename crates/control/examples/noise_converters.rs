@@ -8,12 +8,10 @@
 
 #[path = "../tests/noise_runs/mod.rs"]
 mod noise_runs;
-#[path = "../tests/noise_runs/hunting.rs"]
-mod hunting;
 
 use control::budget::limit_cycle::HuntingOptions;
 use control::sampled::Quantizer;
-use hunting::*;
+use noise_runs::hunting::*;
 use noise_runs::*;
 
 fn env(name: &str, default: f64) -> f64 {
@@ -54,6 +52,9 @@ fn main() {
         ("ZN-PI", Law::Pid(zn_pi())),
         ("Ms PI", Law::Pid(ms_pi())),
         ("notch-PI", Law::General(notch_pi())),
+        // `tune --objective noise --min-bandwidth 30Hz --quantization`'s design (its
+        // optimiser on the white model; the hunting prediction re-scores it).
+        ("noise PI", Law::Pid(control::Pid::pi(-1.640004, 3484.589))),
     ] {
         if only.as_ref().is_some_and(|o| o != name) {
             continue;

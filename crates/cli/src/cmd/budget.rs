@@ -7,9 +7,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use control::budget::limit_cycle::{self, HuntingOptions, LimitCycle};
 use control::budget::{Budget, BudgetLoop, budget};
 use control::loops::Cut;
 use control::sampled::general::GeneralLoop;
+use control::sampled::LoopConfig;
 use control::sampled::margins::SampledLoop;
 
 use crate::args::loops::load_loop_plant;
@@ -75,13 +77,25 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
     }
     let b = budget(&bl, &sources)
         .with_context(|| format!("{} under {}", lp.spec.source_name, c.name))?;
+    // A DAC the white model flags: the loop's hunting, by quasi-static averaging.
+    let cfg = LoopConfig {
+        noise: lp.spec.sensor_noise(ts)?,
+        disturbance: lp.spec.disturbance,
+        ..lp.rig.loop_config(ts)
+    };
+    let opts = HuntingOptions::default();
+    let (b, lc) = limit_cycle::budget(&bl, &sources, b, &cfg, &c.drive(), &opts)
+        .with_context(|| format!("{} under {}: the DAC's hunting", lp.spec.source_name, c.name))?;
     if a.json {
-        emit(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&json(&b, &c.law, &c.name, ts))?
-        ))?;
+        let mut j = json(&b, &c.law, &c.name, ts);
+        j["limit_cycle"] = lc.as_ref().map_or(serde_json::Value::Null, |l| lc_json(l, &cfg));
+        emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
-        emit(&text(&b, &lp.spec.name, &c.name, ts))?;
+        let mut t = text(&b, &lp.spec.name, &c.name, ts);
+        if let Some(l) = &lc {
+            t += &lc_text(l, &cfg);
+        }
+        emit(&t)?;
     }
     if let Some(p) = &a.plot {
         figure(p, &b, &c.name)?;
@@ -151,6 +165,45 @@ fn text(b: &Budget, plant: &str, controller: &str, ts: f64) -> String {
     }
     s += "  the floor disturbance is its expected power over the amplitude and frequency it is drawn with; quantisation is taken as white, lsb^2/12\n";
     s
+}
+
+/// The hunting's lines of the text report.
+fn lc_text(l: &LimitCycle, cfg: &LoopConfig) -> String {
+    let h = &l.table;
+    let mut s = format!(
+        "  the DAC hunts between two levels (a limit cycle, {:.1} nm steps): its share is the loop's orbit at constant level averaged over the floor disturbance ({} levels, build-up {:.1} ms",
+        h.step_um * 1e3,
+        h.levels.len(),
+        h.build_up_s * 1e3
+    );
+    if let Some(d) = &cfg.disturbance {
+        s += &format!(
+            ", the level moves {:.2} steps/s, {:.3} crossings per build-up",
+            h.level_speed(d),
+            h.crossings_per_build_up(d)
+        );
+    }
+    s += ")\n";
+    if let Some(why) = &l.not_valid {
+        s += &format!("  warning: DAC limit cycle: {why}; the total is then not a prediction\n");
+    }
+    s
+}
+
+/// The hunting's JSON object.
+fn lc_json(l: &LimitCycle, cfg: &LoopConfig) -> serde_json::Value {
+    let h = &l.table;
+    serde_json::json!({
+        "dac_rms_nm": l.dac_rms_um * 1e3,
+        "step_nm": h.step_um * 1e3,
+        "levels": h.levels.len(),
+        "build_up_s": h.build_up_s,
+        "level_speed_steps_per_s": cfg.disturbance.as_ref().map(|d| h.level_speed(d)),
+        "crossings_per_build_up": cfg.disturbance.as_ref().map(|d| h.crossings_per_build_up(d)),
+        "table_error": h.table_error,
+        "quasi_static": l.not_valid.is_none(),
+        "not_valid": l.not_valid,
+    })
 }
 
 fn hz(f: f64) -> String {

@@ -421,7 +421,7 @@ pub fn budget(
     let dac_rms = c.dac_var.sqrt();
     b.sources[i_dac] = SourceShare {
         name: format!(
-            "DAC limit cycle ({:.1} nm steps, quasi-static, ~{:.0} Hz)",
+            "DAC limit cycle ({:.1} nm steps, ~{:.0} Hz)",
             h.step_um * 1e3,
             f_lc
         ),

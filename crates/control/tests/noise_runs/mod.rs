@@ -220,3 +220,4 @@ pub fn compare(law: &Law, converters: [Option<Quantizer>; 3], duration_s: f64) -
         doubtful,
     }
 }
+pub mod hunting;

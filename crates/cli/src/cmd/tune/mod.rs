@@ -28,6 +28,7 @@ mod damping;
 mod design;
 mod noise;
 mod noise_damping;
+mod noise_hunting;
 mod text;
 
 /// Tuning method (`--method`).

@@ -155,13 +155,13 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         structure,
         ..MsOptions::default()
     };
-    let ms_point = ms::ms_design(&lp.rig.hp(), &ms_opts)
+    let mut ms_point = ms::ms_design(&lp.rig.hp(), &ms_opts)
         .ok()
         .and_then(|r| tuner.evaluate(&r.pid));
     let starts: Vec<_> = ms_point.iter().map(|p| p.pid).collect();
-    let d = tuner.design(&opts, &starts)?;
+    let mut d = tuner.design(&opts, &starts)?;
     let top = tuner.max_bandwidth(&opts);
-    let curve = match &top {
+    let mut curve = match &top {
         Some(t) => {
             let hi = t.bandwidth_hz;
             let bws: Vec<f64> = (0..12)
@@ -181,6 +181,7 @@ pub fn run(args: &TuneArgs, lp: &LoopPlant) -> Result<()> {
         }
         None => Vec::new(),
     };
+    super::noise_hunting::rescore_all(&mut d, ms_point.as_mut(), &mut curve, lp, ts, &sources)?;
     let damped = if n.with_damping {
         [DMethod::NotchPi, DMethod::IrcPi, DMethod::PpfPi]
             .into_iter()
