@@ -50,7 +50,12 @@ fn a_finer_dac_that_still_hunts_is_flagged_and_tune_exits_3() {
     let j = ok_json(&["budget", &p, "--json"]);
     assert_eq!(j["prediction"], false, "{j}");
     assert_eq!(j["limit_cycle"]["quasi_static"], false, "{j}");
-    assert!(j["limit_cycle"]["not_valid"].as_str().unwrap().contains("not quasi-static"));
+    assert!(
+        j["limit_cycle"]["not_valid"]
+            .as_str()
+            .unwrap()
+            .contains("not quasi-static")
+    );
     let t = ok_text(&["budget", &p]);
     assert!(t.contains("warning: DAC limit cycle"), "{t}");
     let out = run(&[
@@ -64,7 +69,12 @@ fn a_finer_dac_that_still_hunts_is_flagged_and_tune_exits_3() {
         &p,
         "--json",
     ]);
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // A DAC the white model holds for: no hunting table.
     let p = plant_with_dac(dir.path(), 28);
     let j = ok_json(&["budget", &p, "--json", "--controller", "zn-pi"]);

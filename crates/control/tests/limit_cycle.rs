@@ -7,13 +7,13 @@
 mod noise_runs;
 
 use control::Pid;
+use control::Reference;
 use control::budget::limit_cycle::{self, HuntingOptions};
 use control::budget::{BudgetLoop, Path, Source, Spectrum, budget, predict, rig_sources};
 use control::loops::Cut;
 use control::sampled::margins::SampledLoop;
 use control::sampled::{Drive, LoopConfig, Quantizer, draw_disturbance, simulate};
 use control::tuning::ms::{MsOptions, ms_design};
-use control::Reference;
 use noise_runs::hunting::*;
 use noise_runs::*;
 use plant::signal::Rng;
@@ -23,7 +23,11 @@ fn check(name: &str, law: &Law) {
     let conv = thesis_converters();
     let h = table(law, conv, &HuntingOptions::default());
     let d = disturbance();
-    assert!(h.quasi_static(&d).is_ok(), "{name}: {:?}", h.quasi_static(&d));
+    assert!(
+        h.quasi_static(&d).is_ok(),
+        "{name}: {:?}",
+        h.quasi_static(&d)
+    );
     let c = compare_hunting(law, conv, &h, RUN_S);
     let ratio = c.measured_nm / c.predicted_nm;
     eprintln!(
@@ -33,7 +37,11 @@ fn check(name: &str, law: &Law) {
         100.0 * c.standard_error
     );
     assert!((ratio - 1.0).abs() < 0.05, "{name}: ratio {ratio}");
-    assert!(c.standard_error < 0.015, "{name}: s.e. {}", c.standard_error);
+    assert!(
+        c.standard_error < 0.015,
+        "{name}: s.e. {}",
+        c.standard_error
+    );
 }
 
 #[test]
@@ -71,7 +79,11 @@ fn budget_names_the_limit_cycle_and_keeps_the_flag_where_it_does_not_hold() {
     let (white, b, lc) = run(thesis_converters());
     assert!(b.doubtful.is_empty());
     assert!(lc.not_valid.is_none());
-    let dac = b.sources.iter().find(|s| s.name.starts_with("DAC limit cycle")).unwrap();
+    let dac = b
+        .sources
+        .iter()
+        .find(|s| s.name.starts_with("DAC limit cycle"))
+        .unwrap();
     assert_eq!(dac.path, Path::Actuator);
     // The sources add in variance; the hunting dominates the white model's 12 nm.
     let sum: f64 = b.sources.iter().map(|s| s.rms_um.powi(2)).sum();
@@ -86,7 +98,11 @@ fn budget_names_the_limit_cycle_and_keeps_the_flag_where_it_does_not_hold() {
     assert!(b19.doubtful.iter().any(|(n, _)| n.starts_with("DAC")));
     // A DAC fine enough for the white model: nothing changes.
     let q24 = Quantizer::bits(24, -10_000.0, 10_000.0).unwrap();
-    let sources = rig_sources([Some(q24), None, None], Some(&noise()), Some(&disturbance()));
+    let sources = rig_sources(
+        [Some(q24), None, None],
+        Some(&noise()),
+        Some(&disturbance()),
+    );
     let white = budget(&lp, &sources).unwrap();
     let cfg = config(1, [Some(q24), None, None]);
     let opts = HuntingOptions::default();
@@ -102,9 +118,22 @@ fn budget_names_the_limit_cycle_and_keeps_the_flag_where_it_does_not_hold() {
 fn other_zpk() -> Zpk {
     let tau = std::f64::consts::TAU;
     let w = tau * 1200.0;
-    let mode = Tf::new(vec![0.1 * w * w], vec![1.0, 0.02 * w, w * w], Timebase::Continuous).unwrap();
-    let amp = Tf::new(vec![tau * 8000.0], vec![1.0, tau * 8000.0], Timebase::Continuous).unwrap();
-    mode.to_zpk().unwrap().series(&amp.to_zpk().unwrap()).unwrap()
+    let mode = Tf::new(
+        vec![0.1 * w * w],
+        vec![1.0, 0.02 * w, w * w],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    let amp = Tf::new(
+        vec![tau * 8000.0],
+        vec![1.0, tau * 8000.0],
+        Timebase::Continuous,
+    )
+    .unwrap();
+    mode.to_zpk()
+        .unwrap()
+        .series(&amp.to_zpk().unwrap())
+        .unwrap()
 }
 
 fn other_plant() -> Ss {
@@ -113,7 +142,10 @@ fn other_plant() -> Ss {
 
 /// The DAC's width (`LC_BITS` measures another; the test's is 9).
 fn other_bits() -> u32 {
-    std::env::var("LC_BITS").ok().and_then(|b| b.parse().ok()).unwrap_or(9)
+    std::env::var("LC_BITS")
+        .ok()
+        .and_then(|b| b.parse().ok())
+        .unwrap_or(9)
 }
 
 fn other_config(seed: u64) -> LoopConfig {
@@ -131,13 +163,15 @@ fn second_rig_within_5_percent() {
     let p = other_plant();
     let hp = other_zpk();
     let pid: Pid = ms_design(&hp, &MsOptions::default()).unwrap().pid;
-    let lp = BudgetLoop::of_sampled(&SampledLoop::new(&p, 1.0, &pid, Cut::Error, TS).unwrap()).unwrap();
+    let lp =
+        BudgetLoop::of_sampled(&SampledLoop::new(&p, 1.0, &pid, Cut::Error, TS).unwrap()).unwrap();
     let drive = Drive::Closed(pid);
     let conv = [other_config(1).dac, None, None];
     let sources = rig_sources(conv, Some(&noise()), Some(&disturbance()));
     let white = predict(&lp, &sources).unwrap();
     assert!(white.doubtful.iter().any(|(n, _)| n.starts_with("DAC")));
-    let h = limit_cycle::hunting(&other_config(1), &drive, &lp, &HuntingOptions::default()).unwrap();
+    let h =
+        limit_cycle::hunting(&other_config(1), &drive, &lp, &HuntingOptions::default()).unwrap();
     let bits = other_bits();
     let (mut sp, mut sm) = (0.0, 0.0);
     for seed in 1..=10 {
@@ -147,16 +181,27 @@ fn second_rig_within_5_percent() {
         let sine = Source {
             name: "the drawn sine".into(),
             path: Path::Stage,
-            spectrum: Spectrum::RandomSine { band_hz: (f, f), amplitude_mean: amp, amplitude_sd: 0.0 },
+            spectrum: Spectrum::RandomSine {
+                band_hz: (f, f),
+                amplitude_mean: amp,
+                amplitude_sd: 0.0,
+            },
         };
         let residual = predict(&lp, &[sine]).unwrap().total_rms_um.powi(2);
-        let r = Reference::Step { amplitude_um: 0.0, t0_s: 0.0 };
+        let r = Reference::Step {
+            amplitude_um: 0.0,
+            t0_s: 0.0,
+        };
         let (tr, m) = simulate(&cfg, &drive, &r, RUN_S).unwrap();
         m.status.check().unwrap();
         let half = 0.5 / f;
         let window = ((RUN_S - SETTLE_S) / half).floor() * half;
         let (k0, n) = ((SETTLE_S / TS) as usize, (window / TS).round() as usize);
-        let meas = tr.position_um[k0..k0 + n].iter().map(|x| x * x).sum::<f64>() / n as f64;
+        let meas = tr.position_um[k0..k0 + n]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            / n as f64;
         let pred = (k0..k0 + n)
             .step_by(20)
             .map(|k| h.at(amp * (w * k as f64 * TS + ph).sin() / h.step_um))
@@ -175,6 +220,10 @@ fn second_rig_within_5_percent() {
         h.crossings_per_build_up(&disturbance()),
         h.build_up_s * 1e3
     );
-    assert!(h.quasi_static(&disturbance()).is_ok(), "{:?}", h.quasi_static(&disturbance()));
+    assert!(
+        h.quasi_static(&disturbance()).is_ok(),
+        "{:?}",
+        h.quasi_static(&disturbance())
+    );
     assert!((ratio - 1.0).abs() < 0.05, "ratio {ratio}");
 }

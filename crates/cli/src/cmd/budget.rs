@@ -10,8 +10,8 @@ use clap::Args;
 use control::budget::limit_cycle::{self, HuntingOptions, LimitCycle};
 use control::budget::{Budget, BudgetLoop, budget};
 use control::loops::Cut;
-use control::sampled::general::GeneralLoop;
 use control::sampled::LoopConfig;
+use control::sampled::general::GeneralLoop;
 use control::sampled::margins::SampledLoop;
 
 use crate::args::loops::load_loop_plant;
@@ -84,11 +84,18 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
         ..lp.rig.loop_config(ts)
     };
     let opts = HuntingOptions::default();
-    let (b, lc) = limit_cycle::budget(&bl, &sources, b, &cfg, &c.drive(), &opts)
-        .with_context(|| format!("{} under {}: the DAC's hunting", lp.spec.source_name, c.name))?;
+    let (b, lc) =
+        limit_cycle::budget(&bl, &sources, b, &cfg, &c.drive(), &opts).with_context(|| {
+            format!(
+                "{} under {}: the DAC's hunting",
+                lp.spec.source_name, c.name
+            )
+        })?;
     if a.json {
         let mut j = json(&b, &c.law, &c.name, ts);
-        j["limit_cycle"] = lc.as_ref().map_or(serde_json::Value::Null, |l| lc_json(l, &cfg));
+        j["limit_cycle"] = lc
+            .as_ref()
+            .map_or(serde_json::Value::Null, |l| lc_json(l, &cfg));
         emit(&format!("{}\n", serde_json::to_string_pretty(&j)?))?;
     } else {
         let mut t = text(&b, &lp.spec.name, &c.name, ts);

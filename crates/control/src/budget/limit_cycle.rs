@@ -204,16 +204,27 @@ pub fn hunting(
         .dac
         .ok_or_else(|| bad("dac", "the hunting table needs a DAC".into()))?;
     if opts.levels < 2 || opts.levels > 1000 {
-        return Err(bad("levels", format!("{} must be in 2..=1000", opts.levels)));
+        return Err(bad(
+            "levels",
+            format!("{} must be in 2..=1000", opts.levels),
+        ));
     }
     if !(opts.window_s > 0.0 && opts.window_s <= 100.0) {
-        return Err(bad("window_s", format!("{} s must be in (0, 100]", opts.window_s)));
+        return Err(bad(
+            "window_s",
+            format!("{} s must be in (0, 100]", opts.window_s),
+        ));
     }
     let g0 = cfg
         .plant
         .dcgain()
         .filter(|g| g.is_finite() && *g != 0.0)
-        .ok_or_else(|| bad("plant", "the hunting table needs a finite, nonzero DC gain".into()))?;
+        .ok_or_else(|| {
+            bad(
+                "plant",
+                "the hunting table needs a finite, nonzero DC gain".into(),
+            )
+        })?;
     let step_um = g0 * cfg.sensor_gain * q.lsb;
     let settle_s = settling_s(lp)?;
     // The level at rest nearest 0 V with room for the hunting inside the limits.
@@ -244,7 +255,10 @@ pub fn hunting(
         };
         let (tr, m) = simulate(&run_cfg, drive, &r, settle_s + opts.window_s)?;
         if let Err(e) = m.status.check() {
-            return Err(bad("loop", format!("the constant-level run at {d:.3} steps: {e}")));
+            return Err(bad(
+                "loop",
+                format!("the constant-level run at {d:.3} steps: {e}"),
+            ));
         }
         let p = &tr.position_um[k0.min(tr.position_um.len() - 2)..];
         let half = p.len() / 2;
@@ -269,7 +283,11 @@ pub fn hunting(
         mean_square_um2: ms,
         toggles_per_s: toggles,
         settle_s,
-        table_error: if total > 0.0 { err2.sqrt() / total } else { 0.0 },
+        table_error: if total > 0.0 {
+            err2.sqrt() / total
+        } else {
+            0.0
+        },
         build_up_s,
     })
 }
@@ -280,7 +298,9 @@ fn build_up(p: &[f64], settled_ms: f64, ts_s: f64) -> f64 {
     let blk = ((1e-3 / ts_s).round() as usize).max(4);
     p.chunks(blk)
         .position(|c| centred_ms(c) >= 0.63f64.powi(2) * settled_ms)
-        .map_or(p.len() as f64 * ts_s, |i| (i + 1) as f64 * blk as f64 * ts_s)
+        .map_or(p.len() as f64 * ts_s, |i| {
+            (i + 1) as f64 * blk as f64 * ts_s
+        })
 }
 
 /// Mean square about the mean.
@@ -292,13 +312,12 @@ fn centred_ms(p: &[f64]) -> f64 {
 /// Eight of the closed loop's slowest time constants (s), within 2 ms .. 1 s.
 fn settling_s(lp: &BudgetLoop) -> Result<f64> {
     let cl = ClosedLoop::new(lp)?;
-    let r = cl
-        .a
-        .clone()
-        .complex_eigenvalues()
-        .iter()
-        .map(|p| p.norm())
-        .fold(0.0, f64::max);
+    let r =
+        cl.a.clone()
+            .complex_eigenvalues()
+            .iter()
+            .map(|p| p.norm())
+            .fold(0.0, f64::max);
     let tau = if r > 0.0 { -lp.ts_s / r.ln() } else { lp.ts_s };
     Ok((8.0 * tau).clamp(2e-3, 1.0))
 }
@@ -327,12 +346,7 @@ struct Combined {
     valid: std::result::Result<(), String>,
 }
 
-fn combine(
-    h: &Hunting,
-    sources: &[Source],
-    vars: &[f64],
-    dist: Option<&Disturbance>,
-) -> Combined {
+fn combine(h: &Hunting, sources: &[Source], vars: &[f64], dist: Option<&Disturbance>) -> Combined {
     let ms = match dist {
         Some(d) => h.over_draw(d),
         None => h.at(0.0),
@@ -410,7 +424,12 @@ pub fn budget(
     let Some(i_dac) = sources.iter().position(is_dac) else {
         return Ok((white, None));
     };
-    if !white.doubtful.iter().any(|(n, _)| *n == sources[i_dac].name) || cfg.dac.is_none() {
+    if !white
+        .doubtful
+        .iter()
+        .any(|(n, _)| *n == sources[i_dac].name)
+        || cfg.dac.is_none()
+    {
         return Ok((white, None));
     }
     let h = hunting(cfg, drive, lp, opts)?;
@@ -453,4 +472,3 @@ pub fn budget(
     };
     Ok((b, Some(lc)))
 }
-

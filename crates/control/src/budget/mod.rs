@@ -38,8 +38,8 @@ use crate::sampled::general::GeneralLoop;
 use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
 pub mod fit;
-pub mod limit_cycle;
 mod grid;
+pub mod limit_cycle;
 mod sources;
 pub mod spectrum;
 #[cfg(test)]

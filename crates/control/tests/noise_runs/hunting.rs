@@ -91,4 +91,3 @@ pub fn compare_hunting(
         per_run,
     }
 }
-
