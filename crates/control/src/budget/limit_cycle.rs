@@ -40,9 +40,11 @@ use crate::sampled::{Disturbance, Drive, LoopConfig, simulate};
 
 /// Largest expected number of level crossings per build-up time of the hunting
 /// (floored at [`MIN_BUILD_UP_S`]) for which the quasi-static average is a prediction.
-/// Calibrated on 18 measured configurations (docs/noise.md): every one accepted is
-/// within 5 % of 10 seeded runs; the damped loop is flagged conservatively at 17-20
-/// bits, where it held within 1.4 %.
+/// Calibrated, not a bound (docs/noise.md): on the thesis rig every loop accepted is
+/// within 4 % of 10 seeded runs and every 17-20 bit DAC is flagged (conservatively for
+/// the damped loop, within 1.4 % there); on a second rig with a slow, large hunting a
+/// 10-bit DAC is accepted at 0.044 and 6.5 % off. The quasi-static figure was high in
+/// every case measured (the moving level keeps the hunting from building up fully).
 pub const MAX_CROSSINGS_PER_BUILD_UP: f64 = 0.07;
 
 /// The shortest build-up time the criterion uses (s): the longest measured (the
