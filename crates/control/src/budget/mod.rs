@@ -39,6 +39,7 @@ use crate::sampled::margins::{SampledLoop, zpoly_ss};
 
 pub mod fit;
 mod grid;
+pub mod limit_cycle;
 mod sources;
 pub mod spectrum;
 #[cfg(test)]
