@@ -170,7 +170,7 @@ fn text(b: &Budget, plant: &str, controller: &str, ts: f64) -> String {
             "  warning: {name}: the signal it quantises moves by {steps:.3} steps RMS, too little for white quantisation error; the figure above is then not a prediction (the error may be a constant or a limit cycle: run simulate --noise --quantization)\n"
         );
     }
-    s += "  the floor disturbance is its expected power over the amplitude and frequency it is drawn with; quantisation is taken as white, lsb^2/12\n";
+    s += "  the floor disturbance is its expected power over the amplitude and frequency it is drawn with; a converter's steps are taken as white, lsb^2/12, unless a limit cycle is named below\n";
     s
 }
 
