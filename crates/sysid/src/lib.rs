@@ -78,6 +78,7 @@ pub mod lsq;
 pub mod modal;
 pub mod model;
 pub mod noise;
+pub(crate) mod par;
 pub mod pem;
 pub mod procedure;
 pub mod signals;

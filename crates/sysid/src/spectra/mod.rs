@@ -34,7 +34,6 @@ use crate::iddata::IoData;
 mod peaks;
 mod run;
 mod segments;
-use peaks::find_peaks;
 use run::{Bins, Finish, Pool};
 use segments::Segmenter;
 
@@ -234,11 +233,18 @@ impl Welch {
 
     /// [`Welch::estimate`] on bare slices sampled at `fs_hz`.
     pub(crate) fn estimate_slices(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
-        self.estimate_on(u, y, fs_hz, threads())
+        self.estimate_on(u, y, fs_hz, crate::par::team)
     }
 
-    /// [`Welch::estimate_slices`] on at most `threads` threads.
-    fn estimate_on(&mut self, u: &[f64], y: &[f64], fs_hz: f64, threads: usize) -> Result<Spectra> {
+    /// [`Welch::estimate_slices`] on the team `team(max)` gives (asked for once the
+    /// input is checked).
+    fn estimate_on(
+        &mut self,
+        u: &[f64],
+        y: &[f64],
+        fs_hz: f64,
+        team: impl FnOnce(usize) -> crate::par::Team,
+    ) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
         // With detrending, every segment's mean is computed anyway: a non-finite sample
@@ -258,8 +264,8 @@ impl Welch {
         let n = o.nperseg;
         let step = n - o.noverlap();
         let segments = (u.len() - n) / step + 1;
-        // Segments in fixed groups, on up to as many threads as the machine offers
-        // (run.rs: the result depends on the record only, not on the thread count).
+        // Segments in fixed groups, on the machine's cores (run.rs: the result depends
+        // on the record only, not on the thread count).
         let seg = Segmenter {
             fft: &*self.fft,
             window: &self.window,
@@ -271,11 +277,14 @@ impl Welch {
             y,
         };
         let s2: f64 = self.window.iter().map(|w| w * w).sum();
+        let df = fs_hz / n as f64;
         let fin = Finish {
             scale: 1.0 / (fs_hz * s2 * segments as f64),
             coherence_threshold: o.coherence_threshold,
+            df_hz: df,
+            min_prominence_db: o.min_prominence_db,
         };
-        let bins = self.pool.run(&seg, &fin, threads);
+        let bins = self.pool.run(&seg, &fin, team(usize::MAX));
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely
@@ -304,14 +313,11 @@ impl Welch {
             h2,
             coh,
             low,
-            searched,
-            db,
+            resonances,
+            antiresonances,
             ..
         } = bins;
-        let df = fs_hz / n as f64;
         let f_hz: Vec<f64> = (0..puu.len()).map(|k| k as f64 * df).collect();
-        let (resonances, antiresonances) =
-            find_peaks(&f_hz, &db, &coh, &low, &searched, o.min_prominence_db);
         Ok(Spectra {
             frf: Frf::new(f_hz, h1, Some(coh))?,
             h2,
@@ -325,13 +331,6 @@ impl Welch {
             df_hz: df,
         })
     }
-}
-
-/// The threads the machine offers, asked once (`available_parallelism` reads the
-/// cgroup files: tens of microseconds a call).
-fn threads() -> usize {
-    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
 }
 
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).

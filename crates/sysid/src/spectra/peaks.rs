@@ -3,7 +3,19 @@
 
 use super::Peak;
 
-/// Local maxima and minima of |H| in dB, with prominence.
+/// One searched bin: past bin 0, excited (`Puu` within 30 dB of its peak), `|H| > 0`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Point {
+    pub(super) bin: usize,
+    /// `20 log10 |H|`.
+    pub(super) db: f64,
+    pub(super) coherence: f64,
+    /// Coherence below the threshold.
+    pub(super) low: bool,
+}
+
+/// Local maxima (`sign` +1) or minima (`sign` -1) of |H| in dB over the searched
+/// `points` (in bin order), with prominence; bins `df_hz` apart.
 ///
 /// Anti-resonances sit where the output falls below the noise floor, so coherence is
 /// low there (thesis Fig 3.4): extrema are searched on all excited bins, on |H| in dB
@@ -11,76 +23,61 @@ use super::Peak;
 /// extrema), refined to the raw extremum within two bins, and reported with their
 /// coherence and whether the bin is trusted. Resonances must be trusted; an extremum
 /// within 10 % in frequency of a more prominent one of its kind is dropped.
-///
-/// `db` is `20 log10 |H|` per bin, `searched` marks the bins to search (excited, and
-/// `|H| > 0`).
-pub(super) fn find_peaks(
-    f: &[f64],
-    db: &[f64],
-    coh: &[f64],
-    low: &[bool],
-    searched: &[bool],
-    min_prom: f64,
-) -> (Vec<Peak>, Vec<Peak>) {
-    let idx: Vec<usize> = (1..db.len()).filter(|&k| searched[k]).collect();
-    let db: Vec<f64> = idx.iter().map(|&k| db[k]).collect();
+pub(super) fn pick(points: &[Point], sign: f64, df_hz: f64, min_prom: f64) -> Vec<Peak> {
+    let db: Vec<f64> = points.iter().map(|p| p.db).collect();
     let half = 2usize;
-    let smooth: Vec<f64> = (0..db.len())
+    let v: Vec<f64> = (0..db.len())
         .map(|i| {
             let lo = i.saturating_sub(half);
             let hi = (i + half + 1).min(db.len());
-            db[lo..hi].iter().sum::<f64>() / (hi - lo) as f64
+            sign * (db[lo..hi].iter().sum::<f64>() / (hi - lo) as f64)
         })
         .collect();
-    let pick = |sign: f64| -> Vec<Peak> {
-        let v: Vec<f64> = smooth.iter().map(|d| sign * d).collect();
-        let (left, right) = (reach_min(v.iter().copied()), {
-            let mut r = reach_min(v.iter().rev().copied());
-            r.reverse();
-            r
+    let (left, right) = (reach_min(v.iter().copied()), {
+        let mut r = reach_min(v.iter().rev().copied());
+        r.reverse();
+        r
+    });
+    let mut out: Vec<Peak> = Vec::new();
+    for i in 1..v.len().saturating_sub(1) {
+        if !(v[i] > v[i - 1] && v[i] >= v[i + 1]) {
+            continue;
+        }
+        // Prominence: the lowest value on each side out to the nearest higher point.
+        let (left_min, right_min) = (left[i], right[i]);
+        let prom = v[i] - left_min.max(right_min);
+        if prom < min_prom {
+            continue;
+        }
+        let lo = i.saturating_sub(half);
+        let hi = (i + half + 1).min(db.len());
+        let best = (lo..hi)
+            .max_by(|&a, &b| (sign * db[a]).total_cmp(&(sign * db[b])))
+            .unwrap_or(i);
+        let p = points[best];
+        if out.iter().any(|q| q.bin == p.bin) {
+            continue;
+        }
+        out.push(Peak {
+            bin: p.bin,
+            f_hz: p.bin as f64 * df_hz,
+            mag_db: p.db,
+            prominence_db: prom,
+            coherence: p.coherence,
+            trusted: !p.low,
         });
-        let mut out: Vec<Peak> = Vec::new();
-        for i in 1..v.len().saturating_sub(1) {
-            if !(v[i] > v[i - 1] && v[i] >= v[i + 1]) {
-                continue;
-            }
-            // Prominence: the lowest value on each side out to the nearest higher point.
-            let (left_min, right_min) = (left[i], right[i]);
-            let prom = v[i] - left_min.max(right_min);
-            if prom < min_prom {
-                continue;
-            }
-            let lo = i.saturating_sub(half);
-            let hi = (i + half + 1).min(db.len());
-            let best = (lo..hi)
-                .max_by(|&a, &b| (sign * db[a]).total_cmp(&(sign * db[b])))
-                .unwrap_or(i);
-            let k = idx[best];
-            if out.iter().any(|p| p.bin == k) {
-                continue;
-            }
-            out.push(Peak {
-                bin: k,
-                f_hz: f[k],
-                mag_db: db[best],
-                prominence_db: prom,
-                coherence: coh[k],
-                trusted: !low[k],
-            });
+    }
+    out.sort_by(|a, b| b.prominence_db.total_cmp(&a.prominence_db));
+    let mut kept: Vec<Peak> = Vec::new();
+    for p in out {
+        if sign > 0.0 && !p.trusted {
+            continue;
         }
-        out.sort_by(|a, b| b.prominence_db.total_cmp(&a.prominence_db));
-        let mut kept: Vec<Peak> = Vec::new();
-        for p in out {
-            if sign > 0.0 && !p.trusted {
-                continue;
-            }
-            if kept.iter().all(|q| (q.f_hz - p.f_hz).abs() > 0.1 * q.f_hz) {
-                kept.push(p);
-            }
+        if kept.iter().all(|q| (q.f_hz - p.f_hz).abs() > 0.1 * q.f_hz) {
+            kept.push(p);
         }
-        kept
-    };
-    (pick(1.0), pick(-1.0))
+    }
+    kept
 }
 
 /// For each `i`, the smallest of `v[j + 1 ..= i]` where `j` is the nearest index before

@@ -1,30 +1,60 @@
-//! The Welch estimate on up to as many threads as the machine offers, with results
-//! that do not depend on their number.
+//! The Welch estimate on the threads of a [`crate::par::Team`], with results that do
+//! not depend on their number.
 //!
-//! Segments are summed in fixed groups of [`SEGMENTS_PER_GROUP`]; the spectra are the
-//! group sums added in group order. The calling thread takes groups from the front and
-//! adds each to a running total as it goes (that total is the ordered sum of a prefix
-//! of the groups); the other threads take groups from the back and keep each group's
-//! sums. When the groups are done, every thread finishes a contiguous range of bins:
-//! the running total plus the kept groups in order, the scaling, then (once the largest
-//! input density is known) H1, H2, coherence and |H1| in dB for the peak search.
+//! Segments are summed in fixed groups of [`SEGMENTS_PER_GROUP`] (the first segment's
+//! bins stored, the others added in segment order); the spectra are the group sums
+//! added in group order. Member 0 takes groups from the front and adds each to a
+//! running total as it goes (that total is the ordered sum of a prefix of the groups);
+//! the other members take groups from the back and keep each group's sums. The owner
+//! of a group takes its segments from the front; once no group is left to take, a
+//! member takes single segments from the back of the group with the most left, and
+//! hands their bins back: the owner adds them after its own, in segment order (so the
+//! sums are the same bits as if it had done them all). When the groups are done,
+//! every member finishes a contiguous range of bins: the running total plus the kept
+//! groups in order, the scaling, then (once the largest input density is known) H1,
+//! H2, coherence and the points for the peak search, which two members then share
+//! (resonances, anti-resonances).
 
-use std::sync::{Barrier, Mutex, RwLock};
+use std::sync::{Mutex, PoisonError, RwLock};
 
 use num_complex::Complex64;
 
+use super::Peak;
+use super::peaks::{Point, pick};
 use super::segments::{Acc, SEGMENTS_PER_GROUP, Segmenter};
+use crate::par::{Barrier, Team};
+
+/// One member's buffers: the segment, the FFT scratch, its group's sums (member 0).
+#[derive(Default)]
+struct Work {
+    buf: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+    acc: Acc,
+}
+
+/// One segment done by a member other than its group's owner.
+#[derive(Default)]
+struct Stolen {
+    seg: usize,
+    z0: Complex64,
+    finite: bool,
+    pp: Vec<f64>,
+    pc: Vec<Complex64>,
+}
 
 /// Work space kept from call to call (sized on first use).
 #[derive(Default)]
 pub(super) struct Pool {
-    /// Per thread: the segment buffer, the FFT scratch, one group's sums.
-    work: Vec<(Vec<Complex64>, Vec<Complex64>, Acc)>,
+    work: Vec<Mutex<Work>>,
     /// The groups taken from the back, by group index.
     kept: Vec<RwLock<Acc>>,
+    /// Buffers for stolen segments, free between uses.
+    spare: Mutex<Vec<Stolen>>,
+    /// The running total of the front groups, in the output layout.
+    total: RwLock<Total>,
 }
 
-/// What the estimate returns per bin (before the peak search).
+/// What the estimate returns per bin, and the extrema.
 #[derive(Debug, Default)]
 pub(super) struct Bins {
     pub(super) puu: Vec<f64>,
@@ -34,15 +64,13 @@ pub(super) struct Bins {
     pub(super) h2: Vec<Complex64>,
     pub(super) coh: Vec<f64>,
     pub(super) low: Vec<bool>,
-    /// `puu >= 1e-3 max(puu)` and `|H1| > 0`: where extrema are searched.
-    pub(super) searched: Vec<bool>,
-    /// `20 log10 |H1|` (where searched).
-    pub(super) db: Vec<f64>,
+    pub(super) resonances: Vec<Peak>,
+    pub(super) antiresonances: Vec<Peak>,
     /// Every segment's trend was finite.
     pub(super) finite: bool,
 }
 
-/// One thread's range of bins in every output (disjoint slices).
+/// One member's range of bins in every output (disjoint slices).
 struct BinsMut<'a> {
     lo: usize,
     puu: &'a mut [f64],
@@ -52,8 +80,6 @@ struct BinsMut<'a> {
     h2: &'a mut [Complex64],
     coh: &'a mut [f64],
     low: &'a mut [bool],
-    searched: &'a mut [bool],
-    db: &'a mut [f64],
 }
 
 impl<'a> BinsMut<'a> {
@@ -67,8 +93,6 @@ impl<'a> BinsMut<'a> {
             h2: &mut b.h2,
             coh: &mut b.coh,
             low: &mut b.low,
-            searched: &mut b.searched,
-            db: &mut b.db,
         }
     }
 
@@ -82,76 +106,115 @@ impl<'a> BinsMut<'a> {
         let (h2, h22) = self.h2.split_at_mut(i);
         let (coh, coh2) = self.coh.split_at_mut(i);
         let (low, low2) = self.low.split_at_mut(i);
-        let (searched, searched2) = self.searched.split_at_mut(i);
-        let (db, db2) = self.db.split_at_mut(i);
-        (
-            BinsMut {
-                lo: self.lo,
-                puu,
-                pyy,
-                pyu,
-                h1,
-                h2,
-                coh,
-                low,
-                searched,
-                db,
-            },
-            BinsMut {
-                lo: at,
-                puu: puu2,
-                pyy: pyy2,
-                pyu: pyu2,
-                h1: h12,
-                h2: h22,
-                coh: coh2,
-                low: low2,
-                searched: searched2,
-                db: db2,
-            },
-        )
+        let head = BinsMut {
+            lo: self.lo,
+            puu,
+            pyy,
+            pyu,
+            h1,
+            h2,
+            coh,
+            low,
+        };
+        let tail = BinsMut {
+            lo: at,
+            puu: puu2,
+            pyy: pyy2,
+            pyu: pyu2,
+            h1: h12,
+            h2: h22,
+            coh: coh2,
+            low: low2,
+        };
+        (head, tail)
     }
 }
 
-/// Scaling of the sums and the coherence threshold.
+/// Scaling of the sums, the coherence threshold, what the peak search needs.
 pub(super) struct Finish {
     /// `1 / (fs sum w^2 K)`.
     pub(super) scale: f64,
     pub(super) coherence_threshold: f64,
+    /// Bin spacing in Hz.
+    pub(super) df_hz: f64,
+    pub(super) min_prominence_db: f64,
 }
 
 /// The running total: `Phi_uu`, `Phi_yy`, `Phi_yu` (unscaled) and whether every
 /// trend in it was finite.
 type Total = (Vec<f64>, Vec<f64>, Vec<Complex64>, bool);
 
-/// Which groups went where, shared by the threads.
-struct Shared {
-    /// `(next from the front, end of what is left)`.
-    queue: Mutex<(usize, usize)>,
-    barrier: Barrier,
-    /// The running total of the front groups, in the output layout.
-    total: RwLock<Total>,
-    /// Per thread: the largest input density in its bins.
+/// A group whose segments are still being taken or done.
+struct Open {
+    g: usize,
+    /// Segments not yet taken: `lo..hi`.
+    lo: usize,
+    hi: usize,
+    /// Stolen segments still being done.
+    out: usize,
+    /// Stolen segments done.
+    done: Vec<Stolen>,
+}
+
+/// Who does what, shared by the members.
+struct Sched {
+    /// Groups not yet taken: `front..back`.
+    front: usize,
+    back: usize,
+    open: Vec<Open>,
+}
+
+/// What the members share in one call.
+struct Shared<'a> {
+    seg: &'a Segmenter<'a>,
+    fin: &'a Finish,
+    kept: &'a [RwLock<Acc>],
+    spare: &'a Mutex<Vec<Stolen>>,
+    total: &'a RwLock<Total>,
+    sched: Mutex<Sched>,
+    /// Per member: the largest input density in its bins.
     pmax: Mutex<Vec<f64>>,
+    /// Per member: the peak-search points of its bins.
+    points: Mutex<Vec<Vec<Point>>>,
+    peaks: Mutex<(Vec<Peak>, Vec<Peak>)>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
 impl Pool {
-    /// The spectra of the record `seg` describes, on up to `threads` threads.
-    pub(super) fn run(&mut self, seg: &Segmenter<'_>, fin: &Finish, threads: usize) -> Bins {
+    /// The spectra of the record `seg` describes, on the members of `team` (at most
+    /// one per group and per bin take part).
+    pub(super) fn run(&mut self, seg: &Segmenter<'_>, fin: &Finish, mut team: Team) -> Bins {
         let n = seg.n;
         let nf = n / 2 + 1;
         let groups = seg.segments.div_ceil(SEGMENTS_PER_GROUP);
-        let threads = threads.clamp(1, groups.max(1)).min(nf);
+        team.shrink(groups.min(nf));
+        let members = team.members();
         let scratch_len = seg.fft.get_inplace_scratch_len();
-        self.work.resize_with(threads, Default::default);
-        for (buf, scratch, _) in &mut self.work {
-            buf.resize(n, Complex64::new(0.0, 0.0));
-            scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
+        if self.work.len() < members {
+            self.work.resize_with(members, Default::default);
+        }
+        for w in &mut self.work {
+            let w = w.get_mut().unwrap_or_else(PoisonError::into_inner);
+            w.buf.resize(n, Complex64::new(0.0, 0.0));
+            w.scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
         }
         if self.kept.len() < groups {
             self.kept.resize_with(groups, Default::default);
         }
         let zero = Complex64::new(0.0, 0.0);
+        {
+            let t = self.total.get_mut().unwrap_or_else(PoisonError::into_inner);
+            for v in [&mut t.0, &mut t.1] {
+                v.clear();
+                v.resize(nf, 0.0);
+            }
+            t.2.clear();
+            t.2.resize(nf, zero);
+            t.3 = true;
+        }
         let mut out = Bins {
             puu: vec![0.0; nf],
             pyy: vec![0.0; nf],
@@ -160,95 +223,92 @@ impl Pool {
             h2: vec![zero; nf],
             coh: vec![0.0; nf],
             low: vec![false; nf],
-            searched: vec![false; nf],
-            db: vec![0.0; nf],
             finite: true,
+            ..Default::default()
         };
         let shared = Shared {
-            queue: Mutex::new((0, groups)),
-            barrier: Barrier::new(threads),
-            total: RwLock::new((vec![0.0; nf], vec![0.0; nf], vec![zero; nf], true)),
-            pmax: Mutex::new(vec![0.0; threads]),
+            seg,
+            fin,
+            kept: &self.kept[..groups],
+            spare: &self.spare,
+            total: &self.total,
+            sched: Mutex::new(Sched {
+                front: 0,
+                back: groups,
+                open: Vec::with_capacity(members),
+            }),
+            pmax: Mutex::new(vec![0.0; members]),
+            points: Mutex::new(vec![Vec::new(); members]),
+            peaks: Mutex::new((Vec::new(), Vec::new())),
         };
-        let kept = &self.kept[..groups];
-        // Bin ranges: contiguous, in thread order.
-        let mut ranges = Vec::with_capacity(threads);
+        // Bin ranges: contiguous, in member order.
+        let mut ranges = Vec::with_capacity(members);
         let mut rest = BinsMut::of(&mut out);
-        for t in 1..threads {
-            let (head, tail) = rest.split(t * nf / threads);
-            ranges.push(head);
+        for t in 1..members {
+            let (head, tail) = rest.split(t * nf / members);
+            ranges.push(Mutex::new(Some(head)));
             rest = tail;
         }
-        ranges.push(rest);
-        let mut jobs = self.work.iter_mut().zip(ranges).enumerate();
-        let (_, (first_work, first_bins)) = jobs.next().expect("at least one thread");
-        std::thread::scope(|scope| {
-            for (t, (work, bins)) in jobs {
-                let shared = &shared;
-                scope.spawn(move || worker(t, seg, fin, kept, shared, work, bins));
-            }
-            worker(0, seg, fin, kept, &shared, first_work, first_bins);
+        ranges.push(Mutex::new(Some(rest)));
+        let work = &self.work[..members];
+        team.run(|t, barrier| {
+            let bins = lock(&ranges[t]).take().expect("one range per member");
+            member(t, members, &shared, &mut lock(&work[t]), bins, barrier);
         });
-        let front = shared.queue.lock().map_or(groups, |q| q.0);
+        drop(ranges);
+        let front = lock(&shared.sched).front;
         let total_finite = shared.total.read().is_ok_and(|t| t.3);
         out.finite = total_finite
-            && kept[front..]
+            && shared.kept[front..]
                 .iter()
                 .all(|k| k.read().is_ok_and(|k| k.finite));
+        (out.resonances, out.antiresonances) =
+            std::mem::take(&mut *lock(&shared.peaks));
         out
     }
 }
 
-/// Thread `t`: its share of the groups, then its range of bins.
-fn worker(
+/// Member `t` of `members`: its share of the segments, then its range of bins, then
+/// its part of the peak search.
+fn member(
     t: usize,
-    seg: &Segmenter<'_>,
-    fin: &Finish,
-    kept: &[RwLock<Acc>],
-    shared: &Shared,
-    (buf, scratch, acc): &mut (Vec<Complex64>, Vec<Complex64>, Acc),
+    members: usize,
+    sh: &Shared<'_>,
+    work: &mut Work,
     bins: BinsMut<'_>,
+    barrier: &Barrier,
 ) {
-    let take = |front: bool| {
-        let mut q = shared.queue.lock().unwrap_or_else(|e| e.into_inner());
-        (q.0 < q.1).then(|| {
-            if front {
-                q.0 += 1;
-                q.0 - 1
-            } else {
-                q.1 -= 1;
-                q.1
-            }
-        })
-    };
+    let Work { buf, scratch, acc } = work;
     if t == 0 {
-        let mut total = shared.total.write().unwrap_or_else(|e| e.into_inner());
+        let mut total = sh.total.write().unwrap_or_else(PoisonError::into_inner);
         let (puu, pyy, pyu, finite) = &mut *total;
-        while let Some(g) = take(true) {
-            seg.group(g, buf, scratch, acc);
+        while let Some(g) = take_group(sh, true) {
+            own_group(sh, g, buf, scratch, acc, barrier);
             add_group(acc, puu, pyy, pyu, 0);
             *finite &= acc.finite;
         }
     } else {
-        while let Some(g) = take(false) {
-            let mut k = kept[g].write().unwrap_or_else(|e| e.into_inner());
-            seg.group(g, buf, scratch, &mut k);
+        while let Some(g) = take_group(sh, false) {
+            let mut k = sh.kept[g].write().unwrap_or_else(PoisonError::into_inner);
+            own_group(sh, g, buf, scratch, &mut k, barrier);
         }
     }
-    shared.barrier.wait();
-    let front = shared.queue.lock().map_or(0, |q| q.0);
+    while steal(sh, buf, scratch) {}
+    barrier.wait();
+    let front = lock(&sh.sched).front;
     {
-        let total = shared.total.read().unwrap_or_else(|e| e.into_inner());
+        let total = sh.total.read().unwrap_or_else(PoisonError::into_inner);
         let (lo, hi) = (bins.lo, bins.lo + bins.puu.len());
         bins.puu.copy_from_slice(&total.0[lo..hi]);
         bins.pyy.copy_from_slice(&total.1[lo..hi]);
         bins.pyu.copy_from_slice(&total.2[lo..hi]);
     }
-    for k in &kept[front..] {
-        let k = k.read().unwrap_or_else(|e| e.into_inner());
+    for k in &sh.kept[front..] {
+        let k = k.read().unwrap_or_else(PoisonError::into_inner);
         add_group(&k, bins.puu, bins.pyy, bins.pyu, bins.lo);
     }
-    let n = seg.n;
+    let n = sh.seg.n;
+    let fin = sh.fin;
     let mut pmax = 0.0f64;
     for (i, ((puu, pyy), pyu)) in bins
         .puu
@@ -268,15 +328,181 @@ fn worker(
         *pyu *= fin.scale * one_sided;
         pmax = pmax.max(*puu);
     }
-    shared.pmax.lock().unwrap_or_else(|e| e.into_inner())[t] = pmax;
-    shared.barrier.wait();
-    let pmax = shared
-        .pmax
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .iter()
-        .fold(0.0f64, |a, &b| a.max(b));
-    ratios(bins, pmax, fin.coherence_threshold);
+    lock(&sh.pmax)[t] = pmax;
+    barrier.wait();
+    let pmax = lock(&sh.pmax).iter().fold(0.0f64, |a, &b| a.max(b));
+    let points = ratios(bins, pmax, fin.coherence_threshold);
+    lock(&sh.points)[t] = points;
+    barrier.wait();
+    // Resonances on member 0, anti-resonances on member 1 (or 0 when alone).
+    if t < 2 {
+        let all: Vec<Point> = lock(&sh.points).concat();
+        let f = |sign: f64| pick(&all, sign, fin.df_hz, fin.min_prominence_db);
+        if t == 0 {
+            let res = f(1.0);
+            let anti = (members == 1).then(|| f(-1.0));
+            let mut p = lock(&sh.peaks);
+            p.0 = res;
+            if let Some(anti) = anti {
+                p.1 = anti;
+            }
+        } else {
+            let anti = f(-1.0);
+            lock(&sh.peaks).1 = anti;
+        }
+    }
+}
+
+/// The next group from the front (member 0) or the back (the others), opened for
+/// stealing with its first segment taken by the caller.
+fn take_group(sh: &Shared<'_>, front: bool) -> Option<usize> {
+    let mut s = lock(&sh.sched);
+    if s.front == s.back {
+        return None;
+    }
+    let g = if front {
+        s.front += 1;
+        s.front - 1
+    } else {
+        s.back -= 1;
+        s.back
+    };
+    let first = g * SEGMENTS_PER_GROUP;
+    let last = (first + SEGMENTS_PER_GROUP).min(sh.seg.segments);
+    s.open.push(Open {
+        g,
+        lo: first + 1,
+        hi: last,
+        out: 0,
+        done: Vec::new(),
+    });
+    Some(g)
+}
+
+/// Group `g`'s sums into `acc`: its first segment and the next ones this thread takes,
+/// then (once they are done) the segments others took from its back, in order.
+fn own_group(
+    sh: &Shared<'_>,
+    g: usize,
+    buf: &mut [Complex64],
+    scratch: &mut [Complex64],
+    acc: &mut Acc,
+    barrier: &Barrier,
+) {
+    let seg = sh.seg;
+    acc.sized(seg.n);
+    // The first segment's bins are stored, the others' added: the same sums as adding
+    // to zeros (the group sums are added to sums that start at +0, so a -0 here could
+    // not show).
+    let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
+    let mut finite = true;
+    let mut s = g * SEGMENTS_PER_GROUP;
+    let mut first = true;
+    let stolen = loop {
+        let (z0, ok) = seg.segment(s, buf, scratch, &mut acc.pp, &mut acc.pc, first);
+        first = false;
+        p0u += z0.re * z0.re;
+        p0y += z0.im * z0.im;
+        p0c += z0.re * z0.im;
+        finite &= ok;
+        let mut sched = lock(&sh.sched);
+        let i = sched
+            .open
+            .iter()
+            .position(|o| o.g == g)
+            .expect("the group is open");
+        let o = &mut sched.open[i];
+        if o.lo < o.hi {
+            s = o.lo;
+            o.lo += 1;
+            continue;
+        }
+        if o.out == 0 {
+            break sched.open.swap_remove(i).done;
+        }
+        // Others are still on segments of this group: wait for them.
+        drop(sched);
+        let mut spins = 0u32;
+        let done = loop {
+            let mut sched = lock(&sh.sched);
+            let i = sched
+                .open
+                .iter()
+                .position(|o| o.g == g)
+                .expect("the group is open");
+            if sched.open[i].out == 0 {
+                break sched.open.swap_remove(i).done;
+            }
+            drop(sched);
+            barrier.check();
+            spins += 1;
+            if spins < 1 << 10 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        };
+        break done;
+    };
+    let mut stolen = stolen;
+    stolen.sort_unstable_by_key(|st| st.seg);
+    for st in &stolen {
+        p0u += st.z0.re * st.z0.re;
+        p0y += st.z0.im * st.z0.im;
+        p0c += st.z0.re * st.z0.im;
+        finite &= st.finite;
+        add_segment(acc, st);
+    }
+    lock(sh.spare).extend(stolen);
+    acc.p0 = [p0u, p0y, p0c];
+    acc.finite = finite;
+}
+
+/// Take one segment from the back of the open group with the most left, do it and
+/// hand it to the group's owner; false when there is none.
+fn steal(sh: &Shared<'_>, buf: &mut [Complex64], scratch: &mut [Complex64]) -> bool {
+    let s = {
+        let mut sched = lock(&sh.sched);
+        let Some(o) = sched
+            .open
+            .iter_mut()
+            .filter(|o| o.lo < o.hi)
+            .max_by_key(|o| o.hi - o.lo)
+        else {
+            return false;
+        };
+        o.hi -= 1;
+        o.out += 1;
+        o.hi
+    };
+    let mut st = lock(sh.spare).pop().unwrap_or_default();
+    let nf = sh.seg.n / 2 + 1;
+    st.pp.resize(2 * nf, 0.0);
+    st.pc.resize(nf, Complex64::new(0.0, 0.0));
+    st.seg = s;
+    (st.z0, st.finite) = sh.seg.segment(s, buf, scratch, &mut st.pp, &mut st.pc, true);
+    let g = s / SEGMENTS_PER_GROUP;
+    let mut sched = lock(&sh.sched);
+    let o = sched
+        .open
+        .iter_mut()
+        .find(|o| o.g == g)
+        .expect("a group stays open while a segment of it is out");
+    o.out -= 1;
+    o.done.push(st);
+    true
+}
+
+/// Add one stolen segment's bins (`k = 1 ..= n/2`) to a group's sums: the same
+/// additions as pairing that segment into the sums directly.
+fn add_segment(acc: &mut Acc, st: &Stolen) {
+    let nf = st.pc.len();
+    for (a, b) in acc.pp[2..2 * nf].iter_mut().zip(&st.pp[2..2 * nf]) {
+        *a += b;
+    }
+    for (a, b) in acc.pc[1..nf].iter_mut().zip(&st.pc[1..nf]) {
+        *a += b;
+    }
 }
 
 /// Add one group's sums (bins `lo ..`) to the densities `puu`, `pyy`, `pyu`.
@@ -300,8 +526,11 @@ fn nonzero(z: Complex64) -> bool {
     z.re.is_infinite() || z.im.is_infinite() || (!z.is_nan() && (z.re != 0.0 || z.im != 0.0))
 }
 
-/// H1, H2, coherence, the low-coherence marks and |H1| in dB on one range of bins.
-fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) {
+/// H1, H2, coherence and the low-coherence marks on one range of bins; returns the
+/// points of the peak search there (bins past 0 where the input has power within
+/// 30 dB of its peak and `|H1| > 0`: outside a chirp's band H1 is noise over noise).
+fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> Vec<Point> {
+    let mut points = Vec::new();
     for i in 0..b.puu.len() {
         let (puu, pyy, pyu) = (b.puu[i], b.pyy[i], b.pyu[i]);
         if puu > 1e-14 * pmax && pyy > 0.0 {
@@ -317,12 +546,17 @@ fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) {
         } else {
             b.low[i] = true;
         }
-        // Extrema only where the input has power (within 30 dB of its peak): outside a
-        // chirp's band H1 is noise over noise.
         if b.lo + i > 0 && puu >= 1e-3 * pmax {
             let m = b.h1[i].norm();
-            b.searched[i] = m > 0.0;
-            b.db[i] = 20.0 * m.log10();
+            if m > 0.0 {
+                points.push(Point {
+                    bin: b.lo + i,
+                    db: 20.0 * m.log10(),
+                    coherence: b.coh[i],
+                    low: b.low[i],
+                });
+            }
         }
     }
+    points
 }

@@ -43,87 +43,79 @@ pub(super) struct Segmenter<'a> {
 }
 
 impl Segmenter<'_> {
-    /// The sums of `|U_k|^2`, `|Y_k|^2` and `conj(U_k) Y_k` over the segments of group
-    /// `g`, written into `acc` (the windowing and pairing loops compiled for AVX2 + FMA
-    /// when the CPU has them; rustfft picks its own kernels at run time).
-    pub(super) fn group(
+    /// Segment `s` detrended, windowed and transformed (in `buf`); its paired bins
+    /// stored in (`first`) or added to `pp`, `pc` (see [`pair_bins`]). Returns `Z_0`
+    /// and whether its trend was finite. The windowing and pairing loops are compiled
+    /// for AVX2 + FMA when the CPU has them; rustfft picks its own kernels at run time.
+    pub(super) fn segment(
         &self,
-        g: usize,
+        s: usize,
         buf: &mut [Complex64],
         scratch: &mut [Complex64],
-        acc: &mut Acc,
-    ) {
-        acc.sized(self.n);
+        pp: &mut [f64],
+        pc: &mut [Complex64],
+        first: bool,
+    ) -> (Complex64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
             #[target_feature(enable = "avx2,fma")]
-            unsafe fn group_avx2(
+            unsafe fn segment_avx2(
                 seg: &Segmenter<'_>,
-                g: usize,
+                s: usize,
                 buf: &mut [Complex64],
                 scratch: &mut [Complex64],
-                acc: &mut Acc,
-            ) {
-                seg.group_generic(g, buf, scratch, acc)
+                pp: &mut [f64],
+                pc: &mut [Complex64],
+                first: bool,
+            ) -> (Complex64, bool) {
+                seg.segment_generic(s, buf, scratch, pp, pc, first)
             }
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-                // SAFETY: the CPU supports the features enabled on `group_avx2`.
-                return unsafe { group_avx2(self, g, buf, scratch, acc) };
+                // SAFETY: the CPU supports the features enabled on `segment_avx2`.
+                return unsafe { segment_avx2(self, s, buf, scratch, pp, pc, first) };
             }
         }
-        self.group_generic(g, buf, scratch, acc)
+        self.segment_generic(s, buf, scratch, pp, pc, first)
     }
 
     #[inline(always)]
-    fn group_generic(
+    fn segment_generic(
         &self,
-        g: usize,
+        s: usize,
         buf: &mut [Complex64],
         scratch: &mut [Complex64],
-        acc: &mut Acc,
-    ) {
+        pp: &mut [f64],
+        pc: &mut [Complex64],
+        first: bool,
+    ) -> (Complex64, bool) {
         let n = self.n;
-        // The first segment of the group stores its bins, the others add theirs: the
-        // same sums as adding to zeros (the group sums are added to sums that start at
-        // +0, so a -0 here could not show).
-        let (mut p0u, mut p0y, mut p0c) = (0.0, 0.0, 0.0);
-        let mut finite = true;
-        let first = g * SEGMENTS_PER_GROUP;
-        let last = (first + SEGMENTS_PER_GROUP).min(self.segments);
-        for s in first..last {
-            let us = &self.u[s * self.step..s * self.step + n];
-            let ys = &self.y[s * self.step..s * self.step + n];
-            let (mu, su) = trend(us, self.detrend);
-            let (my, sy) = trend(ys, self.detrend);
-            finite &= (mu + su + my + sy).is_finite();
-            if su == 0.0 && sy == 0.0 {
-                for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
-                    *b = Complex64::new((uk - mu) * w, (yk - my) * w);
-                }
-            } else {
-                let c = (n as f64 - 1.0) / 2.0;
-                for (k, (((b, &uk), &yk), &w)) in
-                    buf.iter_mut().zip(us).zip(ys).zip(self.window).enumerate()
-                {
-                    let t = k as f64 - c;
-                    *b = Complex64::new((uk - mu - su * t) * w, (yk - my - sy * t) * w);
-                }
+        let us = &self.u[s * self.step..s * self.step + n];
+        let ys = &self.y[s * self.step..s * self.step + n];
+        let (mu, su) = trend(us, self.detrend);
+        let (my, sy) = trend(ys, self.detrend);
+        let finite = (mu + su + my + sy).is_finite();
+        if su == 0.0 && sy == 0.0 {
+            for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
+                *b = Complex64::new((uk - mu) * w, (yk - my) * w);
             }
-            self.fft.process_with_scratch(buf, scratch);
-            let z0 = buf[0];
-            p0u += z0.re * z0.re;
-            p0y += z0.im * z0.im;
-            p0c += z0.re * z0.im;
-            // The samples the next segment adds, fetched while this one is paired.
-            let next = (s + 1 < last).then(|| {
-                let from = (s * self.step + n).min(self.u.len());
-                let to = ((s + 1) * self.step + n).min(self.u.len());
-                (&self.u[from..to], &self.y[from..to])
-            });
-            pair_bins(buf, &mut acc.pp, &mut acc.pc, s == first, next);
+        } else {
+            let c = (n as f64 - 1.0) / 2.0;
+            for (k, (((b, &uk), &yk), &w)) in
+                buf.iter_mut().zip(us).zip(ys).zip(self.window).enumerate()
+            {
+                let t = k as f64 - c;
+                *b = Complex64::new((uk - mu - su * t) * w, (yk - my - sy * t) * w);
+            }
         }
-        acc.p0 = [p0u, p0y, p0c];
-        acc.finite = finite;
+        self.fft.process_with_scratch(buf, scratch);
+        // The samples the next segment adds, fetched while this one is paired.
+        let next = (s + 1 < self.segments).then(|| {
+            let from = (s * self.step + n).min(self.u.len());
+            let to = ((s + 1) * self.step + n).min(self.u.len());
+            (&self.u[from..to], &self.y[from..to])
+        });
+        pair_bins(buf, pp, pc, first, next);
+        (buf[0], finite)
     }
 }
 

@@ -165,10 +165,17 @@ fn spectra_do_not_depend_on_the_thread_count() {
             .collect()
     };
     let mut w = Welch::new(opts);
-    let one = w.estimate_on(&u, &y, 1e3, 1).unwrap();
+    let one = w
+        .estimate_on(&u, &y, 1e3, |_| crate::par::Team::alone())
+        .unwrap();
     assert_eq!(one.segments, nseg);
+    // Scoped teams of any size, and the pool's own.
+    let pool = w.estimate_on(&u, &y, 1e3, crate::par::team).unwrap();
+    assert_eq!(bits(&pool), bits(&one), "the pool's team");
     for threads in [2, 3, 4, 7, 64] {
-        let s = w.estimate_on(&u, &y, 1e3, threads).unwrap();
+        let s = w
+            .estimate_on(&u, &y, 1e3, |_| crate::par::Team::scoped(threads))
+            .unwrap();
         assert_eq!(bits(&s), bits(&one), "{threads} threads");
         assert_eq!(s.low_coherence, one.low_coherence);
     }
