@@ -245,7 +245,7 @@ pub(crate) struct Barrier {
 }
 
 impl Barrier {
-    fn new(members: usize) -> Barrier {
+    pub(crate) fn new(members: usize) -> Barrier {
         Barrier {
             members,
             arrived: AtomicUsize::new(0),

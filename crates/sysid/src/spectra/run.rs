@@ -560,3 +560,74 @@ fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> Vec<Point> {
     }
     points
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signals::white_noise;
+    use crate::spectra::{Detrend, Window};
+
+    /// Group 0's sums with its last `stolen` segments taken by a thief first (on this
+    /// thread, so the order is fixed): the same bits as with none stolen.
+    #[test]
+    fn stolen_segments_give_the_same_group_sums() {
+        let n = 128;
+        let len = n / 2 * 12;
+        let u = white_noise(len, 1.0, 31);
+        let y: Vec<f64> = white_noise(len, 0.5, 32).iter().map(|e| e + 3.0).collect();
+        let fft = rustfft::FftPlanner::new().plan_fft_forward(n);
+        let window = Window::Hann.coefficients(n);
+        let seg = Segmenter {
+            fft: &*fft,
+            window: &window,
+            detrend: Detrend::Linear,
+            n,
+            step: n / 2,
+            segments: 11,
+            u: &u,
+            y: &y,
+        };
+        let fin = Finish {
+            scale: 1.0,
+            coherence_threshold: 0.6,
+            df_hz: 1.0,
+            min_prominence_db: 6.0,
+        };
+        let sums = |stolen: usize| {
+            let (kept, spare, total) = (Vec::new(), Mutex::new(Vec::new()), RwLock::default());
+            let sh = Shared {
+                seg: &seg,
+                fin: &fin,
+                kept: &kept,
+                spare: &spare,
+                total: &total,
+                sched: Mutex::new(Sched {
+                    front: 0,
+                    back: 2,
+                    open: Vec::new(),
+                }),
+                pmax: Mutex::new(Vec::new()),
+                points: Mutex::new(Vec::new()),
+                peaks: Mutex::new((Vec::new(), Vec::new())),
+            };
+            let mut buf = vec![Complex64::new(0.0, 0.0); n];
+            let mut scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+            assert_eq!(take_group(&sh, true), Some(0));
+            for _ in 0..stolen {
+                assert!(steal(&sh, &mut buf, &mut scratch));
+            }
+            let mut acc = Acc::default();
+            own_group(&sh, 0, &mut buf, &mut scratch, &mut acc, &Barrier::new(1));
+            assert!(lock(&sh.sched).open.is_empty());
+            assert_eq!(lock(&spare).len(), stolen);
+            let mut bits: Vec<u64> = acc.p0.iter().chain(&acc.pp[2..]).map(|v| v.to_bits()).collect();
+            bits.extend(acc.pc[1..].iter().flat_map(|z| [z.re.to_bits(), z.im.to_bits()]));
+            (bits, acc.finite)
+        };
+        let none = sums(0);
+        assert!(none.1);
+        for stolen in 1..SEGMENTS_PER_GROUP {
+            assert!(sums(stolen) == none, "{stolen} stolen");
+        }
+    }
+}
