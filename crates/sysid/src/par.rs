@@ -3,15 +3,18 @@
 //!
 //! [`team`] hands out the helpers (at most one team at a time: a second caller, or a
 //! job that asks for a team from inside one, gets a team of one and runs inline, so
-//! there is no waiting and no deadlock); [`Team::run`] calls `f(t, barrier)` for every
-//! member `t` at once (member 0 is the calling thread) and returns when every member is
-//! done, also when one of them panicked (the panic is then resumed on the caller).
-//! A stage whose result must not depend on the thread count orders its additions so
-//! that it does not (spectra/run.rs).
+//! there is no waiting and no deadlock) and wakes them: they spin for a while, so the
+//! caller's own set-up hides their wake-up and its job starts on every core at once,
+//! and after a job they spin a while before they park again, so that the next call
+//! of a loop needs no wake-up. [`Team::run`] calls `f(t,
+//! barrier)` for every member `t` at once (member 0 is the calling thread) and returns
+//! when every member is done, also when one of them panicked (the panic is then
+//! resumed on the caller). A stage whose result must not depend on the thread count
+//! orders its additions so that it does not (spectra/run.rs).
 
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex, MutexGuard, OnceLock, PoisonError, TryLockError};
 
 /// A job as the helpers see it: its lifetime erased (see [`Team::run`]).
@@ -25,15 +28,19 @@ struct JobPtr(*const Job);
 // alive until every helper that received the pointer has finished with it.
 unsafe impl Send for JobPtr {}
 
-/// What the caller and the helpers share.
+/// What the caller and the helpers share (changed under the lock only).
 struct State {
     /// Incremented per job: a helper runs each epoch's job once.
     epoch: u64,
+    /// Incremented each time a team is handed out (helpers wake and spin).
+    called: u64,
     job: Option<JobPtr>,
     /// Members of the current job (the caller is member 0).
     members: usize,
-    /// Helpers still inside the current job.
-    running: usize,
+    /// Helpers waiting on `wake`.
+    parked: usize,
+    /// The caller waits on `done`.
+    waiting: bool,
     /// The first panic of a helper in the current job.
     panic: Option<Box<dyn Any + Send>>,
 }
@@ -44,7 +51,15 @@ struct Pool {
     state: Mutex<State>,
     wake: Condvar,
     done: Condvar,
+    /// `State::epoch` and `State::called`, for spinning without the lock.
+    epoch: AtomicU64,
+    called: AtomicU64,
+    /// Helpers still inside the current job (changed under the lock).
+    running: AtomicUsize,
 }
+
+/// Spins (a `pause` is about 50 ns here) before a waiting helper parks: about 0.2 ms.
+const SPINS: u32 = 1 << 12;
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     // Nothing runs user code while holding these locks, so a poisoned one is intact.
@@ -59,13 +74,18 @@ fn pool() -> &'static Pool {
         busy: Mutex::new(()),
         state: Mutex::new(State {
             epoch: 0,
+            called: 0,
             job: None,
             members: 0,
-            running: 0,
+            parked: 0,
+            waiting: false,
             panic: None,
         }),
         wake: Condvar::new(),
         done: Condvar::new(),
+        epoch: AtomicU64::new(0),
+        called: AtomicU64::new(0),
+        running: AtomicUsize::new(0),
     });
     STARTED.get_or_init(|| start_helpers(p));
     p
@@ -87,14 +107,36 @@ fn start_helpers(p: &'static Pool) {
     }
 }
 
-/// Helper `i` (member `i` of every team that has more than `i` members).
+/// Helper `i` (member `i` of every team that has more than `i` members). It spins
+/// (about [`SPINS`]) after each job and each wake-up before it parks again, so that a
+/// job that follows soon (the next call of a loop) needs no wake-up: a futex wake
+/// costs the caller about 30 us on the 2-core VM.
 fn helper(p: &Pool, i: usize) {
-    let mut seen = 0u64;
+    let (mut seen, mut called) = (0u64, 0u64);
     loop {
+        let mut spins = 0;
+        while p.epoch.load(Ordering::Acquire) == seen && spins < SPINS {
+            let c = p.called.load(Ordering::Acquire);
+            if c != called {
+                // A team was handed out: wait for its job afresh.
+                called = c;
+                spins = 0;
+            }
+            spins += 1;
+            std::hint::spin_loop();
+        }
         let job = {
             let mut s = lock(&p.state);
-            while s.epoch == seen {
-                s = p.wake.wait(s).unwrap_or_else(PoisonError::into_inner);
+            if s.epoch == seen {
+                while s.epoch == seen && s.called == called {
+                    s.parked += 1;
+                    s = p.wake.wait(s).unwrap_or_else(PoisonError::into_inner);
+                    s.parked -= 1;
+                }
+                called = s.called;
+                if s.epoch == seen {
+                    continue;
+                }
             }
             seen = s.epoch;
             if i < s.members { s.job } else { None }
@@ -104,13 +146,14 @@ fn helper(p: &Pool, i: usize) {
         // helper, and does not return (nor unwind) before `running` is back to zero,
         // which happens below, after the last use of `f`.
         let r = catch_unwind(AssertUnwindSafe(|| unsafe { (*f)(i) }));
-        let mut s = lock(&p.state);
-        if let Err(e) = r {
-            s.panic.get_or_insert(e);
-        }
-        s.running -= 1;
-        if s.running == 0 {
-            s.job = None;
+        let waiting = {
+            let mut s = lock(&p.state);
+            if let Err(e) = r {
+                s.panic.get_or_insert(e);
+            }
+            p.running.fetch_sub(1, Ordering::AcqRel) == 1 && s.waiting
+        };
+        if waiting {
             p.done.notify_all();
         }
     }
@@ -119,31 +162,47 @@ fn helper(p: &Pool, i: usize) {
 /// The threads of one call: the caller and (if the pool was free) the helpers.
 pub(crate) struct Team {
     members: usize,
-    _busy: Option<MutexGuard<'static, ()>>,
+    /// The pool's, when it has helpers in the team.
+    pool: Option<(&'static Pool, MutexGuard<'static, ()>)>,
     /// Tests: members on threads spawned per run (any count, pool or not).
     #[cfg(test)]
     scoped: bool,
 }
 
-/// A team of at most `max` threads (at least one: the caller).
+/// A team of at most `max` threads (at least one: the caller); its helpers are woken
+/// now, so ask for the team before the set-up its job needs.
 pub(crate) fn team(max: usize) -> Team {
     if max <= 1 {
         return Team::alone();
     }
     let p = pool();
     let helpers = HELPERS.load(Ordering::Acquire);
-    match p.busy.try_lock() {
-        Ok(g) => Team::of(max.min(helpers + 1), Some(g)),
-        Err(TryLockError::Poisoned(e)) => Team::of(max.min(helpers + 1), Some(e.into_inner())),
-        Err(TryLockError::WouldBlock) => Team::alone(),
+    if helpers == 0 {
+        return Team::alone();
     }
+    let busy = match p.busy.try_lock() {
+        Ok(g) => g,
+        Err(TryLockError::Poisoned(e)) => e.into_inner(),
+        Err(TryLockError::WouldBlock) => return Team::alone(),
+    };
+    let parked = {
+        let mut s = lock(&p.state);
+        s.called += 1;
+        p.called.store(s.called, Ordering::Release);
+        s.parked > 0
+    };
+    // (Notified after the unlock, so that a woken helper does not block on the lock.)
+    if parked {
+        p.wake.notify_all();
+    }
+    Team::of(max.min(helpers + 1), Some((p, busy)))
 }
 
 impl Team {
-    fn of(members: usize, busy: Option<MutexGuard<'static, ()>>) -> Team {
+    fn of(members: usize, pool: Option<(&'static Pool, MutexGuard<'static, ()>)>) -> Team {
         Team {
             members: members.max(1),
-            _busy: busy,
+            pool,
             #[cfg(test)]
             scoped: false,
         }
@@ -186,11 +245,8 @@ impl Team {
                 resume_unwind(e);
             }
         };
-        if self.members == 1 {
-            return call(0);
-        }
         #[cfg(test)]
-        if self.scoped {
+        if self.scoped && self.members > 1 {
             return std::thread::scope(|scope| {
                 for t in 1..self.members {
                     let call = &call;
@@ -199,7 +255,9 @@ impl Team {
                 call(0);
             });
         }
-        let p = pool();
+        let Some(p) = self.pool.as_ref().map(|(p, _busy)| *p).filter(|_| self.members > 1) else {
+            return call(0);
+        };
         let job: &(dyn Fn(usize) + Sync + '_) = &call;
         // SAFETY: only the lifetime is erased (same fat pointer). The helpers use the
         // pointer between receiving it and decrementing `running`; this function does
@@ -209,21 +267,33 @@ impl Team {
         let job: *const Job = unsafe {
             std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const Job>(job)
         };
-        {
+        let parked = {
             let mut s = lock(&p.state);
             s.epoch += 1;
             s.job = Some(JobPtr(job));
             s.members = self.members;
-            s.running = self.members - 1;
             s.panic = None;
+            p.running.store(self.members - 1, Ordering::Release);
+            p.epoch.store(s.epoch, Ordering::Release);
+            s.parked > 0
+        };
+        if parked {
+            p.wake.notify_all();
         }
-        p.wake.notify_all();
         let mine = catch_unwind(AssertUnwindSafe(|| call(0)));
+        let mut spins = 0;
+        while p.running.load(Ordering::Acquire) > 0 && spins < SPINS {
+            spins += 1;
+            std::hint::spin_loop();
+        }
         let theirs = {
             let mut s = lock(&p.state);
-            while s.running > 0 {
+            while p.running.load(Ordering::Acquire) > 0 {
+                s.waiting = true;
                 s = p.done.wait(s).unwrap_or_else(PoisonError::into_inner);
             }
+            s.waiting = false;
+            s.job = None;
             s.panic.take()
         };
         if let Err(e) = mine {

@@ -236,8 +236,7 @@ impl Welch {
         self.estimate_on(u, y, fs_hz, crate::par::team)
     }
 
-    /// [`Welch::estimate_slices`] on the team `team(max)` gives (asked for once the
-    /// input is checked).
+    /// [`Welch::estimate_slices`] on the team `team(max)` gives.
     fn estimate_on(
         &mut self,
         u: &[f64],
@@ -247,6 +246,8 @@ impl Welch {
     ) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
+        // The helpers wake while the input is checked and the work laid out.
+        let team = team(usize::MAX);
         // With detrending, every segment's mean is computed anyway: a non-finite sample
         // makes it non-finite, so the finiteness check rides on that pass (below) and
         // only the samples after the last segment are checked here.
@@ -284,7 +285,7 @@ impl Welch {
             df_hz: df,
             min_prominence_db: o.min_prominence_db,
         };
-        let bins = self.pool.run(&seg, &fin, team(usize::MAX));
+        let bins = self.pool.run(&seg, &fin, team);
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely

@@ -15,7 +15,7 @@
 //! H2, coherence and the points for the peak search, which two members then share
 //! (resonances, anti-resonances).
 
-use std::sync::{Mutex, PoisonError, RwLock};
+use std::sync::{Mutex, OnceLock, PoisonError, RwLock};
 
 use num_complex::Complex64;
 
@@ -172,15 +172,28 @@ struct Shared<'a> {
     spare: &'a Mutex<Vec<Stolen>>,
     total: &'a RwLock<Total>,
     sched: Mutex<Sched>,
-    /// Per member: the largest input density in its bins.
-    pmax: Mutex<Vec<f64>>,
-    /// Per member: the peak-search points of its bins.
-    points: Mutex<Vec<Vec<Point>>>,
+    // Per member, set before a barrier and read after it (no lock to wait on):
+    /// the largest input density in its bins;
+    pmax: Vec<OnceLock<f64>>,
+    /// the peak-search points of its bins (their `db` not yet set) and H1 there;
+    points: Vec<OnceLock<(Vec<Point>, Vec<Complex64>)>>,
+    /// `20 log10 |H1|` of its share of all the points.
+    db: Vec<OnceLock<Vec<f64>>>,
     peaks: Mutex<(Vec<Peak>, Vec<Peak>)>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// Member `t`'s slot, set once per call.
+fn set<T>(slot: &OnceLock<T>, v: T) {
+    assert!(slot.set(v).is_ok(), "a member's slot is set once");
+}
+
+/// A slot every member set before the last barrier.
+fn get<T>(slot: &OnceLock<T>) -> &T {
+    slot.get().expect("set before the barrier")
 }
 
 impl Pool {
@@ -237,8 +250,9 @@ impl Pool {
                 back: groups,
                 open: Vec::with_capacity(members),
             }),
-            pmax: Mutex::new(vec![0.0; members]),
-            points: Mutex::new(vec![Vec::new(); members]),
+            pmax: (0..members).map(|_| OnceLock::new()).collect(),
+            points: (0..members).map(|_| OnceLock::new()).collect(),
+            db: (0..members).map(|_| OnceLock::new()).collect(),
             peaks: Mutex::new((Vec::new(), Vec::new())),
         };
         // Bin ranges: contiguous, in member order.
@@ -328,15 +342,25 @@ fn member(
         *pyu *= fin.scale * one_sided;
         pmax = pmax.max(*puu);
     }
-    lock(&sh.pmax)[t] = pmax;
+    set(&sh.pmax[t], pmax);
     barrier.wait();
-    let pmax = lock(&sh.pmax).iter().fold(0.0f64, |a, &b| a.max(b));
-    let points = ratios(bins, pmax, fin.coherence_threshold);
-    lock(&sh.points)[t] = points;
+    let pmax = sh.pmax.iter().map(get).fold(0.0f64, |a, &b| a.max(b));
+    set(&sh.points[t], ratios(bins, pmax, fin.coherence_threshold));
+    barrier.wait();
+    // |H1| in dB at the points, shared out evenly (the points crowd into the excited
+    // band, often in one member's bins).
+    let points: Vec<&(Vec<Point>, Vec<Complex64>)> = sh.points.iter().map(get).collect();
+    let len: usize = points.iter().map(|p| p.1.len()).sum();
+    let (from, to) = (t * len / members, (t + 1) * len / members);
+    let h1 = points.iter().flat_map(|p| &p.1).skip(from).take(to - from);
+    set(&sh.db[t], h1.map(|h| 20.0 * h.norm().log10()).collect());
     barrier.wait();
     // Resonances on member 0, anti-resonances on member 1 (or 0 when alone).
     if t < 2 {
-        let all: Vec<Point> = lock(&sh.points).concat();
+        let mut all: Vec<Point> = points.iter().flat_map(|p| p.0.iter().copied()).collect();
+        for (p, &db) in all.iter_mut().zip(sh.db.iter().flat_map(get)) {
+            p.db = db;
+        }
         let f = |sign: f64| pick(&all, sign, fin.df_hz, fin.min_prominence_db);
         if t == 0 {
             let res = f(1.0);
@@ -528,9 +552,10 @@ fn nonzero(z: Complex64) -> bool {
 
 /// H1, H2, coherence and the low-coherence marks on one range of bins; returns the
 /// points of the peak search there (bins past 0 where the input has power within
-/// 30 dB of its peak and `|H1| > 0`: outside a chirp's band H1 is noise over noise).
-fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> Vec<Point> {
-    let mut points = Vec::new();
+/// 30 dB of its peak and `|H1| > 0`: outside a chirp's band H1 is noise over noise),
+/// their `db` left for later, and H1 at them.
+fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> (Vec<Point>, Vec<Complex64>) {
+    let (mut points, mut h1) = (Vec::new(), Vec::new());
     for i in 0..b.puu.len() {
         let (puu, pyy, pyu) = (b.puu[i], b.pyy[i], b.pyu[i]);
         if puu > 1e-14 * pmax && pyy > 0.0 {
@@ -546,19 +571,17 @@ fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> Vec<Point> {
         } else {
             b.low[i] = true;
         }
-        if b.lo + i > 0 && puu >= 1e-3 * pmax {
-            let m = b.h1[i].norm();
-            if m > 0.0 {
-                points.push(Point {
-                    bin: b.lo + i,
-                    db: 20.0 * m.log10(),
-                    coherence: b.coh[i],
-                    low: b.low[i],
-                });
-            }
+        if b.lo + i > 0 && puu >= 1e-3 * pmax && nonzero(b.h1[i]) {
+            points.push(Point {
+                bin: b.lo + i,
+                db: 0.0,
+                coherence: b.coh[i],
+                low: b.low[i],
+            });
+            h1.push(b.h1[i]);
         }
     }
-    points
+    (points, h1)
 }
 
 #[cfg(test)]
@@ -606,8 +629,9 @@ mod tests {
                     back: 2,
                     open: Vec::new(),
                 }),
-                pmax: Mutex::new(Vec::new()),
-                points: Mutex::new(Vec::new()),
+                pmax: Vec::new(),
+                points: Vec::new(),
+                db: Vec::new(),
                 peaks: Mutex::new((Vec::new(), Vec::new())),
             };
             let mut buf = vec![Complex64::new(0.0, 0.0); n];
