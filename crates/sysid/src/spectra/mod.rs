@@ -340,16 +340,31 @@ pub fn welch(data: &IoData, opts: &WelchOptions) -> Result<Spectra> {
     Welch::new(opts.clone()).estimate(data)
 }
 
+/// Partial sums of [`fast_sum`].
+const LANES: usize = 16;
+
 /// Sum with sixteen independent partial sums (a serial sum is latency bound).
 fn fast_sum(x: &[f64]) -> f64 {
-    let mut s = [0.0f64; 16];
-    let c = x.chunks_exact(16);
+    let mut s = [0.0f64; LANES];
+    let c = x.chunks_exact(LANES);
     let r = c.remainder();
-    for v in c {
-        for l in 0..16 {
+    lane_sums(&mut s, &x[..x.len() - r.len()]);
+    lanes_total(&s, r)
+}
+
+/// Add the whole lanes of `x` (its length a multiple of [`LANES`]) to the partial sums.
+#[inline(always)]
+fn lane_sums(s: &mut [f64; LANES], x: &[f64]) {
+    for v in x.chunks_exact(LANES) {
+        for l in 0..LANES {
             s[l] += v[l];
         }
     }
+}
+
+/// The partial sums added up, then the rest `r` (as [`fast_sum`] ends).
+#[inline(always)]
+fn lanes_total(s: &[f64; LANES], r: &[f64]) -> f64 {
     s.iter().sum::<f64>() + r.iter().sum::<f64>()
 }
 

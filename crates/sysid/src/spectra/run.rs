@@ -21,7 +21,7 @@ use num_complex::Complex64;
 
 use super::Peak;
 use super::peaks::{Point, pick};
-use super::segments::{Acc, SEGMENTS_PER_GROUP, Segmenter};
+use super::segments::{Acc, Carry, SEGMENTS_PER_GROUP, Segmenter};
 use crate::par::{Barrier, Team};
 
 /// One member's buffers: the segment, the FFT scratch, its group's sums (member 0).
@@ -30,6 +30,8 @@ struct Work {
     buf: Vec<Complex64>,
     scratch: Vec<Complex64>,
     acc: Acc,
+    /// The next segment's mean-detrend sums so far.
+    carry: Option<Carry>,
 }
 
 /// One segment done by a member other than its group's owner.
@@ -292,19 +294,25 @@ fn member(
     bins: BinsMut<'_>,
     barrier: &Barrier,
 ) {
-    let Work { buf, scratch, acc } = work;
+    let Work {
+        buf,
+        scratch,
+        acc,
+        carry,
+    } = work;
+    *carry = None;
     if t == 0 {
         let mut total = sh.total.write().unwrap_or_else(PoisonError::into_inner);
         let (puu, pyy, pyu, finite) = &mut *total;
         while let Some(g) = take_group(sh, true) {
-            own_group(sh, g, buf, scratch, acc, barrier);
+            own_group(sh, g, buf, scratch, acc, carry, barrier);
             add_group(acc, puu, pyy, pyu, 0);
             *finite &= acc.finite;
         }
     } else {
         while let Some(g) = take_group(sh, false) {
             let mut k = sh.kept[g].write().unwrap_or_else(PoisonError::into_inner);
-            own_group(sh, g, buf, scratch, &mut k, barrier);
+            own_group(sh, g, buf, scratch, &mut k, carry, barrier);
         }
     }
     while steal(sh, buf, scratch) {}
@@ -411,6 +419,7 @@ fn own_group(
     buf: &mut [Complex64],
     scratch: &mut [Complex64],
     acc: &mut Acc,
+    carry: &mut Option<Carry>,
     barrier: &Barrier,
 ) {
     let seg = sh.seg;
@@ -423,7 +432,7 @@ fn own_group(
     let mut s = g * SEGMENTS_PER_GROUP;
     let mut first = true;
     let stolen = loop {
-        let (z0, ok) = seg.segment(s, buf, scratch, &mut acc.pp, &mut acc.pc, first);
+        let (z0, ok) = seg.segment(s, buf, scratch, &mut acc.pp, &mut acc.pc, first, carry);
         first = false;
         p0u += z0.re * z0.re;
         p0y += z0.im * z0.im;
@@ -504,7 +513,7 @@ fn steal(sh: &Shared<'_>, buf: &mut [Complex64], scratch: &mut [Complex64]) -> b
     st.pp.resize(2 * nf, 0.0);
     st.pc.resize(nf, Complex64::new(0.0, 0.0));
     st.seg = s;
-    (st.z0, st.finite) = sh.seg.segment(s, buf, scratch, &mut st.pp, &mut st.pc, true);
+    (st.z0, st.finite) = sh.seg.segment(s, buf, scratch, &mut st.pp, &mut st.pc, true, &mut None);
     let g = s / SEGMENTS_PER_GROUP;
     let mut sched = lock(&sh.sched);
     let o = sched
@@ -641,7 +650,7 @@ mod tests {
                 assert!(steal(&sh, &mut buf, &mut scratch));
             }
             let mut acc = Acc::default();
-            own_group(&sh, 0, &mut buf, &mut scratch, &mut acc, &Barrier::new(1));
+            own_group(&sh, 0, &mut buf, &mut scratch, &mut acc, &mut None, &Barrier::new(1));
             assert!(lock(&sh.sched).open.is_empty());
             assert_eq!(lock(&spare).len(), stolen);
             let mut bits: Vec<u64> = acc.p0.iter().chain(&acc.pp[2..]).map(|v| v.to_bits()).collect();

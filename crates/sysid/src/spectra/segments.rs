@@ -3,7 +3,7 @@
 
 use num_complex::Complex64;
 
-use super::{Detrend, trend};
+use super::{Detrend, LANES, lane_sums, lanes_total, trend};
 
 /// Segments summed together before the groups' sums are added.
 pub(super) const SEGMENTS_PER_GROUP: usize = 8;
@@ -28,6 +28,15 @@ impl Acc {
         self.pp.resize(2 * nf, 0.0);
         self.pc.resize(nf, Complex64::new(0.0, 0.0));
     }
+}
+
+/// The mean-detrend sums of a segment's first `n - step` samples (the ones it shares
+/// with the segment before), summed while that one was windowed.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Carry {
+    seg: usize,
+    u: [f64; LANES],
+    y: [f64; LANES],
 }
 
 /// What every segment group needs (shared read-only across threads).
@@ -55,6 +64,7 @@ impl Segmenter<'_> {
         pp: &mut [f64],
         pc: &mut [Complex64],
         first: bool,
+        carry: &mut Option<Carry>,
     ) -> (Complex64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -67,15 +77,16 @@ impl Segmenter<'_> {
                 pp: &mut [f64],
                 pc: &mut [Complex64],
                 first: bool,
+                carry: &mut Option<Carry>,
             ) -> (Complex64, bool) {
-                seg.segment_generic(s, buf, scratch, pp, pc, first)
+                seg.segment_generic(s, buf, scratch, pp, pc, first, carry)
             }
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports the features enabled on `segment_avx2`.
-                return unsafe { segment_avx2(self, s, buf, scratch, pp, pc, first) };
+                return unsafe { segment_avx2(self, s, buf, scratch, pp, pc, first, carry) };
             }
         }
-        self.segment_generic(s, buf, scratch, pp, pc, first)
+        self.segment_generic(s, buf, scratch, pp, pc, first, carry)
     }
 
     #[inline(always)]
@@ -87,16 +98,52 @@ impl Segmenter<'_> {
         pp: &mut [f64],
         pc: &mut [Complex64],
         first: bool,
+        carry: &mut Option<Carry>,
     ) -> (Complex64, bool) {
-        let n = self.n;
-        let us = &self.u[s * self.step..s * self.step + n];
-        let ys = &self.y[s * self.step..s * self.step + n];
-        let (mu, su) = trend(us, self.detrend);
-        let (my, sy) = trend(ys, self.detrend);
+        let (n, step) = (self.n, self.step);
+        let us = &self.u[s * step..s * step + n];
+        let ys = &self.y[s * step..s * step + n];
+        // Mean detrend with whole lanes in the shared part: the sums of this segment's
+        // first `n - step` samples may have been made while the one before was
+        // windowed (the same additions in the same order as `trend`), and this one's
+        // window pass makes those of the next.
+        let lanes = self.detrend == Detrend::Mean && n % LANES == 0 && step % LANES == 0;
+        let ((mu, su), (my, sy)) = match carry.take() {
+            Some(c) if lanes && c.seg == s => {
+                let mean = |mut l: [f64; LANES], x: &[f64]| {
+                    lane_sums(&mut l, &x[n - step..]);
+                    (lanes_total(&l, &[]) / n as f64, 0.0)
+                };
+                (mean(c.u, us), mean(c.y, ys))
+            }
+            _ => (trend(us, self.detrend), trend(ys, self.detrend)),
+        };
         let finite = (mu + su + my + sy).is_finite();
         if su == 0.0 && sy == 0.0 {
-            for (((b, &uk), &yk), &w) in buf.iter_mut().zip(us).zip(ys).zip(self.window) {
+            let split = if lanes && s + 1 < self.segments { step } else { n };
+            let (b0, b1) = buf.split_at_mut(split);
+            for (((b, &uk), &yk), &w) in b0.iter_mut().zip(us).zip(ys).zip(self.window) {
                 *b = Complex64::new((uk - mu) * w, (yk - my) * w);
+            }
+            if split < n {
+                let (mut cu, mut cy) = ([0.0; LANES], [0.0; LANES]);
+                let chunks = b1
+                    .chunks_exact_mut(LANES)
+                    .zip(us[split..].chunks_exact(LANES))
+                    .zip(ys[split..].chunks_exact(LANES))
+                    .zip(self.window[split..].chunks_exact(LANES));
+                for (((b, uc), yc), wc) in chunks {
+                    for l in 0..LANES {
+                        b[l] = Complex64::new((uc[l] - mu) * wc[l], (yc[l] - my) * wc[l]);
+                        cu[l] += uc[l];
+                        cy[l] += yc[l];
+                    }
+                }
+                *carry = Some(Carry {
+                    seg: s + 1,
+                    u: cu,
+                    y: cy,
+                });
             }
         } else {
             let c = (n as f64 - 1.0) / 2.0;
