@@ -255,7 +255,12 @@ impl Team {
                 call(0);
             });
         }
-        let Some(p) = self.pool.as_ref().map(|(p, _busy)| *p).filter(|_| self.members > 1) else {
+        let Some(p) = self
+            .pool
+            .as_ref()
+            .map(|(p, _busy)| *p)
+            .filter(|_| self.members > 1)
+        else {
             return call(0);
         };
         let job: &(dyn Fn(usize) + Sync + '_) = &call;
@@ -264,9 +269,8 @@ impl Team {
         // not return or unwind before `running` is zero (member 0's panic is caught
         // and resumed after the wait, and the wait itself does not panic), so `call`
         // and everything it borrows outlive every use.
-        let job: *const Job = unsafe {
-            std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const Job>(job)
-        };
+        let job: *const Job =
+            unsafe { std::mem::transmute::<*const (dyn Fn(usize) + Sync + '_), *const Job>(job) };
         let parked = {
             let mut s = lock(&p.state);
             s.epoch += 1;

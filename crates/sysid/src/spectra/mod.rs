@@ -31,6 +31,7 @@ use plant::Frf;
 use crate::error::{Result, SysidError, check_finite, check_io, check_lengths};
 use crate::iddata::IoData;
 
+mod bins;
 mod peaks;
 mod run;
 mod segments;

@@ -20,18 +20,16 @@ use std::sync::{Mutex, OnceLock, PoisonError, RwLock};
 use num_complex::Complex64;
 
 use super::Peak;
+use super::bins::{BinsMut, add_group, ratios};
 use super::peaks::{Point, pick};
-use super::segments::{Acc, Carry, SEGMENTS_PER_GROUP, Segmenter};
+use super::segments::{Acc, SEGMENTS_PER_GROUP, SegWork, Segmenter};
 use crate::par::{Barrier, Team};
 
-/// One member's buffers: the segment, the FFT scratch, its group's sums (member 0).
+/// One member's buffers: for its segments, and its group's sums (member 0).
 #[derive(Default)]
 struct Work {
-    buf: Vec<Complex64>,
-    scratch: Vec<Complex64>,
+    seg: SegWork,
     acc: Acc,
-    /// The next segment's mean-detrend sums so far.
-    carry: Option<Carry>,
 }
 
 /// One segment done by a member other than its group's owner.
@@ -70,66 +68,6 @@ pub(super) struct Bins {
     pub(super) antiresonances: Vec<Peak>,
     /// Every segment's trend was finite.
     pub(super) finite: bool,
-}
-
-/// One member's range of bins in every output (disjoint slices).
-struct BinsMut<'a> {
-    lo: usize,
-    puu: &'a mut [f64],
-    pyy: &'a mut [f64],
-    pyu: &'a mut [Complex64],
-    h1: &'a mut [Complex64],
-    h2: &'a mut [Complex64],
-    coh: &'a mut [f64],
-    low: &'a mut [bool],
-}
-
-impl<'a> BinsMut<'a> {
-    fn of(b: &'a mut Bins) -> BinsMut<'a> {
-        BinsMut {
-            lo: 0,
-            puu: &mut b.puu,
-            pyy: &mut b.pyy,
-            pyu: &mut b.pyu,
-            h1: &mut b.h1,
-            h2: &mut b.h2,
-            coh: &mut b.coh,
-            low: &mut b.low,
-        }
-    }
-
-    /// Split at bin `at` (absolute).
-    fn split(self, at: usize) -> (BinsMut<'a>, BinsMut<'a>) {
-        let i = at - self.lo;
-        let (puu, puu2) = self.puu.split_at_mut(i);
-        let (pyy, pyy2) = self.pyy.split_at_mut(i);
-        let (pyu, pyu2) = self.pyu.split_at_mut(i);
-        let (h1, h12) = self.h1.split_at_mut(i);
-        let (h2, h22) = self.h2.split_at_mut(i);
-        let (coh, coh2) = self.coh.split_at_mut(i);
-        let (low, low2) = self.low.split_at_mut(i);
-        let head = BinsMut {
-            lo: self.lo,
-            puu,
-            pyy,
-            pyu,
-            h1,
-            h2,
-            coh,
-            low,
-        };
-        let tail = BinsMut {
-            lo: at,
-            puu: puu2,
-            pyy: pyy2,
-            pyu: pyu2,
-            h1: h12,
-            h2: h22,
-            coh: coh2,
-            low: low2,
-        };
-        (head, tail)
-    }
 }
 
 /// Scaling of the sums, the coherence threshold, what the peak search needs.
@@ -213,8 +151,8 @@ impl Pool {
         }
         for w in &mut self.work {
             let w = w.get_mut().unwrap_or_else(PoisonError::into_inner);
-            w.buf.resize(n, Complex64::new(0.0, 0.0));
-            w.scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
+            w.seg.buf.resize(n, Complex64::new(0.0, 0.0));
+            w.seg.scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
         }
         if self.kept.len() < groups {
             self.kept.resize_with(groups, Default::default);
@@ -278,8 +216,7 @@ impl Pool {
             && shared.kept[front..]
                 .iter()
                 .all(|k| k.read().is_ok_and(|k| k.finite));
-        (out.resonances, out.antiresonances) =
-            std::mem::take(&mut *lock(&shared.peaks));
+        (out.resonances, out.antiresonances) = std::mem::take(&mut *lock(&shared.peaks));
         out
     }
 }
@@ -294,28 +231,23 @@ fn member(
     bins: BinsMut<'_>,
     barrier: &Barrier,
 ) {
-    let Work {
-        buf,
-        scratch,
-        acc,
-        carry,
-    } = work;
-    *carry = None;
+    let Work { seg: w, acc } = work;
+    w.carry = None;
     if t == 0 {
         let mut total = sh.total.write().unwrap_or_else(PoisonError::into_inner);
         let (puu, pyy, pyu, finite) = &mut *total;
         while let Some(g) = take_group(sh, true) {
-            own_group(sh, g, buf, scratch, acc, carry, barrier);
+            own_group(sh, g, w, acc, barrier);
             add_group(acc, puu, pyy, pyu, 0);
             *finite &= acc.finite;
         }
     } else {
         while let Some(g) = take_group(sh, false) {
             let mut k = sh.kept[g].write().unwrap_or_else(PoisonError::into_inner);
-            own_group(sh, g, buf, scratch, &mut k, carry, barrier);
+            own_group(sh, g, w, &mut k, barrier);
         }
     }
-    while steal(sh, buf, scratch) {}
+    while steal(sh, w) {}
     barrier.wait();
     let front = lock(&sh.sched).front;
     {
@@ -413,15 +345,7 @@ fn take_group(sh: &Shared<'_>, front: bool) -> Option<usize> {
 
 /// Group `g`'s sums into `acc`: its first segment and the next ones this thread takes,
 /// then (once they are done) the segments others took from its back, in order.
-fn own_group(
-    sh: &Shared<'_>,
-    g: usize,
-    buf: &mut [Complex64],
-    scratch: &mut [Complex64],
-    acc: &mut Acc,
-    carry: &mut Option<Carry>,
-    barrier: &Barrier,
-) {
+fn own_group(sh: &Shared<'_>, g: usize, w: &mut SegWork, acc: &mut Acc, barrier: &Barrier) {
     let seg = sh.seg;
     acc.sized(seg.n);
     // The first segment's bins are stored, the others' added: the same sums as adding
@@ -432,7 +356,7 @@ fn own_group(
     let mut s = g * SEGMENTS_PER_GROUP;
     let mut first = true;
     let stolen = loop {
-        let (z0, ok) = seg.segment(s, buf, scratch, &mut acc.pp, &mut acc.pc, first, carry);
+        let (z0, ok) = seg.segment(s, w, &mut acc.pp, &mut acc.pc, first);
         first = false;
         p0u += z0.re * z0.re;
         p0y += z0.im * z0.im;
@@ -493,7 +417,7 @@ fn own_group(
 
 /// Take one segment from the back of the open group with the most left, do it and
 /// hand it to the group's owner; false when there is none.
-fn steal(sh: &Shared<'_>, buf: &mut [Complex64], scratch: &mut [Complex64]) -> bool {
+fn steal(sh: &Shared<'_>, w: &mut SegWork) -> bool {
     let s = {
         let mut sched = lock(&sh.sched);
         let Some(o) = sched
@@ -513,7 +437,7 @@ fn steal(sh: &Shared<'_>, buf: &mut [Complex64], scratch: &mut [Complex64]) -> b
     st.pp.resize(2 * nf, 0.0);
     st.pc.resize(nf, Complex64::new(0.0, 0.0));
     st.seg = s;
-    (st.z0, st.finite) = sh.seg.segment(s, buf, scratch, &mut st.pp, &mut st.pc, true, &mut None);
+    (st.z0, st.finite) = sh.seg.segment(s, w, &mut st.pp, &mut st.pc, true);
     let g = s / SEGMENTS_PER_GROUP;
     let mut sched = lock(&sh.sched);
     let o = sched
@@ -538,61 +462,6 @@ fn add_segment(acc: &mut Acc, st: &Stolen) {
     }
 }
 
-/// Add one group's sums (bins `lo ..`) to the densities `puu`, `pyy`, `pyu`.
-fn add_group(acc: &Acc, puu: &mut [f64], pyy: &mut [f64], pyu: &mut [Complex64], lo: usize) {
-    for (i, ((puu, pyy), pyu)) in puu.iter_mut().zip(pyy).zip(pyu).enumerate() {
-        let k = lo + i;
-        if k == 0 {
-            *puu += acc.p0[0];
-            *pyy += acc.p0[1];
-            *pyu += Complex64::new(acc.p0[2], 0.0);
-        } else {
-            *puu += 0.25 * acc.pp[2 * k];
-            *pyy += 0.25 * acc.pp[2 * k + 1];
-            *pyu += 0.25 * acc.pc[k];
-        }
-    }
-}
-
-/// `|z| > 0` (as `z.norm() > 0.0`, without the square root).
-fn nonzero(z: Complex64) -> bool {
-    z.re.is_infinite() || z.im.is_infinite() || (!z.is_nan() && (z.re != 0.0 || z.im != 0.0))
-}
-
-/// H1, H2, coherence and the low-coherence marks on one range of bins; returns the
-/// points of the peak search there (bins past 0 where the input has power within
-/// 30 dB of its peak and `|H1| > 0`: outside a chirp's band H1 is noise over noise),
-/// their `db` left for later, and H1 at them.
-fn ratios(b: BinsMut<'_>, pmax: f64, threshold: f64) -> (Vec<Point>, Vec<Complex64>) {
-    let (mut points, mut h1) = (Vec::new(), Vec::new());
-    for i in 0..b.puu.len() {
-        let (puu, pyy, pyu) = (b.puu[i], b.pyy[i], b.pyu[i]);
-        if puu > 1e-14 * pmax && pyy > 0.0 {
-            b.h1[i] = pyu / puu;
-            b.h2[i] = if nonzero(pyu) {
-                pyy / pyu.conj()
-            } else {
-                Complex64::new(0.0, 0.0)
-            };
-            let g = (pyu.norm_sqr() / (puu * pyy)).clamp(0.0, 1.0);
-            b.coh[i] = g;
-            b.low[i] = g < threshold;
-        } else {
-            b.low[i] = true;
-        }
-        if b.lo + i > 0 && puu >= 1e-3 * pmax && nonzero(b.h1[i]) {
-            points.push(Point {
-                bin: b.lo + i,
-                db: 0.0,
-                coherence: b.coh[i],
-                low: b.low[i],
-            });
-            h1.push(b.h1[i]);
-        }
-    }
-    (points, h1)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -600,7 +469,8 @@ mod tests {
     use crate::spectra::{Detrend, Window};
 
     /// Group 0's sums with its last `stolen` segments taken by a thief first (on this
-    /// thread, so the order is fixed): the same bits as with none stolen.
+    /// thread, so the order is fixed; its buffers, and so the mean-detrend carry,
+    /// shared with the owner): the same bits as with none stolen.
     #[test]
     fn stolen_segments_give_the_same_group_sums() {
         let n = 128;
@@ -609,58 +479,72 @@ mod tests {
         let y: Vec<f64> = white_noise(len, 0.5, 32).iter().map(|e| e + 3.0).collect();
         let fft = rustfft::FftPlanner::new().plan_fft_forward(n);
         let window = Window::Hann.coefficients(n);
-        let seg = Segmenter {
-            fft: &*fft,
-            window: &window,
-            detrend: Detrend::Linear,
-            n,
-            step: n / 2,
-            segments: 11,
-            u: &u,
-            y: &y,
-        };
-        let fin = Finish {
-            scale: 1.0,
-            coherence_threshold: 0.6,
-            df_hz: 1.0,
-            min_prominence_db: 6.0,
-        };
-        let sums = |stolen: usize| {
-            let (kept, spare, total) = (Vec::new(), Mutex::new(Vec::new()), RwLock::default());
-            let sh = Shared {
-                seg: &seg,
-                fin: &fin,
-                kept: &kept,
-                spare: &spare,
-                total: &total,
-                sched: Mutex::new(Sched {
-                    front: 0,
-                    back: 2,
-                    open: Vec::new(),
-                }),
-                pmax: Vec::new(),
-                points: Vec::new(),
-                db: Vec::new(),
-                peaks: Mutex::new((Vec::new(), Vec::new())),
+        for detrend in [Detrend::Linear, Detrend::Mean] {
+            let seg = Segmenter {
+                fft: &*fft,
+                window: &window,
+                detrend,
+                n,
+                step: n / 2,
+                segments: 11,
+                u: &u,
+                y: &y,
             };
-            let mut buf = vec![Complex64::new(0.0, 0.0); n];
-            let mut scratch = vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()];
-            assert_eq!(take_group(&sh, true), Some(0));
-            for _ in 0..stolen {
-                assert!(steal(&sh, &mut buf, &mut scratch));
+            let fin = Finish {
+                scale: 1.0,
+                coherence_threshold: 0.6,
+                df_hz: 1.0,
+                min_prominence_db: 6.0,
+            };
+            let sums = |stolen: usize| {
+                let (kept, spare, total) = (Vec::new(), Mutex::new(Vec::new()), RwLock::default());
+                let sh = Shared {
+                    seg: &seg,
+                    fin: &fin,
+                    kept: &kept,
+                    spare: &spare,
+                    total: &total,
+                    sched: Mutex::new(Sched {
+                        front: 0,
+                        back: 2,
+                        open: Vec::new(),
+                    }),
+                    pmax: Vec::new(),
+                    points: Vec::new(),
+                    db: Vec::new(),
+                    peaks: Mutex::new((Vec::new(), Vec::new())),
+                };
+                let mut w = SegWork {
+                    buf: vec![Complex64::new(0.0, 0.0); n],
+                    scratch: vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()],
+                    carry: None,
+                };
+                assert_eq!(take_group(&sh, true), Some(0));
+                for _ in 0..stolen {
+                    assert!(steal(&sh, &mut w));
+                }
+                let mut acc = Acc::default();
+                own_group(&sh, 0, &mut w, &mut acc, &Barrier::new(1));
+                assert!(lock(&sh.sched).open.is_empty());
+                assert_eq!(lock(&spare).len(), stolen);
+                let mut bits: Vec<u64> = acc
+                    .p0
+                    .iter()
+                    .chain(&acc.pp[2..])
+                    .map(|v| v.to_bits())
+                    .collect();
+                bits.extend(
+                    acc.pc[1..]
+                        .iter()
+                        .flat_map(|z| [z.re.to_bits(), z.im.to_bits()]),
+                );
+                (bits, acc.finite)
+            };
+            let none = sums(0);
+            assert!(none.1);
+            for stolen in 1..SEGMENTS_PER_GROUP {
+                assert!(sums(stolen) == none, "{detrend:?}, {stolen} stolen");
             }
-            let mut acc = Acc::default();
-            own_group(&sh, 0, &mut buf, &mut scratch, &mut acc, &mut None, &Barrier::new(1));
-            assert!(lock(&sh.sched).open.is_empty());
-            assert_eq!(lock(&spare).len(), stolen);
-            let mut bits: Vec<u64> = acc.p0.iter().chain(&acc.pp[2..]).map(|v| v.to_bits()).collect();
-            bits.extend(acc.pc[1..].iter().flat_map(|z| [z.re.to_bits(), z.im.to_bits()]));
-            (bits, acc.finite)
-        };
-        let none = sums(0);
-        assert!(none.1);
-        for stolen in 1..SEGMENTS_PER_GROUP {
-            assert!(sums(stolen) == none, "{stolen} stolen");
         }
     }
 }

@@ -39,6 +39,15 @@ pub(super) struct Carry {
     y: [f64; LANES],
 }
 
+/// One thread's buffers for segments: the segment, the FFT scratch, the next
+/// segment's mean-detrend sums so far.
+#[derive(Default)]
+pub(super) struct SegWork {
+    pub(super) buf: Vec<Complex64>,
+    pub(super) scratch: Vec<Complex64>,
+    pub(super) carry: Option<Carry>,
+}
+
 /// What every segment group needs (shared read-only across threads).
 pub(super) struct Segmenter<'a> {
     pub(super) fft: &'a dyn rustfft::Fft<f64>,
@@ -52,19 +61,17 @@ pub(super) struct Segmenter<'a> {
 }
 
 impl Segmenter<'_> {
-    /// Segment `s` detrended, windowed and transformed (in `buf`); its paired bins
+    /// Segment `s` detrended, windowed and transformed (in `w.buf`); its paired bins
     /// stored in (`first`) or added to `pp`, `pc` (see [`pair_bins`]). Returns `Z_0`
     /// and whether its trend was finite. The windowing and pairing loops are compiled
     /// for AVX2 + FMA when the CPU has them; rustfft picks its own kernels at run time.
     pub(super) fn segment(
         &self,
         s: usize,
-        buf: &mut [Complex64],
-        scratch: &mut [Complex64],
+        w: &mut SegWork,
         pp: &mut [f64],
         pc: &mut [Complex64],
         first: bool,
-        carry: &mut Option<Carry>,
     ) -> (Complex64, bool) {
         #[cfg(target_arch = "x86_64")]
         {
@@ -72,34 +79,35 @@ impl Segmenter<'_> {
             unsafe fn segment_avx2(
                 seg: &Segmenter<'_>,
                 s: usize,
-                buf: &mut [Complex64],
-                scratch: &mut [Complex64],
+                w: &mut SegWork,
                 pp: &mut [f64],
                 pc: &mut [Complex64],
                 first: bool,
-                carry: &mut Option<Carry>,
             ) -> (Complex64, bool) {
-                seg.segment_generic(s, buf, scratch, pp, pc, first, carry)
+                seg.segment_generic(s, w, pp, pc, first)
             }
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
                 // SAFETY: the CPU supports the features enabled on `segment_avx2`.
-                return unsafe { segment_avx2(self, s, buf, scratch, pp, pc, first, carry) };
+                return unsafe { segment_avx2(self, s, w, pp, pc, first) };
             }
         }
-        self.segment_generic(s, buf, scratch, pp, pc, first, carry)
+        self.segment_generic(s, w, pp, pc, first)
     }
 
     #[inline(always)]
     fn segment_generic(
         &self,
         s: usize,
-        buf: &mut [Complex64],
-        scratch: &mut [Complex64],
+        w: &mut SegWork,
         pp: &mut [f64],
         pc: &mut [Complex64],
         first: bool,
-        carry: &mut Option<Carry>,
     ) -> (Complex64, bool) {
+        let SegWork {
+            buf,
+            scratch,
+            carry,
+        } = w;
         let (n, step) = (self.n, self.step);
         let us = &self.u[s * step..s * step + n];
         let ys = &self.y[s * step..s * step + n];
@@ -120,7 +128,11 @@ impl Segmenter<'_> {
         };
         let finite = (mu + su + my + sy).is_finite();
         if su == 0.0 && sy == 0.0 {
-            let split = if lanes && s + 1 < self.segments { step } else { n };
+            let split = if lanes && s + 1 < self.segments {
+                step
+            } else {
+                n
+            };
             let (b0, b1) = buf.split_at_mut(split);
             for (((b, &uk), &yk), &w) in b0.iter_mut().zip(us).zip(ys).zip(self.window) {
                 *b = Complex64::new((uk - mu) * w, (yk - my) * w);
