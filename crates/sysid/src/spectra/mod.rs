@@ -31,10 +31,10 @@ use plant::Frf;
 use crate::error::{Result, SysidError, check_finite, check_io, check_lengths};
 use crate::iddata::IoData;
 
+mod bins;
 mod peaks;
 mod run;
 mod segments;
-use peaks::find_peaks;
 use run::{Bins, Finish, Pool};
 use segments::Segmenter;
 
@@ -234,13 +234,21 @@ impl Welch {
 
     /// [`Welch::estimate`] on bare slices sampled at `fs_hz`.
     pub(crate) fn estimate_slices(&mut self, u: &[f64], y: &[f64], fs_hz: f64) -> Result<Spectra> {
-        self.estimate_on(u, y, fs_hz, threads())
+        self.estimate_on(u, y, fs_hz, crate::par::team)
     }
 
-    /// [`Welch::estimate_slices`] on at most `threads` threads.
-    fn estimate_on(&mut self, u: &[f64], y: &[f64], fs_hz: f64, threads: usize) -> Result<Spectra> {
+    /// [`Welch::estimate_slices`] on the team `team(max)` gives.
+    fn estimate_on(
+        &mut self,
+        u: &[f64],
+        y: &[f64],
+        fs_hz: f64,
+        team: impl FnOnce(usize) -> crate::par::Team,
+    ) -> Result<Spectra> {
         let o = self.opts.clone();
         o.validate(u.len())?;
+        // The helpers wake while the input is checked and the work laid out.
+        let team = team(usize::MAX);
         // With detrending, every segment's mean is computed anyway: a non-finite sample
         // makes it non-finite, so the finiteness check rides on that pass (below) and
         // only the samples after the last segment are checked here.
@@ -258,8 +266,8 @@ impl Welch {
         let n = o.nperseg;
         let step = n - o.noverlap();
         let segments = (u.len() - n) / step + 1;
-        // Segments in fixed groups, on up to as many threads as the machine offers
-        // (run.rs: the result depends on the record only, not on the thread count).
+        // Segments in fixed groups, on the machine's cores (run.rs: the result depends
+        // on the record only, not on the thread count).
         let seg = Segmenter {
             fft: &*self.fft,
             window: &self.window,
@@ -271,11 +279,14 @@ impl Welch {
             y,
         };
         let s2: f64 = self.window.iter().map(|w| w * w).sum();
+        let df = fs_hz / n as f64;
         let fin = Finish {
             scale: 1.0 / (fs_hz * s2 * segments as f64),
             coherence_threshold: o.coherence_threshold,
+            df_hz: df,
+            min_prominence_db: o.min_prominence_db,
         };
-        let bins = self.pool.run(&seg, &fin, threads);
+        let bins = self.pool.run(&seg, &fin, team);
         if o.detrend != Detrend::None {
             // A non-finite trend, or samples no segment covers: the exact check (it
             // names the first bad sample; a finite record whose segment sums merely
@@ -304,14 +315,11 @@ impl Welch {
             h2,
             coh,
             low,
-            searched,
-            db,
+            resonances,
+            antiresonances,
             ..
         } = bins;
-        let df = fs_hz / n as f64;
         let f_hz: Vec<f64> = (0..puu.len()).map(|k| k as f64 * df).collect();
-        let (resonances, antiresonances) =
-            find_peaks(&f_hz, &db, &coh, &low, &searched, o.min_prominence_db);
         Ok(Spectra {
             frf: Frf::new(f_hz, h1, Some(coh))?,
             h2,
@@ -327,29 +335,37 @@ impl Welch {
     }
 }
 
-/// The threads the machine offers, asked once (`available_parallelism` reads the
-/// cgroup files: tens of microseconds a call).
-fn threads() -> usize {
-    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    *THREADS.get_or_init(|| std::thread::available_parallelism().map_or(1, |t| t.get()))
-}
-
 /// One-shot Welch estimate (plans the FFT each call; reuse [`Welch`] for many).
 pub fn welch(data: &IoData, opts: &WelchOptions) -> Result<Spectra> {
     opts.validate(data.len())?;
     Welch::new(opts.clone()).estimate(data)
 }
 
+/// Partial sums of [`fast_sum`].
+const LANES: usize = 16;
+
 /// Sum with sixteen independent partial sums (a serial sum is latency bound).
 fn fast_sum(x: &[f64]) -> f64 {
-    let mut s = [0.0f64; 16];
-    let c = x.chunks_exact(16);
+    let mut s = [0.0f64; LANES];
+    let c = x.chunks_exact(LANES);
     let r = c.remainder();
-    for v in c {
-        for l in 0..16 {
+    lane_sums(&mut s, &x[..x.len() - r.len()]);
+    lanes_total(&s, r)
+}
+
+/// Add the whole lanes of `x` (its length a multiple of [`LANES`]) to the partial sums.
+#[inline(always)]
+fn lane_sums(s: &mut [f64; LANES], x: &[f64]) {
+    for v in x.chunks_exact(LANES) {
+        for l in 0..LANES {
             s[l] += v[l];
         }
     }
+}
+
+/// The partial sums added up, then the rest `r` (as [`fast_sum`] ends).
+#[inline(always)]
+fn lanes_total(s: &[f64; LANES], r: &[f64]) -> f64 {
     s.iter().sum::<f64>() + r.iter().sum::<f64>()
 }
 
