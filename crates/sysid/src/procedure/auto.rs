@@ -2,10 +2,12 @@
 //! scan's orders and at the options' when they differ, OE and BJ from each start.
 //!
 //! Every candidate of every order set is independent once the delay is chosen, so they
-//! run as one list of jobs on the machine's cores ([`super::pool`]): first each set's
-//! ARX candidate (fitted and validated) and its OE/BJ starts (the IV estimate the delay
-//! check made is taken, not made again), then every OE and BJ minimisation with its
-//! validation, the largest first. The results are then taken in the order the
+//! run as lists of jobs on the machine's cores ([`super::pool`]): first each set's
+//! OE/BJ starts (the IV estimate the delay check made is taken, not made again), then
+//! every OE and BJ minimisation with its validation, the largest first, and after them
+//! each set's ARX candidate (fitted and validated: short jobs that keep both cores busy
+//! to the end instead of running before the minimisations, where the one that ends
+//! first would wait for the other). The results are then taken in the order the
 //! procedure has always taken them (set by set: ARX, OE, BJ), errors included, so the
 //! report is the one a run set by set gives.
 
@@ -21,12 +23,12 @@ use crate::validate::compare_with;
 
 use super::Progress;
 
-/// What the first round of jobs gives for one order set.
-enum Prepared {
-    /// The ARX candidate and its validation fit %.
+/// What a job of the second round gives.
+enum Done {
+    /// A minimisation and its validation fit %.
+    Fit(SysidResult<(FitReport, f64)>),
+    /// An order set's ARX candidate and its validation fit %.
     Arx(Box<(SysidResult<ArxFit>, Option<SysidResult<f64>>)>),
-    /// The OE/BJ starts.
-    Starts(Vec<(&'static str, PolyModel)>),
 }
 
 /// The order sets `(na, nb, nf)`: the scan's `scan = (na, nb)` with `nf = na`, then
@@ -69,9 +71,10 @@ impl Run<'_, '_> {
         };
         let cmp = o.compare_options();
         let cmp = &cmp;
-        // Round 1: each set's ARX candidate and its starts.
-        let mut jobs: Vec<Job<'_, Prepared>> = Vec::new();
-        for &(na, nb, nf) in &sets {
+        // Round 1: each set's starts (the IV estimate the delay check made is taken,
+        // so with one start per set this round costs nothing).
+        let mut jobs: Vec<Job<'_, Vec<(&'static str, PolyModel)>>> = Vec::new();
+        for &(_, nb, nf) in &sets {
             let iv = self
                 .ivs
                 .iter()
@@ -79,37 +82,16 @@ impl Run<'_, '_> {
                 .map(|(_, m)| m.clone());
             let held = held(nf);
             jobs.push(Box::new(move || {
-                Prepared::Starts(starts::bf_starts(est, (nb, nf, nk), held, !multi, iv))
-            }));
-            jobs.push(Box::new(move || {
-                let m = arx(est, na, nb, nk);
-                let fit = m
-                    .as_ref()
-                    .ok()
-                    .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
-                Prepared::Arx(Box::new((m, fit)))
+                starts::bf_starts(est, (nb, nf, nk), held, !multi, iv)
             }));
         }
-        let progress = &mut *self.progress;
-        let mut prepared = pool::run(jobs, &mut |i| {
-            if i % 2 == 1 {
-                progress(Progress::Finished(Stage::Candidate));
-            }
-        })
-        .into_iter();
-        let mut arxs = Vec::new();
         let mut set_starts = Vec::new();
-        for _ in &sets {
-            set_starts.push(match prepared.next().flatten() {
-                Some(Prepared::Starts(s)) => s,
-                _ => return Err(Error::Panicked(Structure::Oe)),
-            });
-            arxs.push(match prepared.next().flatten() {
-                Some(Prepared::Arx(b)) => *b,
-                _ => return Err(Error::Panicked(Structure::Arx)),
-            });
+        for s in pool::run(jobs, &mut |_| {}) {
+            set_starts.push(s.ok_or(Error::Panicked(Structure::Oe))?);
         }
-        // Round 2: every minimisation, the most parameters first.
+        // Round 2: every minimisation with its validation, the most parameters first,
+        // then each set's ARX candidate (short jobs: they fill the cores at the end,
+        // where the last minimisations would leave one idle).
         let pem_opts = PemOptions {
             max_iter: o.max_iter,
             ..Default::default()
@@ -125,7 +107,7 @@ impl Run<'_, '_> {
         let mut order: Vec<usize> = (0..fits.len()).collect();
         order.sort_by_key(|&j| std::cmp::Reverse(fits[j].3));
         let mut left: Vec<[usize; 2]> = set_starts.iter().map(|s| [s.len(); 2]).collect();
-        let jobs: Vec<Job<'_, SysidResult<(FitReport, f64)>>> = order
+        let mut jobs: Vec<Job<'_, Done>> = order
             .iter()
             .map(|&j| {
                 let (i, structure, s, _) = fits[j];
@@ -135,13 +117,31 @@ impl Run<'_, '_> {
                 } else {
                     (0, 0)
                 };
-                Box::new(move || starts::fit_one(est, valid, structure, noise, bf, pem_opts, cmp))
-                    as Job<'_, _>
+                Box::new(move || {
+                    Done::Fit(starts::fit_one(
+                        est, valid, structure, noise, bf, pem_opts, cmp,
+                    ))
+                }) as Job<'_, _>
             })
             .collect();
+        for &(na, nb, _) in &sets {
+            jobs.push(Box::new(move || {
+                let m = arx(est, na, nb, nk);
+                let fit = m
+                    .as_ref()
+                    .ok()
+                    .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
+                Done::Arx(Box::new((m, fit)))
+            }));
+        }
         let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> =
             (0..fits.len()).map(|_| None).collect();
+        let progress = &mut *self.progress;
         let done = pool::run(jobs, &mut |k| {
+            if k >= fits.len() {
+                progress(Progress::Finished(Stage::Candidate));
+                return;
+            }
             let (i, structure, _, _) = fits[order[k]];
             let g = &mut left[i][usize::from(structure == Structure::Bj)];
             *g -= 1;
@@ -149,8 +149,17 @@ impl Run<'_, '_> {
                 progress(Progress::Finished(Stage::Candidate));
             }
         });
+        let mut arxs = Vec::new();
         for (k, r) in done.into_iter().enumerate() {
-            results[order[k]] = r;
+            match r {
+                _ if k >= fits.len() => arxs.push(match r {
+                    Some(Done::Arx(b)) => *b,
+                    _ => return Err(Error::Panicked(Structure::Arx)),
+                }),
+                Some(Done::Fit(f)) => results[order[k]] = Some(f),
+                // A minimisation that panicked: its start's result is `None`.
+                _ => {}
+            }
         }
         // The results, set by set, as the procedure takes them.
         let mut results = results.into_iter();
