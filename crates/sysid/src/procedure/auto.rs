@@ -15,11 +15,12 @@ use super::pool::{self, Job};
 use super::{Error, Fitted, Run, Stage, Step, Structures, rules, starts, sysid_at, zoh_model};
 use crate::arx::{ArxFit, arx};
 use crate::error::Result as SysidResult;
+use crate::iddata::IoData;
 use crate::model::{PolyModel, Structure};
 use crate::pem::{FitReport, PemOptions};
 use crate::spectra::Spectra;
 use crate::tffit::{TfFitOptions, tffit};
-use crate::validate::compare_with;
+use crate::validate::{CompareOptions, compare_with};
 
 use super::Progress;
 
@@ -29,6 +30,21 @@ enum Done {
     Fit(SysidResult<(FitReport, f64)>),
     /// An order set's ARX candidate and its validation fit %.
     Arx(Box<(SysidResult<ArxFit>, Option<SysidResult<f64>>)>),
+}
+
+/// The ARX candidate [na nb nk] and its validation fit %.
+fn arx_candidate(
+    est: &IoData,
+    valid: &IoData,
+    (na, nb, nk): (usize, usize, usize),
+    cmp: &CompareOptions,
+) -> Done {
+    let m = arx(est, na, nb, nk);
+    let fit = m
+        .as_ref()
+        .ok()
+        .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
+    Done::Arx(Box::new((m, fit)))
 }
 
 /// The order sets `(na, nb, nf)`: the scan's `scan = (na, nb)` with `nf = na`, then
@@ -126,12 +142,7 @@ impl Run<'_, '_> {
             .collect();
         for &(na, nb, _) in &sets {
             jobs.push(Box::new(move || {
-                let m = arx(est, na, nb, nk);
-                let fit = m
-                    .as_ref()
-                    .ok()
-                    .map(|m| compare_with(&m.model, valid, cmp).map(|c| c.fit_percent));
-                Done::Arx(Box::new((m, fit)))
+                arx_candidate(est, valid, (na, nb, nk), cmp)
             }));
         }
         let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> =
