@@ -27,7 +27,7 @@ use super::Progress;
 /// What a job of the second round gives.
 enum Done {
     /// A minimisation and its validation fit %.
-    Fit(SysidResult<(FitReport, f64)>),
+    Fit(Box<SysidResult<(FitReport, f64)>>),
     /// An order set's ARX candidate and its validation fit %.
     Arx(Box<(SysidResult<ArxFit>, Option<SysidResult<f64>>)>),
 }
@@ -134,9 +134,9 @@ impl Run<'_, '_> {
                     (0, 0)
                 };
                 Box::new(move || {
-                    Done::Fit(starts::fit_one(
+                    Done::Fit(Box::new(starts::fit_one(
                         est, valid, structure, noise, bf, pem_opts, cmp,
-                    ))
+                    )))
                 }) as Job<'_, _>
             })
             .collect();
@@ -167,7 +167,7 @@ impl Run<'_, '_> {
                     Some(Done::Arx(b)) => *b,
                     _ => return Err(Error::Panicked(Structure::Arx)),
                 }),
-                Some(Done::Fit(f)) => results[order[k]] = Some(f),
+                Some(Done::Fit(f)) => results[order[k]] = Some(*f),
                 // A minimisation that panicked: its start's result is `None`.
                 _ => {}
             }
