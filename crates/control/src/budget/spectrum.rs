@@ -1,8 +1,9 @@
 //! Noise models as spectra (the `[noise]` table's spectrum form): the sensor noise as a
 //! white level with a 1/f corner, the disturbance on the stage as bands (the thesis's
 //! 0.1-0.5 Hz floor, section 2.7), the amplifier's voltage noise as a white level; their
-//! conversion into the sources the sampled loop draws ([`SensorNoise`], [`Disturbance`])
-//! and the budget takes; and their fit to a measured power spectral density.
+//! conversion into the sources the sampled loop draws ([`SensorNoise`], [`Disturbance`],
+//! the amplifier's [`crate::sampled::amplifier`]) and the budget takes; and their fit
+//! to a measured power spectral density.
 //!
 //! The sensor noise's one-sided PSD is `w^2 |L(f)|^2` (um^2/Hz), `L` a ladder of `n`
 //! real pole-zero pairs, two per decade of `f_c / f_l` (`lowest_hz` to `corner_hz`):
@@ -48,7 +49,8 @@ pub struct NoiseSpectrum {
     pub lowest_hz: Option<f64>,
     /// Disturbance bands on the stage.
     pub bands: Vec<Band>,
-    /// Amplifier noise at its output (V/sqrt(Hz), one-sided, white), when given.
+    /// Amplifier noise (V/sqrt(Hz), one-sided, continuous-time white at the plant's
+    /// input, in the volts of the amplifier's output), when given.
     pub amplifier_v_per_rthz: Option<f64>,
 }
 
@@ -99,12 +101,7 @@ impl NoiseSpectrum {
             }
         }
         if let Some(a) = self.amplifier_v_per_rthz {
-            if !(a.is_finite() && a >= 0.0) {
-                return Err(bad(
-                    "amplifier_v_per_rthz",
-                    format!("expected >= 0, found {a}"),
-                ));
-            }
+            crate::sampled::amplifier::check_level(a)?;
         }
         Ok(())
     }
@@ -268,19 +265,46 @@ impl NoiseSpectrum {
         }
     }
 
-    /// The amplifier's noise as a budget source at `ts_s` (white, on the voltage).
-    pub fn amplifier_source(&self, ts_s: f64) -> Option<Source> {
-        let a = self.amplifier_v_per_rthz?;
-        Some(Source {
-            name: format!("amplifier noise ({:.3} uV/rtHz)", a * 1e6),
-            path: Path::Actuator,
-            spectrum: Spectrum::Shaped {
-                sd: a * (0.5 / ts_s).sqrt(),
-                c: vec![1.0],
-                d: vec![1.0],
-            },
-        })
+    /// The amplifier's noise as a budget source at `ts_s` on the loop's continuous
+    /// `plant` (V -> um) seen through `sensor_gain`: continuous-time white at the
+    /// plant's input, through the plant, sampled; it adds to the sampled position, so
+    /// it enters on the stage path (`S`) as the monic `C/D` of its spectral factor
+    /// ([`crate::sampled::amplifier`], the model the loop draws). `None` without a
+    /// level.
+    pub fn amplifier_source(
+        &self,
+        plant: &plant::Ss,
+        sensor_gain: f64,
+        ts_s: f64,
+    ) -> Result<Option<Source>> {
+        self.amplifier_v_per_rthz
+            .map(|a| amplifier_source(plant, sensor_gain, a, ts_s))
+            .transpose()
     }
+}
+
+/// The amplifier's noise of level `v_per_rthz` (V/sqrt(Hz), one-sided) as a budget
+/// source at `ts_s`, as [`NoiseSpectrum::amplifier_source`]: what a plant file in either
+/// `[noise]` form gives.
+pub fn amplifier_source(
+    plant: &plant::Ss,
+    sensor_gain: f64,
+    v_per_rthz: f64,
+    ts_s: f64,
+) -> Result<Source> {
+    let n = crate::sampled::amplifier::sampled_position_noise(plant, sensor_gain, v_per_rthz, ts_s)?;
+    Ok(Source {
+        name: format!(
+            "amplifier noise ({:.3} uV/rtHz through the plant)",
+            v_per_rthz * 1e6
+        ),
+        path: Path::Stage,
+        spectrum: Spectrum::Shaped {
+            sd: n.sd_um,
+            c: n.c,
+            d: n.d,
+        },
+    })
 }
 
 #[cfg(test)]

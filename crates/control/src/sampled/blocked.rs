@@ -17,6 +17,7 @@
 
 use plant::signal::{Iir, Rng};
 
+use super::amplifier::AmplifierDraw;
 use super::discrete_plant::{FastPlant, MAX_BLOCKS};
 use super::inputs::{Maker, Source};
 use super::metrics::Acc;
@@ -44,6 +45,7 @@ pub(super) fn applies(cfg: &LoopConfig, fast: &FastPlant) -> bool {
         adc: _,
         disturbance: _,
         noise: _,
+        amplifier_v_per_rthz: _,
         seed: _,
         feedforward_v: _,
         hysteresis,
@@ -55,6 +57,8 @@ pub(super) fn applies(cfg: &LoopConfig, fast: &FastPlant) -> bool {
 /// The run of `general_loop` when [`applies`] holds; `None` when the command became
 /// infinite or NaN (no limits): `FastPlant`'s zero padding blocks would then turn NaN and
 /// change the diverging samples, so such a run goes through `general_loop` again.
+/// `amp` draws the amplifier noise, as there.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn run(
     fast: &FastPlant,
     law: &Law<'_>,
@@ -63,12 +67,14 @@ pub(super) fn run(
     opts: &StepInfoOptions,
     n_ctrl: usize,
     tr: Option<Kept>,
+    amp: Option<AmplifierDraw>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
+    let a = amp;
     match fast.blocks {
-        0 | 1 => run_n::<1>(fast, law, cfg, reference, opts, n_ctrl, tr),
-        2 => run_n::<2>(fast, law, cfg, reference, opts, n_ctrl, tr),
-        3 => run_n::<3>(fast, law, cfg, reference, opts, n_ctrl, tr),
-        _ => run_n::<MAX_BLOCKS>(fast, law, cfg, reference, opts, n_ctrl, tr),
+        0 | 1 => run_n::<1>(fast, law, cfg, reference, opts, n_ctrl, tr, a),
+        2 => run_n::<2>(fast, law, cfg, reference, opts, n_ctrl, tr, a),
+        3 => run_n::<3>(fast, law, cfg, reference, opts, n_ctrl, tr, a),
+        _ => run_n::<MAX_BLOCKS>(fast, law, cfg, reference, opts, n_ctrl, tr, a),
     }
 }
 
@@ -198,7 +204,8 @@ struct Ctx {
 }
 
 /// The loop over one block from sample `k0`: `r`, `ff`, `d` of the block's length, `nz`
-/// the same or empty (no noise). `None` when the command became non-finite.
+/// and `am` (the amplifier noise's share of the position) the same or empty (none).
+/// `None` when the command became non-finite.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn block<const NB: usize, L: Command>(
@@ -209,6 +216,7 @@ fn block<const NB: usize, L: Command>(
     ff: &[f64],
     d: &[f64],
     nz: &[f64],
+    am: &[f64],
     col: &mut Columns,
 ) -> Option<Hot<NB, L>> {
     let Ctx {
@@ -223,6 +231,7 @@ fn block<const NB: usize, L: Command>(
     let len = r.len();
     let (ff, d) = (&ff[..len], &d[..len]);
     let nz = if nz.is_empty() { nz } else { &nz[..len] };
+    let am = if am.is_empty() { am } else { &am[..len] };
     let col_pos = &mut col.pos[..len];
     let col_meas = &mut col.meas[..len];
     let col_u = &mut col.u[..len];
@@ -231,7 +240,11 @@ fn block<const NB: usize, L: Command>(
         let k = k0 + i;
         let t = k as f64 * ts;
         let r = r[i];
-        let pos = hgain * (h.plant.y + d[i]);
+        let mut y = h.plant.y + d[i];
+        if !am.is_empty() {
+            y += am[i];
+        }
+        let pos = hgain * y;
         let mut meas = pos;
         if !nz.is_empty() {
             meas += nz[i];
@@ -297,6 +310,7 @@ fn run_n<const NB: usize>(
     opts: &StepInfoOptions,
     n_ctrl: usize,
     tr: Option<Kept>,
+    amp: Option<AmplifierDraw>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     let acc = Acc::new(reference, opts, n_ctrl, cfg.ts_s);
     let plant = Blocks::<NB>::new(fast);
@@ -306,7 +320,7 @@ fn run_n<const NB: usize>(
                 c: *c,
                 st: PidState::default(),
             };
-            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr)
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr, amp)
         }
         _ => {
             let gst = match law {
@@ -314,7 +328,7 @@ fn run_n<const NB: usize>(
                 _ => LawState::default(),
             };
             let law = OtherLaw { law, gst };
-            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr)
+            run_with(Hot::new(plant, law, acc), cfg, reference, n_ctrl, tr, amp)
         }
     }
 }
@@ -377,13 +391,14 @@ fn run_with<const NB: usize, L: Command>(
     reference: &Reference,
     n_ctrl: usize,
     tr: Option<Kept>,
+    amp: Option<AmplifierDraw>,
 ) -> Option<(Trace, Acc, usize, Option<Divergence>)> {
     let ts = cfg.ts_s;
     let mut rng = Rng::new(cfg.seed);
     let dist = draw_disturbance(cfg, &mut rng);
     let noise = cfg.noise.as_ref().map(|n| (n.sd_um, Iir::new(&n.c, &n.d)));
-    let has_noise = noise.is_some();
-    let maker = Maker::new(dist, noise, rng, ts, n_ctrl);
+    let (has_noise, has_amp) = (noise.is_some(), amp.is_some());
+    let maker = Maker::new(dist, noise, rng, ts, n_ctrl).with_amplifier(amp);
     let (keep, all) = (tr.is_some(), tr.as_ref().is_some_and(|k| !k.lean));
     let mut tr = tr.map_or_else(Trace::default, |k| k.trace);
     let ff = cfg.feedforward_v.as_deref();
@@ -423,6 +438,11 @@ fn run_with<const NB: usize, L: Command>(
                 } else {
                     &[][..]
                 };
+                let am = if has_amp {
+                    &chunk.amp[off..off + len]
+                } else {
+                    &[][..]
+                };
                 h = block(
                     h,
                     ctx,
@@ -431,6 +451,7 @@ fn run_with<const NB: usize, L: Command>(
                     &inp.ff[..len],
                     &chunk.d[off..off + len],
                     nz,
+                    am,
                     &mut col,
                 )?;
                 if keep {

@@ -1,12 +1,15 @@
 //! The loop-independent signals of the blocked loop that cost libm calls: the
-//! disturbance's sine and the filtered sensor noise (a logarithm and a sine-cosine per
-//! pair of normals). On a long run with either, they are made on a second thread, chunk
-//! by chunk, while the loop runs; the values are the same as made in line (one seeded
-//! stream, drawn in the same order by one thread).
+//! disturbance's sine, the filtered sensor noise and the amplifier noise's share of the
+//! position (a logarithm and a sine-cosine per pair of normals). On a long run with any
+//! of them, they are made on a second thread, chunk by chunk, while the loop runs; the
+//! values are the same as made in line (each seeded stream drawn in the same order by
+//! one thread).
 
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
 use plant::signal::{Iir, Rng};
+
+use super::amplifier::AmplifierDraw;
 
 /// Samples per chunk (two columns of 32 kB).
 pub(super) const CHUNK: usize = 4096;
@@ -14,12 +17,13 @@ pub(super) const CHUNK: usize = 4096;
 /// A run shorter than this makes its inputs in line (a thread costs tens of us).
 const THREADED_FROM: usize = 4 * CHUNK;
 
-/// One chunk: the disturbance (`+0` without one, as `general_loop` adds it) and the
-/// filtered noise (empty without noise).
+/// One chunk: the disturbance (`+0` without one, as `general_loop` adds it), the
+/// filtered noise and the amplifier noise (each empty without it).
 #[derive(Default)]
 pub(super) struct Chunk {
     pub(super) d: Vec<f64>,
     pub(super) noise: Vec<f64>,
+    pub(super) amp: Vec<f64>,
 }
 
 /// What makes the chunks: the disturbance `(w, a, phase)`, the noise `(sd, C/D)` and the
@@ -30,6 +34,8 @@ pub(super) struct Maker {
     pub(super) rng: Rng,
     pub(super) ts_s: f64,
     pub(super) n: usize,
+    /// The amplifier noise's draw (its own stream).
+    amp: Option<AmplifierDraw>,
     /// Samples made so far.
     k0: usize,
 }
@@ -48,8 +54,14 @@ impl Maker {
             rng,
             ts_s,
             n,
+            amp: None,
             k0: 0,
         }
+    }
+
+    /// The same, drawing the amplifier noise too.
+    pub(super) fn with_amplifier(self, amp: Option<AmplifierDraw>) -> Maker {
+        Maker { amp, ..self }
     }
 
     /// Fill `c` with the next chunk; false when the run is done.
@@ -60,6 +72,7 @@ impl Maker {
         }
         c.d.clear();
         c.noise.clear();
+        c.amp.clear();
         let (k0, ts) = (self.k0, self.ts_s);
         c.d.extend((k0..k0 + len).map(|k| {
             let t = k as f64 * ts;
@@ -70,13 +83,16 @@ impl Maker {
             c.noise
                 .extend((0..len).map(|_| iir.step(*sd_um * rng.normal())));
         }
+        if let Some(a) = &mut self.amp {
+            c.amp.extend((0..len).map(|_| a.next()));
+        }
         self.k0 += len;
         true
     }
 
     /// Whether a second thread pays for itself.
     fn threaded(&self) -> bool {
-        (self.dist.is_some() || self.noise.is_some())
+        (self.dist.is_some() || self.noise.is_some() || self.amp.is_some())
             && self.n >= THREADED_FROM
             && std::thread::available_parallelism().is_ok_and(|p| p.get() > 1)
     }

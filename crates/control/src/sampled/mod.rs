@@ -24,6 +24,7 @@ use crate::pid::Pid;
 use crate::reference::Reference;
 use crate::stepinfo::StepInfoOptions;
 
+pub mod amplifier;
 mod blocked;
 mod check;
 mod discrete_plant;
@@ -107,6 +108,10 @@ pub struct LoopConfig {
     pub disturbance: Option<Disturbance>,
     /// Sensor noise.
     pub noise: Option<SensorNoise>,
+    /// The amplifier's voltage noise (V/sqrt(Hz), one-sided, white, at the plant's
+    /// input): drawn through the plant from its own seeded stream ([`amplifier`]).
+    #[serde(default)]
+    pub amplifier_v_per_rthz: Option<f64>,
     /// Seed of the disturbance and noise.
     pub seed: u64,
     /// Feedforward voltage added to the controller's command before the saturation, one
@@ -167,6 +172,7 @@ impl LoopConfig {
             adc: None,
             disturbance: None,
             noise: None,
+            amplifier_v_per_rthz: None,
             seed: 1,
             feedforward_v: None,
             hysteresis: None,
@@ -243,6 +249,9 @@ impl LoopConfig {
                     reason: "sd must be >= 0 and C, D must start with 1".into(),
                 });
             }
+        }
+        if let Some(a) = self.amplifier_v_per_rthz {
+            amplifier::check_level(a)?;
         }
         Ok(())
     }
@@ -432,7 +441,7 @@ fn run_once(
     // that both paths give identical metrics. A run that diverged there is run again
     // through the general loop, which finds where.
     let plain = cfg.feedforward_v.is_none() && cfg.hysteresis.is_none();
-    let plain = plain && cfg.repetitive.is_none();
+    let plain = plain && cfg.repetitive.is_none() && cfg.amplifier_v_per_rthz.is_none();
     if let (Law::Closed(c), false, 1, true, None, None, None, None, None, None) = (
         &law,
         keep,
@@ -454,11 +463,13 @@ fn run_once(
     }
     let mut buf = Some(buf);
     let mut kept = || keep.then(|| buf.take().unwrap_or_default().reuse(n_ctrl * m));
+    let amp = amplifier::AmplifierDraw::of(cfg, h)?;
     let blocked = (allow_fast && blocked::applies(cfg, &fast))
-        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, kept()))
+        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, kept(), amp.clone()))
         .flatten();
-    let (tr, acc, saturated, diverged) = blocked
-        .unwrap_or_else(|| general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, kept()));
+    let (tr, acc, saturated, diverged) = blocked.unwrap_or_else(|| {
+        general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, kept(), amp)
+    });
     let mut metrics = acc.finish(saturated, n_ctrl);
     if let Some(d) = diverged {
         metrics.status = RunStatus::Diverged(d);
@@ -467,6 +478,8 @@ fn run_once(
 }
 
 /// The loop in every configuration: converters, disturbance, noise, oversampled trace.
+/// `amp` draws the amplifier noise's share of the position at each output sample.
+#[allow(clippy::too_many_arguments)]
 fn general_loop(
     fast: &mut FastPlant,
     law: &Law<'_>,
@@ -475,6 +488,7 @@ fn general_loop(
     opts: &StepInfoOptions,
     n_ctrl: usize,
     kept: Option<Kept>,
+    mut amp: Option<amplifier::AmplifierDraw>,
 ) -> (Trace, Acc, usize, Option<Divergence>) {
     let mut tr = kept.map(|k| k.trace);
     let m = cfg.oversample;
@@ -505,7 +519,11 @@ fn general_loop(
         let t = k as f64 * cfg.ts_s;
         let r = reference.at(t, k);
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
-        let pos = hgain * (fast.output(w_prev) + d_um);
+        let mut y = fast.output(w_prev) + d_um;
+        if let Some(g) = &mut amp {
+            y += g.next();
+        }
+        let pos = hgain * y;
         let mut meas = pos;
         if let Some((sd_um, iir)) = &mut noise {
             meas += iir.step(*sd_um * rng.normal());
@@ -542,7 +560,11 @@ fn general_loop(
                 pos
             } else {
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
-                hgain * (fast.output(w) + dj)
+                let mut y = fast.output(w) + dj;
+                if let Some(g) = &mut amp {
+                    y += g.next();
+                }
+                hgain * y
             };
             if !pj.is_finite() && diverged.is_none() {
                 diverged = Some(Divergence {

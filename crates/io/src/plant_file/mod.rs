@@ -92,6 +92,10 @@ pub struct PlantSpec {
     pub noise: Option<SensorNoise>,
     /// `[noise]` as spectra, when given so (its band is in `disturbance` already).
     pub noise_spectrum: Option<control::budget::NoiseSpectrum>,
+    /// `[noise] amplifier_v_per_rthz` (either form): the amplifier's voltage noise,
+    /// V/sqrt(Hz) one-sided, continuous-time white at the plant's input
+    /// ([`control::sampled::amplifier`]).
+    pub amplifier_v_per_rthz: Option<f64>,
     /// The Box-Jenkins model itself, when the actuator was given in form "bj".
     pub actuator_bj: Option<BjActuator>,
     /// Hysteresis and creep in front of the actuator (`[hysteresis]`, `[creep]`).

@@ -4,16 +4,19 @@
 //!   `d`, white Gaussian noise filtered by `C/D` at the controller rate.
 //! - Spectrum form (what `piezoctl noise REC -o` writes): `white_um_per_rthz` (the
 //!   sensor noise's one-sided white level), `corner_hz` (its 1/f corner), `lowest_hz`
-//!   (where the 1/f part turns flat), `amplifier_v_per_rthz` (the amplifier's output
-//!   noise, white) and `[[noise.band]]` tables (`lo_hz`, `hi_hz`, `rms_um`: disturbance
-//!   on the stage, such as thesis 2.7's 0.1-0.5 Hz floor). The model is
-//!   [`control::budget::NoiseSpectrum`]'s; the band becomes the loop's disturbance (so
-//!   `[disturbance]` may not be given beside it), the sensor noise a C/D filter at the
-//!   loop's rate ([`PlantSpec::sensor_noise`]).
+//!   (where the 1/f part turns flat) and `[[noise.band]]` tables (`lo_hz`, `hi_hz`,
+//!   `rms_um`: disturbance on the stage, such as thesis 2.7's 0.1-0.5 Hz floor). The
+//!   model is [`control::budget::NoiseSpectrum`]'s; the band becomes the loop's
+//!   disturbance (so `[disturbance]` may not be given beside it), the sensor noise a
+//!   C/D filter at the loop's rate ([`PlantSpec::sensor_noise`]).
+//! - In either form, `amplifier_v_per_rthz`: the amplifier's voltage noise (V/sqrt(Hz),
+//!   one-sided, continuous-time white at the plant's input, in the volts of the
+//!   amplifier's output), which the sampled loop draws through the plant and the budget
+//!   lists ([`control::sampled::amplifier`]; docs/noise.md).
 
 use control::budget::{Band, NoiseSpectrum, Source as BudgetSource, rig_sources};
-use control::sampled::{Disturbance, Quantizer, SensorNoise};
-use plant::Tf;
+use control::sampled::{Disturbance, Quantizer, SensorNoise, amplifier};
+use plant::{Ss, Tf};
 
 use super::PlantSpec;
 use super::reader::finite_vec;
@@ -21,24 +24,51 @@ use super::schema::{BandToml, NoiseToml};
 use crate::error::{Error, Result};
 use crate::source::Source;
 
-/// `[noise]` and `[disturbance]` read together: the Box-Jenkins sensor noise, the
-/// spectra, and the disturbance the loop draws.
+/// What `[noise]` and `[disturbance]` give together.
+pub(super) struct ReadNoise {
+    /// The Box-Jenkins sensor noise.
+    pub(super) noise: Option<SensorNoise>,
+    /// The spectrum form.
+    pub(super) spectrum: Option<NoiseSpectrum>,
+    /// The disturbance the loop draws.
+    pub(super) disturbance: Option<Disturbance>,
+    /// The amplifier's noise (V/sqrt(Hz)), in either form.
+    pub(super) amplifier_v_per_rthz: Option<f64>,
+}
+
+/// `[noise]` and `[disturbance]` read together; `plant` is the loop's (amplifier and
+/// actuator), which the amplifier noise goes through.
 pub(super) fn read(
     src: &Source,
     n: Option<&NoiseToml>,
     disturbance: Option<Disturbance>,
-) -> Result<(
-    Option<SensorNoise>,
-    Option<NoiseSpectrum>,
-    Option<Disturbance>,
-)> {
+    plant: &Ss,
+) -> Result<ReadNoise> {
     let Some(n) = n else {
-        return Ok((None, None, disturbance));
+        return Ok(ReadNoise {
+            noise: None,
+            spectrum: None,
+            disturbance,
+            amplifier_v_per_rthz: None,
+        });
     };
+    let amplifier_v_per_rthz = n
+        .amplifier_v_per_rthz
+        .map(|a| {
+            amplifier::check_level(a)
+                .and_then(|()| amplifier::check_plant(plant))
+                .map(|()| a)
+                .map_err(|e| match e {
+                    control::ControlError::InvalidParameter { reason, .. } => {
+                        src.err_at("noise", "amplifier_v_per_rthz", reason)
+                    }
+                    other => src.err_at("noise", "amplifier_v_per_rthz", other),
+                })
+        })
+        .transpose()?;
     let spectrum_keys = n.white_um_per_rthz.is_some()
         || n.corner_hz.is_some()
         || n.lowest_hz.is_some()
-        || n.amplifier_v_per_rthz.is_some()
         || !n.band.is_empty();
     let bj_keys = n.sd_um.is_some() || n.c.is_some() || n.d.is_some();
     if spectrum_keys && bj_keys {
@@ -49,7 +79,17 @@ pub(super) fn read(
         ));
     }
     if !spectrum_keys {
-        return Ok((Some(box_jenkins(src, n)?), None, disturbance));
+        let noise = if n.amplifier_v_per_rthz.is_some() && !bj_keys {
+            None
+        } else {
+            Some(box_jenkins(src, n)?)
+        };
+        return Ok(ReadNoise {
+            noise,
+            spectrum: None,
+            disturbance,
+            amplifier_v_per_rthz,
+        });
     }
     let w = n.white_um_per_rthz.ok_or_else(|| {
         src.err_at(
@@ -89,7 +129,12 @@ pub(super) fn read(
             "[[noise.band]] and [disturbance] both give the stage's disturbance: keep one",
         ));
     }
-    Ok((None, Some(s), band.or(disturbance)))
+    Ok(ReadNoise {
+        noise: None,
+        spectrum: Some(s),
+        disturbance: band.or(disturbance),
+        amplifier_v_per_rthz,
+    })
 }
 
 fn box_jenkins(src: &Source, n: &NoiseToml) -> Result<SensorNoise> {
@@ -149,9 +194,13 @@ impl PlantSpec {
     }
 
     /// The budget's sources at `ts_s`: the converters given, the sensor noise, the
-    /// disturbance, and the amplifier noise of the spectrum form.
+    /// disturbance, and the amplifier noise through `plant` (the loop's continuous
+    /// plant, V -> um, seen through `sensor_gain`: the file's own, or the actuator alone
+    /// under `--no-amplifier`).
     pub fn noise_sources(
         &self,
+        plant: &Ss,
+        sensor_gain: f64,
         converters: [Option<Quantizer>; 3],
         ts_s: f64,
     ) -> Result<Vec<BudgetSource>> {
@@ -167,7 +216,14 @@ impl PlantSpec {
                     None => format!("sensor noise ({:.1} pm/rtHz)", s.white_um_per_rthz * 1e6),
                 };
             }
-            out.extend(s.amplifier_source(ts_s));
+        }
+        if let Some(a) = self.amplifier_v_per_rthz {
+            let s = control::budget::spectrum::amplifier_source(plant, sensor_gain, a, ts_s)
+                .map_err(|e| Error::Model {
+                    file: self.source_name.clone(),
+                    message: format!("[noise] amplifier_v_per_rthz: {e}"),
+                })?;
+            out.push(s);
         }
         Ok(out)
     }

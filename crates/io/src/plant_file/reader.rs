@@ -521,8 +521,8 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         .as_ref()
         .map(|d| disturbance(src, d))
         .transpose()?;
-    let (noise, noise_spectrum, disturbance) =
-        super::noise::read(src, p.noise.as_ref(), disturbance)?;
+    let read = super::noise::read(src, p.noise.as_ref(), disturbance, &loop_ss)?;
+    let (noise, noise_spectrum, disturbance) = (read.noise, read.spectrum, read.disturbance);
     let hysteresis =
         super::hysteresis::read(src, p.hysteresis.as_ref(), p.creep.as_ref(), operating_v)?;
     Ok(PlantSpec {
@@ -542,6 +542,7 @@ pub fn load_plant(src: &Source) -> Result<PlantSpec> {
         disturbance,
         noise,
         noise_spectrum,
+        amplifier_v_per_rthz: read.amplifier_v_per_rthz,
         actuator_bj: act.bj,
         hysteresis,
     })

@@ -307,6 +307,7 @@ fn loop_config(
     if args.noise {
         cfg.disturbance = plant.disturbance;
         cfg.noise = plant.sensor_noise(cfg.ts_s)?;
+        cfg.amplifier_v_per_rthz = plant.amplifier_v_per_rthz;
     }
     cfg.seed = args.seed;
     let closed = control::sampled::margins::SampledLoop::new(

@@ -459,6 +459,11 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         } else {
             None
         },
+        amplifier_v_per_rthz: if args.noise {
+            plant.amplifier_v_per_rthz
+        } else {
+            None
+        },
         seed: args.seed,
         feedforward_v: match ff {
             Some(f) => Some(f.over(held_samples(duration_s, ts_s, "--duration")?)),

@@ -104,7 +104,9 @@ fn objective_and_sources(args: &TuneArgs, lp: &LoopPlant) -> Result<(NoiseObject
     } else {
         [None; 3]
     };
-    let sources = lp.spec.noise_sources(converters, ts)?;
+    let sources = lp
+        .spec
+        .noise_sources(&lp.rig.p_ss, lp.rig.sensor_gain, converters, ts)?;
     if sources.is_empty() {
         bail!(
             "{}: the plant file has no noise source ([noise] or [disturbance]; converters with --quantization): there is no noise to tune for",
