@@ -66,9 +66,9 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
             BudgetLoop::of_general(&gl)?
         }
     };
-    let sources =
-        lp.spec
-            .noise_sources(&lp.rig.p_ss, lp.rig.sensor_gain, lp.rig.converters, ts)?;
+    let sources = lp
+        .spec
+        .noise_sources(&lp.rig.p_ss, lp.rig.sensor_gain, lp.rig.converters, ts)?;
     if sources.is_empty() {
         bail!(
             "{}: the plant file has no noise source ([noise], [disturbance], [dac], [decoder] or [adc]): there is nothing to budget",

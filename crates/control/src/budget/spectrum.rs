@@ -292,7 +292,8 @@ pub fn amplifier_source(
     v_per_rthz: f64,
     ts_s: f64,
 ) -> Result<Source> {
-    let n = crate::sampled::amplifier::sampled_position_noise(plant, sensor_gain, v_per_rthz, ts_s)?;
+    let n =
+        crate::sampled::amplifier::sampled_position_noise(plant, sensor_gain, v_per_rthz, ts_s)?;
     Ok(Source {
         name: format!(
             "amplifier noise ({:.3} uV/rtHz through the plant)",

@@ -115,13 +115,19 @@ impl Sampled {
         m.view_mut((0, 0), (n, n)).copy_from(&(-&ss.a * h));
         m.view_mut((0, n), (n, n))
             .copy_from(&(&ss.b * ss.b.transpose() * (0.5 * h)));
-        m.view_mut((n, n), (n, n)).copy_from(&(ss.a.transpose() * h));
+        m.view_mut((n, n), (n, n))
+            .copy_from(&(ss.a.transpose() * h));
         let e = plant::linalg::expm(&m);
         let ad = e.view((n, n), (n, n)).transpose();
         let qd = &ad * e.view((0, n), (n, n));
         let qd = (&qd + qd.transpose()) * 0.5;
         let sigma = stationary(&ad, &qd)?;
-        if !ad.iter().chain(qd.iter()).chain(sigma.iter()).all(|x| x.is_finite()) {
+        if !ad
+            .iter()
+            .chain(qd.iter())
+            .chain(sigma.iter())
+            .all(|x| x.is_finite())
+        {
             return Err(ControlError::BadModel(
                 "the amplifier noise's discretisation is not finite".into(),
             ));

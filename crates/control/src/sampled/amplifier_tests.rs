@@ -22,7 +22,11 @@ fn thesis() -> Ss {
 fn a_first_order_plant_has_the_closed_form_variance_and_an_ar1_factor() {
     for h in [TS, 1e-4, 1e-3] {
         let s = Sampled::new(&first_order(), h).unwrap();
-        assert!((s.variance() / 1000.0 - 1.0).abs() < 1e-10, "{}", s.variance());
+        assert!(
+            (s.variance() / 1000.0 - 1.0).abs() < 1e-10,
+            "{}",
+            s.variance()
+        );
     }
     // Sampled, the process is AR(1): y+ = phi y + w, phi = e^{-p T}, var w = var (1 - phi^2).
     let n = sampled_position_noise(&first_order(), -1.0, 1e-3, 1e-4).unwrap();
@@ -42,7 +46,11 @@ fn the_discretisation_is_exact_and_composes_across_periods() {
     let ss = realisation(&p).unwrap();
     let sc = crate::lyap::lyapunov(&ss.a.transpose(), &(&ss.b * ss.b.transpose() * 0.5)).unwrap();
     let vc = (ss.c.transpose() * &sc * &ss.c)[(0, 0)];
-    assert!((s.variance() / vc - 1.0).abs() < 1e-8, "{} {vc}", s.variance());
+    assert!(
+        (s.variance() / vc - 1.0).abs() < 1e-8,
+        "{} {vc}",
+        s.variance()
+    );
     // Four steps of TS / 4 are one step of TS: Ad^4 and sum Ad^j Qd Ad^jT.
     let q = Sampled::new(&p, TS / 4.0).unwrap();
     let (mut a4, mut q4) = (DMatrix::<f64>::identity(6, 6), DMatrix::<f64>::zeros(6, 6));
@@ -91,7 +99,10 @@ fn the_draw_has_the_model_variance_and_its_own_stream() {
     }
     let m = vars.iter().sum::<f64>() / 20.0;
     let sd = (vars.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 19.0).sqrt() / 20f64.sqrt();
-    assert!((m - 1.0).abs() < 3.0 * sd && sd < 0.05, "mean {m}, s.e. {sd}");
+    assert!(
+        (m - 1.0).abs() < 3.0 * sd && sd < 0.05,
+        "mean {m}, s.e. {sd}"
+    );
     // Level zero or none draws nothing; a level leaves the sensor noise's stream alone.
     cfg.amplifier_v_per_rthz = Some(0.0);
     assert!(AmplifierDraw::of(&cfg, TS).unwrap().is_none());
@@ -126,7 +137,12 @@ fn a_run_with_amplifier_noise_keeps_the_other_streams_and_moves_the_stage() {
     let rms = |t: &crate::sampled::Trace| {
         (t.position_um.iter().map(|x| x * x).sum::<f64>() / t.position_um.len() as f64).sqrt()
     };
-    assert!(rms(&loud) > 2.0 * rms(&quiet), "{} {}", rms(&loud), rms(&quiet));
+    assert!(
+        rms(&loud) > 2.0 * rms(&quiet),
+        "{} {}",
+        rms(&loud),
+        rms(&quiet)
+    );
     // The oversampled trace draws the same model at the finer period.
     cfg.oversample = 4;
     let (fine, m) = simulate(&cfg, &drive, &r, 0.05).unwrap();

@@ -465,7 +465,18 @@ fn run_once(
     let mut kept = || keep.then(|| buf.take().unwrap_or_default().reuse(n_ctrl * m));
     let amp = amplifier::AmplifierDraw::of(cfg, h)?;
     let blocked = (allow_fast && blocked::applies(cfg, &fast))
-        .then(|| blocked::run(&fast, &law, cfg, reference, opts, n_ctrl, kept(), amp.clone()))
+        .then(|| {
+            blocked::run(
+                &fast,
+                &law,
+                cfg,
+                reference,
+                opts,
+                n_ctrl,
+                kept(),
+                amp.clone(),
+            )
+        })
         .flatten();
     let (tr, acc, saturated, diverged) = blocked.unwrap_or_else(|| {
         general_loop(&mut fast, &law, cfg, reference, opts, n_ctrl, kept(), amp)

@@ -69,7 +69,7 @@ pub enum Law {
 }
 
 impl Law {
-    fn drive(&self) -> Drive {
+    pub fn drive(&self) -> Drive {
         match self {
             Law::Pid(p) => Drive::Closed(*p),
             Law::General(c) => Drive::General(Box::new(c.clone())),
@@ -167,12 +167,16 @@ pub fn run_mean_square(
     f_hz: f64,
     duration_s: f64,
 ) -> f64 {
-    let cfg = config(seed, converters);
+    run_mean_square_of(&config(seed, converters), law, f_hz, duration_s)
+}
+
+/// [`run_mean_square`] of the loop `cfg` (at period [`TS`]).
+pub fn run_mean_square_of(cfg: &LoopConfig, law: &Law, f_hz: f64, duration_s: f64) -> f64 {
     let r = Reference::Step {
         amplitude_um: 0.0,
         t0_s: 0.0,
     };
-    let (tr, m) = simulate(&cfg, &law.drive(), &r, duration_s).unwrap();
+    let (tr, m) = simulate(cfg, &law.drive(), &r, duration_s).unwrap();
     m.status.check().unwrap();
     let half = 0.5 / f_hz;
     let window = ((duration_s - SETTLE_S) / half).floor() * half;
