@@ -1,4 +1,5 @@
 // end-to-end tests
+mod amplifier_noise;
 mod common;
 mod controllers;
 mod damping;

@@ -163,7 +163,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub quantization: bool,
 
-    /// Add the plant file's low-frequency disturbance and sensor noise.
+    /// Add the plant file's low-frequency disturbance, sensor noise and amplifier noise.
     #[arg(long)]
     pub noise: bool,
 
