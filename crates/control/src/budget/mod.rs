@@ -11,8 +11,9 @@
 //!
 //! `G` the ZOH plant in the sensor's frame (`H` times amplifier and actuator), `C` the
 //! discrete controller, `n` what enters with the measurement (sensor noise, decoder and
-//! ADC quantisation), `q` what enters with the voltage (DAC quantisation, amplifier
-//! noise), `d` what moves the stage itself (the floor disturbance of thesis 2.7). Each
+//! ADC quantisation), `q` what enters with the voltage (DAC quantisation), `d` what
+//! moves the stage itself (the floor disturbance of thesis 2.7; the amplifier noise's
+//! sampled share, [`crate::sampled::amplifier`]). Each
 //! source reaches the position `p` through its own path:
 //!
 //! | source enters | path to `p` | |
@@ -54,7 +55,7 @@ pub use spectrum::{Band, NoiseSpectrum};
 pub enum Path {
     /// With the measurement (sensor noise, decoder, ADC): through `-T`.
     Sensor,
-    /// With the voltage (DAC, amplifier noise): through `G S`.
+    /// With the held voltage (DAC): through `G S`.
     Actuator,
     /// On the stage itself (floor vibration): through `S`.
     Stage,

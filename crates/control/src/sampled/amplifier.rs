@@ -244,6 +244,15 @@ impl AmplifierDraw {
     }
 }
 
+/// `y` plus the next draw of `amp`, or `y` itself (the same bits) without one.
+#[inline]
+pub(crate) fn add(amp: &mut Option<AmplifierDraw>, y: f64) -> f64 {
+    match amp {
+        Some(g) => y + g.next(),
+        None => y,
+    }
+}
+
 /// The amplifier noise's share of the sampled position at period `ts_s`, in the sensor's
 /// frame (`H P v`), as white noise of standard deviation `sd_um` shaped by a monic
 /// `C(q^-1) / D(q^-1)`: the spectral factor of the sampled process, from the

@@ -35,7 +35,7 @@ pub(super) struct Maker {
     pub(super) ts_s: f64,
     pub(super) n: usize,
     /// The amplifier noise's draw (its own stream).
-    amp: Option<AmplifierDraw>,
+    amp: Option<Box<AmplifierDraw>>,
     /// Samples made so far.
     k0: usize,
 }
@@ -61,7 +61,10 @@ impl Maker {
 
     /// The same, drawing the amplifier noise too.
     pub(super) fn with_amplifier(self, amp: Option<AmplifierDraw>) -> Maker {
-        Maker { amp, ..self }
+        Maker {
+            amp: amp.map(Box::new),
+            ..self
+        }
     }
 
     /// Fill `c` with the next chunk; false when the run is done.

@@ -12,6 +12,8 @@
 //! Positions are reported in the sensor's frame (`H y`), the frame of the reference and
 //! of the thesis's plots. The measurement taken at sample `k` sees the state before the
 //! controller's new output is applied.
+//! The amplifier's voltage noise (white at `P`'s input) is drawn through `P` from its own
+//! stream and added to the plant's output ([`amplifier`]).
 
 use plant::Ss;
 use plant::hysteresis::Hysteresis;
@@ -108,8 +110,7 @@ pub struct LoopConfig {
     pub disturbance: Option<Disturbance>,
     /// Sensor noise.
     pub noise: Option<SensorNoise>,
-    /// The amplifier's voltage noise (V/sqrt(Hz), one-sided, white, at the plant's
-    /// input): drawn through the plant from its own seeded stream ([`amplifier`]).
+    /// Amplifier voltage noise (V/sqrt(Hz) one-sided, white at the plant input; [`amplifier`]).
     #[serde(default)]
     pub amplifier_v_per_rthz: Option<f64>,
     /// Seed of the disturbance and noise.
@@ -250,9 +251,8 @@ impl LoopConfig {
                 });
             }
         }
-        if let Some(a) = self.amplifier_v_per_rthz {
-            amplifier::check_level(a)?;
-        }
+        self.amplifier_v_per_rthz
+            .map_or(Ok(()), amplifier::check_level)?;
         Ok(())
     }
 }
@@ -530,11 +530,7 @@ fn general_loop(
         let t = k as f64 * cfg.ts_s;
         let r = reference.at(t, k);
         let d_um = dist.map_or(0.0, |(w, a, ph)| a * (w * t + ph).sin());
-        let mut y = fast.output(w_prev) + d_um;
-        if let Some(g) = &mut amp {
-            y += g.next();
-        }
-        let pos = hgain * y;
+        let pos = hgain * amplifier::add(&mut amp, fast.output(w_prev) + d_um);
         let mut meas = pos;
         if let Some((sd_um, iir)) = &mut noise {
             meas += iir.step(*sd_um * rng.normal());
@@ -571,11 +567,7 @@ fn general_loop(
                 pos
             } else {
                 let dj = dist.map_or(0.0, |(w, a, ph)| a * (w * tj + ph).sin());
-                let mut y = fast.output(w) + dj;
-                if let Some(g) = &mut amp {
-                    y += g.next();
-                }
-                hgain * y
+                hgain * amplifier::add(&mut amp, fast.output(w) + dj)
             };
             if !pj.is_finite() && diverged.is_none() {
                 diverged = Some(Divergence {
