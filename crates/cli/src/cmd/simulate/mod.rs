@@ -163,7 +163,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub quantization: bool,
 
-    /// Add the plant file's low-frequency disturbance and sensor noise.
+    /// Add the plant file's low-frequency disturbance, sensor noise and amplifier noise.
     #[arg(long)]
     pub noise: bool,
 
@@ -456,6 +456,11 @@ fn setup(args: &SimulateArgs) -> Result<Setup> {
         disturbance: if args.noise { plant.disturbance } else { None },
         noise: if args.noise {
             plant.sensor_noise(ts_s)?
+        } else {
+            None
+        },
+        amplifier_v_per_rthz: if args.noise {
+            plant.amplifier_v_per_rthz
         } else {
             None
         },
