@@ -83,6 +83,7 @@ pub fn run(a: &BudgetArgs) -> Result<()> {
     let cfg = LoopConfig {
         noise: lp.spec.sensor_noise(ts)?,
         disturbance: lp.spec.disturbance,
+        amplifier_v_per_rthz: lp.spec.amplifier_v_per_rthz,
         ..lp.rig.loop_config(ts)
     };
     let opts = HuntingOptions::default();

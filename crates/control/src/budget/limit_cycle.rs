@@ -325,14 +325,15 @@ fn settling_s(lp: &BudgetLoop) -> Result<f64> {
 }
 
 /// Whether the sampled loop draws the source in the constant-level runs: the sensor
-/// side (sensor noise, decoder, ADC) and the DAC. The floor disturbance is not (it is
-/// the slow level); nor is the amplifier noise (the budget's own; were the loop to draw
-/// it, this would say so).
-fn drawn(s: &Source) -> bool {
-    matches!(
-        (s.path, &s.spectrum),
-        (Path::Sensor, _) | (Path::Actuator, Spectrum::Quantization { .. })
-    )
+/// side (sensor noise, decoder, ADC), the DAC, and the amplifier's noise (the stage's
+/// shaped source) when `cfg` draws it. The floor disturbance is not (it is the slow
+/// level).
+fn drawn(s: &Source, cfg: &LoopConfig) -> bool {
+    match (s.path, &s.spectrum) {
+        (Path::Sensor, _) | (Path::Actuator, Spectrum::Quantization { .. }) => true,
+        (Path::Stage, Spectrum::Shaped { .. }) => cfg.amplifier_v_per_rthz.is_some(),
+        _ => false,
+    }
 }
 
 /// The DAC's source among `sources` (the one quantiser on the actuator path).
@@ -348,7 +349,8 @@ struct Combined {
     valid: std::result::Result<(), String>,
 }
 
-fn combine(h: &Hunting, sources: &[Source], vars: &[f64], dist: Option<&Disturbance>) -> Combined {
+fn combine(h: &Hunting, sources: &[Source], vars: &[f64], cfg: &LoopConfig) -> Combined {
+    let dist = cfg.disturbance.as_ref();
     let ms = match dist {
         Some(d) => h.over_draw(d),
         None => h.at(0.0),
@@ -356,13 +358,13 @@ fn combine(h: &Hunting, sources: &[Source], vars: &[f64], dist: Option<&Disturba
     let drawn_white: f64 = sources
         .iter()
         .zip(vars)
-        .filter(|(s, _)| drawn(s) && !is_dac(s))
+        .filter(|(s, _)| drawn(s, cfg) && !is_dac(s))
         .map(|(_, v)| v)
         .sum();
     let rest: f64 = sources
         .iter()
         .zip(vars)
-        .filter(|(s, _)| !drawn(s))
+        .filter(|(s, _)| !drawn(s, cfg))
         .map(|(_, v)| v)
         .sum();
     let valid = match dist {
@@ -436,7 +438,7 @@ pub fn budget(
     }
     let h = hunting(cfg, drive, lp, opts)?;
     let vars: Vec<f64> = white.sources.iter().map(|s| s.rms_um.powi(2)).collect();
-    let c = combine(&h, sources, &vars, cfg.disturbance.as_ref());
+    let c = combine(&h, sources, &vars, cfg);
     let mut b = white;
     let f_lc = h.frequency_hz();
     let dac_rms = c.dac_var.sqrt();

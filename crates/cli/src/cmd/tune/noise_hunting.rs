@@ -24,6 +24,7 @@ fn rescore(p: &mut NoisePoint, lp: &LoopPlant, ts: f64, sources: &[Source]) -> R
     let cfg = LoopConfig {
         noise: lp.spec.sensor_noise(ts)?,
         disturbance: lp.spec.disturbance,
+        amplifier_v_per_rthz: lp.spec.amplifier_v_per_rthz,
         ..lp.rig.loop_config(ts)
     };
     let opts = HuntingOptions::default();
