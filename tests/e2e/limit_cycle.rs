@@ -80,3 +80,50 @@ fn a_finer_dac_that_still_hunts_is_flagged_and_tune_exits_3() {
     let j = ok_json(&["budget", &p, "--json", "--controller", "zn-pi"]);
     assert!(j["limit_cycle"].is_null(), "{j}");
 }
+
+#[test]
+fn damping_designs_with_the_thesis_converters_are_scored_by_the_hunting() {
+    // The notch-PI's noise design on the thesis rig with its own converters: the white
+    // model flags the DAC; the design is re-predicted by the hunting (it used to exit 3),
+    // and the written controller budgets to the same figure.
+    let dir = tempfile::tempdir().unwrap();
+    let c = dir.path().join("quiet.toml");
+    let cs = c.to_str().unwrap();
+    let j = ok_json(&[
+        "tune",
+        "--objective",
+        "noise",
+        "--method",
+        "notch-pi",
+        "--min-bandwidth",
+        "300Hz",
+        "--quantization",
+        "--json",
+        "-o",
+        cs,
+    ]);
+    let d = &j["design"];
+    assert_eq!(d["prediction"], true, "{j}");
+    assert_eq!(j["bandwidth_design"]["prediction"], true, "{j}");
+    let b = ok_json(&["budget", "--controller", cs, "--json"]);
+    assert_eq!(b["prediction"], true, "{b}");
+    assert!(!b["limit_cycle"].is_null(), "{b}");
+    assert!(
+        rel(num(&b, "total_rms_nm"), num(d, "rms_nm")) < 1e-6,
+        "budget {b} vs design {d}"
+    );
+    // A noise bound the white model met but the hunting does not: exit 3, named.
+    let out = run(&[
+        "tune",
+        "--objective",
+        "noise",
+        "--method",
+        "notch-pi",
+        "--max-noise",
+        "5nm",
+        "--quantization",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("the DAC's hunting predicts"), "{err}");
+}

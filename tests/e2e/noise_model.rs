@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use crate::common::{fails, num, ok, ok_json, rel};
+use crate::common::{fails, num, ok, ok_json, rel, root};
 
 const FS: f64 = 500.0;
 /// White level (um/sqrt(Hz)) and the floor sine's peak (um) of the record.
@@ -85,6 +85,37 @@ fn noise_fit_recovers_the_record_and_its_table_is_read_back() {
         "0.05s",
         "--json",
     ]);
+}
+
+#[test]
+fn noise_o_keeps_the_files_amplifier_noise() {
+    // The fit cannot see the amplifier's noise in a position record: the level the
+    // file gives survives the table's replacement (it was dropped with the old table).
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rest.csv");
+    record(&rec);
+    let plant = dir.path().join("plant.toml");
+    let thesis = std::fs::read_to_string(root().join("data/plant/thesis.toml")).unwrap();
+    let with_amp = thesis.replace("[noise]\n", "[noise]\namplifier_v_per_rthz = 3e-5\n");
+    assert_ne!(with_amp, thesis);
+    std::fs::write(&plant, with_amp).unwrap();
+    let p = plant.to_str().unwrap();
+    ok(&["noise", rec.to_str().unwrap(), "--no-corner", "-o", p]);
+    let text = std::fs::read_to_string(&plant).unwrap();
+    let level = text
+        .lines()
+        .find_map(|l| l.strip_prefix("amplifier_v_per_rthz = "))
+        .map(|v| v.trim().parse::<f64>().unwrap());
+    assert!(text.contains("white_um_per_rthz"), "{text}");
+    assert_eq!(level, Some(3e-5), "{text}");
+    let b = ok_json(&["budget", p, "--json"]);
+    let amp = b["sources"].as_array().unwrap().iter().any(|s| {
+        s["name"]
+            .as_str()
+            .unwrap()
+            .contains("amplifier noise (30.000 uV/rtHz")
+    });
+    assert!(amp, "{b}");
 }
 
 #[test]

@@ -102,12 +102,17 @@ pub(super) fn run(a: &NoiseArgs) -> Result<()> {
     );
     let mut written = None;
     if let Some(out) = &a.out {
-        let table = noise_file::noise_table(sp, &source);
+        let mut table = noise_file::noise_table(sp, &source);
         let base = if out.exists() {
             Source::read(out)?
         } else {
             plant_file::plant_source(a.plant.as_deref())?
         };
+        if table.amplifier_v_per_rthz.is_none() {
+            // A position record does not separate the amplifier's noise: the level the
+            // base file gives is kept, not dropped with the table it was in.
+            table.amplifier_v_per_rthz = load_plant(&base)?.amplifier_v_per_rthz;
+        }
         let text = noise_file::replace_noise_table(&base.text, &table)?;
         // The result must load as a plant file before it is written.
         load_plant(&Source::embedded(&out.display().to_string(), &text))?;

@@ -18,6 +18,7 @@ use control::design::{DesignOptions, DesignReport, DesignStatus, Response, desig
 use control::tuning::noise::NoiseObjective;
 
 use super::TuneArgs;
+use super::noise_hunting::rescore_general;
 use crate::args::loops::LoopPlant;
 use crate::outcome::Failed;
 use crate::plot::{self, Panel, Scale};
@@ -83,8 +84,21 @@ pub(super) fn structure(
             lp.spec.source_name
         );
     }
-    let reference = noise_point(&r, &coarse, &dense, sources)?;
-    let curve = tradeoff(&r, &scales, &coarse, &dense, &opts, sources, CURVE)?;
+    let ts = args.common.ts_s();
+    let mut reference = noise_point(&r, &coarse, &dense, sources)?;
+    let (rms, doubtful) = (&mut reference.rms_um, &mut reference.doubtful);
+    rescore_general(&r.controller, rms, doubtful, lp, ts, sources)?;
+    let mut curve = tradeoff(&r, &scales, &coarse, &dense, &opts, sources, CURVE)?;
+    for p in &mut curve {
+        rescore_general(
+            &p.design.controller,
+            &mut p.rms_um,
+            &mut p.doubtful,
+            lp,
+            ts,
+            sources,
+        )?;
+    }
     Ok(Structure {
         method: m,
         scales,
@@ -130,9 +144,22 @@ pub(super) fn run(
         max_tracking_peak: Some(peak),
     };
     let opts = DesignOptions::default();
-    let d = design_for_noise(m, &s.scales, &s.coarse, &s.dense, &opts, &goal, &start)?;
-    let met = d.design.status == DesignStatus::Met;
+    let mut d = design_for_noise(m, &s.scales, &s.coarse, &s.dense, &opts, &goal, &start)?;
     let ts = args.common.ts_s();
+    rescore_general(
+        &d.design.controller,
+        &mut d.rms_um,
+        &mut d.doubtful,
+        lp,
+        ts,
+        sources,
+    )?;
+    // The optimiser held a noise bound on the white figure; the hunting's may exceed it.
+    let over_bound = match objective {
+        NoiseObjective::MaxBandwidth { max_rms_um } => d.rms_um > max_rms_um,
+        NoiseObjective::MinNoise { .. } => false,
+    };
+    let met = d.design.status == DesignStatus::Met && !over_bound;
     let mut written = None;
     if let (Some(out), true) = (&args.output, met) {
         let inputs: Vec<&std::path::Path> = args.plant.as_deref().into_iter().collect();
@@ -162,7 +189,13 @@ pub(super) fn run(
         });
         emit(&format!("{}\n", serde_json::to_string_pretty(&v)?))?;
     } else {
-        emit(&text(&s, &d, &objective, written.as_deref()))?;
+        emit(&text(
+            &s,
+            &d,
+            &objective,
+            written.as_deref(),
+            args.common.quantization,
+        ))?;
     }
     if let Some(p) = &args.common.plot {
         let sr = series(&[&s])?;
@@ -182,6 +215,14 @@ pub(super) fn run(
         if !args.common.json {
             emit(&format!("plot written to {}\n", p.display()))?;
         }
+    }
+    if over_bound {
+        return Err(Failed::new(format!(
+            "noise-aware {}: the DAC's hunting predicts {:.4} nm RMS, above the --max-noise bound the design held on the white model",
+            m.name(),
+            d.rms_um * 1e3
+        ))
+        .into());
     }
     if !met {
         return Err(Failed::new(format!(
@@ -271,7 +312,13 @@ pub(super) fn curve_text(s: &Structure) -> String {
     out
 }
 
-fn text(s: &Structure, d: &NoiseDesignReport, o: &NoiseObjective, written: Option<&str>) -> String {
+fn text(
+    s: &Structure,
+    d: &NoiseDesignReport,
+    o: &NoiseObjective,
+    written: Option<&str>,
+    quantization: bool,
+) -> String {
     let goal = match o {
         NoiseObjective::MinNoise { min_bandwidth_hz } => {
             format!("smallest predicted noise with bandwidth >= {min_bandwidth_hz:.2} Hz")
@@ -282,8 +329,13 @@ fn text(s: &Structure, d: &NoiseDesignReport, o: &NoiseObjective, written: Optio
         ),
     };
     let mut out = format!(
-        "tune --objective noise --method {}: {goal}, under the bandwidth design's bounds (GM >= 6 dB, PM >= 45 deg, Ms <= 1.6 nominal; GM >= 4 dB, PM >= 35 deg, Ms <= 3 with the modes shifted -15 %/+15 %; sampled loop; sources: the plant file's noise and disturbance)\n",
-        s.method.name()
+        "tune --objective noise --method {}: {goal}, under the bandwidth design's bounds (GM >= 6 dB, PM >= 45 deg, Ms <= 1.6 nominal; GM >= 4 dB, PM >= 35 deg, Ms <= 3 with the modes shifted -15 %/+15 %; sampled loop; sources: the plant file's noise and disturbance{})\n",
+        s.method.name(),
+        if quantization {
+            " and converters"
+        } else {
+            ", converters off (give --quantization)"
+        }
     );
     out += &format!(
         "  status: {} ({} evaluations)\n  design: {:.4} nm RMS (6 sigma {:.4} nm) at {:.2} Hz\n",
