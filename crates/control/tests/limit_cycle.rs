@@ -9,14 +9,13 @@ mod noise_runs;
 use control::Pid;
 use control::Reference;
 use control::budget::limit_cycle::{self, HuntingOptions};
-use control::budget::{BudgetLoop, Path, Source, Spectrum, budget, predict, rig_sources};
+use control::budget::{BudgetLoop, Path, budget, predict, rig_sources};
 use control::loops::Cut;
 use control::sampled::margins::SampledLoop;
-use control::sampled::{Drive, LoopConfig, Quantizer, draw_disturbance, simulate};
+use control::sampled::{Drive, LoopConfig, Quantizer, simulate};
 use control::tuning::ms::{MsOptions, ms_design};
 use noise_runs::hunting::*;
 use noise_runs::*;
-use plant::signal::Rng;
 use plant::{Ss, Tf, Timebase, Zpk};
 
 fn check(name: &str, law: &Law) {
@@ -176,17 +175,8 @@ fn second_rig_within_5_percent() {
     let (mut sp, mut sm) = (0.0, 0.0);
     for seed in 1..=10 {
         let cfg = other_config(seed);
-        let (w, amp, ph) = draw_disturbance(&cfg, &mut Rng::new(seed)).unwrap();
+        let (sine, w, amp, ph) = drawn_sine(&cfg, seed);
         let f = w / std::f64::consts::TAU;
-        let sine = Source {
-            name: "the drawn sine".into(),
-            path: Path::Stage,
-            spectrum: Spectrum::RandomSine {
-                band_hz: (f, f),
-                amplitude_mean: amp,
-                amplitude_sd: 0.0,
-            },
-        };
         let residual = predict(&lp, &[sine]).unwrap().total_rms_um.powi(2);
         let r = Reference::Step {
             amplitude_um: 0.0,

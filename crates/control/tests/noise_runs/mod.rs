@@ -143,10 +143,20 @@ pub fn conditional_budget(
     seed: u64,
 ) -> (Budget, f64) {
     let mut sources = rig_sources(converters, Some(&noise()), None);
-    let cfg = config(seed, converters);
-    let (w, amp, _) = draw_disturbance(&cfg, &mut Rng::new(seed)).unwrap();
+    let (sine, w, _, _) = drawn_sine(&config(seed, converters), seed);
+    sources.push(sine);
+    (
+        budget(lp, &sources).unwrap(),
+        w / (2.0 * std::f64::consts::PI),
+    )
+}
+
+/// The floor sine `cfg` draws for `seed` as a budget source, and the draw: angular
+/// frequency (rad/s), peak (um), phase.
+pub fn drawn_sine(cfg: &LoopConfig, seed: u64) -> (Source, f64, f64, f64) {
+    let (w, amp, ph) = draw_disturbance(cfg, &mut Rng::new(seed)).unwrap();
     let f = w / (2.0 * std::f64::consts::PI);
-    sources.push(Source {
+    let sine = Source {
         name: "the drawn sine".into(),
         path: Path::Stage,
         spectrum: Spectrum::RandomSine {
@@ -154,8 +164,8 @@ pub fn conditional_budget(
             amplitude_mean: amp,
             amplitude_sd: 0.0,
         },
-    });
-    (budget(lp, &sources).unwrap(), f)
+    };
+    (sine, w, amp, ph)
 }
 
 /// Mean square of a run's position after `SETTLE_S`, over a whole number of half
