@@ -39,29 +39,7 @@ TS = 20e-6
 FS = 1.0 / TS
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 
-RIG2 = """version = 1
-name = "two-mode stage (1.2 kHz, 4.5 kHz), 10 kHz amplifier"
-
-[actuator]
-form = "tf"
-num = [30805009.2567, 11090821143.4, 6817077826920000.0]
-den = [1.0, 867.079572391, 856457424.603, 273252115128.0, 4.54471855128e+16]
-
-[amplifier]
-num = [62831.85307]
-den = [1.0, 62831.85307]
-gain_v_per_v = 100.0
-
-[sensor]
-gain = 1.0
-
-[limits]
-operating_v = [-50.0, 500.0]
-
-[noise]
-white_um_per_rthz = 1e-5
-amplifier_v_per_rthz = 6e-6
-"""
+RIG2 = os.path.join(ROOT, "data", "plant", "two_mode_stage.toml")
 
 
 def plant(path):
@@ -119,8 +97,7 @@ def main():
         # amplifier's share does not depend on them).
         p1 = os.path.join(d, "thesis_amp.toml")
         open(p1, "w").write(thesis)
-        p2 = os.path.join(d, "rig2.toml")
-        open(p2, "w").write(RIG2)
+        p2 = RIG2
         c2 = os.path.join(d, "ms2.toml")
         out = subprocess.run([args.piezoctl, "tune", "--plant", p2, "--method", "ms", "-o", c2], capture_output=True, text=True)
         if out.returncode != 0:

@@ -7,40 +7,23 @@
 
 use std::path::Path;
 
-use crate::common::{fails, num, ok, ok_json, rel};
+use crate::common::{fails, num, ok, ok_json, rel, root};
 
 /// The rig: modes at 1.2 kHz (damping 0.02, 0.12 um/V) and 4.5 kHz (0.01, 0.03 um/V)
 /// in parallel, a 10 kHz first-order amplifier, white sensor noise of 10 pm/sqrt(Hz);
 /// `{amp}` is the `[noise]` table's amplifier line.
-const RIG: &str = r#"version = 1
-name = "two-mode stage (1.2 kHz, 4.5 kHz), 10 kHz amplifier"
-
-[actuator]
-source = "amplifier-noise test rig"
-form = "tf"
-num = [30805009.2567, 11090821143.4, 6817077826920000.0]
-den = [1.0, 867.079572391, 856457424.603, 273252115128.0, 4.54471855128e+16]
-
-[amplifier]
-source = "first order, 10 kHz"
-num = [62831.85307]
-den = [1.0, 62831.85307]
-gain_v_per_v = 100.0
-
-[sensor]
-gain = 1.0
-
-[limits]
-operating_v = [-50.0, 500.0]
-
-[noise]
-white_um_per_rthz = 1e-5
-{amp}
-"#;
+/// The shipped second rig, data/plant/two_mode_stage.toml, with `{amp}` in place of
+/// its `[noise]` table's amplifier line.
+fn rig() -> String {
+    let text = std::fs::read_to_string(root().join("data/plant/two_mode_stage.toml")).unwrap();
+    let line = "amplifier_v_per_rthz = 6e-6";
+    assert!(text.contains(line), "{text}");
+    text.replace(line, "{amp}")
+}
 
 fn write_rig(dir: &Path, name: &str, amp: &str) -> String {
     let p = dir.join(name);
-    std::fs::write(&p, RIG.replace("{amp}", amp)).unwrap();
+    std::fs::write(&p, rig().replace("{amp}", amp)).unwrap();
     p.to_str().unwrap().to_string()
 }
 
@@ -188,11 +171,12 @@ fn bad_amplifier_levels_and_plants_exit_2_naming_the_key() {
     );
     // The actuator made biproper and the amplifier (which would make the loop strictly
     // proper) left out.
+    let rig = rig();
     let (cut0, cut1) = (
-        RIG.find("[amplifier]").unwrap(),
-        RIG.find("[sensor]").unwrap(),
+        rig.find("[amplifier]").unwrap(),
+        rig.find("[sensor]").unwrap(),
     );
-    let direct = format!("{}{}", &RIG[..cut0], &RIG[cut1..])
+    let direct = format!("{}{}", &rig[..cut0], &rig[cut1..])
         .replace("{amp}", "amplifier_v_per_rthz = 1e-6")
         .replace("num = [30805009.2567,", "num = [0.01, 0.0, 30805009.2567,");
     let p = dir.path().join("direct.toml");
