@@ -104,6 +104,16 @@ struct Sched {
     open: Vec<Open>,
 }
 
+impl Sched {
+    /// Where open group `g` is in `open` (its owner holds it open until it is done).
+    fn index_of(&self, g: usize) -> usize {
+        self.open
+            .iter()
+            .position(|o| o.g == g)
+            .expect("the group is open")
+    }
+}
+
 /// What the members share in one call.
 struct Shared<'a> {
     seg: &'a Segmenter<'a>,
@@ -363,11 +373,7 @@ fn own_group(sh: &Shared<'_>, g: usize, w: &mut SegWork, acc: &mut Acc, barrier:
         p0c += z0.re * z0.im;
         finite &= ok;
         let mut sched = lock(&sh.sched);
-        let i = sched
-            .open
-            .iter()
-            .position(|o| o.g == g)
-            .expect("the group is open");
+        let i = sched.index_of(g);
         let o = &mut sched.open[i];
         if o.lo < o.hi {
             s = o.lo;
@@ -382,11 +388,7 @@ fn own_group(sh: &Shared<'_>, g: usize, w: &mut SegWork, acc: &mut Acc, barrier:
         let mut spins = 0u32;
         let done = loop {
             let mut sched = lock(&sh.sched);
-            let i = sched
-                .open
-                .iter()
-                .position(|o| o.g == g)
-                .expect("the group is open");
+            let i = sched.index_of(g);
             if sched.open[i].out == 0 {
                 break sched.open.swap_remove(i).done;
             }
