@@ -17,6 +17,7 @@ mod identify;
 mod json_keys;
 mod lab;
 mod limit_cycle;
+mod minimal;
 mod noise_model;
 mod noise_tune;
 mod noise_tuning;

@@ -33,6 +33,7 @@ use crate::iv::iv_slices;
 use crate::lsq::{Triangular, lagged_regression, solve_dense};
 use crate::model::{Orders, PolyModel, Structure};
 
+pub mod minimal;
 pub(crate) mod pieces;
 use pieces::{Work, cost_of, linearise, linearise_cost};
 
@@ -51,6 +52,11 @@ pub struct PemOptions {
     pub lambda0: f64,
     /// Order of the long ARX model used for innovation estimates in the starts.
     pub long_order: usize,
+    /// Stop, with [`FitStatus::NotMinimal`], at the first iterate whose `B/F` has a
+    /// pole-zero pair that moves the simulated output by less than this many percent
+    /// of its variation ([`minimal::cancelling_pair`]); `None` runs on. More
+    /// iterations would only crawl along the pair's flat valley.
+    pub stop_if_not_minimal: Option<f64>,
 }
 
 impl Default for PemOptions {
@@ -61,6 +67,7 @@ impl Default for PemOptions {
             tol_step: 1e-9,
             lambda0: 1e-4,
             long_order: 10,
+            stop_if_not_minimal: None,
         }
     }
 }
@@ -71,7 +78,8 @@ impl PemOptions {
         let ok = self.tol_cost >= 0.0
             && self.tol_step >= 0.0
             && self.lambda0 >= 0.0
-            && self.long_order >= 1;
+            && self.long_order >= 1
+            && self.stop_if_not_minimal.is_none_or(|t| t >= 0.0);
         if !ok {
             return Err(SysidError::BadOption {
                 name: "pem options",
@@ -96,6 +104,10 @@ pub enum FitStatus {
     NoProgress,
     /// Stopped at `max_iter`; the best iterate is returned.
     MaxIterations,
+    /// Stopped because the iterate has a pole-zero pair that cancels
+    /// ([`PemOptions::stop_if_not_minimal`], [`FitReport::cancelling_pair`]): the
+    /// model is not minimal.
+    NotMinimal,
 }
 
 impl FitStatus {
@@ -144,6 +156,9 @@ pub struct FitReport {
     pub fpe: f64,
     /// Akaike's information criterion `N ln V + 2 d`.
     pub aic: f64,
+    /// The pole-zero pair that stopped the run ([`FitStatus::NotMinimal`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cancelling_pair: Option<minimal::CancellingPair>,
 }
 
 fn admissible(m: &PolyModel) -> bool {
@@ -185,6 +200,7 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
     let mut status = FitStatus::MaxIterations;
     let mut iterations = 0;
     let mut last_tri = None;
+    let mut cancelling_pair = None;
     let energy = y.iter().map(|v| v * v).sum::<f64>() / n as f64;
     while iterations < opts.max_iter {
         if cost <= 1e-28 * energy {
@@ -263,6 +279,13 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         if lambda < 1e-12 {
             lambda = 0.0;
         }
+        if let Some(tol) = opts.stop_if_not_minimal {
+            cancelling_pair = minimal::cancelling_pair(&m, u, y, tol);
+            if cancelling_pair.is_some() {
+                status = FitStatus::NotMinimal;
+                break;
+            }
+        }
         if step_abs <= opts.tol_step * (theta_abs + opts.tol_step) {
             status = FitStatus::ConvergedStep;
             break;
@@ -272,19 +295,8 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
             break;
         }
     }
-    // Covariance from the last Jacobian when the run ended at (or a negligible step
-    // from) its point; otherwise one more linearisation at the final iterate.
-    let tri = match (status, last_tri, tri0) {
-        (
-            FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress,
-            Some(t),
-            _,
-        ) => t,
-        // No iteration moved the model: the start's factor is the final one.
-        (_, None, Some(t)) => t,
-        _ => linearise(&m, u, y),
-    };
-    let sd = standard_deviations(&tri, p, cost * n as f64 / (n - p).max(1) as f64);
+    let sigma2 = cost * n as f64 / (n - p).max(1) as f64;
+    let sd = final_sd(status, last_tri, tri0, &m, u, y, sigma2);
     let (nf, df) = (n as f64, p as f64);
     Ok(FitReport {
         params: m.params(),
@@ -298,7 +310,35 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         n_samples: n,
         fpe: cost * (1.0 + df / nf) / (1.0 - df / nf),
         aic: nf * cost.max(f64::MIN_POSITIVE).ln() + 2.0 * df,
+        cancelling_pair,
     })
+}
+
+/// The parameters' standard deviations at the final iterate `m`: from the last
+/// Jacobian when the run ended at (or a negligible step from) its point, otherwise
+/// from one more linearisation there. A model that is not minimal has none: its
+/// parameters are not identifiable.
+fn final_sd(
+    status: FitStatus,
+    last_tri: Option<Triangular>,
+    tri0: Option<Triangular>,
+    m: &PolyModel,
+    u: &[f64],
+    y: &[f64],
+    sigma2: f64,
+) -> Option<Vec<f64>> {
+    let tri = match (status, last_tri, tri0) {
+        (FitStatus::NotMinimal, ..) => return None,
+        (
+            FitStatus::ConvergedCost | FitStatus::ConvergedStep | FitStatus::NoProgress,
+            Some(t),
+            _,
+        ) => t,
+        // No iteration moved the model: the start's factor is the final one.
+        (_, None, Some(t)) => t,
+        _ => linearise(m, u, y),
+    };
+    standard_deviations(&tri, m.orders().n_params(), sigma2)
 }
 
 /// `sqrt(diag(sigma^2 (J^T J)^-1))` from the factor of `[J e]`; `None` when `J` is

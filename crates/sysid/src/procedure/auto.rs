@@ -108,8 +108,11 @@ impl Run<'_, '_> {
         // Round 2: every minimisation with its validation, the most parameters first,
         // then each set's ARX candidate (short jobs: they fill the cores at the end,
         // where the last minimisations would leave one idle).
+        // A fit whose extra pole-zero pair cancels stops there: it is not minimal, and
+        // more iterations would only crawl along the pair's flat valley.
         let pem_opts = PemOptions {
             max_iter: o.max_iter,
+            stop_if_not_minimal: Some(rules::FIT_TIE_POINTS),
             ..Default::default()
         };
         let pem_opts = &pem_opts;

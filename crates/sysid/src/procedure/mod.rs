@@ -38,6 +38,7 @@ use crate::arx::{ArxFit, ArxProcedureReport, arx, arx_procedure};
 use crate::error::SysidError;
 use crate::iddata::IoData;
 use crate::model::{PolyModel, Structure};
+use crate::pem::minimal::{self, CancellingPair};
 use crate::pem::{FitReport, FitStatus, PemOptions, armax, bj, oe};
 use crate::spectra::{Spectra, WelchOptions, welch};
 use crate::tffit::{TfFit, TfFitOptions, tffit};
@@ -66,6 +67,8 @@ struct Fitted {
     iterations: Option<usize>,
     start: Option<String>,
     minima: Vec<LocalMinimum>,
+    /// A pole-zero pair of `B/F` that cancels: the model is not minimal.
+    cancelling_pair: Option<CancellingPair>,
 }
 
 impl Fitted {
@@ -78,6 +81,7 @@ impl Fitted {
             iterations: None,
             start: None,
             minima: Vec::new(),
+            cancelling_pair: None,
         }
     }
 
@@ -90,6 +94,7 @@ impl Fitted {
             iterations: Some(r.iterations),
             start: None,
             minima: Vec::new(),
+            cancelling_pair: r.cancelling_pair,
         }
     }
 }
@@ -170,10 +175,13 @@ pub fn identify(
         Structures::Tf => tf_fit = Some(run.tf_candidate(&spectra)?),
         one => run.one_candidate(one, nk)?,
     }
-    let choice = rules::choose_parsimonious(
+    let choice = rules::choose_minimal(
         &run.fitted
             .iter()
-            .map(|(f, c)| (*f, c.model.structure, c.model.orders().n_params()))
+            .map(|(f, c)| {
+                let minimal = c.cancelling_pair.is_none();
+                (*f, c.model.structure, c.model.orders().n_params(), minimal)
+            })
             .collect::<Vec<_>>(),
     );
     if let Some(c) = choice
@@ -355,6 +363,7 @@ impl Run<'_, '_> {
             iterations: f.iterations,
             start: f.start.clone(),
             local_minima: f.minima.clone(),
+            cancelling_pair: f.cancelling_pair,
         });
         self.fitted.push((fit, f));
     }
@@ -379,12 +388,15 @@ impl Run<'_, '_> {
             procedure: false,
         });
         let n = name(structure, o, nk);
-        let fitted = match structure {
+        let mut fitted = match structure {
             Structure::Arx => Fitted::arx(n, arx(est, o.na, o.nb, nk).map_err(at)?),
             Structure::Armax => Fitted::pem(n, armax(est, o.na, o.nb, o.nc, nk, &pem).map_err(at)?),
             Structure::Oe => Fitted::pem(n, oe(est, o.nb, o.nf, nk, &pem).map_err(at)?),
             Structure::Bj => Fitted::pem(n, bj(est, o.nb, o.nc, o.nd, o.nf, nk, &pem).map_err(at)?),
         };
+        // Asked for alone, the fit runs to its end; whether it is minimal is reported.
+        fitted.cancelling_pair =
+            minimal::cancelling_pair(&fitted.model, est.u(), est.y(), rules::FIT_TIE_POINTS);
         self.consider(fitted)
     }
 
@@ -420,6 +432,7 @@ impl Run<'_, '_> {
             iterations: Some(t.iterations),
             start: None,
             local_minima: Vec::new(),
+            cancelling_pair: None,
         });
         self.notes.push(Note::HoldLagRemoved { lag_s: 0.5 * ts });
         (self.progress)(Progress::Finished(Stage::Candidate));

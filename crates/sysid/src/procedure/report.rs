@@ -92,6 +92,10 @@ pub struct Candidate {
     /// Every start's minimum, best validated first (empty for a single start).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub local_minima: Vec<super::LocalMinimum>,
+    /// A pole-zero pair of its `B/F` that cancels ([`crate::pem::minimal`]): the model
+    /// is not minimal, and the choice passes it over for a minimal one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cancelling_pair: Option<crate::pem::minimal::CancellingPair>,
 }
 
 /// The chosen model's forms, as reported.

@@ -103,6 +103,33 @@ pub fn choose_parsimonious(fits: &[(f64, Structure, usize)]) -> Option<Choice> {
     Some(Choice { pick, best_fit })
 }
 
+/// [`choose_parsimonious`] among `(fit %, structure, parameters, minimal)`, with the
+/// candidates that are not minimal (their extra pole-zero pair cancels:
+/// [`crate::pem::minimal`]) passed over when a minimal one fits within
+/// [`FIT_TIE_POINTS`] of them or better: the lower-order form fits as well, and the
+/// printed fit of the larger model is where its minimisation stopped on a flat
+/// valley. A model that is not minimal but fits better than every minimal one by more
+/// than the tie stays in the choice (the lower-order fits then found a worse minimum).
+/// The indices are into `fits`.
+pub fn choose_minimal(fits: &[(f64, Structure, usize, bool)]) -> Option<Choice> {
+    let best_minimal = fits
+        .iter()
+        .filter(|f| f.3)
+        .map(|f| f.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let eligible: Vec<usize> = (0..fits.len())
+        .filter(|&i| fits[i].3 || fits[i].0 > best_minimal + FIT_TIE_POINTS)
+        .collect();
+    let sub: Vec<(f64, Structure, usize)> = eligible
+        .iter()
+        .map(|&i| (fits[i].0, fits[i].1, fits[i].2))
+        .collect();
+    choose_parsimonious(&sub).map(|c| Choice {
+        pick: eligible[c.pick],
+        best_fit: eligible[c.best_fit],
+    })
+}
+
 /// Longest estimation record (samples) on which OE and BJ are minimised from several
 /// initial models. Local minima are a short record's problem: on a lightly damped
 /// record of a few thousand samples the IV start can end in one (75.8 % where the true
@@ -220,5 +247,56 @@ mod tests {
         assert_eq!(c.unwrap().pick, 2);
         let c = choose_parsimonious(&[(95.0, Oe, 12), (78.0, Oe, 8)]);
         assert_eq!(c.unwrap().pick, 0);
+    }
+
+    #[test]
+    fn candidates_that_are_not_minimal_are_passed_over() {
+        // The shipped records: OE [6 6 1] and BJ [6 1 1 6 1] stop on their cancelling
+        // pair; the tie is then between the [4 4] fits, indices into the whole list.
+        let fits = [
+            (39.84, Arx, 12, true),
+            (82.2139, Oe, 12, false),
+            (82.2140, Bj, 14, false),
+            (17.96, Arx, 8, true),
+            (82.21394, Oe, 8, true),
+            (82.21391, Bj, 10, true),
+        ];
+        let c = choose_minimal(&fits).unwrap();
+        assert_eq!(
+            c,
+            Choice {
+                pick: 5,
+                best_fit: 4
+            }
+        );
+        // Passed over when a minimal fit is within the tie, or better.
+        let c = choose_minimal(&[(80.009, Oe, 12, false), (80.0, Oe, 8, true)]).unwrap();
+        assert_eq!(
+            c,
+            Choice {
+                pick: 1,
+                best_fit: 1
+            }
+        );
+        // A non-minimal fit better than every minimal one by more than the tie stays:
+        // the lower-order fits found a worse minimum.
+        let c = choose_minimal(&[(90.0, Oe, 12, false), (80.0, Oe, 8, true)]).unwrap();
+        assert_eq!(
+            c,
+            Choice {
+                pick: 0,
+                best_fit: 0
+            }
+        );
+        // With no minimal candidate at all, the rule is choose_parsimonious's.
+        let c = choose_minimal(&[(90.0, Oe, 12, false), (80.0, Bj, 14, false)]).unwrap();
+        assert_eq!(
+            c,
+            Choice {
+                pick: 0,
+                best_fit: 0
+            }
+        );
+        assert_eq!(choose_minimal(&[]), None);
     }
 }

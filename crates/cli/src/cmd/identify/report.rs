@@ -280,8 +280,11 @@ pub(super) fn print_report(r: &Report) {
                     FitStatus::ConvergedStep => "converged: step",
                     FitStatus::NoProgress => "stopped: no progress",
                     FitStatus::MaxIterations => "stopped at --max-iter",
+                    FitStatus::NotMinimal => "stopped: not minimal",
                 };
-                format!("  ({what}, {} iterations)", c.iterations.unwrap_or(0))
+                let k = c.iterations.unwrap_or(0);
+                let s = if k == 1 { "" } else { "s" };
+                format!("  ({what}, {k} iteration{s})")
             })
             .unwrap_or_default();
         let from = c
@@ -291,7 +294,15 @@ pub(super) fn print_report(r: &Report) {
             .unwrap_or_default();
         println!("  {:<24} {:>7.2} %{st}{from}", c.name, c.fit_percent);
         print_minima(c);
-        if c.status.is_some_and(|s| !s.converged()) {
+        if let Some(p) = &c.cancelling_pair {
+            println!(
+                "  {:<24} note: not minimal: its pole-zero pair at {:.1} Hz cancels (|p - z| = {:.1e} in z; without the pair the fit on the estimation record moves by {:+.1e} points)",
+                "", p.frequency_hz, p.distance, -p.fit_drop_points,
+            );
+        }
+        if c.status
+            .is_some_and(|s| !s.converged() && s != FitStatus::NotMinimal)
+        {
             println!(
                 "  {:<24} note: did not converge: the best iterate is reported",
                 ""

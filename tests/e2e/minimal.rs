@@ -1,0 +1,179 @@
+//! End-to-end tests of the not-minimal candidates (issue 18): a fit whose extra
+//! pole-zero pair cancels is said to be so, stops there inside the procedure, and is
+//! passed over by the choice; a pair the output needs is never taken for one.
+
+use std::path::Path;
+
+use crate::common::{num, ok_json, ok_text, root};
+
+fn shipped(args: &[&str]) -> Vec<String> {
+    let r = root();
+    let mut v = vec![
+        "identify".to_string(),
+        r.join("data/records/ident.mcap").display().to_string(),
+        "--validate".to_string(),
+        r.join("data/records/valid.mcap").display().to_string(),
+    ];
+    v.extend(args.iter().map(|s| s.to_string()));
+    v
+}
+
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+fn candidate<'a>(r: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    r["candidates"]
+        .as_array()
+        .expect("candidates")
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no candidate {name}: {}", r["candidates"]))
+}
+
+#[test]
+fn the_shipped_records_order_6_fits_are_not_minimal_and_passed_over() {
+    // The shipped records are the thesis's 4th-order Box-Jenkins model (Eq 3.12,
+    // data/records/README.md); the ARX scan's AIC order 6 gives OE and BJ an extra pole
+    // pair, which the fits place on a zero (near 7.08 kHz, |p - z| ~ 3e-4).
+    let r = ok_json(&strs(&shipped(&["--json"])));
+    for name in ["OE [6 6 1]", "BJ [6 1 1 6 1]"] {
+        let c = candidate(&r, name);
+        assert_eq!(c["status"], "not_minimal", "{c}");
+        let p = &c["cancelling_pair"];
+        let f = num(p, "frequency_hz");
+        assert!((7000.0..7150.0).contains(&f), "{name}: {p}");
+        assert!(num(p, "distance") < 0.01, "{name}: {p}");
+        assert!(num(p, "fit_drop_points") < 0.01, "{name}: {p}");
+    }
+    for name in ["OE [4 4 1]", "BJ [4 1 1 4 1]"] {
+        let c = candidate(&r, name);
+        assert_eq!(c["status"], "converged_cost", "{c}");
+        assert!(c.get("cancelling_pair").is_none(), "{c}");
+    }
+    assert_eq!(r["chosen"], "BJ [4 1 1 4 1]");
+    // The tie note compares the minimal candidates only.
+    let notes = r["notes"].to_string();
+    assert!(
+        notes.contains("BJ [4 1 1 4 1] fits within 0.01 points of OE [4 4 1]"),
+        "{notes}"
+    );
+    let text = ok_text(&strs(&shipped(&[])));
+    assert!(
+        text.contains("(stopped: not minimal, 1 iteration)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("note: not minimal: its pole-zero pair at 7075"),
+        "{text}"
+    );
+    assert!(!text.contains("did not converge"), "{text}");
+}
+
+#[test]
+fn an_order_asked_for_alone_runs_to_its_end_and_is_said_not_minimal() {
+    let r = ok_json(&strs(&shipped(&[
+        "--structure",
+        "oe",
+        "--nb",
+        "6",
+        "--nf",
+        "6",
+        "--json",
+    ])));
+    let c = &r["candidates"][0];
+    assert_eq!(c["name"], "OE [6 6 1]");
+    assert!(
+        c["status"]
+            .as_str()
+            .is_some_and(|s| s.starts_with("converged")),
+        "{c}"
+    );
+    assert!(num(&c["cancelling_pair"], "fit_drop_points") < 0.01, "{c}");
+    // It is the only candidate: it is reported as chosen, with its note.
+    assert_eq!(r["chosen"], "OE [6 6 1]");
+}
+
+/// `time_s,u_V,y_um` at 50 kHz.
+fn write_record(path: &Path, u: &[f64], y: &[f64]) {
+    let mut text = String::from("time_s,u_V,y_um\n");
+    for (i, (a, b)) in u.iter().zip(y).enumerate() {
+        text.push_str(&format!("{:?},{a:?},{b:?}\n", i as f64 * 20e-6));
+    }
+    std::fs::write(path, text).expect("write CSV");
+}
+
+#[test]
+fn a_third_mode_the_output_needs_is_not_taken_for_a_cancelling_pair() {
+    // Three lightly damped modes (2.4, 8.3 and 15 kHz), white input, output noise sd
+    // 0.02 um: the order-6 fits are the true order, and no pair of theirs cancels.
+    use sysid::model::{PolyModel, Structure};
+    let ts = 20e-6;
+    let pair = |f_hz: f64, r: f64| {
+        let w = 2.0 * std::f64::consts::PI * f_hz * ts;
+        [1.0, -2.0 * r * w.cos(), r * r]
+    };
+    let f = sysid::filt::conv(
+        &sysid::filt::conv(&pair(2400.0, 0.998), &pair(8300.0, 0.997)),
+        &pair(15000.0, 0.995),
+    );
+    let b = sysid::filt::conv(&[-0.0199, 0.03581, -0.02098, 0.0006357], &[1.0, 0.2, 0.3]);
+    let truth = PolyModel::new(Structure::Oe, &[], &b, &[], &[], &f[1..], 1, ts);
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let mut recs = Vec::new();
+    for seed in [11u64, 12] {
+        let u = plant::signal::white_noise(8000, 1.0, seed);
+        let e = plant::signal::white_noise(8000, 0.02, seed + 100);
+        let y: Vec<f64> = truth
+            .simulate(&u)
+            .iter()
+            .zip(&e)
+            .map(|(a, b)| a + b)
+            .collect();
+        let p = dir.path().join(format!("r{seed}.csv"));
+        write_record(&p, &u, &y);
+        recs.push(p);
+    }
+    let s = |p: &Path| p.to_str().expect("UTF-8 path").to_string();
+    let r = ok_json(&[
+        "identify",
+        &s(&recs[0]),
+        "--validate",
+        &s(&recs[1]),
+        "--json",
+    ]);
+    eprintln!("{}", r["candidates"]);
+    let six: Vec<&serde_json::Value> = r["candidates"]
+        .as_array()
+        .expect("candidates")
+        .iter()
+        .filter(|c| {
+            let n = c["name"].as_str().unwrap_or_default();
+            !n.starts_with("ARX") && nf(n) == 6
+        })
+        .collect();
+    assert_eq!(six.len(), 2, "{}", r["candidates"]);
+    for c in six {
+        assert!(c.get("cancelling_pair").is_none(), "{c}");
+        assert_ne!(c["status"], "not_minimal", "{c}");
+    }
+    // The true order wins by far (the delay check may take nk 0 here: b1 is small).
+    let chosen = r["chosen"].as_str().expect("chosen");
+    assert_eq!(nf(chosen), 6, "{chosen}");
+    assert!(
+        num(candidate(&r, chosen), "fit_percent") > 80.0,
+        "{}",
+        r["candidates"]
+    );
+}
+
+/// The order of F in a candidate's name (`OE [nb nf nk]`, `BJ [nb nc nd nf nk]`).
+fn nf(name: &str) -> usize {
+    let inner = name
+        .split('[')
+        .nth(1)
+        .unwrap_or_default()
+        .trim_end_matches(']');
+    let v: Vec<usize> = inner.split(' ').filter_map(|x| x.parse().ok()).collect();
+    v.len().checked_sub(2).map_or(0, |i| v[i])
+}
