@@ -122,57 +122,93 @@ fn deflate(p: &[f64], r: Complex64) -> Option<Vec<f64>> {
 /// run from rest in one pass without storing either output (a long record's copy is
 /// not needed).
 fn errors(m: &PolyModel, b: &[f64], f: &[f64], u: &[f64], y: &[f64]) -> (f64, f64) {
-    let mut full = Df2t::new(&m.b, &m.f);
-    let mut reduced = Df2t::new(b, f);
-    let (mut ef, mut er) = (0.0, 0.0);
     // Delays beyond the first sample are the same for both: the input is shifted.
     let d = m.nk.saturating_sub(1).min(u.len());
-    for &yt in &y[..d] {
-        ef += yt * yt;
-        er += yt * yt;
-    }
-    for (&x, &yt) in u.iter().zip(&y[d..]) {
-        let (a, b) = (yt - full.step(x), yt - reduced.step(x));
-        ef += a * a;
-        er += b * b;
-    }
-    (ef.sqrt(), er.sqrt())
+    let head: f64 = y[..d].iter().map(|v| v * v).sum();
+    let full = coefficients(&m.b, &m.f);
+    let reduced = coefficients(b, f);
+    let (u, y) = (&u[..u.len() - d], &y[d..]);
+    let (ef, er) = match full.0.len() {
+        n if n <= 8 => run::<8>(&full, &reduced, u, y),
+        n if n <= 16 => run::<16>(&full, &reduced, u, y),
+        _ => run_dyn(&full, &reduced, u, y),
+    };
+    ((head + ef).sqrt(), (head + er).sqrt())
 }
 
-/// The filter `q^-1 B(q) / F(q)` in direct form II transposed (`b = [b1, ..]`,
-/// `f = [1, f1, ..]`), one sample at a time.
-struct Df2t {
-    b: Vec<f64>,
-    a: Vec<f64>,
-    s: Vec<f64>,
+/// `q^-1 B(q) / F(q)` (`b = [b1, ..]`, `f = [1, f1, ..]`) as the numerator and
+/// denominator of one length, in powers of `q^-1` from 0.
+fn coefficients(b: &[f64], f: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = f.len().max(b.len() + 1);
+    let mut num = vec![0.0; n];
+    num[1..=b.len()].copy_from_slice(b);
+    let mut den = vec![0.0; n];
+    den[..f.len()].copy_from_slice(f);
+    (num, den)
 }
 
-impl Df2t {
-    fn new(b: &[f64], f: &[f64]) -> Df2t {
-        // B(q) = b1 q^-1 + .. (one sample's delay, the rest of nk is common): pad to
-        // the length of F with a leading zero.
-        let n = f.len().max(b.len() + 1);
-        let mut bb = vec![0.0; n];
-        bb[1..=b.len()].copy_from_slice(b);
-        let mut aa = vec![0.0; n];
-        aa[..f.len()].copy_from_slice(f);
-        Df2t {
-            b: bb,
-            a: aa,
-            s: vec![0.0; n],
+/// The two filters (the reduced one no longer than the full one) in direct form II
+/// transposed with `M - 1` states each, padded with zeros: the sums of squares of
+/// `y - output`.
+fn run<const M: usize>(
+    full: &(Vec<f64>, Vec<f64>),
+    reduced: &(Vec<f64>, Vec<f64>),
+    u: &[f64],
+    y: &[f64],
+) -> (f64, f64) {
+    let pad = |v: &[f64]| {
+        let mut a = [0.0; M];
+        a[..v.len()].copy_from_slice(v);
+        a
+    };
+    let (b1, a1, b2, a2) = (pad(&full.0), pad(&full.1), pad(&reduced.0), pad(&reduced.1));
+    let (mut s1, mut s2) = ([0.0; M], [0.0; M]);
+    let (mut e1, mut e2) = (0.0, 0.0);
+    for (&x, &yt) in u.iter().zip(y) {
+        let o1 = b1[0] * x + s1[0];
+        let o2 = b2[0] * x + s2[0];
+        for k in 1..M {
+            let next1 = if k + 1 < M { s1[k] } else { 0.0 };
+            let next2 = if k + 1 < M { s2[k] } else { 0.0 };
+            s1[k - 1] = b1[k] * x - a1[k] * o1 + next1;
+            s2[k - 1] = b2[k] * x - a2[k] * o2 + next2;
         }
+        e1 += (yt - o1) * (yt - o1);
+        e2 += (yt - o2) * (yt - o2);
     }
+    (e1, e2)
+}
 
-    #[inline]
-    fn step(&mut self, x: f64) -> f64 {
-        let n = self.b.len();
-        let y = self.b[0] * x + self.s[0];
-        for i in 1..n {
-            let next = if i + 1 < n { self.s[i] } else { 0.0 };
-            self.s[i - 1] = self.b[i] * x - self.a[i] * y + next;
+/// [`run`] for filters of any length (state vectors on the heap).
+fn run_dyn(
+    full: &(Vec<f64>, Vec<f64>),
+    reduced: &(Vec<f64>, Vec<f64>),
+    u: &[f64],
+    y: &[f64],
+) -> (f64, f64) {
+    let m = full.0.len();
+    let pad = |v: &[f64]| {
+        let mut a = vec![0.0; m];
+        a[..v.len()].copy_from_slice(v);
+        a
+    };
+    let filters = [
+        (pad(&full.0), pad(&full.1)),
+        (pad(&reduced.0), pad(&reduced.1)),
+    ];
+    let mut sums = [0.0; 2];
+    for ((b, a), sum) in filters.iter().zip(&mut sums) {
+        let mut s = vec![0.0; m];
+        for (&x, &yt) in u.iter().zip(y) {
+            let o = b[0] * x + s[0];
+            for k in 1..m {
+                let next = if k + 1 < m { s[k] } else { 0.0 };
+                s[k - 1] = b[k] * x - a[k] * o + next;
+            }
+            *sum += (yt - o) * (yt - o);
         }
-        y
     }
+    (sums[0], sums[1])
 }
 
 #[cfg(test)]

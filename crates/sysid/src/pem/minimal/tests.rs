@@ -105,3 +105,19 @@ fn real_roots_deflate_by_one_and_arx_is_not_tested() {
     let u = white_noise(256, 1.0, 9);
     assert_eq!(cancelling_pair(&arx, &u, &arx.simulate(&u), 1e9), None);
 }
+
+#[test]
+fn long_filters_take_the_general_loop_with_the_same_sums() {
+    // Orders above 15 run in run_dyn; the fixed-size loop gives the same sums.
+    let m = thesis_bf();
+    let u = white_noise(2000, 1.0, 10);
+    let y = m.simulate(&u);
+    let full = coefficients(&m.b, &m.f);
+    let reduced = coefficients(&m.b[..2], &[1.0, -0.5, 0.1]);
+    let (a, b) = run::<8>(&full, &reduced, &u, &y);
+    let (c, d) = run_dyn(&full, &reduced, &u, &y);
+    assert!((a - c).abs() <= 1e-12 * a.max(1e-300), "{a} vs {c}");
+    assert!((b - d).abs() <= 1e-12 * b, "{b} vs {d}");
+    // The full model's error on its own output is rounding only.
+    assert!(a <= 1e-20 * y.iter().map(|v| v * v).sum::<f64>(), "{a}");
+}
