@@ -6,20 +6,23 @@
 //! parameters are not identifiable, and the minimisation's cost-decrease test stops
 //! wherever a step first gains too little, so the printed fit depends on the path
 //! the iterations took. Such a model is not minimal, and its lower-order form is as
-//! good.
+//! good. This is the thesis's step 3 of the procedure (3.2.2: "if the model order
+//! seems unnecessarily high, look for pole-zero cancellations"), applied to the OE and
+//! BJ fits themselves: the ARX model of the scan spends its extra order on the noise
+//! (`1/A`) and shows no cancellation there.
 //!
 //! The test: a pole and a zero of `B/F` closer than [`CANCEL_TOL_Z`] in the z-plane
 //! (both real, or both complex with their conjugates) are removed from `B` and `F`,
 //! nothing else changed, and the simulation fit % (thesis Eq 3.13) on the estimation
 //! record drops by less than `tol_points` points: within the procedure's tie
 //! ([`crate::procedure::rules::FIT_TIE_POINTS`]), which already prefers the fewer
-//! parameters. The reduced model is not re-fitted, so the test is conservative: the
-//! lower-order fit does at least as well as the reduced model.
+//! parameters. The reduced model is not re-fitted, so the test is conservative: a
+//! lower-order fit that reaches its minimum does at least as well.
 //!
-//! The fit, not the size of the output's change, decides: on a noisy record a pair
-//! can move the simulated output by 0.1 % of its variation while the fit, whose error
-//! is mostly the noise, moves by 1e-5 points (the thesis's OE [6 6 1] on the shipped
-//! records).
+//! The fit, not the size of the output's change, decides: on a noisy record the error
+//! is mostly the noise, and a change of the output that is not along it moves the fit
+//! at second order. On the shipped records the pair of OE [6 6 1] moves the simulated
+//! output by more than 0.01 % of its variation, and the fit by 5e-4 points.
 
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
