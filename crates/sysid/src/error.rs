@@ -62,8 +62,14 @@ pub enum SysidError {
 /// Shorthand for results of this crate.
 pub type Result<T> = std::result::Result<T, SysidError>;
 
-/// Check that `x` holds only finite numbers.
+/// Check that `x` holds only finite numbers: at once when `x` lies inside a live
+/// record's samples, which its constructor checked ([`crate::iddata::finite`]).
 pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
+    if crate::iddata::finite::known(x) {
+        return Ok(());
+    }
+    #[cfg(test)]
+    SCANS.with(|n| n.set(n.get() + 1));
     // Fast path: x * 0 is 0 for finite x and NaN otherwise; sixteen partial sums
     // vectorise. Only a record that fails it is scanned for the first bad index.
     let mut s = [0.0f64; 16];
@@ -81,6 +87,12 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
         Some(index) => Err(SysidError::NonFinite { what, index }),
         None => Ok(()),
     }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Scans made by [`check_finite`] on this thread (tests: which calls read the samples).
+    pub(crate) static SCANS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// Check an input/output pair: same length, finite, at least `needed` samples.

@@ -25,6 +25,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::check_finite;
 
+pub(crate) mod finite;
+
 /// Why samples cannot make an [`IoData`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -151,8 +153,11 @@ impl Channel {
 }
 
 /// An input/output record sampled at one period (checked at construction).
-#[derive(Debug, Clone, PartialEq)]
 pub struct IoData {
+    /// `u` and `y` listed as finite while the record lives (`None` after
+    /// [`IoData::detrended`] made a non-finite sample). First, so that the listing ends
+    /// before the buffers are freed ([`finite`]).
+    finite: Option<[finite::Mark; 2]>,
     u: Vec<f64>,
     y: Vec<f64>,
     ts_s: f64,
@@ -160,7 +165,57 @@ pub struct IoData {
     output: Channel,
 }
 
+impl std::fmt::Debug for IoData {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("IoData")
+            .field("u", &self.u)
+            .field("y", &self.y)
+            .field("ts_s", &self.ts_s)
+            .field("input", &self.input)
+            .field("output", &self.output)
+            .finish()
+    }
+}
+
+impl PartialEq for IoData {
+    fn eq(&self, o: &IoData) -> bool {
+        (&self.u, &self.y, self.ts_s, &self.input, &self.output)
+            == (&o.u, &o.y, o.ts_s, &o.input, &o.output)
+    }
+}
+
+impl Clone for IoData {
+    fn clone(&self) -> IoData {
+        let mut c = IoData::of_checked(self.u.clone(), self.y.clone(), self.ts_s);
+        if self.finite.is_none() {
+            c.finite = None;
+        }
+        c.input = self.input.clone();
+        c.output = self.output.clone();
+        c
+    }
+}
+
 impl IoData {
+    /// A record of samples known to be finite (copies of a record's), its buffers
+    /// listed as such; channels `u` and `y`.
+    fn of_checked(u: Vec<f64>, y: Vec<f64>, ts_s: f64) -> IoData {
+        IoData {
+            finite: Some([finite::Mark::new(&u), finite::Mark::new(&y)]),
+            u,
+            y,
+            ts_s,
+            input: Channel {
+                name: "u".into(),
+                unit: None,
+            },
+            output: Channel {
+                name: "y".into(),
+                unit: None,
+            },
+        }
+    }
+
     /// A record from its samples and timebase; the channels are named `u` and `y`
     /// without units until [`IoData::with_input`] / [`IoData::with_output`].
     pub fn new(u: Vec<f64>, y: Vec<f64>, timebase: Timebase) -> Result<IoData, DataError> {
@@ -182,19 +237,7 @@ impl IoData {
                 return Err(DataError::NonFinite { what, index });
             }
         }
-        Ok(IoData {
-            u,
-            y,
-            ts_s,
-            input: Channel {
-                name: "u".into(),
-                unit: None,
-            },
-            output: Channel {
-                name: "y".into(),
-                unit: None,
-            },
-        })
+        Ok(IoData::of_checked(u, y, ts_s))
     }
 
     /// Name the input channel.
@@ -291,13 +334,17 @@ impl IoData {
         if start >= end || end > len || end - start < 2 {
             return Err(DataError::BadWindow { start, end, len });
         }
-        Ok(IoData {
-            u: self.u[start..end].to_vec(),
-            y: self.y[start..end].to_vec(),
-            ts_s: self.ts_s,
-            input: self.input.clone(),
-            output: self.output.clone(),
-        })
+        let mut w = IoData::of_checked(
+            self.u[start..end].to_vec(),
+            self.y[start..end].to_vec(),
+            self.ts_s,
+        );
+        if self.finite.is_none() {
+            w.finite = None;
+        }
+        w.input = self.input.clone();
+        w.output = self.output.clone();
+        Ok(w)
     }
 
     /// The record with each channel's mean or straight line taken out, and what was
@@ -306,6 +353,8 @@ impl IoData {
         if d == Detrend::None {
             return (self, Trend::default());
         }
+        // The samples change: unlisted first, listed again below if still finite.
+        let was_finite = self.finite.take().is_some();
         let linear = d == Detrend::Linear;
         let ts = self.ts_s;
         let remove = |x: &mut [f64]| {
@@ -317,6 +366,14 @@ impl IoData {
         };
         let (u_offset, u_slope) = remove(&mut self.u);
         let (y_offset, y_slope) = remove(&mut self.y);
+        // Finite samples less a finite line overflow only near f64::MAX: checked once
+        // here rather than by every estimator.
+        if was_finite
+            && check_finite("input", &self.u).is_ok()
+            && check_finite("output", &self.y).is_ok()
+        {
+            self.finite = Some([finite::Mark::new(&self.u), finite::Mark::new(&self.y)]);
+        }
         (
             self,
             Trend {
@@ -330,7 +387,10 @@ impl IoData {
 
     /// The samples back: `(u, y)`.
     pub fn into_samples(self) -> (Vec<f64>, Vec<f64>) {
-        (self.u, self.y)
+        let IoData { finite, u, y, .. } = self;
+        // Unlisted before the caller may write the buffers.
+        drop(finite);
+        (u, y)
     }
 }
 
@@ -456,6 +516,54 @@ mod tests {
             assert!((a - b).abs() < 1e-12);
         }
         assert!(l.u().iter().all(|v| v.abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_records_samples_are_read_for_finiteness_once_and_only_while_it_lives() {
+        use crate::SysidError;
+        use crate::error::{SCANS, check_finite};
+        let scans = || SCANS.with(|n| n.get());
+        let d = IoData::new(vec![1.0, 2.0, 3.0], vec![0.0, 1.0, 2.0], tb()).unwrap();
+        let n0 = scans();
+        // The estimators' checks of the record's samples, of parts of them, of a
+        // window's and a copy's, do not read them again; other slices are read.
+        let w = d
+            .window(&Window {
+                start: Some(Bound::Sample(1)),
+                end: None,
+            })
+            .unwrap();
+        let c = d.clone();
+        for x in [d.u(), &d.y()[1..], w.u(), c.y()] {
+            check_finite("input", x).unwrap();
+        }
+        assert_eq!(scans(), n0);
+        check_finite("input", &[1.0, 2.0]).unwrap();
+        assert_eq!(scans(), n0 + 1);
+        // Samples given back, or of a dropped record, are not listed any more: written
+        // non-finite, they are refused.
+        let at = c.u().as_ptr() as usize;
+        assert!(finite::listed(at));
+        drop(c);
+        assert!(!finite::listed(at));
+        let (mut u, _) = d.into_samples();
+        u[1] = f64::NAN;
+        assert_eq!(
+            check_finite("input", &u),
+            Err(SysidError::NonFinite {
+                what: "input",
+                index: 1
+            })
+        );
+        // Detrended samples are checked once more, and listed only if finite.
+        let (m, _) = w.detrended(Detrend::Linear);
+        let n1 = scans();
+        check_finite("input", m.u()).unwrap();
+        assert_eq!(scans(), n1);
+        let big = IoData::new(vec![f64::MAX, f64::MAX, 0.0], vec![0.0; 3], tb()).unwrap();
+        let (inf, _) = big.detrended(Detrend::Mean);
+        assert!(check_finite("input", inf.u()).is_err());
+        assert!(check_finite("input", inf.clone().u()).is_err());
     }
 
     #[test]
