@@ -19,7 +19,7 @@ fn root() -> PathBuf {
 
 fn read(p: &Path) -> Selected {
     Record::read(p, None, None)
-        .and_then(|r| r.select(None, None))
+        .and_then(|r| r.into_selected(None, None))
         .expect("a shipped record")
 }
 

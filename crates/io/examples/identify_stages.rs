@@ -26,7 +26,7 @@ fn main() {
     let cpu0 = cpu_ms();
     let read = |p: &Path| {
         Record::read(p, None, None)
-            .and_then(|r| r.select(None, None))
+            .and_then(|r| r.into_selected(None, None))
             .expect("a readable record")
     };
     let (est, val) = std::thread::scope(|s| {

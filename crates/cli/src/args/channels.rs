@@ -41,7 +41,7 @@ impl ChannelArgs {
             self.input.as_deref(),
             self.output.as_deref(),
         )?;
-        Ok(rec.select(self.input.as_deref(), self.output.as_deref())?)
+        Ok(rec.into_selected(self.input.as_deref(), self.output.as_deref())?)
     }
 
     /// [`ChannelArgs::read`], taking a record with no rate of its own (a CSV with no

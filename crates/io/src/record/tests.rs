@@ -109,6 +109,14 @@ fn choosing_two_channels_says_which_were_left_out() {
         "{:?}",
         p.notes
     );
+    // Moving the samples pairs them as copying does (dropped start, common length).
+    late.channels[0].values = (0..9).map(f64::from).collect();
+    late.channels[1].values = (10..16).map(f64::from).collect();
+    let copied = late.select(None, None).unwrap();
+    let moved = late.into_selected(None, None).unwrap();
+    assert_eq!(copied.data.u(), &[3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+    assert_eq!(copied.data.y(), &[10.0, 11.0, 12.0, 13.0, 14.0, 15.0]);
+    assert_eq!((moved.data, moved.notes), (copied.data, copied.notes));
 }
 
 #[test]
