@@ -123,6 +123,9 @@ impl Worker {
         let file = self.file.as_mut()?;
         file.seek(SeekFrom::Start(ci.chunk_start_offset)).ok()?;
         self.raw.clear();
+        // One read into room for the whole record (its length is inside the file and at
+        // most FAST_MAX), not a growing buffer's probe reads and copies.
+        self.raw.reserve(ci.chunk_length as usize);
         file.take(ci.chunk_length).read_to_end(&mut self.raw).ok()?;
         let raw = &self.raw[..];
         // Chunk record: opcode, length, start and end times, uncompressed size and CRC,
