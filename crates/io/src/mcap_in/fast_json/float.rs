@@ -244,7 +244,7 @@ mod tests {
         let mut declined = 0;
         // 16 to 19 digits (the 17-digit samples writers print), every negative exponent.
         for i in 0..400_000u64 {
-            let w = next() % 10u64.pow((i % 4) as u32 + 16) | 1;
+            let w = (next() % 10u64.pow((i % 4) as u32 + 16)) | 1;
             let k = (next() % 19) as usize + 1;
             let exact = super::exact_quotient(w, -(k as i64));
             match super::lemire(w, k) {
