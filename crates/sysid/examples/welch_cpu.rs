@@ -162,6 +162,27 @@ fn main() {
             }
         });
     }
+    if which == "fftparts" {
+        let mut planner = rustfft::FftPlanner::<f64>::new();
+        let big = planner.plan_fft_forward(8192);
+        let small = planner.plan_fft_forward(1024);
+        let z = num_complex::Complex64::new(0.0, 0.0);
+        let mut buf = vec![num_complex::Complex64::new(1.0, 0.5); 8192];
+        let mut out = vec![z; 8192];
+        let mut scratch = vec![z; big.get_inplace_scratch_len().max(small.get_outofplace_scratch_len())];
+        time("127 FFTs of 8192 in place", iters, || {
+            for _ in 0..127 {
+                big.process_with_scratch(&mut buf, &mut scratch);
+                buf[0] = num_complex::Complex64::new(1.0, 0.5);
+            }
+        });
+        time("127 x 8 FFTs of 1024 out of place", iters, || {
+            for _ in 0..127 {
+                small.process_outofplace_with_scratch(&mut buf, &mut out, &mut scratch);
+                buf[0] = num_complex::Complex64::new(1.0, 0.5);
+            }
+        });
+    }
     if which == "all" || which == "tf" {
         let frf = welch.estimate(&data).unwrap().frf;
         let topts = TfFitOptions {

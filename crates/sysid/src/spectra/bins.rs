@@ -75,6 +75,7 @@ pub(super) fn add_group(
     pyu: &mut [Complex64],
     lo: usize,
 ) {
+    let order = acc.order;
     for (i, ((puu, pyy), pyu)) in puu.iter_mut().zip(pyy).zip(pyu).enumerate() {
         let k = lo + i;
         if k == 0 {
@@ -82,9 +83,10 @@ pub(super) fn add_group(
             *pyy += acc.p0[1];
             *pyu += Complex64::new(acc.p0[2], 0.0);
         } else {
-            *puu += 0.25 * acc.pp[2 * k];
-            *pyy += 0.25 * acc.pp[2 * k + 1];
-            *pyu += 0.25 * acc.pc[k];
+            let p = order.pos(k);
+            *puu += 0.25 * acc.pp[2 * p];
+            *pyy += 0.25 * acc.pp[2 * p + 1];
+            *pyu += 0.25 * acc.pc[p];
         }
     }
 }

@@ -35,6 +35,7 @@ mod bins;
 mod peaks;
 mod run;
 mod segments;
+mod split;
 use run::{Bins, Finish, Pool};
 use segments::Segmenter;
 
@@ -204,6 +205,7 @@ pub struct Spectra {
 pub struct Welch {
     opts: WelchOptions,
     fft: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    split: Option<split::Split8>,
     window: Vec<f64>,
     pool: Pool,
 }
@@ -218,11 +220,14 @@ impl Welch {
     /// Plan the FFT for `opts.nperseg`.
     pub fn new(opts: WelchOptions) -> Welch {
         let n = opts.nperseg.max(1);
-        let fft = FftPlanner::new().plan_fft_forward(n);
+        let mut planner = FftPlanner::new();
+        let split = split::Split8::new(n, &mut planner);
+        let fft = planner.plan_fft_forward(n);
         Welch {
             window: opts.window.coefficients(n),
             opts,
             fft,
+            split,
             pool: Pool::default(),
         }
     }
@@ -270,6 +275,7 @@ impl Welch {
         // on the record only, not on the thread count).
         let seg = Segmenter {
             fft: &*self.fft,
+            split: self.split.as_ref(),
             window: &self.window,
             detrend: o.detrend,
             n,

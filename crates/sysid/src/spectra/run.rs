@@ -155,13 +155,19 @@ impl Pool {
         let groups = seg.segments.div_ceil(SEGMENTS_PER_GROUP);
         team.shrink(groups.min(nf));
         let members = team.members();
-        let scratch_len = seg.fft.get_inplace_scratch_len();
+        let scratch_len = match seg.split {
+            Some(split) => split.scratch_len(),
+            None => seg.fft.get_inplace_scratch_len(),
+        };
         if self.work.len() < members {
             self.work.resize_with(members, Default::default);
         }
         for w in &mut self.work {
             let w = w.get_mut().unwrap_or_else(PoisonError::into_inner);
             w.seg.buf.resize(n, Complex64::new(0.0, 0.0));
+            if seg.split.is_some() {
+                w.seg.out.resize(n, Complex64::new(0.0, 0.0));
+            }
             w.seg.scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
         }
         if self.kept.len() < groups {
@@ -357,7 +363,7 @@ fn take_group(sh: &Shared<'_>, front: bool) -> Option<usize> {
 /// then (once they are done) the segments others took from its back, in order.
 fn own_group(sh: &Shared<'_>, g: usize, w: &mut SegWork, acc: &mut Acc, barrier: &Barrier) {
     let seg = sh.seg;
-    acc.sized(seg.n);
+    acc.sized(seg.n, seg.order());
     // The first segment's bins are stored, the others' added: the same sums as adding
     // to zeros (the group sums are added to sums that start at +0, so a -0 here could
     // not show).
@@ -484,6 +490,7 @@ mod tests {
         for detrend in [Detrend::Linear, Detrend::Mean] {
             let seg = Segmenter {
                 fft: &*fft,
+                split: None,
                 window: &window,
                 detrend,
                 n,
@@ -518,6 +525,7 @@ mod tests {
                 };
                 let mut w = SegWork {
                     buf: vec![Complex64::new(0.0, 0.0); n],
+                    out: Vec::new(),
                     scratch: vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()],
                     carry: None,
                 };

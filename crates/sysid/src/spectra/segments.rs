@@ -3,6 +3,7 @@
 
 use num_complex::Complex64;
 
+use super::split::{Order, Split8, Trend};
 use super::{Detrend, LANES, lane_sums, lanes_total, trend};
 
 /// Segments summed together before the groups' sums are added.
@@ -19,11 +20,14 @@ pub(super) struct Acc {
     pub(super) pp: Vec<f64>,
     /// Bins `1..nf`: `4 conj(U_k) Y_k`.
     pub(super) pc: Vec<Complex64>,
+    /// Where bin `k` of `pp`, `pc` is (`pp[2 pos]`, `pp[2 pos + 1]`, `pc[pos]`).
+    pub(super) order: Order,
 }
 
 impl Acc {
     /// Sized for segments of `n` samples.
-    pub(super) fn sized(&mut self, n: usize) {
+    pub(super) fn sized(&mut self, n: usize, order: Order) {
+        self.order = order;
         let nf = n / 2 + 1;
         self.pp.resize(2 * nf, 0.0);
         self.pc.resize(nf, Complex64::new(0.0, 0.0));
@@ -39,11 +43,12 @@ pub(super) struct Carry {
     y: [f64; LANES],
 }
 
-/// One thread's buffers for segments: the segment, the FFT scratch, the next
-/// segment's mean-detrend sums so far.
+/// One thread's buffers for segments: the segment, the split FFT's output, the FFT
+/// scratch, the next segment's mean-detrend sums so far.
 #[derive(Default)]
 pub(super) struct SegWork {
     pub(super) buf: Vec<Complex64>,
+    pub(super) out: Vec<Complex64>,
     pub(super) scratch: Vec<Complex64>,
     pub(super) carry: Option<Carry>,
 }
@@ -51,6 +56,8 @@ pub(super) struct SegWork {
 /// What every segment group needs (shared read-only across threads).
 pub(super) struct Segmenter<'a> {
     pub(super) fft: &'a dyn rustfft::Fft<f64>,
+    /// The FFT with its last step fused with the window (split.rs), when it applies.
+    pub(super) split: Option<&'a Split8>,
     pub(super) window: &'a [f64],
     pub(super) detrend: Detrend,
     pub(super) n: usize,
@@ -105,6 +112,7 @@ impl Segmenter<'_> {
     ) -> (Complex64, bool) {
         let SegWork {
             buf,
+            out,
             scratch,
             carry,
         } = w;
@@ -127,6 +135,23 @@ impl Segmenter<'_> {
             _ => (trend(us, self.detrend), trend(ys, self.detrend)),
         };
         let finite = (mu + su + my + sy).is_finite();
+        if let Some(split) = self.split {
+            if lanes && s + 1 < self.segments {
+                // The next segment's carry: its first `n - step` samples, this one's last.
+                let (mut cu, mut cy) = ([0.0; LANES], [0.0; LANES]);
+                lane_sums(&mut cu, &us[step..]);
+                lane_sums(&mut cy, &ys[step..]);
+                *carry = Some(Carry {
+                    seg: s + 1,
+                    u: cu,
+                    y: cy,
+                });
+            }
+            let t = Trend { mu, su, my, sy };
+            split.transform(us, ys, self.window, t, buf, out, scratch);
+            split.pair(out, pp, pc, first, self.next(s));
+            return (out[0], finite);
+        }
         if su == 0.0 && sy == 0.0 {
             let split = if lanes && s + 1 < self.segments {
                 step
@@ -167,14 +192,22 @@ impl Segmenter<'_> {
             }
         }
         self.fft.process_with_scratch(buf, scratch);
-        // The samples the next segment adds, fetched while this one is paired.
-        let next = (s + 1 < self.segments).then(|| {
-            let from = (s * self.step + n).min(self.u.len());
-            let to = ((s + 1) * self.step + n).min(self.u.len());
-            (&self.u[from..to], &self.y[from..to])
-        });
-        pair_bins(buf, pp, pc, first, next);
+        pair_bins(buf, pp, pc, first, self.next(s));
         (buf[0], finite)
+    }
+
+    /// The layout of the group sums [`Segmenter::segment`] makes.
+    pub(super) fn order(&self) -> Order {
+        self.split.map_or(Order::Natural, Split8::order)
+    }
+
+    /// The samples the segment after `s` adds (fetched while `s` is paired).
+    fn next(&self, s: usize) -> Option<(&[f64], &[f64])> {
+        (s + 1 < self.segments).then(|| {
+            let from = (s * self.step + self.n).min(self.u.len());
+            let to = ((s + 1) * self.step + self.n).min(self.u.len());
+            (&self.u[from..to], &self.y[from..to])
+        })
     }
 }
 

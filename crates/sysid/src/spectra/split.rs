@@ -1,0 +1,477 @@
+//! The segment's FFT with its last radix-8 step done here, fused with the detrend and
+//! the window, and its output left in row order (no transpose); the pairing of bins
+//! `k`, `n - k` then reads the rows where the inner FFTs leave them.
+//!
+//! rustfft's AVX plan for `n = 2^p`, `p >= 10`, is a `MixedRadix8xn` step over the plan
+//! of `m = n / 8` (avx_planner.rs: a 128/256/512 butterfly base, then radix 8s): column
+//! butterflies of 8 with twiddles, the `m`-point FFTs of the 8 rows, a transpose. This
+//! module does the column step with the same operations in the same order (so the same
+//! bits; `split_fft_is_rustfft_bit_for_bit` checks it), reading the detrended, windowed
+//! samples straight from the record, calls rustfft's plan of `m` on the rows, and skips
+//! the transpose: row `r`, entry `l` holds `Z_{8 l + r}`. That saves two passes over a
+//! 128 kB buffer per segment at the default 8192 (the packed segment written and read
+//! back, the transpose read and written).
+//!
+//! The accumulators of the paired bins are then kept in a row layout too
+//! ([`Order::Rows8`]): bins `8 l` (`l = 0 ..= m/2`) first, then each row `r = 1..8`'s
+//! bins `8 l + r` (`l < m/2`); every bin's sum is the same additions as before.
+
+use std::sync::Arc;
+
+use num_complex::Complex64;
+use rustfft::Fft;
+
+/// Where bin `k` (`0 ..= n/2`) of a group's sums is stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) enum Order {
+    /// At `k`.
+    #[default]
+    Natural,
+    /// The row layout of a [`Split8`] with rows of `m`.
+    Rows8 { m: usize },
+}
+
+impl Order {
+    /// The index of bin `k`.
+    #[inline(always)]
+    pub(super) fn pos(self, k: usize) -> usize {
+        match self {
+            Order::Natural => k,
+            Order::Rows8 { m } => {
+                let (l, r) = (k / 8, k % 8);
+                if r == 0 { l } else { m / 2 + 1 + (r - 1) * (m / 2) + l }
+            }
+        }
+    }
+}
+
+/// How a segment is detrended before the window: `x - mean - slope t` with `t` the
+/// sample index about the segment centre (`slope` 0: the constant alone).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Trend {
+    pub(super) mu: f64,
+    pub(super) su: f64,
+    pub(super) my: f64,
+    pub(super) sy: f64,
+}
+
+/// The FFT of `n = 8 m` points as its last radix-8 step plus rustfft's plan of `m`.
+pub(super) struct Split8 {
+    inner: Arc<dyn Fft<f64>>,
+    m: usize,
+    /// Per pair of columns, the twiddles of rows 1..8 (`[re, im, re, im]`), as
+    /// rustfft's `make_mixedradix_twiddle_chunk`.
+    twiddles: Vec<[f64; 4]>,
+}
+
+impl Split8 {
+    /// The split for `n`, when rustfft's plan for `n` is known to end in this step (AVX
+    /// and FMA present, `n` a power of two of at least 1024); else `None`.
+    pub(super) fn new(n: usize, planner: &mut rustfft::FftPlanner<f64>) -> Option<Split8> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !(n.is_power_of_two() && n >= 1024)
+                || !std::is_x86_feature_detected!("avx")
+                || !std::is_x86_feature_detected!("fma")
+            {
+                return None;
+            }
+            let m = n / 8;
+            let tw = |i: usize| {
+                // rustfft's twiddles::compute_twiddle, forward.
+                let angle = -2f64 * std::f64::consts::PI / n as f64 * i as f64;
+                (angle.cos(), angle.sin())
+            };
+            let mut twiddles = Vec::with_capacity(m / 2 * 7);
+            for x in 0..m / 2 {
+                for y in 1..8 {
+                    let (a, b) = (tw(y * 2 * x), tw(y * (2 * x + 1)));
+                    twiddles.push([a.0, a.1, b.0, b.1]);
+                }
+            }
+            Some(Split8 {
+                inner: planner.plan_fft_forward(m),
+                m,
+                twiddles,
+            })
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (n, planner);
+            None
+        }
+    }
+
+    /// The layout of the sums this split's pairing makes.
+    pub(super) fn order(&self) -> Order {
+        Order::Rows8 { m: self.m }
+    }
+
+    /// Scratch [`Split8::transform`] needs.
+    pub(super) fn scratch_len(&self) -> usize {
+        self.inner.get_outofplace_scratch_len()
+    }
+
+    /// The segment `us`, `ys` (`n` samples each) detrended, windowed and transformed:
+    /// `out` holds `Z` in row order (`buf` is work space; both `n` long).
+    pub(super) fn transform(
+        &self,
+        us: &[f64],
+        ys: &[f64],
+        window: &[f64],
+        t: Trend,
+        buf: &mut [Complex64],
+        out: &mut [Complex64],
+        scratch: &mut [Complex64],
+    ) {
+        let n = 8 * self.m;
+        assert!(us.len() == n && ys.len() == n && window.len() == n);
+        assert!(buf.len() == n && out.len() == n);
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `new` returned a split only with AVX and FMA present; the lengths are
+        // checked above.
+        unsafe {
+            if t.su == 0.0 && t.sy == 0.0 {
+                self.columns::<false>(us, ys, window, t, buf);
+            } else {
+                self.columns::<true>(us, ys, window, t, buf);
+            }
+        }
+        self.inner.process_outofplace_with_scratch(buf, out, scratch);
+    }
+
+    /// rustfft's `MixedRadix8xnAvx::perform_column_butterflies` on the detrended,
+    /// windowed samples (computed as segments.rs computes them: `(x - mean) w`, or
+    /// `(x - mean - slope t) w` when `LINEAR`), written to `buf`.
+    ///
+    /// # Safety
+    /// AVX and FMA must be available; every slice `8 m` long.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn columns<const LINEAR: bool>(
+        &self,
+        us: &[f64],
+        ys: &[f64],
+        window: &[f64],
+        t: Trend,
+        buf: &mut [Complex64],
+    ) {
+        use std::arch::x86_64::*;
+        let m = self.m;
+        let c = ((8 * m) as f64 - 1.0) / 2.0;
+        let (mu, my) = (_mm_set1_pd(t.mu), _mm_set1_pd(t.my));
+        let (su, sy) = (_mm_set1_pd(t.su), _mm_set1_pd(t.sy));
+        let (up, yp, wp) = (us.as_ptr(), ys.as_ptr(), window.as_ptr());
+        let out = buf.as_mut_ptr() as *mut f64;
+        for (x, tw) in self.twiddles.chunks_exact(7).enumerate() {
+            let j0 = 2 * x;
+            let mut rows = [_mm256_setzero_pd(); 8];
+            for (i, row) in rows.iter_mut().enumerate() {
+                let j = j0 + m * i;
+                // SAFETY: `j + 1 < 8 m`, the length of every slice.
+                unsafe {
+                    let w = _mm_loadu_pd(wp.add(j));
+                    let (mut a, mut b) =
+                        (_mm_sub_pd(_mm_loadu_pd(up.add(j)), mu), _mm_sub_pd(_mm_loadu_pd(yp.add(j)), my));
+                    if LINEAR {
+                        // `k as f64 - c` for k = j, j + 1, as segments.rs.
+                        let tk = _mm_set_pd((j + 1) as f64 - c, j as f64 - c);
+                        a = _mm_sub_pd(a, _mm_mul_pd(su, tk));
+                        b = _mm_sub_pd(b, _mm_mul_pd(sy, tk));
+                    }
+                    let (a, b) = (_mm_mul_pd(a, w), _mm_mul_pd(b, w));
+                    *row = _mm256_set_m128d(_mm_unpackhi_pd(a, b), _mm_unpacklo_pd(a, b));
+                }
+            }
+            // SAFETY: AVX and FMA are available (the caller's contract).
+            let o = unsafe { butterfly8(rows) };
+            // SAFETY: `j0 + m i + 1 < 8 m` complex entries of `buf`.
+            unsafe {
+                _mm256_storeu_pd(out.add(2 * j0), o[0]);
+                for i in 1..8 {
+                    let tw = _mm256_loadu_pd(tw[i - 1].as_ptr());
+                    _mm256_storeu_pd(out.add(2 * (j0 + m * i)), mul_complex(tw, o[i]));
+                }
+            }
+        }
+    }
+
+    /// Pair the bins of one transformed segment `z` (row order) into the sums `pp`,
+    /// `pc` in [`Order::Rows8`] (stored when `first`, else added), as
+    /// segments.rs's `pair_bins` does per bin; the next segment's new samples `next`
+    /// are prefetched on the way.
+    pub(super) fn pair(
+        &self,
+        z: &[Complex64],
+        pp: &mut [f64],
+        pc: &mut [Complex64],
+        first: bool,
+        next: Option<(&[f64], &[f64])>,
+    ) {
+        let m = self.m;
+        let half = m / 2;
+        assert!(z.len() == 8 * m && pp.len() >= 2 * (4 * m + 1) && pc.len() > 4 * m);
+        let (nu, ny) = next.unwrap_or((&[], &[]));
+        let per_row = nu.len().div_ceil(8);
+        for r in 0..8 {
+            // Row 0: bins 8 l, l = 1 ..= m/2 (partner 8 (m - l): row 0, entry m - l);
+            // row r: bins 8 l + r, l < m/2 (partner row 8 - r, entry m - 1 - l).
+            let (from, partner, at) = if r == 0 {
+                (1, m - 1, 1)
+            } else {
+                ((r * m), (8 - r) * m + m - 1, half + 1 + (r - 1) * half)
+            };
+            let lo = (r * per_row).min(nu.len());
+            let hi = ((r + 1) * per_row).min(nu.len());
+            pair_run(
+                z,
+                from,
+                partner,
+                half,
+                &mut pp[2 * at..2 * (at + half)],
+                &mut pc[at..at + half],
+                first,
+                (&nu[lo..hi], &ny[lo..hi]),
+            );
+        }
+    }
+}
+
+/// The radix-8 column butterfly, as rustfft's `AvxVector::column_butterfly8` for
+/// `__m256d` (forward), operation for operation.
+///
+/// # Safety
+/// AVX must be available.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+unsafe fn butterfly8(
+    rows: [std::arch::x86_64::__m256d; 8],
+) -> [std::arch::x86_64::__m256d; 8] {
+    use std::arch::x86_64::*;
+    let rot = _mm256_set_pd(0.0, -0.0, 0.0, -0.0);
+    let rotate90 = |v: __m256d| _mm256_permute_pd(_mm256_xor_pd(v, rot), 0x05);
+    let bf2 = |a: __m256d, b: __m256d| (_mm256_add_pd(a, b), _mm256_sub_pd(a, b));
+    let bf4 = |r: [__m256d; 4]| {
+        let (mid0, mid2) = bf2(r[0], r[2]);
+        let (mid1, mid3) = bf2(r[1], r[3]);
+        let mid3 = rotate90(mid3);
+        let (o0, o1) = bf2(mid0, mid1);
+        let (o2, o3) = bf2(mid2, mid3);
+        [o0, o2, o1, o3]
+    };
+    let h = _mm256_set1_pd(0.5f64.sqrt());
+    let mid0 = bf4([rows[0], rows[2], rows[4], rows[6]]);
+    let mut mid1 = bf4([rows[1], rows[3], rows[5], rows[7]]);
+    mid1[1] = _mm256_mul_pd(h, _mm256_add_pd(rotate90(mid1[1]), mid1[1]));
+    mid1[2] = rotate90(mid1[2]);
+    mid1[3] = _mm256_mul_pd(h, _mm256_sub_pd(rotate90(mid1[3]), mid1[3]));
+    let (o0, o1) = bf2(mid0[0], mid1[0]);
+    let (o2, o3) = bf2(mid0[1], mid1[1]);
+    let (o4, o5) = bf2(mid0[2], mid1[2]);
+    let (o6, o7) = bf2(mid0[3], mid1[3]);
+    [o0, o2, o4, o6, o1, o3, o5, o7]
+}
+
+/// rustfft's `AvxVector::mul_complex` (`left` the twiddles).
+///
+/// # Safety
+/// AVX and FMA must be available.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+#[inline]
+unsafe fn mul_complex(
+    left: std::arch::x86_64::__m256d,
+    right: std::arch::x86_64::__m256d,
+) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    let (lr, li) = (_mm256_movedup_pd(left), _mm256_permute_pd(left, 0x0F));
+    let rs = _mm256_permute_pd(right, 0x05);
+    _mm256_fmaddsub_pd(lr, right, _mm256_mul_pd(li, rs))
+}
+
+/// Pair `len` bins: bin `i` at `z[from + i]` with its partner at `z[partner - i]`,
+/// into `pp[2 i]`, `pp[2 i + 1]`, `pc[i]` (the formulas of segments.rs's `pair_bins`);
+/// the lines of `next` prefetched on the way.
+#[allow(clippy::too_many_arguments)]
+fn pair_run(
+    z: &[Complex64],
+    from: usize,
+    partner: usize,
+    len: usize,
+    pp: &mut [f64],
+    pc: &mut [Complex64],
+    first: bool,
+    next: (&[f64], &[f64]),
+) {
+    assert!(from + len <= z.len() && partner < z.len() && partner + 1 >= len);
+    assert!(pp.len() == 2 * len && pc.len() == len);
+    let mut i = 0;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA; the bounds were checked above.
+            i = unsafe {
+                if first {
+                    pair_run_avx2::<true>(z, from, partner, len, pp, pc, next)
+                } else {
+                    pair_run_avx2::<false>(z, from, partner, len, pp, pc, next)
+                }
+            };
+        }
+    }
+    for i in i..len {
+        let (z, r) = (z[from + i], z[partner - i]);
+        let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
+        let p = (s0 * s0 + d1 * d1, s1 * s1 + d0 * d0);
+        let c = Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+        if first {
+            (pp[2 * i], pp[2 * i + 1], pc[i]) = (p.0, p.1, c);
+        } else {
+            pp[2 * i] += p.0;
+            pp[2 * i + 1] += p.1;
+            pc[i] += c;
+        }
+    }
+}
+
+/// [`pair_run`] two bins at a time (segments.rs's `pair_bins_avx2`, the same
+/// operations); returns the first bin it did not do.
+///
+/// # Safety
+/// AVX2 and FMA must be available; the bounds [`pair_run`] checks must hold.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn pair_run_avx2<const FIRST: bool>(
+    z: &[Complex64],
+    from: usize,
+    partner: usize,
+    len: usize,
+    pp: &mut [f64],
+    pc: &mut [Complex64],
+    next: (&[f64], &[f64]),
+) -> usize {
+    use std::arch::x86_64::*;
+    let (nu, ny) = next;
+    let lines = nu.len().div_ceil(8);
+    let every = (len / 2).checked_div(lines).map_or(usize::MAX, |e| e.max(1));
+    let (mut line, mut countdown) = (0, 1);
+    let b = z.as_ptr() as *const f64;
+    let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
+    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
+    let mut i = 0;
+    while i + 1 < len {
+        // SAFETY: `from + i + 1 < from + len <= z.len()`, `partner - i - 1 >= 0`
+        // (`partner + 1 >= len`); the sums hold `2 len` and `len` entries.
+        unsafe {
+            let zz = _mm256_loadu_pd(b.add(2 * (from + i)));
+            let rr = _mm256_loadu_pd(b.add(2 * (partner - i - 1)));
+            let r = _mm256_permute2f128_pd(rr, rr, 0x01);
+            let s = _mm256_add_pd(zz, r);
+            let d = _mm256_sub_pd(zz, r);
+            let ssw = _mm256_permute_pd(s, 0b0101);
+            let dsw = _mm256_permute_pd(d, 0b0101);
+            let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
+            let acc = ppp.add(2 * i);
+            if FIRST {
+                _mm256_storeu_pd(acc, p);
+            } else {
+                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
+            }
+            let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
+            let sd = _mm256_mul_pd(s, d);
+            let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
+            let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
+            let acc = pcp.add(2 * i);
+            if FIRST {
+                _mm256_storeu_pd(acc, c);
+            } else {
+                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
+            }
+        }
+        countdown -= 1;
+        if countdown == 0 {
+            countdown = every;
+            if line < lines {
+                // SAFETY: `8 line < nu.len() = ny.len()`: inside both slices.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T1>(nu.as_ptr().add(8 * line) as *const i8);
+                    _mm_prefetch::<_MM_HINT_T1>(ny.as_ptr().add(8 * line) as *const i8);
+                }
+                line += 1;
+            }
+        }
+        i += 2;
+    }
+    i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signals::white_noise;
+    use crate::spectra::Window;
+
+    /// The split's output in row order is rustfft's FFT of the detrended, windowed
+    /// segment bit for bit (the sizes the split takes, the constant and linear trend).
+    #[test]
+    fn split_fft_is_rustfft_bit_for_bit() {
+        for n in [1024usize, 2048, 4096, 8192, 16384] {
+            let mut planner = rustfft::FftPlanner::new();
+            let Some(split) = Split8::new(n, &mut planner) else {
+                return; // no AVX + FMA here: the split is never used
+            };
+            let fft = planner.plan_fft_forward(n);
+            let u = white_noise(n, 1.0, 3);
+            let y: Vec<f64> = white_noise(n, 0.2, 4).iter().map(|e| e + 5.0).collect();
+            let w = Window::Hann.coefficients(n);
+            let c = (n as f64 - 1.0) / 2.0;
+            for t in [
+                Trend { mu: 0.013, su: 0.0, my: 5.002, sy: 0.0 },
+                Trend { mu: 0.013, su: 1e-4, my: 5.002, sy: -3e-5 },
+            ] {
+                let mut want: Vec<Complex64> = (0..n)
+                    .map(|k| {
+                        let tk = k as f64 - c;
+                        if t.su == 0.0 && t.sy == 0.0 {
+                            Complex64::new((u[k] - t.mu) * w[k], (y[k] - t.my) * w[k])
+                        } else {
+                            Complex64::new(
+                                (u[k] - t.mu - t.su * tk) * w[k],
+                                (y[k] - t.my - t.sy * tk) * w[k],
+                            )
+                        }
+                    })
+                    .collect();
+                fft.process(&mut want);
+                let zero = Complex64::new(0.0, 0.0);
+                let (mut buf, mut out) = (vec![zero; n], vec![zero; n]);
+                let mut scratch = vec![zero; split.scratch_len()];
+                split.transform(&u, &y, &w, t, &mut buf, &mut out, &mut scratch);
+                let m = n / 8;
+                for k in 0..n {
+                    let got = out[(k % 8) * m + k / 8];
+                    assert!(
+                        got.re.to_bits() == want[k].re.to_bits()
+                            && got.im.to_bits() == want[k].im.to_bits(),
+                        "n {n}, bin {k}: {got} vs {}",
+                        want[k]
+                    );
+                }
+            }
+        }
+    }
+
+    /// [`Order::Rows8`] places the bins `0 ..= n/2` on `0 ..= n/2`, one each.
+    #[test]
+    fn row_order_is_a_permutation() {
+        let m = 128;
+        let order = Order::Rows8 { m };
+        let mut seen = vec![false; 4 * m + 1];
+        for k in 0..=4 * m {
+            let p = order.pos(k);
+            assert!(!seen[p], "bin {k}");
+            seen[p] = true;
+        }
+        assert_eq!(order.pos(0), 0);
+    }
+}
