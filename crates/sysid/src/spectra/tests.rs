@@ -131,6 +131,71 @@ fn record_shorter_than_a_segment_is_refused() {
     assert!(matches!(e, SysidError::TooShort { .. }), "{e}");
 }
 
+/// The bits of every spectrum and of the peaks' prominences.
+fn bits(s: &Spectra) -> Vec<u64> {
+    let c = |v: &[Complex64]| v.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
+    s.puu
+        .iter()
+        .chain(&s.pyy)
+        .chain(&c(&s.pyu))
+        .chain(&c(&s.h2))
+        .chain(&c(&s.frf.h))
+        .chain(s.frf.coherence.as_ref().unwrap())
+        .chain(
+            s.resonances
+                .iter()
+                .chain(&s.antiresonances)
+                .map(|p| &p.prominence_db),
+        )
+        .map(|v| v.to_bits())
+        .collect()
+}
+
+#[test]
+fn the_split_fft_gives_the_bits_of_the_plain_one() {
+    // split.rs (the FFT's last radix-8 step fused with the window, bins paired in row
+    // order) against rustfft's whole FFT and the natural order, for every detrend and
+    // window, on one thread and on several (stolen segments included).
+    let n = 1024usize;
+    let len = n / 2 * 40 + 33;
+    let u = white_noise(len, 1.0, 41);
+    let y: Vec<f64> = white_noise(len, 0.3, 42)
+        .iter()
+        .zip(&u)
+        .map(|(e, u)| 0.6 * u + e + 40.0)
+        .collect();
+    for (window, detrend, noverlap) in [
+        (Window::Hann, Detrend::Mean, None),
+        (Window::Hann, Detrend::Mean, Some(768)),
+        (Window::Hamming, Detrend::Linear, None),
+        (Window::Rectangular, Detrend::None, Some(100)),
+    ] {
+        let opts = WelchOptions {
+            nperseg: n,
+            noverlap,
+            window,
+            detrend,
+            ..Default::default()
+        };
+        let mut w = Welch::new(opts.clone());
+        if w.split.is_none() {
+            return; // no AVX + FMA: the split is never used
+        }
+        let mut plain = Welch::new(opts);
+        plain.split = None;
+        let want = plain
+            .estimate_on(&u, &y, 1e3, |_| crate::par::Team::alone())
+            .unwrap();
+        for threads in [1, 2, 3, 5] {
+            let s = w
+                .estimate_on(&u, &y, 1e3, |_| crate::par::Team::scoped(threads))
+                .unwrap();
+            assert!(bits(&s) == bits(&want), "{window:?} {detrend:?} {noverlap:?}, {threads} threads");
+            assert_eq!(s.low_coherence, want.low_coherence);
+        }
+    }
+}
+
 #[test]
 fn spectra_do_not_depend_on_the_thread_count() {
     // 61 segments: 8 groups, the last of 5; any split between the front and the back
@@ -145,24 +210,6 @@ fn spectra_do_not_depend_on_the_thread_count() {
     let opts = WelchOptions {
         nperseg: n,
         ..Default::default()
-    };
-    let bits = |s: &Spectra| -> Vec<u64> {
-        let c = |v: &[Complex64]| v.iter().flat_map(|z| [z.re, z.im]).collect::<Vec<f64>>();
-        s.puu
-            .iter()
-            .chain(&s.pyy)
-            .chain(&c(&s.pyu))
-            .chain(&c(&s.h2))
-            .chain(&c(&s.frf.h))
-            .chain(s.frf.coherence.as_ref().unwrap())
-            .chain(
-                s.resonances
-                    .iter()
-                    .chain(&s.antiresonances)
-                    .map(|p| &p.prominence_db),
-            )
-            .map(|v| v.to_bits())
-            .collect()
     };
     let mut w = Welch::new(opts);
     let one = w
