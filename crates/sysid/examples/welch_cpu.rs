@@ -169,7 +169,11 @@ fn main() {
         let z = num_complex::Complex64::new(0.0, 0.0);
         let mut buf = vec![num_complex::Complex64::new(1.0, 0.5); 8192];
         let mut out = vec![z; 8192];
-        let mut scratch = vec![z; big.get_inplace_scratch_len().max(small.get_outofplace_scratch_len())];
+        let mut scratch = vec![
+            z;
+            big.get_inplace_scratch_len()
+                .max(small.get_outofplace_scratch_len())
+        ];
         time("127 FFTs of 8192 in place", iters, || {
             for _ in 0..127 {
                 big.process_with_scratch(&mut buf, &mut scratch);

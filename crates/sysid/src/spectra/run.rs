@@ -166,7 +166,7 @@ impl Pool {
             let w = w.get_mut().unwrap_or_else(PoisonError::into_inner);
             w.seg.buf.resize(n, Complex64::new(0.0, 0.0));
             if seg.split.is_some() {
-                w.seg.out.resize(n, Complex64::new(0.0, 0.0));
+                w.seg.rows.resize(n / 4, Complex64::new(0.0, 0.0));
             }
             w.seg.scratch.resize(scratch_len, Complex64::new(0.0, 0.0));
         }
@@ -525,7 +525,7 @@ mod tests {
                 };
                 let mut w = SegWork {
                     buf: vec![Complex64::new(0.0, 0.0); n],
-                    out: Vec::new(),
+                    rows: Vec::new(),
                     scratch: vec![Complex64::new(0.0, 0.0); fft.get_inplace_scratch_len()],
                     carry: None,
                 };

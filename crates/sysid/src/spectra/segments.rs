@@ -43,12 +43,12 @@ pub(super) struct Carry {
     y: [f64; LANES],
 }
 
-/// One thread's buffers for segments: the segment, the split FFT's output, the FFT
-/// scratch, the next segment's mean-detrend sums so far.
+/// One thread's buffers for segments: the segment, two rows of the split FFT's
+/// output, the FFT scratch, the next segment's mean-detrend sums so far.
 #[derive(Default)]
 pub(super) struct SegWork {
     pub(super) buf: Vec<Complex64>,
-    pub(super) out: Vec<Complex64>,
+    pub(super) rows: Vec<Complex64>,
     pub(super) scratch: Vec<Complex64>,
     pub(super) carry: Option<Carry>,
 }
@@ -112,7 +112,7 @@ impl Segmenter<'_> {
     ) -> (Complex64, bool) {
         let SegWork {
             buf,
-            out,
+            rows,
             scratch,
             carry,
         } = w;
@@ -148,9 +148,18 @@ impl Segmenter<'_> {
                 });
             }
             let t = Trend { mu, su, my, sy };
-            split.transform(us, ys, self.window, t, buf, out, scratch);
-            split.pair(out, pp, pc, first, self.next(s));
-            return (out[0], finite);
+            let next = self.next(s);
+            let z0 = split.segment(
+                (us, ys, self.window),
+                t,
+                buf,
+                rows,
+                scratch,
+                (pp, pc),
+                first,
+                next,
+            );
+            return (z0, finite);
         }
         if su == 0.0 && sy == 0.0 {
             let split = if lanes && s + 1 < self.segments {

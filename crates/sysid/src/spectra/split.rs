@@ -39,7 +39,7 @@ impl Order {
             Order::Natural => k,
             Order::Rows8 { m } => {
                 let (l, r) = (k / 8, k % 8);
-                if r == 0 { l } else { m / 2 + 1 + (r - 1) * (m / 2) + l }
+                if r == 0 { l } else { at(m, r) + l }
             }
         }
     }
@@ -114,30 +114,18 @@ impl Split8 {
 
     /// The segment `us`, `ys` (`n` samples each) detrended, windowed and transformed:
     /// `out` holds `Z` in row order (`buf` is work space; both `n` long).
-    pub(super) fn transform(
+    #[cfg(test)]
+    fn transform(
         &self,
-        us: &[f64],
-        ys: &[f64],
-        window: &[f64],
+        (us, ys, window): (&[f64], &[f64], &[f64]),
         t: Trend,
         buf: &mut [Complex64],
         out: &mut [Complex64],
         scratch: &mut [Complex64],
     ) {
-        let n = 8 * self.m;
-        assert!(us.len() == n && ys.len() == n && window.len() == n);
-        assert!(buf.len() == n && out.len() == n);
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `new` returned a split only with AVX and FMA present; the lengths are
-        // checked above.
-        unsafe {
-            if t.su == 0.0 && t.sy == 0.0 {
-                self.columns::<false>(us, ys, window, t, buf);
-            } else {
-                self.columns::<true>(us, ys, window, t, buf);
-            }
-        }
-        self.inner.process_outofplace_with_scratch(buf, out, scratch);
+        self.columns(us, ys, window, t, buf);
+        self.inner
+            .process_outofplace_with_scratch(buf, out, scratch);
     }
 
     /// rustfft's `MixedRadix8xnAvx::perform_column_butterflies` on the detrended,
@@ -148,7 +136,7 @@ impl Split8 {
     /// AVX and FMA must be available; every slice `8 m` long.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx,fma")]
-    unsafe fn columns<const LINEAR: bool>(
+    unsafe fn columns_avx<const LINEAR: bool>(
         &self,
         us: &[f64],
         ys: &[f64],
@@ -159,82 +147,147 @@ impl Split8 {
         use std::arch::x86_64::*;
         let m = self.m;
         let c = ((8 * m) as f64 - 1.0) / 2.0;
-        let (mu, my) = (_mm_set1_pd(t.mu), _mm_set1_pd(t.my));
-        let (su, sy) = (_mm_set1_pd(t.su), _mm_set1_pd(t.sy));
+        let (mu, my) = (_mm256_set1_pd(t.mu), _mm256_set1_pd(t.my));
+        let (su, sy) = (_mm256_set1_pd(t.su), _mm256_set1_pd(t.sy));
         let (up, yp, wp) = (us.as_ptr(), ys.as_ptr(), window.as_ptr());
         let out = buf.as_mut_ptr() as *mut f64;
-        for (x, tw) in self.twiddles.chunks_exact(7).enumerate() {
-            let j0 = 2 * x;
-            let mut rows = [_mm256_setzero_pd(); 8];
-            for (i, row) in rows.iter_mut().enumerate() {
+        // Two pairs of columns at a time: four samples of each row loaded at once.
+        for (x, tw) in self.twiddles.chunks_exact(14).enumerate() {
+            let j0 = 4 * x;
+            let mut lo = [_mm256_setzero_pd(); 8];
+            let mut hi = [_mm256_setzero_pd(); 8];
+            for i in 0..8 {
                 let j = j0 + m * i;
-                // SAFETY: `j + 1 < 8 m`, the length of every slice.
+                // SAFETY: `j + 3 < 8 m`, the length of every slice (`m` is a multiple
+                // of 4).
                 unsafe {
-                    let w = _mm_loadu_pd(wp.add(j));
-                    let (mut a, mut b) =
-                        (_mm_sub_pd(_mm_loadu_pd(up.add(j)), mu), _mm_sub_pd(_mm_loadu_pd(yp.add(j)), my));
+                    let w = _mm256_loadu_pd(wp.add(j));
+                    let mut a = _mm256_sub_pd(_mm256_loadu_pd(up.add(j)), mu);
+                    let mut b = _mm256_sub_pd(_mm256_loadu_pd(yp.add(j)), my);
                     if LINEAR {
-                        // `k as f64 - c` for k = j, j + 1, as segments.rs.
-                        let tk = _mm_set_pd((j + 1) as f64 - c, j as f64 - c);
-                        a = _mm_sub_pd(a, _mm_mul_pd(su, tk));
-                        b = _mm_sub_pd(b, _mm_mul_pd(sy, tk));
+                        // `k as f64 - c` for k = j .. j + 4, as segments.rs.
+                        let tk = _mm256_set_pd(
+                            (j + 3) as f64 - c,
+                            (j + 2) as f64 - c,
+                            (j + 1) as f64 - c,
+                            j as f64 - c,
+                        );
+                        a = _mm256_sub_pd(a, _mm256_mul_pd(su, tk));
+                        b = _mm256_sub_pd(b, _mm256_mul_pd(sy, tk));
                     }
-                    let (a, b) = (_mm_mul_pd(a, w), _mm_mul_pd(b, w));
-                    *row = _mm256_set_m128d(_mm_unpackhi_pd(a, b), _mm_unpacklo_pd(a, b));
+                    let (a, b) = (_mm256_mul_pd(a, w), _mm256_mul_pd(b, w));
+                    // [a0 b0 a2 b2], [a1 b1 a3 b3] -> [a0 b0 a1 b1], [a2 b2 a3 b3].
+                    let (l, h) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                    lo[i] = _mm256_permute2f128_pd(l, h, 0x20);
+                    hi[i] = _mm256_permute2f128_pd(l, h, 0x31);
                 }
             }
-            // SAFETY: AVX and FMA are available (the caller's contract).
-            let o = unsafe { butterfly8(rows) };
-            // SAFETY: `j0 + m i + 1 < 8 m` complex entries of `buf`.
-            unsafe {
-                _mm256_storeu_pd(out.add(2 * j0), o[0]);
-                for i in 1..8 {
-                    let tw = _mm256_loadu_pd(tw[i - 1].as_ptr());
-                    _mm256_storeu_pd(out.add(2 * (j0 + m * i)), mul_complex(tw, o[i]));
+            for (half, rows) in [lo, hi].into_iter().enumerate() {
+                let j = j0 + 2 * half;
+                let tw = &tw[7 * half..7 * half + 7];
+                // SAFETY: AVX and FMA are available (the caller's contract).
+                let o = unsafe { butterfly8(rows) };
+                // SAFETY: `j + m i + 1 < 8 m` complex entries of `buf`.
+                unsafe {
+                    _mm256_storeu_pd(out.add(2 * j), o[0]);
+                    for i in 1..8 {
+                        let t = _mm256_loadu_pd(tw[i - 1].as_ptr());
+                        _mm256_storeu_pd(out.add(2 * (j + m * i)), mul_complex(t, o[i]));
+                    }
                 }
             }
         }
     }
 
-    /// Pair the bins of one transformed segment `z` (row order) into the sums `pp`,
-    /// `pc` in [`Order::Rows8`] (stored when `first`, else added), as
-    /// segments.rs's `pair_bins` does per bin; the next segment's new samples `next`
-    /// are prefetched on the way.
-    pub(super) fn pair(
+    /// The segment `us`, `ys` detrended, windowed, transformed and its bins paired into
+    /// the sums `pp`, `pc` in [`Order::Rows8`] (stored when `first`, else added), as
+    /// segments.rs's `pair_bins` does per bin. The rows are transformed two at a time,
+    /// `r` and `8 - r` (whose bins pair up), into `rows` (`2 m` long) and paired while
+    /// they are in the L1 cache; the next segment's new samples `next` are prefetched on
+    /// the way. Returns `Z_0`.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn segment(
         &self,
-        z: &[Complex64],
-        pp: &mut [f64],
-        pc: &mut [Complex64],
+        (us, ys, window): (&[f64], &[f64], &[f64]),
+        t: Trend,
+        buf: &mut [Complex64],
+        rows: &mut [Complex64],
+        scratch: &mut [Complex64],
+        (pp, pc): (&mut [f64], &mut [Complex64]),
         first: bool,
         next: Option<(&[f64], &[f64])>,
-    ) {
+    ) -> Complex64 {
         let m = self.m;
         let half = m / 2;
-        assert!(z.len() == 8 * m && pp.len() >= 2 * (4 * m + 1) && pc.len() > 4 * m);
+        assert!(buf.len() == 8 * m && rows.len() == 2 * m);
+        assert!(pp.len() >= 2 * (4 * m + 1) && pc.len() > 4 * m);
+        self.columns(us, ys, window, t, buf);
         let (nu, ny) = next.unwrap_or((&[], &[]));
         let per_row = nu.len().div_ceil(8);
-        for r in 0..8 {
-            // Row 0: bins 8 l, l = 1 ..= m/2 (partner 8 (m - l): row 0, entry m - l);
-            // row r: bins 8 l + r, l < m/2 (partner row 8 - r, entry m - 1 - l).
-            let (from, partner, at) = if r == 0 {
-                (1, m - 1, 1)
+        let mut z0 = Complex64::new(0.0, 0.0);
+        for (a, b) in [(0, 0), (4, 4), (1, 7), (2, 6), (3, 5)] {
+            let (ra, rb) = rows.split_at_mut(m);
+            self.inner
+                .process_outofplace_with_scratch(&mut buf[a * m..(a + 1) * m], ra, scratch);
+            if b != a {
+                self.inner.process_outofplace_with_scratch(
+                    &mut buf[b * m..(b + 1) * m],
+                    rb,
+                    scratch,
+                );
+            }
+            // Row 0: bins 8 l, l = 1 ..= m/2, partner 8 (m - l): entry m - l of row 0;
+            // row r > 0: bins 8 l + r, l < m/2, partner entry m - 1 - l of row 8 - r
+            // (in `rows`: row a at 0, row b at m).
+            let runs = if a == 0 {
+                z0 = rows[0];
+                [Some((0, 1, m - 1, 1)), None]
+            } else if a == b {
+                [Some((a, 0, m - 1, at(m, a))), None]
             } else {
-                ((r * m), (8 - r) * m + m - 1, half + 1 + (r - 1) * half)
+                [
+                    Some((a, 0, 2 * m - 1, at(m, a))),
+                    Some((b, m, m - 1, at(m, b))),
+                ]
             };
-            let lo = (r * per_row).min(nu.len());
-            let hi = ((r + 1) * per_row).min(nu.len());
-            pair_run(
-                z,
-                from,
-                partner,
-                half,
-                &mut pp[2 * at..2 * (at + half)],
-                &mut pc[at..at + half],
-                first,
-                (&nu[lo..hi], &ny[lo..hi]),
-            );
+            for (r, from, partner, at) in runs.into_iter().flatten() {
+                let lo = (r * per_row).min(nu.len());
+                let hi = ((r + 1) * per_row).min(nu.len());
+                pair_run(
+                    rows,
+                    from,
+                    partner,
+                    half,
+                    &mut pp[2 * at..2 * (at + half)],
+                    &mut pc[at..at + half],
+                    first,
+                    (&nu[lo..hi], &ny[lo..hi]),
+                );
+            }
+        }
+        z0
+    }
+
+    /// The column step (fused with the detrend and window) into `buf`.
+    fn columns(&self, us: &[f64], ys: &[f64], window: &[f64], t: Trend, buf: &mut [Complex64]) {
+        let n = 8 * self.m;
+        assert!(us.len() == n && ys.len() == n && window.len() == n && buf.len() == n);
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `new` returned a split only with AVX and FMA present; the lengths are
+        // checked above.
+        unsafe {
+            if t.su == 0.0 && t.sy == 0.0 {
+                self.columns_avx::<false>(us, ys, window, t, buf);
+            } else {
+                self.columns_avx::<true>(us, ys, window, t, buf);
+            }
         }
     }
+}
+
+/// Where row `r > 0`'s paired bins start in [`Order::Rows8`] with rows of `m`.
+fn at(m: usize, r: usize) -> usize {
+    m / 2 + 1 + (r - 1) * (m / 2)
 }
 
 /// The radix-8 column butterfly, as rustfft's `AvxVector::column_butterfly8` for
@@ -244,9 +297,7 @@ impl Split8 {
 /// AVX must be available.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,fma")]
-unsafe fn butterfly8(
-    rows: [std::arch::x86_64::__m256d; 8],
-) -> [std::arch::x86_64::__m256d; 8] {
+unsafe fn butterfly8(rows: [std::arch::x86_64::__m256d; 8]) -> [std::arch::x86_64::__m256d; 8] {
     use std::arch::x86_64::*;
     let rot = _mm256_set_pd(0.0, -0.0, 0.0, -0.0);
     let rotate90 = |v: __m256d| _mm256_permute_pd(_mm256_xor_pd(v, rot), 0x05);
@@ -353,7 +404,9 @@ unsafe fn pair_run_avx2<const FIRST: bool>(
     use std::arch::x86_64::*;
     let (nu, ny) = next;
     let lines = nu.len().div_ceil(8);
-    let every = (len / 2).checked_div(lines).map_or(usize::MAX, |e| e.max(1));
+    let every = (len / 2)
+        .checked_div(lines)
+        .map_or(usize::MAX, |e| e.max(1));
     let (mut line, mut countdown) = (0, 1);
     let b = z.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
@@ -426,8 +479,18 @@ mod tests {
             let w = Window::Hann.coefficients(n);
             let c = (n as f64 - 1.0) / 2.0;
             for t in [
-                Trend { mu: 0.013, su: 0.0, my: 5.002, sy: 0.0 },
-                Trend { mu: 0.013, su: 1e-4, my: 5.002, sy: -3e-5 },
+                Trend {
+                    mu: 0.013,
+                    su: 0.0,
+                    my: 5.002,
+                    sy: 0.0,
+                },
+                Trend {
+                    mu: 0.013,
+                    su: 1e-4,
+                    my: 5.002,
+                    sy: -3e-5,
+                },
             ] {
                 let mut want: Vec<Complex64> = (0..n)
                     .map(|k| {
@@ -446,7 +509,7 @@ mod tests {
                 let zero = Complex64::new(0.0, 0.0);
                 let (mut buf, mut out) = (vec![zero; n], vec![zero; n]);
                 let mut scratch = vec![zero; split.scratch_len()];
-                split.transform(&u, &y, &w, t, &mut buf, &mut out, &mut scratch);
+                split.transform((&u, &y, &w), t, &mut buf, &mut out, &mut scratch);
                 let m = n / 8;
                 for k in 0..n {
                     let got = out[(k % 8) * m + k / 8];

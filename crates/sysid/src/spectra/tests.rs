@@ -190,7 +190,10 @@ fn the_split_fft_gives_the_bits_of_the_plain_one() {
             let s = w
                 .estimate_on(&u, &y, 1e3, |_| crate::par::Team::scoped(threads))
                 .unwrap();
-            assert!(bits(&s) == bits(&want), "{window:?} {detrend:?} {noverlap:?}, {threads} threads");
+            assert!(
+                bits(&s) == bits(&want),
+                "{window:?} {detrend:?} {noverlap:?}, {threads} threads"
+            );
             assert_eq!(s.low_coherence, want.low_coherence);
         }
     }
