@@ -221,10 +221,11 @@ impl Welch {
     pub fn new(opts: WelchOptions) -> Welch {
         let n = opts.nperseg.max(1);
         let mut planner = FftPlanner::new();
-        let split = split::Split8::new(n, &mut planner);
+        let window = opts.window.coefficients(n);
+        let split = split::Split8::new(n, &window, &mut planner);
         let fft = planner.plan_fft_forward(n);
         Welch {
-            window: opts.window.coefficients(n),
+            window,
             opts,
             fft,
             split,

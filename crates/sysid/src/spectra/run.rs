@@ -164,7 +164,8 @@ impl Pool {
         }
         for w in &mut self.work {
             let w = w.get_mut().unwrap_or_else(PoisonError::into_inner);
-            w.seg.buf.resize(n, Complex64::new(0.0, 0.0));
+            let buf = seg.split.map_or(n, |s| s.buf_len());
+            w.seg.buf.resize(buf, Complex64::new(0.0, 0.0));
             if seg.split.is_some() {
                 w.seg.rows.resize(n / 4, Complex64::new(0.0, 0.0));
             }

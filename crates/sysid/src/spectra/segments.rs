@@ -150,7 +150,7 @@ impl Segmenter<'_> {
             let t = Trend { mu, su, my, sy };
             let next = self.next(s);
             let z0 = split.segment(
-                (us, ys, self.window),
+                (us, ys),
                 t,
                 buf,
                 rows,

@@ -55,22 +55,38 @@ pub(super) struct Trend {
     pub(super) sy: f64,
 }
 
+/// Complex entries between the starts of two rows of the column step's output: a row
+/// plus two cache lines, so that the 8 rows' entries at one column fall into different
+/// L1 sets (rows of 16 kB would all share one).
+fn row_stride(m: usize) -> usize {
+    m + 8
+}
+
 /// The FFT of `n = 8 m` points as its last radix-8 step plus rustfft's plan of `m`.
 pub(super) struct Split8 {
     inner: Arc<dyn Fft<f64>>,
     m: usize,
-    /// Per pair of columns, the twiddles of rows 1..8 (`[re, im, re, im]`), as
-    /// rustfft's `make_mixedradix_twiddle_chunk`.
-    twiddles: Vec<[f64; 4]>,
+    /// Per pair of columns, the twiddles of rows 1..8 as rustfft's
+    /// `make_mixedradix_twiddle_chunk`, with their real and imaginary parts already
+    /// duplicated as its `mul_complex` does first (`[re, re, re', re', im, im, im', im']`).
+    twiddles: Vec<[f64; 8]>,
+    /// The window in the order the column step reads it: per block of 8 columns, the
+    /// 8 rows' 8 coefficients.
+    window: Vec<f64>,
 }
 
 impl Split8 {
-    /// The split for `n`, when rustfft's plan for `n` is known to end in this step (AVX
-    /// and FMA present, `n` a power of two of at least 1024); else `None`.
-    pub(super) fn new(n: usize, planner: &mut rustfft::FftPlanner<f64>) -> Option<Split8> {
+    /// The split for `n` (and its `window`), when rustfft's plan for `n` is known to
+    /// end in this step (AVX and FMA present, `n` a power of two of at least 1024);
+    /// else `None`.
+    pub(super) fn new(
+        n: usize,
+        window: &[f64],
+        planner: &mut rustfft::FftPlanner<f64>,
+    ) -> Option<Split8> {
         #[cfg(target_arch = "x86_64")]
         {
-            if !(n.is_power_of_two() && n >= 1024)
+            if !(n.is_power_of_two() && n >= 1024 && window.len() == n)
                 || !std::is_x86_feature_detected!("avx")
                 || !std::is_x86_feature_detected!("fma")
             {
@@ -86,18 +102,25 @@ impl Split8 {
             for x in 0..m / 2 {
                 for y in 1..8 {
                     let (a, b) = (tw(y * 2 * x), tw(y * (2 * x + 1)));
-                    twiddles.push([a.0, a.1, b.0, b.1]);
+                    twiddles.push([a.0, a.0, b.0, b.0, a.1, a.1, b.1, b.1]);
+                }
+            }
+            let mut tiled = Vec::with_capacity(n);
+            for x in 0..m / 8 {
+                for i in 0..8 {
+                    tiled.extend_from_slice(&window[8 * x + m * i..8 * x + m * i + 8]);
                 }
             }
             Some(Split8 {
                 inner: planner.plan_fft_forward(m),
                 m,
                 twiddles,
+                window: tiled,
             })
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            let _ = (n, planner);
+            let _ = (n, window, planner);
             None
         }
     }
@@ -107,92 +130,109 @@ impl Split8 {
         Order::Rows8 { m: self.m }
     }
 
-    /// Scratch [`Split8::transform`] needs.
+    /// Scratch [`Split8::segment`] needs.
     pub(super) fn scratch_len(&self) -> usize {
         self.inner.get_outofplace_scratch_len()
     }
 
+    /// The column step's output buffer [`Split8::segment`] needs.
+    pub(super) fn buf_len(&self) -> usize {
+        8 * row_stride(self.m)
+    }
+
     /// The segment `us`, `ys` (`n` samples each) detrended, windowed and transformed:
-    /// `out` holds `Z` in row order (`buf` is work space; both `n` long).
+    /// `out` holds `Z` in row order (`buf` is work space, [`Split8::buf_len`] long).
     #[cfg(test)]
     fn transform(
         &self,
-        (us, ys, window): (&[f64], &[f64], &[f64]),
+        (us, ys): (&[f64], &[f64]),
         t: Trend,
         buf: &mut [Complex64],
         out: &mut [Complex64],
         scratch: &mut [Complex64],
     ) {
-        self.columns(us, ys, window, t, buf);
-        self.inner
-            .process_outofplace_with_scratch(buf, out, scratch);
+        let (m, ms) = (self.m, row_stride(self.m));
+        self.columns(us, ys, t, buf);
+        for r in 0..8 {
+            self.inner.process_outofplace_with_scratch(
+                &mut buf[r * ms..r * ms + m],
+                &mut out[r * m..(r + 1) * m],
+                scratch,
+            );
+        }
     }
 
     /// rustfft's `MixedRadix8xnAvx::perform_column_butterflies` on the detrended,
     /// windowed samples (computed as segments.rs computes them: `(x - mean) w`, or
-    /// `(x - mean - slope t) w` when `LINEAR`), written to `buf`.
+    /// `(x - mean - slope t) w` when `LINEAR`), written to `buf` (rows
+    /// [`row_stride`] apart). Eight columns at a time: each row's eight samples (a
+    /// cache line of `u` and of `y`) are read at once, detrended, windowed and packed
+    /// into a small tile, then the four pairs of columns are transformed from there.
     ///
     /// # Safety
-    /// AVX and FMA must be available; every slice `8 m` long.
+    /// AVX and FMA must be available; `us`, `ys` `8 m` long, `buf` [`Split8::buf_len`].
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx,fma")]
     unsafe fn columns_avx<const LINEAR: bool>(
         &self,
         us: &[f64],
         ys: &[f64],
-        window: &[f64],
         t: Trend,
         buf: &mut [Complex64],
     ) {
         use std::arch::x86_64::*;
-        let m = self.m;
+        let (m, ms) = (self.m, row_stride(self.m));
         let c = ((8 * m) as f64 - 1.0) / 2.0;
         let (mu, my) = (_mm256_set1_pd(t.mu), _mm256_set1_pd(t.my));
         let (su, sy) = (_mm256_set1_pd(t.su), _mm256_set1_pd(t.sy));
-        let (up, yp, wp) = (us.as_ptr(), ys.as_ptr(), window.as_ptr());
+        let (up, yp, wp) = (us.as_ptr(), ys.as_ptr(), self.window.as_ptr());
         let out = buf.as_mut_ptr() as *mut f64;
-        // Two pairs of columns at a time: four samples of each row loaded at once.
-        for (x, tw) in self.twiddles.chunks_exact(14).enumerate() {
-            let j0 = 4 * x;
-            let mut lo = [_mm256_setzero_pd(); 8];
-            let mut hi = [_mm256_setzero_pd(); 8];
-            for i in 0..8 {
+        // tile[i][q]: row i's columns 2q, 2q + 1 of the block, packed.
+        let mut tile = [[_mm256_setzero_pd(); 4]; 8];
+        for (x, tw) in self.twiddles.chunks_exact(28).enumerate() {
+            let j0 = 8 * x;
+            for (i, row) in tile.iter_mut().enumerate() {
                 let j = j0 + m * i;
-                // SAFETY: `j + 3 < 8 m`, the length of every slice (`m` is a multiple
-                // of 4).
-                unsafe {
-                    let w = _mm256_loadu_pd(wp.add(j));
-                    let mut a = _mm256_sub_pd(_mm256_loadu_pd(up.add(j)), mu);
-                    let mut b = _mm256_sub_pd(_mm256_loadu_pd(yp.add(j)), my);
-                    if LINEAR {
-                        // `k as f64 - c` for k = j .. j + 4, as segments.rs.
-                        let tk = _mm256_set_pd(
-                            (j + 3) as f64 - c,
-                            (j + 2) as f64 - c,
-                            (j + 1) as f64 - c,
-                            j as f64 - c,
-                        );
-                        a = _mm256_sub_pd(a, _mm256_mul_pd(su, tk));
-                        b = _mm256_sub_pd(b, _mm256_mul_pd(sy, tk));
+                for h in 0..2 {
+                    // SAFETY: `j + 4 h + 3 < 8 m`, the length of `us` and `ys`; the
+                    // tiled window holds the block's 64 coefficients at `64 x`.
+                    unsafe {
+                        let w = _mm256_loadu_pd(wp.add(64 * x + 8 * i + 4 * h));
+                        let k = j + 4 * h;
+                        let mut a = _mm256_sub_pd(_mm256_loadu_pd(up.add(k)), mu);
+                        let mut b = _mm256_sub_pd(_mm256_loadu_pd(yp.add(k)), my);
+                        if LINEAR {
+                            // `k as f64 - c` for k .. k + 4, as segments.rs.
+                            let tk = _mm256_set_pd(
+                                (k + 3) as f64 - c,
+                                (k + 2) as f64 - c,
+                                (k + 1) as f64 - c,
+                                k as f64 - c,
+                            );
+                            a = _mm256_sub_pd(a, _mm256_mul_pd(su, tk));
+                            b = _mm256_sub_pd(b, _mm256_mul_pd(sy, tk));
+                        }
+                        let (a, b) = (_mm256_mul_pd(a, w), _mm256_mul_pd(b, w));
+                        // [a0 b0 a2 b2], [a1 b1 a3 b3] -> [a0 b0 a1 b1], [a2 b2 a3 b3].
+                        let (l, hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+                        row[2 * h] = _mm256_permute2f128_pd(l, hi, 0x20);
+                        row[2 * h + 1] = _mm256_permute2f128_pd(l, hi, 0x31);
                     }
-                    let (a, b) = (_mm256_mul_pd(a, w), _mm256_mul_pd(b, w));
-                    // [a0 b0 a2 b2], [a1 b1 a3 b3] -> [a0 b0 a1 b1], [a2 b2 a3 b3].
-                    let (l, h) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-                    lo[i] = _mm256_permute2f128_pd(l, h, 0x20);
-                    hi[i] = _mm256_permute2f128_pd(l, h, 0x31);
                 }
             }
-            for (half, rows) in [lo, hi].into_iter().enumerate() {
-                let j = j0 + 2 * half;
-                let tw = &tw[7 * half..7 * half + 7];
+            for q in 0..4 {
+                let j = j0 + 2 * q;
+                let tw = &tw[7 * q..7 * q + 7];
+                let rows = std::array::from_fn(|i| tile[i][q]);
                 // SAFETY: AVX and FMA are available (the caller's contract).
                 let o = unsafe { butterfly8(rows) };
-                // SAFETY: `j + m i + 1 < 8 m` complex entries of `buf`.
+                // SAFETY: `ms i + j + 1 < 8 ms` complex entries of `buf`.
                 unsafe {
                     _mm256_storeu_pd(out.add(2 * j), o[0]);
                     for i in 1..8 {
-                        let t = _mm256_loadu_pd(tw[i - 1].as_ptr());
-                        _mm256_storeu_pd(out.add(2 * (j + m * i)), mul_complex(t, o[i]));
+                        let (tr, ti) = (tw[i - 1].as_ptr(), tw[i - 1].as_ptr().add(4));
+                        let (tr, ti) = (_mm256_loadu_pd(tr), _mm256_loadu_pd(ti));
+                        _mm256_storeu_pd(out.add(2 * (j + ms * i)), mul_complex(tr, ti, o[i]));
                     }
                 }
             }
@@ -208,7 +248,7 @@ impl Split8 {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn segment(
         &self,
-        (us, ys, window): (&[f64], &[f64], &[f64]),
+        (us, ys): (&[f64], &[f64]),
         t: Trend,
         buf: &mut [Complex64],
         rows: &mut [Complex64],
@@ -217,24 +257,22 @@ impl Split8 {
         first: bool,
         next: Option<(&[f64], &[f64])>,
     ) -> Complex64 {
-        let m = self.m;
+        let (m, ms) = (self.m, row_stride(self.m));
         let half = m / 2;
-        assert!(buf.len() == 8 * m && rows.len() == 2 * m);
+        assert!(rows.len() == 2 * m);
         assert!(pp.len() >= 2 * (4 * m + 1) && pc.len() > 4 * m);
-        self.columns(us, ys, window, t, buf);
+        self.columns(us, ys, t, buf);
         let (nu, ny) = next.unwrap_or((&[], &[]));
         let per_row = nu.len().div_ceil(8);
         let mut z0 = Complex64::new(0.0, 0.0);
         for (a, b) in [(0, 0), (4, 4), (1, 7), (2, 6), (3, 5)] {
             let (ra, rb) = rows.split_at_mut(m);
+            let row = |r: usize| r * ms..r * ms + m;
             self.inner
-                .process_outofplace_with_scratch(&mut buf[a * m..(a + 1) * m], ra, scratch);
+                .process_outofplace_with_scratch(&mut buf[row(a)], ra, scratch);
             if b != a {
-                self.inner.process_outofplace_with_scratch(
-                    &mut buf[b * m..(b + 1) * m],
-                    rb,
-                    scratch,
-                );
+                self.inner
+                    .process_outofplace_with_scratch(&mut buf[row(b)], rb, scratch);
             }
             // Row 0: bins 8 l, l = 1 ..= m/2, partner 8 (m - l): entry m - l of row 0;
             // row r > 0: bins 8 l + r, l < m/2, partner entry m - 1 - l of row 8 - r
@@ -269,17 +307,17 @@ impl Split8 {
     }
 
     /// The column step (fused with the detrend and window) into `buf`.
-    fn columns(&self, us: &[f64], ys: &[f64], window: &[f64], t: Trend, buf: &mut [Complex64]) {
+    fn columns(&self, us: &[f64], ys: &[f64], t: Trend, buf: &mut [Complex64]) {
         let n = 8 * self.m;
-        assert!(us.len() == n && ys.len() == n && window.len() == n && buf.len() == n);
+        assert!(us.len() == n && ys.len() == n && buf.len() == self.buf_len());
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `new` returned a split only with AVX and FMA present; the lengths are
         // checked above.
         unsafe {
             if t.su == 0.0 && t.sy == 0.0 {
-                self.columns_avx::<false>(us, ys, window, t, buf);
+                self.columns_avx::<false>(us, ys, t, buf);
             } else {
-                self.columns_avx::<true>(us, ys, window, t, buf);
+                self.columns_avx::<true>(us, ys, t, buf);
             }
         }
     }
@@ -323,7 +361,8 @@ unsafe fn butterfly8(rows: [std::arch::x86_64::__m256d; 8]) -> [std::arch::x86_6
     [o0, o2, o4, o6, o1, o3, o5, o7]
 }
 
-/// rustfft's `AvxVector::mul_complex` (`left` the twiddles).
+/// rustfft's `AvxVector::mul_complex` of the twiddles `left` (given as its duplicated
+/// real and imaginary parts `lr`, `li`) and `right`.
 ///
 /// # Safety
 /// AVX and FMA must be available.
@@ -331,11 +370,11 @@ unsafe fn butterfly8(rows: [std::arch::x86_64::__m256d; 8]) -> [std::arch::x86_6
 #[target_feature(enable = "avx,fma")]
 #[inline]
 unsafe fn mul_complex(
-    left: std::arch::x86_64::__m256d,
+    lr: std::arch::x86_64::__m256d,
+    li: std::arch::x86_64::__m256d,
     right: std::arch::x86_64::__m256d,
 ) -> std::arch::x86_64::__m256d {
     use std::arch::x86_64::*;
-    let (lr, li) = (_mm256_movedup_pd(left), _mm256_permute_pd(left, 0x0F));
     let rs = _mm256_permute_pd(right, 0x05);
     _mm256_fmaddsub_pd(lr, right, _mm256_mul_pd(li, rs))
 }
@@ -470,13 +509,13 @@ mod tests {
     fn split_fft_is_rustfft_bit_for_bit() {
         for n in [1024usize, 2048, 4096, 8192, 16384] {
             let mut planner = rustfft::FftPlanner::new();
-            let Some(split) = Split8::new(n, &mut planner) else {
+            let w = Window::Hann.coefficients(n);
+            let Some(split) = Split8::new(n, &w, &mut planner) else {
                 return; // no AVX + FMA here: the split is never used
             };
             let fft = planner.plan_fft_forward(n);
             let u = white_noise(n, 1.0, 3);
             let y: Vec<f64> = white_noise(n, 0.2, 4).iter().map(|e| e + 5.0).collect();
-            let w = Window::Hann.coefficients(n);
             let c = (n as f64 - 1.0) / 2.0;
             for t in [
                 Trend {
@@ -507,9 +546,9 @@ mod tests {
                     .collect();
                 fft.process(&mut want);
                 let zero = Complex64::new(0.0, 0.0);
-                let (mut buf, mut out) = (vec![zero; n], vec![zero; n]);
+                let (mut buf, mut out) = (vec![zero; split.buf_len()], vec![zero; n]);
                 let mut scratch = vec![zero; split.scratch_len()];
-                split.transform((&u, &y, &w), t, &mut buf, &mut out, &mut scratch);
+                split.transform((&u, &y), t, &mut buf, &mut out, &mut scratch);
                 let m = n / 8;
                 for k in 0..n {
                     let got = out[(k % 8) * m + k / 8];
