@@ -370,6 +370,18 @@ fn lane_sums(s: &mut [f64; LANES], x: &[f64]) {
     }
 }
 
+/// [`lane_sums`] of `x` into two sets of partial sums at once (the same additions in
+/// each as two passes).
+#[inline(always)]
+fn lane_sums2(a: &mut [f64; LANES], b: &mut [f64; LANES], x: &[f64]) {
+    for v in x.chunks_exact(LANES) {
+        for l in 0..LANES {
+            a[l] += v[l];
+            b[l] += v[l];
+        }
+    }
+}
+
 /// The partial sums added up, then the rest `r` (as [`fast_sum`] ends).
 #[inline(always)]
 fn lanes_total(s: &[f64; LANES], r: &[f64]) -> f64 {

@@ -4,7 +4,7 @@
 use num_complex::Complex64;
 
 use super::split::{Order, Split8, Trend};
-use super::{Detrend, LANES, lane_sums, lanes_total, trend};
+use super::{Detrend, LANES, lane_sums, lane_sums2, lanes_total, trend};
 
 /// Segments summed together before the groups' sums are added.
 pub(super) const SEGMENTS_PER_GROUP: usize = 8;
@@ -124,7 +124,25 @@ impl Segmenter<'_> {
         // windowed (the same additions in the same order as `trend`), and this one's
         // window pass makes those of the next.
         let lanes = self.detrend == Detrend::Mean && n % LANES == 0 && step % LANES == 0;
-        let ((mu, su), (my, sy)) = match carry.take() {
+        let mut c = carry.take();
+        // With the split FFT (no window pass to sum in), the next segment's carry is
+        // summed here; when its samples are the ones this segment adds (50 % overlap),
+        // in the same pass as this segment's mean.
+        let carry_next = self.split.is_some() && lanes && s + 1 < self.segments;
+        let (mut cu, mut cy) = ([0.0; LANES], [0.0; LANES]);
+        let mut carried = false;
+        if let Some(k) = c.filter(|k| carry_next && k.seg == s && 2 * step == n) {
+            let (mut lu, mut ly) = (k.u, k.y);
+            lane_sums2(&mut lu, &mut cu, &us[step..]);
+            lane_sums2(&mut ly, &mut cy, &ys[step..]);
+            c = Some(Carry { seg: s, u: lu, y: ly });
+            carried = true;
+        }
+        let ((mu, su), (my, sy)) = match c {
+            Some(c) if carried => {
+                let mean = |l: [f64; LANES]| (lanes_total(&l, &[]) / n as f64, 0.0);
+                (mean(c.u), mean(c.y))
+            }
             Some(c) if lanes && c.seg == s => {
                 let mean = |mut l: [f64; LANES], x: &[f64]| {
                     lane_sums(&mut l, &x[n - step..]);
@@ -136,11 +154,12 @@ impl Segmenter<'_> {
         };
         let finite = (mu + su + my + sy).is_finite();
         if let Some(split) = self.split {
-            if lanes && s + 1 < self.segments {
+            if carry_next {
                 // The next segment's carry: its first `n - step` samples, this one's last.
-                let (mut cu, mut cy) = ([0.0; LANES], [0.0; LANES]);
-                lane_sums(&mut cu, &us[step..]);
-                lane_sums(&mut cy, &ys[step..]);
+                if !carried {
+                    lane_sums(&mut cu, &us[step..]);
+                    lane_sums(&mut cy, &ys[step..]);
+                }
                 *carry = Some(Carry {
                     seg: s + 1,
                     u: cu,

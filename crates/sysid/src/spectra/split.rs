@@ -187,8 +187,10 @@ impl Split8 {
         let (su, sy) = (_mm256_set1_pd(t.su), _mm256_set1_pd(t.sy));
         let (up, yp, wp) = (us.as_ptr(), ys.as_ptr(), self.window.as_ptr());
         let out = buf.as_mut_ptr() as *mut f64;
-        // tile[i][q]: row i's columns 2q, 2q + 1 of the block, packed.
-        let mut tile = [[_mm256_setzero_pd(); 4]; 8];
+        // tile[i][h]: row i's columns 4h .. 4h + 4 of the block, interleaved as
+        // [a0 b0 a2 b2], [a1 b1 a3 b3] (whole vectors, so that the halves read back
+        // below are forwarded from the stores).
+        let mut tile = [[[_mm256_setzero_pd(); 2]; 2]; 8];
         for (x, tw) in self.twiddles.chunks_exact(28).enumerate() {
             let j0 = 8 * x;
             for (i, row) in tile.iter_mut().enumerate() {
@@ -213,17 +215,22 @@ impl Split8 {
                             b = _mm256_sub_pd(b, _mm256_mul_pd(sy, tk));
                         }
                         let (a, b) = (_mm256_mul_pd(a, w), _mm256_mul_pd(b, w));
-                        // [a0 b0 a2 b2], [a1 b1 a3 b3] -> [a0 b0 a1 b1], [a2 b2 a3 b3].
-                        let (l, hi) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
-                        row[2 * h] = _mm256_permute2f128_pd(l, hi, 0x20);
-                        row[2 * h + 1] = _mm256_permute2f128_pd(l, hi, 0x31);
+                        row[h] = [_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b)];
                     }
                 }
             }
             for q in 0..4 {
                 let j = j0 + 2 * q;
                 let tw = &tw[7 * q..7 * q + 7];
-                let rows = std::array::from_fn(|i| tile[i][q]);
+                // [a0 b0 a1 b1] (q even), [a2 b2 a3 b3] (q odd) of columns 4 (q / 2) ..
+                let rows = std::array::from_fn(|i| {
+                    let [l, h] = tile[i][q / 2];
+                    if q % 2 == 0 {
+                        _mm256_permute2f128_pd(l, h, 0x20)
+                    } else {
+                        _mm256_permute2f128_pd(l, h, 0x31)
+                    }
+                });
                 // SAFETY: AVX and FMA are available (the caller's contract).
                 let o = unsafe { butterfly8(rows) };
                 // SAFETY: `ms i + j + 1 < 8 ms` complex entries of `buf`.
