@@ -69,7 +69,7 @@ pub(super) struct Split8 {
     /// Per pair of columns, the twiddles of rows 1..8 as rustfft's
     /// `make_mixedradix_twiddle_chunk`, with their real and imaginary parts already
     /// duplicated as its `mul_complex` does first (`[re, re, re', re', im, im, im', im']`).
-    twiddles: Vec<[f64; 8]>,
+    twiddles: Vec<[f64; 4]>,
     /// The window in the order the column step reads it: per block of 8 columns, the
     /// 8 rows' 8 coefficients.
     window: Vec<f64>,
@@ -102,7 +102,7 @@ impl Split8 {
             for x in 0..m / 2 {
                 for y in 1..8 {
                     let (a, b) = (tw(y * 2 * x), tw(y * (2 * x + 1)));
-                    twiddles.push([a.0, a.0, b.0, b.0, a.1, a.1, b.1, b.1]);
+                    twiddles.push([a.0, a.1, b.0, b.1]);
                 }
             }
             let mut tiled = Vec::with_capacity(n);
@@ -237,8 +237,8 @@ impl Split8 {
                 unsafe {
                     _mm256_storeu_pd(out.add(2 * j), o[0]);
                     for i in 1..8 {
-                        let (tr, ti) = (tw[i - 1].as_ptr(), tw[i - 1].as_ptr().add(4));
-                        let (tr, ti) = (_mm256_loadu_pd(tr), _mm256_loadu_pd(ti));
+                        let t = _mm256_loadu_pd(tw[i - 1].as_ptr());
+                        let (tr, ti) = (_mm256_movedup_pd(t), _mm256_permute_pd(t, 0x0F));
                         _mm256_storeu_pd(out.add(2 * (j + ms * i)), mul_complex(tr, ti, o[i]));
                     }
                 }
