@@ -53,7 +53,9 @@ fn main() {
     let iters: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(400);
     let truth = PolyModel::thesis_eq_3_12();
     // `WELCH_CPU_LOG2N` (default 19): the record length, as a power of two.
-    let log2n = std::env::var("WELCH_CPU_LOG2N").ok().and_then(|v| v.parse().ok());
+    let log2n = std::env::var("WELCH_CPU_LOG2N")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let n = 1usize << log2n.unwrap_or(19);
     let u = chirp(n, 20e-6, 100.0, 10e3, 6.0, Sweep::Linear).unwrap();
     let y = truth.simulate_with_noise(&u, &white_noise(n, 0.098, 11));

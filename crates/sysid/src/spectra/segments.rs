@@ -135,7 +135,11 @@ impl Segmenter<'_> {
             let (mut lu, mut ly) = (k.u, k.y);
             lane_sums2(&mut lu, &mut cu, &us[step..]);
             lane_sums2(&mut ly, &mut cy, &ys[step..]);
-            c = Some(Carry { seg: s, u: lu, y: ly });
+            c = Some(Carry {
+                seg: s,
+                u: lu,
+                y: ly,
+            });
             carried = true;
         }
         let ((mu, su), (my, sy)) = match c {
@@ -168,16 +172,7 @@ impl Segmenter<'_> {
             }
             let t = Trend { mu, su, my, sy };
             let next = self.next(s);
-            let z0 = split.segment(
-                (us, ys),
-                t,
-                buf,
-                rows,
-                scratch,
-                (pp, pc),
-                first,
-                next,
-            );
+            let z0 = split.segment((us, ys), t, buf, rows, scratch, (pp, pc), first, next);
             return (z0, finite);
         }
         if su == 0.0 && sy == 0.0 {

@@ -156,8 +156,14 @@ fn the_split_fft_gives_the_bits_of_the_plain_one() {
     // split.rs (the FFT's last radix-8 step fused with the window, bins paired in row
     // order) against rustfft's whole FFT and the natural order, for every detrend and
     // window, on one thread and on several (stolen segments included).
-    let n = 1024usize;
-    let len = n / 2 * 40 + 33;
+    // 1024: one level of the split; 8192: two.
+    for (n, segments) in [(1024usize, 40usize), (8192, 19)] {
+        split_gives_the_plain_bits(n, segments);
+    }
+}
+
+fn split_gives_the_plain_bits(n: usize, segments: usize) {
+    let len = n / 2 * segments + 33;
     let u = white_noise(len, 1.0, 41);
     let y: Vec<f64> = white_noise(len, 0.3, 42)
         .iter()
@@ -166,9 +172,9 @@ fn the_split_fft_gives_the_bits_of_the_plain_one() {
         .collect();
     for (window, detrend, noverlap) in [
         (Window::Hann, Detrend::Mean, None),
-        (Window::Hann, Detrend::Mean, Some(768)),
+        (Window::Hann, Detrend::Mean, Some(3 * n / 4)),
         (Window::Hamming, Detrend::Linear, None),
-        (Window::Rectangular, Detrend::None, Some(100)),
+        (Window::Rectangular, Detrend::None, Some(n / 10)),
     ] {
         let opts = WelchOptions {
             nperseg: n,
@@ -192,7 +198,7 @@ fn the_split_fft_gives_the_bits_of_the_plain_one() {
                 .unwrap();
             assert!(
                 bits(&s) == bits(&want),
-                "{window:?} {detrend:?} {noverlap:?}, {threads} threads"
+                "n {n}, {window:?} {detrend:?} {noverlap:?}, {threads} threads"
             );
             assert_eq!(s.low_coherence, want.low_coherence);
         }
