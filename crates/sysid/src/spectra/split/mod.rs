@@ -22,7 +22,7 @@ use num_complex::Complex64;
 use rustfft::Fft;
 
 mod pair;
-use pair::pair_run;
+use pair::{Run, pair_runs};
 
 /// Where bin `k` (`0 ..= n/2`) of a group's sums is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -30,9 +30,9 @@ pub(super) enum Order {
     /// At `k`.
     #[default]
     Natural,
-    /// The runs of a [`Split8`]: bin `k = radix l + q` at `l` in run `q`; run 0 holds
-    /// `l = 0 ..= half` (bins 0 and `n/2` included), the others `l < half`.
-    Runs { radix: usize, half: usize },
+    /// The runs of a [`Split8`]: bin `k = 2^shift l + q` at `l` in run `q`; run 0
+    /// holds `l = 0 ..= half` (bins 0 and `n/2` included), the others `l < half`.
+    Runs { shift: u32, half: usize },
 }
 
 impl Order {
@@ -41,8 +41,8 @@ impl Order {
     pub(super) fn pos(self, k: usize) -> usize {
         match self {
             Order::Natural => k,
-            Order::Runs { radix, half } => {
-                let (l, q) = (k / radix, k % radix);
+            Order::Runs { shift, half } => {
+                let (l, q) = (k >> shift, k & ((1 << shift) - 1));
                 if q == 0 { l } else { at(half, q) + l }
             }
         }
@@ -142,12 +142,12 @@ impl Split8 {
     pub(super) fn order(&self) -> Order {
         if self.two_level() {
             Order::Runs {
-                radix: 64,
+                shift: 6,
                 half: self.m / 16,
             }
         } else {
             Order::Runs {
-                radix: 8,
+                shift: 3,
                 half: self.m / 2,
             }
         }
@@ -357,33 +357,36 @@ impl Split8 {
         let per_run = nu.len().div_ceil(runs);
         let mut done = 0;
         let mut z0 = Complex64::new(0.0, 0.0);
+        // Run `q`'s place in the sums: run 0 starts at bin 1 (`l = 1 ..= half`), the
+        // others at `l = 0`.
+        let run = |from: usize, partner: usize, q: usize| Run {
+            from,
+            partner,
+            at: if q == 0 { 1 } else { at(half, q) },
+        };
         for (a, b) in [(0, 0), (4, 4), (1, 7), (2, 6), (3, 5)] {
             let row = |r: usize| r * ms..r * ms + m;
-            // (z, from, partner, q): bin `radix l + q` (l < half) at `z[from + l]`, its
-            // partner at `z[partner - l]`.
-            let mut list: [(usize, usize, usize); 16] = [(0, 0, 0); 16];
+            let mut list = [Run::default(); 16];
             let mut len = 0;
             let z: &[Complex64] = if two {
                 // Sub-row r2 of row a: bins 64 l2 + 8 r2 + a, partner 64 (mm - 1 - l2)
                 // + 8 (7 - r2) + b: sub-row 7 - r2 of row b, entry mm - 1 - l2 (row 0:
                 // sub-row 8 - r2; its sub-row 0 pairs with itself, from entry 1).
                 let mm = m / 8;
-                for r in if a == b { vec![a] } else { vec![a, b] } {
-                    self.rows(&mut buf[row(r)], scratch);
+                self.rows(&mut buf[row(a)], scratch);
+                if b != a {
+                    self.rows(&mut buf[row(b)], scratch);
                 }
-                for (r, p) in if a == b {
-                    vec![(a, b)]
-                } else {
-                    vec![(a, b), (b, a)]
-                } {
+                let pairs: &[(usize, usize)] = if a == b { &[(a, a)] } else { &[(a, b), (b, a)] };
+                for &(r, p) in pairs {
                     for r2 in 0..8 {
                         let q = 8 * r2 + r;
                         list[len] = if q == 0 {
-                            (r * ms + 1, r * ms + mm - 1, 0)
+                            run(1, mm - 1, 0)
                         } else if r == 0 {
-                            (r2 * mm, (8 - r2) * mm + mm - 1, q)
+                            run(r2 * mm, (8 - r2) * mm + mm - 1, q)
                         } else {
-                            (r * ms + r2 * mm, p * ms + (7 - r2) * mm + mm - 1, q)
+                            run(r * ms + r2 * mm, p * ms + (7 - r2) * mm + mm - 1, q)
                         };
                         len += 1;
                     }
@@ -403,35 +406,30 @@ impl Split8 {
                 }
                 if a == 0 {
                     z0 = rows[0];
-                    list[0] = (1, m - 1, 0);
+                    list[0] = run(1, m - 1, 0);
                     len = 1;
                 } else if a == b {
-                    list[0] = (0, m - 1, a);
+                    list[0] = run(0, m - 1, a);
                     len = 1;
                 } else {
-                    list[0] = (0, 2 * m - 1, a);
-                    list[1] = (m, m - 1, b);
+                    list[0] = run(0, 2 * m - 1, a);
+                    list[1] = run(m, m - 1, b);
                     len = 2;
                 }
                 rows
             };
-            for &(from, partner, q) in &list[..len] {
-                // Run 0 starts at bin 1 (`l = 1 ..= half`), the others at `l = 0`.
-                let at = if q == 0 { 1 } else { at(half, q) };
-                let lo = (done * per_run).min(nu.len());
-                let hi = ((done + 1) * per_run).min(nu.len());
-                done += 1;
-                pair_run(
-                    z,
-                    from,
-                    partner,
-                    half,
-                    &mut pp[2 * at..2 * (at + half)],
-                    &mut pc[at..at + half],
-                    first,
-                    (&nu[lo..hi], &ny[lo..hi]),
-                );
-            }
+            let lo = (done * per_run).min(nu.len());
+            let hi = ((done + len) * per_run).min(nu.len());
+            done += len;
+            let sums = (&mut pp[..], &mut pc[..]);
+            pair_runs(
+                z,
+                &list[..len],
+                half,
+                sums,
+                first,
+                (&nu[lo..hi], &ny[lo..hi]),
+            );
         }
         z0
     }

@@ -67,10 +67,10 @@ fn split_fft_is_rustfft_bit_for_bit() {
 /// levels of the split.
 #[test]
 fn run_order_is_a_permutation() {
-    for (n, radix) in [(1024usize, 8usize), (8192, 64)] {
+    for (n, shift) in [(1024usize, 3u32), (8192, 6)] {
         let order = Order::Runs {
-            radix,
-            half: n / radix / 2,
+            shift,
+            half: n >> shift >> 1,
         };
         let mut seen = vec![false; n / 2 + 1];
         for k in 0..=n / 2 {
