@@ -18,7 +18,11 @@
 //! Speed: one complex FFT per segment carries both real signals (`z = u + i y`,
 //! `U_k = (Z_k + conj Z_{N-k}) / 2`, `Y_k = (Z_k - conj Z_{N-k}) / 2i`), planned once,
 //! with buffers kept from call to call; the segments and then the bins are shared out
-//! among the threads so that the result does not depend on their number (run.rs).
+//! among the threads so that the result does not depend on their number (run.rs). For
+//! `nperseg` a power of two from 1024 (with AVX and FMA), the FFT's last radix-8 step(s)
+//! are done in split/ with rustfft's own operations (the same bits), fused with the
+//! detrend and window, and the transposes skipped: the bins are paired where the row
+//! FFTs leave them.
 
 use std::f64::consts::PI;
 
