@@ -94,9 +94,10 @@ impl Split8 {
     ) -> Option<Split8> {
         #[cfg(target_arch = "x86_64")]
         {
-            if !(n.is_power_of_two() && n >= 1024 && window.len() == n)
-                || !std::is_x86_feature_detected!("avx")
-                || !std::is_x86_feature_detected!("fma")
+            let applies = n.is_power_of_two() && n >= 1024 && window.len() == n;
+            if !(applies
+                && std::is_x86_feature_detected!("avx")
+                && std::is_x86_feature_detected!("fma"))
             {
                 return None;
             }
