@@ -1,7 +1,9 @@
 //! Wall and process CPU per call of the Welch estimate and the tf fit on the bench's
 //! 2^19-sample record (CPU time is what to compare on a shared machine).
-//! `cargo run --release -p sysid --example welch_cpu [-- welch|tf|fft|nodetrend|digest [iterations]]`
-//! (`digest` prints hashes of the bits of the spectra and fits, to compare two builds).
+//! `cargo run --release -p sysid --example welch_cpu [-- welch|tf|fft|fftparts|nodetrend|digest [iterations]]`
+//! (`digest` prints hashes of the bits of the spectra and fits, to compare two builds;
+//! `fftparts`: rustfft's 8192-point FFT against its 1024-point rows alone; the record
+//! is `2^WELCH_CPU_LOG2N` samples, default 2^19).
 
 use std::time::Instant;
 
