@@ -1,6 +1,7 @@
 //! End-to-end tests of the not-minimal candidates (issue 18): a fit whose extra
-//! pole-zero pair cancels is said to be so, stops there inside the procedure, and is
-//! passed over by the choice; a pair the output needs is never taken for one.
+//! pole-zero pair cancels is said to be so, stops there inside the procedure (at its
+//! start when the start has the pair), and is passed over by the choice; a pair the
+//! output needs, or a poor start's pair that harms the fit, is never taken for one.
 
 use std::path::Path;
 
@@ -59,10 +60,14 @@ fn the_shipped_records_order_6_fits_are_not_minimal_and_passed_over() {
         "{notes}"
     );
     let text = ok_text(&strs(&shipped(&[])));
+    // Their IV start has the pair already: they are not minimised at all.
     assert!(
-        text.contains("(stopped: not minimal, 1 iteration)"),
+        text.contains("82.21 %  (not minimised: its start is not minimal), from the IV start"),
         "{text}"
     );
+    for name in ["OE [6 6 1]", "BJ [6 1 1 6 1]"] {
+        assert_eq!(candidate(&r, name)["iterations"], 0);
+    }
     assert!(
         text.contains("note: not minimal: its pole-zero pair at 7075"),
         "{text}"
@@ -176,4 +181,76 @@ fn nf(name: &str) -> usize {
         .trim_end_matches(']');
     let v: Vec<usize> = inner.split(' ').filter_map(|x| x.parse().ok()).collect();
     v.len().checked_sub(2).map_or(0, |i| v[i])
+}
+
+#[test]
+fn a_poor_starts_harmful_pair_is_minimised_not_taken_for_a_cancellation() {
+    // data/plant/two_mode_stage.toml (modes at 1.2 and 4.5 kHz behind a 10 kHz
+    // amplifier): `excite`'s chirps through `simulate --noise`. The IV start of OE
+    // [6 6 2] fits -30874 %, with a pole-zero pair near Nyquist whose removal raises
+    // the fit by 140 points: that pair harms, it does not cancel, so the start is
+    // minimised (to 99.72 %) before its other pair (3.47 kHz) is found to cancel.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let d = |n: &str| dir.path().join(n).display().to_string();
+    let plant = root()
+        .join("data/plant/two_mode_stage.toml")
+        .display()
+        .to_string();
+    for (name, f0, f1, seed) in [("e", "100Hz", "10kHz", "1"), ("v", "10kHz", "100Hz", "2")] {
+        ok_text(&[
+            "excite",
+            "--signal",
+            "chirp",
+            "--f0",
+            f0,
+            "--f1",
+            f1,
+            "--amplitude",
+            "6V",
+            "--samples",
+            "65536",
+            "-o",
+            &d(&format!("{name}.in.mcap")),
+        ]);
+        ok_text(&[
+            "simulate",
+            "--input",
+            &d(&format!("{name}.in.mcap")),
+            "--plant",
+            &plant,
+            "--noise",
+            "--seed",
+            seed,
+            "-o",
+            &d(&format!("{name}.mcap")),
+        ]);
+    }
+    let r = ok_json(&[
+        "identify",
+        &d("e.mcap"),
+        "--validate",
+        &d("v.mcap"),
+        "--input-channel",
+        "/command",
+        "--output-channel",
+        "/measured",
+        "--json",
+    ]);
+    eprintln!("{}", r["candidates"]);
+    for c in r["candidates"].as_array().expect("candidates") {
+        if c["status"] == "not_minimal" {
+            // Whatever stopped on a pair, stopped on one that moves the fit by < 0.01.
+            assert!(
+                num(&c["cancelling_pair"], "fit_drop_points").abs() < 0.01,
+                "{c}"
+            );
+            assert!(num(c, "fit_percent") > 90.0, "{c}");
+        }
+    }
+    let chosen = r["chosen"].as_str().expect("chosen");
+    assert!(
+        num(candidate(&r, chosen), "fit_percent") > 95.0,
+        "{}",
+        r["candidates"]
+    );
 }

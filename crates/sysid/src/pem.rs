@@ -52,10 +52,10 @@ pub struct PemOptions {
     pub lambda0: f64,
     /// Order of the long ARX model used for innovation estimates in the starts.
     pub long_order: usize,
-    /// Stop, with [`FitStatus::NotMinimal`], at the first iterate whose `B/F` has a
-    /// pole-zero pair that moves the simulated output by less than this many percent
-    /// of its variation ([`minimal::cancelling_pair`]); `None` runs on. More
-    /// iterations would only crawl along the pair's flat valley.
+    /// Stop, with [`FitStatus::NotMinimal`], at the first iterate (the start
+    /// included) whose `B/F` has a pole-zero pair without which the simulation fit
+    /// drops by less than this many points ([`minimal::cancelling_pair`]); `None` runs
+    /// on. More iterations would only crawl along the pair's flat valley.
     pub stop_if_not_minimal: Option<f64>,
 }
 
@@ -185,9 +185,18 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         m.d = reflect_unstable(&m.d);
     }
     let mut ws = Work::default();
-    // The start's cost and its linearisation in one pass (the first iteration's).
-    let (tri0, mut cost) = linearise_cost(&m, u, y);
-    let mut tri0 = Some(tri0);
+    // A start that is not minimal already is not minimised: its cost alone is taken.
+    let mut cancelling_pair = opts
+        .stop_if_not_minimal
+        .and_then(|tol| minimal::cancelling_pair(&m, u, y, tol));
+    let not_minimal_start = cancelling_pair.is_some();
+    // Else the start's cost and its linearisation in one pass (the first iteration's).
+    let (mut tri0, mut cost) = if not_minimal_start {
+        (None, cost_of(&m, u, y, &mut ws))
+    } else {
+        let (t, c) = linearise_cost(&m, u, y);
+        (Some(t), c)
+    };
     if !cost.is_finite() {
         return Err(SysidError::BadOption {
             name: "initial model",
@@ -197,12 +206,15 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
     let mut cost_history = vec![cost];
     let mut history = Vec::new();
     let mut lambda = opts.lambda0;
-    let mut status = FitStatus::MaxIterations;
+    let mut status = if not_minimal_start {
+        FitStatus::NotMinimal
+    } else {
+        FitStatus::MaxIterations
+    };
     let mut iterations = 0;
     let mut last_tri = None;
-    let mut cancelling_pair = None;
     let energy = y.iter().map(|v| v * v).sum::<f64>() / n as f64;
-    while iterations < opts.max_iter {
+    while !not_minimal_start && iterations < opts.max_iter {
         if cost <= 1e-28 * energy {
             // An exact fit: nothing left to minimise.
             status = FitStatus::ConvergedCost;

@@ -14,10 +14,12 @@
 //! The test: a pole and a zero of `B/F` closer than [`CANCEL_TOL_Z`] in the z-plane
 //! (both real, or both complex with their conjugates) are removed from `B` and `F`,
 //! nothing else changed, and the simulation fit % (thesis Eq 3.13) on the estimation
-//! record drops by less than `tol_points` points: within the procedure's tie
+//! record moves by less than `tol_points` points either way: within the procedure's tie
 //! ([`crate::procedure::rules::FIT_TIE_POINTS`]), which already prefers the fewer
 //! parameters. The reduced model is not re-fitted, so the test is conservative: a
-//! lower-order fit that reaches its minimum does at least as well.
+//! lower-order fit that reaches its minimum does at least as well. Either way: a pair
+//! whose removal raises the fit by more than that does not cancel, it harms (a poor
+//! start's, which the minimisation is there to move).
 //!
 //! The fit, not the size of the output's change, decides: on a noisy record the error
 //! is mostly the noise, and a change of the output that is not along it moves the fit
@@ -50,8 +52,8 @@ pub struct CancellingPair {
     pub fit_drop_points: f64,
 }
 
-/// The nearest pole-zero pair of `m`'s `B/F` whose removal costs the simulation fit on
-/// the record `(u, y)` less than `tol_points` points; `None` when there is none
+/// The nearest pole-zero pair of `m`'s `B/F` whose removal moves the simulation fit on
+/// the record `(u, y)` by less than `tol_points` points; `None` when there is none
 /// (or `m` is not OE or BJ, whose `B/F` is the whole input path).
 pub fn cancelling_pair(
     m: &PolyModel,
@@ -84,7 +86,7 @@ pub fn cancelling_pair(
         };
         let (full, reduced) = errors(m, &b, &f, u, y);
         let fit_drop_points = 100.0 * (reduced - full) / spread;
-        if fit_drop_points < tol_points {
+        if fit_drop_points.abs() < tol_points {
             let upper = |z: Complex64| if z.im < 0.0 { z.conj() } else { z };
             let pole = upper(p.pole);
             return Some(CancellingPair {

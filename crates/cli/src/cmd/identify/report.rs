@@ -283,8 +283,12 @@ pub(super) fn print_report(r: &Report) {
                     FitStatus::NotMinimal => "stopped: not minimal",
                 };
                 let k = c.iterations.unwrap_or(0);
-                let s = if k == 1 { "" } else { "s" };
-                format!("  ({what}, {k} iteration{s})")
+                let plural = if k == 1 { "" } else { "s" };
+                if s == FitStatus::NotMinimal && k == 0 {
+                    "  (not minimised: its start is not minimal)".to_string()
+                } else {
+                    format!("  ({what}, {k} iteration{plural})")
+                }
             })
             .unwrap_or_default();
         let from = c

@@ -26,12 +26,20 @@ fn with_pair(m: &PolyModel, pole: Complex64, zero: Complex64) -> PolyModel {
     PolyModel::new(Structure::Oe, &[], &b, &[], &[], &f[1..], m.nk, m.ts_s)
 }
 
+/// `m`'s output on `u` plus white noise of `sd` (seed `seed`).
+fn noisy(m: &PolyModel, u: &[f64], sd: f64, seed: u64) -> Vec<f64> {
+    let e = white_noise(u.len(), sd, seed);
+    m.simulate(u).iter().zip(&e).map(|(a, b)| a + b).collect()
+}
+
 #[test]
-fn a_pair_that_nearly_cancels_is_found_and_its_removal_bounded() {
+fn a_pair_that_nearly_cancels_is_found_and_its_removal_measured() {
     let m = thesis_bf();
     let u = white_noise(1 << 14, 1.0, 7);
-    let y = m.simulate(&u);
-    // The thesis's OE [6 6 1] fit's extra pair: a pole at 7075 Hz, a zero 4e-4 away.
+    // Output noise as on the shipped records (a fit near 80 %).
+    let y = noisy(&m, &u, 0.02, 17);
+    // The shipped records' OE [6 6 1] fit's extra pair: a pole at 7075 Hz, a zero 4e-4
+    // away.
     let pole = Complex64::new(0.558772, 0.674862);
     let zero = Complex64::new(0.558625, 0.675246);
     let big = with_pair(&m, pole, zero);
@@ -40,33 +48,47 @@ fn a_pair_that_nearly_cancels_is_found_and_its_removal_bounded() {
     assert!((c.zero - zero).norm() < 1e-9, "{c:?}");
     assert!((c.distance - (pole - zero).norm()).abs() < 1e-12, "{c:?}");
     assert!((c.frequency_hz - 7075.3).abs() < 0.1, "{c:?}");
-    // The drop is what it says: the fits of thesis Eq 3.13 (the reduced model is the
-    // 4th-order truth, fit 100 %), computed by the validation code.
-    let fit = |m: &PolyModel, y: &[f64]| crate::validate::fit_percent(y, &m.simulate(&u)).unwrap();
+    // The drop is what it says (to 1e-9 points, the two filters' rounding): the fits
+    // of thesis Eq 3.13 computed by the validation code (the reduced model is the
+    // 4th-order truth).
+    let fit =
+        |m: &PolyModel, y: &[f64]| crate::validate::fit_percent(y, &m.simulate(&u)).expect("a fit");
     let direct = fit(&big, &y) - fit(&m, &y);
     assert!(
-        (c.fit_drop_points - direct).abs() <= 1e-9 * direct.abs().max(1e-6),
+        (c.fit_drop_points - direct).abs() <= 1e-9,
         "{} vs {direct}",
         c.fit_drop_points
     );
-    assert!(c.fit_drop_points < 0.0, "{c:?}");
+    assert!(c.fit_drop_points.abs() < 0.01, "{c:?}");
     // A delay beyond the first sample shifts both outputs alike.
     let mut late = big.clone();
     late.nk = 3;
-    let y3 = {
-        let mut t = m.clone();
-        t.nk = 3;
-        t.simulate(&u)
-    };
-    assert_ne!(y3, y);
-    let c3 = cancelling_pair(&late, &u, &y3, 0.01).expect("the pair cancels at nk 3");
     let mut truth3 = m.clone();
     truth3.nk = 3;
+    let y3 = noisy(&truth3, &u, 0.02, 17);
+    assert_ne!(y3, y);
+    let c3 = cancelling_pair(&late, &u, &y3, 0.01).expect("the pair cancels at nk 3");
     let direct3 = fit(&late, &y3) - fit(&truth3, &y3);
     assert!(
-        (c3.fit_drop_points - direct3).abs() <= 1e-9 * direct3.abs().max(1e-6),
+        (c3.fit_drop_points - direct3).abs() <= 1e-9,
         "{c3:?} vs {direct3}"
     );
+}
+
+#[test]
+fn a_pair_whose_removal_raises_the_fit_does_not_cancel() {
+    // The same pair on noise-free data: without it the fit rises by 0.17 points (to
+    // 100 %). A pair that harms the fit is a poor model's, not a redundant one.
+    let m = thesis_bf();
+    let u = white_noise(1 << 14, 1.0, 7);
+    let y = m.simulate(&u);
+    let big = with_pair(
+        &m,
+        Complex64::new(0.558772, 0.674862),
+        Complex64::new(0.558625, 0.675246),
+    );
+    assert_eq!(cancelling_pair(&big, &u, &y, 0.01), None);
+    assert!(cancelling_pair(&big, &u, &y, 1.0).is_some_and(|c| c.fit_drop_points < -0.1));
 }
 
 #[test]
