@@ -185,18 +185,8 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         m.d = reflect_unstable(&m.d);
     }
     let mut ws = Work::default();
-    // A start that is not minimal already is not minimised: its cost alone is taken.
-    let mut cancelling_pair = opts
-        .stop_if_not_minimal
-        .and_then(|tol| minimal::cancelling_pair(&m, u, y, tol));
+    let (mut cancelling_pair, mut tri0, mut cost) = start(&m, u, y, opts, &mut ws);
     let not_minimal_start = cancelling_pair.is_some();
-    // Else the start's cost and its linearisation in one pass (the first iteration's).
-    let (mut tri0, mut cost) = if not_minimal_start {
-        (None, cost_of(&m, u, y, &mut ws))
-    } else {
-        let (t, c) = linearise_cost(&m, u, y);
-        (Some(t), c)
-    };
     if !cost.is_finite() {
         return Err(SysidError::BadOption {
             name: "initial model",
@@ -324,6 +314,26 @@ fn pem_slices(u: &[f64], y: &[f64], init: &PolyModel, opts: &PemOptions) -> Resu
         aic: nf * cost.max(f64::MIN_POSITIVE).ln() + 2.0 * df,
         cancelling_pair,
     })
+}
+
+/// The start's cost, and its linearisation in the same pass (the first iteration's);
+/// a start that is not minimal already ([`PemOptions::stop_if_not_minimal`]) is not
+/// minimised, so its cost alone is taken, with the pair that cancels.
+fn start(
+    m: &PolyModel,
+    u: &[f64],
+    y: &[f64],
+    opts: &PemOptions,
+    ws: &mut Work,
+) -> (Option<minimal::CancellingPair>, Option<Triangular>, f64) {
+    let pair = opts
+        .stop_if_not_minimal
+        .and_then(|tol| minimal::cancelling_pair(m, u, y, tol));
+    if pair.is_some() {
+        return (pair, None, cost_of(m, u, y, ws));
+    }
+    let (t, c) = linearise_cost(m, u, y);
+    (None, Some(t), c)
 }
 
 /// The parameters' standard deviations at the final iterate `m`: from the last
