@@ -87,3 +87,42 @@ pub fn num(v: &serde_json::Value, k: &str) -> f64 {
 pub fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// The denominator factor `1 - 2 r cos(w) q^-1 + r^2 q^-2` of a mode at `f_hz` with pole
+/// radius `r`, at the sample time `ts_s`.
+pub fn mode(f_hz: f64, r: f64, ts_s: f64) -> [f64; 3] {
+    let w = 2.0 * std::f64::consts::PI * f_hz * ts_s;
+    [1.0, -2.0 * r * w.cos(), r * r]
+}
+
+/// Two CSV records `time_s,u_V,y_um` at 50 kHz in `dir` (`r{seed}.csv`): `n` samples of
+/// white input (sd 1, seed `seed`) through `truth`, plus white output noise of sd `sd`
+/// (seed `seed + 100`), plant::signal's seeded generator.
+pub fn noisy_records(
+    dir: &Path,
+    truth: &sysid::model::PolyModel,
+    n: usize,
+    sd: f64,
+    seeds: [u64; 2],
+) -> Vec<PathBuf> {
+    seeds
+        .iter()
+        .map(|&seed| {
+            let u = plant::signal::white_noise(n, 1.0, seed);
+            let e = plant::signal::white_noise(n, sd, seed + 100);
+            let y: Vec<f64> = truth
+                .simulate(&u)
+                .iter()
+                .zip(&e)
+                .map(|(a, b)| a + b)
+                .collect();
+            let mut text = String::from("time_s,u_V,y_um\n");
+            for (i, (a, b)) in u.iter().zip(&y).enumerate() {
+                text.push_str(&format!("{:?},{a:?},{b:?}\n", i as f64 * 20e-6));
+            }
+            let p = dir.join(format!("r{seed}.csv"));
+            std::fs::write(&p, text).expect("write CSV");
+            p
+        })
+        .collect()
+}

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::common::{fails, num, ok_json, ok_text, root};
+use crate::common::{fails, mode, noisy_records, num, ok_json, ok_text, root};
 
 fn s(p: &Path) -> &str {
     p.to_str().expect("UTF-8 path")
@@ -226,15 +226,6 @@ fn compare_takes_every_model_identify_writes_and_the_thesis_name() {
     }
 }
 
-/// `time_s,u_V,y_um` at 50 kHz.
-fn write_record(path: &Path, u: &[f64], y: &[f64]) {
-    let mut text = String::from("time_s,u_V,y_um\n");
-    for (i, (a, b)) in u.iter().zip(y).enumerate() {
-        text.push_str(&format!("{:?},{a:?},{b:?}\n", i as f64 * 20e-6));
-    }
-    std::fs::write(path, text).expect("write CSV");
-}
-
 #[test]
 fn procedure_fits_at_the_scans_orders_from_several_starts() {
     // Issue 10 item 9: 1500 samples of two lightly damped modes (2.4 kHz at |p| =
@@ -244,28 +235,11 @@ fn procedure_fits_at_the_scans_orders_from_several_starts() {
     // 76 % (what the procedure reported before), the true model fits 95.9 %.
     use sysid::model::{PolyModel, Structure};
     let ts = 20e-6;
-    let pair = |f_hz: f64, r: f64| {
-        let w = 2.0 * std::f64::consts::PI * f_hz * ts;
-        [1.0, -2.0 * r * w.cos(), r * r]
-    };
-    let f = sysid::filt::conv(&pair(2400.0, 0.9995), &pair(8300.0, 0.999));
+    let f = sysid::filt::conv(&mode(2400.0, 0.9995, ts), &mode(8300.0, 0.999, ts));
     let b = [-0.0199, 0.03581, -0.02098, 0.0006357];
     let truth = PolyModel::new(Structure::Oe, &[], &b, &[], &[], &f[1..], 1, ts);
     let dir = tempfile::tempdir().expect("temporary directory");
-    let mut recs = Vec::new();
-    for seed in [3u64, 4] {
-        let u = plant::signal::white_noise(1500, 1.0, seed);
-        let e = plant::signal::white_noise(1500, 0.02, seed + 100);
-        let y: Vec<f64> = truth
-            .simulate(&u)
-            .iter()
-            .zip(&e)
-            .map(|(a, b)| a + b)
-            .collect();
-        let p = dir.path().join(format!("r{seed}.csv"));
-        write_record(&p, &u, &y);
-        recs.push(p);
-    }
+    let recs = noisy_records(dir.path(), &truth, 1500, 0.02, [3, 4]);
     let r = ok_json(&["identify", s(&recs[0]), "--validate", s(&recs[1]), "--json"]);
     let cands = r["candidates"].as_array().expect("candidates");
     let fit_of = |name: &str| {

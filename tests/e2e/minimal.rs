@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use crate::common::{num, ok_json, ok_text, root};
+use crate::common::{mode, noisy_records, num, ok_json, ok_text, root};
 
 fn shipped(args: &[&str]) -> Vec<String> {
     let r = root();
@@ -99,46 +99,20 @@ fn an_order_asked_for_alone_runs_to_its_end_and_is_said_not_minimal() {
     assert_eq!(r["chosen"], "OE [6 6 1]");
 }
 
-/// `time_s,u_V,y_um` at 50 kHz.
-fn write_record(path: &Path, u: &[f64], y: &[f64]) {
-    let mut text = String::from("time_s,u_V,y_um\n");
-    for (i, (a, b)) in u.iter().zip(y).enumerate() {
-        text.push_str(&format!("{:?},{a:?},{b:?}\n", i as f64 * 20e-6));
-    }
-    std::fs::write(path, text).expect("write CSV");
-}
-
 #[test]
 fn a_third_mode_the_output_needs_is_not_taken_for_a_cancelling_pair() {
     // Three lightly damped modes (2.4, 8.3 and 15 kHz), white input, output noise sd
     // 0.02 um: the order-6 fits are the true order, and no pair of theirs cancels.
     use sysid::model::{PolyModel, Structure};
     let ts = 20e-6;
-    let pair = |f_hz: f64, r: f64| {
-        let w = 2.0 * std::f64::consts::PI * f_hz * ts;
-        [1.0, -2.0 * r * w.cos(), r * r]
-    };
     let f = sysid::filt::conv(
-        &sysid::filt::conv(&pair(2400.0, 0.998), &pair(8300.0, 0.997)),
-        &pair(15000.0, 0.995),
+        &sysid::filt::conv(&mode(2400.0, 0.998, ts), &mode(8300.0, 0.997, ts)),
+        &mode(15000.0, 0.995, ts),
     );
     let b = sysid::filt::conv(&[-0.0199, 0.03581, -0.02098, 0.0006357], &[1.0, 0.2, 0.3]);
     let truth = PolyModel::new(Structure::Oe, &[], &b, &[], &[], &f[1..], 1, ts);
     let dir = tempfile::tempdir().expect("temporary directory");
-    let mut recs = Vec::new();
-    for seed in [11u64, 12] {
-        let u = plant::signal::white_noise(8000, 1.0, seed);
-        let e = plant::signal::white_noise(8000, 0.02, seed + 100);
-        let y: Vec<f64> = truth
-            .simulate(&u)
-            .iter()
-            .zip(&e)
-            .map(|(a, b)| a + b)
-            .collect();
-        let p = dir.path().join(format!("r{seed}.csv"));
-        write_record(&p, &u, &y);
-        recs.push(p);
-    }
+    let recs = noisy_records(dir.path(), &truth, 8000, 0.02, [11, 12]);
     let s = |p: &Path| p.to_str().expect("UTF-8 path").to_string();
     let r = ok_json(&[
         "identify",

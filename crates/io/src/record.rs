@@ -227,7 +227,7 @@ impl Record {
             });
         }
         for c in &rec.channels {
-            if let Some(i) = first_non_finite(&c.values) {
+            if let Some(i) = sysid::error::first_non_finite(&c.values) {
                 return Err(Error::NonFinite {
                     path: path.to_path_buf(),
                     channel: c.name.clone(),
@@ -311,24 +311,6 @@ impl Record {
             }),
         }
     }
-}
-
-/// The index of the first NaN or infinity in `x`. Fast path: `v * 0` is 0 for finite
-/// `v`, NaN otherwise; sixteen partial sums vectorise, and only samples that fail it
-/// are searched one by one.
-fn first_non_finite(x: &[f64]) -> Option<usize> {
-    let mut s = [0.0f64; 16];
-    let c = x.chunks_exact(16);
-    let r = c.remainder();
-    for v in c {
-        for l in 0..16 {
-            s[l] += v[l] * 0.0;
-        }
-    }
-    if s.iter().chain(r).all(|v| v.is_finite()) && s.iter().sum::<f64>() == 0.0 {
-        return None;
-    }
-    x.iter().position(|v| !v.is_finite())
 }
 
 /// A note of [`read_csv`] for a file with no rate: its first words.

@@ -70,8 +70,16 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
     }
     #[cfg(test)]
     SCANS.with(|n| n.set(n.get() + 1));
-    // Fast path: x * 0 is 0 for finite x and NaN otherwise; sixteen partial sums
-    // vectorise. Only a record that fails it is scanned for the first bad index.
+    match first_non_finite(x) {
+        Some(index) => Err(SysidError::NonFinite { what, index }),
+        None => Ok(()),
+    }
+}
+
+/// The index of the first NaN or infinity in `x`. Fast path: `v * 0` is 0 for finite
+/// `v`, NaN otherwise; sixteen partial sums vectorise, and only samples that fail it
+/// are searched one by one.
+pub fn first_non_finite(x: &[f64]) -> Option<usize> {
     let mut s = [0.0f64; 16];
     let c = x.chunks_exact(16);
     let r = c.remainder();
@@ -81,12 +89,9 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<()> {
         }
     }
     if s.iter().chain(r).all(|v| v.is_finite()) && s.iter().sum::<f64>() == 0.0 {
-        return Ok(());
+        return None;
     }
-    match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(SysidError::NonFinite { what, index }),
-        None => Ok(()),
-    }
+    x.iter().position(|v| !v.is_finite())
 }
 
 #[cfg(test)]

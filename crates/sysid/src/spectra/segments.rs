@@ -266,17 +266,31 @@ fn pair_bins(
         }
     }
     for k in k..nf {
-        let (z, r) = (buf[k], buf[n - k]);
-        let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
-        let p = (s0 * s0 + d1 * d1, s1 * s1 + d0 * d0);
-        let c = Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
-        if first {
-            (pp[2 * k], pp[2 * k + 1], pc[k]) = (p.0, p.1, c);
-        } else {
-            pp[2 * k] += p.0;
-            pp[2 * k + 1] += p.1;
-            pc[k] += c;
-        }
+        pair_one(buf[k], buf[n - k], k, first, pp, pc);
+    }
+}
+
+/// One bin `k` of [`pair_bins`] from the packed bins `z` (at `k`) and `r` (at `n - k`):
+/// `4|U|^2`, `4|Y|^2` into `pp[2k..2k + 2]` and `4 conj(U) Y` into `pc[k]`, stored when
+/// `first`, else added (the scalar form of every pairing, here and in `split`).
+#[inline(always)]
+pub(super) fn pair_one(
+    z: Complex64,
+    r: Complex64,
+    k: usize,
+    first: bool,
+    pp: &mut [f64],
+    pc: &mut [Complex64],
+) {
+    let (s0, s1, d0, d1) = (z.re + r.re, z.im + r.im, z.re - r.re, z.im - r.im);
+    let p = (s0 * s0 + d1 * d1, s1 * s1 + d0 * d0);
+    let c = Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
+    if first {
+        (pp[2 * k], pp[2 * k + 1], pc[k]) = (p.0, p.1, c);
+    } else {
+        pp[2 * k] += p.0;
+        pp[2 * k + 1] += p.1;
+        pc[k] += c;
     }
 }
 

@@ -44,18 +44,8 @@ pub(super) fn pair_runs(
     }
     for r in runs {
         for i in 0..len {
-            let (z, w) = (z[r.from + i], z[r.partner - i]);
-            let (s0, s1, d0, d1) = (z.re + w.re, z.im + w.im, z.re - w.re, z.im - w.im);
-            let p = (s0 * s0 + d1 * d1, s1 * s1 + d0 * d0);
-            let c = Complex64::new(s0 * s1 - d0 * d1, -(s0 * d0 + s1 * d1));
-            let k = r.at + i;
-            if first {
-                (pp[2 * k], pp[2 * k + 1], pc[k]) = (p.0, p.1, c);
-            } else {
-                pp[2 * k] += p.0;
-                pp[2 * k + 1] += p.1;
-                pc[k] += c;
-            }
+            let (a, b) = (z[r.from + i], z[r.partner - i]);
+            crate::spectra::segments::pair_one(a, b, r.at + i, first, pp, pc);
         }
     }
 }
