@@ -319,38 +319,17 @@ unsafe fn pair_bins_avx2<const FIRST: bool>(
     let (mut line, mut countdown) = (0, 1);
     let b = buf.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
-    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
     let mut k = 1;
     while k + 1 < nf {
         // SAFETY: bins k, k+1 < nf <= n and n-k-1 >= n/2 - 1 >= 0 index `buf`; the
         // accumulators hold 2 nf and nf entries.
         unsafe {
-            let z = _mm256_loadu_pd(b.add(2 * k));
-            let rr = _mm256_loadu_pd(b.add(2 * (n - k - 1)));
-            let r = _mm256_permute2f128_pd(rr, rr, 0x01);
-            let s = _mm256_add_pd(z, r);
-            let d = _mm256_sub_pd(z, r);
-            let ssw = _mm256_permute_pd(s, 0b0101);
-            let dsw = _mm256_permute_pd(d, 0b0101);
-            // [S0^2 + D1^2, S1^2 + D0^2] per bin.
-            let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
-            let acc = ppp.add(2 * k);
-            if FIRST {
-                _mm256_storeu_pd(acc, p);
-            } else {
-                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
-            }
-            // [S0 S1 - D0 D1, S0 D0 + S1 D1] per bin, the second negated.
-            let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
-            let sd = _mm256_mul_pd(s, d);
-            let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
-            let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
-            let acc = pcp.add(2 * k);
-            if FIRST {
-                _mm256_storeu_pd(acc, c);
-            } else {
-                _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
-            }
+            pair2_avx2::<FIRST>(
+                b.add(2 * k),
+                b.add(2 * (n - k - 1)),
+                ppp.add(2 * k),
+                pcp.add(2 * k),
+            );
         }
         countdown -= 1;
         if countdown == 0 {
@@ -367,4 +346,53 @@ unsafe fn pair_bins_avx2<const FIRST: bool>(
         k += 2;
     }
     k
+}
+
+/// Two bins of the pairing with AVX2 (the same operations as [`pair_one`], two lanes
+/// at a time): `z` at bins `k, k + 1`, `r` at their partners `n - k - 1, n - k` (loaded
+/// as a pair and its halves swapped); `4|U|^2, 4|Y|^2` of both into `pp` (4 values),
+/// `4 conj(U) Y` of both into `pc` (4 values: re, im, re, im), stored when `FIRST`,
+/// else added. Shared by [`pair_bins_avx2`] and the split path's run pairing.
+///
+/// # Safety
+/// AVX2 and FMA must be available; `z`, `r` must point at 4 readable f64 and `pp`, `pc`
+/// at 4 writable (and, unless `FIRST`, readable) f64 each.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+pub(super) unsafe fn pair2_avx2<const FIRST: bool>(
+    z: *const f64,
+    r: *const f64,
+    pp: *mut f64,
+    pc: *mut f64,
+) {
+    use std::arch::x86_64::*;
+    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
+    // SAFETY: the caller's pointers hold 4 f64 each.
+    unsafe {
+        let zz = _mm256_loadu_pd(z);
+        let rr = _mm256_loadu_pd(r);
+        let w = _mm256_permute2f128_pd(rr, rr, 0x01);
+        let s = _mm256_add_pd(zz, w);
+        let d = _mm256_sub_pd(zz, w);
+        let ssw = _mm256_permute_pd(s, 0b0101);
+        let dsw = _mm256_permute_pd(d, 0b0101);
+        // [S0^2 + D1^2, S1^2 + D0^2] per bin.
+        let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
+        if FIRST {
+            _mm256_storeu_pd(pp, p);
+        } else {
+            _mm256_storeu_pd(pp, _mm256_add_pd(_mm256_loadu_pd(pp), p));
+        }
+        // [S0 S1 - D0 D1, S0 D0 + S1 D1] per bin, the second negated.
+        let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
+        let sd = _mm256_mul_pd(s, d);
+        let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
+        let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
+        if FIRST {
+            _mm256_storeu_pd(pc, c);
+        } else {
+            _mm256_storeu_pd(pc, _mm256_add_pd(_mm256_loadu_pd(pc), c));
+        }
+    }
 }

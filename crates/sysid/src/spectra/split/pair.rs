@@ -74,37 +74,18 @@ unsafe fn pair_runs_avx2<const FIRST: bool>(
     let (mut line, mut countdown) = (0, 1);
     let b = z.as_ptr() as *const f64;
     let (ppp, pcp) = (pp.as_mut_ptr(), pc.as_mut_ptr() as *mut f64);
-    let sign = _mm256_set_pd(-1.0, 1.0, -1.0, 1.0);
     for r in runs {
         let mut i = 0;
         while i < len {
             // SAFETY: `from + i + 1 < from + len <= z.len()`, `partner - i - 1 >= 0`
             // (`partner + 1 >= len`); `at + i + 1 < at + len` entries of the sums.
             unsafe {
-                let zz = _mm256_loadu_pd(b.add(2 * (r.from + i)));
-                let rr = _mm256_loadu_pd(b.add(2 * (r.partner - i - 1)));
-                let w = _mm256_permute2f128_pd(rr, rr, 0x01);
-                let s = _mm256_add_pd(zz, w);
-                let d = _mm256_sub_pd(zz, w);
-                let ssw = _mm256_permute_pd(s, 0b0101);
-                let dsw = _mm256_permute_pd(d, 0b0101);
-                let p = _mm256_fmadd_pd(s, s, _mm256_mul_pd(dsw, dsw));
-                let acc = ppp.add(2 * (r.at + i));
-                if FIRST {
-                    _mm256_storeu_pd(acc, p);
-                } else {
-                    _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), p));
-                }
-                let re = _mm256_fmsub_pd(s, ssw, _mm256_mul_pd(d, dsw));
-                let sd = _mm256_mul_pd(s, d);
-                let im = _mm256_add_pd(sd, _mm256_permute_pd(sd, 0b0101));
-                let c = _mm256_mul_pd(_mm256_blend_pd(re, im, 0b1010), sign);
-                let acc = pcp.add(2 * (r.at + i));
-                if FIRST {
-                    _mm256_storeu_pd(acc, c);
-                } else {
-                    _mm256_storeu_pd(acc, _mm256_add_pd(_mm256_loadu_pd(acc), c));
-                }
+                crate::spectra::segments::pair2_avx2::<FIRST>(
+                    b.add(2 * (r.from + i)),
+                    b.add(2 * (r.partner - i - 1)),
+                    ppp.add(2 * (r.at + i)),
+                    pcp.add(2 * (r.at + i)),
+                );
             }
             countdown -= 1;
             if countdown == 0 {
