@@ -2,7 +2,7 @@
 //! (wall, ms since the start), the reading of the two records included.
 //!
 //! ```sh
-//! cargo run --release -p piezo-io --example identify_stages [EST.mcap VALID.mcap]
+//! cargo run --release -p piezo-io --example identify_stages [EST.mcap [VALID.mcap]]
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -15,10 +15,11 @@ fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
     let (est_p, val_p) = match args.as_slice() {
-        [a, b] => (a.clone(), b.clone()),
+        [a, b] => (a.clone(), Some(b.clone())),
+        [a] => (a.clone(), None),
         _ => (
             root.join("data/records/ident.mcap"),
-            root.join("data/records/valid.mcap"),
+            Some(root.join("data/records/valid.mcap")),
         ),
     };
     let t0 = Instant::now();
@@ -30,7 +31,7 @@ fn main() {
             .expect("a readable record")
     };
     let (est, val) = std::thread::scope(|s| {
-        let v = s.spawn(|| read(&val_p));
+        let v = s.spawn(|| val_p.as_deref().map(read));
         (read(&est_p), v.join().expect("reading"))
     });
     println!(
@@ -41,7 +42,7 @@ fn main() {
     let mut last_cpu = cpu_ms();
     let opts = Options::default();
     let mut last = Instant::now();
-    let rep = identify(&est.data, Some(&val.data), &opts, &mut |p| {
+    let rep = identify(&est.data, val.as_ref().map(|v| &v.data), &opts, &mut |p| {
         let now = Instant::now();
         let what = match p {
             Progress::Started(s) => format!("start  {s:?}"),
