@@ -9,7 +9,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::arx::arx_slices;
+use crate::arx::{ArxFit, arx_slices};
 use crate::error::{Result, SysidError, check_lengths};
 use crate::filt::{filter, reflect_unstable};
 use crate::iddata::IoData;
@@ -30,7 +30,37 @@ pub(crate) fn iv_slices(
     nb: usize,
     nk: usize,
 ) -> Result<PolyModel> {
-    let start = arx_slices(u, y, ts_s, nf, nb, nk)?.model;
+    let start = arx_slices(u, y, ts_s, nf, nb, nk)?;
+    iv_from_arx(u, y, ts_s, (nf, nb, nk), &start.model)
+}
+
+/// [`iv`] with the ARX [nf nb nk] fit it starts from, taken from `arx` when given
+/// (the same fit of the same record, made by another stage: the estimate is then the
+/// one [`iv`] makes, bit for bit, without the ARX least squares made again).
+pub(crate) fn iv_with_arx(
+    data: &IoData,
+    nf: usize,
+    nb: usize,
+    nk: usize,
+    arx: Option<ArxFit>,
+) -> Result<(PolyModel, ArxFit)> {
+    let (u, y, ts_s) = (data.u(), data.y(), data.ts_s());
+    let start = match arx {
+        Some(a) => a,
+        None => arx_slices(u, y, ts_s, nf, nb, nk)?,
+    };
+    let m = iv_from_arx(u, y, ts_s, (nf, nb, nk), &start.model)?;
+    Ok((m, start))
+}
+
+/// The two IV passes from the ARX model `start`.
+fn iv_from_arx(
+    u: &[f64],
+    y: &[f64],
+    ts_s: f64,
+    (nf, nb, nk): (usize, usize, usize),
+    start: &PolyModel,
+) -> Result<PolyModel> {
     let mut a = reflect_unstable(&start.a);
     let mut b = start.b.clone();
     // The instruments' input rows of `Z^T Phi`, `Z^T y` do not depend on the model:

@@ -32,14 +32,16 @@ enum Done {
     Arx(Box<(SysidResult<ArxFit>, Option<SysidResult<f64>>)>),
 }
 
-/// The ARX candidate [na nb nk] and its validation fit %.
+/// The ARX candidate [na nb nk] (`made` when a stage already made it) and its
+/// validation fit %.
 fn arx_candidate(
     est: &IoData,
     valid: &IoData,
     (na, nb, nk): (usize, usize, usize),
+    made: Option<ArxFit>,
     cmp: &CompareOptions,
 ) -> Done {
-    let m = arx(est, na, nb, nk);
+    let m = made.map_or_else(|| arx(est, na, nb, nk), Ok);
     let fit = m
         .as_ref()
         .ok()
@@ -89,21 +91,27 @@ impl Run<'_, '_> {
         let cmp = &cmp;
         // Round 1: each set's starts (the IV estimate the delay check made is taken,
         // so with one start per set this round costs nothing).
-        let mut jobs: Vec<Job<'_, Vec<(&'static str, PolyModel)>>> = Vec::new();
+        type Starts = (Vec<(&'static str, PolyModel)>, Option<ArxFit>);
+        let mut jobs: Vec<Job<'_, Starts>> = Vec::new();
         for &(_, nb, nf) in &sets {
             let iv = self
                 .ivs
                 .iter()
                 .find(|(key, _)| *key == (nf, nb, nk))
                 .map(|(_, m)| m.clone());
+            let made = self.arx_made((nf, nb, nk));
             let held = held(nf);
             jobs.push(Box::new(move || {
-                starts::bf_starts(est, (nb, nf, nk), held, !multi, iv)
+                starts::bf_starts(est, (nb, nf, nk), held, !multi, (iv, made))
             }));
         }
         let mut set_starts = Vec::new();
         for s in pool::run(jobs, &mut |_| {}) {
-            set_starts.push(s.ok_or(Error::Panicked(Structure::Oe))?);
+            let (starts, made) = s.ok_or(Error::Panicked(Structure::Oe))?;
+            set_starts.push(starts);
+            if let Some(a) = made {
+                self.keep_arx(a);
+            }
         }
         // Round 2: every minimisation with its validation, the most parameters first,
         // then each set's ARX candidate (short jobs: they fill the cores at the end,
@@ -144,8 +152,9 @@ impl Run<'_, '_> {
             })
             .collect();
         for &(na, nb, _) in &sets {
+            let made = self.arx_made((na, nb, nk));
             jobs.push(Box::new(move || {
-                arx_candidate(est, valid, (na, nb, nk), cmp)
+                arx_candidate(est, valid, (na, nb, nk), made, cmp)
             }));
         }
         let mut results: Vec<Option<SysidResult<(FitReport, f64)>>> =

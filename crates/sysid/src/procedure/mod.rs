@@ -110,6 +110,28 @@ struct Run<'a, 'p> {
     notes: Vec<Note>,
     /// IV estimates already made, by `(nf, nb, nk)`.
     ivs: Vec<((usize, usize, usize), PolyModel)>,
+    /// ARX fits already made (the scan's chosen model, the IV estimates' starts), by
+    /// `(na, nb, nk)`: an ARX candidate or IV start of those orders takes its fit.
+    arxs: Vec<((usize, usize, usize), ArxFit)>,
+}
+
+impl Run<'_, '_> {
+    /// The ARX [na nb nk] fit if a stage already made it.
+    fn arx_made(&self, orders: (usize, usize, usize)) -> Option<ArxFit> {
+        self.arxs
+            .iter()
+            .find(|(k, _)| *k == orders)
+            .map(|(_, f)| f.clone())
+    }
+
+    /// Keep an ARX fit for the stages after.
+    fn keep_arx(&mut self, f: ArxFit) {
+        let o = f.model.orders();
+        let key = (o.na, o.nb, o.nk);
+        if !self.arxs.iter().any(|(k, _)| *k == key) {
+            self.arxs.push((key, f));
+        }
+    }
 }
 
 fn sysid_at(step: Step) -> impl FnOnce(SysidError) -> Error {
@@ -148,6 +170,7 @@ pub fn identify(
         fitted: Vec::new(),
         notes: Vec::new(),
         ivs: Vec::new(),
+        arxs: Vec::new(),
     };
     let (nperseg, spectra) = run.spectra()?;
     let (mut nk, arx_scan) = match (opts.nk, opts.structures) {
@@ -155,6 +178,7 @@ pub fn identify(
         (None, Structures::Tf) => (1, None),
         (None, _) => {
             let rep = run.arx_scan()?;
+            run.keep_arx(rep.chosen.clone());
             (rep.nk, Some(rep))
         }
     };
@@ -306,13 +330,16 @@ impl Run<'_, '_> {
         (self.progress)(Progress::Started(Stage::DelayCheck));
         let (est, valid, o) = (self.est, self.valid, self.opts);
         let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
-        let done: Vec<(usize, Option<PolyModel>, Option<f64>)> = std::thread::scope(|scope| {
+        type Made = (usize, Option<(PolyModel, ArxFit)>, Option<f64>);
+        let made: Vec<Option<ArxFit>> = ks.iter().map(|&k| self.arx_made((o.nf, o.nb, k))).collect();
+        let done: Vec<Made> = std::thread::scope(|scope| {
             let hs: Vec<_> = ks
                 .iter()
-                .map(|&k| {
+                .zip(made)
+                .map(|(&k, arx)| {
                     scope.spawn(move || {
-                        let m = crate::iv::iv(est, o.nf, o.nb, k).ok();
-                        let fit = m.as_ref().and_then(|m| {
+                        let m = crate::iv::iv_with_arx(est, o.nf, o.nb, k, arx).ok();
+                        let fit = m.as_ref().and_then(|(m, _)| {
                             compare_with(m, valid, &o.compare_options())
                                 .ok()
                                 .map(|c| c.fit_percent)
@@ -328,8 +355,9 @@ impl Run<'_, '_> {
         });
         let mut fits = Vec::new();
         for (k, m, f) in done {
-            if let Some(m) = m {
+            if let Some((m, arx)) = m {
                 self.ivs.push(((o.nf, o.nb, k), m));
+                self.keep_arx(arx);
             }
             if let Some(f) = f {
                 fits.push((k, f));

@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::arx::arx;
+use crate::arx::{ArxFit, arx as arx_fit};
 use crate::error::{Result, SysidError};
 use crate::iddata::IoData;
 use crate::model::{PolyModel, Structure};
@@ -39,31 +39,42 @@ pub struct LocalMinimum {
 
 /// The initial `B/F` models of OE/BJ `[nb nf nk]` (those that can be made); with
 /// `first_only`, only the first of them (the others are not made). `iv` is the IV
-/// estimate `[nf nb nk]` when it is already at hand (the delay check made it).
+/// estimate `[nf nb nk]` and `arx` the ARX [nf nb nk] fit when already at hand (the
+/// delay check and the ARX scan made them). With the starts, the ARX fit when one was
+/// made or taken (for the ARX candidate of the same orders).
 pub(super) fn bf_starts(
     est: &IoData,
     (nb, nf, nk): (usize, usize, usize),
     held_tf: Option<&PolyModel>,
     first_only: bool,
-    iv: Option<PolyModel>,
-) -> Vec<(&'static str, PolyModel)> {
+    (iv, arx): (Option<PolyModel>, Option<ArxFit>),
+) -> (Vec<(&'static str, PolyModel)>, Option<ArxFit>) {
     let ts = est.ts_s();
+    let mut made = arx;
     let mut v = Vec::new();
-    if let Some(m) = iv.or_else(|| crate::iv::iv(est, nf, nb, nk).ok()) {
+    let iv = iv.or_else(|| {
+        let (m, a) = crate::iv::iv_with_arx(est, nf, nb, nk, made.clone()).ok()?;
+        made = Some(a);
+        Some(m)
+    });
+    if let Some(m) = iv {
         v.push(("IV", m));
     }
     if first_only && !v.is_empty() {
-        return v;
+        return (v, made);
     }
-    if let Ok(a) = arx(est, nf, nb, nk) {
-        let m = a.model;
+    if made.is_none() {
+        made = arx_fit(est, nf, nb, nk).ok();
+    }
+    if let Some(a) = &made {
+        let m = &a.model;
         v.push((
             "ARX",
             PolyModel::new(Structure::Oe, &[], &m.b, &[], &[], &m.a[1..], nk, ts),
         ));
     }
     if first_only && !v.is_empty() {
-        return v;
+        return (v, made);
     }
     if let Some(h) = held_tf
         && h.nk == nk
@@ -78,7 +89,7 @@ pub(super) fn bf_starts(
         ));
     }
     v.truncate(if first_only { 1 } else { v.len() });
-    v
+    (v, made)
 }
 
 /// The BJ start `[nb nc nd nf nk]` from a `B/F` start: its `C/D` from the output error.
