@@ -69,6 +69,9 @@ struct Fitted {
     minima: Vec<LocalMinimum>,
     /// A pole-zero pair of `B/F` that cancels: the model is not minimal.
     cancelling_pair: Option<CancellingPair>,
+    /// A prediction-error fit's loss `V` at `model` on the estimation record (the
+    /// mean square of its residuals, as [`crate::pem::pieces::cost_of`] takes it).
+    pem_loss: Option<f64>,
 }
 
 impl Fitted {
@@ -82,6 +85,7 @@ impl Fitted {
             start: None,
             minima: Vec::new(),
             cancelling_pair: None,
+            pem_loss: None,
         }
     }
 
@@ -95,6 +99,7 @@ impl Fitted {
             start: None,
             minima: Vec::new(),
             cancelling_pair: r.cancelling_pair,
+            pem_loss: Some(r.loss),
         }
     }
 }
@@ -224,9 +229,9 @@ pub fn identify(
         mut notes,
         ..
     } = run;
-    let (chosen, model, params_sd) = match choice.map(|c| fitted.swap_remove(c.pick).1) {
-        Some(f) => (f.name, Some(f.model), f.sd),
-        None => ("continuous tf".to_string(), None, None),
+    let (chosen, model, params_sd, pem_loss) = match choice.map(|c| fitted.swap_remove(c.pick).1) {
+        Some(f) => (f.name, Some(f.model), f.sd, f.pem_loss),
+        None => ("continuous tf".to_string(), None, None, None),
     };
     let forms = match (&model, &tf_fit) {
         (Some(m), _) => discrete_forms(m, &mut notes)?,
@@ -239,10 +244,15 @@ pub fn identify(
         (None, None) => unreachable!("every structure gives a model or a tf fit"),
     };
     // The mean square of the residuals `m.residuals(u, y)`, taken piece by piece (the
-    // same numbers, without a copy of the record for each filter).
+    // same numbers, without a copy of the record for each filter); a prediction-error
+    // fit's loss is that number at its model already (the minimisation took it so).
     let innovation_sd = model.as_ref().map(|m| {
-        let mut ws = crate::pem::pieces::Work::default();
-        crate::pem::pieces::cost_of(m, est.u(), est.y(), &mut ws).sqrt()
+        pem_loss
+            .unwrap_or_else(|| {
+                let mut ws = crate::pem::pieces::Work::default();
+                crate::pem::pieces::cost_of(m, est.u(), est.y(), &mut ws)
+            })
+            .sqrt()
     });
     Ok(IdentifyReport {
         nperseg,
@@ -331,7 +341,8 @@ impl Run<'_, '_> {
         let (est, valid, o) = (self.est, self.valid, self.opts);
         let ks: Vec<usize> = (nk.saturating_sub(1)..=nk + 1).collect();
         type Made = (usize, Option<(PolyModel, ArxFit)>, Option<f64>);
-        let made: Vec<Option<ArxFit>> = ks.iter().map(|&k| self.arx_made((o.nf, o.nb, k))).collect();
+        let made: Vec<Option<ArxFit>> =
+            ks.iter().map(|&k| self.arx_made((o.nf, o.nb, k))).collect();
         let done: Vec<Made> = std::thread::scope(|scope| {
             let hs: Vec<_> = ks
                 .iter()

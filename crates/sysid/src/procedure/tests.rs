@@ -106,6 +106,35 @@ fn the_procedure_finds_the_delay_and_reports_three_candidates() {
 }
 
 #[test]
+fn the_innovation_sd_of_a_chosen_prediction_error_fit_is_its_residuals_rms_bit_for_bit() {
+    // The report takes it from the fit's loss instead of filtering the record again:
+    // the same number as the residuals' mean square taken afresh.
+    for (structures, nk) in [
+        (Structures::Auto, 2),
+        (Structures::Oe, 1),
+        (Structures::Bj, 1),
+        (Structures::Armax, 1),
+        (Structures::Arx, 1),
+    ] {
+        let (_, est) = record(nk, 4000, 0.02, 11);
+        let o = Options {
+            structures,
+            ..Options::default()
+        };
+        let r = identify(&est, None, &o, &mut |_| {}).expect("identify");
+        let m = r.model.as_ref().expect("a discrete model");
+        let mut ws = crate::pem::pieces::Work::default();
+        let afresh = crate::pem::pieces::cost_of(m, est.u(), est.y(), &mut ws).sqrt();
+        let got = r.innovation_sd.expect("an innovation sd");
+        assert_eq!(
+            got.to_bits(),
+            afresh.to_bits(),
+            "{structures:?}: {got} vs {afresh}"
+        );
+    }
+}
+
+#[test]
 fn a_given_delay_skips_the_scan_and_the_check() {
     let (_, est) = record(1, 3000, 0.01, 3);
     let opts = Options {
