@@ -18,10 +18,18 @@ pub(super) fn run<'a, T: Send>(
     jobs: Vec<Job<'a, T>>,
     done: &mut dyn FnMut(usize),
 ) -> Vec<Option<T>> {
+    let cores = std::thread::available_parallelism().map_or(1, |t| t.get());
+    run_on(jobs, cores, done)
+}
+
+/// [`run`] on at most `threads` threads (at least one).
+pub(super) fn run_on<'a, T: Send>(
+    jobs: Vec<Job<'a, T>>,
+    threads: usize,
+    done: &mut dyn FnMut(usize),
+) -> Vec<Option<T>> {
     let n = jobs.len();
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .min(n);
+    let threads = threads.max(1).min(n);
     let slots: Vec<Mutex<Option<Job<'a, T>>>> =
         jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
     let next = AtomicUsize::new(0);
@@ -81,5 +89,22 @@ mod tests {
         let want: Vec<Option<usize>> = (0..7).map(|k| (k != 3).then_some(k * k)).collect();
         assert_eq!(out, want);
         assert!(run::<u8>(Vec::new(), &mut |_| {}).is_empty());
+        // On a given number of threads: never more of them at once.
+        let (now, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let jobs: Vec<Job<'_, usize>> = (0..9usize)
+            .map(|k| {
+                let (now, most) = (&now, &most);
+                Box::new(move || {
+                    let at = now.fetch_add(1, Ordering::SeqCst) + 1;
+                    most.fetch_max(at, Ordering::SeqCst);
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                    now.fetch_sub(1, Ordering::SeqCst);
+                    k
+                }) as Job<'_, usize>
+            })
+            .collect();
+        let out = run_on(jobs, 3, &mut |_| {});
+        assert_eq!(out, (0..9).map(Some).collect::<Vec<_>>());
+        assert!(most.load(Ordering::SeqCst) <= 3);
     }
 }
