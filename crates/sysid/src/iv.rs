@@ -174,15 +174,37 @@ fn correlations(
         let mut s = 0;
         while s < len {
             let e = (s + CHUNK).min(len);
-            for (a, &(i, j)) in acc.iter_mut().zip(ent) {
+            // The entries of one row of Z^T four at a time: its block of Z read once for
+            // the four (each sum the one `dot_fast` gives).
+            let mut k = 0;
+            while k < ent.len() {
+                let i = ent[k].0;
+                let run = ent[k..].iter().take(4).take_while(|e| e.0 == i).count();
                 let (zi, si) = zeta[i];
                 let zb = &zi[s..e];
-                *a += if j == q {
-                    si * crate::lsq::dot_fast(zb, &yt[s..e])
+                let mut cols: [&[f64]; 4] = [zb; 4];
+                let mut signs = [0.0f64; 4];
+                for (m, &(_, j)) in ent[k..k + run].iter().enumerate() {
+                    (cols[m], signs[m]) = if j == q {
+                        (&yt[s..e], si)
+                    } else {
+                        let (pj, sj) = phi[j];
+                        (&pj[s..e], si * sj)
+                    };
+                }
+                let d = if run == 4 {
+                    crate::lsq::dot4_fast(zb, cols)
                 } else {
-                    let (pj, sj) = phi[j];
-                    si * sj * crate::lsq::dot_fast(zb, &pj[s..e])
+                    let mut d = [0.0; 4];
+                    for (v, c) in d.iter_mut().zip(&cols[..run]) {
+                        *v = crate::lsq::dot_fast(zb, c);
+                    }
+                    d
                 };
+                for ((a, sign), v) in acc[k..k + run].iter_mut().zip(signs).zip(d) {
+                    *a += sign * v;
+                }
+                k += run;
             }
             s = e;
         }

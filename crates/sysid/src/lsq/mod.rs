@@ -360,6 +360,68 @@ pub(crate) fn dot_fast(a: &[f64], b: &[f64]) -> f64 {
     dot(a, b)
 }
 
+/// Four [`dot`]s of `a` with `b0..b3` (each at least as long as `a`), each exactly
+/// [`dot`]'s (the same sixteen lanes, the same additions in the same order), `a` read
+/// once for the four.
+#[inline(always)]
+fn dot4(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
+    let n = a.len();
+    let [b0, b1, b2, b3] = b.map(|c| &c[..n]);
+    let (mut s0, mut s1, mut s2, mut s3) = ([0.0f64; 16], [0.0f64; 16], [0.0f64; 16], [0.0f64; 16]);
+    let ca = a.chunks_exact(16);
+    let ra = ca.remainder();
+    for ((((x, y0), y1), y2), y3) in ca
+        .zip(b0.chunks_exact(16))
+        .zip(b1.chunks_exact(16))
+        .zip(b2.chunks_exact(16))
+        .zip(b3.chunks_exact(16))
+    {
+        for l in 0..16 {
+            s0[l] += x[l] * y0[l];
+            s1[l] += x[l] * y1[l];
+            s2[l] += x[l] * y2[l];
+            s3[l] += x[l] * y3[l];
+        }
+    }
+    let full = n - ra.len();
+    let fold = |s: &[f64; 16], b: &[f64]| {
+        let mut t = 0.0;
+        for l in 0..4 {
+            t += (s[l] + s[l + 4]) + (s[l + 8] + s[l + 12]);
+        }
+        for (x, y) in ra.iter().zip(&b[full..]) {
+            t += x * y;
+        }
+        t
+    };
+    [fold(&s0, b0), fold(&s1, b1), fold(&s2, b2), fold(&s3, b3)]
+}
+
+/// [`dot4`] compiled for AVX-512 or AVX2 + FMA when the CPU has them (as [`dot_fast`]:
+/// the same result, bit for bit): a block of `a` read once for four dot products.
+pub(crate) fn dot4_fast(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        unsafe fn dot4_avx512(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
+            dot4(a, b)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn dot4_avx2(a: &[f64], b: [&[f64]; 4]) -> [f64; 4] {
+            dot4(a, b)
+        }
+        if std::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports the feature enabled on `dot4_avx512`.
+            return unsafe { dot4_avx512(a, b) };
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features enabled on `dot4_avx2`.
+            return unsafe { dot4_avx2(a, b) };
+        }
+    }
+    dot4(a, b)
+}
+
 #[inline(always)]
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (yi, xi) in y.iter_mut().zip(x) {

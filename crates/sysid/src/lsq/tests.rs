@@ -146,3 +146,20 @@ fn the_vectorised_dot_is_the_portable_one_bit_for_bit() {
         assert_eq!(dot_fast(&a, &b).to_bits(), dot(&a, &b).to_bits(), "{n}");
     }
 }
+
+#[test]
+fn four_dots_at_once_are_each_the_portable_one_bit_for_bit() {
+    let mut g = plant::signal::Rng::new(19);
+    for n in [0, 1, 15, 16, 17, 100, 2048, 2053] {
+        let a: Vec<f64> = (0..n).map(|_| g.normal() * 1e3).collect();
+        // Columns longer than `a`: only its length is taken.
+        let b: Vec<Vec<f64>> = (0..4)
+            .map(|k| (0..n + 3).map(|_| g.normal() * 10f64.powi(-k)).collect())
+            .collect();
+        let got = dot4_fast(&a, [&b[0], &b[1], &b[2], &b[3]]);
+        for k in 0..4 {
+            let want = dot(&a, &b[k][..n]);
+            assert_eq!(got[k].to_bits(), want.to_bits(), "n {n}, column {k}");
+        }
+    }
+}
