@@ -107,11 +107,14 @@ impl QrAccumulator {
         self.flush_generic();
     }
 
-    /// The block update with AVX2 + FMA intrinsics. Per column `j`, two passes over the
-    /// block instead of `2 (p - j)`: one fused pass computes `|b_j|^2` and the dots
-    /// `b_j . b_k` of up to four trailing columns at once, one fused pass scales `b_j`
-    /// and applies the reflector to them. Same algebra as [`Self::flush_generic`]; only
-    /// the summation order of the dots differs.
+    /// The block update with AVX2 + FMA intrinsics. Per column `j`, one fused pass
+    /// applies its reflector to the trailing columns and, with the values it has just
+    /// written, sums `|b_{j+1}|^2` and the dots `b_{j+1} . b_k` that column `j + 1`
+    /// needs (the first column's, or a column after a skipped one, get a pass of
+    /// their own); a second, short pass scales `b_j`. Same algebra as
+    /// [`Self::flush_generic`]; only the summation order of the dots differs. The sums
+    /// are those of a pass for the update, then a pass for the sums ([`avx::dots`],
+    /// [`avx::sigma`]), bit for bit (tested against that order).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn flush_avx2(&mut self) {
@@ -121,34 +124,43 @@ impl QrAccumulator {
         }
         let p = self.ncols;
         let base = self.block.as_mut_ptr();
+        // SAFETY (here and in the kernels): column c occupies
+        // block[c * BLOCK_ROWS .. c * BLOCK_ROWS + m], m <= BLOCK_ROWS, c < p, inside
+        // `block` (length p * BLOCK_ROWS); the kernels read and write rows < m.
+        let col = |k: usize| unsafe { base.add(k * BLOCK_ROWS) };
         let mut d = [0.0f64; G];
         let mut dots = vec![0.0f64; p];
+        let mut coef_all = vec![0.0f64; p];
+        // The sigma of column j when the previous column's pass summed it (its dots in
+        // `dots`).
+        let mut summed: Option<f64> = None;
         for j in 0..p {
             let ntrail = p - j - 1;
-            // SAFETY (here and in the kernels): column c occupies
-            // block[c * BLOCK_ROWS .. c * BLOCK_ROWS + m], m <= BLOCK_ROWS, c < p, inside
-            // `block` (length p * BLOCK_ROWS); the kernels read and write rows < m.
-            let bj = unsafe { base.add(j * BLOCK_ROWS) };
-            let col = |k: usize| unsafe { base.add(k * BLOCK_ROWS) };
-            let sigma = unsafe { avx::sigma(bj, m) };
-            let mut g0 = 0;
-            while g0 < ntrail {
-                let g = (ntrail - g0).min(G);
-                let mut cols = [bj; G];
-                for (q, c) in cols.iter_mut().enumerate().take(g) {
-                    *c = col(j + 1 + g0 + q);
-                }
-                unsafe {
-                    match g {
-                        4 => avx::dots::<4>(bj, &cols, m, &mut d),
-                        3 => avx::dots::<3>(bj, &cols, m, &mut d),
-                        2 => avx::dots::<2>(bj, &cols, m, &mut d),
-                        _ => avx::dots::<1>(bj, &cols, m, &mut d),
+            let bj = col(j);
+            let sigma = match summed.take() {
+                Some(s) => s,
+                None => {
+                    let mut g0 = 0;
+                    while g0 < ntrail {
+                        let g = (ntrail - g0).min(G);
+                        let mut cols = [bj; G];
+                        for (q, c) in cols.iter_mut().enumerate().take(g) {
+                            *c = col(j + 1 + g0 + q);
+                        }
+                        unsafe {
+                            match g {
+                                4 => avx::dots::<4>(bj, &cols, m, &mut d),
+                                3 => avx::dots::<3>(bj, &cols, m, &mut d),
+                                2 => avx::dots::<2>(bj, &cols, m, &mut d),
+                                _ => avx::dots::<1>(bj, &cols, m, &mut d),
+                            }
+                        }
+                        dots[g0..g0 + g].copy_from_slice(&d[..g]);
+                        g0 += g;
                     }
+                    unsafe { avx::sigma(bj, m) }
                 }
-                dots[g0..g0 + g].copy_from_slice(&d[..g]);
-                g0 += g;
-            }
+            };
             if sigma == 0.0 {
                 continue;
             }
@@ -159,30 +171,53 @@ impl QrAccumulator {
             let tau = (beta - alpha) / beta;
             self.r[j * p + j] = beta;
             // With v = b_j / (alpha - beta): s_k = r_kj + v . b_k, and the update is
-            // r_kj -= tau s_k, b_k -= tau s_k v. v overwrites b_j in the first pass.
+            // r_kj -= tau s_k, b_k -= tau s_k v. v overwrites b_j first.
             unsafe { avx::scale(bj, m, inv) };
+            for q in 0..ntrail {
+                let k = j + 1 + q;
+                let ts = tau * (self.r[k * p + j] + inv * dots[q]);
+                self.r[k * p + j] -= ts;
+                coef_all[q] = -ts;
+            }
+            if ntrail == 0 {
+                continue;
+            }
+            // Column j + 1 first, with up to three more; then four at a time. The
+            // dots of column j + 1 are with columns j + 2 .. p.
+            let next = col(j + 1);
+            let rest = ntrail - 1;
             let mut g0 = 0;
-            while g0 < ntrail {
-                let g = (ntrail - g0).min(G);
+            while g0 == 0 || g0 < rest {
+                let g = (rest - g0).min(if g0 == 0 { G - 1 } else { G });
                 let mut cols = [bj; G];
                 let mut coef = [0.0f64; G];
                 for q in 0..g {
-                    let k = j + 1 + g0 + q;
-                    cols[q] = col(k);
-                    let s = self.r[k * p + j] + inv * dots[g0 + q];
-                    let ts = tau * s;
-                    self.r[k * p + j] -= ts;
-                    coef[q] = -ts;
+                    cols[q] = col(j + 2 + g0 + q);
+                    coef[q] = coef_all[1 + g0 + q];
                 }
                 unsafe {
-                    match g {
-                        4 => avx::update::<4>(bj, &cols, m, &coef),
-                        3 => avx::update::<3>(bj, &cols, m, &coef),
-                        2 => avx::update::<2>(bj, &cols, m, &coef),
-                        _ => avx::update::<1>(bj, &cols, m, &coef),
+                    if g0 == 0 {
+                        let nx = (next, coef_all[0]);
+                        summed = Some(match g {
+                            3 => avx::update_next::<3>(bj, nx, &cols, m, &coef, &mut d),
+                            2 => avx::update_next::<2>(bj, nx, &cols, m, &coef, &mut d),
+                            1 => avx::update_next::<1>(bj, nx, &cols, m, &coef, &mut d),
+                            _ => avx::update_next::<0>(bj, nx, &cols, m, &coef, &mut d),
+                        });
+                    } else {
+                        match g {
+                            4 => avx::update_dots::<4>(bj, next, &cols, m, &coef, &mut d),
+                            3 => avx::update_dots::<3>(bj, next, &cols, m, &coef, &mut d),
+                            2 => avx::update_dots::<2>(bj, next, &cols, m, &coef, &mut d),
+                            _ => avx::update_dots::<1>(bj, next, &cols, m, &coef, &mut d),
+                        }
                     }
                 }
+                dots[g0..g0 + g].copy_from_slice(&d[..g]);
                 g0 += g;
+                if g == 0 {
+                    break;
+                }
             }
         }
         self.rows += m;

@@ -163,3 +163,134 @@ fn four_dots_at_once_are_each_the_portable_one_bit_for_bit() {
         }
     }
 }
+
+#[cfg(target_arch = "x86_64")]
+/// The block update as it was before its passes were fused: per column, a pass for the
+/// dots and sigma, a pass for the update (the order the fused passes must reproduce).
+#[target_feature(enable = "avx2,fma")]
+unsafe fn flush_avx2_two_pass(acc: &mut QrAccumulator) {
+    let m = acc.fill;
+    if m == 0 {
+        return;
+    }
+    let p = acc.ncols;
+    let base = acc.block.as_mut_ptr();
+    let mut d = [0.0f64; G];
+    let mut dots = vec![0.0f64; p];
+    for j in 0..p {
+        let ntrail = p - j - 1;
+        // SAFETY (here and in the kernels): column c occupies
+        // block[c * BLOCK_ROWS .. c * BLOCK_ROWS + m], m <= BLOCK_ROWS, c < p, inside
+        // `block` (length p * BLOCK_ROWS); the kernels read and write rows < m.
+        let bj = unsafe { base.add(j * BLOCK_ROWS) };
+        let col = |k: usize| unsafe { base.add(k * BLOCK_ROWS) };
+        let sigma = unsafe { avx::sigma(bj, m) };
+        let mut g0 = 0;
+        while g0 < ntrail {
+            let g = (ntrail - g0).min(G);
+            let mut cols = [bj; G];
+            for (q, c) in cols.iter_mut().enumerate().take(g) {
+                *c = col(j + 1 + g0 + q);
+            }
+            unsafe {
+                match g {
+                    4 => avx::dots::<4>(bj, &cols, m, &mut d),
+                    3 => avx::dots::<3>(bj, &cols, m, &mut d),
+                    2 => avx::dots::<2>(bj, &cols, m, &mut d),
+                    _ => avx::dots::<1>(bj, &cols, m, &mut d),
+                }
+            }
+            dots[g0..g0 + g].copy_from_slice(&d[..g]);
+            g0 += g;
+        }
+        if sigma == 0.0 {
+            continue;
+        }
+        let alpha = acc.r[j * p + j];
+        let norm = (alpha * alpha + sigma).sqrt();
+        let beta = if alpha >= 0.0 { -norm } else { norm };
+        let inv = 1.0 / (alpha - beta);
+        let tau = (beta - alpha) / beta;
+        acc.r[j * p + j] = beta;
+        // With v = b_j / (alpha - beta): s_k = r_kj + v . b_k, and the update is
+        // r_kj -= tau s_k, b_k -= tau s_k v. v overwrites b_j in the first pass.
+        unsafe { avx::scale(bj, m, inv) };
+        let mut g0 = 0;
+        while g0 < ntrail {
+            let g = (ntrail - g0).min(G);
+            let mut cols = [bj; G];
+            let mut coef = [0.0f64; G];
+            for q in 0..g {
+                let k = j + 1 + g0 + q;
+                cols[q] = col(k);
+                let s = acc.r[k * p + j] + inv * dots[g0 + q];
+                let ts = tau * s;
+                acc.r[k * p + j] -= ts;
+                coef[q] = -ts;
+            }
+            unsafe {
+                match g {
+                    4 => avx::update::<4>(bj, &cols, m, &coef),
+                    3 => avx::update::<3>(bj, &cols, m, &coef),
+                    2 => avx::update::<2>(bj, &cols, m, &coef),
+                    _ => avx::update::<1>(bj, &cols, m, &coef),
+                }
+            }
+            g0 += g;
+        }
+    }
+    acc.rows += m;
+    acc.fill = 0;
+}
+
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_fused_block_update_gives_the_two_pass_one_bit_for_bit() {
+    if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
+        eprintln!("no AVX2/FMA on this CPU: only the generic path exists");
+        return;
+    }
+    let mut seed = 7;
+    // Column counts around the groups (3 with the next column, then 4), rows with and
+    // without a tail, and columns that vanish (a skipped reflector).
+    for &(p, rows) in &[
+        (1usize, 9usize),
+        (2, 16),
+        (3, 40),
+        (4, 203),
+        (5, 256),
+        (6, 131),
+        (8, 250),
+        (9, 256),
+        (13, 77),
+        (15, 256),
+        (19, 255),
+    ] {
+        for zero_col in [None, Some(0), Some(p / 2)] {
+            let mut a = QrAccumulator::new(p);
+            let mut b = QrAccumulator::new(p);
+            for _round in 0..3 {
+                for _ in 0..rows.min(BLOCK_ROWS) {
+                    let mut row: Vec<f64> = (0..p).map(|_| lcg(&mut seed) * 1e3).collect();
+                    if let Some(z) = zero_col {
+                        row[z] = 0.0;
+                    }
+                    a.push_row(&row);
+                    b.push_row(&row);
+                }
+                // SAFETY: the CPU has AVX2 and FMA (checked above).
+                unsafe {
+                    flush_avx2_two_pass(&mut a);
+                    b.flush_avx2();
+                }
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                bits(&a.r),
+                bits(&b.r),
+                "p {p}, rows {rows}, zero column {zero_col:?}"
+            );
+            assert_eq!(a.rows, b.rows);
+        }
+    }
+}

@@ -372,17 +372,17 @@ impl Run<'_, '_> {
             }));
         }
         let mut results = pool::run_on(jobs, ks.len(), &mut |_| {}).into_iter();
-        let done: Vec<(usize, Option<(PolyModel, ArxFit)>, Option<f64>)> = ks
+        let done: Vec<(usize, Made)> = ks
             .iter()
             .zip(results.by_ref())
-            .filter_map(|(&k, r)| r.map(|(m, f)| (k, m, f)))
+            .filter_map(|(&k, r)| r.map(|made| (k, made)))
             .collect();
         if let (Some(key), Some((Some((m, arx)), _))) = (also, results.next().flatten()) {
             self.ivs.push((key, m));
             self.keep_arx(arx);
         }
         let mut fits = Vec::new();
-        for (k, m, f) in done {
+        for (k, (m, f)) in done {
             if let Some((m, arx)) = m {
                 self.ivs.push(((o.nf, o.nb, k), m));
                 self.keep_arx(arx);
