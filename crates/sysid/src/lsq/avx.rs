@@ -1,8 +1,11 @@
 //! AVX2 + FMA kernels of the block update, over one column `b_j` and `N` trailing
 //! columns of `m` rows. Callers guarantee the CPU features and that every pointer is
-//! valid for `m` reads (and writes, for `update` and `scale`).
+//! valid for `m` reads (and writes, for the updates and `scale`). Also the block update
+//! of [`QrAccumulator`] built from them.
 
 use std::arch::x86_64::*;
+
+use super::{BLOCK_ROWS, G, QrAccumulator};
 
 #[target_feature(enable = "avx2,fma")]
 unsafe fn hsum(v: __m256d) -> f64 {
@@ -42,9 +45,9 @@ pub unsafe fn sigma(bj: *const f64, m: usize) -> f64 {
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn dots<const N: usize>(
     bj: *const f64,
-    cols: &[*mut f64; super::G],
+    cols: &[*mut f64; G],
     m: usize,
-    out: &mut [f64; super::G],
+    out: &mut [f64; G],
 ) {
     let m8 = m / 8 * 8;
     let mut a0 = [_mm256_setzero_pd(); N];
@@ -95,9 +98,9 @@ pub unsafe fn scale(bj: *mut f64, m: usize, s: f64) {
 #[target_feature(enable = "avx2,fma")]
 pub unsafe fn update<const N: usize>(
     bj: *const f64,
-    cols: &[*mut f64; super::G],
+    cols: &[*mut f64; G],
     m: usize,
-    coef: &[f64; super::G],
+    coef: &[f64; G],
 ) {
     let m8 = m / 8 * 8;
     let mut c = [_mm256_setzero_pd(); N];
@@ -142,10 +145,10 @@ pub unsafe fn update<const N: usize>(
 pub unsafe fn update_next<const N: usize>(
     bj: *const f64,
     (next, cn): (*mut f64, f64),
-    cols: &[*mut f64; super::G],
+    cols: &[*mut f64; G],
     m: usize,
-    coef: &[f64; super::G],
-    out: &mut [f64; super::G],
+    coef: &[f64; G],
+    out: &mut [f64; G],
 ) -> f64 {
     let m8 = m / 8 * 8;
     let mut c = [_mm256_setzero_pd(); N];
@@ -215,10 +218,10 @@ pub unsafe fn update_next<const N: usize>(
 pub unsafe fn update_dots<const N: usize>(
     bj: *const f64,
     next: *const f64,
-    cols: &[*mut f64; super::G],
+    cols: &[*mut f64; G],
     m: usize,
-    coef: &[f64; super::G],
-    out: &mut [f64; super::G],
+    coef: &[f64; G],
+    out: &mut [f64; G],
 ) {
     let m8 = m / 8 * 8;
     let mut c = [_mm256_setzero_pd(); N];
@@ -263,5 +266,123 @@ pub unsafe fn update_dots<const N: usize>(
             t += unsafe { *next.add(i) * *cols[q].add(i) };
         }
         out[q] = t;
+    }
+}
+
+impl QrAccumulator {
+    /// The block update with AVX2 + FMA intrinsics. Per column `j`, one fused pass
+    /// applies its reflector to the trailing columns and, with the values it has just
+    /// written, sums `|b_{j+1}|^2` and the dots `b_{j+1} . b_k` that column `j + 1`
+    /// needs (the first column's, or a column after a skipped one, get a pass of
+    /// their own); a second, short pass scales `b_j`. Same algebra as
+    /// [`Self::flush_generic`]; only the summation order of the dots differs. The sums
+    /// are those of a pass for the update, then a pass for the sums ([`dots`],
+    /// [`sigma`]), bit for bit (tested against that order).
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn flush_avx2(&mut self) {
+        let m = self.fill;
+        if m == 0 {
+            return;
+        }
+        let p = self.ncols;
+        let base = self.block.as_mut_ptr();
+        // SAFETY (here and in the kernels): column c occupies
+        // block[c * BLOCK_ROWS .. c * BLOCK_ROWS + m], m <= BLOCK_ROWS, c < p, inside
+        // `block` (length p * BLOCK_ROWS); the kernels read and write rows < m.
+        let col = |k: usize| unsafe { base.add(k * BLOCK_ROWS) };
+        let mut d = [0.0f64; G];
+        let mut trail = vec![0.0f64; p];
+        let mut coef_all = vec![0.0f64; p];
+        // The sigma of column j when the previous column's pass summed it (its dots in
+        // `trail`).
+        let mut summed: Option<f64> = None;
+        for j in 0..p {
+            let ntrail = p - j - 1;
+            let bj = col(j);
+            let sigma = match summed.take() {
+                Some(s) => s,
+                None => {
+                    let mut g0 = 0;
+                    while g0 < ntrail {
+                        let g = (ntrail - g0).min(G);
+                        let mut cols = [bj; G];
+                        for (q, c) in cols.iter_mut().enumerate().take(g) {
+                            *c = col(j + 1 + g0 + q);
+                        }
+                        unsafe {
+                            match g {
+                                4 => dots::<4>(bj, &cols, m, &mut d),
+                                3 => dots::<3>(bj, &cols, m, &mut d),
+                                2 => dots::<2>(bj, &cols, m, &mut d),
+                                _ => dots::<1>(bj, &cols, m, &mut d),
+                            }
+                        }
+                        trail[g0..g0 + g].copy_from_slice(&d[..g]);
+                        g0 += g;
+                    }
+                    unsafe { sigma(bj, m) }
+                }
+            };
+            if sigma == 0.0 {
+                continue;
+            }
+            let alpha = self.r[j * p + j];
+            let norm = (alpha * alpha + sigma).sqrt();
+            let beta = if alpha >= 0.0 { -norm } else { norm };
+            let inv = 1.0 / (alpha - beta);
+            let tau = (beta - alpha) / beta;
+            self.r[j * p + j] = beta;
+            // With v = b_j / (alpha - beta): s_k = r_kj + v . b_k, and the update is
+            // r_kj -= tau s_k, b_k -= tau s_k v. v overwrites b_j first.
+            unsafe { scale(bj, m, inv) };
+            for q in 0..ntrail {
+                let k = j + 1 + q;
+                let ts = tau * (self.r[k * p + j] + inv * trail[q]);
+                self.r[k * p + j] -= ts;
+                coef_all[q] = -ts;
+            }
+            if ntrail == 0 {
+                continue;
+            }
+            // Column j + 1 first, with up to three more; then four at a time. The
+            // dots of column j + 1 are with columns j + 2 .. p.
+            let next = col(j + 1);
+            let rest = ntrail - 1;
+            let mut g0 = 0;
+            while g0 == 0 || g0 < rest {
+                let g = (rest - g0).min(if g0 == 0 { G - 1 } else { G });
+                let mut cols = [bj; G];
+                let mut coef = [0.0f64; G];
+                for q in 0..g {
+                    cols[q] = col(j + 2 + g0 + q);
+                    coef[q] = coef_all[1 + g0 + q];
+                }
+                unsafe {
+                    if g0 == 0 {
+                        let nx = (next, coef_all[0]);
+                        summed = Some(match g {
+                            3 => update_next::<3>(bj, nx, &cols, m, &coef, &mut d),
+                            2 => update_next::<2>(bj, nx, &cols, m, &coef, &mut d),
+                            1 => update_next::<1>(bj, nx, &cols, m, &coef, &mut d),
+                            _ => update_next::<0>(bj, nx, &cols, m, &coef, &mut d),
+                        });
+                    } else {
+                        match g {
+                            4 => update_dots::<4>(bj, next, &cols, m, &coef, &mut d),
+                            3 => update_dots::<3>(bj, next, &cols, m, &coef, &mut d),
+                            2 => update_dots::<2>(bj, next, &cols, m, &coef, &mut d),
+                            _ => update_dots::<1>(bj, next, &cols, m, &coef, &mut d),
+                        }
+                    }
+                }
+                trail[g0..g0 + g].copy_from_slice(&d[..g]);
+                g0 += g;
+                if g == 0 {
+                    break;
+                }
+            }
+        }
+        self.rows += m;
+        self.fill = 0;
     }
 }

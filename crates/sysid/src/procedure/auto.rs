@@ -74,45 +74,9 @@ impl Run<'_, '_> {
         (self.progress)(Progress::Started(Stage::Fits(Structures::Auto)));
         let (est, valid, o) = (self.est, self.valid, self.opts);
         let sets = order_sets(scan, o);
-        let multi = rules::multi_start(o.multi_start, est.len());
-        let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
-        for &(_, _, nf) in &sets {
-            if !held_tfs.iter().any(|(n, _)| *n == nf) {
-                held_tfs.push((nf, self.held_tf_start(spectra, nf)));
-            }
-        }
-        let held = |nf: usize| {
-            held_tfs
-                .iter()
-                .find(|(n, _)| *n == nf)
-                .and_then(|h| h.1.as_ref())
-        };
+        let set_starts = self.set_starts(&sets, nk, spectra)?;
         let cmp = o.compare_options();
         let cmp = &cmp;
-        // Round 1: each set's starts (the IV estimate the delay check made is taken,
-        // so with one start per set this round costs nothing).
-        type Starts = (Vec<(&'static str, PolyModel)>, Option<ArxFit>);
-        let mut jobs: Vec<Job<'_, Starts>> = Vec::new();
-        for &(_, nb, nf) in &sets {
-            let iv = self
-                .ivs
-                .iter()
-                .find(|(key, _)| *key == (nf, nb, nk))
-                .map(|(_, m)| m.clone());
-            let made = self.arx_made((nf, nb, nk));
-            let held = held(nf);
-            jobs.push(Box::new(move || {
-                starts::bf_starts(est, (nb, nf, nk), held, !multi, (iv, made))
-            }));
-        }
-        let mut set_starts = Vec::new();
-        for s in pool::run(jobs, &mut |_| {}) {
-            let (starts, made) = s.ok_or(Error::Panicked(Structure::Oe))?;
-            set_starts.push(starts);
-            if let Some(a) = made {
-                self.keep_arx(a);
-            }
-        }
         // Round 2: every minimisation with its validation, the most parameters first,
         // then each set's ARX candidate (short jobs: they fill the cores at the end,
         // where the last minimisations would leave one idle).
@@ -221,6 +185,54 @@ impl Run<'_, '_> {
             }
         }
         Ok(())
+    }
+
+    /// Round 1 of [`Self::auto_candidates`]: each order set's starts (the IV estimate
+    /// and ARX fit the earlier stages made are taken, so with one start per set this
+    /// round costs nothing); the ARX fits it makes are kept.
+    fn set_starts(
+        &mut self,
+        sets: &[(usize, usize, usize)],
+        nk: usize,
+        spectra: &Spectra,
+    ) -> Result<Vec<Vec<(&'static str, PolyModel)>>, Error> {
+        let (est, o) = (self.est, self.opts);
+        let multi = rules::multi_start(o.multi_start, est.len());
+        let mut held_tfs: Vec<(usize, Option<PolyModel>)> = Vec::new();
+        for &(_, _, nf) in sets {
+            if !held_tfs.iter().any(|(n, _)| *n == nf) {
+                held_tfs.push((nf, self.held_tf_start(spectra, nf)));
+            }
+        }
+        let held = |nf: usize| {
+            held_tfs
+                .iter()
+                .find(|(n, _)| *n == nf)
+                .and_then(|h| h.1.as_ref())
+        };
+        type Starts = (Vec<(&'static str, PolyModel)>, Option<ArxFit>);
+        let mut jobs: Vec<Job<'_, Starts>> = Vec::new();
+        for &(_, nb, nf) in sets {
+            let iv = self
+                .ivs
+                .iter()
+                .find(|(key, _)| *key == (nf, nb, nk))
+                .map(|(_, m)| m.clone());
+            let made = self.arx_made((nf, nb, nk));
+            let held = held(nf);
+            jobs.push(Box::new(move || {
+                starts::bf_starts(est, (nb, nf, nk), held, !multi, (iv, made))
+            }));
+        }
+        let mut set_starts = Vec::new();
+        for s in pool::run(jobs, &mut |_| {}) {
+            let (starts, made) = s.ok_or(Error::Panicked(Structure::Oe))?;
+            set_starts.push(starts);
+            if let Some(a) = made {
+                self.keep_arx(a);
+            }
+        }
+        Ok(set_starts)
     }
 
     /// The tf fit with `nf` poles to the FRF behind a zero-order hold, as a start for
