@@ -51,6 +51,7 @@ mod decode;
 mod fast_json;
 mod integrity;
 mod linear;
+mod times;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -62,7 +63,7 @@ use mcap::records::{ChunkIndex, Record, Statistics, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::record::{Channel, Skipped, name_matches};
+use super::record::{Channel, Skipped, name_matches, par};
 use decode::Acc;
 use integrity::{damaged, mcap_error};
 pub use integrity::{set_recover, take_warnings};
@@ -171,8 +172,10 @@ impl<'a> Channels<'a> {
         (!off.is_empty()).then(|| off.join("; "))
     }
 
+    /// The channels read (their timing finished one per core, see
+    /// [`crate::record::par`]; the first channel's error first) and those left out.
     fn finish(self, topics: impl Fn(u16) -> String) -> Result<(Vec<Channel>, Vec<Skipped>)> {
-        let mut channels = Vec::new();
+        let mut accs = Vec::new();
         let mut skipped = Vec::new();
         for (id, e) in self.by_id {
             match e {
@@ -192,16 +195,22 @@ impl<'a> Channels<'a> {
                             why: "empty: no messages".into(),
                         });
                     } else {
-                        let topic = acc.topic().to_string();
-                        channels.push(acc.finish().map_err(|source| Error::Decode {
-                            path: self.path.to_path_buf(),
-                            channel: topic,
-                            source,
-                        })?);
+                        accs.push(acc);
                     }
                 }
             }
         }
+        let big = accs.iter().map(|a| a.stamps()).sum::<usize>() >= par::PAR_MIN;
+        let path = self.path;
+        let done = par::map(big, accs, |acc| {
+            let topic = acc.topic().to_string();
+            acc.finish().map_err(|source| Error::Decode {
+                path: path.to_path_buf(),
+                channel: topic,
+                source,
+            })
+        });
+        let mut channels = done.into_iter().collect::<Result<Vec<_>>>()?;
         channels.sort_by(|a, b| a.name.cmp(&b.name));
         skipped.sort_by(|a, b| a.name.cmp(&b.name));
         Ok((channels, skipped))

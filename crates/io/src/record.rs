@@ -18,6 +18,7 @@ use crate::error::{ChannelProblem, Error, Result};
 
 pub mod align;
 pub mod input;
+pub(crate) mod par;
 mod select;
 
 /// One uniformly sampled channel.
@@ -200,8 +201,14 @@ impl Record {
         // Stamped channels go on the nominal grid when there is one: each stamp must lie
         // within align::MAX_JITTER of it.
         if let Some(fs) = sample_rate_hz {
-            for c in channels.iter_mut().filter(|c| c.stamps_s.is_some()) {
-                let f = align::fit(c, 0.0, 1.0 / fs);
+            let stamped: Vec<(&Channel, f64)> = channels
+                .iter()
+                .filter(|c| c.stamps_s.is_some())
+                .map(|c| (c, 0.0))
+                .collect();
+            let fits = align::fits(&stamped, 1.0 / fs);
+            let stamped = channels.iter_mut().filter(|c| c.stamps_s.is_some());
+            for (c, f) in stamped.zip(fits) {
                 if f.max > align::MAX_JITTER {
                     let source =
                         format!("--sample-rate; the stamps give {:.4} Hz", c.sample_rate_hz);

@@ -28,6 +28,7 @@ macro_rules! bail {
 }
 
 use super::cdr;
+use super::times::rate_from_times;
 use crate::record::{Channel, round_rate};
 
 /// piezoctl's JSON block message (`io::mcap_out`); unknown fields are ignored.
@@ -139,6 +140,11 @@ impl Acc {
     /// numeric).
     pub fn messages(&self) -> u64 {
         self.messages
+    }
+
+    /// Log times kept (one per sample or per message): the work of [`Acc::finish`].
+    pub fn stamps(&self) -> usize {
+        self.times.len()
     }
 
     /// Whether the channel's messages are JSON (which [`super::fast_json`] may read
@@ -386,12 +392,8 @@ impl Acc {
         };
         check_rate(rate, "the sample rate")?;
         // Per-sample messages are stamped one by one: record::align puts them on a grid.
-        let stamps_s = (self.layout == Layout::PerSample).then(|| {
-            self.times
-                .iter()
-                .map(|&t| (t - t0_ns) as f64 * 1e-9)
-                .collect()
-        });
+        // The seconds take the log times' place (the same allocation: no second array).
+        let stamps_s = (self.layout == Layout::PerSample).then(|| in_seconds(self.times, t0_ns));
         Ok(Channel {
             name: self.topic,
             unit: self.unit,
@@ -402,6 +404,12 @@ impl Acc {
             stamps_s,
         })
     }
+}
+
+/// Log times `t` in seconds after `t0_ns`, in `t`'s allocation (`u64` and `f64` have
+/// the same size and alignment, so the standard library collects in place).
+fn in_seconds(t: Vec<u64>, t0_ns: u64) -> Vec<f64> {
+    t.into_iter().map(|t| (t - t0_ns) as f64 * 1e-9).collect()
 }
 
 /// A sample rate from the file, within [`crate::record::SAMPLE_RATE_RANGE_HZ`] (1 mHz to
@@ -426,100 +434,21 @@ fn truncate(s: &str) -> String {
     }
 }
 
-/// Sample rate from the log times `t` of the messages, which hold `counts[k]` samples
-/// each (one each when `counts` is empty). Steps per sample must be uniform to 25 % of
-/// their median; the rate is the samples before the last message over the time span,
-/// or `meta_hz` when given, which must then agree with the log times to 1 %.
-fn rate_from_times(t: &[u64], counts: &[u32], meta_hz: Option<f64>) -> Result<f64, String> {
-    let n_of = |k: usize| counts.get(k).map_or(1.0, |&c| c as f64);
-    if t.len() < 2 {
-        return match meta_hz {
-            Some(r) => Ok(r),
-            None => Err(format!(
-                "only {} message(s) and no sample_rate_hz in the channel metadata: cannot tell the sample rate",
-                t.len()
-            )),
-        };
-    }
-    let mut step = Vec::with_capacity(t.len() - 1);
-    for k in 0..t.len() - 1 {
-        if t[k + 1] <= t[k] {
-            return Err(format!(
-                "log times do not increase at message {} ({} ns after {} ns)",
-                k + 1,
-                t[k + 1],
-                t[k]
-            ));
-        }
-        step.push((t[k + 1] - t[k]) as f64 / n_of(k));
-    }
-    // The median: the element a full sort would put at len / 2 (the same value).
-    let mut sorted = step.clone();
-    let mid = sorted.len() / 2;
-    let med = *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
-    drop(sorted);
-    if let Some(k) = step.iter().position(|&x| (x - med).abs() > 0.25 * med) {
-        let dt = t[k + 1] - t[k];
-        return Err(if counts.is_empty() {
-            format!(
-                "non-uniform time stamps: step {dt} ns after message {k} (log time {} ns), the median step is {med} ns",
-                t[k]
-            )
-        } else {
-            format!(
-                "non-uniform time stamps: step {dt} ns after message {k} (log time {} ns) of {} samples, the median is {med} ns per sample",
-                t[k],
-                n_of(k)
-            )
-        });
-    }
-    let samples: f64 = (0..t.len() - 1).map(n_of).sum();
-    let from_times = 1e9 * samples / (t[t.len() - 1] - t[0]) as f64;
-    match meta_hz {
-        Some(r) if (from_times - r).abs() > 0.01 * r => Err(format!(
-            "the channel metadata says sample_rate_hz = {r}, the log times say {from_times:.3} Hz"
-        )),
-        Some(r) => Ok(r),
-        None => Ok(from_times),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn rate_from_uniform_times_and_blocks() {
-        let t: Vec<u64> = (0..100).map(|k| 20_000 * k).collect();
-        assert_eq!(rate_from_times(&t, &[], None).unwrap(), 50_000.0);
-        // Jitter under 25 % of a step is accepted; the rate is the span's.
-        let mut j = t.clone();
-        j[50] += 1_500;
-        assert!((rate_from_times(&j, &[], None).unwrap() - 50_000.0).abs() < 1e-6);
-        // Blocks of 256 samples logged at their first sample.
-        let tb: Vec<u64> = (0..10).map(|k| 256 * 20_000 * k).collect();
-        let c = vec![256u32; 10];
-        assert_eq!(rate_from_times(&tb, &c, None).unwrap(), 50_000.0);
-        assert_eq!(rate_from_times(&tb, &c, Some(50_000.0)).unwrap(), 50_000.0);
-        // One message is enough with a metadata rate, not without.
-        assert_eq!(rate_from_times(&tb[..1], &c, Some(1e3)).unwrap(), 1e3);
-        assert!(rate_from_times(&tb[..1], &c, None).is_err());
-    }
-
-    #[test]
-    fn gaps_reversals_and_a_wrong_metadata_rate_are_errors() {
-        let mut t: Vec<u64> = (0..100).map(|k| 20_000 * k).collect();
-        let e = rate_from_times(&t, &[], Some(48_000.0)).unwrap_err();
-        assert!(e.contains("metadata"), "{e}");
-        t[60..].iter_mut().for_each(|x| *x += 20_000); // a dropped sample
-        let e = rate_from_times(&t, &[], None).unwrap_err();
-        assert!(e.contains("non-uniform") && e.contains("message 59"), "{e}");
-        t[10] = t[9];
-        let e = rate_from_times(&t, &[], None).unwrap_err();
-        assert!(e.contains("do not increase at message 10"), "{e}");
-        let tb = [0, 5_120_000, 15_360_000];
-        let e = rate_from_times(&tb, &[256, 256, 256], None).unwrap_err();
-        assert!(e.contains("of 256 samples"), "{e}");
+    fn stamps_in_seconds_take_the_log_times_place() {
+        let t: Vec<u64> = (0..5000)
+            .map(|k| 1_700_000_000_000_000_000 + 20_000 * k + k % 7)
+            .collect();
+        let want: Vec<f64> = t.iter().map(|&x| (x - t[0]) as f64 * 1e-9).collect();
+        let (at, t0) = (t.as_ptr() as usize, t[0]);
+        let s = in_seconds(t, t0);
+        // The same allocation: no second array of the record's length.
+        assert_eq!(s.as_ptr() as usize, at);
+        assert_eq!(s, want);
     }
 
     fn channel(encoding: &str) -> mcap::Channel<'static> {

@@ -14,7 +14,7 @@
 //! it. The jitter (each stamp's distance from its grid point, max and RMS, in % of a
 //! period) is measured and reported.
 
-use super::{Channel, round_rate};
+use super::{Channel, par, round_rate};
 
 /// The most a stamp may be from its grid point, in periods: twice the +-5 % of the
 /// recorders this is for; a dropped or duplicated sample (a whole period) stays an error.
@@ -77,14 +77,30 @@ pub fn fit(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
     }
 }
 
+/// Whether the work on `chans` is worth a thread per channel.
+fn big(chans: &[(&Channel, f64)]) -> bool {
+    chans.iter().map(|(c, _)| len(c)).sum::<usize>() >= par::PAR_MIN
+}
+
+/// [`fit`] of each of `chans` (shifted by its start) to the grid of period `ts_s`, one
+/// channel per core.
+pub fn fits(chans: &[(&Channel, f64)], ts_s: f64) -> Vec<Fit> {
+    par::map(big(chans), chans.to_vec(), |(c, start)| fit(c, start, ts_s))
+}
+
 /// The period that fits the stamps of `chans` (each shifted by its start) best, pooled
-/// over the channels, and its standard error, both in seconds.
+/// over the channels, and its standard error, both in seconds. The channels' mean
+/// stamps and fits are computed one channel per core; the pooled sums run over the
+/// channels in order, as one sum each.
 pub fn pooled_period(chans: &[(&Channel, f64)]) -> (f64, f64) {
+    let sbars = par::map(big(chans), chans.to_vec(), |(c, _)| {
+        let n = len(c);
+        (0..n).map(|j| stamp(c, j)).sum::<f64>() / n as f64
+    });
     let (mut sxy, mut sxx, mut m) = (0.0, 0.0, 0usize);
-    for (c, _) in chans {
+    for ((c, _), sbar) in chans.iter().zip(sbars) {
         let n = len(c);
         let jbar = (n as f64 - 1.0) / 2.0;
-        let sbar = (0..n).map(|j| stamp(c, j)).sum::<f64>() / n as f64;
         for j in 0..n {
             let dj = j as f64 - jbar;
             sxy += dj * (stamp(c, j) - sbar);
@@ -94,8 +110,7 @@ pub fn pooled_period(chans: &[(&Channel, f64)]) -> (f64, f64) {
     }
     let ts = sxy / sxx;
     let mut ss = 0.0;
-    for (c, start) in chans {
-        let f = fit(c, *start, ts);
+    for ((c, _), f) in chans.iter().zip(fits(chans, ts)) {
         ss += f.rms * f.rms * (len(c) as f64) * ts * ts;
     }
     let dof = m.saturating_sub(chans.len() + 1).max(1) as f64;

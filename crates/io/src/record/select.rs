@@ -184,7 +184,7 @@ impl Record {
         let chans = [(u, 0.0), (y, start)];
         let (fs, source) = align::grid_rate(&chans, self.nominal_rate_hz);
         let ts = 1.0 / fs;
-        let fits = [align::fit(u, 0.0, ts), align::fit(y, start, ts)];
+        let fits = align::fits(&chans, ts);
         for (c, f) in chans.iter().zip(&fits) {
             if f.max > align::MAX_JITTER {
                 return Err(jitter_error(&self.path, c.0, f, fs, &source));
