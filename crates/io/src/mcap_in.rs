@@ -51,6 +51,7 @@ mod decode;
 mod fast_json;
 mod integrity;
 mod linear;
+mod spans;
 mod times;
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -272,6 +273,18 @@ fn read_how(
     only: Option<&[&str]>,
     recover: bool,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
+    read_how_as(path, field, only, recover, !recover)
+}
+
+/// [`read_how`]; with `hashed`, the data section's CRC of an indexed file comes from
+/// the chunk workers' reads ([`spans`]) instead of a pass of its own before them.
+fn read_how_as(
+    path: &Path,
+    field: Option<&str>,
+    only: Option<&[&str]>,
+    recover: bool,
+    hashed: bool,
+) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
     let mut file = File::open(path).map_err(cannot_read(path))?;
     let size = file.metadata().map_err(cannot_read(path))?.len();
     check_magic(&mut file, size, path)?;
@@ -280,7 +293,7 @@ fn read_how(
         field: field.unwrap_or("value"),
         only,
     };
-    match read_checked(&mut file, size, limit, &sel, path) {
+    match read_checked(&mut file, size, limit, &sel, path, hashed) {
         Err(e @ (Error::Mcap { .. } | Error::McapCorrupt { .. } | Error::Decode { .. }))
             if recover =>
         {
@@ -296,25 +309,61 @@ fn read_how(
 }
 
 /// Read a file whose integrity data (CRCs, Header, Footer, Statistics) all check out.
+///
+/// The data section's CRC is checked before anything else is read, and its mismatch
+/// is the error reported. With `hashed`, an indexed file's is instead combined from
+/// the chunk workers' reads; the streamed check then runs only when that read fails
+/// (its mismatch is still the error reported, else the read's error) or its CRC does
+/// not come out as DataEnd's.
 fn read_checked(
     file: &mut File,
     size: u64,
     limit: usize,
     sel: &Selection<'_>,
     path: &Path,
+    hashed: bool,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
     integrity::header(file, size, limit, path)?;
     let footer = integrity::footer(file, size, path)?;
     integrity::summary_crc(file, &footer, path)?;
-    integrity::data_crc(file, &footer, path)?;
-    let summary = read_summary(file, size, limit)
-        .map_err(|e| damaged(path, format!("the summary section is unreadable: {e}")))?;
+    let mut data_end = integrity::data_end(file, &footer, path)?;
+    if !hashed {
+        if let Some(d) = data_end.take() {
+            integrity::data_crc(file, &d, path)?;
+        }
+    }
+    // The streamed check's error, if any, before `e`.
+    let crc_first = |file: &mut File, e: Error| match &data_end {
+        Some(d) => integrity::data_crc(file, d, path).err().unwrap_or(e),
+        None => e,
+    };
+    let summary = match read_summary(file, size, limit) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = damaged(path, format!("the summary section is unreadable: {e}"));
+            return Err(crc_first(file, e));
+        }
+    };
     match summary {
         Some(s) if !s.chunk_indexes.is_empty() => {
-            let (ch, sk) = read_indexed(file, size, limit, &s, sel, path)?;
-            Ok((ch, sk, How::Indexed))
+            match read_indexed(file, size, limit, &s, sel, path, data_end.as_ref()) {
+                Ok((ch, sk, got)) => {
+                    if let Some(d) = data_end.filter(|d| got != Some(d.saved)) {
+                        integrity::data_crc(file, &d, path)?;
+                        if let Some(got) = got {
+                            // The file changed between the two reads.
+                            return Err(integrity::data_crc_mismatch(path, d.saved, got));
+                        }
+                    }
+                    Ok((ch, sk, How::Indexed))
+                }
+                Err(e) => Err(crc_first(file, e)),
+            }
         }
         s => {
+            if let Some(d) = &data_end {
+                integrity::data_crc(file, d, path)?;
+            }
             let f = file.try_clone().map_err(cannot_read(path))?;
             let stats = s.and_then(|s| s.stats);
             let (ch, sk) = linear::read(f, limit, sel, path, stats)?;
@@ -370,7 +419,8 @@ fn read_summary(
 
 /// Read through the chunk indexes, one chunk at a time in file order, skipping the
 /// chunks that hold none of the selected channels; the statistics' message counts of
-/// the selected channels must equal those read.
+/// the selected channels must equal those read. With `data_end`, the data section's
+/// CRC as read ([`spans`]; `None` when some piece could not be hashed).
 fn read_indexed(
     file: &mut File,
     size: u64,
@@ -378,7 +428,8 @@ fn read_indexed(
     summary: &mcap::Summary,
     sel: &Selection<'_>,
     path: &Path,
-) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+    data_end: Option<&integrity::DataEnd>,
+) -> Result<(Vec<Channel>, Vec<Skipped>, Option<u32>)> {
     for ci in &summary.chunk_indexes {
         let end = ci
             .compressed_data_offset()
@@ -417,7 +468,23 @@ fn read_indexed(
         })
         .collect();
     chunks.sort_by_key(|ci| ci.chunk_start_offset);
-    chunks::read_all(file, &chunks, limit, path, &mut chans)?;
+    let plan = data_end.and_then(|d| spans::plan(&summary.chunk_indexes, &chunks, d.at));
+    let ends = plan.as_ref().map(|p| &p.ends[..]);
+    // What no worker reads is hashed meanwhile when it is more than a few pieces, else
+    // after the chunks.
+    let gaps = |p: &spans::Plan| spans::hash_gaps(p, path);
+    let (spans, gaps) = std::thread::scope(|s| {
+        let big = plan.as_ref().filter(|p| p.gap_bytes() > 4 * spans::PIECE);
+        let thread = big.map(|p| s.spawn(move || gaps(p)));
+        let spans = chunks::read_all(file, &chunks, ends, limit, path, &mut chans);
+        let gaps = match thread {
+            Some(t) => t.join().ok().flatten(),
+            None => plan.as_ref().filter(|_| spans.is_ok()).and_then(gaps),
+        };
+        (spans, gaps)
+    });
+    let spans = spans?;
+    let crc = plan.and_then(|p| p.combine(&spans, gaps.as_deref()));
     if let Some(off) = summary.stats.as_ref().and_then(|s| chans.disagreements(s)) {
         return Err(damaged(
             path,
@@ -430,7 +497,8 @@ fn read_indexed(
             .get(&id)
             .map_or_else(|| format!("channel {id}"), |c| c.topic.clone())
     };
-    chans.finish(topic_of)
+    let (ch, sk) = chans.finish(topic_of)?;
+    Ok((ch, sk, crc))
 }
 
 /// Stream the records of the chunk `ci` from the file, decompressing as they are

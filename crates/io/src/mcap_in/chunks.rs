@@ -27,10 +27,11 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::{Condvar, Mutex, MutexGuard};
 
+use crc32fast::Hasher;
 use mcap::records::{ChunkIndex, op};
 
 use super::decode::Parsed;
-use super::{Channels, Entry, fast_json};
+use super::{Channels, Entry, fast_json, spans};
 use crate::error::{Error, Result};
 
 /// The largest chunk record (and declared uncompressed size) taken by a worker: larger
@@ -78,6 +79,9 @@ struct Decoded {
 /// messages are JSON (read ahead) or not (handed over as bytes).
 struct Job<'a> {
     chunks: &'a [&'a ChunkIndex],
+    /// Where each chunk's span of the data section ends, when the workers hash them
+    /// ([`super::spans`]).
+    ends: Option<&'a [u64]>,
     json: BTreeMap<u16, bool>,
     field: &'a str,
     limit: usize,
@@ -87,8 +91,14 @@ struct Job<'a> {
 struct Worker {
     file: Option<File>,
     raw: Vec<u8>,
+    /// The bytes of a span after its chunk record (message indexes), while hashed.
+    tail: Vec<u8>,
     zstd: Option<zstd::bulk::Decompressor<'static>>,
 }
+
+/// What a worker made of a chunk: the chunk decoded (`None`: to be replayed) and its
+/// span hashed (`None`: not asked for, or not readable).
+type Took = (Option<Decoded>, Option<Hasher>);
 
 fn u64_at(b: &[u8], i: usize) -> Option<u64> {
     Some(u64::from_le_bytes(
@@ -107,19 +117,47 @@ impl Worker {
         Worker {
             file: File::open(path).ok(),
             raw: Vec::new(),
+            tail: Vec::new(),
             zstd: None,
         }
     }
 
-    /// Decode chunk `ci` into `out`; `None` when the chunk is to be replayed.
-    fn decode(&mut self, ci: &ChunkIndex, job: &Job<'_>, out: &mut Decoded) -> Option<()> {
+    /// Chunk `k` of `job`: decoded into `out` (given back unless replayed), and its span
+    /// hashed when `job` asks.
+    fn take(&mut self, k: usize, job: &Job<'_>, mut out: Decoded) -> Took {
+        let ci = job.chunks[k];
+        let end = job.ends.and_then(|e| e.get(k).copied());
+        let small = ci.chunk_length <= FAST_MAX && ci.uncompressed_size <= FAST_MAX;
+        if !small {
+            // Streamed when it is replayed; its span is only hashed here.
+            let h = end.and_then(|e| self.hash(ci.chunk_start_offset, e, Hasher::new()));
+            return (None, h);
+        }
+        let read = self.read_raw(ci).is_some();
+        let h = match end {
+            Some(e) if read => {
+                let mut h = Hasher::new();
+                h.update(&self.raw);
+                self.hash(ci.chunk_start_offset + ci.chunk_length, e, h)
+            }
+            _ => None,
+        };
         #[cfg(test)]
         if STREAM_ALL.load(std::sync::atomic::Ordering::Relaxed) {
-            return None;
+            return (None, h);
         }
-        if ci.chunk_length > FAST_MAX || ci.uncompressed_size > FAST_MAX {
-            return None;
-        }
+        let ok = read && self.decode(ci, job, &mut out).is_some();
+        (ok.then_some(out), h)
+    }
+
+    /// `h` updated with bytes `from..to` of the file.
+    fn hash(&mut self, from: u64, to: u64, h: Hasher) -> Option<Hasher> {
+        let file = self.file.as_mut()?;
+        spans::hash_range(file, from, to, h, &mut self.tail)
+    }
+
+    /// The chunk record of `ci` into `self.raw`, whole.
+    fn read_raw(&mut self, ci: &ChunkIndex) -> Option<()> {
         let file = self.file.as_mut()?;
         file.seek(SeekFrom::Start(ci.chunk_start_offset)).ok()?;
         self.raw.clear();
@@ -127,6 +165,12 @@ impl Worker {
         // most FAST_MAX), not a growing buffer's probe reads and copies.
         self.raw.reserve(ci.chunk_length as usize);
         file.take(ci.chunk_length).read_to_end(&mut self.raw).ok()?;
+        (self.raw.len() as u64 == ci.chunk_length).then_some(())
+    }
+
+    /// Decode the chunk record of `ci` in `self.raw` into `out`; `None` when the chunk is
+    /// to be replayed.
+    fn decode(&mut self, ci: &ChunkIndex, job: &Job<'_>, out: &mut Decoded) -> Option<()> {
         let raw = &self.raw[..];
         // Chunk record: opcode, length, start and end times, uncompressed size and CRC,
         // compression, records length, records; nothing after them.
@@ -282,8 +326,8 @@ struct State {
     next: usize,
     /// The next chunk the merge takes.
     merging: usize,
-    /// Chunks decoded (`None`: to be replayed), by position.
-    done: BTreeMap<usize, Option<Decoded>>,
+    /// Chunks decoded (`None`: to be replayed) and their spans' CRCs, by position.
+    done: BTreeMap<usize, Took>,
     /// Buffers the merge is done with.
     spare: Vec<Decoded>,
     stop: bool,
@@ -302,7 +346,7 @@ impl Window {
     fn work(&self, job: &Job<'_>, path: &Path) {
         let mut w = Worker::new(path);
         loop {
-            let (k, mut d) = {
+            let (k, d) = {
                 let mut st = self.lock();
                 while !st.stop && st.next < job.chunks.len() && st.next >= st.merging + self.ahead {
                     st = self.wait(st);
@@ -313,18 +357,16 @@ impl Window {
                 st.next += 1;
                 (st.next - 1, st.spare.pop().unwrap_or_default())
             };
-            let ok = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                w.decode(job.chunks[k], job, &mut d).is_some()
-            }))
-            .unwrap_or(false);
+            let took = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| w.take(k, job, d)))
+                .unwrap_or((None, None));
             let mut st = self.lock();
-            st.done.insert(k, ok.then_some(d));
+            st.done.insert(k, took);
             self.changed.notify_all();
         }
     }
 
     /// Chunk `k` once a worker has it.
-    fn take(&self, k: usize) -> Option<Decoded> {
+    fn take(&self, k: usize) -> Took {
         let mut st = self.lock();
         loop {
             if let Some(d) = st.done.remove(&k) {
@@ -349,13 +391,16 @@ impl Window {
 /// Read `chunks` (in file order) into `chans`: decoded on up to
 /// `available_parallelism` workers, merged in order; each chunk a worker did not take
 /// is read by [`super::read_chunk`] from `file`. Errors are those of that reading.
+/// With `ends`, the workers hash each chunk's span of the data section (from its start
+/// to `ends[k]`): their CRCs, by position (`None` where a span was not read).
 pub(super) fn read_all(
     file: &mut File,
     chunks: &[&ChunkIndex],
+    ends: Option<&[u64]>,
     limit: usize,
     path: &Path,
     chans: &mut Channels<'_>,
-) -> Result<()> {
+) -> Result<Vec<Option<Hasher>>> {
     let json = chans
         .by_id
         .iter()
@@ -366,10 +411,12 @@ pub(super) fn read_all(
         .collect();
     let job = Job {
         chunks,
+        ends,
         json,
         field: chans.sel.field,
         limit,
     };
+    let mut crcs = Vec::with_capacity(chunks.len());
     let mut one = |chans: &mut Channels<'_>, k: usize, d: Option<&Decoded>| -> Result<()> {
         match d {
             Some(d) => chans.merge(d),
@@ -381,12 +428,14 @@ pub(super) fn read_all(
         .map_or(1, |n| n.get())
         .min(chunks.len());
     if workers <= 1 {
-        let (mut w, mut d) = (Worker::new(path), Decoded::default());
-        for (k, ci) in chunks.iter().enumerate() {
-            let ok = w.decode(ci, &job, &mut d).is_some();
-            one(chans, k, ok.then_some(&d))?;
+        let (mut w, mut spare) = (Worker::new(path), Decoded::default());
+        for k in 0..chunks.len() {
+            let (d, h) = w.take(k, &job, std::mem::take(&mut spare));
+            crcs.push(h);
+            one(chans, k, d.as_ref())?;
+            spare = d.unwrap_or_default();
         }
-        return Ok(());
+        return Ok(crcs);
     }
     let window = Window {
         state: Mutex::new(State::default()),
@@ -399,7 +448,8 @@ pub(super) fn read_all(
         }
         let mut merged = || -> Result<()> {
             for k in 0..chunks.len() {
-                let d = window.take(k);
+                let (d, h) = window.take(k);
+                crcs.push(h);
                 one(chans, k, d.as_ref())?;
                 if let Some(d) = d {
                     window.give_back(d);
@@ -410,5 +460,6 @@ pub(super) fn read_all(
         let r = merged();
         window.stop();
         r
-    })
+    })?;
+    Ok(crcs)
 }

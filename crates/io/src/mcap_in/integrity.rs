@@ -1,7 +1,9 @@
 //! The checks of an MCAP file's own integrity data that the record readers of the
 //! `mcap` crate do not make on the indexed path: the Header record, the Footer, the
 //! summary section's CRC (in the Footer) and the data section's CRC (in DataEnd). Each
-//! is streamed from the file in 64 KiB pieces: memory does not grow with the file.
+//! is streamed from the file in 64 KiB pieces: memory does not grow with the file (on
+//! the indexed path the chunk workers hash the data section as they read it instead,
+//! `spans`, and the streamed pass runs only when that fails).
 //!
 //! Also here: the process-wide `--recover` switch and the warnings a recovering read
 //! leaves for the binary to print (the library prints nothing).
@@ -181,9 +183,17 @@ pub(super) fn summary_crc(file: &mut File, f: &Footer, path: &Path) -> Result<()
     Ok(())
 }
 
-/// The data section CRC of the DataEnd record that ends the data section (when the
-/// writer stored one): it covers every byte before DataEnd.
-pub(super) fn data_crc(file: &mut File, f: &Footer, path: &Path) -> Result<()> {
+/// Where the data section ends (the DataEnd record, which its CRC does not cover) and
+/// the CRC the writer stored for it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct DataEnd {
+    pub at: u64,
+    pub saved: u32,
+}
+
+/// The DataEnd record that ends the data section, where the Footer says; `None` when
+/// the writer stored no data section CRC (zero).
+pub(super) fn data_end(file: &mut File, f: &Footer, path: &Path) -> Result<Option<DataEnd>> {
     let end = if f.summary_start == 0 {
         f.at
     } else {
@@ -201,19 +211,27 @@ pub(super) fn data_crc(file: &mut File, f: &Footer, path: &Path) -> Result<()> {
         ));
     }
     let saved = u32::from_le_bytes([b[9], b[10], b[11], b[12]]);
-    if saved == 0 {
-        return Ok(());
-    }
-    let got = crc_of(file, 0, at, path)?;
-    if got != saved {
-        return Err(damaged(
-            path,
-            format!(
-                "data section CRC mismatch (DataEnd says {saved:08x}, the data section has {got:08x}): records or messages are damaged"
-            ),
-        ));
+    Ok((saved != 0).then_some(DataEnd { at, saved }))
+}
+
+/// The data section CRC of the DataEnd record (it covers every byte before DataEnd),
+/// streamed from the file.
+pub(super) fn data_crc(file: &mut File, d: &DataEnd, path: &Path) -> Result<()> {
+    let got = crc_of(file, 0, d.at, path)?;
+    if got != d.saved {
+        return Err(data_crc_mismatch(path, d.saved, got));
     }
     Ok(())
+}
+
+/// The data section's CRC is `got`, DataEnd says `saved`.
+pub(super) fn data_crc_mismatch(path: &Path, saved: u32, got: u32) -> Error {
+    damaged(
+        path,
+        format!(
+            "data section CRC mismatch (DataEnd says {saved:08x}, the data section has {got:08x}): records or messages are damaged"
+        ),
+    )
 }
 
 /// The error for a record error of the `mcap` crate, with its CRC failures in words.
