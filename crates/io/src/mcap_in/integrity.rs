@@ -214,9 +214,17 @@ pub(super) fn data_end(file: &mut File, f: &Footer, path: &Path) -> Result<Optio
     Ok((saved != 0).then_some(DataEnd { at, saved }))
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Tests: streamed data section checks made on this thread.
+    pub(super) static STREAMED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 /// The data section CRC of the DataEnd record (it covers every byte before DataEnd),
 /// streamed from the file.
 pub(super) fn data_crc(file: &mut File, d: &DataEnd, path: &Path) -> Result<()> {
+    #[cfg(test)]
+    STREAMED.with(|n| n.set(n.get() + 1));
     let got = crc_of(file, 0, d.at, path)?;
     if got != d.saved {
         return Err(data_crc_mismatch(path, d.saved, got));

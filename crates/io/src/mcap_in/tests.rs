@@ -1,4 +1,6 @@
 use super::*;
+
+mod crc;
 use crate::mcap_out::{Layout, Signal, encode};
 
 fn signals<'a>(u: &'a [f64], y: &'a [f64]) -> [Signal<'a>; 2] {
