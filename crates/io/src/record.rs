@@ -233,8 +233,12 @@ impl Record {
                 found: rec.list(),
             });
         }
-        for c in &rec.channels {
-            if let Some(i) = sysid::error::first_non_finite(&c.values) {
+        // One channel per core; the first channel's non-finite sample is reported.
+        let big = rec.channels.iter().map(|c| c.values.len()).sum::<usize>() >= par::PAR_MIN;
+        let chans: Vec<&Channel> = rec.channels.iter().collect();
+        let firsts = par::map(big, chans, |c| sysid::error::first_non_finite(&c.values));
+        for (c, first) in rec.channels.iter().zip(firsts) {
+            if let Some(i) = first {
                 return Err(Error::NonFinite {
                     path: path.to_path_buf(),
                     channel: c.name.clone(),

@@ -2,11 +2,13 @@
 //!
 //! The steps between log times must increase and be uniform: every step, per sample,
 //! within 25 % of the median step. For one sample per message (a 2^24-sample record
-//! has 2^24 stamps) the steps are whole nanoseconds: the median is counted in a
-//! histogram of the steps when their range is small ([`HIST_MAX`] bins at most, and no
-//! more than the steps), the uniformity is judged from the smallest and largest step,
-//! and the first offending step is searched for only when there is one. No copy of
-//! the steps is made then; a wider range falls back to selecting the median in a copy.
+//! has 2^24 stamps) the steps are whole nanoseconds: one pass finds whether they
+//! increase, the smallest and largest, and counts them in a histogram around the first
+//! step, which gives the median when it lies there ([`scan`]); else a second pass counts
+//! them over their whole range when it is small ([`HIST_MAX`] bins at most, and no more
+//! than the steps), or, wider, selects the median in a copy. The uniformity is judged
+//! from the smallest and largest step, and the first offending step is searched for
+//! only when there is one.
 //! Either way the numbers and messages are those of sorting the steps.
 
 /// The most bins the histogram of per-sample steps may have (4 MiB of counts).
@@ -69,19 +71,13 @@ fn not_increasing(t: &[u64], k: usize) -> String {
 /// `len / 2`. `(x - med).abs()` grows with `x` above `med` and falls with it below, so
 /// if the smallest and largest step pass, every step does.
 fn per_sample_steps(t: &[u64]) -> Result<(), String> {
-    let (mut lo, mut hi, mut up) = (u64::MAX, 0u64, true);
-    for w in t.windows(2) {
-        up &= w[1] > w[0];
-        let d = w[1].wrapping_sub(w[0]);
-        lo = lo.min(d);
-        hi = hi.max(d);
-    }
-    if !up {
+    let s = scan(t);
+    if !s.up {
         let k = t.windows(2).position(|w| w[1] <= w[0]).unwrap_or(0);
         return Err(not_increasing(t, k));
     }
-    let med = median_step(t, lo, hi) as f64;
-    if off(lo as f64, med) || off(hi as f64, med) {
+    let med = s.median.unwrap_or_else(|| median_step(t, s.lo, s.hi)) as f64;
+    if off(s.lo as f64, med) || off(s.hi as f64, med) {
         let k = t
             .windows(2)
             .position(|w| off((w[1] - w[0]) as f64, med))
@@ -94,6 +90,60 @@ fn per_sample_steps(t: &[u64]) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// What one pass over the steps of `t` tells.
+struct Scan {
+    /// Every time after the one before.
+    up: bool,
+    /// The smallest and largest step (meaningful when `up`).
+    lo: u64,
+    hi: u64,
+    /// The step at `len / 2` in sorted order, when it lies in the window of steps
+    /// counted around the first step.
+    median: Option<u64>,
+}
+
+/// Counters per bin of the window, used in turn: consecutive equal steps (a uniform
+/// clock) do not wait on one counter.
+const LANES: usize = 4;
+
+/// One pass over the steps of `t`: whether they are all positive, the smallest and
+/// largest, and a histogram of those within [`WINDOW`] bins around the first step (no
+/// more bins than steps), with a count of those below it, which gives the median
+/// when it lies in the window.
+fn scan(t: &[u64]) -> Scan {
+    let steps = t.len() - 1;
+    let bins = (steps as u64).min(WINDOW) as usize;
+    let base = t[1].wrapping_sub(t[0]).saturating_sub(bins as u64 / 2);
+    let mut hist = vec![[0u32; LANES]; bins];
+    let (mut lo, mut hi, mut up, mut below) = (u64::MAX, 0u64, true, 0usize);
+    for (i, w) in t.windows(2).enumerate() {
+        up &= w[1] > w[0];
+        let d = w[1].wrapping_sub(w[0]);
+        lo = lo.min(d);
+        hi = hi.max(d);
+        match hist.get_mut(d.wrapping_sub(base) as usize) {
+            Some(h) => h[i % LANES] += 1,
+            None => below += usize::from(d < base),
+        }
+    }
+    let mut median = None;
+    let mut count = below;
+    let mid = steps / 2;
+    if up && below <= mid && u32::try_from(steps).is_ok() {
+        for (b, h) in hist.iter().enumerate() {
+            count += h.iter().map(|&n| n as usize).sum::<usize>();
+            if count > mid {
+                median = Some(base + b as u64);
+                break;
+            }
+        }
+    }
+    Scan { up, lo, hi, median }
+}
+
+/// Bins of the histogram [`scan`] counts around the first step (1 MiB of counters).
+const WINDOW: u64 = 1 << 16;
 
 /// The step at `len / 2` in sorted order of the increasing times `t`, whose steps lie
 /// in `lo..=hi`: counted in a histogram when the range is small, else selected in a

@@ -119,11 +119,13 @@ fn the_histogram_median_is_the_sorted_steps_middle_element() {
             .fold((u64::MAX, 0), |(a, b), d| (a.min(d), b.max(d)));
         let mut sorted: Vec<u64> = t.windows(2).map(|w| w[1] - w[0]).collect();
         sorted.sort_unstable();
-        assert_eq!(
-            median_step(&t, lo, hi),
-            sorted[sorted.len() / 2],
-            "case {case}"
-        );
+        let want = sorted[sorted.len() / 2];
+        assert_eq!(median_step(&t, lo, hi), want, "case {case}");
+        let s = scan(&t);
+        if s.up {
+            assert_eq!((s.lo, s.hi), (lo, hi), "case {case}");
+            assert!(s.median.is_none_or(|m| m == want), "case {case}");
+        }
         let meta = (case % 7 == 0).then_some(1e9 / step as f64);
         assert!(
             same(
@@ -177,6 +179,32 @@ fn wide_steps_fall_back_to_selection_with_the_same_numbers_and_messages() {
             sorted_reference(&t, &[], None),
         );
         assert!(same(&a, &b), "case {case}: {a:?} vs {b:?}");
+    }
+    // A first step far from the others: the median is outside the window counted
+    // around it, and found by the second pass; one inside, with steps outside.
+    let cases = [
+        (900_000u64, 20_000, 200_000usize),
+        (20, 1_000_000, 200_000),
+        (20_010, 20_000, 100_001),
+    ];
+    for (first, step, n) in cases {
+        let mut t = jittered(&mut g, n, 1 << 40, step, 300);
+        let shift = (first + t[0]).wrapping_sub(t[1]);
+        t[1..].iter_mut().for_each(|x| *x = x.wrapping_add(shift));
+        t[n / 3..].iter_mut().for_each(|x| *x += 1 << 20);
+        assert_eq!(t[1] - t[0], first);
+        let s = scan(&t);
+        let mut sorted: Vec<u64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        sorted.sort_unstable();
+        let want = sorted[sorted.len() / 2];
+        assert_eq!(s.median.is_some(), first == 20_010, "first step {first}");
+        assert_eq!(s.median.unwrap_or(want), want);
+        assert_eq!(median_step(&t, s.lo, s.hi), want);
+        let (a, b) = (
+            rate_from_times(&t, &[], None),
+            sorted_reference(&t, &[], None),
+        );
+        assert!(same(&a, &b) && a.is_err(), "{a:?} vs {b:?}");
     }
     // Messages holding several samples each still take the sorted path.
     let tb: Vec<u64> = (0..50).map(|k| 256 * 20_000 * k + k % 3).collect();
