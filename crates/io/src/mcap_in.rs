@@ -33,7 +33,10 @@
 //! Every CRC the file carries is checked (those the writer stored; a zero CRC means
 //! none): the Header record must lie inside the file and parse; the Footer's summary
 //! CRC and the DataEnd's data section CRC are checked before anything is decoded (a
-//! streamed pass over the file, `integrity`); each chunk's CRC is checked at the end of
+//! streamed pass over the file, `integrity`; on the indexed path the data section's CRC
+//! is instead combined from the chunk workers' reads, `spans`, and the streamed pass
+//! runs only when that read fails or its CRC does not match, so that a mismatch is still
+//! the error reported, whatever else is wrong); each chunk's CRC is checked at the end of
 //! the chunk, and a message that does not decode in a chunk is reported only once the
 //! chunk's CRC has passed, so that damage reads "chunk CRC mismatch", not "not valid
 //! JSON". The message counts of the Statistics record must equal those read. Any of

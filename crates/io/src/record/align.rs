@@ -57,17 +57,40 @@ pub fn start_after(c: &Channel, first: &Channel) -> f64 {
     }
 }
 
+/// Residuals computed side by side before they are taken in order, in [`fit`].
+const BLOCK: usize = 256;
+
 /// `c`'s stamps (shifted by `start_s`) against a grid of period `ts_s`.
+///
+/// The residuals are computed a block at a time (independent of one another, so side by
+/// side), then taken in order for the largest and the sum of squares: the same numbers
+/// as one residual at a time.
 pub fn fit(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
     let n = len(c);
     let a_s = start_s + (0..n).map(|j| stamp(c, j) - j as f64 * ts_s).sum::<f64>() / n as f64;
     let (mut max, mut at, mut ss) = (0.0f64, 0, 0.0);
-    for j in 0..n {
-        let r = (start_s + stamp(c, j) - a_s - j as f64 * ts_s) / ts_s;
-        if r.abs() > max {
-            (max, at) = (r.abs(), j);
+    let mut r = [0.0f64; BLOCK];
+    for j0 in (0..n).step_by(BLOCK) {
+        let r = &mut r[..BLOCK.min(n - j0)];
+        let res = |j: usize, s: f64| (start_s + s - a_s - j as f64 * ts_s) / ts_s;
+        match &c.stamps_s {
+            Some(s) => {
+                for (i, (x, &s)) in r.iter_mut().zip(&s[j0..]).enumerate() {
+                    *x = res(j0 + i, s);
+                }
+            }
+            None => {
+                for (i, x) in r.iter_mut().enumerate() {
+                    *x = res(j0 + i, stamp(c, j0 + i));
+                }
+            }
         }
-        ss += r * r;
+        for (i, &x) in r.iter().enumerate() {
+            if x.abs() > max {
+                (max, at) = (x.abs(), j0 + i);
+            }
+            ss += x * x;
+        }
     }
     Fit {
         a_s,
@@ -148,4 +171,76 @@ pub fn grid_rate(chans: &[(&Channel, f64)], nominal_hz: Option<f64>) -> (f64, St
 /// `x` periods in % with three significant digits.
 pub fn pct(x: f64) -> String {
     format!("{:.3} %", x * 100.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`fit`] one residual at a time, as it was written first: the reference.
+    fn fit_one_by_one(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
+        let n = len(c);
+        let a_s = start_s + (0..n).map(|j| stamp(c, j) - j as f64 * ts_s).sum::<f64>() / n as f64;
+        let (mut max, mut at, mut ss) = (0.0f64, 0, 0.0);
+        for j in 0..n {
+            let r = (start_s + stamp(c, j) - a_s - j as f64 * ts_s) / ts_s;
+            if r.abs() > max {
+                (max, at) = (r.abs(), j);
+            }
+            ss += r * r;
+        }
+        Fit {
+            a_s,
+            max,
+            at,
+            rms: (ss / n as f64).sqrt(),
+        }
+    }
+
+    fn bits(f: &Fit) -> [u64; 4] {
+        [
+            f.a_s.to_bits(),
+            f.max.to_bits(),
+            f.at as u64,
+            f.rms.to_bits(),
+        ]
+    }
+
+    #[test]
+    fn the_fit_by_blocks_is_the_fit_one_residual_at_a_time() {
+        let mut g = plant::signal::Rng::new(24);
+        for (k, n) in [1usize, 2, 255, 256, 257, 1000, 4097]
+            .into_iter()
+            .enumerate()
+        {
+            let jitter = [0.0, 1e-7, 2e-6][k % 3];
+            let stamps: Vec<f64> = (0..n)
+                .map(|j| j as f64 * 2e-5 + jitter * (g.uniform() - 0.5))
+                .collect();
+            let mut c = Channel {
+                name: "/y".into(),
+                unit: None,
+                sample_rate_hz: 50_000.0,
+                t0_s: 0.0,
+                t0_ns: None,
+                values: vec![0.0; n],
+                stamps_s: Some(stamps),
+            };
+            for (start, ts) in [(0.0, 2e-5), (3.3e-6, 1.0 / 49_999.7), (-1e-3, 2.000001e-5)] {
+                assert_eq!(
+                    bits(&fit(&c, start, ts)),
+                    bits(&fit_one_by_one(&c, start, ts))
+                );
+            }
+            // Ties: the first of equal largest residuals, as one at a time.
+            if n > 300 {
+                let s = c.stamps_s.as_mut().unwrap();
+                s[10] += 1e-6;
+                s[290] += 1e-6;
+            }
+            c.stamps_s = c.stamps_s.take().filter(|_| k % 2 == 0);
+            let (f, r) = (fit(&c, 0.0, 2e-5), fit_one_by_one(&c, 0.0, 2e-5));
+            assert_eq!(bits(&f), bits(&r), "n {n}");
+        }
+    }
 }
