@@ -33,7 +33,10 @@
 //! Every CRC the file carries is checked (those the writer stored; a zero CRC means
 //! none): the Header record must lie inside the file and parse; the Footer's summary
 //! CRC and the DataEnd's data section CRC are checked before anything is decoded (a
-//! streamed pass over the file, `integrity`); each chunk's CRC is checked at the end of
+//! streamed pass over the file, `integrity`; on the indexed path the data section's CRC
+//! is instead combined from the chunk workers' reads, `spans`, and the streamed pass
+//! runs only when that read fails or its CRC does not match, so that a mismatch is still
+//! the error reported, whatever else is wrong); each chunk's CRC is checked at the end of
 //! the chunk, and a message that does not decode in a chunk is reported only once the
 //! chunk's CRC has passed, so that damage reads "chunk CRC mismatch", not "not valid
 //! JSON". The message counts of the Statistics record must equal those read. Any of
@@ -51,6 +54,8 @@ mod decode;
 mod fast_json;
 mod integrity;
 mod linear;
+mod spans;
+mod times;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -62,7 +67,7 @@ use mcap::records::{ChunkIndex, Record, Statistics, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
 
-use super::record::{Channel, Skipped, name_matches};
+use super::record::{Channel, Skipped, name_matches, par};
 use decode::Acc;
 use integrity::{damaged, mcap_error};
 pub use integrity::{set_recover, take_warnings};
@@ -171,8 +176,10 @@ impl<'a> Channels<'a> {
         (!off.is_empty()).then(|| off.join("; "))
     }
 
+    /// The channels read (their timing finished one per core, see
+    /// [`crate::record::par`]; the first channel's error first) and those left out.
     fn finish(self, topics: impl Fn(u16) -> String) -> Result<(Vec<Channel>, Vec<Skipped>)> {
-        let mut channels = Vec::new();
+        let mut accs = Vec::new();
         let mut skipped = Vec::new();
         for (id, e) in self.by_id {
             match e {
@@ -192,16 +199,22 @@ impl<'a> Channels<'a> {
                             why: "empty: no messages".into(),
                         });
                     } else {
-                        let topic = acc.topic().to_string();
-                        channels.push(acc.finish().map_err(|source| Error::Decode {
-                            path: self.path.to_path_buf(),
-                            channel: topic,
-                            source,
-                        })?);
+                        accs.push(acc);
                     }
                 }
             }
         }
+        let big = accs.iter().map(|a| a.stamps()).sum::<usize>() >= par::PAR_MIN;
+        let path = self.path;
+        let done = par::map(big, accs, |acc| {
+            let topic = acc.topic().to_string();
+            acc.finish().map_err(|source| Error::Decode {
+                path: path.to_path_buf(),
+                channel: topic,
+                source,
+            })
+        });
+        let mut channels = done.into_iter().collect::<Result<Vec<_>>>()?;
         channels.sort_by(|a, b| a.name.cmp(&b.name));
         skipped.sort_by(|a, b| a.name.cmp(&b.name));
         Ok((channels, skipped))
@@ -263,6 +276,18 @@ fn read_how(
     only: Option<&[&str]>,
     recover: bool,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
+    read_how_as(path, field, only, recover, !recover)
+}
+
+/// [`read_how`]; with `hashed`, the data section's CRC of an indexed file comes from
+/// the chunk workers' reads ([`spans`]) instead of a pass of its own before them.
+fn read_how_as(
+    path: &Path,
+    field: Option<&str>,
+    only: Option<&[&str]>,
+    recover: bool,
+    hashed: bool,
+) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
     let mut file = File::open(path).map_err(cannot_read(path))?;
     let size = file.metadata().map_err(cannot_read(path))?.len();
     check_magic(&mut file, size, path)?;
@@ -271,7 +296,7 @@ fn read_how(
         field: field.unwrap_or("value"),
         only,
     };
-    match read_checked(&mut file, size, limit, &sel, path) {
+    match read_checked(&mut file, size, limit, &sel, path, hashed) {
         Err(e @ (Error::Mcap { .. } | Error::McapCorrupt { .. } | Error::Decode { .. }))
             if recover =>
         {
@@ -287,25 +312,61 @@ fn read_how(
 }
 
 /// Read a file whose integrity data (CRCs, Header, Footer, Statistics) all check out.
+///
+/// The data section's CRC is checked before anything else is read, and its mismatch
+/// is the error reported. With `hashed`, an indexed file's is instead combined from
+/// the chunk workers' reads; the streamed check then runs only when that read fails
+/// (its mismatch is still the error reported, else the read's error) or its CRC does
+/// not come out as DataEnd's.
 fn read_checked(
     file: &mut File,
     size: u64,
     limit: usize,
     sel: &Selection<'_>,
     path: &Path,
+    hashed: bool,
 ) -> Result<(Vec<Channel>, Vec<Skipped>, How)> {
     integrity::header(file, size, limit, path)?;
     let footer = integrity::footer(file, size, path)?;
     integrity::summary_crc(file, &footer, path)?;
-    integrity::data_crc(file, &footer, path)?;
-    let summary = read_summary(file, size, limit)
-        .map_err(|e| damaged(path, format!("the summary section is unreadable: {e}")))?;
+    let mut data_end = integrity::data_end(file, &footer, path)?;
+    if !hashed {
+        if let Some(d) = data_end.take() {
+            integrity::data_crc(file, &d, path)?;
+        }
+    }
+    // The streamed check's error, if any, before `e`.
+    let crc_first = |file: &mut File, e: Error| match &data_end {
+        Some(d) => integrity::data_crc(file, d, path).err().unwrap_or(e),
+        None => e,
+    };
+    let summary = match read_summary(file, size, limit) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = damaged(path, format!("the summary section is unreadable: {e}"));
+            return Err(crc_first(file, e));
+        }
+    };
     match summary {
         Some(s) if !s.chunk_indexes.is_empty() => {
-            let (ch, sk) = read_indexed(file, size, limit, &s, sel, path)?;
-            Ok((ch, sk, How::Indexed))
+            match read_indexed(file, size, limit, &s, sel, path, data_end.as_ref()) {
+                Ok((ch, sk, got)) => {
+                    if let Some(d) = data_end.filter(|d| got != Some(d.saved)) {
+                        integrity::data_crc(file, &d, path)?;
+                        if let Some(got) = got {
+                            // The file changed between the two reads.
+                            return Err(integrity::data_crc_mismatch(path, d.saved, got));
+                        }
+                    }
+                    Ok((ch, sk, How::Indexed))
+                }
+                Err(e) => Err(crc_first(file, e)),
+            }
         }
         s => {
+            if let Some(d) = &data_end {
+                integrity::data_crc(file, d, path)?;
+            }
             let f = file.try_clone().map_err(cannot_read(path))?;
             let stats = s.and_then(|s| s.stats);
             let (ch, sk) = linear::read(f, limit, sel, path, stats)?;
@@ -361,7 +422,8 @@ fn read_summary(
 
 /// Read through the chunk indexes, one chunk at a time in file order, skipping the
 /// chunks that hold none of the selected channels; the statistics' message counts of
-/// the selected channels must equal those read.
+/// the selected channels must equal those read. With `data_end`, the data section's
+/// CRC as read ([`spans`]; `None` when some piece could not be hashed).
 fn read_indexed(
     file: &mut File,
     size: u64,
@@ -369,7 +431,8 @@ fn read_indexed(
     summary: &mcap::Summary,
     sel: &Selection<'_>,
     path: &Path,
-) -> Result<(Vec<Channel>, Vec<Skipped>)> {
+    data_end: Option<&integrity::DataEnd>,
+) -> Result<(Vec<Channel>, Vec<Skipped>, Option<u32>)> {
     for ci in &summary.chunk_indexes {
         let end = ci
             .compressed_data_offset()
@@ -408,7 +471,23 @@ fn read_indexed(
         })
         .collect();
     chunks.sort_by_key(|ci| ci.chunk_start_offset);
-    chunks::read_all(file, &chunks, limit, path, &mut chans)?;
+    let plan = data_end.and_then(|d| spans::plan(&summary.chunk_indexes, &chunks, d.at));
+    let ends = plan.as_ref().map(|p| &p.ends[..]);
+    // What no worker reads is hashed meanwhile when it is more than a few pieces, else
+    // after the chunks.
+    let gaps = |p: &spans::Plan| spans::hash_gaps(p, path);
+    let (spans, gaps) = std::thread::scope(|s| {
+        let big = plan.as_ref().filter(|p| p.gap_bytes() > 4 * spans::PIECE);
+        let thread = big.map(|p| s.spawn(move || gaps(p)));
+        let spans = chunks::read_all(file, &chunks, ends, limit, path, &mut chans);
+        let gaps = match thread {
+            Some(t) => t.join().ok().flatten(),
+            None => plan.as_ref().filter(|_| spans.is_ok()).and_then(gaps),
+        };
+        (spans, gaps)
+    });
+    let spans = spans?;
+    let crc = plan.and_then(|p| p.combine(&spans, gaps.as_deref()));
     if let Some(off) = summary.stats.as_ref().and_then(|s| chans.disagreements(s)) {
         return Err(damaged(
             path,
@@ -421,7 +500,8 @@ fn read_indexed(
             .get(&id)
             .map_or_else(|| format!("channel {id}"), |c| c.topic.clone())
     };
-    chans.finish(topic_of)
+    let (ch, sk) = chans.finish(topic_of)?;
+    Ok((ch, sk, crc))
 }
 
 /// Stream the records of the chunk `ci` from the file, decompressing as they are

@@ -14,7 +14,7 @@
 //! it. The jitter (each stamp's distance from its grid point, max and RMS, in % of a
 //! period) is measured and reported.
 
-use super::{Channel, round_rate};
+use super::{Channel, par, round_rate};
 
 /// The most a stamp may be from its grid point, in periods: twice the +-5 % of the
 /// recorders this is for; a dropped or duplicated sample (a whole period) stays an error.
@@ -57,17 +57,40 @@ pub fn start_after(c: &Channel, first: &Channel) -> f64 {
     }
 }
 
+/// Residuals computed side by side before they are taken in order, in [`fit`].
+const BLOCK: usize = 256;
+
 /// `c`'s stamps (shifted by `start_s`) against a grid of period `ts_s`.
+///
+/// The residuals are computed a block at a time (independent of one another, so side by
+/// side), then taken in order for the largest and the sum of squares: the same numbers
+/// as one residual at a time.
 pub fn fit(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
     let n = len(c);
     let a_s = start_s + (0..n).map(|j| stamp(c, j) - j as f64 * ts_s).sum::<f64>() / n as f64;
     let (mut max, mut at, mut ss) = (0.0f64, 0, 0.0);
-    for j in 0..n {
-        let r = (start_s + stamp(c, j) - a_s - j as f64 * ts_s) / ts_s;
-        if r.abs() > max {
-            (max, at) = (r.abs(), j);
+    let mut r = [0.0f64; BLOCK];
+    for j0 in (0..n).step_by(BLOCK) {
+        let r = &mut r[..BLOCK.min(n - j0)];
+        let res = |j: usize, s: f64| (start_s + s - a_s - j as f64 * ts_s) / ts_s;
+        match &c.stamps_s {
+            Some(s) => {
+                for (i, (x, &s)) in r.iter_mut().zip(&s[j0..]).enumerate() {
+                    *x = res(j0 + i, s);
+                }
+            }
+            None => {
+                for (i, x) in r.iter_mut().enumerate() {
+                    *x = res(j0 + i, stamp(c, j0 + i));
+                }
+            }
         }
-        ss += r * r;
+        for (i, &x) in r.iter().enumerate() {
+            if x.abs() > max {
+                (max, at) = (x.abs(), j0 + i);
+            }
+            ss += x * x;
+        }
     }
     Fit {
         a_s,
@@ -77,14 +100,30 @@ pub fn fit(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
     }
 }
 
+/// Whether the work on `chans` is worth a thread per channel.
+fn big(chans: &[(&Channel, f64)]) -> bool {
+    chans.iter().map(|(c, _)| len(c)).sum::<usize>() >= par::PAR_MIN
+}
+
+/// [`fit`] of each of `chans` (shifted by its start) to the grid of period `ts_s`, one
+/// channel per core.
+pub fn fits(chans: &[(&Channel, f64)], ts_s: f64) -> Vec<Fit> {
+    par::map(big(chans), chans.to_vec(), |(c, start)| fit(c, start, ts_s))
+}
+
 /// The period that fits the stamps of `chans` (each shifted by its start) best, pooled
-/// over the channels, and its standard error, both in seconds.
+/// over the channels, and its standard error, both in seconds. The channels' mean
+/// stamps and fits are computed one channel per core; the pooled sums run over the
+/// channels in order, as one sum each.
 pub fn pooled_period(chans: &[(&Channel, f64)]) -> (f64, f64) {
+    let sbars = par::map(big(chans), chans.to_vec(), |(c, _)| {
+        let n = len(c);
+        (0..n).map(|j| stamp(c, j)).sum::<f64>() / n as f64
+    });
     let (mut sxy, mut sxx, mut m) = (0.0, 0.0, 0usize);
-    for (c, _) in chans {
+    for ((c, _), sbar) in chans.iter().zip(sbars) {
         let n = len(c);
         let jbar = (n as f64 - 1.0) / 2.0;
-        let sbar = (0..n).map(|j| stamp(c, j)).sum::<f64>() / n as f64;
         for j in 0..n {
             let dj = j as f64 - jbar;
             sxy += dj * (stamp(c, j) - sbar);
@@ -94,8 +133,7 @@ pub fn pooled_period(chans: &[(&Channel, f64)]) -> (f64, f64) {
     }
     let ts = sxy / sxx;
     let mut ss = 0.0;
-    for (c, start) in chans {
-        let f = fit(c, *start, ts);
+    for ((c, _), f) in chans.iter().zip(fits(chans, ts)) {
         ss += f.rms * f.rms * (len(c) as f64) * ts * ts;
     }
     let dof = m.saturating_sub(chans.len() + 1).max(1) as f64;
@@ -133,4 +171,76 @@ pub fn grid_rate(chans: &[(&Channel, f64)], nominal_hz: Option<f64>) -> (f64, St
 /// `x` periods in % with three significant digits.
 pub fn pct(x: f64) -> String {
     format!("{:.3} %", x * 100.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// [`fit`] one residual at a time, as it was written first: the reference.
+    fn fit_one_by_one(c: &Channel, start_s: f64, ts_s: f64) -> Fit {
+        let n = len(c);
+        let a_s = start_s + (0..n).map(|j| stamp(c, j) - j as f64 * ts_s).sum::<f64>() / n as f64;
+        let (mut max, mut at, mut ss) = (0.0f64, 0, 0.0);
+        for j in 0..n {
+            let r = (start_s + stamp(c, j) - a_s - j as f64 * ts_s) / ts_s;
+            if r.abs() > max {
+                (max, at) = (r.abs(), j);
+            }
+            ss += r * r;
+        }
+        Fit {
+            a_s,
+            max,
+            at,
+            rms: (ss / n as f64).sqrt(),
+        }
+    }
+
+    fn bits(f: &Fit) -> [u64; 4] {
+        [
+            f.a_s.to_bits(),
+            f.max.to_bits(),
+            f.at as u64,
+            f.rms.to_bits(),
+        ]
+    }
+
+    #[test]
+    fn the_fit_by_blocks_is_the_fit_one_residual_at_a_time() {
+        let mut g = plant::signal::Rng::new(24);
+        for (k, n) in [1usize, 2, 255, 256, 257, 1000, 4097]
+            .into_iter()
+            .enumerate()
+        {
+            let jitter = [0.0, 1e-7, 2e-6][k % 3];
+            let stamps: Vec<f64> = (0..n)
+                .map(|j| j as f64 * 2e-5 + jitter * (g.uniform() - 0.5))
+                .collect();
+            let mut c = Channel {
+                name: "/y".into(),
+                unit: None,
+                sample_rate_hz: 50_000.0,
+                t0_s: 0.0,
+                t0_ns: None,
+                values: vec![0.0; n],
+                stamps_s: Some(stamps),
+            };
+            for (start, ts) in [(0.0, 2e-5), (3.3e-6, 1.0 / 49_999.7), (-1e-3, 2.000001e-5)] {
+                assert_eq!(
+                    bits(&fit(&c, start, ts)),
+                    bits(&fit_one_by_one(&c, start, ts))
+                );
+            }
+            // Ties: the first of equal largest residuals, as one at a time.
+            if n > 300 {
+                let s = c.stamps_s.as_mut().unwrap();
+                s[10] += 1e-6;
+                s[290] += 1e-6;
+            }
+            c.stamps_s = c.stamps_s.take().filter(|_| k % 2 == 0);
+            let (f, r) = (fit(&c, 0.0, 2e-5), fit_one_by_one(&c, 0.0, 2e-5));
+            assert_eq!(bits(&f), bits(&r), "n {n}");
+        }
+    }
 }
