@@ -136,13 +136,15 @@ pub unsafe fn update<const N: usize>(
     }
 }
 
-/// The update of [`update`] fused with the next column's sums: `next += cn b_j` and
-/// `cols[q] += coef[q] b_j` for `q < N`, and, with the updated values, `|next|^2` and
-/// `next . cols[q]`, each summed as [`sigma`] and [`dots`] sum them (the same lanes,
-/// the same order: the result of an update pass, then of those passes, bit for bit),
-/// in one pass over the rows instead of two.
+/// The update of `cols[q] += coef[q] b_j` (`q < N`, as [`update`] makes it) fused with
+/// the next column's sums: `next . cols[q]` from the updated values, each summed as
+/// [`dots`] sums it (the same lanes, the same order: an update pass, then a dots pass,
+/// bit for bit), in one pass over the rows instead of two. With `NEXT`, `next` itself
+/// is updated first (`next += cn b_j`, the first trailing column) and `|next|^2` summed
+/// as [`sigma`] sums it and returned; without, `next` is read as it is (updated by the
+/// pass with `NEXT`) and 0 is returned.
 #[target_feature(enable = "avx2,fma")]
-pub unsafe fn update_next<const N: usize>(
+pub unsafe fn update_dots<const N: usize, const NEXT: bool>(
     bj: *const f64,
     (next, cn): (*mut f64, f64),
     cols: &[*mut f64; G],
@@ -165,12 +167,18 @@ pub unsafe fn update_next<const N: usize>(
         unsafe {
             let x0 = _mm256_loadu_pd(bj.add(i));
             let x1 = _mm256_loadu_pd(bj.add(i + 4));
-            let y0 = _mm256_fmadd_pd(vn, x0, _mm256_loadu_pd(next.add(i)));
-            let y1 = _mm256_fmadd_pd(vn, x1, _mm256_loadu_pd(next.add(i + 4)));
-            _mm256_storeu_pd(next.add(i), y0);
-            _mm256_storeu_pd(next.add(i + 4), y1);
-            s0 = _mm256_fmadd_pd(y0, y0, s0);
-            s1 = _mm256_fmadd_pd(y1, y1, s1);
+            let (mut y0, mut y1) = (
+                _mm256_loadu_pd(next.add(i)),
+                _mm256_loadu_pd(next.add(i + 4)),
+            );
+            if NEXT {
+                y0 = _mm256_fmadd_pd(vn, x0, y0);
+                y1 = _mm256_fmadd_pd(vn, x1, y1);
+                _mm256_storeu_pd(next.add(i), y0);
+                _mm256_storeu_pd(next.add(i + 4), y1);
+                s0 = _mm256_fmadd_pd(y0, y0, s0);
+                s1 = _mm256_fmadd_pd(y1, y1, s1);
+            }
             for q in 0..N {
                 let p = cols[q];
                 let z0 = _mm256_fmadd_pd(c[q], x0, _mm256_loadu_pd(p.add(i)));
@@ -189,17 +197,22 @@ pub unsafe fn update_next<const N: usize>(
         // SAFETY: i < m.
         unsafe {
             let x = *bj.add(i);
-            *next.add(i) += cn * x;
+            if NEXT {
+                *next.add(i) += cn * x;
+            }
             for q in 0..N {
                 *cols[q].add(i) += coef[q] * x;
             }
         }
     }
-    let mut sigma = unsafe { hsum(_mm256_add_pd(s0, s1)) };
-    for i in m8..m {
-        // SAFETY: i < m.
-        let x = unsafe { *next.add(i) };
-        sigma += x * x;
+    let mut sigma = 0.0;
+    if NEXT {
+        sigma = unsafe { hsum(_mm256_add_pd(s0, s1)) };
+        for i in m8..m {
+            // SAFETY: i < m.
+            let x = unsafe { *next.add(i) };
+            sigma += x * x;
+        }
     }
     for q in 0..N {
         let mut t = unsafe { hsum(_mm256_add_pd(a0[q], a1[q])) };
@@ -210,63 +223,6 @@ pub unsafe fn update_next<const N: usize>(
         out[q] = t;
     }
     sigma
-}
-
-/// [`update`] of `cols` fused with their dots with `next` (updated already, by
-/// [`update_next`]), summed as [`dots`] sums them.
-#[target_feature(enable = "avx2,fma")]
-pub unsafe fn update_dots<const N: usize>(
-    bj: *const f64,
-    next: *const f64,
-    cols: &[*mut f64; G],
-    m: usize,
-    coef: &[f64; G],
-    out: &mut [f64; G],
-) {
-    let m8 = m / 8 * 8;
-    let mut c = [_mm256_setzero_pd(); N];
-    for q in 0..N {
-        c[q] = _mm256_set1_pd(coef[q]);
-    }
-    let mut a0 = [_mm256_setzero_pd(); N];
-    let mut a1 = [_mm256_setzero_pd(); N];
-    let mut i = 0;
-    while i < m8 {
-        // SAFETY: i + 8 <= m.
-        unsafe {
-            let x0 = _mm256_loadu_pd(bj.add(i));
-            let x1 = _mm256_loadu_pd(bj.add(i + 4));
-            let y0 = _mm256_loadu_pd(next.add(i));
-            let y1 = _mm256_loadu_pd(next.add(i + 4));
-            for q in 0..N {
-                let p = cols[q];
-                let z0 = _mm256_fmadd_pd(c[q], x0, _mm256_loadu_pd(p.add(i)));
-                let z1 = _mm256_fmadd_pd(c[q], x1, _mm256_loadu_pd(p.add(i + 4)));
-                _mm256_storeu_pd(p.add(i), z0);
-                _mm256_storeu_pd(p.add(i + 4), z1);
-                a0[q] = _mm256_fmadd_pd(y0, z0, a0[q]);
-                a1[q] = _mm256_fmadd_pd(y1, z1, a1[q]);
-            }
-        }
-        i += 8;
-    }
-    for i in m8..m {
-        // SAFETY: i < m.
-        unsafe {
-            let x = *bj.add(i);
-            for q in 0..N {
-                *cols[q].add(i) += coef[q] * x;
-            }
-        }
-    }
-    for q in 0..N {
-        let mut t = unsafe { hsum(_mm256_add_pd(a0[q], a1[q])) };
-        for i in m8..m {
-            // SAFETY: i < m.
-            t += unsafe { *next.add(i) * *cols[q].add(i) };
-        }
-        out[q] = t;
-    }
 }
 
 impl QrAccumulator {
@@ -358,21 +314,21 @@ impl QrAccumulator {
                     coef[q] = coef_all[1 + g0 + q];
                 }
                 unsafe {
+                    let nx = (next, coef_all[0]);
                     if g0 == 0 {
-                        let nx = (next, coef_all[0]);
                         summed = Some(match g {
-                            3 => update_next::<3>(bj, nx, &cols, m, &coef, &mut d),
-                            2 => update_next::<2>(bj, nx, &cols, m, &coef, &mut d),
-                            1 => update_next::<1>(bj, nx, &cols, m, &coef, &mut d),
-                            _ => update_next::<0>(bj, nx, &cols, m, &coef, &mut d),
+                            3 => update_dots::<3, true>(bj, nx, &cols, m, &coef, &mut d),
+                            2 => update_dots::<2, true>(bj, nx, &cols, m, &coef, &mut d),
+                            1 => update_dots::<1, true>(bj, nx, &cols, m, &coef, &mut d),
+                            _ => update_dots::<0, true>(bj, nx, &cols, m, &coef, &mut d),
                         });
                     } else {
                         match g {
-                            4 => update_dots::<4>(bj, next, &cols, m, &coef, &mut d),
-                            3 => update_dots::<3>(bj, next, &cols, m, &coef, &mut d),
-                            2 => update_dots::<2>(bj, next, &cols, m, &coef, &mut d),
-                            _ => update_dots::<1>(bj, next, &cols, m, &coef, &mut d),
-                        }
+                            4 => update_dots::<4, false>(bj, nx, &cols, m, &coef, &mut d),
+                            3 => update_dots::<3, false>(bj, nx, &cols, m, &coef, &mut d),
+                            2 => update_dots::<2, false>(bj, nx, &cols, m, &coef, &mut d),
+                            _ => update_dots::<1, false>(bj, nx, &cols, m, &coef, &mut d),
+                        };
                     }
                 }
                 trail[g0..g0 + g].copy_from_slice(&d[..g]);
